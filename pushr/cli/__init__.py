@@ -1,0 +1,1 @@
+"""The ``pushr`` command line: ``pushr <group> <command>`` (see ``pushr --help``)."""

@@ -1,0 +1,26 @@
+"""Helpers shared by the command modules: JSON output and common arguments."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+
+def print_json(data: Any) -> None:
+    """Print machine-readable output: strict JSON (no NaN), two-space indent."""
+    sys.stdout.write(json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print machine-readable JSON instead of text")
+
+
+def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="a built-in scenario name (S2.a ... S4.c; see 'pushr scenario list') or a path to a scenario YAML "
+        "(the project's format or an upstream PuSHR benchmark file)",
+    )

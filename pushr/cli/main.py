@@ -1,0 +1,61 @@
+"""Entry point of the ``pushr`` console script.
+
+Each command group lives in its own module with a ``register(subparsers)``
+function; heavy libraries are imported inside the command handlers so that
+``pushr --help`` and quick commands start fast.  Errors the user can cause
+(:class:`~pushr.errors.PushrError`) print one line and exit with their code
+(2 for bad input); a bug still shows its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable, Sequence
+
+from .. import __version__
+from ..errors import PushrError
+from . import demo_cmd, scenario_cmd
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line and exit with code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser() -> Parser:
+    parser = Parser(
+        prog="pushr",
+        description="Multirobot nonprehensile rearrangement: car-like robots push blocks to their goals.",
+    )
+    parser.add_argument("--version", action="version", version=f"pushr {__version__}")
+    groups = parser.add_subparsers(title="command groups", metavar="GROUP", parser_class=Parser)
+    groups.required = True
+    for module in (scenario_cmd, demo_cmd):
+        module.register(groups)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except PushrError as exc:
+        print(f"pushr: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("pushr: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `pushr scenario list | head -1`
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

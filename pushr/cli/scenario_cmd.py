@@ -1,0 +1,120 @@
+"""``pushr scenario``: list, validate, show, export and import scenarios."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from .common import add_json_flag, add_scenario_argument, print_json
+
+
+def register(groups: Any) -> None:
+    group = groups.add_parser("scenario", help="list, validate, draw, export and import scenarios")
+    commands = group.add_subparsers(title="commands", metavar="COMMAND", parser_class=type(group))
+    commands.required = True
+
+    p = commands.add_parser("list", help="the built-in scenarios with their robot and block counts")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_list)
+
+    p = commands.add_parser("validate", help="load and check a scenario; --json prints it normalized")
+    add_scenario_argument(p)
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_validate)
+
+    p = commands.add_parser("show", help="draw a scenario (cars at their starts, blocks, goals) to a picture")
+    add_scenario_argument(p)
+    p.add_argument("--png", required=True, metavar="OUT.png", help="picture to write (.png; .pdf and .svg also work)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_show)
+
+    p = commands.add_parser("export", help="write a scenario in the project's own YAML format")
+    add_scenario_argument(p)
+    p.add_argument("-o", "--output", required=True, metavar="OUT.yaml", help="file to write")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_export)
+
+    p = commands.add_parser("import", help="convert an upstream PuSHR benchmark file to the project's format")
+    p.add_argument("upstream", metavar="UPSTREAM.yaml", help="an upstream benchmark file (any of the three layouts)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.yaml", help="file to write")
+    p.add_argument("--name", help="scenario name to record (default: the upstream file name)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_import)
+
+
+def _summary(scenario: Any) -> str:
+    b = scenario.workspace.bounds
+    assigned = "fixed assignment" if scenario.assignment is not None else "no fixed assignment"
+    return (
+        f"{scenario.name}: {len(scenario.robots)} robots, {len(scenario.blocks)} blocks, "
+        f"bounds {b.width:g} m x {b.height:g} m, {len(scenario.workspace.obstacles)} obstacles, {assigned}"
+    )
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from ..scenario_io import builtin_names, load_scenario
+
+    rows = []
+    for name in builtin_names():
+        s = load_scenario(name)
+        rows.append({"name": s.name, "robots": len(s.robots), "blocks": len(s.blocks), "description": s.description})
+    if args.json:
+        print_json(rows)
+    else:
+        print(f"{'name':<6} {'robots':>6} {'blocks':>6}  description")
+        for r in rows:
+            print(f"{r['name']:<6} {r['robots']:>6} {r['blocks']:>6}  {r['description']}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from ..scenario_io import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.json:
+        print_json(scenario.to_dict())
+    else:
+        print(f"valid: {_summary(scenario)}")
+    return 0
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from ..scenario_io import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    from ..viz import save_figure, scenario_figure
+
+    save_figure(scenario_figure(scenario), args.png)
+    if args.json:
+        print_json({"scenario": scenario.name, "png": str(Path(args.png))})
+    else:
+        print(f"wrote {args.png}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from ..atomic import write_text
+    from ..scenario_io import load_scenario, scenario_to_yaml
+
+    scenario = load_scenario(args.scenario)
+    write_text(args.output, scenario_to_yaml(scenario), field="--output")
+    if args.json:
+        print_json({"scenario": scenario.name, "output": str(Path(args.output))})
+    else:
+        print(f"wrote {args.output} ({_summary(scenario)})")
+    return 0
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    from ..scenario_io import import_upstream
+
+    scenario, text = import_upstream(args.upstream, name=args.name)
+    from ..atomic import write_text
+
+    write_text(args.output, text, field="--output")
+    if args.json:
+        print_json({"scenario": scenario.name, "format": scenario.provenance.get("format"), "output": str(Path(args.output))})
+    else:
+        print(f"wrote {args.output} ({_summary(scenario)}; from {scenario.provenance.get('format')})")
+    return 0

@@ -1,0 +1,310 @@
+"""Robots, blocks, tasks and scenarios, and the semantic checks every scenario must pass.
+
+A scenario is the input of every layer: the robots' start poses (rear-axle
+centre, CCW yaw), the blocks' start and goal centres (orientation ignored, as
+in the paper), the workspace, and optionally a fixed assignment of blocks to
+robots.  Files are read by :mod:`pushr.scenario_io`; this module holds the
+objects and :func:`validate`, which raises :class:`~pushr.errors.ScenarioError`
+naming the offending field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .car import CarParams
+from .errors import ScenarioError
+from .footprint import Footprint, footprint_inside, footprints_overlap, pairwise_overlap
+from .pose import Pose, wrap_scalar
+from .workspace import Workspace
+
+DEFAULT_BLOCK_SIZE = 0.1  # m, the paper's wooden cubes
+
+
+@dataclass(frozen=True, slots=True)
+class Robot:
+    """A car-like robot: its id and its start pose (rear-axle centre)."""
+
+    id: str
+    start: Pose
+
+
+@dataclass(frozen=True, slots=True)
+class Task:
+    """Push one block from ``start`` to ``goal`` (block centres, world metres).
+
+    ``push_heading`` (rad, CCW) is the direction of the push at pickup: the
+    scenario's value where it gives one, else the direction from start to goal.
+    ``goal_heading`` is the car's heading on delivery where the scenario gives
+    one (the upstream files do), else None.
+    """
+
+    block_id: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    push_heading: float
+    goal_heading: float | None = None
+
+    def contact_pose(self, block_offset: float) -> Pose:
+        """Rear-axle pose with the block flush on the bumper, ``block_offset`` behind its centre."""
+        return Pose(self.start[0], self.start[1], self.push_heading).forward(-block_offset)
+
+    def pre_contact_pose(self, block_offset: float, run_in: float = 0.5) -> Pose:
+        """The pose ``run_in`` metres further back, from which the car drives straight into contact."""
+        return self.contact_pose(block_offset).forward(-run_in)
+
+    @property
+    def distance(self) -> float:
+        """Straight-line distance (m) from the block's start to its goal."""
+        return math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1])
+
+
+@dataclass(frozen=True, slots=True)
+class Block:
+    """A cube of side ``size`` (m) to be moved from ``start`` to ``goal`` (centres, m)."""
+
+    id: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    push_heading: float | None = None
+    goal_heading: float | None = None
+    size: float = DEFAULT_BLOCK_SIZE
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", (float(self.start[0]), float(self.start[1])))
+        object.__setattr__(self, "goal", (float(self.goal[0]), float(self.goal[1])))
+        for name in ("push_heading", "goal_heading"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, wrap_scalar(float(value)))
+        object.__setattr__(self, "size", float(self.size))
+
+    @property
+    def task(self) -> Task:
+        heading = self.push_heading
+        if heading is None:
+            heading = math.atan2(self.goal[1] - self.start[1], self.goal[0] - self.start[0])
+        return Task(self.id, self.start, self.goal, wrap_scalar(heading), self.goal_heading)
+
+    @property
+    def footprint(self) -> Footprint:
+        """The block as an axis-aligned square (its orientation is ignored)."""
+        return Footprint.square(self.size)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A rearrangement problem.
+
+    ``assignment`` (optional) maps robot ids to the ordered block ids each
+    robot must deliver; ``cell_size`` (optional, m) is the task-assignment grid
+    the scenario was designed for; ``provenance`` records where it came from.
+    """
+
+    name: str
+    workspace: Workspace
+    robots: tuple[Robot, ...]
+    blocks: tuple[Block, ...]
+    assignment: Mapping[str, tuple[str, ...]] | None = None
+    cell_size: float | None = None
+    description: str = ""
+    provenance: Mapping[str, Any] = field(default_factory=dict, compare=False)
+
+    @property
+    def robot_ids(self) -> list[str]:
+        return [r.id for r in self.robots]
+
+    @property
+    def block_ids(self) -> list[str]:
+        return [b.id for b in self.blocks]
+
+    def robot(self, robot_id: str) -> Robot:
+        for r in self.robots:
+            if r.id == robot_id:
+                return r
+        raise KeyError(robot_id)
+
+    def block(self, block_id: str) -> Block:
+        for b in self.blocks:
+            if b.id == block_id:
+                return b
+        raise KeyError(block_id)
+
+    @property
+    def tasks(self) -> list[Task]:
+        return [b.task for b in self.blocks]
+
+    def robot_starts(self) -> NDArray[np.float64]:
+        """Start poses ``(n_robots, 3)``."""
+        return np.array([r.start.as_tuple() for r in self.robots], dtype=float).reshape(-1, 3)
+
+    def with_robot_starts(self, starts: ArrayLike) -> "Scenario":
+        """A copy with the robots' start poses replaced (``(n_robots, 3)``), e.g. perturbed."""
+        starts = np.asarray(starts, dtype=float).reshape(len(self.robots), 3)
+        robots = tuple(Robot(r.id, Pose.from_array(p)) for r, p in zip(self.robots, starts))
+        return replace(self, robots=robots)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The normalized scenario as plain JSON-able data (``pushr scenario validate --json``)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "bounds": self.workspace.bounds.as_list(),
+            "arena": self.workspace.arena.as_list(),
+            "obstacles": [
+                {"id": o.id, "center": list(o.center), "size": list(o.size), "yaw": o.yaw}
+                for o in self.workspace.obstacles
+            ],
+            "cell_size": self.cell_size,
+            "robots": [{"id": r.id, "start": list(r.start.as_tuple())} for r in self.robots],
+            "blocks": [
+                {
+                    "id": b.id,
+                    "start": list(b.start),
+                    "goal": list(b.goal),
+                    "push_heading": b.push_heading,
+                    "goal_heading": b.goal_heading,
+                    "size": b.size,
+                }
+                for b in self.blocks
+            ],
+            "assignment": None if self.assignment is None else {k: list(v) for k, v in self.assignment.items()},
+            "provenance": dict(self.provenance),
+        }
+
+
+# ---- validation ---------------------------------------------------------------------
+def _fmt(xy: Sequence[float]) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in xy) + "]"
+
+
+def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
+    """Check a scenario's meaning; return it unchanged or raise :class:`ScenarioError`.
+
+    Checks: at least one robot and one block; unique ids; the arena contains
+    the bounds; every block start and goal in the bounds; every
+    start footprint (car rectangle, block square) in the arena and clear of
+    obstacles; no two blocks overlapping; no two goals overlapping (two blocks
+    cannot share a goal); no robot overlapping another robot or a block at the
+    start; a block's goal distinct from its start; a fixed assignment that
+    names known robots and assigns every block exactly once.
+    """
+    car = car or CarParams()
+    ws = scenario.workspace
+    if not scenario.robots:
+        raise ScenarioError("robots", "at least one robot is required")
+    if not scenario.blocks:
+        raise ScenarioError("blocks", "at least one block is required")
+    if not ws.arena.contains_rect(ws.bounds):
+        raise ScenarioError("workspace.arena", f"{ws.arena.as_list()} must contain workspace.bounds {ws.bounds.as_list()}")
+
+    _check_unique_ids(scenario)
+
+    obstacles = ws.obstacle_corners()
+    bounds, arena = ws.bounds, ws.arena.as_array()
+
+    def clear_of_obstacles(corners: NDArray[np.float64], where: str) -> None:
+        if len(obstacles):
+            hits = footprints_overlap(corners[None], obstacles)
+            if hits.any():
+                raise ScenarioError(where, f"overlaps obstacle '{ws.obstacles[int(np.argmax(hits))].id}'")
+
+    # Robots: footprint in the arena, clear of obstacles.  The start's reference point
+    # may leave the bounds: upstream robots start on the boundary and trials perturb
+    # the starts by up to 5 cm.
+    car_fp = Footprint.car(car)
+    robot_corners = car_fp.corners(scenario.robot_starts())
+    for i, r in enumerate(scenario.robots):
+        where = f"robots[{r.id}].start"
+        if not footprint_inside(robot_corners[i], arena):
+            raise ScenarioError(where, f"car footprint leaves workspace.arena {ws.arena.as_list()}")
+        clear_of_obstacles(robot_corners[i], where)
+
+    # Blocks: size, start and goal in bounds, squares in the arena, clear of obstacles.
+    starts = np.array([[*b.start, 0.0] for b in scenario.blocks])
+    goals = np.array([[*b.goal, 0.0] for b in scenario.blocks])
+    start_corners = np.stack([b.footprint.corners(p) for b, p in zip(scenario.blocks, starts)])
+    goal_corners = np.stack([b.footprint.corners(p) for b, p in zip(scenario.blocks, goals)])
+    for i, b in enumerate(scenario.blocks):
+        if not (0.0 < b.size <= 1.0):
+            raise ScenarioError(f"blocks[{b.id}].size", f"must be in (0, 1] m, got {b.size:g}")
+        for key, xy, corners in (("start", b.start, start_corners[i]), ("goal", b.goal, goal_corners[i])):
+            where = f"blocks[{b.id}].{key}"
+            if not bounds.contains_point(*xy):
+                raise ScenarioError(where, f"{_fmt(xy)} is outside workspace.bounds {bounds.as_list()}")
+            if not footprint_inside(corners, arena):
+                raise ScenarioError(where, f"block square leaves workspace.arena {ws.arena.as_list()}")
+            clear_of_obstacles(corners, where)
+        if math.dist(b.start, b.goal) < 1e-6:
+            raise ScenarioError(f"blocks[{b.id}].goal", f"{_fmt(b.goal)} coincides with the block's start")
+
+    ids = scenario.block_ids
+    for corners, what in ((start_corners, "start"), (goal_corners, "goal")):
+        hits = pairwise_overlap(corners)
+        if hits.any():
+            i, j = (int(v) for v in np.argwhere(hits)[0])
+            problem = "overlaps block" if what == "start" else "overlaps the goal of block"
+            raise ScenarioError(f"blocks[{ids[j]}].{what}", f"{_fmt(scenario.blocks[j].start if what == 'start' else scenario.blocks[j].goal)} {problem} '{ids[i]}'")
+
+    hits = pairwise_overlap(robot_corners)
+    if hits.any():
+        i, j = (int(v) for v in np.argwhere(hits)[0])
+        raise ScenarioError(f"robots[{scenario.robots[j].id}].start", f"car footprint overlaps robot '{scenario.robots[i].id}'")
+    hits = footprints_overlap(robot_corners[:, None], start_corners[None, :])
+    if hits.any():
+        i, j = (int(v) for v in np.argwhere(hits)[0])
+        raise ScenarioError(f"robots[{scenario.robots[i].id}].start", f"car footprint overlaps block '{ids[j]}'")
+
+    _check_assignment(scenario)
+    _check_cell_size(scenario)
+    return scenario
+
+
+def _check_unique_ids(scenario: Scenario) -> None:
+    seen: dict[str, str] = {}
+    groups: list[tuple[str, Sequence[str]]] = [
+        ("robots", scenario.robot_ids),
+        ("blocks", scenario.block_ids),
+        ("workspace.obstacles", [o.id for o in scenario.workspace.obstacles]),
+    ]
+    for group, ids in groups:
+        for index, ident in enumerate(ids):
+            if not ident:
+                raise ScenarioError(f"{group}[{index}].id", "must be a non-empty string")
+            if ident in seen:
+                other = seen[ident]
+                problem = f"duplicate id '{ident}'" if other == group else f"id '{ident}' is already used in {other}"
+                raise ScenarioError(f"{group}[{index}].id", problem)
+            seen[ident] = group
+
+
+def _check_assignment(scenario: Scenario) -> None:
+    if scenario.assignment is None:
+        return
+    robots, blocks = set(scenario.robot_ids), set(scenario.block_ids)
+    owner: dict[str, str] = {}
+    for robot_id, block_ids in scenario.assignment.items():
+        if robot_id not in robots:
+            raise ScenarioError(f"assignment.{robot_id}", f"unknown robot id '{robot_id}'")
+        for block_id in block_ids:
+            if block_id not in blocks:
+                raise ScenarioError(f"assignment.{robot_id}", f"unknown block id '{block_id}'")
+            if block_id in owner:
+                raise ScenarioError(f"assignment.{robot_id}", f"block '{block_id}' is already assigned to '{owner[block_id]}'")
+            owner[block_id] = robot_id
+    missing = [b for b in scenario.block_ids if b not in owner]
+    if missing:
+        raise ScenarioError("assignment", f"block '{missing[0]}' is not assigned to any robot")
+
+
+def _check_cell_size(scenario: Scenario) -> None:
+    if scenario.cell_size is None:
+        return
+    b = scenario.workspace.bounds
+    if not (0.0 < scenario.cell_size <= min(b.width, b.height)):
+        raise ScenarioError("cell_size", f"must be in (0, {min(b.width, b.height):g}] m, got {scenario.cell_size:g}")

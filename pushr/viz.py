@@ -1,0 +1,103 @@
+"""Pictures of scenarios (and, later, of plans and trials) with matplotlib.
+
+Drawn as in the paper's scenario figure: cars as their footprints at the
+start poses with a heading arrow, blocks as squares, goals as circles of the
+block's colour.  The arena is dashed, the bounds solid, obstacles dark grey.
+Import this module only where a picture is made: it loads matplotlib (Agg).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: pictures are written to files, never shown
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+
+from .atomic import atomic_path  # noqa: E402
+from .car import CarParams  # noqa: E402
+from .errors import FieldError  # noqa: E402
+from .footprint import Footprint  # noqa: E402
+from .scenario import Scenario  # noqa: E402
+
+ROBOT_FACE = "#d9d9d9"
+ROBOT_EDGE = "#303030"
+
+
+def block_colors(n: int) -> list[Any]:
+    """``n`` distinct colours, one per block (tab10, then tab20)."""
+    cmap = plt.get_cmap("tab10" if n <= 10 else "tab20")
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def draw_scenario(ax: Axes, scenario: Scenario, car: CarParams | None = None, labels: bool = True) -> None:
+    """Draw a scenario's workspace, robots at their starts, blocks and goals on ``ax``."""
+    car = car or CarParams()
+    ws = scenario.workspace
+    a, b = ws.arena, ws.bounds
+    ax.add_patch(Rectangle((a.xmin, a.ymin), a.width, a.height, fill=False, ls="--", lw=0.8, ec="0.55", label="arena"))
+    ax.add_patch(Rectangle((b.xmin, b.ymin), b.width, b.height, fill=False, lw=1.0, ec="0.2", label="bounds"))
+    for obstacle in ws.obstacles:
+        ax.add_patch(Polygon(obstacle.corners()[0], closed=True, fc="0.35", ec="0.15"))
+
+    colors = block_colors(len(scenario.blocks))
+    for color, block in zip(colors, scenario.blocks):
+        s = block.size
+        (sx, sy), (gx, gy) = block.start, block.goal
+        ax.plot([sx, gx], [sy, gy], ls=":", lw=0.8, color=color, alpha=0.6)
+        ax.add_patch(Circle((gx, gy), 0.6 * s, fc=color, ec="k", lw=0.6, alpha=0.75, zorder=3))
+        ax.add_patch(Rectangle((sx - s / 2, sy - s / 2), s, s, fc=color, ec="k", lw=0.6, zorder=4))
+        if labels:
+            ax.annotate(block.id, (sx, sy), xytext=(4, 4), textcoords="offset points", fontsize=6, zorder=5)
+
+    footprint = Footprint.car(car)
+    arrow = 0.8 * car.front
+    for robot in scenario.robots:
+        corners = footprint.corners(robot.start.as_array())[0]
+        ax.add_patch(Polygon(corners, closed=True, fc=ROBOT_FACE, ec=ROBOT_EDGE, lw=0.8, zorder=2))
+        x, y, yaw = robot.start.as_tuple()
+        ax.annotate(
+            "",
+            xy=robot.start.forward(arrow).position,
+            xytext=(x, y),
+            arrowprops={"arrowstyle": "-|>", "lw": 0.8, "color": ROBOT_EDGE, "shrinkA": 0, "shrinkB": 0},
+            zorder=3,
+        )
+        if labels:
+            ax.annotate(robot.id, (x, y), xytext=(-4, -9), textcoords="offset points", fontsize=6, zorder=5)
+
+    pad = 0.1
+    ax.set_xlim(a.xmin - pad, a.xmax + pad)
+    ax.set_ylim(a.ymin - pad, a.ymax + pad)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=6)
+
+
+def scenario_figure(scenario: Scenario, car: CarParams | None = None) -> Figure:
+    """A one-panel figure of the scenario, sized to the arena's aspect ratio."""
+    arena = scenario.workspace.arena
+    height = 5.5
+    width = max(2.5, min(10.0, height * arena.width / arena.height + 0.6))
+    fig, ax = plt.subplots(figsize=(width, height), layout="constrained")
+    draw_scenario(ax, scenario, car)
+    ax.set_title(f"{scenario.name}: {len(scenario.robots)} robots, {len(scenario.blocks)} blocks", fontsize=9)
+    ax.set_xlabel("x (m)", fontsize=7)
+    ax.set_ylabel("y (m)", fontsize=7)
+    return fig
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str], field: str = "--png", dpi: int = 150) -> None:
+    """Write a figure atomically and close it; the format follows the suffix (PNG when none)."""
+    try:
+        fmt = os.path.splitext(os.fspath(path))[1][1:].lower() or "png"
+        if fmt not in fig.canvas.get_supported_filetypes():
+            raise FieldError(field, f"unsupported picture format '.{fmt}' (use .png, .pdf or .svg)")
+        with atomic_path(path, field) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
+    finally:
+        plt.close(fig)

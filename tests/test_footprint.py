@@ -1,0 +1,122 @@
+"""Footprints and collision tests: hand-made cases and a property test against shapely."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from shapely.geometry import Polygon, box
+
+from pushr.car import CarParams
+from pushr.footprint import (
+    Footprint,
+    footprint_inside,
+    footprints_overlap,
+    pairwise_overlap,
+    rectangles_overlap,
+)
+
+UNIT = Footprint.square(1.0)
+
+
+def rect(x: float, y: float, yaw: float = 0.0, fp: Footprint = UNIT) -> np.ndarray:
+    return fp.corners(np.array([x, y, yaw]))
+
+
+@pytest.mark.parametrize(
+    ("other", "expected"),
+    [
+        ((0.5, 0.5, 0.0), True),  # overlapping by half
+        ((1.0, 0.0, 0.0), False),  # edges touching exactly
+        ((1.0, 1.0, 0.0), False),  # corners touching exactly
+        ((0.999, 0.0, 0.0), True),  # 1 mm of penetration
+        ((1.001, 0.0, 0.0), False),  # 1 mm gap
+        ((3.0, -2.0, 0.3), False),  # far apart
+        ((0.0, 0.0, math.pi / 4), True),  # same centre, rotated
+        ((1.2, 1.2, math.pi / 4), False),  # diagonal gap; axis-aligned bounding boxes overlap
+        ((1.2, 0.0, math.pi / 4), True),  # rotated corner pokes into the square
+    ],
+)
+def test_hand_made_rectangles(other: tuple[float, float, float], expected: bool) -> None:
+    a, b = rect(0.0, 0.0), rect(*other)
+    assert bool(footprints_overlap(a, b)) is expected
+    assert bool(footprints_overlap(b, a)) is expected
+
+
+def test_car_footprint_extents() -> None:
+    car = CarParams()
+    corners = Footprint.car(car).corners(np.zeros(3))[0]
+    assert corners.min(axis=0) == pytest.approx([-0.08, -0.125])
+    assert corners.max(axis=0) == pytest.approx([0.36, 0.125])
+    pushing = Footprint.car_pushing(car, block_size=0.1, lateral_offset=0.02)
+    assert len(pushing.boxes) == 2
+    assert pushing.boxes[1] == pytest.approx((0.36, 0.46, -0.03, 0.07))
+
+
+def test_block_flush_on_bumper_touches_but_does_not_overlap() -> None:
+    car = CarParams()
+    car_at = Footprint.car(car).corners(np.array([1.0, 1.0, math.pi / 3]))
+    block = Footprint.square(0.1)
+    d = car.block_offset(0.1)
+    centre = np.array([1.0 + d * math.cos(math.pi / 3), 1.0 + d * math.sin(math.pi / 3), math.pi / 3])
+    assert not footprints_overlap(car_at, block.corners(centre), tol=1e-9)
+    pressed = centre.copy()
+    pressed[:2] -= 0.005 * np.array([math.cos(math.pi / 3), math.sin(math.pi / 3)])
+    assert footprints_overlap(car_at, block.corners(pressed))
+
+
+def test_inside_rect_cases() -> None:
+    arena = [0.0, 0.0, 4.0, 6.0]
+    assert footprint_inside(rect(2.0, 3.0), arena)
+    assert footprint_inside(rect(0.5, 0.5), arena)  # touching the boundary counts as inside
+    assert not footprint_inside(rect(0.49, 3.0), arena)
+    assert not footprint_inside(rect(2.0, 3.0, math.pi / 4, Footprint.square(5.0)), arena)
+
+
+def test_broadcasting_and_pairwise_match_loops() -> None:
+    rng = np.random.default_rng(3)
+    fp = Footprint.car_pushing(CarParams())
+    poses = rng.uniform([0, 0, -math.pi], [2, 2, math.pi], size=(12, 3))
+    corners = fp.corners(poses)
+    assert corners.shape == (12, 2, 4, 2)
+    matrix = pairwise_overlap(corners)
+    assert matrix.shape == (12, 12) and not matrix.diagonal().any()
+    assert np.array_equal(matrix, matrix.T)
+    for i in range(12):
+        for j in range(12):
+            if i != j:
+                assert matrix[i, j] == bool(footprints_overlap(corners[i], corners[j]))
+
+
+def _polygon(corners: np.ndarray) -> Polygon:
+    return Polygon(corners)
+
+
+rect_params = st.tuples(
+    st.floats(-2, 2), st.floats(-2, 2), st.floats(-math.pi, math.pi), st.floats(0.05, 2.0), st.floats(0.05, 2.0)
+)
+
+
+@given(rect_params, rect_params)
+def test_overlap_agrees_with_shapely(p: tuple[float, ...], q: tuple[float, ...]) -> None:
+    a = Footprint.rectangle(p[3], p[4]).corners(np.array(p[:3]))[0]
+    b = Footprint.rectangle(q[3], q[4]).corners(np.array(q[:3]))[0]
+    pa, pb = _polygon(a), _polygon(b)
+    area = pa.intersection(pb).area
+    # Skip the measure-zero band of near-touching shapes where the two definitions round differently.
+    assume(area > 1e-6 or pa.distance(pb) > 1e-6)
+    assert bool(rectangles_overlap(a, b)) is (area > 1e-6)
+
+
+@given(rect_params)
+def test_inside_agrees_with_shapely(p: tuple[float, ...]) -> None:
+    corners = Footprint.rectangle(p[3], p[4]).corners(np.array(p[:3]))
+    arena = box(-1.5, -1.0, 1.5, 1.0)
+    poly = _polygon(corners[0])
+    margin = shapely.distance(poly.exterior, arena.exterior)
+    assume(margin > 1e-6)
+    assert bool(footprint_inside(corners, [-1.5, -1.0, 1.5, 1.0])) is arena.contains(poly)
