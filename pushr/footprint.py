@@ -1,16 +1,26 @@
 """Footprints as unions of oriented rectangles, and fast collision tests.
 
 A :class:`Footprint` is a union of boxes given in the body frame of a pose
-(origin at the rear-axle centre for a car, at the centre for a block).  Placed
-at world poses it yields corner arrays of shape ``(..., n_boxes, 4, 2)``,
-corners ordered counter-clockwise.  The tests below work on such arrays and
-broadcast over any leading dimensions, so a planner can check a whole batch of
-candidate states, or all pairs of robots, in one numpy call.
+(origin at the rear-axle centre for a car, at the centre for a block).
+:meth:`Footprint.place` puts it at world poses and returns *placed boxes*:
+arrays of shape ``(..., n_boxes, 6)`` whose last axis is
+
+    [cx, cy, cos(yaw), sin(yaw), half_length, half_width]
+
+(the box centre in the world, its orientation, and its half-extents along its
+own axes, metres).  The tests below work on placed boxes and broadcast over any
+leading dimensions, so a planner checks a whole batch of candidate states
+against all other robots, or a checker all pairs of robots, in one numpy call.
+
+The overlap test is the separating-axis theorem specialised to two oriented
+rectangles: on each of the four edge normals the centre distance is compared
+with the sum of the projected half-extents, which costs a few elementwise
+operations per pair (no corner projections).
 
 Semantics of contact: two shapes *overlap* only if they interpenetrate by more
-than ``tol`` metres along every separating-axis direction; shapes that merely
-touch (a bumper flush against a block face) do not overlap.  Containment in a
-rectangle allows the boundary, with the same tolerance.
+than ``tol`` metres along every separating axis; shapes that merely touch (a
+bumper flush against a block face) do not overlap.  Containment in a rectangle
+allows the boundary, with the same tolerance.
 
 This module is the project's single footprint primitive: the scenario
 validator, the planners, the plan checker and the simulators all use it.
@@ -24,17 +34,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .car import CarParams
-from .pose import transform_points
 
 DEFAULT_TOL = 1e-9
 
 Box = tuple[float, float, float, float]  # (x_min, x_max, y_min, y_max), body frame, metres
 
-
-def box_corners(box: Box) -> NDArray[np.float64]:
-    """Corners ``(4, 2)`` of a body-frame box, counter-clockwise from (x_min, y_min)."""
-    x0, x1, y0, y1 = box
-    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
+# Columns of a placed box.
+CX, CY, COS, SIN, HX, HY = range(6)
 
 
 @dataclass(frozen=True)
@@ -42,28 +48,37 @@ class Footprint:
     """A union of body-frame boxes ``(x_min, x_max, y_min, y_max)`` in metres."""
 
     boxes: tuple[Box, ...]
-    _body_corners: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _centres: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _halves: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        boxes = tuple(tuple(float(v) for v in b) for b in self.boxes)
+        boxes: list[Box] = []
+        for raw in self.boxes:
+            if len(raw) != 4:
+                raise ValueError(f"footprint box {raw!r} must be (x_min, x_max, y_min, y_max)")
+            x0, x1, y0, y1 = (float(v) for v in raw)
+            if not (x1 > x0 and y1 > y0):
+                raise ValueError(f"footprint box {raw!r} must have positive size")
+            boxes.append((x0, x1, y0, y1))
         if not boxes:
             raise ValueError("a footprint needs at least one box")
-        for b in boxes:
-            if len(b) != 4 or not (b[1] > b[0] and b[3] > b[2]):
-                raise ValueError(f"footprint box {b!r} must be (x_min, x_max, y_min, y_max) with positive size")
-        object.__setattr__(self, "boxes", boxes)
-        object.__setattr__(self, "_body_corners", np.stack([box_corners(b) for b in boxes]))
+        arr = np.array(boxes)
+        object.__setattr__(self, "boxes", tuple(boxes))
+        object.__setattr__(self, "_centres", np.stack([arr[:, 0] + arr[:, 1], arr[:, 2] + arr[:, 3]], -1) / 2)
+        object.__setattr__(self, "_halves", np.stack([arr[:, 1] - arr[:, 0], arr[:, 3] - arr[:, 2]], -1) / 2)
 
     # ---- constructors -------------------------------------------------
     @classmethod
-    def car(cls, car: CarParams | None = None) -> "Footprint":
+    def car(cls, car: CarParams | None = None) -> Footprint:
         """The car body: ``[-rear_overhang, front] x [-width/2, width/2]``."""
         car = car or CarParams()
         half = 0.5 * car.width
         return cls(((-car.rear_overhang, car.front, -half, half),))
 
     @classmethod
-    def car_pushing(cls, car: CarParams | None = None, block_size: float = 0.1, lateral_offset: float = 0.0) -> "Footprint":
+    def car_pushing(
+        cls, car: CarParams | None = None, block_size: float = 0.1, lateral_offset: float = 0.0
+    ) -> Footprint:
         """The car body plus a cube of side ``block_size`` flush on its bumper.
 
         ``lateral_offset`` (m) shifts the block's centre along the bumper, +y = left.
@@ -74,98 +89,106 @@ class Footprint:
         return cls(cls.car(car).boxes + (block,))
 
     @classmethod
-    def rectangle(cls, length: float, width: float) -> "Footprint":
+    def rectangle(cls, length: float, width: float) -> Footprint:
         """A rectangle centred on the pose's origin, ``length`` along body x."""
         return cls(((-0.5 * length, 0.5 * length, -0.5 * width, 0.5 * width),))
 
     @classmethod
-    def square(cls, size: float) -> "Footprint":
+    def square(cls, size: float) -> Footprint:
         """A square of side ``size`` centred on the pose's origin (a block)."""
         return cls.rectangle(size, size)
 
     # ---- placement ------------------------------------------------------
     @property
-    def body_corners(self) -> NDArray[np.float64]:
-        """Body-frame corners ``(n_boxes, 4, 2)``."""
-        return self._body_corners
-
-    @property
     def bounding_radius(self) -> float:
         """Largest distance (m) of any corner from the body origin."""
-        return float(np.max(np.linalg.norm(self._body_corners, axis=-1)))
+        return float(np.max(np.linalg.norm(np.abs(self._centres) + self._halves, axis=-1)))
+
+    def place(self, poses: ArrayLike) -> NDArray[np.float64]:
+        """Placed boxes ``(..., n_boxes, 6)`` of the footprint at world poses ``(..., 3)``."""
+        poses = np.asarray(poses, dtype=float)[..., None, :]
+        c, s = np.cos(poses[..., 2]), np.sin(poses[..., 2])
+        bx, by = self._centres[:, 0], self._centres[:, 1]
+        shape = np.broadcast_shapes(c.shape, bx.shape)
+        out = np.empty(shape + (6,))
+        out[..., CX] = poses[..., 0] + c * bx - s * by
+        out[..., CY] = poses[..., 1] + s * bx + c * by
+        out[..., COS] = c
+        out[..., SIN] = s
+        out[..., HX] = self._halves[:, 0]
+        out[..., HY] = self._halves[:, 1]
+        return out
 
     def corners(self, poses: ArrayLike) -> NDArray[np.float64]:
-        """World corners ``(..., n_boxes, 4, 2)`` of the footprint at poses ``(..., 3)``."""
-        poses = np.asarray(poses, dtype=float)
-        return transform_points(poses[..., None, :], self._body_corners)
+        """World corners ``(..., n_boxes, 4, 2)`` at poses ``(..., 3)``, counter-clockwise (for drawing)."""
+        return box_corners(self.place(poses))
 
 
-# ---- rectangle primitives ------------------------------------------------------
-def _axes(corners: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit edge normals ``(..., 2, 2)`` of rectangles ``(..., 4, 2)``.
+def box_corners(placed: ArrayLike) -> NDArray[np.float64]:
+    """Corners ``(..., 4, 2)`` of placed boxes ``(..., 6)``, counter-clockwise from (-hx, -hy)."""
+    p = np.asarray(placed, dtype=float)
+    signs = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    lx = signs[:, 0] * p[..., HX, None]
+    ly = signs[:, 1] * p[..., HY, None]
+    c, s = p[..., COS, None], p[..., SIN, None]
+    return np.stack([p[..., CX, None] + c * lx - s * ly, p[..., CY, None] + s * lx + c * ly], axis=-1)
 
-    For a rectangle the two edge directions are each other's normals, so the
-    edge directions themselves are the separating-axis candidates.
-    """
-    edges = np.stack([corners[..., 1, :] - corners[..., 0, :], corners[..., 3, :] - corners[..., 0, :]], axis=-2)
-    return edges / np.linalg.norm(edges, axis=-1, keepdims=True)
 
+# ---- tests on placed boxes -----------------------------------------------------------
+def boxes_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
+    """Whether placed boxes ``a`` and ``b`` (``(..., 6)``, broadcasting) interpenetrate by more than ``tol``.
 
-def rectangles_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
-    """Whether rectangles ``a`` and ``b`` (``(..., 4, 2)`` corners) interpenetrate by more than ``tol``.
-
-    Separating-axis test on the four edge normals; leading dimensions broadcast.
+    Separating axes: the two edge normals of each box.  With ``d`` the centre
+    offset and ``cos_d``, ``sin_d`` the relative orientation, box ``b``'s
+    half-extents project onto ``a``'s axes as ``hx_b|cos_d| + hy_b|sin_d|`` and
+    ``hx_b|sin_d| + hy_b|cos_d|`` (and symmetrically), so each axis is one
+    comparison.
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    a, b = np.broadcast_arrays(a, b)
-    axes = np.concatenate([_axes(a), _axes(b)], axis=-2)  # (..., 4, 2)
-    proj_a = np.einsum("...kd,...cd->...kc", axes, a)  # (..., 4 axes, 4 corners)
-    proj_b = np.einsum("...kd,...cd->...kc", axes, b)
-    depth = np.minimum(proj_a.max(-1), proj_b.max(-1)) - np.maximum(proj_a.min(-1), proj_b.min(-1))
-    return np.all(depth > tol, axis=-1)
+    dx, dy = b[..., CX] - a[..., CX], b[..., CY] - a[..., CY]
+    ca, sa, cb, sb = a[..., COS], a[..., SIN], b[..., COS], b[..., SIN]
+    cos_d = np.abs(ca * cb + sa * sb)
+    sin_d = np.abs(ca * sb - sa * cb)
+    hxa, hya, hxb, hyb = a[..., HX], a[..., HY], b[..., HX], b[..., HY]
+    ok = np.abs(dx * ca + dy * sa) < hxa + hxb * cos_d + hyb * sin_d - tol
+    ok &= np.abs(-dx * sa + dy * ca) < hya + hxb * sin_d + hyb * cos_d - tol
+    ok &= np.abs(dx * cb + dy * sb) < hxb + hxa * cos_d + hya * sin_d - tol
+    ok &= np.abs(-dx * sb + dy * cb) < hyb + hxa * sin_d + hya * cos_d - tol
+    return ok
 
 
 def footprints_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
     """Whether placed footprints overlap: any box of ``a`` with any box of ``b``.
 
-    ``a`` is ``(..., na, 4, 2)`` and ``b`` is ``(..., nb, 4, 2)`` (from
-    :meth:`Footprint.corners`); returns a boolean array of the broadcast
-    leading shape.
+    ``a`` is ``(..., na, 6)`` and ``b`` is ``(..., nb, 6)`` (from
+    :meth:`Footprint.place`); returns a boolean array of the broadcast leading shape.
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    pairs = rectangles_overlap(a[..., :, None, :, :], b[..., None, :, :, :], tol)
+    pairs = boxes_overlap(a[..., :, None, :], b[..., None, :, :], tol)
     return np.any(pairs, axis=(-2, -1))
 
 
-def pairwise_overlap(corners: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
-    """Symmetric ``(n, n)`` matrix of overlaps among ``n`` placed footprints ``(n, nb, 4, 2)``.
-
-    The diagonal is False.
-    """
-    corners = np.asarray(corners, dtype=float)
-    hits = footprints_overlap(corners[:, None], corners[None, :], tol)
+def pairwise_overlap(placed: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
+    """Symmetric ``(n, n)`` matrix of overlaps among ``n`` placed footprints ``(n, nb, 6)``; False diagonal."""
+    placed = np.asarray(placed, dtype=float)
+    hits = footprints_overlap(placed[:, None], placed[None, :], tol)
     np.fill_diagonal(hits, False)
     return hits
 
 
-def inside_rect(corners: ArrayLike, rect: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
-    """Whether every corner of ``(..., k, 2)`` lies in the axis-aligned ``rect``.
+def footprint_inside(placed: ArrayLike, rect: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
+    """Whether placed footprints ``(..., nb, 6)`` lie wholly inside the axis-aligned ``rect``.
 
-    ``rect`` is ``[x_min, y_min, x_max, y_max]``; points up to ``tol`` outside
-    the boundary count as inside.  Pass footprint corners reshaped to
-    ``(..., n_boxes * 4, 2)``, or use :func:`footprint_inside`.
+    ``rect`` is ``[x_min, y_min, x_max, y_max]``; corners up to ``tol`` outside
+    the boundary count as inside.
     """
-    corners = np.asarray(corners, dtype=float)
+    p = np.asarray(placed, dtype=float)
     x0, y0, x1, y1 = (float(v) for v in np.asarray(rect, dtype=float).reshape(4))
-    x, y = corners[..., 0], corners[..., 1]
-    ok = (x >= x0 - tol) & (x <= x1 + tol) & (y >= y0 - tol) & (y <= y1 + tol)
+    ac, as_ = np.abs(p[..., COS]), np.abs(p[..., SIN])
+    ex = ac * p[..., HX] + as_ * p[..., HY]  # half-extent of the box's world bounding box
+    ey = as_ * p[..., HX] + ac * p[..., HY]
+    cx, cy = p[..., CX], p[..., CY]
+    ok = (cx - ex >= x0 - tol) & (cx + ex <= x1 + tol) & (cy - ey >= y0 - tol) & (cy + ey <= y1 + tol)
     return np.all(ok, axis=-1)
-
-
-def footprint_inside(corners: ArrayLike, rect: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
-    """Whether placed footprints ``(..., nb, 4, 2)`` lie wholly inside ``rect``."""
-    corners = np.asarray(corners, dtype=float)
-    flat = corners.reshape(corners.shape[:-3] + (-1, 2))
-    return inside_rect(flat, rect, tol)

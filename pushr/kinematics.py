@@ -77,17 +77,25 @@ def rollout(states: ArrayLike, controls: ArrayLike, dt: float, wheelbase: float)
     ``states`` is ``(..., 3)``; ``controls`` is ``(..., T, 2)`` with columns
     ``(v, steer)``, held constant over each step of ``dt`` seconds.  Returns
     ``(..., T + 1, 3)``: the initial state followed by the state after each step.
+
+    No loop over time: step ``t`` starts at heading ``yaw0 + sum of earlier
+    turns``, so headings and chord displacements are cumulative sums.
     """
     states = np.asarray(states, dtype=float)
     controls = np.asarray(controls, dtype=float)
-    horizon = controls.shape[-2]
-    lead = np.broadcast_shapes(states.shape[:-1], controls.shape[:-2])
-    out = np.empty(lead + (horizon + 1, 3))
-    out[..., 0, :] = states
     distance = controls[..., 0] * dt
-    curvature = np.tan(controls[..., 1]) / wheelbase
-    for t in range(horizon):
-        out[..., t + 1, :] = arc_step(out[..., t, :], distance[..., t], curvature[..., t])
+    turn = distance * np.tan(controls[..., 1]) / wheelbase  # heading change of each step
+    lead = np.broadcast_shapes(states.shape[:-1], controls.shape[:-2])
+    horizon = controls.shape[-2]
+    out = np.empty(lead + (horizon + 1, 3))
+    yaw = states[..., 2, None] + np.cumsum(turn, axis=-1)  # unwrapped heading after each step
+    yaw_before = np.concatenate([np.broadcast_to(states[..., 2, None], yaw.shape[:-1] + (1,)), yaw[..., :-1]], -1)
+    chord = distance * _sinc(0.5 * turn)
+    direction = yaw_before + 0.5 * turn
+    out[..., 0, :] = states
+    out[..., 1:, 0] = states[..., 0, None] + np.cumsum(chord * np.cos(direction), axis=-1)
+    out[..., 1:, 1] = states[..., 1, None] + np.cumsum(chord * np.sin(direction), axis=-1)
+    out[..., 1:, 2] = wrap_angle(yaw)
     return out
 
 

@@ -9,8 +9,8 @@ broadcast, so planners and controllers can transform many poses at once.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -92,7 +92,7 @@ class Pose:
         object.__setattr__(self, "yaw", wrap_scalar(float(self.yaw)))
 
     @classmethod
-    def from_array(cls, values: ArrayLike) -> "Pose":
+    def from_array(cls, values: ArrayLike) -> Pose:
         x, y, yaw = np.asarray(values, dtype=float).reshape(3)
         return cls(float(x), float(y), float(yaw))
 
@@ -109,7 +109,7 @@ class Pose:
     def position(self) -> tuple[float, float]:
         return (self.x, self.y)
 
-    def compose(self, other: "Pose") -> "Pose":
+    def compose(self, other: Pose) -> Pose:
         """``self ⊕ other``: ``other`` given in this pose's frame, returned in the world."""
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return Pose(
@@ -118,15 +118,15 @@ class Pose:
             self.yaw + other.yaw,
         )
 
-    def inverse(self) -> "Pose":
+    def inverse(self) -> Pose:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return Pose(-c * self.x - s * self.y, s * self.x - c * self.y, -self.yaw)
 
-    def relative_to(self, frame: "Pose") -> "Pose":
+    def relative_to(self, frame: Pose) -> Pose:
         """This pose expressed in ``frame``."""
         return frame.inverse().compose(self)
 
-    def forward(self, distance: float) -> "Pose":
+    def forward(self, distance: float) -> Pose:
         """The pose ``distance`` metres ahead along the heading (negative: behind)."""
         return Pose(
             self.x + distance * math.cos(self.yaw),
@@ -134,6 +134,6 @@ class Pose:
             self.yaw,
         )
 
-    def distance_to(self, other: "Pose") -> float:
+    def distance_to(self, other: Pose) -> float:
         """Euclidean distance between the positions (m), ignoring yaw."""
         return math.hypot(self.x - other.x, self.y - other.y)

@@ -11,8 +11,9 @@ naming the offending field.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -143,10 +144,10 @@ class Scenario:
         """Start poses ``(n_robots, 3)``."""
         return np.array([r.start.as_tuple() for r in self.robots], dtype=float).reshape(-1, 3)
 
-    def with_robot_starts(self, starts: ArrayLike) -> "Scenario":
+    def with_robot_starts(self, starts: ArrayLike) -> Scenario:
         """A copy with the robots' start poses replaced (``(n_robots, 3)``), e.g. perturbed."""
         starts = np.asarray(starts, dtype=float).reshape(len(self.robots), 3)
-        robots = tuple(Robot(r.id, Pose.from_array(p)) for r, p in zip(self.robots, starts))
+        robots = tuple(Robot(r.id, Pose.from_array(p)) for r, p in zip(self.robots, starts, strict=False))
         return replace(self, robots=robots)
 
     def to_dict(self) -> dict[str, Any]:
@@ -201,16 +202,19 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
     if not scenario.blocks:
         raise ScenarioError("blocks", "at least one block is required")
     if not ws.arena.contains_rect(ws.bounds):
-        raise ScenarioError("workspace.arena", f"{ws.arena.as_list()} must contain workspace.bounds {ws.bounds.as_list()}")
+        raise ScenarioError(
+            "workspace.arena", f"{ws.arena.as_list()} must contain workspace.bounds {ws.bounds.as_list()}"
+        )
 
     _check_unique_ids(scenario)
+    _check_sizes(scenario)
 
-    obstacles = ws.obstacle_corners()
+    obstacles = ws.placed_obstacles()
     bounds, arena = ws.bounds, ws.arena.as_array()
 
-    def clear_of_obstacles(corners: NDArray[np.float64], where: str) -> None:
+    def clear_of_obstacles(placed: NDArray[np.float64], where: str) -> None:
         if len(obstacles):
-            hits = footprints_overlap(corners[None], obstacles)
+            hits = footprints_overlap(placed[None], obstacles)
             if hits.any():
                 raise ScenarioError(where, f"overlaps obstacle '{ws.obstacles[int(np.argmax(hits))].id}'")
 
@@ -218,51 +222,63 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
     # may leave the bounds: upstream robots start on the boundary and trials perturb
     # the starts by up to 5 cm.
     car_fp = Footprint.car(car)
-    robot_corners = car_fp.corners(scenario.robot_starts())
+    robot_boxes = car_fp.place(scenario.robot_starts())
     for i, r in enumerate(scenario.robots):
         where = f"robots[{r.id}].start"
-        if not footprint_inside(robot_corners[i], arena):
+        if not footprint_inside(robot_boxes[i], arena):
             raise ScenarioError(where, f"car footprint leaves workspace.arena {ws.arena.as_list()}")
-        clear_of_obstacles(robot_corners[i], where)
+        clear_of_obstacles(robot_boxes[i], where)
 
-    # Blocks: size, start and goal in bounds, squares in the arena, clear of obstacles.
-    starts = np.array([[*b.start, 0.0] for b in scenario.blocks])
-    goals = np.array([[*b.goal, 0.0] for b in scenario.blocks])
-    start_corners = np.stack([b.footprint.corners(p) for b, p in zip(scenario.blocks, starts)])
-    goal_corners = np.stack([b.footprint.corners(p) for b, p in zip(scenario.blocks, goals)])
-    for i, b in enumerate(scenario.blocks):
-        if not (0.0 < b.size <= 1.0):
-            raise ScenarioError(f"blocks[{b.id}].size", f"must be in (0, 1] m, got {b.size:g}")
-        for key, xy, corners in (("start", b.start, start_corners[i]), ("goal", b.goal, goal_corners[i])):
+    # Blocks: start and goal in bounds, squares in the arena, clear of obstacles.
+    blocks = scenario.blocks
+    start_boxes = np.stack([b.footprint.place([*b.start, 0.0]) for b in blocks])
+    goal_boxes = np.stack([b.footprint.place([*b.goal, 0.0]) for b in blocks])
+    for i, b in enumerate(blocks):
+        for key, xy, placed in (("start", b.start, start_boxes[i]), ("goal", b.goal, goal_boxes[i])):
             where = f"blocks[{b.id}].{key}"
             if not bounds.contains_point(*xy):
                 raise ScenarioError(where, f"{_fmt(xy)} is outside workspace.bounds {bounds.as_list()}")
-            if not footprint_inside(corners, arena):
+            if not footprint_inside(placed, arena):
                 raise ScenarioError(where, f"block square leaves workspace.arena {ws.arena.as_list()}")
-            clear_of_obstacles(corners, where)
+            clear_of_obstacles(placed, where)
         if math.dist(b.start, b.goal) < 1e-6:
             raise ScenarioError(f"blocks[{b.id}].goal", f"{_fmt(b.goal)} coincides with the block's start")
 
-    ids = scenario.block_ids
-    for corners, what in ((start_corners, "start"), (goal_corners, "goal")):
-        hits = pairwise_overlap(corners)
-        if hits.any():
-            i, j = (int(v) for v in np.argwhere(hits)[0])
-            problem = "overlaps block" if what == "start" else "overlaps the goal of block"
-            raise ScenarioError(f"blocks[{ids[j]}].{what}", f"{_fmt(scenario.blocks[j].start if what == 'start' else scenario.blocks[j].goal)} {problem} '{ids[i]}'")
-
-    hits = pairwise_overlap(robot_corners)
-    if hits.any():
-        i, j = (int(v) for v in np.argwhere(hits)[0])
-        raise ScenarioError(f"robots[{scenario.robots[j].id}].start", f"car footprint overlaps robot '{scenario.robots[i].id}'")
-    hits = footprints_overlap(robot_corners[:, None], start_corners[None, :])
-    if hits.any():
-        i, j = (int(v) for v in np.argwhere(hits)[0])
-        raise ScenarioError(f"robots[{scenario.robots[i].id}].start", f"car footprint overlaps block '{ids[j]}'")
+    # Pairs: blocks, goals, robots among themselves, then robots against blocks.
+    if pair := _first_pair(pairwise_overlap(start_boxes)):
+        i, j = pair
+        raise ScenarioError(f"blocks[{blocks[j].id}].start", f"{_fmt(blocks[j].start)} overlaps block '{blocks[i].id}'")
+    if pair := _first_pair(pairwise_overlap(goal_boxes)):
+        i, j = pair
+        raise ScenarioError(
+            f"blocks[{blocks[j].id}].goal", f"{_fmt(blocks[j].goal)} overlaps the goal of block '{blocks[i].id}'"
+        )
+    robots = scenario.robots
+    if pair := _first_pair(pairwise_overlap(robot_boxes)):
+        i, j = pair
+        raise ScenarioError(f"robots[{robots[j].id}].start", f"car footprint overlaps robot '{robots[i].id}'")
+    if pair := _first_pair(footprints_overlap(robot_boxes[:, None], start_boxes[None, :])):
+        i, j = pair
+        raise ScenarioError(f"robots[{robots[i].id}].start", f"car footprint overlaps block '{blocks[j].id}'")
 
     _check_assignment(scenario)
     _check_cell_size(scenario)
     return scenario
+
+
+def _first_pair(hits: NDArray[np.bool_]) -> tuple[int, int] | None:
+    """The first ``(i, j)`` with ``hits[i, j]`` (row-major), or None."""
+    found = np.argwhere(hits)
+    return (int(found[0][0]), int(found[0][1])) if len(found) else None
+
+
+def _check_sizes(scenario: Scenario) -> None:
+    for b in scenario.blocks:
+        if not (0.0 < b.size <= 1.0):
+            raise ScenarioError(f"blocks[{b.id}].size", f"must be in (0, 1] m, got {b.size:g}")
+    for o in scenario.workspace.obstacles:
+        if not (o.size[0] > 0.0 and o.size[1] > 0.0):
+            raise ScenarioError(f"workspace.obstacles[{o.id}].size", f"sizes must be > 0, got {list(o.size)}")
 
 
 def _check_unique_ids(scenario: Scenario) -> None:
@@ -295,7 +311,9 @@ def _check_assignment(scenario: Scenario) -> None:
             if block_id not in blocks:
                 raise ScenarioError(f"assignment.{robot_id}", f"unknown block id '{block_id}'")
             if block_id in owner:
-                raise ScenarioError(f"assignment.{robot_id}", f"block '{block_id}' is already assigned to '{owner[block_id]}'")
+                raise ScenarioError(
+                    f"assignment.{robot_id}", f"block '{block_id}' is already assigned to '{owner[block_id]}'"
+                )
             owner[block_id] = robot_id
     missing = [b for b in scenario.block_ids if b not in owner]
     if missing:

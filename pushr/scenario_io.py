@@ -29,10 +29,11 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Mapping
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from . import strict_yaml as sy
 from .car import CarParams
@@ -109,7 +110,10 @@ def parse_scenario(raw: bytes | str, default_name: str = "scenario", car: CarPar
         digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
         scenario = replace(scenario, provenance={"source_sha256": digest, **scenario.provenance})
     else:
-        raise E("file", "not a scenario: expected workspace/robots/blocks keys, or an upstream PuSHR benchmark with carN entries")
+        raise E(
+            "file",
+            "not a scenario: expected workspace/robots/blocks keys, or an upstream PuSHR benchmark with carN entries",
+        )
     return validate(scenario, car)
 
 
@@ -131,7 +135,10 @@ def parse_native(data: Mapping[Any, Any], default_name: str = "scenario") -> Sce
     sy.check_keys(ws, "workspace", required=("bounds",), optional=("arena", "obstacles"), error=E)
     bounds = _rect(ws["bounds"], "workspace.bounds")
     arena = _rect(ws["arena"], "workspace.arena") if ws.get("arena") is not None else None
-    obstacles = tuple(_obstacle(o, f"workspace.obstacles[{i}]") for i, o in enumerate(sy.sequence(ws.get("obstacles") or [], "workspace.obstacles", E)))
+    obstacles = tuple(
+        _obstacle(o, f"workspace.obstacles[{i}]")
+        for i, o in enumerate(sy.sequence(ws.get("obstacles") or [], "workspace.obstacles", E))
+    )
 
     cell = sy.positive(data["cell_size"], "cell_size", E) if data.get("cell_size") is not None else None
     robots = tuple(_robot(r, f"robots[{i}]") for i, r in enumerate(sy.sequence(data["robots"], "robots", E)))
@@ -179,7 +186,9 @@ def _robot(value: Any, where: str) -> Robot:
 
 def _block(value: Any, where: str) -> Block:
     b = sy.mapping(value, where, E)
-    sy.check_keys(b, where, required=("id", "start", "goal"), optional=("push_heading", "goal_heading", "size"), error=E)
+    sy.check_keys(
+        b, where, required=("id", "start", "goal"), optional=("push_heading", "goal_heading", "size"), error=E
+    )
     start = sy.vector(b["start"], f"{where}.start", 2, "[x, y]", E)
     goal = sy.vector(b["goal"], f"{where}.goal", 2, "[x, y]", E)
     size = sy.positive(b["size"], f"{where}.size", E) if b.get("size") is not None else DEFAULT_BLOCK_SIZE
@@ -244,7 +253,9 @@ def scenario_to_yaml(scenario: Scenario) -> str:
     return sy.dump_yaml(scenario_to_native(scenario))
 
 
-def import_upstream(path: str | os.PathLike[str], name: str | None = None, provenance: Mapping[str, Any] | None = None) -> tuple[Scenario, str]:
+def import_upstream(
+    path: str | os.PathLike[str], name: str | None = None, provenance: Mapping[str, Any] | None = None
+) -> tuple[Scenario, str]:
     """Read an upstream PuSHR benchmark file; return the scenario and its ``pushr-scenario/1`` YAML.
 
     The provenance records the upstream layout, the file's name and SHA-256,

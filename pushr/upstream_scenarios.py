@@ -22,7 +22,8 @@ validated like any other scenario by :func:`pushr.scenario.validate`.
 from __future__ import annotations
 
 import re
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from . import strict_yaml as sy
 from .errors import ScenarioError
@@ -54,7 +55,9 @@ def _numbered(data: Mapping[Any, Any], pattern: re.Pattern[str]) -> list[tuple[i
     return sorted(found.items())
 
 
-def _limit(items: list[tuple[int, str]], count_key: str, data: Mapping[Any, Any], noun: str) -> tuple[list[tuple[int, str]], list[str]]:
+def _limit(
+    items: list[tuple[int, str]], count_key: str, data: Mapping[Any, Any], noun: str
+) -> tuple[list[tuple[int, str]], list[str]]:
     """Keep the first ``data[count_key]`` items; return (kept, ignored keys)."""
     if count_key not in data:
         return items, []
@@ -96,7 +99,10 @@ def parse_upstream(data: Mapping[Any, Any], name: str) -> Scenario:
     known = _HEADER | {k for _, k in cars_all} | {k for _, k in tasks_all}
     for key in data:
         if key not in known:
-            raise E(str(key), "unknown key in an upstream benchmark (expected carN, taskN, num_agent, num_task, num_waypoint, scale, minx, miny, maxx, maxy, randomness)")
+            raise E(
+                str(key),
+                "unknown key in an upstream benchmark (expected carN, taskN, " + ", ".join(sorted(_HEADER)) + ")",
+            )
     for key in ("minx", "miny", "maxx", "maxy"):
         if key not in data:
             raise E(key, "missing required key")
@@ -129,7 +135,11 @@ def parse_upstream(data: Mapping[Any, Any], name: str) -> Scenario:
             robots.append(Robot(key, Pose(*_xyt_list(car["start"], f"{key}.start"))))
             waypoints = sy.sequence(car["waypoints"], f"{key}.waypoints", E)
             if len(waypoints) == 0 or len(waypoints) % 2:
-                raise E(f"{key}.waypoints", f"expected pairs of [block x, y, push heading], [goal x, y, heading]; got {len(waypoints)} waypoints")
+                raise E(
+                    f"{key}.waypoints",
+                    "expected pairs of [block x, y, push heading], [goal x, y, heading]; "
+                    f"got {len(waypoints)} waypoints",
+                )
             if n_waypoints is not None and len(waypoints) != n_waypoints:
                 raise E(f"{key}.waypoints", f"num_waypoint says {n_waypoints}, got {len(waypoints)}")
             mine = []
@@ -152,12 +162,20 @@ def parse_upstream(data: Mapping[Any, Any], name: str) -> Scenario:
             if variant == "upstream-tasks":
                 pair = sy.sequence(data[key], key, E)
                 if len(pair) != 2:
-                    raise E(key, f"expected [[block x, y, push heading], [goal x, y, heading]], got {len(pair)} waypoints")
-                (bx, by, heading), (gx, gy, goal_heading) = _xyt_list(pair[0], f"{key}[0]"), _xyt_list(pair[1], f"{key}[1]")
+                    raise E(
+                        key, f"expected [[block x, y, push heading], [goal x, y, heading]], got {len(pair)} waypoints"
+                    )
+                (bx, by, heading), (gx, gy, goal_heading) = (
+                    _xyt_list(pair[0], f"{key}[0]"),
+                    _xyt_list(pair[1], f"{key}[1]"),
+                )
             else:
                 task = sy.mapping(data[key], key, E)
                 sy.check_keys(task, key, required=("p1", "p2"), error=E)
-                (bx, by, heading), (gx, gy, goal_heading) = _xyt_mapping(task["p1"], f"{key}.p1"), _xyt_mapping(task["p2"], f"{key}.p2")
+                (bx, by, heading), (gx, gy, goal_heading) = (
+                    _xyt_mapping(task["p1"], f"{key}.p1"),
+                    _xyt_mapping(task["p2"], f"{key}.p2"),
+                )
             blocks.append(Block(f"block{n}", (bx, by), (gx, gy), heading, goal_heading))
 
     if ignored:

@@ -22,7 +22,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 from .atomic import atomic_path  # noqa: E402
 from .car import CarParams  # noqa: E402
 from .errors import FieldError  # noqa: E402
-from .footprint import Footprint  # noqa: E402
+from .footprint import Footprint, box_corners  # noqa: E402
 from .scenario import Scenario  # noqa: E402
 
 ROBOT_FACE = "#d9d9d9"
@@ -43,10 +43,10 @@ def draw_scenario(ax: Axes, scenario: Scenario, car: CarParams | None = None, la
     ax.add_patch(Rectangle((a.xmin, a.ymin), a.width, a.height, fill=False, ls="--", lw=0.8, ec="0.55", label="arena"))
     ax.add_patch(Rectangle((b.xmin, b.ymin), b.width, b.height, fill=False, lw=1.0, ec="0.2", label="bounds"))
     for obstacle in ws.obstacles:
-        ax.add_patch(Polygon(obstacle.corners()[0], closed=True, fc="0.35", ec="0.15"))
+        ax.add_patch(Polygon(box_corners(obstacle.placed())[0], closed=True, fc="0.35", ec="0.15"))
 
     colors = block_colors(len(scenario.blocks))
-    for color, block in zip(colors, scenario.blocks):
+    for color, block in zip(colors, scenario.blocks, strict=False):
         s = block.size
         (sx, sy), (gx, gy) = block.start, block.goal
         ax.plot([sx, gx], [sy, gy], ls=":", lw=0.8, color=color, alpha=0.6)

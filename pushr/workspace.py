@@ -49,13 +49,13 @@ class Rect:
     def as_array(self) -> NDArray[np.float64]:
         return np.array(self.as_list())
 
-    def grown(self, margin: float) -> "Rect":
+    def grown(self, margin: float) -> Rect:
         return Rect(self.xmin - margin, self.ymin - margin, self.xmax + margin, self.ymax + margin)
 
     def contains_point(self, x: float, y: float, tol: float = 1e-9) -> bool:
         return (self.xmin - tol <= x <= self.xmax + tol) and (self.ymin - tol <= y <= self.ymax + tol)
 
-    def contains_rect(self, other: "Rect", tol: float = 1e-9) -> bool:
+    def contains_rect(self, other: Rect, tol: float = 1e-9) -> bool:
         return self.contains_point(other.xmin, other.ymin, tol) and self.contains_point(other.xmax, other.ymax, tol)
 
 
@@ -76,9 +76,9 @@ class Obstacle:
     def pose(self) -> tuple[float, float, float]:
         return (self.center[0], self.center[1], self.yaw)
 
-    def corners(self) -> NDArray[np.float64]:
-        """World corners ``(1, 4, 2)``, shaped like a placed footprint."""
-        return self.footprint.corners(np.array(self.pose))
+    def placed(self) -> NDArray[np.float64]:
+        """The obstacle as a placed footprint ``(1, 6)`` (see :mod:`pushr.footprint`)."""
+        return self.footprint.place(self.pose)
 
 
 @dataclass(frozen=True, slots=True)
@@ -90,12 +90,12 @@ class Workspace:
     obstacles: tuple[Obstacle, ...] = ()
 
     @classmethod
-    def from_bounds(cls, bounds: Rect, arena: Rect | None = None, obstacles: tuple[Obstacle, ...] = ()) -> "Workspace":
+    def from_bounds(cls, bounds: Rect, arena: Rect | None = None, obstacles: tuple[Obstacle, ...] = ()) -> Workspace:
         """A workspace whose arena defaults to ``bounds`` grown by 0.5 m."""
         return cls(bounds, arena if arena is not None else bounds.grown(DEFAULT_ARENA_MARGIN), tuple(obstacles))
 
-    def obstacle_corners(self) -> NDArray[np.float64]:
-        """All obstacles as placed footprints ``(n_obstacles, 1, 4, 2)`` (empty when none)."""
+    def placed_obstacles(self) -> NDArray[np.float64]:
+        """All obstacles as placed footprints ``(n_obstacles, 1, 6)`` (empty when none)."""
         if not self.obstacles:
-            return np.zeros((0, 1, 4, 2))
-        return np.stack([o.corners() for o in self.obstacles])
+            return np.zeros((0, 1, 6))
+        return np.stack([o.placed() for o in self.obstacles])

@@ -9,8 +9,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 from pushr.scenario_io import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,8 +35,16 @@ def test_list_json_counts(cli) -> None:
     result = cli("scenario", "list", "--json")
     rows = json.loads(result.out)
     counts = {r["name"]: (r["robots"], r["blocks"]) for r in rows}
-    assert counts == {"S2.a": (2, 2), "S2.b": (2, 2), "S3.a": (3, 3), "S3.b": (3, 3), "S3.c": (3, 4),
-                      "S4.a": (4, 4), "S4.b": (4, 4), "S4.c": (4, 3)}
+    assert counts == {
+        "S2.a": (2, 2),
+        "S2.b": (2, 2),
+        "S3.a": (3, 3),
+        "S3.b": (3, 3),
+        "S3.c": (3, 4),
+        "S4.a": (4, 4),
+        "S4.b": (4, 4),
+        "S4.c": (4, 3),
+    }
     text = cli("scenario", "list")
     assert text.code == 0 and "S3.c" in text.out
 
@@ -122,7 +128,9 @@ def test_demo_writes_its_picture(cli, tmp_path: Path) -> None:
 def test_console_script_error_has_no_traceback(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "pushr.cli.main", "scenario", "validate", str(tmp_path / "missing.yaml")],
-        capture_output=True, text=True, cwd=ROOT,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
     )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr

@@ -14,17 +14,18 @@ from shapely.geometry import Polygon, box
 from pushr.car import CarParams
 from pushr.footprint import (
     Footprint,
+    box_corners,
+    boxes_overlap,
     footprint_inside,
     footprints_overlap,
     pairwise_overlap,
-    rectangles_overlap,
 )
 
 UNIT = Footprint.square(1.0)
 
 
 def rect(x: float, y: float, yaw: float = 0.0, fp: Footprint = UNIT) -> np.ndarray:
-    return fp.corners(np.array([x, y, yaw]))
+    return fp.place(np.array([x, y, yaw]))
 
 
 @pytest.mark.parametrize(
@@ -59,14 +60,14 @@ def test_car_footprint_extents() -> None:
 
 def test_block_flush_on_bumper_touches_but_does_not_overlap() -> None:
     car = CarParams()
-    car_at = Footprint.car(car).corners(np.array([1.0, 1.0, math.pi / 3]))
+    car_at = Footprint.car(car).place(np.array([1.0, 1.0, math.pi / 3]))
     block = Footprint.square(0.1)
     d = car.block_offset(0.1)
     centre = np.array([1.0 + d * math.cos(math.pi / 3), 1.0 + d * math.sin(math.pi / 3), math.pi / 3])
-    assert not footprints_overlap(car_at, block.corners(centre), tol=1e-9)
+    assert not footprints_overlap(car_at, block.place(centre), tol=1e-9)
     pressed = centre.copy()
     pressed[:2] -= 0.005 * np.array([math.cos(math.pi / 3), math.sin(math.pi / 3)])
-    assert footprints_overlap(car_at, block.corners(pressed))
+    assert footprints_overlap(car_at, block.place(pressed))
 
 
 def test_inside_rect_cases() -> None:
@@ -81,19 +82,20 @@ def test_broadcasting_and_pairwise_match_loops() -> None:
     rng = np.random.default_rng(3)
     fp = Footprint.car_pushing(CarParams())
     poses = rng.uniform([0, 0, -math.pi], [2, 2, math.pi], size=(12, 3))
-    corners = fp.corners(poses)
-    assert corners.shape == (12, 2, 4, 2)
-    matrix = pairwise_overlap(corners)
+    placed = fp.place(poses)
+    assert placed.shape == (12, 2, 6)
+    assert fp.corners(poses).shape == (12, 2, 4, 2)
+    matrix = pairwise_overlap(placed)
     assert matrix.shape == (12, 12) and not matrix.diagonal().any()
     assert np.array_equal(matrix, matrix.T)
     for i in range(12):
         for j in range(12):
             if i != j:
-                assert matrix[i, j] == bool(footprints_overlap(corners[i], corners[j]))
+                assert matrix[i, j] == bool(footprints_overlap(placed[i], placed[j]))
 
 
-def _polygon(corners: np.ndarray) -> Polygon:
-    return Polygon(corners)
+def _polygon(placed_box: np.ndarray) -> Polygon:
+    return Polygon(box_corners(placed_box))
 
 
 rect_params = st.tuples(
@@ -103,20 +105,35 @@ rect_params = st.tuples(
 
 @given(rect_params, rect_params)
 def test_overlap_agrees_with_shapely(p: tuple[float, ...], q: tuple[float, ...]) -> None:
-    a = Footprint.rectangle(p[3], p[4]).corners(np.array(p[:3]))[0]
-    b = Footprint.rectangle(q[3], q[4]).corners(np.array(q[:3]))[0]
+    a = Footprint.rectangle(p[3], p[4]).place(np.array(p[:3]))[0]
+    b = Footprint.rectangle(q[3], q[4]).place(np.array(q[:3]))[0]
     pa, pb = _polygon(a), _polygon(b)
     area = pa.intersection(pb).area
     # Skip the measure-zero band of near-touching shapes where the two definitions round differently.
     assume(area > 1e-6 or pa.distance(pb) > 1e-6)
-    assert bool(rectangles_overlap(a, b)) is (area > 1e-6)
+    assert bool(boxes_overlap(a, b)) is (area > 1e-6)
+    assert bool(boxes_overlap(b, a)) is (area > 1e-6)
 
 
 @given(rect_params)
 def test_inside_agrees_with_shapely(p: tuple[float, ...]) -> None:
-    corners = Footprint.rectangle(p[3], p[4]).corners(np.array(p[:3]))
+    placed = Footprint.rectangle(p[3], p[4]).place(np.array(p[:3]))
     arena = box(-1.5, -1.0, 1.5, 1.0)
-    poly = _polygon(corners[0])
+    poly = _polygon(placed[0])
     margin = shapely.distance(poly.exterior, arena.exterior)
     assume(margin > 1e-6)
-    assert bool(footprint_inside(corners, [-1.5, -1.0, 1.5, 1.0])) is arena.contains(poly)
+    assert bool(footprint_inside(placed, [-1.5, -1.0, 1.5, 1.0])) is arena.contains(poly)
+
+
+@given(rect_params, rect_params)
+def test_offset_boxes_match_corner_geometry(p: tuple[float, ...], q: tuple[float, ...]) -> None:
+    """A box away from the body origin (the pushed block) is placed where its corners say."""
+    fp = Footprint(((p[3], p[3] + p[4], -0.2, 0.3),))
+    pose = np.array(q[:3])
+    placed = fp.place(pose)[0]
+    corners = fp.corners(pose)[0]
+    c, s = math.cos(q[2]), math.sin(q[2])
+    body = np.array([[p[3], -0.2], [p[3] + p[4], -0.2], [p[3] + p[4], 0.3], [p[3], 0.3]])
+    expected = np.stack([q[0] + c * body[:, 0] - s * body[:, 1], q[1] + s * body[:, 0] + c * body[:, 1]], -1)
+    assert corners == pytest.approx(expected, abs=1e-12)
+    assert placed[:2] == pytest.approx(expected.mean(axis=0), abs=1e-12)

@@ -68,7 +68,7 @@ controls = st.tuples(st.floats(-0.4, 0.4), st.floats(-0.35, 0.35), st.floats(0.0
 def test_vectorized_equals_scalar(batch: list[tuple[float, float, float]]) -> None:
     rng = np.random.default_rng(len(batch))
     starts = rng.uniform([-3, -3, -math.pi], [3, 3, math.pi], size=(len(batch), 3))
-    v, steer, dt = (np.array(c) for c in zip(*batch))
+    v, steer, dt = (np.array(c) for c in zip(*batch, strict=False))
     together = arc_step(starts, v * dt, np.tan(steer) / L)
     for i in range(len(batch)):
         alone = step(starts[i], v[i], steer[i], dt[i], L)
@@ -96,6 +96,20 @@ def test_rollout_matches_repeated_steps_and_broadcasts() -> None:
         for t in range(horizon):
             state = step(state, controls_[j, t, 0], controls_[j, t, 1], dt, L)
             assert traj[j, t + 1] == pytest.approx(state, abs=1e-12)
+
+
+def test_rollout_broadcasts_states_against_one_sequence() -> None:
+    starts = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0], [-1.0, 0.5, -3.1], [2.0, 2.0, math.pi]])
+    seq = np.stack([np.linspace(-0.4, 0.4, 12), np.linspace(0.3, -0.3, 12)], axis=-1)
+    traj = rollout(starts, seq, 0.2, L)
+    assert traj.shape == (4, 13, 3)
+    for i, start in enumerate(starts):
+        assert traj[i] == pytest.approx(rollout(start, seq, 0.2, L), abs=1e-12)
+        state = start
+        for t in range(12):
+            state = step(state, seq[t, 0], seq[t, 1], 0.2, L)
+        assert traj[i, -1, :2] == pytest.approx(state[:2], abs=1e-12)
+        assert abs(float(wrap_angle(traj[i, -1, 2] - state[2]))) < 1e-12
 
 
 def test_derivative_is_the_limit_of_small_steps() -> None:

@@ -18,8 +18,16 @@ poses = st.builds(Pose, coords, coords, angles)
 
 @pytest.mark.parametrize(
     ("angle", "expected"),
-    [(0.0, 0.0), (math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi, math.pi), (-3 * math.pi, math.pi),
-     (1.5 * math.pi, -0.5 * math.pi), (-1.5 * math.pi, 0.5 * math.pi), (2 * math.pi, 0.0)],
+    [
+        (0.0, 0.0),
+        (math.pi, math.pi),
+        (-math.pi, math.pi),
+        (3 * math.pi, math.pi),
+        (-3 * math.pi, math.pi),
+        (1.5 * math.pi, -0.5 * math.pi),
+        (-1.5 * math.pi, 0.5 * math.pi),
+        (2 * math.pi, 0.0),
+    ],
 )
 def test_wrap_closed_form(angle: float, expected: float) -> None:
     assert wrap_scalar(angle) == pytest.approx(expected, abs=1e-12)

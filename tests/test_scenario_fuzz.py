@@ -17,22 +17,52 @@ from pushr.scenario_io import load_scenario, parse_scenario, scenario_to_native
 from .conftest import UPSTREAM
 from .scenario_docs import base, dump
 
-SEEDS_TEXT = [dump(base())] + [(UPSTREAM / f"ex{i}.yaml").read_text() for i in (1, 4, 6, 9)] + [
-    (UPSTREAM / "mushr_coordination_benchmark_ex8.yaml").read_text()
-]
+SEEDS_TEXT = (
+    [dump(base())]
+    + [(UPSTREAM / f"ex{i}.yaml").read_text() for i in (1, 4, 6, 9)]
+    + [(UPSTREAM / "mushr_coordination_benchmark_ex8.yaml").read_text()]
+)
 SEED_DOCS: list[Any] = [base(), scenario_to_native(load_scenario("S4.b"))] + [
     yaml.safe_load((UPSTREAM / f"ex{i}.yaml").read_text()) for i in (3, 8)
 ]
 
-KEYS = ["id", "start", "goal", "robots", "blocks", "workspace", "bounds", "arena", "obstacles", "assignment",
-        "push_heading", "size", "car1", "task1", "minx", "maxy", "num_agent", "num_task", "waypoints", "p1", "x", "t"]
+KEYS = [
+    "id",
+    "start",
+    "goal",
+    "robots",
+    "blocks",
+    "workspace",
+    "bounds",
+    "arena",
+    "obstacles",
+    "assignment",
+    "push_heading",
+    "size",
+    "car1",
+    "task1",
+    "minx",
+    "maxy",
+    "num_agent",
+    "num_task",
+    "waypoints",
+    "p1",
+    "x",
+    "t",
+]
 scalars = st.one_of(
-    st.none(), st.booleans(), st.integers(), st.sampled_from([10**400, -(10**400), 1e308, 0, 1]),
+    st.none(),
+    st.booleans(),
+    st.integers(),
+    st.sampled_from([10**400, -(10**400), 1e308, 0, 1]),
     st.floats(allow_nan=True, allow_infinity=True),
-    st.text(max_size=8), st.sampled_from(KEYS),
+    st.text(max_size=8),
+    st.sampled_from(KEYS),
 )
 # Values that have broken loaders before: huge integers, non-finite floats, wrong types.
-nasty = st.sampled_from([10**400, -(10**400), float("nan"), float("inf"), True, None, "", "x", [], {}, [1, 2], -1, 0, 1e-300])
+nasty = st.sampled_from(
+    [10**400, -(10**400), float("nan"), float("inf"), True, None, "", "x", [], {}, [1, 2], -1, 0, 1e-300]
+)
 values = st.recursive(
     scalars,
     lambda children: st.one_of(
@@ -64,8 +94,11 @@ def test_random_mappings_with_scenario_keys(doc: dict[str, Any]) -> None:
 
 @given(
     st.sampled_from(SEEDS_TEXT),
-    st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 3), st.sampled_from(list("[]{}:,-. 0123456789\n#'\"!&*xyz\t"))),
-             min_size=1, max_size=8),
+    st.lists(
+        st.tuples(st.integers(0, 10**6), st.integers(0, 3), st.sampled_from(list("[]{}:,-. 0123456789\n#'\"!&*xyz\t"))),
+        min_size=1,
+        max_size=8,
+    ),
 )
 def test_mutated_texts(text: str, edits: list[tuple[int, int, str]]) -> None:
     chars = list(text)

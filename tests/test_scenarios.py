@@ -52,10 +52,19 @@ def test_every_upstream_ex_file_validates(upstream_dir: Path, number: int) -> No
     assert s.robots and s.blocks
 
 
-@pytest.mark.parametrize("name", ["EX2", "clcbs_ros_benchmark_4cars_4x6_2wp_ex1", "clcbs_ros_benchmark_4cars_4x6_2wp_ex2",
-                                  "mushr_coordination_benchmark_2cars_3x5_ex1", "mushr_coordination_benchmark_ex1",
-                                  "mushr_coordination_benchmark_ex2", "mushr_coordination_benchmark_ex8",
-                                  "mushr_coordination_benchmark_ex9"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "EX2",
+        "clcbs_ros_benchmark_4cars_4x6_2wp_ex1",
+        "clcbs_ros_benchmark_4cars_4x6_2wp_ex2",
+        "mushr_coordination_benchmark_2cars_3x5_ex1",
+        "mushr_coordination_benchmark_ex1",
+        "mushr_coordination_benchmark_ex2",
+        "mushr_coordination_benchmark_ex8",
+        "mushr_coordination_benchmark_ex9",
+    ],
+)
 def test_other_upstream_files_validate(upstream_dir: Path, name: str) -> None:
     assert load_scenario(upstream_dir / f"{name}.yaml").blocks
 
@@ -88,7 +97,9 @@ def test_coordination_layout_matches_the_waypoint_layout(upstream_dir: Path) -> 
     new = load_scenario(upstream_dir / "mushr_coordination_benchmark_ex1.yaml")
     assert new.provenance["format"] == "upstream-coordination"
     assert [r.start for r in old.robots] == [r.start for r in new.robots]
-    assert [(b.start, b.goal, b.push_heading) for b in old.blocks] == [(b.start, b.goal, b.push_heading) for b in new.blocks]
+    assert [(b.start, b.goal, b.push_heading) for b in old.blocks] == [
+        (b.start, b.goal, b.push_heading) for b in new.blocks
+    ]
 
 
 @pytest.mark.parametrize("name", list(PAPER))
@@ -132,7 +143,7 @@ def test_obstacles_and_assignment_load() -> None:
     doc["workspace"]["obstacles"] = [{"id": "pillar", "center": [2.0, 2.0], "size": [0.3, 0.3], "yaw": 0.5}]
     doc["assignment"] = {"car1": ["b1", "b2"], "car2": []}
     s = parse_scenario(dump(doc))
-    assert s.workspace.obstacles[0].corners().shape == (1, 4, 2)
+    assert s.workspace.obstacles[0].placed().shape == (1, 6)
     assert s.assignment == {"car1": ("b1", "b2"), "car2": ()}
     assert parse_scenario(scenario_to_yaml(s)) == s
 

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pytest
 
@@ -40,35 +41,107 @@ CASES: list[tuple[str, Callable[[Doc], None], str]] = [
     ("missing block goal", _delete(["blocks", 1, "goal"]), "blocks[1].goal: missing required key"),
     ("missing bounds", _delete(["workspace", "bounds"]), "workspace.bounds: missing required key"),
     ("start is a string", _set(["robots", 1, "start"], "0 0 0"), "robots[1].start: expected [x, y, yaw], got string"),
-    ("start too short", _set(["robots", 1, "start"], [1, 2]), "robots[1].start: expected [x, y, yaw] (3 numbers), got 2"),
-    ("coordinate is a boolean", _set(["blocks", 0, "start"], [True, 3.0]), "blocks[0].start[0]: expected a number, got boolean true"),
+    (
+        "start too short",
+        _set(["robots", 1, "start"], [1, 2]),
+        "robots[1].start: expected [x, y, yaw] (3 numbers), got 2",
+    ),
+    (
+        "coordinate is a boolean",
+        _set(["blocks", 0, "start"], [True, 3.0]),
+        "blocks[0].start[0]: expected a number, got boolean true",
+    ),
     ("id is a number", _set(["robots", 0, "id"], 7), "robots[0].id: expected an id string, got number 7"),
     ("robots is a mapping", _set(["robots"], {"car1": [0, 0, 0]}), "robots: expected a list, got a mapping"),
     ("NaN coordinate", _set(["blocks", 0, "goal"], [math.nan, 5.0]), "blocks[0].goal[0]: must be finite, got nan"),
-    ("inf coordinate", _set(["robots", 0, "start"], [0.5, math.inf, 0.0]), "robots[0].start[1]: must be finite, got inf"),
+    (
+        "inf coordinate",
+        _set(["robots", 0, "start"], [0.5, math.inf, 0.0]),
+        "robots[0].start[1]: must be finite, got inf",
+    ),
     ("NaN heading", _set(["blocks", 0, "push_heading"], math.nan), "blocks[0].push_heading: must be finite"),
     ("duplicate robot id", _set(["robots", 1, "id"], "car1"), "robots[1].id: duplicate id 'car1'"),
     ("duplicate block id", _set(["blocks", 1, "id"], "b1"), "blocks[1].id: duplicate id 'b1'"),
-    ("block id equals robot id", _set(["blocks", 1, "id"], "car2"), "blocks[1].id: id 'car2' is already used in robots"),
+    (
+        "block id equals robot id",
+        _set(["blocks", 1, "id"], "car2"),
+        "blocks[1].id: id 'car2' is already used in robots",
+    ),
     ("zero robots", _set(["robots"], []), "robots: at least one robot is required"),
     ("zero blocks", _set(["blocks"], []), "blocks: at least one block is required"),
-    ("block outside bounds", _set(["blocks", 0, "start"], [4.2, 3.0]), "blocks[b1].start: [4.2, 3] is outside workspace.bounds"),
-    ("goal outside bounds", _set(["blocks", 1, "goal"], [3.5, 6.01]), "blocks[b2].goal: [3.5, 6.01] is outside workspace.bounds"),
-    ("blocks overlapping", _set(["blocks", 1, "start"], [1.05, 3.05]), "blocks[b2].start: [1.05, 3.05] overlaps block 'b1'"),
-    ("two blocks share a goal", _set(["blocks", 1, "goal"], [0.5, 5.5]), "blocks[b2].goal: [0.5, 5.5] overlaps the goal of block 'b1'"),
-    ("goals overlapping", _set(["blocks", 1, "goal"], [0.55, 5.45]), "blocks[b2].goal: [0.55, 5.45] overlaps the goal of block 'b1'"),
-    ("robots overlapping", _set(["robots", 1, "start"], [0.6, 0.6, 0.0]), "robots[car2].start: car footprint overlaps robot 'car1'"),
-    ("robot on a block", _set(["robots", 1, "start"], [1.0, 2.8, 1.5708]), "robots[car2].start: car footprint overlaps block 'b1'"),
-    ("robot leaves the arena", _set(["robots", 0, "start"], [-0.45, 3.0, 0.0]), "robots[car1].start: car footprint leaves workspace.arena"),
-    ("goal equals start", _set(["blocks", 1, "goal"], [3.0, 3.0]), "blocks[b2].goal: [3, 3] coincides with the block's start"),
-    ("arena smaller than bounds", _set(["workspace", "arena"], [0, 0, 3, 6]), "workspace.arena: [0.0, 0.0, 3.0, 6.0] must contain workspace.bounds"),
-    ("empty bounds", _set(["workspace", "bounds"], [0, 0, 0, 6]), "workspace.bounds: needs xmax > xmin and ymax > ymin"),
+    (
+        "block outside bounds",
+        _set(["blocks", 0, "start"], [4.2, 3.0]),
+        "blocks[b1].start: [4.2, 3] is outside workspace.bounds",
+    ),
+    (
+        "goal outside bounds",
+        _set(["blocks", 1, "goal"], [3.5, 6.01]),
+        "blocks[b2].goal: [3.5, 6.01] is outside workspace.bounds",
+    ),
+    (
+        "blocks overlapping",
+        _set(["blocks", 1, "start"], [1.05, 3.05]),
+        "blocks[b2].start: [1.05, 3.05] overlaps block 'b1'",
+    ),
+    (
+        "two blocks share a goal",
+        _set(["blocks", 1, "goal"], [0.5, 5.5]),
+        "blocks[b2].goal: [0.5, 5.5] overlaps the goal of block 'b1'",
+    ),
+    (
+        "goals overlapping",
+        _set(["blocks", 1, "goal"], [0.55, 5.45]),
+        "blocks[b2].goal: [0.55, 5.45] overlaps the goal of block 'b1'",
+    ),
+    (
+        "robots overlapping",
+        _set(["robots", 1, "start"], [0.6, 0.6, 0.0]),
+        "robots[car2].start: car footprint overlaps robot 'car1'",
+    ),
+    (
+        "robot on a block",
+        _set(["robots", 1, "start"], [1.0, 2.8, 1.5708]),
+        "robots[car2].start: car footprint overlaps block 'b1'",
+    ),
+    (
+        "robot leaves the arena",
+        _set(["robots", 0, "start"], [-0.45, 3.0, 0.0]),
+        "robots[car1].start: car footprint leaves workspace.arena",
+    ),
+    (
+        "goal equals start",
+        _set(["blocks", 1, "goal"], [3.0, 3.0]),
+        "blocks[b2].goal: [3, 3] coincides with the block's start",
+    ),
+    (
+        "arena smaller than bounds",
+        _set(["workspace", "arena"], [0, 0, 3, 6]),
+        "workspace.arena: [0.0, 0.0, 3.0, 6.0] must contain workspace.bounds",
+    ),
+    (
+        "empty bounds",
+        _set(["workspace", "bounds"], [0, 0, 0, 6]),
+        "workspace.bounds: needs xmax > xmin and ymax > ymin",
+    ),
     ("wrong format", _set(["format"], "pushr-scenario/9"), "format: unsupported format string 'pushr-scenario/9'"),
     ("unknown robot in assignment", _set(["assignment"], {"car9": ["b1"]}), "assignment.car9: unknown robot id 'car9'"),
-    ("block assigned twice", _set(["assignment"], {"car1": ["b1", "b2"], "car2": ["b1"]}), "assignment.car2: block 'b1' is already assigned to 'car1'"),
-    ("block not assigned", _set(["assignment"], {"car1": ["b1"]}), "assignment: block 'b2' is not assigned to any robot"),
+    (
+        "block assigned twice",
+        _set(["assignment"], {"car1": ["b1", "b2"], "car2": ["b1"]}),
+        "assignment.car2: block 'b1' is already assigned to 'car1'",
+    ),
+    (
+        "block not assigned",
+        _set(["assignment"], {"car1": ["b1"]}),
+        "assignment: block 'b2' is not assigned to any robot",
+    ),
     ("negative block size", _set(["blocks", 0, "size"], -0.1), "blocks[0].size: must be > 0"),
-    ("obstacle on a block", _set(["workspace", "obstacles"], [{"id": "o1", "center": [1.0, 3.0], "size": [0.5, 0.5]}]), "blocks[b1].start: overlaps obstacle 'o1'"),
+    (
+        "obstacle on a block",
+        _set(["workspace", "obstacles"], [{"id": "o1", "center": [1.0, 3.0], "size": [0.5, 0.5]}]),
+        "blocks[b1].start: overlaps obstacle 'o1'",
+    ),
     ("huge integer", _set(["robots", 0, "start"], [10**400, 0, 0]), "robots[0].start[0]: number is too large"),
 ]
 
@@ -95,14 +168,29 @@ def test_invalid_scenario_cli(cli, tmp_path: Path, mutate: Callable[[Doc], None]
         ("", "file: empty document"),
         ("[1, 2, 3]", "file: expected a mapping, got a list of 3"),
         ("robots: [\n", "file: invalid YAML at line 2"),
-        ("workspace: {bounds: [0, 0, 4, 6]}\nworkspace: {bounds: [0, 0, 4, 6]}\nrobots: []\nblocks: []\n", "file: invalid YAML at line 2, column 1: duplicate key 'workspace'"),
+        (
+            "workspace: {bounds: [0, 0, 4, 6]}\nworkspace: {bounds: [0, 0, 4, 6]}\nrobots: []\nblocks: []\n",
+            "file: invalid YAML at line 2, column 1: duplicate key 'workspace'",
+        ),
         ("just: text\n", "file: not a scenario"),
         ("car1: [0, 0, 0]\ncar1: [1, 1, 0]\n", "duplicate key 'car1'"),
-        ("num_agent: 3\nminx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: [0, 0, 0]\ntask1: [[1, 1, 0], [2, 2, 0]]\n", "num_agent: says 3 agents but the file lists 1"),
-        ("minx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: {start: [0, 0, 0], waypoints: [[1, 1, 0]]}\n", "car1.waypoints: expected pairs"),
+        (
+            "num_agent: 3\nminx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: [0, 0, 0]\ntask1: [[1, 1, 0], [2, 2, 0]]\n",
+            "num_agent: says 3 agents but the file lists 1",
+        ),
+        (
+            "minx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: {start: [0, 0, 0], waypoints: [[1, 1, 0]]}\n",
+            "car1.waypoints: expected pairs",
+        ),
         ("minx: 0\nminy: 0\nmaxx: 4\ncar1: [0, 0, 0]\ntask1: [[1, 1, 0], [2, 2, 0]]\n", "maxy: missing required key"),
-        ("minx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: [0, 0, 0]\ntask1: [[1, 1, 0], [2, 2, 0]]\nobstacles: []\n", "obstacles: unknown key in an upstream benchmark"),
-        ("minx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: [0, 0, 0]\ntask1: [[1, 1, 0], [9, 2, 0]]\n", "blocks[block1].goal: [9, 2] is outside workspace.bounds"),
+        (
+            "minx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: [0, 0, 0]\ntask1: [[1, 1, 0], [2, 2, 0]]\nobstacles: []\n",
+            "obstacles: unknown key in an upstream benchmark",
+        ),
+        (
+            "minx: 0\nminy: 0\nmaxx: 4\nmaxy: 6\ncar1: [0, 0, 0]\ntask1: [[1, 1, 0], [9, 2, 0]]\n",
+            "blocks[block1].goal: [9, 2] is outside workspace.bounds",
+        ),
         ("!!python/object:os.system {}\n", "file: invalid YAML"),
     ],
 )

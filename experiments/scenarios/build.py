@@ -54,7 +54,9 @@ def convert(label: str, upstream_dir: Path) -> str:
         provenance["note"] = note
     scenario, _ = import_upstream(upstream_dir / file, name=label, provenance=provenance)
     counts = f"{len(scenario.robots)} robots, {len(scenario.blocks)} blocks"
-    scenario = replace(scenario, description=f"PuSHR paper scenario {label}: {counts} (upstream {file.removesuffix('.yaml')})")
+    scenario = replace(
+        scenario, description=f"PuSHR paper scenario {label}: {counts} (upstream {file.removesuffix('.yaml')})"
+    )
     return HEADER.format(label=label, file=file) + scenario_to_yaml(scenario)
 
 

@@ -31,15 +31,24 @@ def cmd_demo(args: argparse.Namespace) -> int:
     png = out / f"{scenario.name}-scenario.png"
     save_figure(scenario_figure(scenario), png, field="--out")
     if args.json:
-        print_json({"scenario": scenario.name, "valid": True, "robots": len(scenario.robots),
-                    "blocks": len(scenario.blocks), "outputs": {"scenario_png": str(png)}})
+        print_json(
+            {
+                "scenario": scenario.name,
+                "valid": True,
+                "robots": len(scenario.robots),
+                "blocks": len(scenario.blocks),
+                "outputs": {"scenario_png": str(png)},
+            }
+        )
         return 0
     print(f"scenario {scenario.name} (valid): {len(scenario.robots)} robots, {len(scenario.blocks)} blocks")
     for r in scenario.robots:
         x, y, yaw = r.start.as_tuple()
         print(f"  robot {r.id:<8} start x={x:5.2f} m  y={y:5.2f} m  yaw={yaw:+.3f} rad")
     for b in scenario.blocks:
-        print(f"  block {b.id:<8} start ({b.start[0]:.2f}, {b.start[1]:.2f}) -> goal ({b.goal[0]:.2f}, {b.goal[1]:.2f})")
+        print(
+            f"  block {b.id:<8} start ({b.start[0]:.2f}, {b.start[1]:.2f}) -> goal ({b.goal[0]:.2f}, {b.goal[1]:.2f})"
+        )
     print(f"outputs in {out}/:")
     print(f"  {png.name}  (the scenario: cars at their starts, blocks as squares, goals as circles)")
     return 0

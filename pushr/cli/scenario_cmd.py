@@ -114,7 +114,9 @@ def cmd_import(args: argparse.Namespace) -> int:
 
     write_text(args.output, text, field="--output")
     if args.json:
-        print_json({"scenario": scenario.name, "format": scenario.provenance.get("format"), "output": str(Path(args.output))})
+        print_json(
+            {"scenario": scenario.name, "format": scenario.provenance.get("format"), "output": str(Path(args.output))}
+        )
     else:
         print(f"wrote {args.output} ({_summary(scenario)}; from {scenario.provenance.get('format')})")
     return 0
