@@ -81,13 +81,18 @@ def load_scenario(source: str | os.PathLike[str], car: CarParams | None = None) 
         if not path.exists():
             names = ", ".join(builtin_names())
             raise E("SCENARIO", f"no built-in scenario or file named '{text_source}' (built-ins: {names})")
-        if not path.is_file():
-            raise E("SCENARIO", f"'{text_source}' is not a file")
+    return parse_scenario(_read_file(path, "SCENARIO"), default_name=path.stem, car=car)
+
+
+def _read_file(path: Path, field: str) -> bytes:
+    if not path.exists():
+        raise E(field, f"no such file '{path}'")
+    if not path.is_file():
+        raise E(field, f"'{path}' is not a file")
     try:
-        raw = path.read_bytes()
+        return path.read_bytes()
     except OSError as exc:
-        raise E("SCENARIO", f"cannot read '{text_source}': {exc.strerror or exc}") from None
-    return parse_scenario(raw, default_name=path.stem, car=car)
+        raise E(field, f"cannot read '{path}': {exc.strerror or exc}") from None
 
 
 def parse_scenario(raw: bytes | str, default_name: str = "scenario", car: CarParams | None = None) -> Scenario:
@@ -264,13 +269,7 @@ def import_upstream(
     if name is not None and not sy.text(name, "--name", E).strip():
         raise E("--name", "must not be empty")
     source = Path(path)
-    if not source.is_file():
-        raise E("UPSTREAM", f"no such file '{source}'")
-    try:
-        raw = source.read_bytes()
-    except OSError as exc:
-        raise E("UPSTREAM", f"cannot read '{source}': {exc.strerror or exc}") from None
-    scenario = parse_scenario(raw, default_name=source.stem)
+    scenario = parse_scenario(_read_file(source, "UPSTREAM"), default_name=source.stem)
     if not str(scenario.provenance.get("format", "")).startswith("upstream-"):
         raise E("UPSTREAM", f"'{source}' is already in the project's format; use 'pushr scenario export'")
     scenario = replace(

@@ -62,7 +62,7 @@ scalars = st.one_of(
 # Values that have broken loaders before: huge integers, non-finite floats, wrong types.
 nasty = st.sampled_from(
     [10**400, -(10**400), float("nan"), float("inf"), True, None, "", "x", [], {}, [1, 2], -1, 0, 1e-300]
-)
+).map(copy.deepcopy)  # fresh objects: the test mutates what it draws
 values = st.recursive(
     scalars,
     lambda children: st.one_of(

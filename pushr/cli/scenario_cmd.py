@@ -83,7 +83,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     from ..scenario_io import load_scenario
 
     scenario = load_scenario(args.scenario)
-    from ..viz import save_figure, scenario_figure
+    from ..viz import save_figure, scenario_figure  # matplotlib only once the input is known to be good
 
     save_figure(scenario_figure(scenario), args.png)
     if args.json:
@@ -107,11 +107,10 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_import(args: argparse.Namespace) -> int:
+    from ..atomic import write_text
     from ..scenario_io import import_upstream
 
     scenario, text = import_upstream(args.upstream, name=args.name)
-    from ..atomic import write_text
-
     write_text(args.output, text, field="--output")
     if args.json:
         print_json(
