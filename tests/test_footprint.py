@@ -56,6 +56,8 @@ def test_car_footprint_extents() -> None:
     pushing = Footprint.car_pushing(car, block_size=0.1, lateral_offset=0.02)
     assert len(pushing.boxes) == 2
     assert pushing.boxes[1] == pytest.approx((0.36, 0.46, -0.03, 0.07))
+    assert Footprint.car(car).bounding_radius == pytest.approx(math.hypot(0.36, 0.125))
+    assert pushing.bounding_radius == pytest.approx(math.hypot(0.46, 0.07))
 
 
 def test_block_flush_on_bumper_touches_but_does_not_overlap() -> None:

@@ -133,6 +133,7 @@ def test_native_defaults() -> None:
     # without a push heading the task pushes from the block towards its goal
     task = s.block("b2").task
     assert task.push_heading == pytest.approx(math.atan2(2.5, 0.5))
+    assert task.distance == pytest.approx(math.hypot(0.5, 2.5))
     contact = s.block("b1").task.contact_pose(0.41)
     assert contact.as_tuple() == pytest.approx((1.0, 3.0 - 0.41, 1.5708), abs=1e-4)
     assert s.block("b1").task.pre_contact_pose(0.41).y == pytest.approx(3.0 - 0.91, abs=1e-4)
