@@ -13,9 +13,11 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
+from pushing_mechanics.errors import MechanicsInputError
+
 from .. import __version__
 from ..errors import PushrError
-from . import demo_cmd, scenario_cmd
+from . import demo_cmd, mechanics_cmd, scenario_cmd
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -35,7 +37,7 @@ def build_parser() -> Parser:
     parser.add_argument("--version", action="version", version=f"pushr {__version__}")
     groups = parser.add_subparsers(title="command groups", metavar="GROUP", parser_class=Parser)
     groups.required = True
-    for module in (scenario_cmd, demo_cmd):
+    for module in (scenario_cmd, mechanics_cmd, demo_cmd):
         module.register(groups)
     return parser
 
@@ -46,7 +48,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler: Handler = args.handler
     try:
         return handler(args)
-    except PushrError as exc:
+    except (PushrError, MechanicsInputError) as exc:
         print(f"pushr: error: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:

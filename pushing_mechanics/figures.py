@@ -1,0 +1,198 @@
+"""Pictures of the derivation: the paper's five-panel pushing figure and R_min / phi_push against mu.
+
+Returns matplotlib figures (Agg backend); callers save them.  Panels of
+:func:`pushing_figure`, in the block frame of :mod:`pushing_mechanics.geometry`:
+
+a. the line contact as two point contacts with their friction cones;
+b. the ellipsoidal limit surface with the composite wrench cone's edges on it;
+c. the cone's boundary wrenches mapped to twists (the surface normals there);
+d. the stable set (motion cone) on the unit twist sphere, with the twists the
+   car gives the block for every turning radius (stable ones solid);
+e. the car's full controls against the stable pushing controls.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Polygon, Rectangle  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from .contact import FACETS, contact_points, contact_wrench_edges, friction_cone_edges  # noqa: E402
+from .derivation import car_block_twist, motion_cone_margins  # noqa: E402
+from .geometry import PusherGeometry  # noqa: E402
+from .limit_surface import twist_of_wrench  # noqa: E402
+from .limits import steering_limit, steering_limits  # noqa: E402
+
+CONE = "#5c2686"
+TWIST = "#36cdc4"
+STABLE = "#ff1672"
+GREY = "0.6"
+
+# Paper and upstream reference points (REFERENCE_NOTES.md section 2).
+PAPER_POINT = {"mu": 0.6, "r_min_m": 1.6, "steer_rad": 0.17}
+UPSTREAM_POINT = {"mu": 0.214, "r_min_m": 1.916, "steer_rad": 0.150}
+
+
+def _on_surface(force: NDArray[np.float64], c: float) -> NDArray[np.float64]:
+    """Scale a wrench onto the limit surface H = 1."""
+    h = force[0] ** 2 + force[1] ** 2 + (force[2] / c) ** 2
+    return force / math.sqrt(h)
+
+
+def _arc(p: NDArray[np.float64], q: NDArray[np.float64], norm: Any, n: int = 40) -> NDArray[np.float64]:
+    """Points from p to q along the surface given by ``norm`` (projection of the chord)."""
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    chord = (1 - t) * p + t * q
+    return np.array([x / norm(x) for x in chord])
+
+
+def _ellipsoid_mesh(c: float, scale_m: float) -> tuple[NDArray[np.float64], ...]:
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 40), np.linspace(0, np.pi, 20))
+    return np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), c * np.cos(v) / scale_m
+
+
+def pushing_figure(
+    mu: float, geometry: PusherGeometry | None = None, steer_full: float = 0.314, v_max: float = 0.4
+) -> Figure:
+    """The five-panel stable-pushing figure for friction ``mu`` and ``geometry``."""
+    g = geometry or PusherGeometry()
+    a, c, d = g.half_side, g.c, g.block_offset
+    ellipsoid = steering_limit(mu, g)
+    stable = steering_limit(mu, g, "stable")
+    edges = {k: np.array(w, dtype=float) for k, w in contact_wrench_edges(mu, a).items()}
+    fig = plt.figure(figsize=(19, 4.3), layout="constrained")
+    fig.suptitle(
+        f"Stable pushing, mu = {mu:g}, block {g.block_size:g} m, D = {d:.3g} m: "
+        f"R_min {ellipsoid.r_min_m:.3f} m / phi_push {ellipsoid.steer_max_rad:.3f} rad (ellipsoid), "
+        f"{stable.r_min_m:.3f} m / {stable.steer_max_rad:.3f} rad (STABLE)",
+        fontsize=10,
+    )
+
+    # (a) contact and friction cones
+    ax = fig.add_subplot(1, 5, 1)
+    ax.add_patch(Rectangle((-a, -a), 2 * a, 2 * a, fc="#f4d676", ec="k"))
+    ax.add_patch(Rectangle((-a - 0.02, -2.2 * a), 0.02, 4.4 * a, fc="0.3", ec="k"))
+    length = 1.6 * a
+    for point in contact_points(a):
+        for fx, fy in friction_cone_edges(mu):
+            s = length / math.hypot(fx, fy)
+            ax.annotate(
+                "",
+                xy=(point[0] + s * fx, point[1] + s * fy),
+                xytext=point,
+                arrowprops={"arrowstyle": "-|>", "color": CONE, "lw": 1.5},
+            )
+        wedge = [point, (point[0] + length, point[1] + length * mu), (point[0] + length, point[1] - length * mu)]
+        ax.add_patch(Polygon(wedge, closed=True, fc=CONE, alpha=0.15, ec="none"))
+        ax.plot(*point, "o", color="k", ms=4)
+    ax.set_xlim(-2.2 * a, 2.2 * a)
+    ax.set_ylim(-2.2 * a, 2.2 * a)
+    ax.set_aspect("equal")
+    ax.set_title("a. contact: two point contacts,\nfriction cones (1, ±mu)", fontsize=9)
+    ax.set_xlabel("x (m), push direction", fontsize=8)
+    ax.tick_params(labelsize=7)
+
+    # (b) limit surface with the wrench cone, (c) boundary wrenches mapped to twists
+    on_ls = {k: _on_surface(w, c) for k, w in edges.items()}
+    scale_m = c  # plot m / c so the ellipsoid shows as a sphere
+    for index, title in (
+        (2, "b. limit surface H = 1\nand composite wrench cone"),
+        (3, "c. boundary wrenches\nmapped to twists (normals)"),
+    ):
+        ax3 = fig.add_subplot(1, 5, index, projection="3d")
+        x, y, z = _ellipsoid_mesh(c, scale_m)
+        ax3.plot_wireframe(x, y, z, color=GREY, lw=0.3, alpha=0.5)
+        for p in on_ls.values():
+            ax3.plot([0, p[0]], [0, p[1]], [0, p[2] / scale_m], color=CONE, lw=1.5)
+        for i, j in FACETS.values():
+            path = _arc(on_ls[i], on_ls[j], lambda f: math.sqrt(f[0] ** 2 + f[1] ** 2 + (f[2] / c) ** 2))
+            ax3.plot(path[:, 0], path[:, 1], path[:, 2] / scale_m, color=CONE, lw=2)
+        if index == 3:
+            for p in on_ls.values():
+                n = np.array(twist_of_wrench(p, c)) * np.array([1, 1, c**2 / scale_m])  # grad H in plot units
+                n = 0.6 * n / np.linalg.norm(n)
+                ax3.quiver(p[0], p[1], p[2] / scale_m, n[0], n[1], n[2], color=TWIST, lw=1.8)
+        ax3.set_xlabel("f_x", fontsize=8)
+        ax3.set_ylabel("f_y", fontsize=8)
+        ax3.set_zlabel("m / c", fontsize=8, labelpad=-2)
+        ax3.set_title(title, fontsize=9)
+        ax3.tick_params(labelsize=6)
+
+    # (d) stable set on the unit twist sphere (omega scaled by a so all axes are m/s)
+    ax3 = fig.add_subplot(1, 5, 4, projection="3d")
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 40), np.linspace(0, np.pi, 20))
+    ax3.plot_wireframe(np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v), color=GREY, lw=0.3, alpha=0.5)
+    unit = {k: np.array(twist_of_wrench(w, c)) * np.array([1, 1, a]) for k, w in edges.items()}
+    unit = {k: t / np.linalg.norm(t) for k, t in unit.items()}
+    for t in unit.values():
+        ax3.plot([0, t[0]], [0, t[1]], [0, t[2]], color=TWIST, lw=1.2)
+    for i, j in FACETS.values():
+        path = _arc(unit[i], unit[j], np.linalg.norm)
+        ax3.plot(path[:, 0], path[:, 1], path[:, 2], color=TWIST, lw=2)
+    radii = np.geomspace(0.2 * ellipsoid.r_min_m, 60 * ellipsoid.r_min_m, 200)
+    for turn in (1, -1):
+        twists = np.array([car_block_twist(r, d, g.lateral_offset, turn) for r in radii], dtype=float)
+        inside = motion_cone_margins(twists, mu, a, c).min(axis=1) >= 0
+        shown = twists * np.array([1, 1, a])
+        shown /= np.linalg.norm(shown, axis=1, keepdims=True)
+        ax3.plot(*shown[~inside].T, color="k", lw=1, ls=":")
+        ax3.plot(*shown[inside].T, color=STABLE, lw=2.5)
+    ax3.set_xlabel("v_x", fontsize=8)
+    ax3.set_ylabel("v_y", fontsize=8)
+    ax3.set_zlabel("a omega", fontsize=8, labelpad=-2)
+    ax3.set_title("d. stable set on the unit sphere;\ncar twists (stable solid)", fontsize=9)
+    ax3.tick_params(labelsize=6)
+
+    # (e) full vs stable controls
+    ax = fig.add_subplot(1, 5, 5)
+    ax.add_patch(
+        Rectangle((-steer_full, -v_max), 2 * steer_full, 2 * v_max, fc=GREY, alpha=0.35, label="car's controls")
+    )
+    for lim, color, name in ((stable, "#2a6f97", "STABLE"), (ellipsoid, STABLE, "ellipsoid")):
+        left, right = min(lim.steer_left_rad, steer_full), min(lim.steer_right_rad, steer_full)
+        label = f"stable pushing, {name}: ±{lim.steer_max_rad:.3f} rad"
+        ax.add_patch(Rectangle((-right, 0), left + right, v_max, fc=color, alpha=0.45, label=label))
+    ax.axvline(0.17, color="k", ls="--", lw=0.8)
+    ax.axvline(-0.17, color="k", ls="--", lw=0.8, label="paper's clip ±0.17 rad")
+    ax.set_xlim(-1.15 * steer_full, 1.15 * steer_full)
+    ax.set_ylim(-1.15 * v_max, 1.15 * v_max)
+    ax.set_xlabel("steering phi (rad), + left", fontsize=8)
+    ax.set_ylabel("speed v (m/s)", fontsize=8)
+    ax.set_title("e. full vs stable controls", fontsize=9)
+    ax.legend(fontsize=6, loc="lower left")
+    ax.tick_params(labelsize=7)
+    return fig
+
+
+def sweep_figure(mu: NDArray[np.float64], geometry: PusherGeometry | None = None) -> Figure:
+    """R_min and phi_push against mu for both models, with the paper's and upstream's points marked."""
+    g = geometry or PusherGeometry()
+    ell = steering_limits(mu, g, "ellipsoid")
+    stb = steering_limits(mu, g, "stable")
+    fig, (ax_r, ax_p) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    for data, label, color in ((ell, "ellipsoid limit surface", STABLE), (stb, "Lynch-Mason STABLE", "#2a6f97")):
+        ax_r.plot(mu, data["r_min_m"], color=color, label=label)
+        ax_p.plot(mu, data["steer_max_rad"], color=color, label=label)
+    for ax, key in ((ax_r, "r_min_m"), (ax_p, "steer_rad")):
+        ax.plot(PAPER_POINT["mu"], PAPER_POINT[key], "k*", ms=11, label="paper: mu 0.6 -> 1.6 m -> 0.17 rad")
+        ax.plot(UPSTREAM_POINT["mu"], UPSTREAM_POINT[key], "kx", ms=8, mew=2, label="upstream script: mu 0.214")
+        ax.set_xlabel("bumper-block friction mu", fontsize=9)
+        ax.grid(alpha=0.3)
+    ax_r.set_ylabel("R_min (m), rear axle", fontsize=9)
+    ax_p.set_ylabel("phi_push = atan(L / R_min) (rad)", fontsize=9)
+    ax_p.axhline(0.17, color="k", ls="--", lw=0.8)
+    ax_r.legend(fontsize=7)
+    fig.suptitle(
+        f"Steering limit while pushing (L {g.wheelbase:g} m, D {g.block_offset:g} m, block {g.block_size:g} m, "
+        f"pressure {g.pressure})",
+        fontsize=10,
+    )
+    return fig

@@ -1,0 +1,385 @@
+"""``pushr mechanics``: the stable-pushing steering limit for any friction, block or car.
+
+derive    R_min and phi_push for one friction value, both models
+sweep     the same over a range of mu, to CSV and a plot
+figure    the paper's five-panel pushing figure
+validate  pybullet check: the empirical minimum stable radius beside the models
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any
+
+from ..errors import FieldError
+from .common import add_json_flag, print_json
+
+MODEL_CHOICES = ("ellipsoid", "stable", "both")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def parse_mu_values(text: str) -> list[float]:
+    """``0.3`` or ``0.2,0.3,0.6`` or ``start:stop:step`` (stop included) -> a list of mu values."""
+    text = text.strip()
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if not (step > 0 and stop >= start):
+                raise FieldError("--mu", f"range {text!r} needs start <= stop and step > 0")
+            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            if count > 1_000_000:
+                raise FieldError("--mu", f"range {text!r} has {count} values (at most 1000000)")
+            values = [start + i * step for i in range(count)]
+        else:
+            values = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise FieldError("--mu", f"expected a number, a list a,b,c or a range start:stop:step, got {text!r}") from None
+    for v in values:
+        if not (math.isfinite(v) and v > 0):
+            raise FieldError("--mu", f"friction coefficient must be a finite number > 0, got {v:g}")
+    return values
+
+
+def _add_geometry(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--block-size", type=_finite_float, default=0.1, metavar="M", help="cube side (default 0.1 m)")
+    p.add_argument("--wheelbase", type=_finite_float, default=0.29, metavar="M", help="wheelbase L (default 0.29 m)")
+    p.add_argument(
+        "--bumper-offset",
+        type=_finite_float,
+        default=0.07,
+        metavar="M",
+        help="front axle to bumper face (default 0.07 m)",
+    )
+    p.add_argument(
+        "--offset",
+        type=_finite_float,
+        default=0.0,
+        metavar="M",
+        help="block centre along the bumper, + left (default 0; at most half the block)",
+    )
+    p.add_argument(
+        "--pressure",
+        default="uniform-square",
+        metavar="DIST",
+        help="block-floor pressure: uniform-square (default), disc, corners, or c in metres",
+    )
+
+
+FLAGS = {
+    "block_size": "--block-size",
+    "wheelbase": "--wheelbase",
+    "bumper_offset": "--bumper-offset",
+    "offset": "--offset",
+    "pressure": "--pressure",
+    "mu": "--mu",
+}
+
+
+def _geometry(args: argparse.Namespace) -> Any:
+    """The pusher geometry from the flags; errors name the flag."""
+    from pushing_mechanics.errors import MechanicsInputError
+    from pushing_mechanics.geometry import PusherGeometry
+
+    try:
+        return PusherGeometry(args.wheelbase, args.bumper_offset, args.block_size, args.offset, args.pressure)
+    except MechanicsInputError as exc:
+        raise FieldError(FLAGS.get(exc.field, exc.field), exc.problem) from None
+
+
+def register(groups: Any) -> None:
+    group = groups.add_parser("mechanics", help="stable pushing: steering limits for any friction, block or car")
+    commands = group.add_subparsers(title="commands", metavar="COMMAND", parser_class=type(group))
+    commands.required = True
+
+    p = commands.add_parser("derive", help="R_min and phi_push for one friction value")
+    p.add_argument("--mu", required=True, help="bumper-block friction coefficient")
+    _add_geometry(p)
+    p.add_argument("--model", choices=MODEL_CHOICES, default="both", help="which model (default: both)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_derive)
+
+    p = commands.add_parser("sweep", help="R_min and phi_push against mu for both models")
+    p.add_argument("--mu", default="0.1:0.9:0.01", help="range start:stop:step or list a,b,c (default 0.1:0.9:0.01)")
+    _add_geometry(p)
+    p.add_argument("--csv", metavar="OUT.csv", help="write the table")
+    p.add_argument("--png", metavar="OUT.png", help="write the plot")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_sweep)
+
+    p = commands.add_parser("figure", help="the paper's five-panel stable-pushing figure")
+    p.add_argument("--mu", required=True, help="bumper-block friction coefficient")
+    _add_geometry(p)
+    p.add_argument("--png", required=True, metavar="OUT.png", help="picture to write (.png, .pdf, .svg)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_figure)
+
+    p = commands.add_parser("validate", help="pybullet: the empirical minimum stable radius beside both models")
+    p.add_argument("--mu", required=True, help="bumper-block friction: one value or a list a,b,c (a table)")
+    _add_geometry(p)
+    p.add_argument("--speed", type=_finite_float, default=0.4, metavar="M/S", help="push speed (default 0.4)")
+    p.add_argument(
+        "--floor-mu", type=_finite_float, default=0.3, metavar="MU", help="block-floor friction (default 0.3)"
+    )
+    p.add_argument("--block-mass", type=_finite_float, default=0.6, metavar="KG", help="block mass (default 0.6 kg)")
+    p.add_argument("--distance", type=_finite_float, default=2.0, metavar="M", help="travel per run (default 2 m)")
+    p.add_argument(
+        "--floor-friction",
+        choices=("coulomb-grid", "pybullet"),
+        default="coulomb-grid",
+        help="floor friction applied by hand on a grid of support points (default) or pybullet's own",
+    )
+    p.add_argument("--turn", choices=("left", "right"), default="left", help="turning direction (default left)")
+    p.add_argument(
+        "--workers", type=int, default=0, metavar="N", help="parallel processes for several mu (default: cores)"
+    )
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_validate)
+
+
+# ---- derive ----------------------------------------------------------------------------------
+def _limits(mu: float, geometry: Any, model: str) -> list[dict[str, Any]]:
+    from pushing_mechanics.limits import steering_limit
+
+    models = ("ellipsoid", "stable") if model == "both" else (model,)
+    rows = []
+    for name in models:
+        row = steering_limit(mu, geometry, name).to_dict()
+        row["c_m"] = geometry.c
+        row["block_offset_m"] = geometry.block_offset
+        rows.append(row)
+    return rows
+
+
+def cmd_derive(args: argparse.Namespace) -> int:
+    (mu,) = _single_mu(args.mu)
+    geometry = _geometry(args)
+    rows = _limits(mu, geometry, args.model)
+    if args.json:
+        print_json(rows)
+        return 0
+    print(
+        f"mu {mu:g}, block {geometry.block_size:g} m, L {geometry.wheelbase:g} m, bumper offset "
+        f"{geometry.bumper_offset:g} m, lateral offset {geometry.lateral_offset:g} m, D {geometry.block_offset:g} m, "
+        f"c {geometry.c:.4g} m ({geometry.pressure})"
+    )
+    for r in rows:
+        print(
+            f"  {r['model']:<9} R_min {r['r_min_m']:.3f} m  phi_push {r['steer_max_rad']:.3f} rad  "
+            f"(left {r['r_min_left_m']:.3f} m, right {r['r_min_right_m']:.3f} m; binding: {r['binding']})"
+        )
+    return 0
+
+
+def _single_mu(text: str) -> list[float]:
+    values = parse_mu_values(text)
+    if len(values) != 1:
+        raise FieldError("--mu", f"expected one value, got {len(values)}")
+    return values
+
+
+# ---- sweep -------------------------------------------------------------------------------------
+SWEEP_COLUMNS = (
+    "mu",
+    "ellipsoid_r_min_m",
+    "ellipsoid_steer_rad",
+    "ellipsoid_binding",
+    "stable_r_min_m",
+    "stable_steer_rad",
+)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import io
+
+    import numpy as np
+
+    from pushing_mechanics.limits import steering_limits
+
+    mu = np.array(parse_mu_values(args.mu))
+    geometry = _geometry(args)
+    ell = steering_limits(mu, geometry, "ellipsoid")
+    stb = steering_limits(mu, geometry, "stable")
+    binding = np.where(
+        np.maximum(ell["r_left_friction_m"], ell["r_right_friction_m"])
+        >= np.maximum(ell["r_left_rotation_m"], ell["r_right_rotation_m"]),
+        "friction",
+        "rotation",
+    )
+    rows = [
+        (f"{m:.6g}", f"{er:.6f}", f"{ep:.6f}", b, f"{sr:.6f}", f"{sp:.6f}")
+        for m, er, ep, b, sr, sp in zip(
+            mu, ell["r_min_m"], ell["steer_max_rad"], binding, stb["r_min_m"], stb["steer_max_rad"], strict=True
+        )
+    ]
+    outputs: dict[str, str] = {}
+    if args.csv:
+        from ..atomic import write_text
+
+        buffer = io.StringIO()
+        buffer.write(",".join(SWEEP_COLUMNS) + "\n")
+        buffer.writelines(",".join(r) + "\n" for r in rows)
+        write_text(args.csv, buffer.getvalue(), field="--csv")
+        outputs["csv"] = str(Path(args.csv))
+    if args.png:
+        from pushing_mechanics.figures import sweep_figure
+
+        from ..viz import save_figure
+
+        save_figure(sweep_figure(mu, geometry), args.png)
+        outputs["png"] = str(Path(args.png))
+    if args.json:
+        print_json({"points": len(rows), "mu_min": float(mu.min()), "mu_max": float(mu.max()), **outputs})
+    elif outputs:
+        print(f"{len(rows)} values of mu from {mu.min():g} to {mu.max():g}; wrote " + ", ".join(outputs.values()))
+    else:
+        print("  ".join(f"{c:>19}" for c in SWEEP_COLUMNS))
+        for r in rows:
+            print("  ".join(f"{v:>19}" for v in r))
+    return 0
+
+
+# ---- figure ------------------------------------------------------------------------------------
+def cmd_figure(args: argparse.Namespace) -> int:
+    (mu,) = _single_mu(args.mu)
+    geometry = _geometry(args)
+    from pushing_mechanics.figures import pushing_figure
+
+    from ..viz import save_figure
+
+    save_figure(pushing_figure(mu, geometry), args.png)
+    if args.json:
+        print_json({"mu": mu, "png": str(Path(args.png))})
+    else:
+        print(f"wrote {args.png}")
+    return 0
+
+
+# ---- validate ----------------------------------------------------------------------------------
+def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
+    """One mu: bisection for the empirical R_min, plus the 1.5x / 0.5x checks (runs in a worker process)."""
+    from pushing_mechanics.geometry import PusherGeometry
+    from pushing_mechanics.limits import steering_limit
+    from pushing_mechanics.pybullet_validation import PushSetup, empirical_min_radius, push_arc
+
+    mu, params, turn = job
+    geometry = PusherGeometry(
+        params["wheelbase"], params["bumper_offset"], params["block_size"], params["lateral_offset"], params["pressure"]
+    )
+    ellipsoid = steering_limit(mu, geometry)
+    stable = steering_limit(mu, geometry, "stable")
+    predicted = ellipsoid.r_min_left_m if turn == 1 else ellipsoid.r_min_right_m
+    setup = PushSetup(
+        mu=mu,
+        block_size=params["block_size"],
+        block_mass=params["block_mass"],
+        floor_mu=params["floor_mu"],
+        wheelbase=params["wheelbase"],
+        bumper_offset=params["bumper_offset"],
+        lateral_offset=params["lateral_offset"],
+        speed=params["speed"],
+        distance=params["distance"],
+        floor_friction=params["floor_friction"],
+    )
+    found = empirical_min_radius(setup, guess=predicted, turn=turn)
+    wide, tight = push_arc(setup, 1.5 * predicted, turn), push_arc(setup, 0.5 * predicted, turn)
+    dynamic = (geometry.block_offset + params["speed"] ** 2 / (params["floor_mu"] * 9.81)) / mu
+    return {
+        "mu": mu,
+        "turn": "left" if turn == 1 else "right",
+        "empirical_r_min_m": found.r_min_m,
+        "bracket_m": list(found.bracket),
+        "ellipsoid_r_min_m": predicted,
+        "stable_r_min_m": stable.r_min_left_m if turn == 1 else stable.r_min_right_m,
+        "speed_corrected_estimate_m": dynamic,
+        "ratio_to_ellipsoid": found.r_min_m / predicted,
+        "slip_at_1.5x_m": wide.max_slip_m,
+        "slip_at_0.5x_m": tight.max_slip_m,
+        "lost_at_0.5x": tight.lost,
+        "runs": len(found.runs) + 2,
+        "wall_s": found.wall_s + wide.wall_s + tight.wall_s,
+    }
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    mus = parse_mu_values(args.mu)
+    geometry = _geometry(args)  # validates the shared geometry flags up front
+    params = {
+        "wheelbase": geometry.wheelbase,
+        "bumper_offset": geometry.bumper_offset,
+        "block_size": geometry.block_size,
+        "lateral_offset": geometry.lateral_offset,
+        "pressure": geometry.pressure,
+        "block_mass": args.block_mass,
+        "floor_mu": args.floor_mu,
+        "speed": args.speed,
+        "distance": args.distance,
+        "floor_friction": args.floor_friction,
+    }
+    from pushing_mechanics.pybullet_validation import PushSetup
+
+    try:  # check the physics parameters before starting any worker
+        PushSetup(
+            mu=mus[0],
+            block_size=geometry.block_size,
+            block_mass=args.block_mass,
+            floor_mu=args.floor_mu,
+            speed=args.speed,
+            distance=args.distance,
+            floor_friction=args.floor_friction,
+        )
+    except ValueError as exc:  # "field: problem" from PushSetup; name the flag instead
+        field, _, problem = str(exc).partition(": ")
+        raise FieldError("--" + field.replace("_", "-"), problem) from None
+    turn = 1 if args.turn == "left" else -1
+    jobs = [(mu, params, turn) for mu in mus]
+    workers = args.workers if args.workers > 0 else min(len(jobs), os.cpu_count() or 1)
+    from tqdm import tqdm
+
+    results: list[dict[str, Any]] = []
+    progress = tqdm(total=len(jobs), desc="validating", unit="mu", disable=len(jobs) == 1 or None)
+    if workers <= 1 or len(jobs) == 1:
+        for job in jobs:
+            results.append(_validate_one(job))
+            progress.update()
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for row in pool.map(_validate_one, jobs):
+                results.append(row)
+                progress.update()
+    progress.close()
+    if args.json:
+        print_json(results if len(results) > 1 else results[0])
+        return 0
+    print(
+        f"pybullet, {args.speed:g} m/s, floor mu {args.floor_mu:g} ({args.floor_friction}), "
+        f"{args.distance:g} m per run, {args.turn} turns; stable = slip < 1 cm over the run"
+    )
+    print(
+        f"{'mu':>5} {'empirical':>10} {'ellipsoid':>10} {'ratio':>6} {'STABLE':>8} {'speed-corr.':>11} "
+        f"{'slip@1.5x':>10} {'slip@0.5x':>10} {'runs':>5} {'s':>6}"
+    )
+    for r in results:
+        print(
+            f"{r['mu']:>5g} {r['empirical_r_min_m']:>9.3f}m {r['ellipsoid_r_min_m']:>9.3f}m "
+            f"{r['ratio_to_ellipsoid']:>6.2f} {r['stable_r_min_m']:>7.3f}m {r['speed_corrected_estimate_m']:>10.3f}m "
+            f"{100 * r['slip_at_1.5x_m']:>8.2f}cm {100 * r['slip_at_0.5x_m']:>8.2f}cm "
+            f"{r['runs']:>5} {r['wall_s']:>6.1f}"
+        )
+    return 0

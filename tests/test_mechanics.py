@@ -1,0 +1,268 @@
+"""pushing_mechanics: the symbolic derivation against closed forms, an NNLS oracle, the sliding model."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from scipy.optimize import nnls
+
+from pushing_mechanics.contact import contact_wrench_edges
+from pushing_mechanics.derivation import motion_cone_margins, twist_of_wrench_function
+from pushing_mechanics.errors import MechanicsInputError
+from pushing_mechanics.geometry import PusherGeometry, pressure_c
+from pushing_mechanics.limit_surface import twist_of_wrench
+from pushing_mechanics.limits import steering_limit, steering_limits
+from pushing_mechanics.sliding import all_consistent_modes, car_pusher_twist, quasistatic_contact
+
+MUSHR = PusherGeometry()
+L, D = 0.29, 0.41
+
+
+# ---- independent oracles (REFERENCE_NOTES.md section 2, items 6 and 7) --------------------
+def oracle_ellipsoid(mu: float, g: PusherGeometry) -> tuple[float, float]:
+    a, d = g.block_size / 2, g.wheelbase + g.bumper_offset + g.block_size / 2
+    base = max(d / mu, d + g.c**2 / a)
+    return g.lateral_offset + base, -g.lateral_offset + base
+
+
+def oracle_stable(mu: float, g: PusherGeometry) -> tuple[float, float]:
+    a = g.block_size / 2
+    base = a + (g.wheelbase + g.bumper_offset + 2 * a) / mu
+    return g.lateral_offset + base, -g.lateral_offset + base
+
+
+@pytest.mark.parametrize(
+    ("mu", "r_ell", "phi_ell", "r_stable", "phi_stable"),
+    [
+        (0.142, 2.887, 0.100, 3.289, 0.088),
+        (0.214, 1.916, 0.150, 2.200, 0.131),
+        (0.25, 1.640, 0.175, 1.890, 0.152),
+        (0.30, 1.367, 0.209, 1.583, 0.181),
+        (0.60, 0.683, 0.401, 0.817, 0.341),
+    ],
+)
+def test_reference_table(mu: float, r_ell: float, phi_ell: float, r_stable: float, phi_stable: float) -> None:
+    ell = steering_limit(mu)
+    stable = steering_limit(mu, model="stable")
+    assert ell.r_min_m == pytest.approx(r_ell, abs=1e-3)
+    assert ell.steer_max_rad == pytest.approx(phi_ell, abs=1e-3)
+    assert stable.r_min_m == pytest.approx(r_stable, abs=1e-3)
+    assert stable.steer_max_rad == pytest.approx(phi_stable, abs=1e-3)
+    assert ell.binding == "friction" and stable.binding == "friction"
+    assert ell.r_min_left_m == ell.r_min_right_m == ell.r_min_m
+
+
+def test_the_papers_pair_does_not_follow_from_the_derivation() -> None:
+    # The paper: mu ~ 0.6 -> R 1.6 m -> 0.17 rad.  With MuSHR geometry 1.6 m needs mu ~ 0.256 (ellipsoid).
+    assert steering_limit(0.6).r_min_m == pytest.approx(0.683, abs=1e-3)
+    assert steering_limit(0.41 / 1.6).r_min_m == pytest.approx(1.6, abs=1e-9)
+    assert L / math.tan(0.17) == pytest.approx(1.689, abs=1e-3)
+
+
+geometries = st.builds(
+    lambda wb, b, s, frac, pressure: PusherGeometry(wb, b, s, frac * s / 2, pressure),
+    st.floats(0.1, 1.0),
+    st.floats(0.0, 0.3),
+    st.floats(0.02, 0.3),
+    st.floats(-1.0, 1.0),
+    st.sampled_from(["uniform-square", "disc", "corners"]),
+)
+
+
+@given(st.floats(0.05, 2.0), geometries)
+def test_symbolic_matches_closed_forms(mu: float, g: PusherGeometry) -> None:
+    ell = steering_limit(mu, g)
+    stable = steering_limit(mu, g, "stable")
+    left, right = oracle_ellipsoid(mu, g)
+    assert ell.r_min_left_m == pytest.approx(left, rel=1e-9, abs=1e-12)
+    assert ell.r_min_right_m == pytest.approx(right, rel=1e-9, abs=1e-12)
+    assert ell.r_min_m == pytest.approx(max(left, right), rel=1e-9)
+    assert ell.steer_max_rad == pytest.approx(math.atan(g.wheelbase / max(left, right)), rel=1e-9)
+    s_left, s_right = oracle_stable(mu, g)
+    assert stable.r_min_left_m == pytest.approx(s_left, rel=1e-9)
+    assert stable.r_min_right_m == pytest.approx(s_right, rel=1e-9)
+    d, a = g.block_offset, g.half_side
+    expected = "friction" if d / mu >= d + g.c**2 / a else "rotation"
+    assume(abs(d / mu - (d + g.c**2 / a)) > 1e-9)
+    assert ell.binding_left == ell.binding_right == expected
+
+
+@given(st.floats(0.05, 1.0), geometries)
+def test_stable_is_conservative_for_mu_up_to_one(mu: float, g: PusherGeometry) -> None:
+    assert steering_limit(mu, g, "stable").r_min_m >= steering_limit(mu, g).r_min_m - 1e-12
+
+
+def test_lateral_offset_shifts_the_two_sides() -> None:
+    g = PusherGeometry(lateral_offset=0.03)
+    lim = steering_limit(0.3, g)
+    assert lim.r_min_left_m - lim.r_min_right_m == pytest.approx(0.06)
+    assert lim.r_min_m == lim.r_min_left_m and lim.steer_right_rad > lim.steer_left_rad
+
+
+def test_rotation_binds_at_high_friction() -> None:
+    lim = steering_limit(1.0)
+    a, c = 0.05, pressure_c("uniform-square", 0.1)
+    assert lim.binding == "rotation"
+    assert lim.r_min_m == pytest.approx(D + c**2 / a)
+
+
+def test_vectorized_sweep_equals_scalar_calls() -> None:
+    mus = np.linspace(0.1, 0.9, 81)
+    sweep = steering_limits(mus)
+    for i in (0, 17, 80):
+        one = steering_limit(float(mus[i]))
+        assert sweep["r_min_m"][i] == pytest.approx(one.r_min_m, rel=1e-12)
+        assert sweep["steer_max_rad"][i] == pytest.approx(one.steer_max_rad, rel=1e-12)
+
+
+def test_pressure_distributions() -> None:
+    s = 0.1
+    assert pressure_c("uniform-square", s) == pytest.approx(0.3826 * s, abs=1e-5)
+    assert pressure_c("disc", s) == pytest.approx(2 * (s / math.sqrt(2)) / 3)
+    assert pressure_c("corners", s) == pytest.approx(s / math.sqrt(2))
+    assert pressure_c(0.03, s) == 0.03
+    # a uniform square's mean distance from its centre, by Monte Carlo
+    pts = np.random.default_rng(0).uniform(-s / 2, s / 2, size=(400_000, 2))
+    assert np.linalg.norm(pts, axis=1).mean() == pytest.approx(pressure_c("uniform-square", s), rel=2e-3)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"block_size": -0.1}, "block_size"),
+        ({"wheelbase": 0.0}, "wheelbase"),
+        ({"bumper_offset": -0.01}, "bumper_offset"),
+        ({"lateral_offset": 0.06}, "offset"),
+        ({"pressure": "cloud"}, "pressure"),
+        ({"pressure": 0.5}, "pressure"),
+    ],
+)
+def test_bad_geometry(kwargs: dict[str, object], field: str) -> None:
+    with pytest.raises(MechanicsInputError) as info:
+        PusherGeometry(**kwargs)  # type: ignore[arg-type]
+    assert info.value.field == field and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("mu", [0.0, -0.3, math.nan, math.inf])
+def test_bad_mu(mu: float) -> None:
+    with pytest.raises(MechanicsInputError, match="^mu: "):
+        steering_limit(mu)
+
+
+# ---- the motion cone against an independent NNLS membership test --------------------------
+def nnls_member(v: np.ndarray, mu: float, a: float, c: float) -> tuple[bool, float]:
+    """V is in the motion cone iff A^-1 V is a non-negative combination of the wrench cone's edges."""
+    edges = np.array(list(contact_wrench_edges(mu, a).values()), dtype=float).T  # 3 x 4
+    force = np.array([v[0], v[1], c**2 * v[2]])
+    _, residual = nnls(edges, force)
+    return bool(residual <= 1e-9 * max(1.0, float(np.linalg.norm(force)))), float(residual)
+
+
+@given(st.floats(0.05, 1.5), st.sampled_from([0.05, 0.03, 0.1]), st.floats(0.1, 0.7), st.integers(0, 2**32 - 1))
+def test_motion_cone_agrees_with_nnls(mu: float, a: float, c_frac: float, seed: int) -> None:
+    c = c_frac * a * math.sqrt(2)
+    rng = np.random.default_rng(seed)
+    twists = rng.normal(size=(50, 3)) * np.array([1.0, 1.0, 1.0 / a])
+    margins = motion_cone_margins(twists, mu, a, c)
+    for v, m in zip(twists, margins, strict=True):
+        inside = bool(m.min() >= 0)
+        near = abs(m.min()) < 1e-7 * np.linalg.norm(v)
+        if not near:
+            assert nnls_member(v, mu, a, c)[0] is inside
+
+
+def test_motion_cone_inside_and_outside_samples() -> None:
+    """Twists built as positive combinations of the cone's edges are inside; their mirror images are not."""
+    mu, a, c = 0.4, 0.05, pressure_c("uniform-square", 0.1)
+    edges = np.array([twist_of_wrench(w, c) for w in contact_wrench_edges(mu, a).values()])
+    rng = np.random.default_rng(7)
+    inside = rng.uniform(0.05, 1.0, size=(200, 4)) @ edges
+    outside = inside * np.array([-1.0, 1.0, 1.0])  # pulling instead of pushing
+    assert (motion_cone_margins(inside, mu, a, c).min(axis=1) > 0).all()
+    assert (motion_cone_margins(outside, mu, a, c).min(axis=1) < 0).all()
+    assert all(nnls_member(v, mu, a, c)[0] for v in inside)
+    assert not any(nnls_member(v, mu, a, c)[0] for v in outside)
+
+
+def test_symbolic_twist_map_is_the_limit_surface_gradient() -> None:
+    f = twist_of_wrench_function()
+    for force, c in [((1.0, 0.2, -0.01), 0.038), ((0.3, -0.1, 0.004), 0.05)]:
+        assert np.asarray(f(ca.DM(force), c)).ravel() == pytest.approx(twist_of_wrench(force, c))
+
+
+def test_car_twist_at_r_min_is_on_the_cone_boundary() -> None:
+    lim = steering_limit(0.3)
+    a, c = MUSHR.half_side, MUSHR.c
+    for radius, expect_inside in ((lim.r_min_m * 1.01, True), (lim.r_min_m * 0.99, False)):
+        twist = np.array([radius, D, 1.0])
+        assert bool(motion_cone_margins(twist, 0.3, a, c).min() >= 0) is expect_inside
+    at = motion_cone_margins(np.array([lim.r_min_m, D, 1.0]), 0.3, a, c)
+    assert at.min() == pytest.approx(0.0, abs=1e-12)
+
+
+# ---- the sliding model ---------------------------------------------------------------------
+A, C = MUSHR.half_side, MUSHR.c
+
+
+def test_inside_the_cone_the_block_moves_with_the_pusher() -> None:
+    steer = math.atan(L / 2.0)  # R = 2 m > R_min(0.3) = 1.367 m
+    vp = car_pusher_twist(0.4, steer, L, D)
+    result = quasistatic_contact(vp, 0.3, A, C)
+    assert result.mode == "stick" and result.sticking
+    assert result.block_twist == pytest.approx(vp)
+    assert result.slip_velocity == 0.0 and result.relative_rotation_rate == 0.0
+
+
+@pytest.mark.parametrize("turn", [1, -1])
+def test_outside_the_cone_the_block_slides_on_the_boundary(turn: int) -> None:
+    mu = 0.3
+    steer = turn * math.atan(L / 0.8)  # R = 0.8 m < R_min = 1.367 m
+    vp = car_pusher_twist(0.4, steer, L, D)
+    result = quasistatic_contact(vp, mu, A, C)
+    assert result.mode == ("slide+" if turn == 1 else "slide-")
+    vb = result.block_twist
+    assert vb[0] == pytest.approx(vp[0]) and vb[2] == pytest.approx(vp[2])  # normal velocity and rotation kept
+    assert vb[1] == pytest.approx(turn * mu * vp[0])  # on the friction facet |v_y| = mu v_x
+    margins = motion_cone_margins(vb, mu, A, C)
+    assert margins.min() == pytest.approx(0.0, abs=1e-12)
+    # the block lags: turning left it slides right along the bumper (and vice versa)
+    assert np.sign(result.slip_velocity) == -turn
+    assert abs(result.slip_velocity) == pytest.approx(abs(vp[1] - vb[1]))
+    assert result.wrench[1] == pytest.approx(turn * mu)
+
+
+def test_pivot_and_separate_modes() -> None:
+    # pressing only at the +y end, turning hard: the block pivots about r1
+    vp = np.array([0.2, 0.0, -8.0])
+    result = quasistatic_contact(vp, 0.8, A, C)
+    assert result.mode.startswith("pivot1")
+    assert result.relative_rotation_rate != 0.0
+    away = quasistatic_contact(np.array([-0.1, 0.05, 0.2]), 0.3, A, C)
+    assert away.mode == "separate" and not away.block_twist.any()
+
+
+@given(
+    st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-20, 20)),
+    st.floats(0.05, 1.5),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+)
+def test_exactly_one_mode(vp: tuple[float, float, float], mu: float, lo: float, hi: float) -> None:
+    lo, hi = sorted((lo * A, hi * A))
+    assume(hi - lo > 1e-6)
+    assume(max(abs(vp[0]), abs(vp[1]), abs(vp[2]) * A) > 1e-3)
+    modes = all_consistent_modes(np.array(vp), mu, A, C, lo, hi)
+    assert len(modes) >= 1
+    if len(modes) > 1:  # only on a mode boundary, where the candidates agree
+        for m in modes[1:]:
+            assert m.block_twist == pytest.approx(modes[0].block_twist, abs=1e-6)
+
+
+def test_contact_segment_outside_the_face_is_rejected() -> None:
+    with pytest.raises(ValueError, match="contact segment"):
+        quasistatic_contact([0.4, 0.0, 0.0], 0.3, A, C, y_lo=-0.2, y_hi=0.0)
