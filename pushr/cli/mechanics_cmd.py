@@ -117,6 +117,7 @@ def register(groups: Any) -> None:
     _add_geometry(p)
     p.add_argument("--csv", metavar="OUT.csv", help="write the table")
     p.add_argument("--png", metavar="OUT.png", help="write the plot")
+    p.add_argument("--dpi", type=int, default=150, help="picture resolution (default 150)")
     add_json_flag(p)
     p.set_defaults(handler=cmd_sweep)
 
@@ -124,6 +125,7 @@ def register(groups: Any) -> None:
     p.add_argument("--mu", required=True, help="bumper-block friction coefficient")
     _add_geometry(p)
     p.add_argument("--png", required=True, metavar="OUT.png", help="picture to write (.png, .pdf, .svg)")
+    p.add_argument("--dpi", type=int, default=150, help="picture resolution (default 150)")
     add_json_flag(p)
     p.set_defaults(handler=cmd_figure)
 
@@ -184,6 +186,12 @@ def cmd_derive(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dpi(value: int) -> int:
+    if not 10 <= value <= 1200:
+        raise FieldError("--dpi", f"must be in [10, 1200], got {value}")
+    return value
+
+
 def _single_mu(text: str) -> list[float]:
     values = parse_mu_values(text)
     if len(values) != 1:
@@ -239,7 +247,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
         from ..viz import save_figure
 
-        save_figure(sweep_figure(mu, geometry), args.png)
+        save_figure(sweep_figure(mu, geometry), args.png, dpi=_dpi(args.dpi))
         outputs["png"] = str(Path(args.png))
     if args.json:
         print_json({"points": len(rows), "mu_min": float(mu.min()), "mu_max": float(mu.max()), **outputs})
@@ -260,7 +268,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
 
     from ..viz import save_figure
 
-    save_figure(pushing_figure(mu, geometry), args.png)
+    save_figure(pushing_figure(mu, geometry), args.png, dpi=_dpi(args.dpi))
     if args.json:
         print_json({"mu": mu, "png": str(Path(args.png))})
     else:
