@@ -113,6 +113,7 @@ def test_validate_cli(cli) -> None:
     assert row["ellipsoid_r_min_m"] == pytest.approx(1.367, abs=1e-3)
     assert 1.0 < row["ratio_to_ellipsoid"] < 1.25
     assert row["slip_at_1.5x_m"] < 0.01 and row["slip_at_0.5x_m"] > 0.05
+    assert 0 <= row["rotation_at_1.5x_rad"] < 0.01
 
 
 def test_validate_bad_physics_flag(cli) -> None:

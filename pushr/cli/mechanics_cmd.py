@@ -316,6 +316,8 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
         "ratio_to_ellipsoid": found.r_min_m / predicted,
         "slip_at_1.5x_m": wide.max_slip_m,
         "slip_at_0.5x_m": tight.max_slip_m,
+        "rotation_at_1.5x_rad": wide.max_rotation_rad,
+        "rotation_at_0.5x_rad": tight.max_rotation_rad,
         "lost_at_0.5x": tight.lost,
         "runs": len(found.runs) + 2,
         "wall_s": found.wall_s + wide.wall_s + tight.wall_s,
