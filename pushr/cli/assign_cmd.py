@@ -3,21 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
 from typing import Any
 
 from ..errors import FieldError
-from .common import add_json_flag, add_scenario_argument, print_json
-
-
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
+from .common import add_json_flag, add_scenario_argument, finite_float, print_json
 
 
 def register(groups: Any) -> None:
@@ -35,17 +24,23 @@ def register(groups: Any) -> None:
         default="grid",
         help="grid moves (the paper, default) or Dubins/Reeds-Shepp leg lengths for the car",
     )
-    p.add_argument("--w", type=_number, default=1.3, help="ECBS suboptimality bound w >= 1 (default 1.3)")
+    p.add_argument("--w", type=finite_float, default=1.3, help="ECBS suboptimality bound w >= 1 (default 1.3)")
     p.add_argument(
-        "--cell", type=_number, default=None, metavar="M", help="grid cell size (default: the scenario's, else 0.5 m)"
+        "--cell",
+        type=finite_float,
+        default=None,
+        metavar="M",
+        help="grid cell (default: the scenario's, else 0.5 m)",
     )
     p.add_argument(
         "--mu",
-        type=_number,
+        type=finite_float,
         default=None,
         help="kinematic cost: derive the pushing radius from this friction (default: the paper's 0.17 rad)",
     )
-    p.add_argument("--time-limit", type=_number, default=60.0, metavar="S", help="search time limit (default 60 s)")
+    p.add_argument(
+        "--time-limit", type=finite_float, default=60.0, metavar="S", help="search time limit (default 60 s)"
+    )
     add_json_flag(p)
     p.set_defaults(handler=cmd_assign)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import Any
 
@@ -24,3 +25,14 @@ def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
         help="a built-in scenario name (S2.a ... S4.c; see 'pushr scenario list') or a path to a scenario YAML "
         "(the project's format or an upstream PuSHR benchmark file)",
     )
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite number (argparse reports a bad one as a one-line usage error)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value

@@ -14,19 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FieldError
-from .common import add_json_flag, print_json
+from .common import add_json_flag, finite_float, print_json
 
 MODEL_CHOICES = ("ellipsoid", "stable", "both")
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
 
 
 def parse_mu_values(text: str) -> list[float]:
@@ -55,18 +45,18 @@ def parse_mu_values(text: str) -> list[float]:
 
 
 def _add_geometry(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--block-size", type=_finite_float, default=0.1, metavar="M", help="cube side (default 0.1 m)")
-    p.add_argument("--wheelbase", type=_finite_float, default=0.29, metavar="M", help="wheelbase L (default 0.29 m)")
+    p.add_argument("--block-size", type=finite_float, default=0.1, metavar="M", help="cube side (default 0.1 m)")
+    p.add_argument("--wheelbase", type=finite_float, default=0.29, metavar="M", help="wheelbase L (default 0.29 m)")
     p.add_argument(
         "--bumper-offset",
-        type=_finite_float,
+        type=finite_float,
         default=0.07,
         metavar="M",
         help="front axle to bumper face (default 0.07 m)",
     )
     p.add_argument(
         "--offset",
-        type=_finite_float,
+        type=finite_float,
         default=0.0,
         metavar="M",
         help="block centre along the bumper, + left (default 0; at most half the block)",
@@ -132,12 +122,12 @@ def register(groups: Any) -> None:
     p = commands.add_parser("validate", help="pybullet: the empirical minimum stable radius beside both models")
     p.add_argument("--mu", required=True, help="bumper-block friction: one value or a list a,b,c (a table)")
     _add_geometry(p)
-    p.add_argument("--speed", type=_finite_float, default=0.4, metavar="M/S", help="push speed (default 0.4)")
+    p.add_argument("--speed", type=finite_float, default=0.4, metavar="M/S", help="push speed (default 0.4)")
     p.add_argument(
-        "--floor-mu", type=_finite_float, default=0.3, metavar="MU", help="block-floor friction (default 0.3)"
+        "--floor-mu", type=finite_float, default=0.3, metavar="MU", help="block-floor friction (default 0.3)"
     )
-    p.add_argument("--block-mass", type=_finite_float, default=0.6, metavar="KG", help="block mass (default 0.6 kg)")
-    p.add_argument("--distance", type=_finite_float, default=2.0, metavar="M", help="travel per run (default 2 m)")
+    p.add_argument("--block-mass", type=finite_float, default=0.6, metavar="KG", help="block mass (default 0.6 kg)")
+    p.add_argument("--distance", type=finite_float, default=2.0, metavar="M", help="travel per run (default 2 m)")
     p.add_argument(
         "--floor-friction",
         choices=("coulomb-grid", "pybullet"),
