@@ -12,9 +12,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from pushr.assignment.grid import GridMap
-from pushr.assignment.kinematic_cost import KinematicCost, curve_length
+from pushr.assignment.kinematic_cost import KinematicCost
 from pushr.assignment.solve import AssignmentError, TaskAssignmentProblem, assign, enumerate_assignments
 from pushr.assignment.waypoint_domain import WaypointDomain, WaypointTask
+from pushr.curves import curve_length
 from pushr.pose import Pose
 from pushr.scenario_io import builtin_names, load_scenario, parse_scenario
 from pushr.search.ecbs import RootSpec, SearchLimit, conflict_based_search

@@ -9,42 +9,20 @@ The paper's stated future work.  For a robot and a block the cost is
 
 in metres.  The approach is a Dubins path (forward only, as the upstream approach
 profile), or Reeds-Shepp when reversing is allowed -- always when the robot
-starts from a delivered block it must back away from.  Lengths come from OMPL's
-Dubins and Reeds-Shepp state spaces (exact, about 2 microseconds each).
+starts from a delivered block it must back away from (:mod:`pushr.curves`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Any
 
 from ..car import CarParams
+from ..curves import curve_length
 from ..pose import Pose
 from ..scenario import Task
 
 UPSTREAM_STANDOFF = 0.45  # m, rear axle to block centre at the upstream planner's targets
-
-
-@lru_cache(maxsize=32)
-def _space(kind: str, radius: float) -> tuple[Any, Any, Any]:
-    """An OMPL state space and two reusable states.  (The Python wrapper owns and frees the states;
-    calling ``freeState`` on them double-frees and crashes.)"""
-    from ompl import base as ob  # imported lazily: only this cost model needs OMPL
-
-    space = ob.DubinsStateSpace(radius) if kind == "dubins" else ob.ReedsSheppStateSpace(radius)
-    return space, space.allocState(), space.allocState()
-
-
-def curve_length(start: Pose, goal: Pose, radius: float, reverse: bool) -> float:
-    """Length (m) of the shortest Dubins (``reverse`` False) or Reeds-Shepp path with turning ``radius``."""
-    space, a, b = _space("reeds-shepp" if reverse else "dubins", float(radius))
-    for state, pose in ((a, start), (b, goal)):
-        state.setX(pose.x)
-        state.setY(pose.y)
-        state.setYaw(pose.yaw)
-    return float(space.distance(a, b))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,57 @@
+"""Shortest curvature-bounded paths for the car: Dubins (forward only) and Reeds-Shepp (with reverse).
+
+Thin wrappers over OMPL's state spaces (exact, about 2 microseconds per length):
+:func:`curve_length` for heuristics and costs, :func:`curve_poses` for poses
+along a path (the planner's analytic expansion, the plan checker's
+interpolation).  Poses are rear-axle (x, y, CCW yaw).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .pose import Pose, wrap_angle
+
+
+@lru_cache(maxsize=64)
+def _space(reverse: bool, radius: float) -> tuple[Any, Any, Any, Any]:
+    """An OMPL state space and three reusable states.  (The Python wrapper owns and frees the states;
+    calling ``freeState`` on them double-frees and crashes.)"""
+    from ompl import base as ob  # imported lazily: OMPL is only needed where curves are
+
+    space = ob.ReedsSheppStateSpace(radius) if reverse else ob.DubinsStateSpace(radius)
+    return space, space.allocState(), space.allocState(), space.allocState()
+
+
+def _set(state: Any, x: float, y: float, yaw: float) -> None:
+    state.setX(x)
+    state.setY(y)
+    state.setYaw(yaw)
+
+
+def curve_length(start: Pose | ArrayLike, goal: Pose | ArrayLike, radius: float, reverse: bool) -> float:
+    """Length (m) of the shortest Dubins (``reverse`` False) or Reeds-Shepp path with turning ``radius`` (m)."""
+    space, a, b, _ = _space(bool(reverse), float(radius))
+    _set(a, *(float(v) for v in start))
+    _set(b, *(float(v) for v in goal))
+    return float(space.distance(a, b))
+
+
+def curve_poses(
+    start: Pose | ArrayLike, goal: Pose | ArrayLike, radius: float, reverse: bool, fractions: ArrayLike
+) -> NDArray[np.float64]:
+    """Poses ``(k, 3)`` at the given fractions (0 = start, 1 = goal) of the path's length."""
+    space, a, b, out = _space(bool(reverse), float(radius))
+    _set(a, *(float(v) for v in start))
+    _set(b, *(float(v) for v in goal))
+    result = []
+    for f in np.asarray(fractions, dtype=float).ravel():
+        space.interpolate(a, b, float(f), out)
+        result.append((out.getX(), out.getY(), out.getYaw()))
+    poses = np.array(result, dtype=float).reshape(-1, 3)
+    poses[:, 2] = wrap_angle(poses[:, 2])
+    return poses
