@@ -27,17 +27,18 @@ def _space(reverse: bool, radius: float) -> tuple[Any, Any, Any, Any]:
     return space, space.allocState(), space.allocState(), space.allocState()
 
 
-def _set(state: Any, x: float, y: float, yaw: float) -> None:
-    state.setX(x)
-    state.setY(y)
-    state.setYaw(yaw)
+def _set(state: Any, pose: Pose | ArrayLike) -> None:
+    x, y, yaw = pose.as_tuple() if isinstance(pose, Pose) else np.asarray(pose, dtype=float).reshape(3)
+    state.setX(float(x))
+    state.setY(float(y))
+    state.setYaw(float(yaw))
 
 
 def curve_length(start: Pose | ArrayLike, goal: Pose | ArrayLike, radius: float, reverse: bool) -> float:
     """Length (m) of the shortest Dubins (``reverse`` False) or Reeds-Shepp path with turning ``radius`` (m)."""
     space, a, b, _ = _space(bool(reverse), float(radius))
-    _set(a, *(float(v) for v in start))
-    _set(b, *(float(v) for v in goal))
+    _set(a, start)
+    _set(b, goal)
     return float(space.distance(a, b))
 
 
@@ -46,8 +47,8 @@ def curve_poses(
 ) -> NDArray[np.float64]:
     """Poses ``(k, 3)`` at the given fractions (0 = start, 1 = goal) of the path's length."""
     space, a, b, out = _space(bool(reverse), float(radius))
-    _set(a, *(float(v) for v in start))
-    _set(b, *(float(v) for v in goal))
+    _set(a, start)
+    _set(b, goal)
     result = []
     for f in np.asarray(fractions, dtype=float).ravel():
         space.interpolate(a, b, float(f), out)

@@ -1,0 +1,1 @@
+"""Global planning: CL-CBS for car-like pushers, the plan file and its checker."""

@@ -1,0 +1,496 @@
+"""Spatiotemporal hybrid A* for one robot's whole sequence of legs (the CL-CBS low level).
+
+State: (x, y, yaw, t, leg).  Each expansion applies the leg profile's motion
+primitives -- forward / reverse (where the profile allows) x straight / left /
+right on arcs of the profile's minimum radius, each one time step of
+``v_max * dt`` metres -- and a wait, integrated exactly
+(:func:`pushr.kinematics.arc_step`) and checked at the half step and the end:
+the footprint (the car, or car and block while pushing) inside the arena,
+clear of the leg's resting blocks and obstacles, and clear of the robot's CBS
+constraints (:mod:`.constraints`).  A leg ends only by an *analytic
+expansion*: wait d steps, then the shortest Dubins / Reeds-Shepp path to the
+leg's goal pose cut into time steps of at most ``v_max * dt``, then the leg's
+fixed run-in -- every step checked; the geometry once, the constraints for
+every delay d by cheap time masks.
+
+Closed set: keyed by (leg, t, x-bin, y-bin, yaw-bin) tuples (the upstream
+index formula collided distinct cells).  Heuristic, in time steps:
+ceil(max(Dubins / Reeds-Shepp length with the CCW yaw, holonomic distance) /
+step) for the current leg plus exact lower bounds for the later legs.  A
+robot that has finished waits at its final pose and is accepted once no
+constraint can reach it there.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..curves import curve_length, curve_poses
+from ..footprint import Footprint, footprint_inside, footprints_overlap
+from ..kinematics import arc_step
+from ..pose import wrap_angle
+from .constraints import Constraint, ConstraintSet
+from .holonomic import HolonomicHeuristic
+from .model import AgentSpec, BlockGeometry, Leg, PlannerConfig, PoseTuple, block_box
+from .trajectory import Trajectory
+
+Delivery = tuple[int, int, PoseTuple]  # (block, delivery state index, resting pose of the block)
+
+
+@dataclass
+class _Node:
+    pose: NDArray[np.float64]
+    t: int
+    leg: int
+    g: float
+    parent: _Node | None
+    # How this node was reached: poses after each step and half-way through it, each step's phase.
+    steps: NDArray[np.float64] | None = None
+    step_mids: NDArray[np.float64] | None = None
+    step_phases: tuple[str, ...] = ()
+    step_block: int = -1
+    reversing: bool = False
+    delivered: tuple[Delivery, ...] = ()
+    finish: int = 0
+
+
+@dataclass
+class LegContext:
+    """Everything about one leg the search needs, precomputed (``leg`` None: the robot has finished)."""
+
+    leg: Leg | None
+    footprint: Footprint
+    obstacles: NDArray[np.float64]  # (n, 6) placed boxes of resting blocks and scenario obstacles
+    radius: float
+    reverse: bool
+    primitives: NDArray[np.float64]  # (P, 2): (signed arc length m, curvature 1/m); the zero row is the wait
+    delivered_boxes: NDArray[np.float64]  # (k, 6) this robot's delivered blocks during this leg
+    rest: float = 0.0  # lower bound (steps) on the legs after this one
+    reach: float = field(init=False)  # bounding radius of the footprint about its car box's centre
+
+    def __post_init__(self) -> None:
+        boxes = self.footprint.place(np.zeros(3))
+        offset = np.abs(boxes[:, :2] - boxes[0, :2])
+        self.reach = float(np.hypot(offset[:, 0] + boxes[:, 4], offset[:, 1] + boxes[:, 5]).max())
+
+
+@dataclass
+class SearchStats:
+    expanded: int = 0
+    shots: int = 0
+
+
+def _box_radius(boxes: NDArray[np.float64]) -> float:
+    return float(np.hypot(boxes[:, 4], boxes[:, 5]).max()) if len(boxes) else 0.0
+
+
+class AgentPlanner:
+    """Plans one robot (its :class:`AgentSpec`) under CBS constraints; build once per robot, call :meth:`plan`."""
+
+    def __init__(
+        self,
+        spec: AgentSpec,
+        config: PlannerConfig,
+        blocks: list[BlockGeometry],
+        scenario_obstacles: NDArray[np.float64],  # (n, 1, 6)
+        arena: NDArray[np.float64],  # [xmin, ymin, xmax, ymax]
+        holonomic: HolonomicHeuristic | None = None,
+        prefix: Trajectory | None = None,
+    ) -> None:
+        """``prefix``: what the robot did before ``spec.start_time`` (an earlier planning stage), kept as is."""
+        self.spec = spec
+        self.config = config
+        self.blocks = blocks
+        self.arena = arena
+        self.holonomic = holonomic
+        self.prefix = prefix
+        self.car = Footprint.car(config.car)
+        self.step = config.step
+        self.contexts = self._contexts(scenario_obstacles.reshape(-1, 6))
+
+    # ---- precomputation ---------------------------------------------------------------------
+    def _primitives(self, radius: float, reverse: bool) -> NDArray[np.float64]:
+        k = 1.0 / radius
+        rows = [(self.step, 0.0), (self.step, k), (self.step, -k)]
+        if reverse:
+            rows += [(-self.step, 0.0), (-self.step, k), (-self.step, -k)]
+        rows.append((0.0, 0.0))
+        return np.array(rows)
+
+    def _delivered_pose(self, leg: Leg) -> PoseTuple:
+        """Where a push leg leaves its block: centre ``block_offset`` ahead of the delivery pose, aligned with it."""
+        d = self.config.car.block_offset(self.blocks[leg.block].size)
+        x, y, yaw = leg.goal
+        return (x + d * math.cos(yaw), y + d * math.sin(yaw), yaw)
+
+    @staticmethod
+    def _leg_end(leg: Leg) -> PoseTuple:
+        return leg.connector[-1] if leg.connector else leg.goal
+
+    def _contexts(self, scenario_obstacles: NDArray[np.float64]) -> list[LegContext]:
+        spec, car = self.spec, self.config.car
+        mine = [b for b in spec.blocks if b not in spec.delivered_before]
+        others = [b for b in range(len(self.blocks)) if b not in spec.blocks]
+        delivered = [(b, pose) for b, _, pose in (self.prefix.deliveries if self.prefix is not None else ())]
+
+        def boxes(rows: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+            return np.concatenate(rows).reshape(-1, 6) if rows else np.zeros((0, 6))
+
+        contexts: list[LegContext] = []
+        for leg in spec.legs:
+            # Resting blocks: everybody else's at their starts (conservatively, even after they are picked up),
+            # this robot's own blocks not pushed yet, and its delivered ones where it left them.
+            pending = [b for b in mine[mine.index(leg.block) :] if not (leg.kind == "push" and b == leg.block)]
+            resting = [self.blocks[b].start_box() for b in others + pending]
+            at_goal = [block_box(pose, self.blocks[b].square) for b, pose in delivered]
+            radius = leg.profile.radius(car)
+            footprint = self.blocks[leg.block].on_bumper if leg.profile.with_block else self.car
+            contexts.append(
+                LegContext(
+                    leg,
+                    footprint,
+                    boxes([scenario_obstacles, *resting, *at_goal]),
+                    radius,
+                    leg.profile.reverse,
+                    self._primitives(radius, leg.profile.reverse),
+                    boxes(at_goal),
+                )
+            )
+            if leg.kind == "push":
+                mine.remove(leg.block)
+                delivered.append((leg.block, self._delivered_pose(leg)))
+        at_goal = [block_box(pose, self.blocks[b].square) for b, pose in delivered]
+        contexts.append(LegContext(None, self.car, np.zeros((0, 6)), 1.0, False, np.zeros((1, 2)), boxes(at_goal)))
+        # Lower bounds for the legs after each one (steps): the run-in plus the shortest path of each later leg.
+        total = 0.0
+        for i in range(len(spec.legs) - 1, -1, -1):
+            contexts[i].rest = total
+            leg = spec.legs[i]
+            start = spec.start if i == 0 else self._leg_end(spec.legs[i - 1])
+            length = curve_length(start, leg.goal, contexts[i].radius, contexts[i].reverse)
+            total += len(leg.connector) + math.ceil(length / self.step - 1e-9)
+        return contexts
+
+    # ---- collision tests ------------------------------------------------------------------------
+    @staticmethod
+    def _overlaps(boxes: NDArray[np.float64], others: NDArray[np.float64], reach: float) -> NDArray[np.bool_]:
+        """Whether placed footprints ``boxes`` (``(..., nb, 6)``) overlap any of ``others`` (``(n, 6)``).
+
+        Pairs farther apart than ``reach`` (the sum of the bounding radii) cannot overlap and skip the
+        separating-axis test -- most of them.
+        """
+        if boxes.ndim == 2:
+            return AgentPlanner._overlaps(boxes[None], others, reach)[0]
+        out = np.zeros(boxes.shape[:-2], dtype=bool)
+        if not len(others):
+            return out
+        d2 = ((boxes[..., 0, None, :2] - others[:, :2]) ** 2).sum(axis=-1)  # (..., n)
+        near = d2 < reach * reach
+        if not near.any():
+            return out
+        idx = np.nonzero(near.any(axis=-1))
+        close = others[near[idx].any(axis=0)]
+        out[idx] = footprints_overlap(boxes[idx][:, None, :, :], close[:, None, :]).any(axis=-1)
+        return out
+
+    def _hit_test(self, ctx: LegContext):
+        """The overlap test of this robot's occupancy -- footprint plus delivered blocks -- with constraint boxes."""
+
+        def hit(boxes: NDArray[np.float64], c: NDArray[np.float64]) -> NDArray[np.bool_]:
+            out = self._overlaps(boxes, c, ctx.reach + _box_radius(c))
+            if len(ctx.delivered_boxes) and footprints_overlap(ctx.delivered_boxes, c):
+                out = np.ones_like(out)
+            return out
+
+        return hit
+
+    def _free(self, ctx: LegContext, poses: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """Time-independent validity of ``poses`` (``(..., 3)``): in the arena, clear of resting blocks; and boxes."""
+        boxes = ctx.footprint.place(poses)
+        ok = footprint_inside(boxes, self.arena)
+        ok &= ~self._overlaps(boxes, ctx.obstacles, ctx.reach + _box_radius(ctx.obstacles))
+        return ok, boxes
+
+    # ---- heuristic -------------------------------------------------------------------------------
+    def _h(self, ctx: LegContext, pose: NDArray[np.float64]) -> float:
+        if ctx.leg is None:
+            return 0.0
+        d = curve_length(pose, ctx.leg.goal, ctx.radius, ctx.reverse)
+        if self.holonomic is not None:
+            d = max(d, self.holonomic.distance(ctx.leg.goal, pose))
+        # Every step covers at most one step length, so a whole number of steps is still a lower bound.
+        return math.ceil(d / self.step - 1e-9) + len(ctx.leg.connector) + ctx.rest
+
+    def _key(self, pose: NDArray[np.float64], t: int, leg: int) -> tuple[int, int, int, int, int]:
+        res = self.config.xy_resolution
+        bins = self.config.yaw_bins
+        return (
+            leg,
+            t,
+            math.floor(pose[0] / res),
+            math.floor(pose[1] / res),
+            math.floor((pose[2] + math.pi) / (2 * math.pi) * bins) % bins,
+        )
+
+    # ---- analytic expansion ------------------------------------------------------------------------
+    def _shot(self, node: _Node, ctx: LegContext, cons: ConstraintSet, stats: SearchStats) -> _Node | None:
+        """Finish the leg from ``node``: wait d steps, the shortest curve to the leg's goal, then its run-in.
+
+        The smallest delay d in 0 .. ``max_delay`` that clears every constraint is taken; None if none does.
+        """
+        leg = ctx.leg
+        assert leg is not None
+        stats.shots += 1
+        cfg = self.config
+        length = curve_length(node.pose, leg.goal, ctx.radius, ctx.reverse)
+        n = math.ceil(length / self.step - 1e-9) if length > 1e-9 else 0
+        if n:
+            both = curve_poses(node.pose, leg.goal, ctx.radius, ctx.reverse, np.arange(1, 2 * n + 1) / (2 * n))
+            mids, ends = both[0::2], both[1::2]
+            ends[-1] = leg.goal  # exact
+        else:
+            mids = ends = np.zeros((0, 3))
+        run = np.array(leg.connector).reshape(-1, 3)
+        if len(run):
+            run_prev = np.vstack([ends[-1:] if n else node.pose[None], run[:-1]])
+            mids, ends = np.vstack([mids, (run_prev + run) / 2]), np.vstack([ends, run])  # straight: mid = average
+        m = len(ends)
+        samples = np.stack([mids, ends], axis=1)  # (m, 2, 3): sample q offsets 1, 2, 3, ...
+        free, boxes = self._free(ctx, samples)
+        if m and not free.all():
+            return None
+        delay = self._delay(node, ctx, cons, boxes.reshape(2 * m, *boxes.shape[2:])) if cons else 0
+        if delay is None:
+            return None
+        # Phases and costs: reversing steps after a delivery are "backoff", the others take the leg's kind.
+        prev = np.vstack([node.pose[None], ends[:-1]]) if m else np.zeros((0, 3))
+        forward = np.cos(prev[:, 2]) * (ends[:, 0] - prev[:, 0]) + np.sin(prev[:, 2]) * (ends[:, 1] - prev[:, 1])
+        moving = np.hypot(ends[:, 0] - prev[:, 0], ends[:, 1] - prev[:, 1]) > 1e-12
+        phases = [leg.kind] * delay + ["backoff" if f < -1e-12 else leg.kind for f in forward]
+        reversing = node.reversing
+        cost = float(delay + m)
+        for f, mv in zip(forward, moving, strict=True):
+            if mv:
+                rev = bool(f < -1e-12)
+                cost += (cfg.reverse_penalty if rev else 0.0) + (cfg.switch_penalty if rev != reversing else 0.0)
+                reversing = rev
+        if delay:
+            held = np.repeat(node.pose[None], delay, axis=0)
+            ends, mids = np.vstack([held, ends]), np.vstack([held, mids])
+        t_end = node.t + len(ends)
+        delivered, finish = node.delivered, node.finish
+        if leg.kind == "push":
+            delivered = delivered + ((leg.block, t_end, self._delivered_pose(leg)),)
+            finish = t_end
+        final = np.array(ends[-1]) if len(ends) else node.pose.copy()
+        return _Node(
+            final,
+            t_end,
+            node.leg + 1,
+            node.g + cost,
+            node,
+            ends,
+            mids,
+            tuple(phases),
+            leg.block,
+            reversing,
+            delivered,
+            finish,
+        )
+
+    def _delay(self, node: _Node, ctx: LegContext, cons: ConstraintSet, boxes: NDArray[np.float64]) -> int | None:
+        """The smallest wait before a shot (sample boxes ``(2m, nb, 6)``) that clears every constraint."""
+        hit = self._hit_test(ctx)
+        here = ctx.footprint.place(node.pose)
+        q0 = 2 * node.t
+        rel = np.arange(1, len(boxes) + 1)
+        cache: dict[tuple[int, int], bool] = {}
+        static_masks = [
+            (q_from, q_to, hit(boxes, c) if len(boxes) else np.zeros(0, bool), bool(hit(here, c)))
+            for q_from, q_to, c in cons.static
+            if q_to > q0
+        ]
+        for d in range(self.config.max_delay + 1):
+            qs = q0 + 2 * d + rel
+            if d and not self._can_wait(cons, static_masks, here, hit, q0 + 2 * d - 1, q0 + 2 * d):
+                return None  # waiting here longer is forbidden: later delays cannot help either
+            ok = True
+            for q_from, q_to, mask, _ in static_masks:
+                if (mask & (qs >= q_from) & (qs <= q_to)).any():
+                    ok = False
+                    break
+            if ok and len(cons.moving_qs):
+                for j in np.flatnonzero(np.isin(qs, cons.moving_qs)):
+                    key = (int(j), int(qs[j]))
+                    if key not in cache:
+                        cache[key] = bool(hit(boxes[j], cons.moving[int(qs[j])]))
+                    if cache[key]:
+                        ok = False
+                        break
+            if ok:
+                return d
+        return None
+
+    @staticmethod
+    def _can_wait(cons: ConstraintSet, static_masks, here, hit, q_from: int, q_to: int) -> bool:
+        """Whether staying at the node's pose through samples ``q_from .. q_to`` is allowed."""
+        for a, b, _, still in static_masks:
+            if still and a <= q_to and b >= q_from:
+                return False
+        for q in range(q_from, q_to + 1):
+            c = cons.moving.get(q)
+            if c is not None and bool(hit(here, c)):
+                return False
+        return True
+
+    # ---- the search -----------------------------------------------------------------------------------
+    def plan(self, constraints: Iterable[Constraint]) -> tuple[Trajectory | None, int]:
+        """The cheapest trajectory under ``constraints`` (None if none within the limits), and the expansions used."""
+        cfg = self.config
+        cons = ConstraintSet(constraints)
+        stats = SearchStats()
+        counter = itertools.count()
+        prefix = self.prefix
+        start = _Node(
+            np.array(self.spec.start, dtype=float),
+            self.spec.start_time,
+            0,
+            0.0,
+            None,
+            delivered=prefix.deliveries if prefix is not None else (),
+            finish=prefix.finish if prefix is not None else 0,
+        )
+        n_legs = len(self.spec.legs)
+        heap: list[tuple[float, float, int, _Node]] = []
+        closed: set[tuple[int, int, int, int, int]] = set()
+
+        def push(child: _Node) -> None:
+            if self._key(child.pose, child.t, child.leg) in closed:
+                return
+            f = child.g + cfg.heuristic_weight * self._h(self.contexts[child.leg], child.pose)
+            heapq.heappush(heap, (f, -child.g, next(counter), child))
+
+        first = self.contexts[0]
+        if (
+            n_legs
+            and cons
+            and bool(cons.hits(self._hit_test(first), first.footprint.place(start.pose), np.array(2 * start.t)))
+        ):
+            return None, 0
+        push(start)
+        since_shot: dict[int, int] = {}
+        t_limit = self.spec.start_time + cfg.max_steps
+        done = self.contexts[n_legs]
+        while heap:
+            node = heapq.heappop(heap)[3]
+            ctx = self.contexts[node.leg]
+            if node.leg == n_legs and 2 * node.t > cons.settle_q(self._hit_test(done), done.footprint.place(node.pose)):
+                return self._trajectory(node), stats.expanded
+            key = self._key(node.pose, node.t, node.leg)
+            if key in closed:
+                continue
+            closed.add(key)
+            stats.expanded += 1
+            if stats.expanded > cfg.max_expansions:
+                return None, stats.expanded
+            if node.t >= t_limit:
+                continue
+            if ctx.leg is not None:
+                since = since_shot.get(node.leg, cfg.shot_every)
+                near = curve_length(node.pose, ctx.leg.goal, ctx.radius, ctx.reverse) < cfg.shot_distance
+                if since >= cfg.shot_every or near:
+                    since_shot[node.leg] = 0
+                    finished = self._shot(node, ctx, cons, stats)
+                    if finished is not None:
+                        push(finished)
+                else:
+                    since_shot[node.leg] = since + 1
+            for child in self._children(node, ctx, cons):
+                push(child)
+        return None, stats.expanded
+
+    def _children(self, node: _Node, ctx: LegContext, cons: ConstraintSet) -> list[_Node]:
+        """The valid successors of ``node`` by the leg's motion primitives (and the wait)."""
+        cfg = self.config
+        s, k = ctx.primitives[:, 0], ctx.primitives[:, 1]
+        ends = arc_step(node.pose, s, k)
+        mids = arc_step(node.pose, 0.5 * s, k)
+        free, boxes = self._free(ctx, np.stack([mids, ends], axis=1))  # (P, 2)
+        if cons:
+            q = 2 * node.t
+            free = free & ~cons.hits(self._hit_test(ctx), boxes, np.array([q + 1, q + 2]))
+        ok = np.asarray(free).all(axis=1)
+        phase = "wait" if ctx.leg is None else ctx.leg.kind
+        block = -1 if ctx.leg is None else ctx.leg.block
+        out = []
+        for i in np.flatnonzero(ok):
+            si, ki = float(s[i]), float(k[i])
+            moving = si != 0.0
+            rev = si < 0.0
+            cost = 1.0
+            if moving:
+                cost += (cfg.reverse_penalty if rev else 0.0) + (cfg.turn_penalty if ki != 0.0 else 0.0)
+                cost += cfg.switch_penalty if rev != node.reversing else 0.0
+            pose = ends[i].copy()
+            pose[2] = wrap_angle(pose[2])
+            out.append(
+                _Node(
+                    pose,
+                    node.t + 1,
+                    node.leg,
+                    node.g + cost,
+                    node,
+                    ends[i : i + 1],
+                    mids[i : i + 1],
+                    ("backoff" if rev else phase,),
+                    block,
+                    rev if moving else node.reversing,
+                    node.delivered,
+                    node.finish,
+                )
+            )
+        return out
+
+    # ---- reconstruction ----------------------------------------------------------------------------------
+    def _trajectory(self, node: _Node) -> Trajectory:
+        """The states from the search (after ``prefix``, if any) as a :class:`Trajectory`."""
+        chain: list[_Node] = []
+        n: _Node | None = node
+        while n is not None:
+            chain.append(n)
+            n = n.parent
+        chain.reverse()
+        poses = [chain[0].pose[None]]
+        mids: list[NDArray[np.float64]] = []
+        phases: list[str] = []
+        blocks: list[int] = []
+        for n in chain[1:]:
+            assert n.steps is not None and n.step_mids is not None
+            poses.append(n.steps)
+            mids.append(n.step_mids)
+            phases.extend(n.step_phases)
+            blocks.extend([n.step_block] * len(n.step_phases))
+        phases.append("wait")  # accepted: the robot stays
+        blocks.append(-1)
+        all_poses = np.vstack(poses)
+        all_mids = np.vstack(mids) if mids else np.zeros((0, 3))
+        all_poses[:, 2] = wrap_angle(all_poses[:, 2])
+        if len(all_mids):
+            all_mids[:, 2] = wrap_angle(all_mids[:, 2])
+        if self.prefix is not None:
+            k0 = self.spec.start_time
+            head = self.prefix.padded(k0 + 1)
+            all_poses = np.vstack([head.poses[:k0], all_poses])
+            all_mids = np.vstack([head.mids[:k0], all_mids])
+            phases = list(head.phases[:k0]) + phases
+            blocks = list(head.blocks[:k0]) + blocks
+        return Trajectory(
+            self.spec.robot, all_poses, all_mids, tuple(phases), tuple(blocks), node.delivered, node.finish, node.g
+        )

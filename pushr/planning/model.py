@@ -1,0 +1,181 @@
+"""What the planner plans: per-phase motion profiles, the PuSHR task structure as legs, planner settings.
+
+A robot's work is a sequence of *legs* (REFERENCE_NOTES.md section 4, issue 5):
+for each of its blocks in order, an **approach** leg to the pre-contact pose
+(``run_in`` metres behind the contact pose on the block's push heading) followed
+by a fixed straight run-in to contact (the block's centre ``block_offset`` ahead
+of the rear axle), then a **push** leg to the delivery pose (the block's centre
+on its goal).  After a delivery the next approach may reverse away from the
+block (the ``backoff`` profile).  Poses are rear-axle (x, y, CCW yaw), metres
+and radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..car import CarParams
+from ..footprint import Footprint
+from ..pose import Pose
+from ..scenario import Scenario
+
+PoseTuple = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A motion profile: steering limit (rad), whether reversing is allowed, whether a block is on the bumper."""
+
+    name: str
+    steer_limit: float
+    reverse: bool
+    with_block: bool
+
+    def radius(self, car: CarParams) -> float:
+        return car.turning_radius(self.steer_limit)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Planner settings.  Time step ``dt`` (s); each motion primitive covers ``car.v_max * dt`` m.
+
+    Costs are in time steps: every step costs 1, plus ``reverse_penalty`` per
+    reversing step, ``turn_penalty`` per turning step and ``switch_penalty`` per
+    change of direction (smoother, forward-first paths; upstream CL-CBS
+    penalises the same things).  ``heuristic_weight`` > 1 trades optimality for
+    speed (weighted A*).
+    """
+
+    car: CarParams = field(default_factory=CarParams)
+    steer_push: float | None = None  # rad; default car.steer_push (the paper's 0.17)
+    approach_reverse: bool = False
+    dt: float = 0.5
+    run_in: float = 0.5
+    xy_resolution: float = 0.1
+    yaw_bins: int = 72
+    heuristic_weight: float = 1.5
+    reverse_penalty: float = 0.5
+    turn_penalty: float = 0.02
+    switch_penalty: float = 1.0
+    constraint_window: float = 1.0  # s a body constraint lasts after its conflict time
+    shot_every: int = 4  # try an analytic expansion every this many expansions ...
+    shot_distance: float = 2.5  # ... or whenever the leg goal is closer than this (m)
+    max_delay: int = 40  # steps an analytic expansion may wait before it starts
+    max_expansions: int = 30_000
+    max_steps: int = 800
+
+    @property
+    def step(self) -> float:
+        """Length (m) of one motion primitive."""
+        return self.car.v_max * self.dt
+
+    @property
+    def push_steer(self) -> float:
+        return self.car.steer_push if self.steer_push is None else self.steer_push
+
+    def profiles(self) -> dict[str, Profile]:
+        c = self.car
+        return {
+            "approach": Profile("approach", c.steer_max, self.approach_reverse, False),
+            "push": Profile("push", self.push_steer, False, True),
+            "backoff": Profile("backoff", c.steer_max, True, False),
+        }
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg: drive with ``profile`` to ``goal``, then follow the fixed ``connector`` poses (the run-in)."""
+
+    kind: str  # "approach" or "push"
+    block: int  # index of the block in the scenario
+    goal: PoseTuple
+    profile: Profile
+    connector: tuple[PoseTuple, ...] = ()
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """One robot's work for the planner (the CBS "task")."""
+
+    robot: str
+    index: int
+    start: PoseTuple
+    start_time: int
+    legs: tuple[Leg, ...]
+    blocks: tuple[int, ...] = ()  # every block this robot pushes, in order (indices into the scenario's blocks)
+    delivered_before: tuple[int, ...] = ()  # those it delivered in an earlier stage
+
+
+@dataclass(frozen=True)
+class BlockGeometry:
+    """Per block: start and goal centres, size, and its footprint on a car's bumper."""
+
+    index: int
+    id: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    size: float
+    push_heading: float  # rad: the block's square is aligned with the bumper that will push it
+    square: Footprint
+    on_bumper: Footprint
+
+    def start_box(self) -> NDArray[np.float64]:
+        """The block resting at its start, as a placed box ``(1, 6)``."""
+        return block_box((*self.start, self.push_heading), self.square)
+
+
+def block_geometry(scenario: Scenario, car: CarParams) -> list[BlockGeometry]:
+    return [
+        BlockGeometry(
+            i,
+            b.id,
+            b.start,
+            b.goal,
+            b.size,
+            b.task.push_heading,
+            Footprint.square(b.size),
+            Footprint.car_pushing(car, b.size),
+        )
+        for i, b in enumerate(scenario.blocks)
+    ]
+
+
+def block_box(pose: tuple[float, float, float], square: Footprint) -> NDArray[np.float64]:
+    """A block resting at ``pose`` (centre and the heading of the bumper it is flush with), placed ``(1, 6)``.
+
+    The paper ignores block orientation; for contact it matters: a block pushed
+    flush is aligned with the bumper, so a bumper arriving on the push heading
+    touches its face exactly instead of cutting a corner into it.
+    """
+    return square.place(np.array(pose, dtype=float))
+
+
+def build_legs(
+    scenario: Scenario, blocks: list[str], config: PlannerConfig, after_delivery: bool = False
+) -> tuple[Leg, ...]:
+    """The legs for pushing ``blocks`` in order (``after_delivery``: the robot starts at a delivered block)."""
+    car = config.car
+    profiles = config.profiles()
+    index = {b.id: i for i, b in enumerate(scenario.blocks)}
+    legs: list[Leg] = []
+    for k, block_id in enumerate(blocks):
+        block = scenario.block(block_id)
+        task = block.task
+        offset = car.block_offset(block.size)
+        contact = task.contact_pose(offset)
+        pre = contact.forward(-config.run_in)
+        n_run = max(1, math.ceil(config.run_in / config.step - 1e-9))
+        connector = tuple(pre.forward(config.run_in * j / n_run).as_tuple() for j in range(1, n_run + 1))
+        leaving = after_delivery if k == 0 else True
+        approach_profile = profiles["backoff"] if leaving else profiles["approach"]
+        legs.append(Leg("approach", index[block_id], pre.as_tuple(), approach_profile, connector))
+        heading = task.goal_heading
+        if heading is None:
+            heading = math.atan2(task.goal[1] - task.start[1], task.goal[0] - task.start[0])
+        delivery = Pose(task.goal[0], task.goal[1], heading).forward(-offset)
+        legs.append(Leg("push", index[block_id], delivery.as_tuple(), profiles["push"]))
+    return tuple(legs)
