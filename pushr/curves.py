@@ -28,7 +28,12 @@ def _space(reverse: bool, radius: float) -> tuple[Any, Any, Any, Any]:
 
 
 def _set(state: Any, pose: Pose | ArrayLike) -> None:
-    x, y, yaw = pose.as_tuple() if isinstance(pose, Pose) else np.asarray(pose, dtype=float).reshape(3)
+    if isinstance(pose, Pose):
+        x, y, yaw = pose.as_tuple()
+    elif isinstance(pose, (np.ndarray, tuple, list)) and len(pose) == 3:
+        x, y, yaw = pose[0], pose[1], pose[2]  # the hot path: no array conversion
+    else:
+        x, y, yaw = np.asarray(pose, dtype=float).reshape(3)
     state.setX(float(x))
     state.setY(float(y))
     state.setYaw(float(yaw))

@@ -1,7 +1,7 @@
 """CL-CBS for car-like pushers: the body-conflict domain on :mod:`pushr.search.ecbs`, and the scenario driver.
 
 High level (Wen et al. 2022): conflict-based search on the sum of costs.  The
-first conflict is the earliest half step at which two robots' occupancies
+first conflict is the earliest sample (quarter step) at which two robots' occupancies
 overlap -- car footprints, blocks on bumpers and delivered blocks, with the
 final time steps included (upstream skipped them).  It gives each robot a body
 constraint (:mod:`.constraints`): "do not overlap the other robot's occupancy
@@ -33,7 +33,7 @@ from .constraints import FOREVER, Constraint, moving, static
 from .holonomic import HolonomicHeuristic
 from .hybrid_astar import AgentPlanner
 from .model import AgentSpec, BlockGeometry, PlannerConfig, block_geometry, build_legs
-from .trajectory import Trajectory
+from .trajectory import SAMPLES_PER_STEP, Trajectory
 
 STAGINGS = ("joint", "two-stage")
 
@@ -45,7 +45,7 @@ class PlanningFailed(RuntimeError):
 @dataclass
 class _Occupancy:
     boxes: NDArray[np.float64]  # (Q, nb, 6)
-    settled_from: int  # first half-step sample at which the robot rests for good
+    settled_from: int  # first sample at which the robot rests for good
 
 
 class BodyConflictDomain:
@@ -82,12 +82,13 @@ class BodyConflictDomain:
         if cached is None:
             if len(self._cache) > 4096:
                 self._cache.clear()
-            cached = _Occupancy(trajectory.occupancy(n_samples, self.car, self.blocks), 2 * (trajectory.length - 1))
+            settled = SAMPLES_PER_STEP * (trajectory.length - 1)
+            cached = _Occupancy(trajectory.occupancy(n_samples, self.car, self.blocks), settled)
             self._cache[key] = cached
         return cached
 
     def _overlaps(self, paths: Sequence[Trajectory]) -> list[tuple[int, int, NDArray[np.bool_]]]:
-        n_samples = 2 * max(p.length for p in paths) - 1
+        n_samples = SAMPLES_PER_STEP * (max(p.length for p in paths) - 1) + 1
         occ = [self._occupancy(p, n_samples) for p in paths]
         out = []
         for i in range(len(paths)):
@@ -106,7 +107,7 @@ class BodyConflictDomain:
         if best is None:
             return None
         q, i, j = best
-        n_samples = 2 * max(p.length for p in paths) - 1
+        n_samples = SAMPLES_PER_STEP * (max(p.length for p in paths) - 1) + 1
         return (q, i, j, self._occupancy(paths[i], n_samples), self._occupancy(paths[j], n_samples))
 
     def count_conflicts(self, paths: Sequence[Trajectory], tasks: Sequence[Any]) -> int:
@@ -121,7 +122,7 @@ class BodyConflictDomain:
         hitting = real[footprints_overlap(mine.boxes[q], real[:, None, :])]
         if len(hitting) and all(_is_delivered(theirs, q, b) for b in hitting):
             return static(q, FOREVER, hitting)  # delivered blocks do not move again
-        window = int(round(2 * self.config.constraint_window / self.config.dt))
+        window = int(round(SAMPLES_PER_STEP * self.config.constraint_window / self.config.dt))
         last = len(boxes) - 1
         entries = []
         for k in range(q, q + window + 1):

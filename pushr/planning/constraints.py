@@ -1,7 +1,7 @@
 """CL-CBS body constraints, and their evaluation in the low-level search.
 
-Times are half-step sample indices q (time = q * dt / 2): the planner checks
-every state and every half step.  Two kinds:
+Times are sample indices q (time = q * dt / SAMPLES_PER_STEP): the planner
+checks every state and the quarter steps in between.  Two kinds:
 
 - ``("moving", ((q, boxes), ...))``: do not overlap these placed boxes at these
   samples -- the other robot's occupancy along its trajectory during a window
@@ -15,21 +15,24 @@ every state and every half step.  Two kinds:
 - ``("static", q_from, q_to, boxes)``: do not overlap these boxes from q_from
   to q_to -- a robot that has finished and stays, or a delivered block.
 
-Boxes are stored as tuples so constraints are hashable.
+Boxes are stored as tuples so constraints are hashable.  :class:`ConstraintSet`
+answers "which of these footprints at these samples violate a constraint" for
+many queries at once with one vectorized overlap test.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..footprint import footprints_overlap
+
 FOREVER = 10**9  # a sample index meaning "from then on"
 
 Constraint = tuple[Any, ...]
-HitTest = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.bool_]]
 
 
 def as_tuple(boxes: NDArray[np.float64]) -> tuple[tuple[float, ...], ...]:
@@ -44,52 +47,73 @@ def static(q_from: int, q_to: int, boxes: NDArray[np.float64]) -> Constraint:
     return ("static", int(q_from), int(q_to), as_tuple(boxes))
 
 
+def _radius(boxes: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.hypot(boxes[..., 4], boxes[..., 5])
+
+
 class ConstraintSet:
-    """A robot's constraints, arranged for fast queries: static windows, and per-sample obstacle boxes."""
+    """A robot's constraints arranged for vectorized queries.
+
+    Every constraint box becomes a row with its sample window [q_from, q_to]
+    (a moving entry's window is its single sample).
+    """
 
     def __init__(self, constraints: Iterable[Constraint]) -> None:
-        self.static: list[tuple[int, int, NDArray[np.float64]]] = []
-        per_q: dict[int, list[NDArray[np.float64]]] = {}
+        rows: list[tuple[int, int, tuple[float, ...]]] = []
         for c in sorted(constraints):
             if c[0] == "static":
-                self.static.append((c[1], c[2], np.asarray(c[3], dtype=float).reshape(-1, 6)))
+                rows += [(c[1], c[2], box) for box in c[3]]
             else:
-                for q, boxes in c[1]:
-                    per_q.setdefault(q, []).append(np.asarray(boxes, dtype=float).reshape(-1, 6))
-        self.moving: dict[int, NDArray[np.float64]] = {q: np.concatenate(v) for q, v in per_q.items()}
-        self.moving_qs = np.array(sorted(self.moving), dtype=np.int64)
-        self.last_q = max(
-            [q_to for _, q_to, _ in self.static] + [int(self.moving_qs.max()) if len(self.moving_qs) else -1]
-        )
+                rows += [(q, q, box) for q, boxes in c[1] for box in boxes]
+        self.q_from = np.array([r[0] for r in rows], dtype=np.int64)
+        self.q_to = np.array([r[1] for r in rows], dtype=np.int64)
+        self.boxes = np.array([r[2] for r in rows], dtype=float).reshape(-1, 6)
+        self.radii = _radius(self.boxes)
+        self.last_q = int(self.q_to.max()) if len(rows) else -1
 
     def __bool__(self) -> bool:
-        return bool(self.static or self.moving)
+        return len(self.boxes) > 0
 
-    def hits(self, hit: HitTest, boxes: NDArray[np.float64], qs: NDArray[np.int64]) -> NDArray[np.bool_]:
-        """Which footprints ``boxes`` (``(..., nb, 6)``, at samples ``qs``) violate a constraint."""
-        qs = np.broadcast_to(qs, boxes.shape[:-2])
-        out = np.zeros(qs.shape, dtype=bool)
-        for q_from, q_to, c in self.static:
-            window = (qs >= q_from) & (qs <= q_to)
-            if window.any():
-                out |= window & hit(boxes, c)
-        if self.moving:
-            present = np.isin(qs, self.moving_qs)
-            for q in np.unique(qs[present]):
-                rows = np.nonzero(qs == q)
-                out[rows] |= hit(boxes[rows], self.moving[int(q)])
+    def _pairs(self, q: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """(query, row) index pairs whose sample falls in the row's window."""
+        inside = (q[:, None] >= self.q_from[None, :]) & (q[:, None] <= self.q_to[None, :])
+        return np.nonzero(inside)
+
+    def violated(
+        self,
+        footprints: NDArray[np.float64],
+        q: NDArray[np.int64],
+        reach: float,
+        delivered: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.bool_]:
+        """Which queries violate a constraint.
+
+        ``footprints`` ``(E, nb, 6)``: a robot's placed footprint per query; ``q`` ``(E,)`` their samples;
+        ``reach``: the footprint's bounding radius about its first box's centre; ``delivered`` ``(k, 6)``:
+        the robot's delivered blocks (static, part of its occupancy at every query).
+        """
+        out = np.zeros(len(q), dtype=bool)
+        if not len(self.boxes) or not len(q):
+            return out
+        e, r = self._pairs(np.asarray(q, dtype=np.int64))
+        if not len(e):
+            return out
+        if delivered is not None and len(delivered):
+            blocked = footprints_overlap(delivered, self.boxes[:, None, :])  # rows hit by the delivered blocks
+            out[e[blocked[r]]] = True
+        gap = np.hypot(*(footprints[e, 0, :2] - self.boxes[r, :2]).T)
+        near = gap < reach + self.radii[r]
+        e, r = e[near], r[near]
+        if len(e):
+            hit = footprints_overlap(footprints[e], self.boxes[r][:, None, :])
+            out[e[hit]] = True
         return out
 
-    def settle_q(self, hit: HitTest, boxes: NDArray[np.float64]) -> int:
-        """The last sample at which resting with occupancy ``boxes`` for good violates a constraint (-1: none)."""
-        last = -1
-        for _, q_to, c in self.static:
-            if q_to > last and bool(hit(boxes, c)):
-                last = q_to
-        for q in self.moving_qs[::-1]:
-            if q <= last:
-                break
-            if bool(hit(boxes, self.moving[int(q)])):
-                last = int(q)
-                break
-        return last
+    def settle_q(self, footprint: NDArray[np.float64], delivered: NDArray[np.float64] | None = None) -> int:
+        """The last sample at which resting with ``footprint`` ``(nb, 6)`` for good violates a constraint (-1: none)."""
+        if not len(self.boxes):
+            return -1
+        hit = footprints_overlap(footprint, self.boxes[:, None, :])
+        if delivered is not None and len(delivered):
+            hit |= footprints_overlap(delivered, self.boxes[:, None, :])
+        return int(self.q_to[hit].max()) if hit.any() else -1

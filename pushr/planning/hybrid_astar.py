@@ -4,7 +4,7 @@ State: (x, y, yaw, t, leg).  Each expansion applies the leg profile's motion
 primitives -- forward / reverse (where the profile allows) x straight / left /
 right on arcs of the profile's minimum radius, each one time step of
 ``v_max * dt`` metres -- and a wait, integrated exactly
-(:func:`pushr.kinematics.arc_step`) and checked at the half step and the end:
+(:func:`pushr.kinematics.arc_step`) and checked at its quarter steps and end:
 the footprint (the car, or car and block while pushing) inside the arena,
 clear of the leg's resting blocks and obstacles, and clear of the robot's CBS
 constraints (:mod:`.constraints`).  A leg ends only by an *analytic
@@ -35,30 +35,34 @@ from numpy.typing import NDArray
 from ..curves import curve_length, curve_poses
 from ..footprint import Footprint, footprint_inside, footprints_overlap
 from ..kinematics import arc_step
-from ..pose import wrap_angle
+from ..pose import wrap_angle, wrap_scalar
 from .constraints import Constraint, ConstraintSet
 from .holonomic import HolonomicHeuristic
 from .model import AgentSpec, BlockGeometry, Leg, PlannerConfig, PoseTuple, block_box
-from .trajectory import Trajectory
+from .trajectory import SAMPLES_PER_STEP, Trajectory
+
+PER = SAMPLES_PER_STEP
+INTERIOR = np.arange(1, PER) / PER  # fractions of a step at its interior samples
 
 Delivery = tuple[int, int, PoseTuple]  # (block, delivery state index, resting pose of the block)
 
 
-@dataclass
+@dataclass(slots=True)
 class _Node:
     pose: NDArray[np.float64]
     t: int
     leg: int
     g: float
     parent: _Node | None
-    # How this node was reached: poses after each step and half-way through it, each step's phase.
-    steps: NDArray[np.float64] | None = None
-    step_mids: NDArray[np.float64] | None = None
+    # How this node was reached: poses after each step and at its interior samples, each step's phase.
+    steps: NDArray[np.float64] | None = None  # (n, 3)
+    step_subs: NDArray[np.float64] | None = None  # (n, PER - 1, 3)
     step_phases: tuple[str, ...] = ()
     step_block: int = -1
     reversing: bool = False
     delivered: tuple[Delivery, ...] = ()
     finish: int = 0
+    to_goal: float = math.inf  # shortest-curve distance (m) to the leg's goal, set when queued
 
 
 @dataclass
@@ -74,11 +78,15 @@ class LegContext:
     delivered_boxes: NDArray[np.float64]  # (k, 6) this robot's delivered blocks during this leg
     rest: float = 0.0  # lower bound (steps) on the legs after this one
     reach: float = field(init=False)  # bounding radius of the footprint about its car box's centre
+    motions: NDArray[np.float64] = field(init=False)  # (P, PER, 3) body-frame poses of each primitive's samples
 
     def __post_init__(self) -> None:
         boxes = self.footprint.place(np.zeros(3))
         offset = np.abs(boxes[:, :2] - boxes[0, :2])
         self.reach = float(np.hypot(offset[:, 0] + boxes[:, 4], offset[:, 1] + boxes[:, 5]).max())
+        # The primitives' sample poses relative to the start pose: the same for every expansion.
+        fractions = np.arange(1, PER + 1) / PER
+        self.motions = arc_step(np.zeros(3), self.primitives[:, :1] * fractions, self.primitives[:, 1:2])
 
 
 @dataclass
@@ -200,31 +208,29 @@ class AgentPlanner:
         out[idx] = footprints_overlap(boxes[idx][:, None, :, :], close[:, None, :]).any(axis=-1)
         return out
 
-    def _hit_test(self, ctx: LegContext):
-        """The overlap test of this robot's occupancy -- footprint plus delivered blocks -- with constraint boxes."""
-
-        def hit(boxes: NDArray[np.float64], c: NDArray[np.float64]) -> NDArray[np.bool_]:
-            out = self._overlaps(boxes, c, ctx.reach + _box_radius(c))
-            if len(ctx.delivered_boxes) and footprints_overlap(ctx.delivered_boxes, c):
-                out = np.ones_like(out)
-            return out
-
-        return hit
-
     def _free(self, ctx: LegContext, poses: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         """Time-independent validity of ``poses`` (``(..., 3)``): in the arena, clear of resting blocks; and boxes."""
         boxes = ctx.footprint.place(poses)
-        ok = footprint_inside(boxes, self.arena)
+        centre = boxes[..., 0, :2]
+        x0, y0, x1, y1 = self.arena
+        margin = np.minimum(
+            np.minimum(centre[..., 0] - x0, x1 - centre[..., 0]), np.minimum(centre[..., 1] - y0, y1 - centre[..., 1])
+        )
+        ok = margin > ctx.reach  # far from the arena's edges: inside for sure
+        edge = ~ok
+        if edge.any():
+            ok[edge] = footprint_inside(boxes[edge], self.arena)
         ok &= ~self._overlaps(boxes, ctx.obstacles, ctx.reach + _box_radius(ctx.obstacles))
         return ok, boxes
 
     # ---- heuristic -------------------------------------------------------------------------------
-    def _h(self, ctx: LegContext, pose: NDArray[np.float64]) -> float:
+    def _h(self, ctx: LegContext, node: _Node) -> float:
+        """Lower bound (steps) from ``node`` to the end of its last leg; records the curve distance on the node."""
         if ctx.leg is None:
             return 0.0
-        d = curve_length(pose, ctx.leg.goal, ctx.radius, ctx.reverse)
+        d = node.to_goal = curve_length(node.pose, ctx.leg.goal, ctx.radius, ctx.reverse)
         if self.holonomic is not None:
-            d = max(d, self.holonomic.distance(ctx.leg.goal, pose))
+            d = max(d, self.holonomic.distance(ctx.leg.goal, node.pose))
         # Every step covers at most one step length, so a whole number of steps is still a lower bound.
         return math.ceil(d / self.step - 1e-9) + len(ctx.leg.connector) + ctx.rest
 
@@ -252,28 +258,30 @@ class AgentPlanner:
         length = curve_length(node.pose, leg.goal, ctx.radius, ctx.reverse)
         n = math.ceil(length / self.step - 1e-9) if length > 1e-9 else 0
         if n:
-            both = curve_poses(node.pose, leg.goal, ctx.radius, ctx.reverse, np.arange(1, 2 * n + 1) / (2 * n))
-            mids, ends = both[0::2], both[1::2]
-            ends[-1] = leg.goal  # exact
+            fractions = (np.arange(n)[:, None] + np.arange(1, PER + 1) / PER) / n  # (n, PER): interior..., end
+            both = curve_poses(node.pose, leg.goal, ctx.radius, ctx.reverse, fractions.ravel()).reshape(n, PER, 3)
+            both[-1, -1] = leg.goal  # exact
         else:
-            mids = ends = np.zeros((0, 3))
+            both = np.zeros((0, PER, 3))
         run = np.array(leg.connector).reshape(-1, 3)
         if len(run):
-            run_prev = np.vstack([ends[-1:] if n else node.pose[None], run[:-1]])
-            mids, ends = np.vstack([mids, (run_prev + run) / 2]), np.vstack([ends, run])  # straight: mid = average
-        m = len(ends)
-        samples = np.stack([mids, ends], axis=1)  # (m, 2, 3): sample q offsets 1, 2, 3, ...
-        free, boxes = self._free(ctx, samples)
+            run_prev = np.vstack([both[-1:, -1] if n else node.pose[None], run[:-1]])
+            straight = run_prev[:, None] + (run - run_prev)[:, None] * (np.arange(1, PER + 1) / PER)[:, None]
+            both = np.concatenate([both, straight])  # the run-in is straight: interpolate linearly
+        m = len(both)
+        ends, subs = both[:, -1], both[:, :-1]
+        free, boxes = self._free(ctx, both)  # (m, PER)
         if m and not free.all():
             return None
-        delay = self._delay(node, ctx, cons, boxes.reshape(2 * m, *boxes.shape[2:])) if cons else 0
+        delay = self._delay(node, ctx, cons, boxes.reshape(PER * m, *boxes.shape[2:])) if cons and m else 0
         if delay is None:
             return None
-        # Phases and costs: reversing steps after a delivery are "backoff", the others take the leg's kind.
+        # Phases and costs: reversing away from a delivered block is "backoff"; other steps take the leg's kind.
         prev = np.vstack([node.pose[None], ends[:-1]]) if m else np.zeros((0, 3))
         forward = np.cos(prev[:, 2]) * (ends[:, 0] - prev[:, 0]) + np.sin(prev[:, 2]) * (ends[:, 1] - prev[:, 1])
         moving = np.hypot(ends[:, 0] - prev[:, 0], ends[:, 1] - prev[:, 1]) > 1e-12
-        phases = [leg.kind] * delay + ["backoff" if f < -1e-12 else leg.kind for f in forward]
+        backing = leg.profile.name == "backoff"
+        phases = [leg.kind] * delay + ["backoff" if backing and f < -1e-12 else leg.kind for f in forward]
         reversing = node.reversing
         cost = float(delay + m)
         for f, mv in zip(forward, moving, strict=True):
@@ -282,8 +290,8 @@ class AgentPlanner:
                 cost += (cfg.reverse_penalty if rev else 0.0) + (cfg.switch_penalty if rev != reversing else 0.0)
                 reversing = rev
         if delay:
-            held = np.repeat(node.pose[None], delay, axis=0)
-            ends, mids = np.vstack([held, ends]), np.vstack([held, mids])
+            ends = np.vstack([np.repeat(node.pose[None], delay, axis=0), ends])
+            subs = np.concatenate([np.broadcast_to(node.pose, (delay, PER - 1, 3)), subs])
         t_end = node.t + len(ends)
         delivered, finish = node.delivered, node.finish
         if leg.kind == "push":
@@ -297,7 +305,7 @@ class AgentPlanner:
             node.g + cost,
             node,
             ends,
-            mids,
+            subs,
             tuple(phases),
             leg.block,
             reversing,
@@ -306,49 +314,25 @@ class AgentPlanner:
         )
 
     def _delay(self, node: _Node, ctx: LegContext, cons: ConstraintSet, boxes: NDArray[np.float64]) -> int | None:
-        """The smallest wait before a shot (sample boxes ``(2m, nb, 6)``) that clears every constraint."""
-        hit = self._hit_test(ctx)
+        """The smallest wait before a shot (its sample boxes ``(PER * m, nb, 6)``) that clears every constraint."""
+        cap = self.config.max_delay
+        q0 = PER * node.t
         here = ctx.footprint.place(node.pose)
-        q0 = 2 * node.t
+        waits = q0 + np.arange(1, PER * cap + 1)
+        bad_wait = cons.violated(
+            np.broadcast_to(here, (len(waits), *here.shape)), waits, ctx.reach, ctx.delivered_boxes
+        )
+        if bad_wait.any():
+            cap = int(np.argmax(bad_wait)) // PER  # waiting d steps covers the first PER * d of these samples
         rel = np.arange(1, len(boxes) + 1)
-        cache: dict[tuple[int, int], bool] = {}
-        static_masks = [
-            (q_from, q_to, hit(boxes, c) if len(boxes) else np.zeros(0, bool), bool(hit(here, c)))
-            for q_from, q_to, c in cons.static
-            if q_to > q0
-        ]
-        for d in range(self.config.max_delay + 1):
-            qs = q0 + 2 * d + rel
-            if d and not self._can_wait(cons, static_masks, here, hit, q0 + 2 * d - 1, q0 + 2 * d):
-                return None  # waiting here longer is forbidden: later delays cannot help either
-            ok = True
-            for q_from, q_to, mask, _ in static_masks:
-                if (mask & (qs >= q_from) & (qs <= q_to)).any():
-                    ok = False
-                    break
-            if ok and len(cons.moving_qs):
-                for j in np.flatnonzero(np.isin(qs, cons.moving_qs)):
-                    key = (int(j), int(qs[j]))
-                    if key not in cache:
-                        cache[key] = bool(hit(boxes[j], cons.moving[int(qs[j])]))
-                    if cache[key]:
-                        ok = False
-                        break
-            if ok:
-                return d
+        for first in range(0, cap + 1, 8):  # delays in chunks: the answer is usually small
+            d = np.arange(first, min(first + 8, cap + 1))
+            qs = (q0 + PER * d[:, None] + rel[None, :]).ravel()
+            fps = np.broadcast_to(boxes, (len(d), *boxes.shape)).reshape(-1, *boxes.shape[1:])
+            bad = cons.violated(fps, qs, ctx.reach, ctx.delivered_boxes).reshape(len(d), len(rel)).any(axis=1)
+            if not bad.all():
+                return int(d[int(np.argmin(bad))])
         return None
-
-    @staticmethod
-    def _can_wait(cons: ConstraintSet, static_masks, here, hit, q_from: int, q_to: int) -> bool:
-        """Whether staying at the node's pose through samples ``q_from .. q_to`` is allowed."""
-        for a, b, _, still in static_masks:
-            if still and a <= q_to and b >= q_from:
-                return False
-        for q in range(q_from, q_to + 1):
-            c = cons.moving.get(q)
-            if c is not None and bool(hit(here, c)):
-                return False
-        return True
 
     # ---- the search -----------------------------------------------------------------------------------
     def plan(self, constraints: Iterable[Constraint]) -> tuple[Trajectory | None, int]:
@@ -374,15 +358,12 @@ class AgentPlanner:
         def push(child: _Node) -> None:
             if self._key(child.pose, child.t, child.leg) in closed:
                 return
-            f = child.g + cfg.heuristic_weight * self._h(self.contexts[child.leg], child.pose)
+            f = child.g + cfg.heuristic_weight * self._h(self.contexts[child.leg], child)
             heapq.heappush(heap, (f, -child.g, next(counter), child))
 
         first = self.contexts[0]
-        if (
-            n_legs
-            and cons
-            and bool(cons.hits(self._hit_test(first), first.footprint.place(start.pose), np.array(2 * start.t)))
-        ):
+        at_start = first.footprint.place(start.pose)[None]
+        if n_legs and cons.violated(at_start, np.array([PER * start.t]), first.reach, first.delivered_boxes).any():
             return None, 0
         push(start)
         since_shot: dict[int, int] = {}
@@ -391,7 +372,9 @@ class AgentPlanner:
         while heap:
             node = heapq.heappop(heap)[3]
             ctx = self.contexts[node.leg]
-            if node.leg == n_legs and 2 * node.t > cons.settle_q(self._hit_test(done), done.footprint.place(node.pose)):
+            if node.leg == n_legs and PER * node.t > cons.settle_q(
+                done.footprint.place(node.pose), done.delivered_boxes
+            ):
                 return self._trajectory(node), stats.expanded
             key = self._key(node.pose, node.t, node.leg)
             if key in closed:
@@ -404,7 +387,7 @@ class AgentPlanner:
                 continue
             if ctx.leg is not None:
                 since = since_shot.get(node.leg, cfg.shot_every)
-                near = curve_length(node.pose, ctx.leg.goal, ctx.radius, ctx.reverse) < cfg.shot_distance
+                near = node.to_goal < cfg.shot_distance
                 if since >= cfg.shot_every or near:
                     since_shot[node.leg] = 0
                     finished = self._shot(node, ctx, cons, stats)
@@ -420,14 +403,23 @@ class AgentPlanner:
         """The valid successors of ``node`` by the leg's motion primitives (and the wait)."""
         cfg = self.config
         s, k = ctx.primitives[:, 0], ctx.primitives[:, 1]
-        ends = arc_step(node.pose, s, k)
-        mids = arc_step(node.pose, 0.5 * s, k)
-        free, boxes = self._free(ctx, np.stack([mids, ends], axis=1))  # (P, 2)
+        x, y, yaw = node.pose
+        c, sn = math.cos(yaw), math.sin(yaw)
+        rel = ctx.motions  # compose the precomputed body-frame motions with the node's pose
+        both = np.empty_like(rel)
+        both[..., 0] = x + c * rel[..., 0] - sn * rel[..., 1]
+        both[..., 1] = y + sn * rel[..., 0] + c * rel[..., 1]
+        both[..., 2] = yaw + rel[..., 2]
+        ends, subs = both[:, -1], both[:, :-1]
+        free, boxes = self._free(ctx, both)  # (P, PER)
         if cons:
-            q = 2 * node.t
-            free = free & ~cons.hits(self._hit_test(ctx), boxes, np.array([q + 1, q + 2]))
+            n_prims = len(both)
+            qs = np.tile(PER * node.t + np.arange(1, PER + 1), n_prims)
+            flat = boxes.reshape(n_prims * PER, *boxes.shape[2:])
+            free = free & ~cons.violated(flat, qs, ctx.reach, ctx.delivered_boxes).reshape(n_prims, PER)
         ok = np.asarray(free).all(axis=1)
         phase = "wait" if ctx.leg is None else ctx.leg.kind
+        reverse_phase = "backoff" if ctx.leg is not None and ctx.leg.profile.name == "backoff" else phase
         block = -1 if ctx.leg is None else ctx.leg.block
         out = []
         for i in np.flatnonzero(ok):
@@ -439,7 +431,7 @@ class AgentPlanner:
                 cost += (cfg.reverse_penalty if rev else 0.0) + (cfg.turn_penalty if ki != 0.0 else 0.0)
                 cost += cfg.switch_penalty if rev != node.reversing else 0.0
             pose = ends[i].copy()
-            pose[2] = wrap_angle(pose[2])
+            pose[2] = wrap_scalar(float(pose[2]))
             out.append(
                 _Node(
                     pose,
@@ -448,8 +440,8 @@ class AgentPlanner:
                     node.g + cost,
                     node,
                     ends[i : i + 1],
-                    mids[i : i + 1],
-                    ("backoff" if rev else phase,),
+                    subs[i : i + 1],
+                    (reverse_phase if rev else phase,),
                     block,
                     rev if moving else node.reversing,
                     node.delivered,
@@ -468,29 +460,29 @@ class AgentPlanner:
             n = n.parent
         chain.reverse()
         poses = [chain[0].pose[None]]
-        mids: list[NDArray[np.float64]] = []
+        subs: list[NDArray[np.float64]] = []
         phases: list[str] = []
         blocks: list[int] = []
         for n in chain[1:]:
-            assert n.steps is not None and n.step_mids is not None
+            assert n.steps is not None and n.step_subs is not None
             poses.append(n.steps)
-            mids.append(n.step_mids)
+            subs.append(n.step_subs)
             phases.extend(n.step_phases)
             blocks.extend([n.step_block] * len(n.step_phases))
         phases.append("wait")  # accepted: the robot stays
         blocks.append(-1)
         all_poses = np.vstack(poses)
-        all_mids = np.vstack(mids) if mids else np.zeros((0, 3))
+        all_subs = np.concatenate(subs) if subs else np.zeros((0, PER - 1, 3))
         all_poses[:, 2] = wrap_angle(all_poses[:, 2])
-        if len(all_mids):
-            all_mids[:, 2] = wrap_angle(all_mids[:, 2])
+        if len(all_subs):
+            all_subs[..., 2] = wrap_angle(all_subs[..., 2])
         if self.prefix is not None:
             k0 = self.spec.start_time
             head = self.prefix.padded(k0 + 1)
             all_poses = np.vstack([head.poses[:k0], all_poses])
-            all_mids = np.vstack([head.mids[:k0], all_mids])
+            all_subs = np.concatenate([head.subs[:k0], all_subs])
             phases = list(head.phases[:k0]) + phases
             blocks = list(head.blocks[:k0]) + blocks
         return Trajectory(
-            self.spec.robot, all_poses, all_mids, tuple(phases), tuple(blocks), node.delivered, node.finish, node.g
+            self.spec.robot, all_poses, all_subs, tuple(phases), tuple(blocks), node.delivered, node.finish, node.g
         )

@@ -52,7 +52,7 @@ class PlannerConfig:
 
     car: CarParams = field(default_factory=CarParams)
     steer_push: float | None = None  # rad; default car.steer_push (the paper's 0.17)
-    approach_reverse: bool = False
+    approach_reverse: bool = True  # upstream's approach profile was forward only; see docs/planning.md
     dt: float = 0.5
     run_in: float = 0.5
     xy_resolution: float = 0.1
@@ -63,7 +63,7 @@ class PlannerConfig:
     switch_penalty: float = 1.0
     constraint_window: float = 1.0  # s a body constraint lasts after its conflict time
     shot_every: int = 4  # try an analytic expansion every this many expansions ...
-    shot_distance: float = 2.5  # ... or whenever the leg goal is closer than this (m)
+    shot_distance: float = 1.0  # ... or whenever the leg goal is closer than this (m)
     max_delay: int = 40  # steps an analytic expansion may wait before it starts
     max_expansions: int = 30_000
     max_steps: int = 800

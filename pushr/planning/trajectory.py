@@ -1,8 +1,8 @@
 """A robot's planned trajectory on the time grid, and what it occupies over time.
 
-States are rear-axle poses at t = k * dt; ``mids`` are the poses half-way
-through each step (on the step's arc), so collisions are checked at half
-steps.  ``phases[k]`` is the phase of the motion from state k to k + 1 (the
+States are rear-axle poses at t = k * dt; ``subs`` are the poses at the
+quarter steps in between (on the step's path), so collisions are checked at
+every quarter step -- the points the plan checker checks.  ``phases[k]`` is the phase of the motion from state k to k + 1 (the
 plan file's convention); a block is on the bumper during that motion, and at
 state k, iff ``phases[k] == "push"``.  A delivered block rests at its delivered
 centre from its delivery state on and belongs to the robot's occupancy.
@@ -18,6 +18,8 @@ from numpy.typing import NDArray
 from ..footprint import Footprint
 from .model import BlockGeometry, block_box
 
+SAMPLES_PER_STEP = 4  # collision samples per time step: the state and three interior points
+
 # Padding for absent boxes: NaN compares false everywhere, so it overlaps nothing (not even another pad).
 ABSENT_BOX = np.full(6, np.nan)
 
@@ -26,7 +28,7 @@ ABSENT_BOX = np.full(6, np.nan)
 class Trajectory:
     robot: str
     poses: NDArray[np.float64]  # (K + 1, 3)
-    mids: NDArray[np.float64]  # (K, 3)
+    subs: NDArray[np.float64]  # (K, SAMPLES_PER_STEP - 1, 3): interior sample poses of each step
     phases: tuple[str, ...]  # K + 1
     blocks: tuple[int, ...]  # K + 1: the block each state's phase refers to, -1 for none
     deliveries: tuple[tuple[int, int, tuple[float, float, float]], ...]  # (block, delivery state index, block pose)
@@ -47,7 +49,7 @@ class Trajectory:
         return Trajectory(
             self.robot,
             np.vstack([self.poses, np.repeat(last[None], extra, axis=0)]),
-            np.vstack([self.mids, np.repeat(last[None], extra, axis=0)]),
+            np.concatenate([self.subs, np.broadcast_to(last, (extra, SAMPLES_PER_STEP - 1, 3))]),
             self.phases + (self.phases[-1],) * extra,
             self.blocks + (self.blocks[-1],) * extra,
             self.deliveries,
@@ -56,21 +58,17 @@ class Trajectory:
         )
 
     def sample_poses(self, n_samples: int) -> NDArray[np.float64]:
-        """Poses at half-step samples q = 0 .. n_samples - 1 (time q * dt / 2), held after the end."""
-        k = self.length
-        out = np.empty((n_samples, 3))
-        states = np.minimum(np.arange(0, n_samples, 2) // 2, k - 1)
-        out[0::2] = self.poses[states]
-        mids = np.arange(1, n_samples, 2) // 2
-        inside = mids < k - 1
-        out[1::2][inside] = self.mids[mids[inside]]
-        out[1::2][~inside] = self.poses[-1]
-        return out
+        """Poses at samples q = 0 .. n_samples - 1 (time q * dt / SAMPLES_PER_STEP), held after the end."""
+        per = SAMPLES_PER_STEP
+        steps = len(self.subs)
+        table = np.concatenate([self.poses[:-1, None, :], self.subs], axis=1).reshape(steps * per, 3)
+        table = np.vstack([table, self.poses[-1:]])  # sample q of the trajectory, q = 0 .. steps * per
+        return table[np.minimum(np.arange(n_samples), len(table) - 1)]
 
     def attached(self, n_samples: int) -> NDArray[np.int64]:
-        """Per half-step sample, the block on the bumper or -1."""
+        """Per sample, the block on the bumper or -1 (a sample inside step k belongs to state k's phase)."""
         on = np.array([b if p == "push" else -1 for p, b in zip(self.phases, self.blocks, strict=True)])
-        q = np.arange(n_samples) // 2
+        q = np.arange(n_samples) // SAMPLES_PER_STEP
         return on[np.minimum(q, len(on) - 1)]
 
     def occupancy(self, n_samples: int, car: Footprint, blocks: list[BlockGeometry]) -> NDArray[np.float64]:
@@ -85,6 +83,6 @@ class Trajectory:
         parts = [car_boxes, block_boxes]
         for b, k_d, pose in self.deliveries:
             rest = np.broadcast_to(ABSENT_BOX, (n_samples, 1, 6)).copy()
-            rest[2 * k_d :] = block_box(pose, blocks[b].square)
+            rest[SAMPLES_PER_STEP * k_d :] = block_box(pose, blocks[b].square)
             parts.append(rest)
         return np.concatenate(parts, axis=1)
