@@ -2,10 +2,11 @@
 
 States are rear-axle poses at t = k * dt; ``subs`` are the poses at the
 quarter steps in between (on the step's path), so collisions are checked at
-every quarter step -- the points the plan checker checks.  ``phases[k]`` is the phase of the motion from state k to k + 1 (the
-plan file's convention); a block is on the bumper during that motion, and at
-state k, iff ``phases[k] == "push"``.  A delivered block rests at its delivered
-centre from its delivery state on and belongs to the robot's occupancy.
+every quarter step -- the points the plan checker checks.  ``phases[k]`` is
+the phase of the motion from state k to k + 1 (the plan file's convention);
+a block is on the bumper during that motion, and at state k, iff
+``phases[k] == "push"``.  A delivered block rests where it was delivered from
+its delivery state on and belongs to the robot's occupancy.
 """
 
 from __future__ import annotations
