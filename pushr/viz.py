@@ -101,3 +101,52 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], field: str = "--png",
             fig.savefig(tmp, dpi=dpi, format=fmt)
     finally:
         plt.close(fig)
+
+
+def plan_figure(scenario: Scenario, trajectories: dict[str, Any], car: CarParams | None = None) -> Figure:
+    """The scenario with each robot's planned path in its own colour: pushes solid, approaches dashed,
+    backing off dotted; each robot's final pose outlined."""
+    fig = scenario_figure(scenario, car)
+    ax = fig.axes[0]
+    cmap = plt.get_cmap("Dark2")
+    styles = {"push": "-", "approach": "--", "backoff": ":"}
+    footprint = Footprint.car(car or CarParams())
+    for i, (robot, traj) in enumerate(trajectories.items()):
+        color = cmap(i % cmap.N)
+        poses = traj.poses
+        phases = traj.phases
+        start = 0
+        for k in range(1, len(phases) + 1):  # draw runs of equal phase
+            if k == len(phases) or phases[k] != phases[start]:
+                style = styles.get(phases[start])
+                if style is not None and k > start:
+                    seg = poses[start : min(k, len(poses) - 1) + 1]
+                    ax.plot(
+                        seg[:, 0],
+                        seg[:, 1],
+                        style,
+                        color=color,
+                        lw=1.4,
+                        zorder=6,
+                        label=robot
+                        if start == 0
+                        or phases[start] == "approach"
+                        and not any(line.get_label() == robot for line in ax.get_lines())
+                        else None,
+                    )
+                start = k
+        corners = footprint.corners(poses[-1])[0]
+        ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.0, zorder=6))
+    handles, labels = ax.get_legend_handles_labels()
+    keep = [(h, lab) for h, lab in zip(handles, labels, strict=True) if lab in trajectories]
+    if keep:
+        ax.legend(
+            *zip(*keep, strict=True),
+            fontsize=6,
+            loc="upper center",
+            ncol=len(keep),
+            frameon=False,
+            bbox_to_anchor=(0.5, -0.06),
+        )
+    ax.set_title(ax.get_title() + " — plan (push solid, approach dashed, backoff dotted)", fontsize=8)
+    return fig

@@ -17,7 +17,7 @@ from pushing_mechanics.errors import MechanicsInputError
 
 from .. import __version__
 from ..errors import PushrError
-from . import assign_cmd, demo_cmd, mechanics_cmd, scenario_cmd
+from . import assign_cmd, demo_cmd, mechanics_cmd, plan_cmd, scenario_cmd
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -37,14 +37,14 @@ def build_parser() -> Parser:
     parser.add_argument("--version", action="version", version=f"pushr {__version__}")
     groups = parser.add_subparsers(title="command groups", metavar="GROUP", parser_class=Parser)
     groups.required = True
-    for module in (scenario_cmd, mechanics_cmd, assign_cmd, demo_cmd):
+    for module in (scenario_cmd, mechanics_cmd, assign_cmd, plan_cmd, demo_cmd):
         module.register(groups)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(plan_cmd.rewrite_argv(list(sys.argv[1:] if argv is None else argv)))
     handler: Handler = args.handler
     try:
         return handler(args)

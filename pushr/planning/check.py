@@ -111,6 +111,10 @@ class Violation:
     t: float | None
     message: str
 
+    def __post_init__(self) -> None:
+        # Ids and values come from the plan file: keep the message on one line whatever they contain.
+        object.__setattr__(self, "message", self.message.replace("\r", "\\r").replace("\n", "\\n"))
+
 
 # ---- the parsed plan ------------------------------------------------------------------
 @dataclass(frozen=True)

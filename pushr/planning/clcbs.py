@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import PushrError
 from ..footprint import Footprint, footprints_overlap
 from ..scenario import Scenario
 from ..search.ecbs import LowLevelPlan, RootSpec, SearchLimit, conflict_based_search
@@ -38,8 +39,10 @@ from .trajectory import SAMPLES_PER_STEP, Trajectory
 STAGINGS = ("joint", "two-stage")
 
 
-class PlanningFailed(RuntimeError):
-    """No plan within the limits (the CLI turns it into exit code 3)."""
+class PlanningFailed(PushrError):
+    """No plan within the limits: exit code 3."""
+
+    exit_code = 3
 
 
 @dataclass

@@ -74,10 +74,11 @@ class ConstraintSet:
     def __bool__(self) -> bool:
         return len(self.boxes) > 0
 
-    def _pairs(self, q: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    def _pairs(self, q: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         """(query, row) index pairs whose sample falls in the row's window."""
         inside = (q[:, None] >= self.q_from[None, :]) & (q[:, None] <= self.q_to[None, :])
-        return np.nonzero(inside)
+        e, r = np.nonzero(inside)
+        return e, r
 
     def violated(
         self,

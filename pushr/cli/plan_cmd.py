@@ -1,0 +1,152 @@
+"""``pushr plan``: CL-CBS global plans for car-like pushers, and ``pushr plan check`` (the independent checker)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from ..errors import FieldError
+from .common import add_json_flag, add_scenario_argument, finite_float, print_json
+
+
+def register(groups: Any) -> None:
+    p = groups.add_parser(
+        "plan",
+        help="plan collision-free pushing trajectories (CL-CBS); 'pushr plan check PLAN.json' checks a plan",
+        description="Plan every robot's pushes with CL-CBS. Check a plan: pushr plan check PLAN.json [--json]",
+    )
+    add_scenario_argument(p)
+    p.add_argument(
+        "--assignment",
+        choices=("ecbs-ta", "manual", "fixed"),
+        default="ecbs-ta",
+        help="ECBS-TA (default), the baselines' manual median assignment, or the scenario's fixed one",
+    )
+    push = p.add_mutually_exclusive_group()
+    push.add_argument("--mu", type=finite_float, help="derive the pushing steering limit for this friction")
+    push.add_argument(
+        "--steer-push",
+        type=finite_float,
+        metavar="RAD",
+        help="steering limit while pushing (default: the paper's 0.17 rad)",
+    )
+    p.add_argument(
+        "--staging",
+        choices=("joint", "two-stage"),
+        default="joint",
+        help="plan whole sequences jointly (default) or the paper's stages (approaches, then pushes)",
+    )
+    p.add_argument(
+        "--no-approach-reverse",
+        action="store_true",
+        help="forbid reversing while approaching (upstream's profile; slower and longer plans)",
+    )
+    p.add_argument("--time-limit", type=finite_float, default=60.0, metavar="S", help="time limit (60 s)")
+    p.add_argument("--out", required=True, metavar="PLAN.json", help="the plan file to write (pushr-plan/1)")
+    p.add_argument("--schedule-yaml", metavar="OUT.yaml", help="also write the upstream CL-CBS schedule format")
+    p.add_argument("--png", metavar="OUT.png", help="draw the plan")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_plan)
+
+    c = groups.add_parser("plan-check", prog="pushr plan check", description="Check a plan file independently.")
+    c.add_argument("plan", metavar="PLAN.json")
+    add_json_flag(c)
+    c.set_defaults(handler=cmd_check)
+    # Reached as "pushr plan check": keep the internal name out of the group listing.
+    groups._choices_actions = [a for a in groups._choices_actions if a.dest != "plan-check"]
+
+
+def rewrite_argv(argv: list[str]) -> list[str]:
+    """``pushr plan check ...`` is the ``plan-check`` command (``plan`` itself takes a scenario)."""
+    if len(argv) >= 2 and argv[0] == "plan" and argv[1] == "check":
+        return ["plan-check", *argv[2:]]
+    return argv
+
+
+def _assignment(scenario: Any, method: str, car: Any, steer_push: float | None) -> tuple[dict[str, list[str]], float]:
+    if method == "fixed":
+        if scenario.assignment is None:
+            raise FieldError(
+                "--assignment", f"scenario '{scenario.name}' has no fixed assignment; use ecbs-ta or manual"
+            )
+        return {k: list(v) for k, v in scenario.assignment.items()}, 0.0
+    from ..assignment.solve import assign
+
+    result = assign(scenario, method=method, car=car, steer_push=steer_push)
+    return result.assignment, result.runtime_s
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from ..car import CarParams
+    from ..scenario_io import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.time_limit <= 0:
+        raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
+    car = CarParams()
+    steer_push = args.steer_push
+    if args.mu is not None:
+        from pushing_mechanics import PusherGeometry, steering_limit
+
+        steer_push = steering_limit(args.mu, PusherGeometry(car.wheelbase, car.bumper_offset)).steer_max_rad
+    if steer_push is not None and not (0 < steer_push < 1.5):
+        raise FieldError("--steer-push", f"must be in (0, 1.5) rad, got {steer_push:g}")
+    from ..planning.clcbs import plan_scenario
+    from ..planning.model import PlannerConfig
+    from ..planning.plan_file import plan_to_dict, schedule_yaml
+
+    config = PlannerConfig(car=car, steer_push=steer_push, approach_reverse=not args.no_approach_reverse)
+    assignment, ta_seconds = _assignment(scenario, args.assignment, car, steer_push)
+    result = plan_scenario(scenario, assignment, config, args.staging, args.time_limit)
+    document = plan_to_dict(result)
+    document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds  # task assignment included
+    document["statistics"]["assignment_method"] = args.assignment
+    from ..atomic import write_text
+
+    write_text(args.out, json.dumps(document, indent=1, allow_nan=False) + "\n", field="--out")
+    outputs = {"plan": str(Path(args.out))}
+    if args.schedule_yaml:
+        write_text(args.schedule_yaml, schedule_yaml(result), field="--schedule-yaml")
+        outputs["schedule_yaml"] = str(Path(args.schedule_yaml))
+    if args.png:
+        from ..viz import plan_figure, save_figure
+
+        save_figure(plan_figure(scenario, result.trajectories, car), args.png)
+        outputs["png"] = str(Path(args.png))
+    stats = document["statistics"]
+    if args.json:
+        print_json({"scenario": scenario.name, "assignment": assignment, **stats, "outputs": outputs})
+        return 0
+    print(
+        f"{scenario.name}: makespan {stats['makespan_s']:.1f} s, planned in {stats['runtime_s']:.3f} s "
+        f"({args.assignment} assignment, {args.staging}; {stats['high_level_expanded']} high-level / "
+        f"{stats['low_level_expanded']} low-level expansions)"
+    )
+    for robot, blocks in assignment.items():
+        print(f"  {robot:<8} -> {', '.join(blocks) if blocks else '(idle)'}")
+    print("wrote " + ", ".join(outputs.values()))
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from ..planning.check import check_plan, load_plan, summarize
+
+    plan = load_plan(args.plan)
+    violations = check_plan(plan)
+    if args.json:
+        print_json(
+            {
+                "plan": args.plan,
+                "valid": not violations,
+                "violations": [{"kind": v.kind, "robot": v.robot, "t": v.t, "message": v.message} for v in violations],
+            }
+        )
+    elif violations:
+        print(f"{args.plan}: INVALID, {len(violations)} violation(s)")
+        print(summarize(violations))
+    else:
+        robots = plan.get("robots", {})
+        print(f"{args.plan}: valid ({len(robots)} robots, {len(next(iter(robots.values()))['states'])} states)")
+    return 0 if not violations else 1
