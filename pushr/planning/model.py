@@ -64,8 +64,8 @@ class PlannerConfig:
     constraint_window: float = 1.0  # s a body constraint lasts after its conflict time
     shot_every: int = 4  # try an analytic expansion every this many expansions ...
     shot_distance: float = 1.0  # ... or whenever the leg goal is closer than this (m)
-    max_delay: int = 40  # steps an analytic expansion may wait before it starts
-    max_expansions: int = 30_000
+    max_delay: int = 160  # steps an analytic expansion may wait before it starts
+    max_expansions: int = 10_000
     max_steps: int = 800
 
     @property
