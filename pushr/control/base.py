@@ -1,0 +1,143 @@
+"""The one controller interface: built per robot from its plan, called at a fixed rate, returns (v, steer).
+
+A controller sees only its own robot's plan (:class:`RobotPlan`), its own
+measured pose and speed, and the other robots' measured poses and velocities
+(:class:`Observation`) -- never their plans, and never whether it runs in a
+simulator or the lab.  Each call returns a :class:`Command` and leaves
+:class:`Diagnostics` (cost terms, solve time, solver status) in
+``controller.diagnostics``.
+
+Frames and units: world frame, metres, seconds, radians, CCW yaw in (-pi, pi];
+a pose is the rear-axle centre; ``v`` is the rear-axle speed (m/s, negative =
+reverse), ``steer`` the front-wheel angle (rad, positive = left).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..car import CarParams
+
+DEFAULT_RATE_HZ = 50.0
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a controller is told at each call.
+
+    ``t``: seconds since the plan was published; ``pose``: own measured pose
+    ``(3,)``; ``speed``: own measured signed speed (m/s); ``others``: the
+    other robots' measured poses ``(n, 3)``; ``others_velocity``: their
+    measured world-frame velocities ``(n, 2)`` (m/s).
+    """
+
+    t: float
+    pose: NDArray[np.float64]
+    speed: float
+    others: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    others_velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
+
+
+@dataclass(frozen=True)
+class Command:
+    v: float  # m/s
+    steer: float  # rad
+
+    def clipped(self, car: CarParams, steer_limit: float | None = None, allow_reverse: bool = True) -> Command:
+        """Within the car's limits (and a tighter steering limit, e.g. pushing)."""
+        limit = car.steer_max if steer_limit is None else min(car.steer_max, steer_limit)
+        v = float(np.clip(self.v, -car.v_max if allow_reverse else 0.0, car.v_max))
+        return Command(v, float(np.clip(self.steer, -limit, limit)))
+
+
+@dataclass
+class Diagnostics:
+    """Per-call diagnostics: solve time (ms), solver status, the chosen solution's cost terms, anything else."""
+
+    solve_ms: float = 0.0
+    status: str = "ok"
+    cost_terms: dict[str, float] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PhaseLimits:
+    steer_limit: float  # rad
+    reverse: bool
+
+
+@dataclass(frozen=True)
+class RobotPlan:
+    """One robot's part of a plan (``pushr-plan/1``): states on the plan's time grid, their phases and blocks.
+
+    ``times`` ``(K+1,)`` s; ``poses`` ``(K+1, 3)``; ``phases[k]`` governs the motion
+    from state k to k + 1 (see docs/plan-format.md); ``blocks[k]`` the block id or None.
+    """
+
+    robot: str
+    times: NDArray[np.float64]
+    poses: NDArray[np.float64]
+    phases: tuple[str, ...]
+    blocks: tuple[str | None, ...]
+    limits: Mapping[str, PhaseLimits]
+    car: CarParams
+    block_offset: float = 0.41
+
+    @classmethod
+    def from_plan(cls, plan: Mapping[str, Any], robot: str) -> RobotPlan:
+        """Extract one robot's plan from a ``pushr-plan/1`` document (as loaded from JSON)."""
+        car_doc = plan["car"]
+        car = CarParams(
+            wheelbase=car_doc["wheelbase"],
+            width=car_doc["width"],
+            rear_overhang=car_doc["rear"],
+            bumper_offset=car_doc["front"] - car_doc["wheelbase"],
+            v_max=car_doc.get("v_max", CarParams().v_max),
+            steer_max=max(p["steer_limit"] for p in plan["phases"].values()),
+            steer_push=plan["phases"]["push"]["steer_limit"],
+        )
+        states = plan["robots"][robot]["states"]
+        return cls(
+            robot,
+            np.array([s["t"] for s in states], dtype=float),
+            np.array([[s["x"], s["y"], s["yaw"]] for s in states], dtype=float),
+            tuple(s["phase"] for s in states),
+            tuple(s["block"] for s in states),
+            {name: PhaseLimits(float(p["steer_limit"]), bool(p["reverse"])) for name, p in plan["phases"].items()},
+            car,
+            float(car_doc.get("block_offset", 0.41)),
+        )
+
+    @property
+    def dt(self) -> float:
+        return float(self.times[1] - self.times[0]) if len(self.times) > 1 else 0.5
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the executor (simulator or lab) calls.  ``name`` identifies the formulation."""
+
+    name: str
+    diagnostics: Diagnostics
+
+    def __call__(self, obs: Observation) -> Command: ...
+
+
+class Stopwatch:
+    """Measures a call's solve time into a :class:`Diagnostics`."""
+
+    def __init__(self) -> None:
+        self.start = time.perf_counter()
+
+    def ms(self) -> float:
+        return 1e3 * (time.perf_counter() - self.start)

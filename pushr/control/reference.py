@@ -1,0 +1,181 @@
+"""A robot's plan as a reference for tracking: the path densified, time <-> along-track position, phases.
+
+The planned states are ``v_max * dt`` apart (0.2 m); each step is re-sampled
+along the car's shortest feasible path between its two states (the path the
+plan checker verifies; a single arc for the planner's primitives) at
+``samples_per_step`` points, giving a dense polyline with, per point, its
+along-track travel distance ``s`` (m, increasing also while reversing), its
+heading, its direction of travel (+1 forward, -1 reverse) and its phase.
+
+The plan's timing maps time to ``s`` linearly within each step (constant speed
+per step), so ``pose_at(t)`` and ``s_at(t)`` give where the robot should be.
+:meth:`Reference.project` maps measured or predicted positions onto the path
+(cross-track error and along-track position), searching a window around an
+``s`` hint so a path that crosses itself is not confused.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..curves import curve_poses
+from ..pose import Pose, wrap_angle
+from .base import RobotPlan
+
+RUN_IN = 0.5  # m: the planner's straight run-in before contact (PlannerConfig.run_in)
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A pose the robot must reach, for goal-seeking controllers (NH-TTC): phase, pose, block id."""
+
+    phase: str
+    pose: tuple[float, float, float]
+    block: str | None
+
+
+class Reference:
+    """The tracking reference built from one robot's plan."""
+
+    def __init__(self, plan: RobotPlan, samples_per_step: int = 8) -> None:
+        self.plan = plan
+        poses, phases = plan.poses, plan.phases
+        pts, s_vals, heads, dirs, ph = [poses[:1, :2]], [0.0], [poses[0, 2]], [1], [phases[0]]
+        state_s = [0.0]
+        s = 0.0
+        for k in range(len(poses) - 1):
+            a, b = poses[k], poses[k + 1]
+            lim = plan.limits.get(phases[k])
+            moved = math.hypot(b[0] - a[0], b[1] - a[1]) > 1e-9 or abs(wrap_angle(b[2] - a[2])) > 1e-9
+            if moved and lim is not None:
+                radius = plan.car.wheelbase / math.tan(lim.steer_limit)
+                sub = curve_poses(a, b, radius, lim.reverse, np.arange(1, samples_per_step + 1) / samples_per_step)
+                prev = np.vstack([a[None], sub[:-1]])
+                seg = np.hypot(*(sub[:, :2] - prev[:, :2]).T)
+                forward = np.cos(prev[:, 2]) * (sub[:, 0] - prev[:, 0]) + np.sin(prev[:, 2]) * (sub[:, 1] - prev[:, 1])
+                for j in range(samples_per_step):
+                    s += float(seg[j])
+                    pts.append(sub[j : j + 1, :2])
+                    s_vals.append(s)
+                    heads.append(float(sub[j, 2]))
+                    dirs.append(-1 if forward[j] < -1e-12 else 1)
+                    ph.append(phases[k])
+            state_s.append(s)
+        self.points = np.vstack(pts)  # (M, 2)
+        self.s = np.array(s_vals)  # (M,)
+        self.headings = np.array(heads)
+        self.directions = np.array(dirs)
+        self.point_phases = tuple(ph)
+        self.state_s = np.array(state_s)  # along-track position of every plan state
+        self.length = s
+
+    # ---- time ------------------------------------------------------------------------------
+    def s_at(self, t: ArrayLike) -> NDArray[np.float64]:
+        """Where the plan's timing puts the robot along its path at time(s) ``t`` (m)."""
+        return np.interp(np.asarray(t, dtype=float), self.plan.times, self.state_s)
+
+    def step_index(self, t: float) -> int:
+        return int(min(max(math.floor(t / self.plan.dt + 1e-9), 0), len(self.plan.phases) - 1))
+
+    def phase_at_time(self, t: float) -> str:
+        return self.plan.phases[self.step_index(t)]
+
+    def block_at_time(self, t: float) -> str | None:
+        return self.plan.blocks[self.step_index(t)]
+
+    # ---- along-track position ------------------------------------------------------------------
+    def _index(self, s: ArrayLike) -> NDArray[np.int64]:
+        return np.clip(np.searchsorted(self.s, np.asarray(s, dtype=float), side="right") - 1, 0, len(self.s) - 1)
+
+    def pose_at_s(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Poses ``(..., 3)`` on the path at along-track positions ``s`` (linear between dense points)."""
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        i = self._index(s)
+        j = np.minimum(i + 1, len(self.s) - 1)
+        span = self.s[j] - self.s[i]
+        f = np.where(span > 1e-12, (s - self.s[i]) / np.where(span > 1e-12, span, 1.0), 0.0)
+        xy = self.points[i] + f[..., None] * (self.points[j] - self.points[i])
+        dyaw = wrap_angle(self.headings[j] - self.headings[i])
+        yaw = wrap_angle(self.headings[i] + f * dyaw)
+        return np.concatenate([xy, yaw[..., None]], axis=-1)
+
+    def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:
+        """The planned pose(s) at time(s) ``t``; the exact plan state at state times."""
+        t_arr = np.asarray(t, dtype=float)
+        return self.pose_at_s(self.s_at(t_arr))
+
+    def direction_at_s(self, s: float) -> int:
+        """+1 when the path is driven forward around ``s``, -1 in reverse (the segment ending after ``s``)."""
+        i = int(np.searchsorted(self.s, s, side="right"))
+        return int(self.directions[min(i, len(self.directions) - 1)])
+
+    def phase_at_s(self, s: float) -> str:
+        i = int(np.searchsorted(self.s, s, side="right"))
+        return self.point_phases[min(i, len(self.point_phases) - 1)]
+
+    def steer_limit(self, t: float, s: float | None = None) -> float:
+        """The steering limit now: the tighter of the phase at time ``t`` and at along-track position ``s``."""
+        names = [self.phase_at_time(t)] + ([self.phase_at_s(s)] if s is not None else [])
+        limits = [self.plan.limits[n].steer_limit for n in names if n in self.plan.limits]
+        return min(limits) if limits else self.plan.car.steer_max
+
+    def pushing(self, t: float, s: float | None = None) -> bool:
+        """Whether the block is (or should be) on the bumper: the phase at time ``t`` or at ``s`` is push."""
+        return self.phase_at_time(t) == "push" or (s is not None and self.phase_at_s(s) == "push")
+
+    # ---- projection --------------------------------------------------------------------------------
+    def project(
+        self, xy: ArrayLike, s_hint: float, back: float = 1.0, ahead: float = 2.0
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Along-track position and unsigned cross-track error (m) of points ``(..., 2)``.
+
+        Only path segments with ``s`` in [s_hint - back, s_hint + ahead] are considered.
+        """
+        p = np.asarray(xy, dtype=float)
+        lo = max(0, int(np.searchsorted(self.s, s_hint - back)) - 1)
+        hi = min(len(self.s), int(np.searchsorted(self.s, s_hint + ahead)) + 2)
+        if hi - lo < 2:
+            d = np.hypot(*(p - self.points[lo]).T) if p.ndim > 1 else np.hypot(*(p - self.points[lo]))
+            return np.full(p.shape[:-1], self.s[lo]), np.asarray(d)
+        a = self.points[lo : hi - 1]  # (S, 2) segment starts
+        b = self.points[lo + 1 : hi]
+        ab = b - a
+        len2 = np.maximum((ab**2).sum(-1), 1e-18)
+        rel = p[..., None, :] - a  # (..., S, 2)
+        f = np.clip((rel * ab).sum(-1) / len2, 0.0, 1.0)
+        closest = a + f[..., None] * ab
+        d2 = ((p[..., None, :] - closest) ** 2).sum(-1)
+        k = np.argmin(d2, axis=-1)
+        s0 = self.s[lo : hi - 1]
+        s1 = self.s[lo + 1 : hi]
+        fk = np.take_along_axis(f, k[..., None], -1)[..., 0]
+        s_proj = s0[k] + fk * (s1[k] - s0[k])
+        cte = np.sqrt(np.take_along_axis(d2, k[..., None], -1)[..., 0])
+        return s_proj, cte
+
+    # ---- goals (for goal-seeking controllers) ---------------------------------------------------------
+    def goals(self, run_in: float = RUN_IN) -> list[Goal]:
+        """Per block: the pre-contact pose (``run_in`` behind contact), the contact pose, the delivery pose."""
+        out: list[Goal] = []
+        phases, poses, blocks = self.plan.phases, self.plan.poses, self.plan.blocks
+        k = 0
+        while k < len(phases):
+            if phases[k] == "push":
+                contact = Pose.from_array(poses[k])
+                end = k
+                while end < len(phases) and phases[end] == "push" and blocks[end] == blocks[k]:
+                    end += 1
+                delivery = Pose.from_array(poses[min(end, len(poses) - 1)])
+                out += [
+                    Goal("approach", contact.forward(-run_in).as_tuple(), blocks[k]),
+                    Goal("approach", contact.as_tuple(), blocks[k]),
+                    Goal("push", delivery.as_tuple(), blocks[k]),
+                ]
+                k = end
+            else:
+                k += 1
+        return out
