@@ -27,6 +27,7 @@ from ..pose import Pose, wrap_angle
 from .base import RobotPlan
 
 RUN_IN = 0.5  # m: the planner's straight run-in before contact (PlannerConfig.run_in)
+EXTEND = 2.0  # m: straight extensions of the path beyond its ends, for projection
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,7 @@ class Goal:
 class Reference:
     """The tracking reference built from one robot's plan."""
 
-    def __init__(self, plan: RobotPlan, samples_per_step: int = 8) -> None:
+    def __init__(self, plan: RobotPlan, samples_per_step: int = 4) -> None:
         self.plan = plan
         poses, phases = plan.poses, plan.phases
         pts, s_vals, heads, dirs, ph = [poses[:1, :2]], [0.0], [poses[0, 2]], [1], [phases[0]]
@@ -72,6 +73,7 @@ class Reference:
         self.point_phases = tuple(ph)
         self.state_s = np.array(state_s)  # along-track position of every plan state
         self.length = s
+        self._ext: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
     # ---- time ------------------------------------------------------------------------------
     def s_at(self, t: ArrayLike) -> NDArray[np.float64]:
@@ -128,34 +130,58 @@ class Reference:
         return self.phase_at_time(t) == "push" or (s is not None and self.phase_at_s(s) == "push")
 
     # ---- projection --------------------------------------------------------------------------------
+    def _extended(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The dense path with straight extensions (``EXTEND`` m) before its start and after its end.
+
+        For projection only: a robot that overshoots the end (or starts behind the start) then has an
+        along-track error beyond the path, not a growing cross-track error to the end point.
+        """
+        if self._ext is None:
+
+            def outward(i: int, sign: int) -> NDArray[np.float64]:
+                yaw = self.headings[i] + (math.pi if self.directions[i] * sign < 0 else 0.0)
+                return np.array([math.cos(yaw), math.sin(yaw)])
+
+            n = 10
+            steps = EXTEND * np.arange(1, n + 1) / n
+            after = self.points[-1] + steps[:, None] * outward(len(self.points) - 1, 1)
+            before = self.points[0] - steps[::-1, None] * outward(min(1, len(self.points) - 1), 1)
+            pts = np.vstack([before, self.points, after])
+            s = np.concatenate([-steps[::-1], self.s, self.length + steps])
+            self._ext = (pts, s)
+        return self._ext
+
     def project(
         self, xy: ArrayLike, s_hint: float, back: float = 1.0, ahead: float = 2.0
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Along-track position and unsigned cross-track error (m) of points ``(..., 2)``.
 
-        Only path segments with ``s`` in [s_hint - back, s_hint + ahead] are considered.
+        Only the part of the path with ``s`` in [s_hint - back, s_hint + ahead] is considered (so a path
+        that crosses itself is not confused).  The nearest dense point is found with one matrix product,
+        then refined on its two adjacent segments.
         """
+        pts, s_all = self._extended()
         p = np.asarray(xy, dtype=float)
-        lo = max(0, int(np.searchsorted(self.s, s_hint - back)) - 1)
-        hi = min(len(self.s), int(np.searchsorted(self.s, s_hint + ahead)) + 2)
-        if hi - lo < 2:
-            d = np.hypot(*(p - self.points[lo]).T) if p.ndim > 1 else np.hypot(*(p - self.points[lo]))
-            return np.full(p.shape[:-1], self.s[lo]), np.asarray(d)
-        a = self.points[lo : hi - 1]  # (S, 2) segment starts
-        b = self.points[lo + 1 : hi]
-        ab = b - a
-        len2 = np.maximum((ab**2).sum(-1), 1e-18)
-        rel = p[..., None, :] - a  # (..., S, 2)
-        f = np.clip((rel * ab).sum(-1) / len2, 0.0, 1.0)
-        closest = a + f[..., None] * ab
-        d2 = ((p[..., None, :] - closest) ** 2).sum(-1)
-        k = np.argmin(d2, axis=-1)
-        s0 = self.s[lo : hi - 1]
-        s1 = self.s[lo + 1 : hi]
-        fk = np.take_along_axis(f, k[..., None], -1)[..., 0]
-        s_proj = s0[k] + fk * (s1[k] - s0[k])
-        cte = np.sqrt(np.take_along_axis(d2, k[..., None], -1)[..., 0])
-        return s_proj, cte
+        flat = p.reshape(-1, 2)
+        lo = max(0, int(np.searchsorted(s_all, s_hint - back)) - 1)
+        hi = min(len(s_all), int(np.searchsorted(s_all, s_hint + ahead)) + 2)
+        window = pts[lo:hi]
+        d2 = (flat**2).sum(1)[:, None] + (window**2).sum(1)[None, :] - 2.0 * flat @ window.T
+        k = lo + np.argmin(d2, axis=1)
+        best_s = np.empty(len(flat))
+        best_d = np.full(len(flat), np.inf)
+        for a_idx in (k - 1, k):  # the segments before and after the nearest point
+            a_idx = np.clip(a_idx, lo, hi - 2) if hi - lo >= 2 else np.full_like(k, lo)
+            b_idx = np.minimum(a_idx + 1, len(pts) - 1)
+            a, b = pts[a_idx], pts[b_idx]
+            ab = b - a
+            f = np.clip(((flat - a) * ab).sum(1) / np.maximum((ab**2).sum(1), 1e-18), 0.0, 1.0)
+            d = np.hypot(*(flat - (a + f[:, None] * ab)).T)
+            better = d < best_d
+            best_d = np.where(better, d, best_d)
+            best_s = np.where(better, s_all[a_idx] + f * (s_all[b_idx] - s_all[a_idx]), best_s)
+        shape = p.shape[:-1]
+        return best_s.reshape(shape), best_d.reshape(shape)
 
     # ---- goals (for goal-seeking controllers) ---------------------------------------------------------
     def goals(self, run_in: float = RUN_IN) -> list[Goal]:

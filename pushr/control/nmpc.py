@@ -1,0 +1,463 @@
+"""A nonlinear MPC (CasADi + IPOPT) tracking the robot's time-indexed planned trajectory.
+
+Formulation (built once per controller, only parameters and bounds change per call):
+
+- decision variables: states ``X_k = (x, y, yaw)`` for k = 0..N (world frame, m, m, rad; yaw is *unwrapped*
+  inside the problem), controls ``U_k = (v, steer)`` for k = 0..N-1 (m/s, rad), each held for ``dt`` seconds,
+  and with collision avoidance one slack ``S_jk >= 0`` (m^2) per neighbour slot j and step k = 1..N;
+- multiple shooting: ``X_0 = measured pose`` and ``X_{k+1} = F(X_k, U_k)`` with ``F`` the *exact* rear-axle arc
+  (the same closed form as :func:`pushr.kinematics.step`, made smooth by a Taylor series of sinc, see
+  :func:`_arc_model`) or classic RK4;
+- cost: position and heading tracking of the reference poses at ``t + k dt`` (heading as ``2 (1 - cos dyaw)``,
+  which is wrap-free and ~ ``dyaw^2`` near zero), speed tracking of the plan's ``ds/dt`` signed by the driving
+  direction, steering deviation from the plan's feed-forward steering ``atan(L kappa_ref)`` (the input magnitude
+  term; plain ``steer^2`` would bias every arc towards the outside), input rates (the first one relative to the
+  previous command), and linear + quadratic slack penalties;
+- bounds: ``|v| <= v_max``, ``v >= 0`` at steps whose phase forbids reverse, ``|steer| <= limit_k`` with
+  ``limit_k = min(limit now, limit of the phase at t + k dt)`` where "limit now" is
+  :meth:`Reference.steer_limit` at the robot's projected along-track position -- so while pushing every step
+  of the horizon is held to ``steer_push``, and an upcoming push is anticipated;
+- soft collision avoidance with up to ``max_neighbours`` other robots predicted at constant velocity:
+  ``||c_k - q_jk||^2 >= d_safe^2 - S_jk`` between body centres (unused slots switched off by a 0/1 parameter,
+  so the problem structure never changes).
+
+The NLP is an SX graph handed to ``nlpsol("ipopt")`` (no MX / Opti overhead per call), warm-started from the
+previous solution re-sampled at the new time (primal and both multipliers).  The returned command is the first
+control, clipped to the current limits as a last guard; if IPOPT fails the previous solution's control for
+the current time is used (or a stop), and the failure is reported in :attr:`NonlinearMPC.diagnostics`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from ..pose import wrap_angle, wrap_scalar
+from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
+from .reference import Reference
+
+_SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
+_FAR = 1.0e3  # m: where inactive neighbour slots are parked (their constraint is also multiplied by 0)
+
+
+@dataclass(frozen=True)
+class NMPCWeights:
+    """Cost weights of :class:`NonlinearMPC`; every term is summed over the horizon steps.
+
+    - ``position`` (1/m^2): squared distance of the predicted rear axle to the reference position at ``t + k dt``;
+    - ``heading`` (1/rad^2): ``2 (1 - cos(yaw - yaw_ref))`` (~ squared heading error);
+    - ``terminal``: multiplier of the position and heading terms at the last step (k = N);
+    - ``speed`` (s^2/m^2): squared deviation of ``v`` from the plan's signed speed ``ds/dt``;
+    - ``steer`` (1/rad^2): input magnitude, the squared steering deviation from the plan's feed-forward steering;
+    - ``rate_v`` (s^2/m^2) and ``rate_steer`` (1/rad^2): squared change of each input from one step to the next
+      (k = 0: from the previously returned command);
+    - ``slack_linear`` (1/m^2) and ``slack_quadratic`` (1/m^4): penalties of the collision slacks (m^2); the
+      linear term makes the penalty exact (no violation while avoiding is feasible and cheaper than this
+      price), the quadratic term keeps the problem strictly convex in the slacks.
+    """
+
+    position: float = 20.0
+    heading: float = 1.0
+    terminal: float = 5.0
+    speed: float = 2.0
+    steer: float = 0.05
+    rate_v: float = 1.0
+    rate_steer: float = 1.0
+    slack_linear: float = 200.0
+    slack_quadratic: float = 2000.0
+
+
+# ---- the discrete car model --------------------------------------------------------------------------------
+
+
+def _sinc_series(h: ca.SX) -> ca.SX:
+    """sin(h)/h as a polynomial (exact to < 3e-8 for |h| <= 0.5): smooth at h = 0, unlike sin(h)/h."""
+    h2 = h * h
+    return 1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0 * (1.0 - h2 / 72.0)))
+
+
+def _arc_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -> ca.SX:
+    """Exact constant-control step: the rear axle moves on an arc of length ``v dt`` and curvature ``tan(steer)/L``.
+
+    The chord of an arc of length d and heading change 2h is ``d sinc(h)`` in the direction ``yaw + h``
+    (:mod:`pushr.kinematics`); ``substeps`` equal sub-arcs (an exact composition) keep |h| in the range
+    where the sinc series is exact.
+    """
+    d = u[0] * dt / substeps
+    half = 0.5 * d * ca.tan(u[1]) / wheelbase
+    chord = d * _sinc_series(half)
+    for _ in range(substeps):
+        x = ca.vertcat(x[0] + chord * ca.cos(x[2] + half), x[1] + chord * ca.sin(x[2] + half), x[2] + 2.0 * half)
+    return x
+
+
+def _rk4_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -> ca.SX:
+    """Classic RK4 of ``x' = v cos yaw, y' = v sin yaw, yaw' = v tan(steer) / L`` with ``substeps`` steps."""
+
+    def f(z: ca.SX) -> ca.SX:
+        return ca.vertcat(u[0] * ca.cos(z[2]), u[0] * ca.sin(z[2]), u[0] * ca.tan(u[1]) / wheelbase)
+
+    h = dt / substeps
+    for _ in range(substeps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+# ---- the controller ------------------------------------------------------------------------------------------
+
+
+class NonlinearMPC:
+    """Nonlinear MPC over ``horizon`` steps of ``dt`` seconds (default 12 x 0.125 s = 1.5 s, the paper's horizon).
+
+    ``plan``: this robot's plan; ``weights``: cost weights (:class:`NMPCWeights`); ``collision``: add the soft
+    collision constraints with the other robots (``d_safe`` m between body centres, up to ``max_neighbours``
+    nearest ones); ``integrator``: ``"arc"`` (exact) or ``"rk4"``; ``max_iter``: IPOPT iteration cap per call (an
+    unconverged but feasible iterate is still used, real-time-iteration style); ``jit``: compile the NLP's
+    functions with the system C compiler at construction (off by default: needs a compiler, costs seconds).
+    """
+
+    name = "nmpc"
+
+    def __init__(
+        self,
+        plan: RobotPlan,
+        horizon: int = 12,
+        dt: float = 0.125,
+        weights: NMPCWeights | None = None,
+        collision: bool = True,
+        d_safe: float = 0.6,
+        *,
+        max_neighbours: int = 4,
+        integrator: Literal["arc", "rk4"] = "arc",
+        max_iter: int = 40,
+        jit: bool = False,
+    ) -> None:
+        if horizon < 1 or dt <= 0.0:
+            raise ValueError(f"horizon must be >= 1 and dt > 0, got {horizon}, {dt}")
+        self.plan = plan
+        self.car = plan.car
+        self.reference = Reference(plan)
+        self.horizon = int(horizon)
+        self.dt = float(dt)
+        self.weights = weights if weights is not None else NMPCWeights()
+        self.collision = bool(collision)
+        self.d_safe = float(d_safe)
+        self.max_neighbours = int(max_neighbours) if collision else 0
+        self.integrator = integrator
+        self.max_iter = int(max_iter)
+        # The body centre (midway between rear bumper and front bumper face) ahead of the rear axle, m.
+        self.centre_offset = 0.5 * (self.car.front - self.car.rear_overhang)
+        self.diagnostics = Diagnostics()
+        # Per plan step: its phase's steering limit and whether reversing is allowed.
+        lims = [plan.limits.get(p) for p in plan.phases]
+        self._step_steer = np.array([self.car.steer_max if lim is None else lim.steer_limit for lim in lims])
+        self._step_reverse = np.array([True if lim is None else lim.reverse for lim in lims])
+        self._build(jit)
+        self.reset()
+
+    # ---- problem construction -----------------------------------------------------------------------------
+    def _build(self, jit: bool) -> None:
+        n, m, w, car = self.horizon, self.max_neighbours, self.weights, self.car
+        x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 2)
+        half_turn_max = 0.5 * self.car.v_max * self.dt * math.tan(self.car.steer_max) / self.car.wheelbase
+        substeps = max(1, math.ceil(half_turn_max / _SINC_HALF_TURN_MAX))
+        if self.integrator == "arc":
+            x_next = _arc_model(x, u, self.dt, car.wheelbase, substeps)
+        elif self.integrator == "rk4":
+            x_next = _rk4_model(x, u, self.dt, car.wheelbase, 1)
+        else:
+            raise ValueError(f"integrator must be 'arc' or 'rk4', got {self.integrator!r}")
+        #: The discrete model ``(x (3), u (2)) -> x after dt`` used in the NLP (exposed for tests and analysis).
+        self.model = ca.Function("model", [x, u], [x_next], ["x", "u"], ["x_next"])
+
+        X = ca.SX.sym("X", 3, n + 1)
+        U = ca.SX.sym("U", 2, n)
+        S = ca.SX.sym("S", m, n)
+        # Parameters: measured state, previous command, per step the reference (x, y, yaw) at t + (k+1) dt and
+        # (v_ref, steer_ff) over interval k, the neighbours' predicted centres at t + (k+1) dt and the slot mask.
+        p_x0, p_u = ca.SX.sym("x0", 3), ca.SX.sym("u_prev", 2)
+        p_ref = ca.SX.sym("ref", 5, n)
+        p_obs = ca.SX.sym("obs", 2 * m, n)
+        p_mask = ca.SX.sym("mask", m)
+        P = ca.vertcat(p_x0, p_u, ca.vec(p_ref), ca.vec(p_obs), p_mask)
+
+        g = [X[:, 0] - p_x0]  # equality rows first (x0, then the dynamics per step), then the collision rows
+        g_col = []
+        track = input_ = rate = slack = ca.SX(0)
+        u_last = p_u
+        for k in range(n):
+            g.append(X[:, k + 1] - self.model(X[:, k], U[:, k]))
+            xk = X[:, k + 1]
+            scale = w.terminal if k == n - 1 else 1.0
+            dx, dy = xk[0] - p_ref[0, k], xk[1] - p_ref[1, k]
+            track += scale * (w.position * (dx * dx + dy * dy) + w.heading * 2.0 * (1.0 - ca.cos(xk[2] - p_ref[2, k])))
+            track += w.speed * (U[0, k] - p_ref[3, k]) ** 2
+            input_ += w.steer * (U[1, k] - p_ref[4, k]) ** 2
+            rate += w.rate_v * (U[0, k] - u_last[0]) ** 2 + w.rate_steer * (U[1, k] - u_last[1]) ** 2
+            u_last = U[:, k]
+            if m:
+                cx = xk[0] + self.centre_offset * ca.cos(xk[2])
+                cy = xk[1] + self.centre_offset * ca.sin(xk[2])
+                for j in range(m):
+                    d2 = (cx - p_obs[2 * j, k]) ** 2 + (cy - p_obs[2 * j + 1, k]) ** 2
+                    g_col.append(p_mask[j] * (d2 - self.d_safe**2) + S[j, k])
+                    slack += w.slack_linear * S[j, k] + w.slack_quadratic * S[j, k] ** 2
+        wvec = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S))
+        gvec = ca.vertcat(*g, *g_col)
+        self._nx, self._nu, self._ns = 3 * (n + 1), 2 * n, m * n
+        self._n_eq = 3 * (n + 1)
+        self._lbg = np.concatenate([np.zeros(self._n_eq), np.zeros(m * n)])
+        self._ubg = np.concatenate([np.zeros(self._n_eq), np.full(m * n, np.inf)])
+        self._terms = ca.Function("terms", [wvec, P], [track, input_, rate, slack])
+        opts: dict[str, Any] = {
+            "print_time": False,
+            "error_on_fail": False,
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": self.max_iter,
+                "tol": 1e-6,
+                "acceptable_tol": 1e-4,
+                "acceptable_iter": 5,
+                # A warm start (primal and multipliers) only helps IPOPT when the barrier starts small and the
+                # initial point is not pushed far into the interior.
+                "warm_start_init_point": "yes",
+                "warm_start_bound_push": 1e-6,
+                "warm_start_bound_frac": 1e-6,
+                "warm_start_slack_bound_push": 1e-6,
+                "warm_start_slack_bound_frac": 1e-6,
+                "warm_start_mult_bound_push": 1e-6,
+                "mu_init": 1e-3,
+                "mu_strategy": "monotone",
+                "linear_solver": "mumps",
+            },
+        }
+        if jit:
+            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}})
+        self._solver = ca.nlpsol(
+            "nmpc", "ipopt", {"x": wvec, "p": P, "f": track + input_ + rate + slack, "g": gvec}, opts
+        )
+
+    # ---- state between calls ---------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the previous solution (the next call is cold-started)."""
+        self._prev_t: float | None = None
+        self._prev_w: NDArray[np.float64] | None = None
+        self._prev_lam_x: NDArray[np.float64] | None = None
+        self._prev_lam_g: NDArray[np.float64] | None = None
+        self._prev_cmd: Command | None = None
+        self._s_hint: float | None = None
+        #: The latest accepted solution: predicted states (N+1, 3) at t + k dt and controls (N, 2).
+        self.predicted_states = np.zeros((self.horizon + 1, 3))
+        self.predicted_controls = np.zeros((self.horizon, 2))
+        #: Per step k of the latest call: the steering limit (rad) and the lowest speed (m/s) imposed.
+        self.steer_limits = np.full(self.horizon, self.car.steer_max)
+        self.v_min = np.full(self.horizon, -self.car.v_max)
+
+    def _split(self, wv: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        n, m = self.horizon, self.max_neighbours
+        xs = wv[: self._nx].reshape(n + 1, 3)
+        us = wv[self._nx : self._nx + self._nu].reshape(n, 2)
+        ss = wv[self._nx + self._nu :].reshape(n, m)
+        return xs, us, ss
+
+    # ---- per-call problem data -----------------------------------------------------------------------------
+    def _reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Reference poses (N+1, 3) at t + k dt, signed speeds (N,) and feed-forward steering (N,) per interval."""
+        ref, car = self.reference, self.car
+        times = t + self.dt * np.arange(self.horizon + 1)
+        s = ref.s_at(times)
+        poses = ref.pose_at_s(s)
+        ds = np.diff(s)
+        # Driving direction of the path around each interval's midpoint (vectorized Reference.direction_at_s).
+        idx = np.minimum(np.searchsorted(ref.s, 0.5 * (s[:-1] + s[1:]), side="right"), len(ref.directions) - 1)
+        direction = ref.directions[idx].astype(float)
+        v_ref = direction * ds / self.dt
+        dyaw = wrap_angle(np.diff(poses[:, 2]))
+        moving = ds > 1e-6
+        kappa = np.where(moving, dyaw / np.where(moving, direction * ds, 1.0), 0.0)
+        return poses, v_ref, np.arctan(car.wheelbase * kappa)
+
+    def _limits(self, t: float, s_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per interval k: steering limit (rad) and minimum speed (m/s)."""
+        ref, plan = self.reference, self.plan
+        times = t + self.dt * np.arange(self.horizon)
+        steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
+        now = min(ref.steer_limit(t, s_now), self.car.steer_max)
+        steer = np.minimum(self._step_steer[steps], now)
+        phase_s = plan.limits.get(ref.phase_at_s(s_now))
+        reverse_now = bool(self._step_reverse[steps[0]]) and (phase_s is None or phase_s.reverse)
+        reverse = self._step_reverse[steps] & reverse_now
+        return steer, np.where(reverse, -self.car.v_max, 0.0)
+
+    def _neighbours(self, obs: Observation) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Predicted centres of the nearest neighbours, (N, 2 m) at t + (k+1) dt, and the slot mask (m,)."""
+        n, m = self.horizon, self.max_neighbours
+        pred = np.full((n, m, 2), _FAR)
+        mask = np.zeros(m)
+        others = np.asarray(obs.others, dtype=float).reshape(-1, 3)
+        if m == 0 or len(others) == 0:
+            return pred.reshape(n, 2 * m), mask
+        vel = np.asarray(obs.others_velocity, dtype=float).reshape(-1, 2)
+        if vel.shape[0] != others.shape[0]:
+            vel = np.zeros((others.shape[0], 2))
+        vel = np.where(np.isfinite(vel), vel, 0.0)
+        centres = others[:, :2] + self.centre_offset * np.stack([np.cos(others[:, 2]), np.sin(others[:, 2])], -1)
+        dist = np.hypot(*(centres - obs.pose[:2]).T)
+        valid = np.flatnonzero(np.isfinite(dist))
+        chosen = valid[np.argsort(dist[valid])][:m]
+        steps = self.dt * np.arange(1, n + 1)
+        pred[:, : len(chosen)] = centres[chosen][None] + steps[:, None, None] * vel[chosen][None]
+        mask[: len(chosen)] = 1.0
+        return pred.reshape(n, 2 * m), mask
+
+    def _initial_guess(
+        self,
+        t: float,
+        pose: NDArray[np.float64],
+        ref_poses: NDArray[np.float64],
+        v_ref: NDArray[np.float64],
+        steer_ff: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, NDArray[np.float64] | None]:
+        """Primal (and dual) start: the previous solution re-sampled at t + k dt, or the reference when cold.
+
+        The controller runs faster than the horizon's step (50 Hz vs 8 Hz), so "shift by one step" would be
+        wrong; states are interpolated linearly at the new times, controls, slacks and multipliers are taken
+        from the interval that contains each new time.
+        """
+        n = self.horizon
+        if self._prev_w is not None and self._prev_t is not None and 0.0 <= t - self._prev_t < n * self.dt:
+            xs, us, ss = self._split(self._prev_w)
+            tau = (t - self._prev_t) / self.dt + np.arange(n + 1)  # new grid in units of old steps
+            grid = np.arange(n + 1)
+            x_new = np.stack([np.interp(tau, grid, xs[:, i]) for i in range(3)], -1)
+            k_old = np.minimum(np.floor(tau[:n] + 1e-9).astype(int), n - 1)
+            w0 = np.concatenate([x_new.ravel(), us[k_old].ravel(), ss[k_old].ravel()])
+            lam_x, lam_g = self._prev_lam_x, self._prev_lam_g
+            if lam_x is not None and lam_g is not None:
+                lx = self._split(lam_x)
+                lam_x = np.concatenate([lx[0].ravel(), lx[1][k_old].ravel(), lx[2][k_old].ravel()])
+                # Rows: x0 (3), then per step 3 dynamics rows; collision rows (m per step) follow.
+                eq = lam_g[: self._n_eq].reshape(n + 1, 3)
+                eq_new = np.vstack([eq[:1], eq[1:][k_old]])
+                col = lam_g[self._n_eq :].reshape(n, -1)[k_old]
+                lam_g = np.concatenate([eq_new.ravel(), col.ravel()])
+            return w0, lam_x, lam_g
+        xs = ref_poses.copy()
+        xs[0] = pose
+        xs[:, 2] = pose[2] + np.concatenate([[0.0], np.cumsum(wrap_angle(np.diff(xs[:, 2])))])
+        us = np.stack([v_ref, steer_ff], -1)
+        return np.concatenate([xs.ravel(), us.ravel(), np.zeros(self._ns)]), None, None
+
+    # ---- the control call -------------------------------------------------------------------------------------
+    def __call__(self, obs: Observation) -> Command:
+        watch = Stopwatch()
+        diag = Diagnostics()
+        try:
+            cmd = self._control(obs, diag)
+        except Exception as exc:  # never raise during control: stop (or replay the plan) and report
+            cmd = self._fallback(obs.t)
+            diag.status = f"error: {type(exc).__name__}: {exc}"
+            diag.extra["fallback"] = True
+            self._prev_w = None
+        self._prev_cmd = cmd
+        diag.solve_ms = watch.ms()
+        self.diagnostics = diag
+        return cmd
+
+    def _fallback(self, t: float) -> Command:
+        """The previous solution's control for time ``t`` (clipped to the latest limits), else stop."""
+        if self._prev_w is None or self._prev_t is None or not 0.0 <= t - self._prev_t < self.horizon * self.dt:
+            return Command(0.0, 0.0)
+        k = min(int((t - self._prev_t) / self.dt), self.horizon - 1)
+        _, us, _ = self._split(self._prev_w)
+        allow_reverse = bool(self.v_min[0] < 0.0)
+        return Command(float(us[k, 0]), float(us[k, 1])).clipped(self.car, float(self.steer_limits[0]), allow_reverse)
+
+    def _control(self, obs: Observation, diag: Diagnostics) -> Command:
+        t = float(obs.t)
+        pose = np.asarray(obs.pose, dtype=float).copy()
+        if not np.all(np.isfinite(pose)):
+            raise ValueError(f"non-finite pose {pose}")
+        ref = self.reference
+        hint = self._s_hint if self._s_hint is not None else float(ref.s_at(t))
+        s_now = float(ref.project(pose[:2], hint)[0])
+        self._s_hint = s_now
+        ref_poses, v_ref, steer_ff = self._reference(t)
+        steer_lim, v_min = self._limits(t, s_now)
+        self.steer_limits, self.v_min = steer_lim, v_min
+        steer_ff = np.clip(steer_ff, -steer_lim, steer_lim)
+        obs_pred, mask = self._neighbours(obs)
+
+        w0, lam_x0, lam_g0 = self._initial_guess(t, pose, ref_poses, v_ref, steer_ff)
+        # The problem's yaw is unwrapped: put the measured yaw on the branch of the warm start's first heading.
+        pose[2] = w0[2] + wrap_scalar(float(pose[2] - w0[2]))
+        w0[:3] = pose
+        turns = math.floor((pose[2] + math.pi) / (2 * math.pi))
+        if turns:  # keep numbers bounded: shift every heading by whole turns (the cost is 2 pi periodic)
+            w0[2 : self._nx : 3] -= 2 * math.pi * turns
+            pose[2] -= 2 * math.pi * turns
+            w0[2] = pose[2]
+        ref_yaw = pose[2] + np.cumsum(wrap_angle(np.diff(np.concatenate([[pose[2]], ref_poses[1:, 2]]))))
+        ref_par = np.stack([ref_poses[1:, 0], ref_poses[1:, 1], ref_yaw, v_ref, steer_ff], 0)  # (5, N)
+        u_prev = (
+            np.array([self._prev_cmd.v, self._prev_cmd.steer])
+            if self._prev_cmd is not None
+            else np.array([float(obs.speed), 0.0])
+        )
+        p = np.concatenate([pose, u_prev, ref_par.T.ravel(), obs_pred.ravel(), mask])
+
+        n, m = self.horizon, self.max_neighbours
+        lbx = np.concatenate([np.full(self._nx, -np.inf), np.stack([v_min, -steer_lim], -1).ravel(), np.zeros(n * m)])
+        ubx = np.concatenate(
+            [
+                np.full(self._nx, np.inf),
+                np.stack([np.full(n, self.car.v_max), steer_lim], -1).ravel(),
+                np.full(n * m, np.inf),
+            ]
+        )
+        w0 = np.clip(w0, lbx, ubx)
+        args: dict[str, Any] = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
+        if lam_x0 is not None and lam_g0 is not None:
+            args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
+        res = self._solver(**args)
+        stats = self._solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        wv = np.asarray(res["x"]).ravel()
+        gv = np.asarray(res["g"]).ravel()
+        violation = float(max(np.max(self._lbg - gv, initial=0.0), np.max(gv - self._ubg, initial=0.0)))
+        accepted = bool(np.all(np.isfinite(wv))) and (bool(stats.get("success", False)) or violation < 1e-4)
+        diag.extra.update(
+            iterations=int(stats.get("iter_count", -1)),
+            ipopt_ms=1e3 * float(stats.get("t_wall_total", 0.0)),
+            violation=violation,
+            s=s_now,
+            steer_limit=float(steer_lim[0]),
+            neighbours=int(mask.sum()),
+        )
+        if not accepted:
+            diag.status = f"fallback: {status}"
+            diag.extra["fallback"] = True
+            cmd = self._fallback(t)
+            self._prev_lam_x = self._prev_lam_g = None  # a failed warm start is not repeated: multipliers cold
+            return cmd
+        diag.status = status
+        diag.extra["fallback"] = False
+        terms = [float(v) for v in self._terms(wv, p)]
+        diag.cost_terms = dict(zip(("tracking", "input", "rate", "slack"), terms, strict=True))
+        xs, us, ss = self._split(wv)
+        diag.extra["max_slack"] = float(ss.max()) if ss.size else 0.0
+        self._prev_t, self._prev_w = t, wv
+        self._prev_lam_x = np.asarray(res["lam_x"]).ravel()
+        self._prev_lam_g = np.asarray(res["lam_g"]).ravel()
+        self.predicted_states, self.predicted_controls = xs, us
+        return Command(float(us[0, 0]), float(us[0, 1])).clipped(self.car, float(steer_lim[0]), bool(v_min[0] < 0.0))

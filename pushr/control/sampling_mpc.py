@@ -1,0 +1,166 @@
+"""The paper's MPC: discrete optimization over a fixed library of control sequences.
+
+Library (as upstream ``mushr_pixelart_mpc``, trajgen "dispersion"): every
+piecewise-constant steering sequence of ``blocks`` blocks over T steps with
+``samples`` values in [-steer_range, steer_range] (9^3 = 729 sequences), rolled
+out from the origin at constant speed; K of them chosen by max-min (Hausdorff)
+dispersion, starting from straight ahead; plus a stop sequence.  Each call
+rolls all of them out from the measured pose (vectorized, :func:`pushr.kinematics.rollout`)
+and picks the cheapest under
+
+    a_cte * J_cte + a_time * J_time + a_col * J_col          (paper: 200, 20, 15)
+
+- J_cte: the rollout's cross-track error to the reference path, summed over the horizon (m);
+- J_time: the rollout's along-track position minus where the plan's timing puts
+  the robot at each step, in absolute value, summed (m);
+- J_col: sum over steps and neighbours of max(d_thr - distance, 0) (m), the
+  neighbours predicted at constant velocity (d_thr = 0.6 m).
+
+Two things upstream did not do: the steering is clipped to the pushing limit
+while the plan's phase is ``push`` (at the time or where the robot is along the
+path), and reverse segments of the plan are tracked by rolling the library
+out in reverse.  ``gp`` (the GP baseline) is the same with a_col = 0.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..kinematics import rollout
+from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
+from .reference import Reference
+
+
+@dataclass(frozen=True)
+class SamplingMPCParams:
+    """The library's shape (upstream trajgen/dispersion.yaml) and the cost (the paper's weights)."""
+
+    K: int = 30
+    T: int = 12
+    dt: float = 0.125  # s per step: a 1.5 s horizon
+    samples: int = 9
+    steer_range: float = 0.38  # rad (upstream min_delta / max_delta)
+    blocks: int = 3  # piecewise-constant blocks per sequence
+    speed: float | None = None  # m/s; default the car's v_max (upstream desired_speed 0.4)
+    a_cte: float = 200.0
+    a_time: float = 20.0
+    a_col: float = 15.0
+    d_thr: float = 0.6  # m
+    creep: tuple[float, ...] = (0.5, 0.25)  # speed fractions of extra straight sequences (see SamplingMPC)
+    brake: tuple[int, ...] = (1, 2, 3, 4)  # extra straight sequences: full speed for this many steps, then stop
+
+
+def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Hausdorff distances between point sets ``a`` ``(n, p, 2)`` and ``b`` ``(m, p, 2)`` -> ``(n, m)``."""
+    d = np.linalg.norm(a[:, None, :, None, :] - b[None, :, None, :, :], axis=-1)  # (n, m, p, p)
+    return np.maximum(d.min(axis=3).max(axis=2), d.min(axis=2).max(axis=2))
+
+
+@lru_cache(maxsize=16)
+def dispersion_library(
+    K: int, T: int, samples: int, steer_range: float, blocks: int, wheelbase: float, speed: float, dt: float
+) -> NDArray[np.float64]:
+    """K steering sequences ``(K, T)`` chosen by greedy max-min Hausdorff dispersion of their rollouts."""
+    if T % blocks:
+        raise ValueError(f"T ({T}) must be a multiple of blocks ({blocks})")
+    values = np.linspace(-steer_range, steer_range, samples)
+    candidates = np.repeat(np.array(list(itertools.product(values, repeat=blocks))), T // blocks, axis=1)
+    controls = np.stack([np.full(candidates.shape, speed), candidates], axis=-1)
+    paths = rollout(np.zeros(3), controls, dt, wheelbase)[:, 1:, :2]  # (N, T, 2)
+    chosen = [int(np.argmin(np.abs(candidates).sum(axis=1)))]  # straight ahead first
+    nearest = hausdorff(paths, paths[chosen]).min(axis=1)
+    while len(chosen) < min(K, len(candidates)):
+        best = int(np.argmax(nearest))  # farthest from the chosen set (first index on ties: deterministic)
+        chosen.append(best)
+        nearest = np.minimum(nearest, hausdorff(paths, paths[best : best + 1])[:, 0])
+    return candidates[chosen]
+
+
+class SamplingMPC:
+    """The paper's sampling MPC for one robot (``gp`` = the same with ``a_col = 0``)."""
+
+    def __init__(self, plan: RobotPlan, params: SamplingMPCParams | None = None, name: str = "sampling") -> None:
+        self.name = name
+        self.plan = plan
+        self.params = p = params or SamplingMPCParams()
+        self.car = plan.car
+        self.reference = Reference(plan)
+        self.speed = p.speed if p.speed is not None else plan.car.v_max
+        library = dispersion_library(p.K, p.T, p.samples, p.steer_range, p.blocks, plan.car.wheelbase, self.speed, p.dt)
+        self.library = np.vstack([library, np.zeros((1, p.T))])  # the last row is the stop sequence
+        # Beyond upstream: "creep" (slow) and "brake" (go for j steps, then stop) variants of the best full-speed
+        # sequence, evaluated in a second pass.  With only full speed and stop, the summed time error makes
+        # stopping cheaper than moving once the goal is within ~0.17 m, so the robot would halt short of its
+        # contact and delivery poses; these let it arrive.  Rows: speed per step as a fraction of full speed.
+        self.variants = np.vstack(
+            [*(np.full(p.T, f) for f in p.creep), *((np.arange(p.T) < j).astype(float) for j in p.brake)]
+        )
+        self.steps = np.arange(1, p.T + 1) * p.dt
+        self.s_est = 0.0  # along-track estimate, the projection window's centre
+        self.diagnostics = Diagnostics()
+
+    @classmethod
+    def gp(cls, plan: RobotPlan, params: SamplingMPCParams | None = None) -> SamplingMPC:
+        """The GP baseline: the same MPC without the collision term."""
+        return cls(plan, replace(params or SamplingMPCParams(), a_col=0.0), name="gp")
+
+    def _costs(
+        self, obs: Observation, speed: NDArray[np.float64], steer: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], ...]:
+        """(total, J_cte, J_time, J_col) of control sequences ``(n, T)`` rolled out from the measured pose."""
+        p, ref = self.params, self.reference
+        controls = np.stack([speed, steer], axis=-1)
+        traj = rollout(obs.pose, controls, p.dt, self.car.wheelbase)[:, 1:]  # (n, T, 3)
+        s_k, cte_k = ref.project(traj[..., :2], self.s_est, back=0.5, ahead=p.T * p.dt * self.speed + 0.5)
+        j_cte = cte_k.sum(axis=1)
+        j_time = np.abs(s_k - ref.s_at(obs.t + self.steps)).sum(axis=1)
+        j_col = np.zeros(len(traj))
+        if p.a_col > 0 and len(obs.others):
+            future = obs.others[None, :, :2] + self.steps[:, None, None] * obs.others_velocity[None, :, :]  # (T, n, 2)
+            gap = np.linalg.norm(traj[:, :, None, :2] - future[None], axis=-1)  # (n_seq, T, n)
+            j_col = np.maximum(p.d_thr - gap, 0.0).sum(axis=(1, 2))
+        total = p.a_cte * j_cte + p.a_time * j_time + p.a_col * j_col
+        return total, j_cte, j_time, j_col
+
+    def __call__(self, obs: Observation) -> Command:
+        watch = Stopwatch()
+        p, ref = self.params, self.reference
+        s_now, cte_now = ref.project(obs.pose[:2], self.s_est, back=0.5, ahead=1.0)
+        self.s_est = float(s_now)
+        limit = ref.steer_limit(obs.t, self.s_est)
+        direction = ref.direction_at_s(self.s_est)
+        lim = ref.plan.limits.get(ref.phase_at_s(self.s_est))
+        if direction < 0 and lim is not None and not lim.reverse:
+            direction = 1
+        steer = np.clip(self.library, -limit, limit)
+        speed = np.full(steer.shape, direction * self.speed)
+        speed[-1] = 0.0  # the stop sequence
+        first = self._costs(obs, speed, steer)
+        lead = int(np.argmin(first[0][:-1]))  # the best moving sequence: evaluate its slow and braking variants
+        speed2 = direction * self.speed * self.variants
+        steer2 = np.repeat(steer[lead : lead + 1], len(self.variants), axis=0)
+        second = self._costs(obs, speed2, steer2)
+        total, j_cte, j_time, j_col = (np.concatenate([a, b]) for a, b in zip(first, second, strict=True))
+        speed, steer = np.vstack([speed, speed2]), np.vstack([steer, steer2])
+        best = int(np.argmin(total))
+        command = Command(float(speed[best, 0]), float(steer[best, 0])).clipped(self.car, limit)
+        self.diagnostics = Diagnostics(
+            solve_ms=watch.ms(),
+            status="stop" if speed[best, 0] == 0.0 else "ok",
+            cost_terms={
+                "cte": float(p.a_cte * j_cte[best]),
+                "time": float(p.a_time * j_time[best]),
+                "collision": float(p.a_col * j_col[best]),
+                "total": float(total[best]),
+            },
+            extra={"sequence": best, "cte_now_m": float(cte_now), "s_m": self.s_est, "steer_limit": limit},
+        )
+        return command
+
+
+__all__ = ["SamplingMPC", "SamplingMPCParams", "dispersion_library", "hausdorff"]
