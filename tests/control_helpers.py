@@ -13,40 +13,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.car import CarParams
-from pushr.control.base import Command, Controller, Observation, PhaseLimits, RobotPlan
-from pushr.kinematics import arc_step, step
+from pushr.control.base import Command, Controller, Observation, RobotPlan
+from pushr.control.synthetic import phase_limits, plan_from_arcs
+from pushr.kinematics import step
 
 CAR = CarParams()
-LIMITS = {
-    "approach": PhaseLimits(CAR.steer_max, True),
-    "push": PhaseLimits(CAR.steer_push, False),
-    "backoff": PhaseLimits(CAR.steer_max, True),
-    "wait": PhaseLimits(CAR.steer_max, False),
-}
-
-
-def plan_from_arcs(
-    start: Sequence[float],
-    arcs: Sequence[tuple[float, float, str]],
-    dt: float = 0.5,
-    v: float = 0.4,
-    hold: int = 4,
-    robot: str = "car1",
-) -> RobotPlan:
-    """A plan driving ``arcs`` = [(length m, curvature 1/m, phase), ...] at speed ``v``, then waiting ``hold`` steps."""
-    poses = [np.array(start, dtype=float)]
-    phases: list[str] = []
-    for length, kappa, phase in arcs:
-        n = max(1, round(abs(length) / (abs(v) * dt)))
-        for _ in range(n):
-            poses.append(arc_step(poses[-1], math.copysign(abs(v) * dt, length), kappa))
-            phases.append(phase)
-    for _ in range(hold):
-        poses.append(poses[-1].copy())
-        phases.append("wait")
-    phases.append("wait")
-    k = len(poses)
-    return RobotPlan(robot, np.arange(k) * dt, np.array(poses), tuple(phases), tuple([None] * k), LIMITS, CAR)
+LIMITS = phase_limits(CAR)
 
 
 def straight_plan(length: float = 4.0, phase: str = "approach", **kw: object) -> RobotPlan:
@@ -101,3 +73,43 @@ def cross_track(plan: RobotPlan, poses: NDArray[np.float64]) -> NDArray[np.float
             fine.append(a[:2] + f * (b[:2] - a[:2]))  # 2 cm steps along 0.2 m chords: < 1 mm sagitta here
     fine_arr = np.array(fine)
     return np.min(np.hypot(poses[:, None, 0] - fine_arr[None, :, 0], poses[:, None, 1] - fine_arr[None, :, 1]), axis=1)
+
+
+def closed_loop_many(
+    controllers: Sequence[Controller],
+    starts: Sequence[Sequence[float]],
+    duration: float,
+    rate: float = 50.0,
+    delay_steps: int = 1,
+    car: CarParams = CAR,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], list[list[Command]]]:
+    """Run several robots closed loop, each seeing the others' poses and finite-difference velocities.
+
+    Returns (times (N,), poses (N, R, 3), commands per robot).
+    """
+    dt = 1.0 / rate
+    poses = np.array(starts, dtype=float)
+    velocity = np.zeros((len(poses), 2))
+    speed = np.zeros(len(poses))
+    pending = [[Command(0.0, 0.0)] * delay_steps for _ in controllers]
+    times, trace = [], []
+    commands: list[list[Command]] = [[] for _ in controllers]
+    for k in range(int(round(duration * rate))):
+        t = k * dt
+        applied = []
+        for i, controller in enumerate(controllers):
+            rest = np.arange(len(poses)) != i
+            cmd = controller(
+                Observation(t, poses[i].copy(), float(speed[i]), poses[rest].copy(), velocity[rest].copy())
+            )
+            commands[i].append(cmd)
+            pending[i].append(cmd)
+            applied.append(pending[i].pop(0))
+        v = np.clip([c.v for c in applied], -car.v_max, car.v_max)
+        phi = np.clip([c.steer for c in applied], -car.steer_max, car.steer_max)
+        new = step(poses, v, phi, dt, car.wheelbase)
+        velocity = (new[:, :2] - poses[:, :2]) / dt
+        poses, speed = new, v
+        times.append(t + dt)
+        trace.append(poses.copy())
+    return np.array(times), np.array(trace), commands

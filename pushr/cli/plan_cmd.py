@@ -65,19 +65,6 @@ def rewrite_argv(argv: list[str]) -> list[str]:
     return argv
 
 
-def _assignment(scenario: Any, method: str, car: Any, steer_push: float | None) -> tuple[dict[str, list[str]], float]:
-    if method == "fixed":
-        if scenario.assignment is None:
-            raise FieldError(
-                "--assignment", f"scenario '{scenario.name}' has no fixed assignment; use ecbs-ta or manual"
-            )
-        return {k: list(v) for k, v in scenario.assignment.items()}, 0.0
-    from ..assignment.solve import assign
-
-    result = assign(scenario, method=method, car=car, steer_push=steer_push)
-    return result.assignment, result.runtime_s
-
-
 def cmd_plan(args: argparse.Namespace) -> int:
     from ..car import CarParams
     from ..scenario_io import load_scenario
@@ -98,7 +85,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from ..planning.plan_file import plan_to_dict, schedule_yaml
 
     config = PlannerConfig(car=car, steer_push=steer_push, approach_reverse=not args.no_approach_reverse)
-    assignment, ta_seconds = _assignment(scenario, args.assignment, car, steer_push)
+    from ..planning.pipeline import assignment_for
+
+    assignment, ta_seconds = assignment_for(scenario, args.assignment, car, steer_push)
     result = plan_scenario(scenario, assignment, config, args.staging, args.time_limit)
     document = plan_to_dict(result)
     document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds  # task assignment included

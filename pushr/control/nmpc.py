@@ -30,6 +30,7 @@ the current time is used (or a stop), and the failure is reported in :attr:`Nonl
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -68,8 +69,8 @@ class NMPCWeights:
     steer: float = 0.05
     rate_v: float = 1.0
     rate_steer: float = 1.0
-    slack_linear: float = 200.0
-    slack_quadratic: float = 2000.0
+    slack_linear: float = 1000.0
+    slack_quadratic: float = 10000.0
 
 
 # ---- the discrete car model --------------------------------------------------------------------------------
@@ -121,8 +122,8 @@ class NonlinearMPC:
     ``plan``: this robot's plan; ``weights``: cost weights (:class:`NMPCWeights`); ``collision``: add the soft
     collision constraints with the other robots (``d_safe`` m between body centres, up to ``max_neighbours``
     nearest ones); ``integrator``: ``"arc"`` (exact) or ``"rk4"``; ``max_iter``: IPOPT iteration cap per call (an
-    unconverged but feasible iterate is still used, real-time-iteration style); ``jit``: compile the NLP's
-    functions with the system C compiler at construction (off by default: needs a compiler, costs seconds).
+    unconverged but feasible iterate is still used, real-time-iteration style); ``ipopt_options``: overrides of
+    the IPOPT options set in ``_build`` (e.g. ``{"tol": 1e-8}``).
     """
 
     name = "nmpc"
@@ -139,7 +140,7 @@ class NonlinearMPC:
         max_neighbours: int = 4,
         integrator: Literal["arc", "rk4"] = "arc",
         max_iter: int = 40,
-        jit: bool = False,
+        ipopt_options: Mapping[str, Any] | None = None,
     ) -> None:
         if horizon < 1 or dt <= 0.0:
             raise ValueError(f"horizon must be >= 1 and dt > 0, got {horizon}, {dt}")
@@ -161,11 +162,11 @@ class NonlinearMPC:
         lims = [plan.limits.get(p) for p in plan.phases]
         self._step_steer = np.array([self.car.steer_max if lim is None else lim.steer_limit for lim in lims])
         self._step_reverse = np.array([True if lim is None else lim.reverse for lim in lims])
-        self._build(jit)
+        self._build(dict(ipopt_options or {}))
         self.reset()
 
     # ---- problem construction -----------------------------------------------------------------------------
-    def _build(self, jit: bool) -> None:
+    def _build(self, ipopt_options: dict[str, Any]) -> None:
         n, m, w, car = self.horizon, self.max_neighbours, self.weights, self.car
         x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 2)
         half_turn_max = 0.5 * self.car.v_max * self.dt * math.tan(self.car.steer_max) / self.car.wheelbase
@@ -218,34 +219,33 @@ class NonlinearMPC:
         self._lbg = np.concatenate([np.zeros(self._n_eq), np.zeros(m * n)])
         self._ubg = np.concatenate([np.zeros(self._n_eq), np.full(m * n, np.inf)])
         self._terms = ca.Function("terms", [wvec, P], [track, input_, rate, slack])
-        opts: dict[str, Any] = {
-            "print_time": False,
-            "error_on_fail": False,
-            "ipopt": {
-                "print_level": 0,
-                "sb": "yes",
-                "max_iter": self.max_iter,
-                "tol": 1e-6,
-                "acceptable_tol": 1e-4,
-                "acceptable_iter": 5,
-                # A warm start (primal and multipliers) only helps IPOPT when the barrier starts small and the
-                # initial point is not pushed far into the interior.
-                "warm_start_init_point": "yes",
-                "warm_start_bound_push": 1e-6,
-                "warm_start_bound_frac": 1e-6,
-                "warm_start_slack_bound_push": 1e-6,
-                "warm_start_slack_bound_frac": 1e-6,
-                "warm_start_mult_bound_push": 1e-6,
-                "mu_init": 1e-3,
-                "mu_strategy": "monotone",
-                "linear_solver": "mumps",
-            },
+        common: dict[str, Any] = {"print_time": False, "error_on_fail": False}
+        ipopt_common: dict[str, Any] = {
+            "print_level": 0,
+            "sb": "yes",
+            "max_iter": self.max_iter,
+            "tol": 1e-6,
+            "acceptable_tol": 1e-4,
+            "acceptable_iter": 5,
+            "mu_strategy": "adaptive",
+            "linear_solver": "mumps",
         }
-        if jit:
-            opts.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"], "verbose": False}})
-        self._solver = ca.nlpsol(
-            "nmpc", "ipopt", {"x": wvec, "p": P, "f": track + input_ + rate + slack, "g": gvec}, opts
-        )
+        # Warm starts (primal and multipliers of the previous solution) only help IPOPT when the barrier
+        # starts small and the initial point is not pushed back into the interior.
+        ipopt_warm = ipopt_common | {
+            "warm_start_init_point": "yes",
+            "warm_start_bound_push": 1e-6,
+            "warm_start_bound_frac": 1e-6,
+            "warm_start_slack_bound_push": 1e-6,
+            "warm_start_slack_bound_frac": 1e-6,
+            "warm_start_mult_bound_push": 1e-6,
+            "mu_init": 1e-3,
+        }
+        nlp = {"x": wvec, "p": P, "f": track + input_ + rate + slack, "g": gvec}
+        self._solver = ca.nlpsol("nmpc", "ipopt", nlp, common | {"ipopt": ipopt_warm | ipopt_options})
+        # Without multipliers (first call, after a failure) a warm-start configuration would start from zero
+        # duals and a tiny barrier, which IPOPT handles badly: a second instance with the default start is used.
+        self._solver_cold = ca.nlpsol("nmpc_cold", "ipopt", nlp, common | {"ipopt": ipopt_common | ipopt_options})
 
     # ---- state between calls ---------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -427,10 +427,14 @@ class NonlinearMPC:
         )
         w0 = np.clip(w0, lbx, ubx)
         args: dict[str, Any] = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
-        if lam_x0 is not None and lam_g0 is not None:
+        warm = lam_x0 is not None and lam_g0 is not None
+        if warm:
             args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
-        res = self._solver(**args)
-        stats = self._solver.stats()
+        solver = self._solver if warm else self._solver_cold
+        solve_start = Stopwatch()
+        res = solver(**args)
+        solver_ms = solve_start.ms()
+        stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         wv = np.asarray(res["x"]).ravel()
         gv = np.asarray(res["g"]).ravel()
@@ -438,11 +442,12 @@ class NonlinearMPC:
         accepted = bool(np.all(np.isfinite(wv))) and (bool(stats.get("success", False)) or violation < 1e-4)
         diag.extra.update(
             iterations=int(stats.get("iter_count", -1)),
-            ipopt_ms=1e3 * float(stats.get("t_wall_total", 0.0)),
+            solver_ms=solver_ms,
             violation=violation,
             s=s_now,
             steer_limit=float(steer_lim[0]),
             neighbours=int(mask.sum()),
+            warm_start=warm,
         )
         if not accepted:
             diag.status = f"fallback: {status}"
@@ -455,7 +460,7 @@ class NonlinearMPC:
         terms = [float(v) for v in self._terms(wv, p)]
         diag.cost_terms = dict(zip(("tracking", "input", "rate", "slack"), terms, strict=True))
         xs, us, ss = self._split(wv)
-        diag.extra["max_slack"] = float(ss.max()) if ss.size else 0.0
+        diag.extra["max_slack"] = max(float(ss.max()), 0.0) if ss.size else 0.0
         self._prev_t, self._prev_w = t, wv
         self._prev_lam_x = np.asarray(res["lam_x"]).ravel()
         self._prev_lam_g = np.asarray(res["lam_g"]).ravel()

@@ -80,6 +80,25 @@ class Reference:
         """Where the plan's timing puts the robot along its path at time(s) ``t`` (m)."""
         return np.interp(np.asarray(t, dtype=float), self.plan.times, self.state_s)
 
+    def time_window_at_s(self, s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """When the plan is at along-track position(s) ``s``: (first time it gets there, last time it is there), s.
+
+        The two differ where the plan waits at ``s``; clipped to the plan's start and end.
+        """
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        st, times = self.state_s, self.plan.times
+
+        def at(i: NDArray[np.int64]) -> NDArray[np.float64]:
+            lo = np.clip(i - 1, 0, len(st) - 1)
+            hi = np.clip(i, 0, len(st) - 1)
+            span = st[hi] - st[lo]
+            f = np.where(span > 1e-12, (s - st[lo]) / np.where(span > 1e-12, span, 1.0), 1.0)
+            return times[lo] + np.clip(f, 0.0, 1.0) * (times[hi] - times[lo])
+
+        first = at(np.searchsorted(st, s, side="left"))
+        last = at(np.searchsorted(st, s, side="right"))
+        return first, np.maximum(first, last)
+
     def step_index(self, t: float) -> int:
         return int(min(max(math.floor(t / self.plan.dt + 1e-9), 0), len(self.plan.phases) - 1))
 

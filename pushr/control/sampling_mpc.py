@@ -51,7 +51,7 @@ class SamplingMPCParams:
     a_time: float = 20.0
     a_col: float = 15.0
     d_thr: float = 0.6  # m
-    creep: tuple[float, ...] = (0.5, 0.25)  # speed fractions of extra straight sequences (see SamplingMPC)
+    creep: tuple[float, ...] = (0.95, 0.85, 0.5, 0.25)  # speed fractions of the lead sequence (see SamplingMPC)
     brake: tuple[int, ...] = (1, 2, 3, 4)  # extra straight sequences: full speed for this many steps, then stop
 
 
@@ -94,14 +94,18 @@ class SamplingMPC:
         library = dispersion_library(p.K, p.T, p.samples, p.steer_range, p.blocks, plan.car.wheelbase, self.speed, p.dt)
         self.library = np.vstack([library, np.zeros((1, p.T))])  # the last row is the stop sequence
         # Beyond upstream: "creep" (slow) and "brake" (go for j steps, then stop) variants of the best full-speed
-        # sequence, evaluated in a second pass.  With only full speed and stop, the summed time error makes
+        # sequence, evaluated in the same pass.  With only full speed and stop, the summed time error makes
         # stopping cheaper than moving once the goal is within ~0.17 m, so the robot would halt short of its
-        # contact and delivery poses; these let it arrive.  Rows: speed per step as a fraction of full speed.
+        # contact and delivery poses; these let it arrive.  And the planner's steps are slightly slower than
+        # v_max (0.19 m per 0.5 s, 0.167 m in the run-in before contact): with full speed and stop only the
+        # robot runs ~0.15 s early and alternates; the 0.95 / 0.85 creeps let it keep the plan's pace.
+        # Rows: speed per step as a fraction of full speed.
         self.variants = np.vstack(
             [*(np.full(p.T, f) for f in p.creep), *((np.arange(p.T) < j).astype(float) for j in p.brake)]
         )
         self.steps = np.arange(1, p.T + 1) * p.dt
         self.s_est = 0.0  # along-track estimate, the projection window's centre
+        self.lead = 0  # the previous call's best moving library sequence (0: straight ahead)
         self.diagnostics = Diagnostics()
 
     @classmethod
@@ -137,16 +141,17 @@ class SamplingMPC:
         lim = ref.plan.limits.get(ref.phase_at_s(self.s_est))
         if direction < 0 and lim is not None and not lim.reverse:
             direction = 1
-        steer = np.clip(self.library, -limit, limit)
-        speed = np.full(steer.shape, direction * self.speed)
-        speed[-1] = 0.0  # the stop sequence
-        first = self._costs(obs, speed, steer)
-        lead = int(np.argmin(first[0][:-1]))  # the best moving sequence: evaluate its slow and braking variants
-        speed2 = direction * self.speed * self.variants
-        steer2 = np.repeat(steer[lead : lead + 1], len(self.variants), axis=0)
-        second = self._costs(obs, speed2, steer2)
-        total, j_cte, j_time, j_col = (np.concatenate([a, b]) for a, b in zip(first, second, strict=True))
-        speed, steer = np.vstack([speed, speed2]), np.vstack([steer, steer2])
+        # One vectorized pass: the library, the stop sequence, and the creep/brake variants of the previous
+        # call's best moving sequence (at 50 Hz it rarely changes between calls; a second pass for the
+        # current best would cost a whole extra rollout and projection).
+        base = np.clip(self.library, -limit, limit)
+        steer = np.vstack([base, np.repeat(base[self.lead : self.lead + 1], len(self.variants), axis=0)])
+        speed = np.empty(steer.shape)
+        speed[: len(base)] = direction * self.speed
+        speed[len(base) - 1] = 0.0  # the stop sequence
+        speed[len(base) :] = direction * self.speed * self.variants
+        total, j_cte, j_time, j_col = self._costs(obs, speed, steer)
+        self.lead = int(np.argmin(total[: len(base) - 1]))
         best = int(np.argmin(total))
         command = Command(float(speed[best, 0]), float(steer[best, 0])).clipped(self.car, limit)
         self.diagnostics = Diagnostics(

@@ -1,0 +1,59 @@
+"""Per-call solve time of every controller on the fixed 4-robot situation of ``pushr mpc bench``.
+
+    python benchmarks/bench_control.py [--repeat 3] [--duration 4] [--json]
+
+Each repeat runs :func:`pushr.control.bench.bench_controller` (4 robots, 3 neighbours each, 50 Hz, 10 warm-up
+calls per robot not counted); the figures are the median over repeats of each repeat's median / p95.  The
+time is the controller's own ``Diagnostics.solve_ms``: the whole call (reference and limits, problem update,
+solve).  Targets (issue 6): sampling < 0.5 ms, OSQP LTV < 2 ms, CasADi NMPC (1.5 s horizon, warm) < 15 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+
+import numpy as np
+
+from pushr.control.bench import bench_controller
+from pushr.control.factory import CONTROLLERS
+
+TARGETS_MS = {"sampling": 0.5, "gp": 0.5, "ltv": 2.0, "nmpc": 15.0}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=4.0)
+    parser.add_argument("--controllers", default=",".join(CONTROLLERS))
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    rows = []
+    for name in args.controllers.split(","):
+        runs = [bench_controller(name, args.duration) for _ in range(args.repeat)]
+        rows.append(
+            {
+                "controller": name,
+                "solve_ms_median": float(np.median([np.median(r) for r in runs])),
+                "solve_ms_p95": float(np.median([np.percentile(r, 95) for r in runs])),
+                "solve_ms_max": float(max(r.max() for r in runs)),
+                "calls": int(sum(r.size for r in runs)),
+                "target_ms": TARGETS_MS.get(name),
+            }
+        )
+    if args.json:
+        print(json.dumps({"python": platform.python_version(), "rows": rows}, indent=2))
+        return
+    print("| controller | median | p95 | max | target (median) |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        target = f"< {r['target_ms']:g} ms" if r["target_ms"] else ""
+        print(
+            f"| {r['controller']} | {r['solve_ms_median']:.3f} ms | {r['solve_ms_p95']:.3f} ms | "
+            f"{r['solve_ms_max']:.2f} ms | {target} |"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,170 @@
+"""``pushr mpc compare`` (controllers closed loop on a scenario's plan) and ``pushr mpc bench`` (solve times)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+from typing import Any
+
+from ..errors import FieldError
+from .common import add_json_flag, add_scenario_argument, finite_float, print_json
+
+DEFAULT_COMPARE = "sampling,nmpc,ltv,gp,nhttc"
+DEFAULT_BENCH = "sampling,gp,nmpc,ltv,ltv-cvxpy,nhttc"
+
+
+def register(groups: Any) -> None:
+    group = groups.add_parser("mpc", help="compare controllers closed loop; benchmark their solve times")
+    commands = group.add_subparsers(title="commands", metavar="COMMAND", parser_class=type(group))
+    commands.required = True
+
+    p = commands.add_parser(
+        "compare",
+        help="run controllers closed loop on a scenario's plan (kinematic plant, noise, 1-step delay)",
+        description="Plan SCENARIO (ECBS-TA + CL-CBS, or take --plan), then run each controller on every robot "
+        "against a seeded kinematic plant and report tracking, timing, distance and solve-time figures.",
+    )
+    add_scenario_argument(p)
+    p.add_argument(
+        "--controllers",
+        default=DEFAULT_COMPARE,
+        metavar="LIST",
+        help=f"comma-separated: sampling, gp, nmpc, ltv, ltv-cvxpy, nhttc (default {DEFAULT_COMPARE})",
+    )
+    p.add_argument("--seeds", type=int, default=5, metavar="N", help="plant seeds 0..N-1 per controller (5)")
+    p.add_argument("--csv", metavar="OUT.csv", help="also write one row per controller and seed")
+    p.add_argument("--plan", metavar="PLAN.json", help="use this plan (pushr plan --out) instead of planning")
+    p.add_argument("--settle", type=finite_float, default=3.0, metavar="S", help="run past the makespan (3 s)")
+    p.add_argument("--no-noise", action="store_true", help="a noise-free plant (the delay stays)")
+    p.add_argument("--delay-steps", type=int, default=1, metavar="K", help="actuation delay in periods (1)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_compare)
+
+    b = commands.add_parser(
+        "bench",
+        help="per-call solve time of each controller on a fixed 4-robot situation (3 neighbours each)",
+    )
+    b.add_argument("--controllers", default=DEFAULT_BENCH, metavar="LIST", help=f"(default {DEFAULT_BENCH})")
+    b.add_argument("--duration", type=finite_float, default=4.0, metavar="S", help="seconds of calls at 50 Hz (4)")
+    add_json_flag(b)
+    b.set_defaults(handler=cmd_bench)
+
+
+def _plan(args: argparse.Namespace) -> dict[str, Any]:
+    from ..scenario_io import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.plan:
+        from ..planning.check import check_plan, load_plan
+
+        plan = load_plan(args.plan)
+        problems = check_plan(plan)
+        if problems:
+            raise FieldError("--plan", f"{args.plan} is not a valid plan: {problems[0].message}")
+        if plan["scenario"]["name"] != scenario.name:
+            raise FieldError("--plan", f"the plan is for scenario '{plan['scenario']['name']}', not '{scenario.name}'")
+        return plan
+    from ..planning.pipeline import plan_document
+
+    return plan_document(scenario)
+
+
+def _write_csv(path: str, rows: list[dict[str, Any]], keys: tuple[str, ...]) -> None:
+    from ..atomic import write_text
+
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=["scenario", *keys], extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text(path, buffer.getvalue(), field="--csv")
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from ..control.factory import parse_controller_list
+
+    names = parse_controller_list(args.controllers)
+    if args.seeds < 1:
+        raise FieldError("--seeds", f"must be >= 1, got {args.seeds}")
+    if args.settle < 0:
+        raise FieldError("--settle", f"must be >= 0 s, got {args.settle:g}")
+    if args.delay_steps < 0:
+        raise FieldError("--delay-steps", f"must be >= 0, got {args.delay_steps}")
+    from tqdm import tqdm
+
+    from ..sim.compare import RUN_KEYS, compare_controllers, plan_sha
+    from ..sim.plant import PlantNoise
+
+    plan = _plan(args)
+    scenario = plan["scenario"]["name"]
+    steps = int(round((max(s["t"] for r in plan["robots"].values() for s in r["states"]) + args.settle) * 50))
+    bar = tqdm(total=steps * len(names) * args.seeds, unit="step", desc="closed loop", disable=None, leave=False)
+    sha = plan_sha(plan)
+    run_rows: list[dict[str, Any]] = []
+
+    def on_run(result: Any) -> None:
+        run_rows.append({"scenario": scenario, **result.row(sha)})
+        bar.set_postfix_str(f"{result.controller} seed {result.seed}")
+
+    try:
+        rows, _ = compare_controllers(
+            plan,
+            names,
+            args.seeds,
+            args.settle,
+            PlantNoise.none() if args.no_noise else None,
+            args.delay_steps,
+            on_step=lambda _k: bar.update(1),
+            on_run=on_run,
+        )
+    finally:
+        bar.close()
+    if args.csv:
+        _write_csv(args.csv, run_rows, RUN_KEYS)
+    for row in rows:
+        row["scenario"] = scenario
+    if args.json:
+        print_json(rows)
+        return 0
+    makespan = plan["statistics"].get("makespan_s", float("nan"))
+    print(f"{scenario}: {len(plan['robots'])} robots, makespan {makespan:.1f} s, {args.seeds} seed(s) per controller")
+    header = (
+        f"{'controller':<10} {'cte mean':>9} {'cte max':>8} {'time err':>9} {'min dist':>9} "
+        f"{'solve med':>10} {'p95':>7} {'max':>7} {'contact':>8}"
+    )
+    print(header)
+    for r in rows:
+        print(
+            f"{r['controller']:<10} {100 * r['cte_mean_m']:7.2f}cm {100 * r['cte_max_m']:6.1f}cm "
+            f"{r['time_err_mean_s']:8.2f}s {_m(r['min_dist_m'])} {r['solve_ms_median']:8.2f}ms "
+            f"{r['solve_ms_p95']:5.1f}ms {r['solve_ms_max']:5.0f}ms "
+            f"{r['contacts_reached']:>4}/{r['contacts_total']:<3}"
+        )
+    if args.csv:
+        print(f"wrote {args.csv}")
+    return 0
+
+
+def _m(value: float | None) -> str:
+    return f"{value:8.2f}m" if value is not None and math.isfinite(value) else f"{'-':>9}"
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from ..control.bench import bench_controllers
+    from ..control.factory import parse_controller_list
+
+    names = parse_controller_list(args.controllers)
+    if args.duration <= 0:
+        raise FieldError("--duration", f"must be > 0 s, got {args.duration:g}")
+    rows = bench_controllers(names, args.duration)
+    if args.json:
+        print_json(rows)
+        return 0
+    print(f"solve time per call, 4 robots with 3 neighbours each, {args.duration:g} s at 50 Hz")
+    print(f"{'controller':<10} {'median':>9} {'p95':>9} {'max':>9}")
+    for r in rows:
+        print(
+            f"{r['controller']:<10} {r['solve_ms_median']:7.3f}ms {r['solve_ms_p95']:7.3f}ms {r['solve_ms_max']:7.2f}ms"
+        )
+    return 0

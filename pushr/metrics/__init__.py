@@ -1,0 +1,1 @@
+"""Metrics computed from executed trials (tracking quality now; trial success and makespan with the blocks)."""

@@ -1,0 +1,46 @@
+"""Scenario -> assignment -> CL-CBS plan document: the offline, centralized part of the pipeline in one call."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..car import CarParams
+from ..errors import FieldError
+from ..scenario import Scenario
+from .model import PlannerConfig
+
+
+def assignment_for(
+    scenario: Scenario, method: str, car: CarParams | None = None, steer_push: float | None = None
+) -> tuple[dict[str, list[str]], float]:
+    """(robot -> ordered block ids, runtime s) by ``method``: ``ecbs-ta``, ``manual`` or ``fixed`` (the scenario's)."""
+    if method == "fixed":
+        if scenario.assignment is None:
+            raise FieldError(
+                "--assignment", f"scenario '{scenario.name}' has no fixed assignment; use ecbs-ta or manual"
+            )
+        return {k: list(v) for k, v in scenario.assignment.items()}, 0.0
+    from ..assignment.solve import assign
+
+    result = assign(scenario, method=method, car=car, steer_push=steer_push)
+    return result.assignment, result.runtime_s
+
+
+def plan_document(
+    scenario: Scenario,
+    method: str = "ecbs-ta",
+    config: PlannerConfig | None = None,
+    staging: str = "joint",
+    time_limit: float = 60.0,
+) -> dict[str, Any]:
+    """Assign and plan ``scenario``; the ``pushr-plan/1`` document (task-assignment time in ``runtime_s``)."""
+    from .clcbs import plan_scenario
+    from .plan_file import plan_to_dict
+
+    config = config or PlannerConfig()
+    assignment, ta_seconds = assignment_for(scenario, method, config.car, config.steer_push)
+    result = plan_scenario(scenario, assignment, config, staging, time_limit)
+    document = plan_to_dict(result)
+    document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds
+    document["statistics"]["assignment_method"] = method
+    return document

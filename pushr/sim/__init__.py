@@ -1,0 +1,1 @@
+"""Simulated execution: plants (the robots' physics) and the executor that runs controllers against them."""
