@@ -71,12 +71,15 @@ def step(states: ArrayLike, v: ArrayLike, steer: ArrayLike, dt: float, wheelbase
     return arc_step(states, v * dt, np.tan(steer) / wheelbase)
 
 
-def rollout(states: ArrayLike, controls: ArrayLike, dt: float, wheelbase: float) -> NDArray[np.float64]:
+def rollout(
+    states: ArrayLike, controls: ArrayLike, dt: float, wheelbase: float, wrap_yaw: bool = True
+) -> NDArray[np.float64]:
     """Roll out control sequences from initial states.
 
     ``states`` is ``(..., 3)``; ``controls`` is ``(..., T, 2)`` with columns
     ``(v, steer)``, held constant over each step of ``dt`` seconds.  Returns
-    ``(..., T + 1, 3)``: the initial state followed by the state after each step.
+    ``(..., T + 1, 3)``: the initial state followed by the state after each step;
+    with ``wrap_yaw=False`` the headings are continued from the initial one without wrapping (for optimizers).
 
     No loop over time: step ``t`` starts at heading ``yaw0 + sum of earlier
     turns``, so headings and chord displacements are cumulative sums.
@@ -95,7 +98,7 @@ def rollout(states: ArrayLike, controls: ArrayLike, dt: float, wheelbase: float)
     out[..., 0, :] = states
     out[..., 1:, 0] = states[..., 0, None] + np.cumsum(chord * np.cos(direction), axis=-1)
     out[..., 1:, 1] = states[..., 1, None] + np.cumsum(chord * np.sin(direction), axis=-1)
-    out[..., 1:, 2] = wrap_angle(yaw)
+    out[..., 1:, 2] = wrap_angle(yaw) if wrap_yaw else yaw
     return out
 
 

@@ -40,10 +40,10 @@ from numpy.typing import NDArray
 
 from ..pose import wrap_angle, wrap_scalar
 from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
+from .horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
 from .reference import Reference
 
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
-_FAR = 1.0e3  # m: where inactive neighbour slots are parked (their constraint is also multiplied by 0)
 
 
 @dataclass(frozen=True)
@@ -159,9 +159,7 @@ class NonlinearMPC:
         self.centre_offset = 0.5 * (self.car.front - self.car.rear_overhang)
         self.diagnostics = Diagnostics()
         # Per plan step: its phase's steering limit and whether reversing is allowed.
-        lims = [plan.limits.get(p) for p in plan.phases]
-        self._step_steer = np.array([self.car.steer_max if lim is None else lim.steer_limit for lim in lims])
-        self._step_reverse = np.array([True if lim is None else lim.reverse for lim in lims])
+        self._step_steer, self._step_reverse = plan_step_limits(plan)
         self._build(dict(ipopt_options or {}))
         self.reset()
 
@@ -273,52 +271,16 @@ class NonlinearMPC:
     # ---- per-call problem data -----------------------------------------------------------------------------
     def _reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Reference poses (N+1, 3) at t + k dt, signed speeds (N,) and feed-forward steering (N,) per interval."""
-        ref, car = self.reference, self.car
-        times = t + self.dt * np.arange(self.horizon + 1)
-        s = ref.s_at(times)
-        poses = ref.pose_at_s(s)
-        ds = np.diff(s)
-        # Driving direction of the path around each interval's midpoint (vectorized Reference.direction_at_s).
-        idx = np.minimum(np.searchsorted(ref.s, 0.5 * (s[:-1] + s[1:]), side="right"), len(ref.directions) - 1)
-        direction = ref.directions[idx].astype(float)
-        v_ref = direction * ds / self.dt
-        dyaw = wrap_angle(np.diff(poses[:, 2]))
-        moving = ds > 1e-6
-        kappa = np.where(moving, dyaw / np.where(moving, direction * ds, 1.0), 0.0)
-        return poses, v_ref, np.arctan(car.wheelbase * kappa)
+        return horizon_reference(self.reference, t, self.horizon, self.dt)
 
     def _limits(self, t: float, s_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Per interval k: steering limit (rad) and minimum speed (m/s)."""
-        ref, plan = self.reference, self.plan
-        times = t + self.dt * np.arange(self.horizon)
-        steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
-        now = min(ref.steer_limit(t, s_now), self.car.steer_max)
-        steer = np.minimum(self._step_steer[steps], now)
-        phase_s = plan.limits.get(ref.phase_at_s(s_now))
-        reverse_now = bool(self._step_reverse[steps[0]]) and (phase_s is None or phase_s.reverse)
-        reverse = self._step_reverse[steps] & reverse_now
-        return steer, np.where(reverse, -self.car.v_max, 0.0)
+        return horizon_limits(self.reference, self._step_steer, self._step_reverse, t, s_now, self.horizon, self.dt)
 
     def _neighbours(self, obs: Observation) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Predicted centres of the nearest neighbours, (N, 2 m) at t + (k+1) dt, and the slot mask (m,)."""
-        n, m = self.horizon, self.max_neighbours
-        pred = np.full((n, m, 2), _FAR)
-        mask = np.zeros(m)
-        others = np.asarray(obs.others, dtype=float).reshape(-1, 3)
-        if m == 0 or len(others) == 0:
-            return pred.reshape(n, 2 * m), mask
-        vel = np.asarray(obs.others_velocity, dtype=float).reshape(-1, 2)
-        if vel.shape[0] != others.shape[0]:
-            vel = np.zeros((others.shape[0], 2))
-        vel = np.where(np.isfinite(vel), vel, 0.0)
-        centres = others[:, :2] + self.centre_offset * np.stack([np.cos(others[:, 2]), np.sin(others[:, 2])], -1)
-        dist = np.hypot(*(centres - obs.pose[:2]).T)
-        valid = np.flatnonzero(np.isfinite(dist))
-        chosen = valid[np.argsort(dist[valid])][:m]
-        steps = self.dt * np.arange(1, n + 1)
-        pred[:, : len(chosen)] = centres[chosen][None] + steps[:, None, None] * vel[chosen][None]
-        mask[: len(chosen)] = 1.0
-        return pred.reshape(n, 2 * m), mask
+        pred, mask = predict_neighbours(obs, self.horizon, self.dt, self.max_neighbours, self.centre_offset)
+        return pred.reshape(self.horizon, 2 * self.max_neighbours), mask
 
     def _initial_guess(
         self,

@@ -1,0 +1,97 @@
+"""What the formal MPCs (:mod:`~pushr.control.nmpc`, :mod:`~pushr.control.ltv_mpc`) need per call over a horizon.
+
+The time-indexed reference (poses, signed speeds, feed-forward steering), the per-step steering and speed
+bounds by plan phase, and the neighbours' body centres predicted at constant velocity.  World frame, metres,
+seconds, radians; step k of a horizon of N steps of ``dt`` seconds spans ``[t + k dt, t + (k+1) dt]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..pose import wrap_angle
+from .base import Observation, RobotPlan
+from .reference import Reference
+
+FloatArray = NDArray[np.float64]
+FAR = 1.0e3  # m: where unused neighbour slots are parked (their constraints are also switched off)
+
+
+def horizon_reference(ref: Reference, t: float, horizon: int, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Reference poses ``(N+1, 3)`` at ``t + k dt`` (world frame, m, m, rad wrapped), signed speeds ``(N,)`` (m/s)
+    and feed-forward steering angles ``(N,)`` (rad) per interval, shared by the formal MPCs."""
+    times = t + dt * np.arange(horizon + 1)
+    s = ref.s_at(times)
+    poses = ref.pose_at_s(s)
+    ds = np.diff(s)
+    # Driving direction of the path around each interval's midpoint (vectorized Reference.direction_at_s).
+    idx = np.minimum(np.searchsorted(ref.s, 0.5 * (s[:-1] + s[1:]), side="right"), len(ref.directions) - 1)
+    direction = ref.directions[idx].astype(float)
+    v_ref = direction * ds / dt
+    dyaw = wrap_angle(np.diff(poses[:, 2]))
+    moving = ds > 1e-6
+    kappa = np.where(moving, dyaw / np.where(moving, direction * ds, 1.0), 0.0)
+    return poses, v_ref, np.arctan(ref.plan.car.wheelbase * kappa)
+
+
+def plan_step_limits(plan: RobotPlan) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Per plan step: its phase's steering limit (rad) and whether reversing is allowed."""
+    lims = [plan.limits.get(p) for p in plan.phases]
+    steer = np.array([plan.car.steer_max if lim is None else lim.steer_limit for lim in lims], dtype=float)
+    reverse = np.array([True if lim is None else lim.reverse for lim in lims], dtype=bool)
+    return steer, reverse
+
+
+def horizon_limits(
+    ref: Reference,
+    step_steer: FloatArray,
+    step_reverse: NDArray[np.bool_],
+    t: float,
+    s_now: float,
+    horizon: int,
+    dt: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Per interval k (at ``t + k dt``): steering limit (rad) and minimum speed (m/s).
+
+    ``limit_k = min(limit now, limit of the plan phase at t + k dt)``, "now" being :meth:`Reference.steer_limit`
+    at the projected along-track position ``s_now`` (m); the minimum speed is 0 where reversing is forbidden
+    (at that step, now, or where the robot is along the path), else ``-v_max``.
+    """
+    plan, car = ref.plan, ref.plan.car
+    times = t + dt * np.arange(horizon)
+    steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
+    now = min(ref.steer_limit(t, s_now), car.steer_max)
+    steer = np.minimum(step_steer[steps], now)
+    phase_s = plan.limits.get(ref.phase_at_s(s_now))
+    reverse_now = bool(step_reverse[steps[0]]) and (phase_s is None or phase_s.reverse)
+    reverse = step_reverse[steps] & reverse_now
+    return steer, np.where(reverse, -car.v_max, 0.0)
+
+
+def predict_neighbours(
+    obs: Observation, horizon: int, dt: float, max_neighbours: int, centre_offset: float
+) -> tuple[FloatArray, FloatArray]:
+    """Body centres (world frame, m) of the ``max_neighbours`` nearest other robots at ``t + (k+1) dt``, predicted
+    at their measured constant velocity: ``(N, m, 2)`` (unused slots parked far away), and the slot mask ``(m,)``.
+
+    ``centre_offset`` (m): the body centre's distance ahead of the rear axle.
+    """
+    n, m = horizon, max_neighbours
+    pred = np.full((n, m, 2), FAR)
+    mask = np.zeros(m)
+    others = np.asarray(obs.others, dtype=float).reshape(-1, 3)
+    if m == 0 or len(others) == 0:
+        return pred, mask
+    vel = np.asarray(obs.others_velocity, dtype=float).reshape(-1, 2)
+    if vel.shape[0] != others.shape[0]:
+        vel = np.zeros((others.shape[0], 2))
+    vel = np.where(np.isfinite(vel), vel, 0.0)
+    centres = others[:, :2] + centre_offset * np.stack([np.cos(others[:, 2]), np.sin(others[:, 2])], -1)
+    dist = np.hypot(*(centres - np.asarray(obs.pose, dtype=float)[:2]).T)  # nearest to the own rear axle
+    valid = np.flatnonzero(np.isfinite(dist))
+    chosen = valid[np.argsort(dist[valid])][:m]
+    steps = dt * np.arange(1, n + 1)
+    pred[:, : len(chosen)] = centres[chosen][None] + steps[:, None, None] * vel[chosen][None]
+    mask[: len(chosen)] = 1.0
+    return pred, mask
