@@ -1,0 +1,733 @@
+"""NH-TTC local controller: goal seeking with anticipatory collision avoidance (the ``lc`` / ``ta-lc`` baselines).
+
+After Davis, Karamouzas and Guy, "NH-TTC: A gradient-based framework for
+generalized anticipatory collision avoidance" (RSS 2020) and its MuSHR port
+(prl-mushr/nhttc_ros, ``config/locl_sys.yaml``).  Each call picks ONE constant
+control ``u = (v, steer)`` that the robot would hold over a horizon, minimizing
+
+    f(u) = goal(u) + heading(u) + effort(u) + sum_j k (1 / tau_j(u) - 1 / max_ttc)^+
+
+where ``tau_j(u)`` is the time until this robot, driving the exact arc of
+``u``, first comes within collision distance of obstacle ``j``: a neighbour
+predicted at its measured constant velocity, or one of the robot's own blocks
+(robots are modelled as discs along their footprints).  The minimization is an
+anytime projected gradient descent on the box of feasible controls, seeded by
+a small fixed set of candidates and the previous command.
+
+Unlike the tracking controllers, NH-TTC ignores the plan's timing and path: it
+only uses the plan's GOALS (:meth:`Reference.goals`: per block the pre-contact
+pose, the contact pose and the delivery pose, plus the end of the backoff that
+follows a delivery in the plan) and drives to them in turn (see
+:class:`NHTTCController`).
+
+Frames and units (as :mod:`pushr.control.base`): world frame, metres,
+seconds, radians, CCW yaw; a pose is the rear-axle centre; ``v`` is the
+rear-axle speed (m/s), ``steer`` the front-wheel angle (rad, positive = left).
+Cost terms are in seconds (time to go at full speed; TTC penalties).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..car import CarParams
+from ..curves import curve_length
+from ..pose import wrap_scalar
+from .base import Command, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
+from .reference import Goal, Reference
+
+# The role of a goal: Reference.goals() gives pre-contact, contact, delivery per block; a backoff goal follows a
+# delivery where the plan backs off from the block.
+# ``mode="path"`` has one role throughout: follow a carrot along the plan's path.
+PRE_CONTACT, CONTACT, DELIVERY, BACKOFF, TRACK = 0, 1, 2, 3, 4
+ROLE_NAMES = ("pre-contact", "contact", "delivery", "backoff", "track")
+COST_TERMS = ("goal", "heading", "effort", "ttc", "total")
+
+
+@dataclass(frozen=True)
+class NHTTCParams:
+    """Tuning of :class:`NHTTCController`.  Defaults follow the upstream ``locl_sys.yaml`` where it has a setting.
+
+    Upstream settings:
+
+    - ``speed`` = 0.4 m/s (``speed_lim``): the speed limit (also capped by the car's ``v_max``).
+    - ``max_ttc`` = 1.5 s (``max_ttc``; the NH-TTC MuSHR runs used 1.5 to 6 s): obstacles whose time
+      to collision exceeds it cost nothing; also the length of the collision prediction.
+    - ``safety_radius`` = 0.1 m (``safety_radius``): margin added to the sum of two cars' disc radii.
+    - ``delivery_tolerance`` = 0.1 m (``delivery_tolerance``): a delivery farther than this from the
+      goal is recorded in ``misses`` (the push itself goes on to ``delivery_precision``).
+    - ``time_budget_ms`` = inf: the anytime budget of one call (upstream ``solver_time`` = 30 ms of
+      C++ at 40 Hz).  By default only ``max_iterations`` ends a descent, so a trial is reproducible
+      from its seed whatever the machine's load (about 1 ms per call with 3 neighbours, see
+      BENCHMARKS.md); a finite budget (e.g. 1.5 ms) makes the call anytime: the fixed candidates are
+      always evaluated and the budget is checked between iterations.
+    - Not taken over: ``carrot_goal_ratio`` (the carrot goal is replaced by an exact cost-to-go, see
+      :class:`NHTTCController`), ``allow_reverse`` (reversing follows ``plan.limits`` per phase).
+
+    Geometry: ``discs_per_car`` 2 discs along each car's footprint (:func:`footprint_discs`; MuSHR:
+    radius 0.167 m at 0.03 and 0.25 m ahead of the rear axle, 0.184 m with the block on the bumper).
+    Upstream used one 0.2 m disc per car (0.4 m while pushing); a single disc covering the footprint
+    (``discs_per_car=1``: 0.253 m) overstates the car's width by 13 cm, two discs by 4 cm.
+
+    Goal handling:
+
+    - ``position_tolerance`` 0.05 m and ``heading_tolerance`` 0.1 rad: when a pre-contact or contact
+      pose counts as reached (the heading only for the pre-contact pose); ``backoff_tolerance`` 0.1 m
+      for the end of a backoff; ``delivery_precision`` 0.03 m: the push goes on until the block point
+      is this close to its goal point (or the point falls behind it).
+    - ``goal_horizon`` 0.3 s: the goal cost is the cost-to-go from where ``u`` puts the robot after
+      this long.  Short, because a constant control can only follow the first segment of the
+      shortest path; near a goal the robot slows down as ``v = remaining path / goal_horizon``.
+
+    Cost weights (all terms in seconds):
+
+    - ``ttc_weight`` k = 0.3 s^2 and ``tau_floor`` 0.05 s: ``tau`` is floored there, so an imminent
+      collision costs a large but finite ``k / tau_floor`` = 6 s; ``ttc_dt`` 0.1 s: spacing of the
+      sampled collision times over ``[0, max_ttc]``.
+    - ``heading_weight`` 0.1 s/rad of heading error after the goal horizon, ramped in linearly within
+      ``heading_radius`` 0.3 m of a pre-contact or contact pose.
+    - ``effort_weight`` 0.005 s per (steer / steer_max)^2 and ``smoothness_weight`` 0.01 s per squared
+      normalized change (speed / v_max, steer / steer_max) from the previous command.
+    - ``speed_weight`` 0.05 s per unit of ``1 - |v| / v_max``: a small price on standing still (the
+      preferred-speed term of TTC crowd models).  Without it two robots that have swerved around each
+      other can settle into a stand-off where every move that shortens the path to the goal predicts
+      a collision and standing still costs nothing.  It causes no overshoot at a goal (the goal cost
+      rises faster past the goal than this term falls).
+
+    Optimizer: ``max_iterations`` 8, ``initial_step`` 0.3 and ``min_step`` 1e-3 (normalized control
+    units), ``fd_step`` 0.01; ``grid_steers`` 7 steering values in the fixed candidate grid (each at
+    full and half speed, forward and, where allowed, reverse).
+
+    Blocks: with ``avoid_blocks`` the robot's own blocks are static obstacles (a disc covering the
+    cube, plus ``block_clearance`` 0.05 m), at their start (from the plan's contact pose) until
+    delivered and where the robot left them afterwards.  The block being handled is not avoided once
+    the robot is within ``block_release`` 0.6 m of its pre-contact pose (from there it lies straight
+    ahead, and the push needs it on the bumper), nor during the contact run-in and the push.
+    """
+
+    speed: float = 0.4
+    max_ttc: float = 1.5
+    safety_radius: float = 0.1
+    delivery_tolerance: float = 0.1
+    delivery_precision: float = 0.03
+    time_budget_ms: float = math.inf
+    position_tolerance: float = 0.05
+    heading_tolerance: float = 0.1
+    goal_horizon: float = 0.3
+    ttc_weight: float = 0.3
+    tau_floor: float = 0.05
+    ttc_dt: float = 0.1
+    heading_weight: float = 0.1
+    heading_radius: float = 0.3
+    effort_weight: float = 0.005
+    smoothness_weight: float = 0.01
+    speed_weight: float = 0.05
+    max_iterations: int = 8
+    initial_step: float = 0.3
+    min_step: float = 1e-3
+    fd_step: float = 0.01
+    grid_steers: int = 7
+    avoid_blocks: bool = True
+    block_clearance: float = 0.05
+    block_release: float = 0.6
+    discs_per_car: int = 2
+    backoff_tolerance: float = 0.1
+    path_lookahead: float = 0.4
+
+    def __post_init__(self) -> None:
+        positive = "speed max_ttc goal_horizon tau_floor ttc_dt position_tolerance heading_tolerance"
+        positive += " delivery_tolerance delivery_precision backoff_tolerance heading_radius fd_step initial_step"
+        positive += " path_lookahead"
+        for name in positive.split():
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"NHTTCParams.{name} must be > 0, got {getattr(self, name)!r}")
+        nonnegative = "safety_radius time_budget_ms ttc_weight heading_weight effort_weight smoothness_weight"
+        nonnegative += " speed_weight min_step block_clearance block_release"
+        for name in nonnegative.split():
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"NHTTCParams.{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.grid_steers < 2 or self.max_iterations < 0 or self.discs_per_car < 1:
+            raise ValueError("NHTTCParams: grid_steers >= 2, max_iterations >= 0, discs_per_car >= 1 are required")
+
+
+def footprint_discs(car: CarParams, front_extension: float = 0.0, count: int = 2) -> tuple[NDArray[np.float64], float]:
+    """``count`` equal discs along the car that together cover its footprint (extended ``front_extension`` m ahead).
+
+    The footprint ``[-rear_overhang, front + front_extension] x [-width/2, width/2]`` (body frame, m) is
+    cut into ``count`` equal slices and each slice gets its circumscribed disc.  Returns the discs'
+    centre offsets ahead of the rear axle ``(count,)`` (m) and their common radius (m).  MuSHR with two
+    discs: offsets (0.03, 0.25), radius 0.167 (0.184 with a 0.1 m block on the bumper); one disc:
+    offset 0.14, radius 0.253.  Two discs overstate the car's half-width by 4 cm, one disc by 13 cm.
+    """
+    rear, front = -car.rear_overhang, car.front + front_extension
+    step = (front - rear) / count
+    offsets: NDArray[np.float64] = rear + step * (np.arange(count, dtype=np.float64) + 0.5)
+    return offsets, math.hypot(0.5 * step, 0.5 * car.width)
+
+
+def arc_poses(
+    pose: NDArray[np.float64], v: NDArray[np.float64], kappa: NDArray[np.float64], t: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Rear-axle ``x``, ``y`` (m) and yaw (rad, unwrapped) after ``t`` s of constant ``(v, kappa)`` from ``pose``.
+
+    ``pose`` ``(3,)``; ``v`` (m/s), ``kappa`` (1/m) and ``t`` (s) broadcast against each other.  The
+    exact arc of :func:`pushr.kinematics.arc_step`, inlined without wrapping or stacking (the hot loop).
+    """
+    s = v * t
+    half = 0.5 * s * kappa
+    chord = s * np.sinc(half / math.pi)  # numpy's sinc is sin(pi x) / (pi x)
+    return pose[0] + chord * np.cos(pose[2] + half), pose[1] + chord * np.sin(pose[2] + half), pose[2] + 2.0 * half
+
+
+def time_to_collision(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    radius_sum: NDArray[np.float64],
+    times: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Time to collision ``(N, D)`` (s; inf = none within ``times[-1]``) of N candidate motions with D obstacle discs.
+
+    ``x``, ``y`` ``(N, K, M)``: the centres (m) of this robot's K discs at the sampled ``times`` ``(M,)``
+    (s, starting at 0); ``obstacles`` ``(D, M, 2)``: the obstacle discs' centres at the same times;
+    ``radius_sum`` ``(D,)``: the centre distance (m, safety margin included) below which an own disc
+    and that obstacle disc collide.  Per disc pair, ``tau`` is the first time the distance drops below
+    ``radius_sum``, with the gap (distance - radius_sum) interpolated linearly between the last free
+    and the first overlapping sample, so that it varies continuously with the motion (a straight
+    approach at constant speed gives the exact time).  Discs that overlap at t = 0 give 0 if the
+    motion closes the gap over the first sample and inf if it opens it (so a robot can always back
+    away).  The result is the minimum over the own discs.
+    """
+    distance = np.hypot(
+        x[:, :, None, :] - obstacles[None, None, :, :, 0], y[:, :, None, :] - obstacles[None, None, :, :, 1]
+    )  # (N, K, D, M)
+    flat = (distance - radius_sum[None, None, :, None]).reshape(-1, len(times))  # the gap: < 0 where overlapping
+    inside = flat < 0.0
+    rows = np.arange(len(flat))
+    first = np.maximum(inside.argmax(axis=1), 1)  # the first overlapping sample, where it matters
+    g_before, g_after = flat[rows, first - 1], flat[rows, first]
+    fraction = np.clip(g_before / np.maximum(g_before - g_after, 1e-12), 0.0, 1.0)
+    tau = np.where(inside.any(axis=1), times[first - 1] + fraction * (times[first] - times[first - 1]), math.inf)
+    # Already overlapping: a collision now if the motion closes the gap, irrelevant if it opens it.
+    tau = np.where(inside[:, 0], np.where(flat[:, 1] < flat[:, 0], 0.0, math.inf), tau)
+    return tau.reshape(distance.shape[:3]).min(axis=1)
+
+
+def _backoff_poses(plan: RobotPlan) -> list[tuple[float, float, float] | None]:
+    """Per push run (in the order of :meth:`Reference.goals`), the pose ending the backoff right after it, or None."""
+    phases, blocks = plan.phases, plan.blocks
+    out: list[tuple[float, float, float] | None] = []
+    k = 0
+    while k < len(phases):
+        if phases[k] != "push":
+            k += 1
+            continue
+        end = k
+        while end < len(phases) and phases[end] == "push" and blocks[end] == blocks[k]:
+            end += 1
+        stop = end
+        while stop < len(phases) and phases[stop] == "backoff":
+            stop += 1
+        pose = plan.poses[min(stop, len(plan.poses) - 1)]
+        out.append((float(pose[0]), float(pose[1]), float(pose[2])) if stop > end else None)
+        k = end
+    return out
+
+
+@dataclass
+class _Problem:
+    """Everything one call's cost function needs, fixed for the call (world frame, m, s, rad)."""
+
+    pose: NDArray[np.float64]  # (3,) own measured pose
+    role: int  # PRE_CONTACT, CONTACT, DELIVERY or BACKOFF
+    goal: tuple[float, float, float]  # the goal pose (rear axle)
+    target: NDArray[np.float64]  # (2,) delivery: the block's goal point
+    turn_radius: float  # m, at the phase's steering limit (the cost-to-go's paths)
+    reverse: bool  # the phase allows reversing (box and cost-to-go)
+    heading_weight: float  # already ramped by closeness (0 for delivery and backoff goals)
+    v_lo: float
+    v_hi: float
+    steer_limit: float
+    prev: NDArray[np.float64]  # (2,) previous command (v, steer)
+    disc_offsets: NDArray[np.float64]  # (K,) own disc centres ahead of the rear axle (m)
+    obstacle_centres: NDArray[np.float64]  # (D, M, 2) neighbour and block disc centres at the sampled times
+    radius_sum: NDArray[np.float64]  # (D,) collision distance per obstacle disc (m), margin included
+    disc_starts: NDArray[np.intp]  # (n,) index of each obstacle's first disc (its discs are consecutive)
+
+
+@dataclass
+class _Costs:
+    """Cost terms (s) of a batch of N candidate controls, each ``(N,)``; ``tau_min`` in s (inf = no collision)."""
+
+    total: NDArray[np.float64]
+    goal: NDArray[np.float64]
+    heading: NDArray[np.float64]
+    effort: NDArray[np.float64]
+    ttc: NDArray[np.float64]
+    tau_min: NDArray[np.float64]
+
+    def terms(self, i: int) -> dict[str, float]:
+        return {name: float(getattr(self, name)[i]) for name in COST_TERMS}
+
+    def row(self, i: int) -> _Costs:
+        """Candidate ``i`` alone, as a batch of one."""
+        k = slice(i, i + 1)
+        return _Costs(self.total[k], self.goal[k], self.heading[k], self.effort[k], self.ttc[k], self.tau_min[k])
+
+
+class NHTTCController:
+    """The NH-TTC local controller for one robot (``name`` = ``"nhttc"``).
+
+    Goals.  Per block, ``Reference(plan).goals()``: the pre-contact pose (0.5 m behind the contact
+    pose), the contact pose and the delivery pose; then, where the plan backs off after the delivery
+    (a ``backoff`` run right after the push), the pose ending that backoff.  They are worked through
+    in order; after the last one the controller stops (status ``"done"``).  A goal is reached when
+
+    - pre-contact: the rear axle is within ``position_tolerance`` and the heading within
+      ``heading_tolerance`` of the pose;
+    - contact: the rear axle is within ``position_tolerance``, or beyond the pose's normal line (the
+      robot is past it; pushing starts either way, and the miss is recorded in ``misses``);
+    - delivery: the block point (rear axle + ``plan.block_offset`` ahead) is within
+      ``delivery_precision`` of the delivery pose's block point, or that goal point is behind the
+      block point (pushing is forward only, so it cannot get closer); farther than
+      ``delivery_tolerance`` is recorded in ``misses``.  The block is then assumed to rest there;
+    - backoff: the rear axle is within ``backoff_tolerance``.
+
+    Goal cost ("goal progress"), in seconds at full speed.  For the pre-contact, contact and backoff
+    poses: the length of the shortest Reeds-Shepp path (Dubins where the phase forbids reversing) at
+    the phase's minimum turning radius from where ``u`` puts the robot after ``goal_horizon`` to the
+    goal pose (:func:`pushr.curves.curve_length`, OMPL), divided by the speed.  This exact cost-to-go
+    stands in for the upstream carrot goal.  A carrot (a point on the goal's heading line behind the
+    goal, sliding onto the goal as the robot approaches: ``carrot_goal_ratio`` times the robot's
+    distance to it) with a distance cost, or with an added turning charge, failed from 3 to 4 of 9
+    hand-picked starts with a one-constant-control choice: it stalled where the carrot fell inside
+    the turning circle (every constant control moves away from it), reversed into the goal with the
+    heading flipped, or passed it outside the tolerance.  Following the exact cost-to-go reached the
+    pose from all 9 and from 80 random starts 0.5 to 3 m away at any heading (it decreases by the
+    distance driven along the first segment of the shortest path, the most any control can achieve;
+    obstacles on that path can still stall it, see below).  For the push the goal
+    cost is the straight-line distance from the block point after the horizon to the block's goal
+    point: only that position is checked, and a pose cost-to-go at the push turning radius would
+    demand loops for centimetre misalignments.  Within the stable set of steering this drives the
+    block point straight at its goal.
+
+    TTC.  Cars are ``discs_per_car`` discs each (:func:`footprint_discs`; this robot's discs include
+    the block from the contact run-in on).  Neighbours (``obs.others`` with ``obs.others_velocity``)
+    are bare cars moving at constant velocity; blocks are static.  For every candidate, own disc and
+    obstacle disc, the centre distance is sampled every ``ttc_dt`` over ``[0, max_ttc]`` with this
+    robot on the exact arc of ``u`` (:func:`time_to_collision`); an obstacle's ``tau`` is the earliest
+    over its discs.  The cost is ``k (1/max(tau, tau_floor) - 1/max_ttc)`` when ``tau < max_ttc``,
+    else 0: the paper's ``k / tau``, shifted to be continuous where a collision enters the horizon.
+    As any such local controller, it can stall where an obstacle (another robot, or a block)
+    lies on the shortest path to its goal, e.g. when it starts beyond its own block.
+
+    Optimizer.  The box is ``[v_lo, speed] x [-steer_limit, steer_limit]``: ``v_lo = -speed`` where
+    the goal's phase allows reversing (``plan.limits``), else 0 (always 0 while pushing);
+    ``steer_limit`` is the phase's limit (``plan.limits["push"].steer_limit``, the stable set, while
+    pushing).  The fixed candidates (the previous command, stop, ``grid_steers`` steering values at
+    full and half speed forward, and in reverse where allowed) are evaluated in one batch; the best
+    seeds a projected gradient descent in normalized coordinates (speed / v_max, steer / steer_max)
+    with forward-difference gradients.  Each iteration evaluates three steps (alpha, alpha/3,
+    alpha/9) along the projected negative gradient, with their finite-difference points, in one
+    batch; it moves to the best step if that lowers the cost, and alpha never grows (alpha/27 after a
+    failed iteration).  It stops after ``max_iterations``, at ``time_budget_ms``, at a stationary
+    point or when ``alpha < min_step``, keeping the best control found (anytime).
+
+    ``diagnostics``: ``solve_ms``; ``status`` "ok", "stopped" (goals remain but the chosen speed is
+    0, e.g. yielding) or "done"; ``cost_terms`` goal, heading, effort, ttc, total (s); ``extra``
+    goal index and role, ``tau_min`` (s, inf = no predicted collision), iterations, evaluations.
+    """
+
+    name = "nhttc"
+
+    def __init__(
+        self, plan: RobotPlan, params: NHTTCParams | None = None, mode: Literal["goals", "path"] = "goals"
+    ) -> None:
+        if mode not in ("goals", "path"):
+            raise ValueError(f"mode must be 'goals' or 'path', got {mode!r}")
+        self.plan = plan
+        self.params = params if params is not None else NHTTCParams()
+        self.car = plan.car
+        self.mode = mode
+        self.reference = Reference(plan)
+        self._s = 0.0  # path mode: the along-track position (m) of the last projection
+        self._path_done = False
+        self.goals: list[Goal] = []
+        self.roles: list[int] = []  # PRE_CONTACT, CONTACT, DELIVERY or BACKOFF per goal
+        self._group: list[int] = []  # index of the push (block triple) each goal belongs to
+        triples = self.reference.goals() if mode == "goals" else []
+        backoffs = _backoff_poses(plan)
+        for j in range(len(triples) // 3):
+            self.goals += triples[3 * j : 3 * j + 3]
+            self.roles += [PRE_CONTACT, CONTACT, DELIVERY]
+            self._group += [j] * 3
+            backoff = backoffs[j] if j < len(backoffs) else None
+            if backoff is not None:
+                self.goals.append(Goal("backoff", backoff, triples[3 * j].block))
+                self.roles.append(BACKOFF)
+                self._group.append(j)
+        self.goal_index = 0
+        self.diagnostics = Diagnostics()
+        self.misses: list[dict[str, Any]] = []  # goals accepted outside their tolerance: role, goal_index, error_m
+        p = self.params
+        self._v_max = min(p.speed, self.car.v_max)
+        block_size = 2.0 * (plan.block_offset - self.car.front)
+        if block_size <= 0.0:  # a block offset inside the car: fall back to the default 0.1 m cube
+            block_size = 0.1
+        self._bare_discs = footprint_discs(self.car, 0.0, p.discs_per_car)
+        self._loaded_discs = footprint_discs(self.car, block_size, p.discs_per_car)
+        self._block_radius = block_size / math.sqrt(2.0)  # covers the cube in any orientation
+        n_samples = max(2, math.ceil(p.max_ttc / p.ttc_dt - 1e-9))
+        self._times = np.linspace(0.0, p.max_ttc, n_samples + 1)  # (M,) sampled collision times (s)
+        # Column 0 of every arc evaluation: where the goal cost is measured (path mode: when the carrot is reached).
+        first = p.goal_horizon if mode == "goals" else p.path_lookahead / self._v_max
+        self._arc_times = np.concatenate([[first], self._times])
+        self._prev = Command(0.0, 0.0)
+        # Blocks to avoid: a key per push (the block id, or the push's index when the plan has no ids) and
+        # the block's last known centre (at first: contact pose + block offset).
+        self._keys: list[str] = []
+        self._blocks: dict[str, NDArray[np.float64]] = {}
+        for j in range(len(triples) // 3):
+            block = triples[3 * j].block
+            key = block if block is not None else f"#{j}"
+            self._keys.append(key)
+            if key not in self._blocks:
+                cx, cy, cyaw = triples[3 * j + 1].pose
+                off = plan.block_offset
+                self._blocks[key] = np.array([cx + off * math.cos(cyaw), cy + off * math.sin(cyaw)])
+        # OMPL's state spaces are created lazily; create them now so the first call is not slow.
+        for goal in self.goals:
+            lim = self._limits(goal)
+            curve_length((0.0, 0.0, 0.0), goal.pose, self._turn_radius(lim), lim.reverse)
+
+    # ---- the Controller protocol ----------------------------------------------------------------------
+    def __call__(self, obs: Observation) -> Command:
+        watch = Stopwatch()
+        pose = np.asarray(obs.pose, dtype=float).reshape(3)
+        if self.mode == "path":
+            self._track(pose)
+        else:
+            self._advance(pose)
+        if self.done:
+            self._prev = Command(0.0, 0.0)
+            extra = {
+                "goal_index": self.goal_index,
+                "goal_role": "done",
+                "n_goals": len(self.goals),
+                "tau_min": math.inf,
+                "iterations": 0,
+                "evaluations": 0,
+            }
+            self.diagnostics = Diagnostics(watch.ms(), "done", dict.fromkeys(COST_TERMS, 0.0), extra)
+            return self._prev
+        problem = self._problem(pose, obs)
+        z, costs, iterations, evaluations = self._optimize(problem, watch)
+        v = float(np.clip(z[0] * self._v_max, problem.v_lo, problem.v_hi))
+        steer = float(np.clip(z[1] * self.car.steer_max, -problem.steer_limit, problem.steer_limit))
+        cmd = Command(v, steer)
+        self._prev = cmd
+        self.diagnostics = Diagnostics(
+            watch.ms(),
+            "stopped" if abs(v) < 1e-3 else "ok",
+            costs.terms(0),
+            {
+                "goal_index": self.goal_index,
+                "goal_role": ROLE_NAMES[problem.role],
+                "n_goals": len(self.goals),
+                "tau_min": float(costs.tau_min[0]),
+                "iterations": iterations,
+                "evaluations": evaluations,
+            },
+        )
+        return cmd
+
+    @property
+    def done(self) -> bool:
+        """Whether every goal has been reached (path mode: the end of the path)."""
+        if self.mode == "path":
+            return self._path_done
+        return self.goal_index >= len(self.goals)
+
+    # ---- goal logic ------------------------------------------------------------------------------------
+    def _limits(self, goal: Goal) -> PhaseLimits:
+        lim = self.plan.limits.get(goal.phase)
+        if lim is None:  # a plan without this phase's limits: the car's own
+            pushing = goal.phase == "push"
+            return PhaseLimits(self.car.steer_push if pushing else self.car.steer_max, not pushing)
+        return lim
+
+    def _turn_radius(self, lim: PhaseLimits) -> float:
+        return self.car.wheelbase / math.tan(min(lim.steer_limit, self.car.steer_max))
+
+    def _next_goal(self, error: float | None = None) -> None:
+        """Advance to the next goal; ``error`` (m) when the goal was accepted outside its tolerance."""
+        if error is not None:
+            self.misses.append(
+                {"role": ROLE_NAMES[self.roles[self.goal_index]], "goal_index": self.goal_index, "error_m": error}
+            )
+        self.goal_index += 1
+
+    def _advance(self, pose: NDArray[np.float64]) -> None:
+        """Move past every goal the robot has reached (or can no longer get closer to) at ``pose``."""
+        p = self.params
+        while not self.done:
+            goal = self.goals[self.goal_index]
+            role = self.roles[self.goal_index]
+            gx, gy, gyaw = goal.pose
+            h = np.array([math.cos(gyaw), math.sin(gyaw)])
+            rel = pose[:2] - np.array([gx, gy])
+            dist = float(np.hypot(*rel))
+            if role == PRE_CONTACT:
+                if dist < p.position_tolerance and abs(wrap_scalar(float(pose[2]) - gyaw)) < p.heading_tolerance:
+                    self._next_goal()
+                    continue
+                return
+            if role == CONTACT:
+                if dist < p.position_tolerance or float(rel @ h) > 0.0:
+                    self._next_goal(None if dist < p.position_tolerance else dist)
+                    continue
+                return
+            if role == BACKOFF:
+                if dist < p.backoff_tolerance:
+                    self._next_goal()
+                    continue
+                return
+            heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
+            block = pose[:2] + self.plan.block_offset * heading
+            target = np.array([gx, gy]) + self.plan.block_offset * h
+            error = float(np.hypot(*(target - block)))
+            if error < p.delivery_precision or float((target - block) @ heading) < 0.0:
+                self._blocks[self._keys[self._group[self.goal_index]]] = block  # where the block is left
+                self._next_goal(None if error < p.delivery_tolerance else error)
+                continue
+            return
+
+    def _track(self, pose: NDArray[np.float64]) -> None:
+        """Path mode: project the robot onto the path; at its end (within ``position_tolerance``) it is done."""
+        ref = self.reference
+        self._s = float(ref.project(pose[:2], self._s, back=0.5, ahead=1.0)[0])
+        end = ref.points[-1]
+        if (
+            self._s > ref.length - 0.1
+            and math.hypot(pose[0] - end[0], pose[1] - end[1]) < self.params.position_tolerance
+        ):
+            self._path_done = True
+
+    def _carrot(self) -> tuple[tuple[float, float, float], PhaseLimits, int]:
+        """Path mode: the carrot pose ``path_lookahead`` ahead along the path (not past the next cusp or the end),
+        the limits of the phase there and the driving direction (+1 forward, -1 reverse)."""
+        ref = self.reference
+        lim = self.plan.limits.get(ref.phase_at_s(self._s)) or PhaseLimits(self.car.steer_max, True)
+        direction = ref.direction_at_s(self._s)
+        if direction < 0 and not lim.reverse:
+            direction = 1
+        i = int(np.searchsorted(ref.s, self._s, side="right"))
+        flips = np.flatnonzero(ref.directions[i:] != ref.directions[min(i, len(ref.s) - 1)])
+        stop = float(ref.s[i + flips[0] - 1]) if len(flips) else ref.length  # the next cusp, or the end
+        x, y, yaw = (float(v) for v in ref.pose_at_s(min(self._s + self.params.path_lookahead, max(stop, self._s))))
+        return (x, y, yaw), lim, direction
+
+    def _problem(self, pose: NDArray[np.float64], obs: Observation) -> _Problem:
+        """The cost function's data for this call: goal, box, obstacles."""
+        p = self.params
+        if self.mode == "path":
+            carrot, lim, direction = self._carrot()
+            goal = Goal(
+                "push" if lim.steer_limit < self.car.steer_max and not lim.reverse else "approach", carrot, None
+            )
+            role = TRACK
+        else:
+            goal = self.goals[self.goal_index]
+            role = self.roles[self.goal_index]
+            lim = self._limits(goal)
+            direction = 0
+        gx, gy, gyaw = goal.pose
+        pushing = role == DELIVERY or (role == TRACK and self.reference.phase_at_s(self._s) == "push")
+        dist = math.hypot(pose[0] - gx, pose[1] - gy)
+        closeness = min(max(1.0 - dist / p.heading_radius, 0.0), 1.0)
+        steer_limit = min(lim.steer_limit, self.car.steer_max)
+        loaded = role in (CONTACT, DELIVERY) or pushing
+        disc_offsets, own_radius = self._loaded_discs if loaded else self._bare_discs
+
+        centres: list[NDArray[np.float64]] = []  # (D_i, M, 2) blocks of obstacle discs
+        radii: list[float] = []
+        n_discs: list[int] = []  # discs per obstacle
+        others = np.asarray(obs.others, dtype=float).reshape(-1, 3)
+        if len(others):
+            velocity = np.asarray(obs.others_velocity, dtype=float).reshape(-1, 2)
+            if len(velocity) != len(others):  # no usable velocities: predict them standing still
+                velocity = np.zeros((len(others), 2))
+            offsets, radius = self._bare_discs  # neighbours: bare cars (whether they push is unknown)
+            heading = np.stack([np.cos(others[:, 2]), np.sin(others[:, 2])], axis=-1)
+            start = others[:, None, :2] + offsets[None, :, None] * heading[:, None, :]  # (n, K, 2)
+            moving = start[:, :, None, :] + velocity[:, None, None, :] * self._times[None, None, :, None]
+            centres.append(moving.reshape(-1, len(self._times), 2))
+            radii += [own_radius + radius + p.safety_radius] * moving.shape[0] * moving.shape[1]
+            n_discs += [len(offsets)] * len(others)
+        if p.avoid_blocks and self.mode == "goals":
+            current = self._keys[self._group[self.goal_index]]
+            # The block being handled is avoided while far from its pre-contact pose and after its delivery.
+            avoid_current = role == BACKOFF or (role == PRE_CONTACT and dist > p.block_release)
+            static = [xy for key, xy in self._blocks.items() if key != current or avoid_current]
+            if static:
+                xy = np.array(static)
+                centres.append(np.broadcast_to(xy[:, None, :], (len(xy), len(self._times), 2)))
+                radii += [own_radius + self._block_radius + p.block_clearance] * len(xy)
+                n_discs += [1] * len(xy)
+        return _Problem(
+            pose=pose,
+            role=role,
+            goal=(gx, gy, gyaw),
+            target=np.array([gx, gy]) + self.plan.block_offset * np.array([math.cos(gyaw), math.sin(gyaw)]),
+            turn_radius=self._turn_radius(lim),
+            reverse=lim.reverse and not pushing,
+            heading_weight=0.0 if role in (DELIVERY, BACKOFF, TRACK) else p.heading_weight * closeness,
+            v_lo=-self._v_max if lim.reverse and not pushing and direction <= 0 else 0.0,
+            v_hi=0.0 if direction < 0 else self._v_max,
+            steer_limit=steer_limit,
+            prev=np.array([self._prev.v, self._prev.steer]),
+            disc_offsets=disc_offsets,
+            obstacle_centres=np.concatenate(centres) if centres else np.zeros((0, len(self._times), 2)),
+            radius_sum=np.array(radii),
+            disc_starts=np.cumsum([0, *n_discs[:-1]]).astype(np.intp),
+        )
+
+    # ---- cost ------------------------------------------------------------------------------------------
+    def _evaluate(self, problem: _Problem, u: NDArray[np.float64]) -> _Costs:
+        """Costs (s) of candidate controls ``u`` ``(N, 2)`` (m/s, rad), vectorized over candidates, obstacles, times."""
+        p = self.params
+        v, steer = u[:, 0], u[:, 1]
+        kappa = np.tan(steer) / self.car.wheelbase
+        # One arc evaluation for all times: column 0 is the goal horizon, the rest the sampled collision times.
+        xs, ys, yaws = arc_poses(problem.pose, v[:, None], kappa[:, None], self._arc_times[None, :])
+        x, y, yaw = xs[:, 0], ys[:, 0], yaws[:, 0]
+        if problem.role == TRACK:  # a pure-pursuit carrot: zero cost on the exact arc through it at full speed
+            goal = np.hypot(x - problem.goal[0], y - problem.goal[1]) / self._v_max
+        elif problem.role == DELIVERY:
+            offset = self.plan.block_offset
+            bx, by = x + offset * np.cos(yaw), y + offset * np.sin(yaw)
+            goal = np.hypot(bx - problem.target[0], by - problem.target[1]) / self._v_max
+        else:
+            # The exact cost-to-go; OMPL takes one pose at a time (about 3-5 microseconds each).
+            lengths = [
+                curve_length(end, problem.goal, problem.turn_radius, problem.reverse)
+                for end in np.stack([x, y, yaw], axis=-1).tolist()
+            ]
+            goal = np.array(lengths) / self._v_max
+        error = yaw - problem.goal[2]
+        heading = problem.heading_weight * np.abs(np.arctan2(np.sin(error), np.cos(error)))
+        steer_scale = self.car.steer_max
+        effort = (
+            p.effort_weight * (steer / steer_scale) ** 2
+            + p.smoothness_weight
+            * (((v - problem.prev[0]) / self._v_max) ** 2 + ((steer - problem.prev[1]) / steer_scale) ** 2)
+            + p.speed_weight * (1.0 - np.abs(v) / self._v_max)
+        )
+        if len(problem.radius_sum) == 0:
+            ttc = np.zeros_like(v)
+            tau_min = np.full_like(v, math.inf)
+        else:
+            # Own disc centres (N, K, M) at the sampled times.
+            offsets = problem.disc_offsets[None, :, None]
+            own_x = xs[:, None, 1:] + offsets * np.cos(yaws[:, None, 1:])
+            own_y = ys[:, None, 1:] + offsets * np.sin(yaws[:, None, 1:])
+            per_disc = time_to_collision(own_x, own_y, problem.obstacle_centres, problem.radius_sum, self._times)
+            tau = np.minimum.reduceat(per_disc, problem.disc_starts, axis=1)  # (N, n): per obstacle
+            excess = 1.0 / np.maximum(tau, p.tau_floor) - 1.0 / p.max_ttc
+            ttc = p.ttc_weight * np.maximum(excess, 0.0).sum(axis=1)
+            tau_min = tau.min(axis=1)
+        return _Costs(goal + heading + effort + ttc, goal, heading, effort, ttc, tau_min)
+
+    # ---- optimizer -----------------------------------------------------------------------------------------
+    def _seeds(self, problem: _Problem) -> NDArray[np.float64]:
+        """The fixed candidates ``(N, 2)`` (m/s, rad): previous command, stop, a steering grid at a few speeds."""
+        steers = np.linspace(-problem.steer_limit, problem.steer_limit, self.params.grid_steers)
+        speeds = [problem.v_hi, 0.5 * problem.v_hi]
+        if problem.v_lo < 0.0:
+            speeds += [problem.v_lo, 0.5 * problem.v_lo]
+        grid = np.array([(sp, st) for sp in speeds for st in steers])
+        prev = np.clip(problem.prev, [problem.v_lo, -problem.steer_limit], [problem.v_hi, problem.steer_limit])
+        seeds = [prev[None], np.array([[0.0, 0.0]]), grid]
+        if problem.role == TRACK:  # pure pursuit: the arc tangent to the heading through the carrot
+            x, y, yaw = problem.pose
+            dx, dy = problem.goal[0] - x, problem.goal[1] - y
+            lateral = -math.sin(yaw) * dx + math.cos(yaw) * dy
+            kappa = 2.0 * lateral / max(dx * dx + dy * dy, 1e-9)
+            steer = float(np.clip(math.atan(self.car.wheelbase * kappa), -problem.steer_limit, problem.steer_limit))
+            speed = problem.v_hi if problem.v_hi > 0.0 else problem.v_lo
+            seeds.append(np.array([[speed, steer]]))
+        return np.vstack(seeds)
+
+    def _fd_points(
+        self, z: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Forward-difference points ``(..., 2, 2)`` around ``z`` ``(..., 2)`` in the box, and their signed steps.
+
+        A step is backward at the upper bound; it is 0 only where the box is a single value.
+        """
+        delta = self.params.fd_step
+        step = np.where(z + delta <= hi, delta, -delta)
+        points = np.repeat(z[..., None, :], 2, axis=-2)
+        points[..., 0, 0] += step[..., 0]
+        points[..., 1, 1] += step[..., 1]
+        points = np.clip(points, lo, hi)
+        actual = np.stack([points[..., 0, 0] - z[..., 0], points[..., 1, 1] - z[..., 1]], axis=-1)
+        return points, actual
+
+    @staticmethod
+    def _gradient(values: NDArray[np.float64], value: float, steps: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Finite-difference gradient from the costs ``values`` ``(2,)`` at the points ``steps`` away."""
+        safe = np.where(steps != 0.0, steps, 1.0)
+        return np.where(steps != 0.0, (values - value) / safe, 0.0)
+
+    def _optimize(self, problem: _Problem, watch: Stopwatch) -> tuple[NDArray[np.float64], _Costs, int, int]:
+        """Anytime projected gradient descent from the best fixed candidate.
+
+        Returns the best normalized control ``z`` (speed / v_max, steer / steer_max), its costs (a batch
+        of one), the number of iterations and of candidate evaluations.
+        """
+        p = self.params
+        scale = np.array([self._v_max, self.car.steer_max])
+        lo = np.array([problem.v_lo, -problem.steer_limit]) / scale
+        hi = np.array([problem.v_hi, problem.steer_limit]) / scale
+
+        seeds = self._seeds(problem)
+        costs = self._evaluate(problem, seeds)
+        evaluations = len(seeds)
+        i = int(np.argmin(costs.total))
+        z = np.clip(seeds[i] / scale, lo, hi)
+        value = float(costs.total[i])
+        best = costs.row(i)
+        grad: NDArray[np.float64] | None = None
+        alpha = p.initial_step
+        iterations = 0
+        while iterations < p.max_iterations and alpha >= p.min_step and watch.ms() < p.time_budget_ms:
+            iterations += 1
+            if grad is None:
+                points, step = self._fd_points(z, lo, hi)
+                grad = self._gradient(self._evaluate(problem, points * scale).total, value, step)
+                evaluations += 2
+            # Project the descent direction onto the box: drop components pushing against an active bound.
+            direction = -grad
+            direction[((z <= lo + 1e-12) & (direction < 0.0)) | ((z >= hi - 1e-12) & (direction > 0.0))] = 0.0
+            norm = float(np.hypot(*direction))
+            if norm < 1e-12:
+                break  # a (box-constrained) stationary point
+            steps = alpha * np.array([1.0, 1.0 / 3.0, 1.0 / 9.0])
+            trials = np.clip(z + steps[:, None] * (direction / norm), lo, hi)  # (3, 2)
+            points, fd_steps = self._fd_points(trials, lo, hi)  # (3, 2, 2)
+            batch = self._evaluate(problem, np.vstack([trials, points.reshape(-1, 2)]) * scale)
+            evaluations += 9
+            k = int(np.argmin(batch.total[:3]))
+            if batch.total[k] < value - 1e-12:
+                z, value, best = trials[k], float(batch.total[k]), batch.row(k)
+                grad = self._gradient(batch.total[3 + 2 * k : 5 + 2 * k], value, fd_steps[k])
+                alpha = float(steps[k])  # the step size never grows
+            else:
+                alpha = float(steps[-1]) / 3.0
+        return z, best, iterations, evaluations
