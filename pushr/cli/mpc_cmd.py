@@ -39,6 +39,13 @@ def register(groups: Any) -> None:
     p.add_argument("--settle", type=finite_float, default=3.0, metavar="S", help="run past the makespan (3 s)")
     p.add_argument("--no-noise", action="store_true", help="a noise-free plant (the delay stays)")
     p.add_argument("--delay-steps", type=int, default=1, metavar="K", help="actuation delay in periods (1)")
+    p.add_argument(
+        "--hold",
+        action="append",
+        default=[],
+        metavar="ROBOT:S",
+        help="hold ROBOT stopped for S seconds at the start, unknown to its controller (repeatable): it runs late",
+    )
     add_json_flag(p)
     p.set_defaults(handler=cmd_compare)
 
@@ -71,6 +78,25 @@ def _plan(args: argparse.Namespace) -> dict[str, Any]:
     return plan_document(scenario)
 
 
+def _holds(items: list[str], plan: dict[str, Any]) -> dict[str, float]:
+    """``--hold ROBOT:S`` values, checked against the plan's robots."""
+    out: dict[str, float] = {}
+    for item in items:
+        robot, sep, seconds = item.rpartition(":")
+        if not sep or not robot:
+            raise FieldError("--hold", f"expected ROBOT:SECONDS, got {item!r}")
+        if robot not in plan["robots"]:
+            raise FieldError("--hold", f"no robot {robot!r} in the plan (robots: {', '.join(plan['robots'])})")
+        try:
+            value = float(seconds)
+        except ValueError:
+            raise FieldError("--hold", f"expected a number of seconds after ':', got {seconds!r}") from None
+        if not (math.isfinite(value) and value >= 0.0):
+            raise FieldError("--hold", f"seconds must be >= 0, got {seconds!r}")
+        out[robot] = value
+    return out
+
+
 def _write_csv(path: str, rows: list[dict[str, Any]], keys: tuple[str, ...]) -> None:
     from ..atomic import write_text
 
@@ -97,6 +123,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from ..sim.plant import PlantNoise
 
     plan = _plan(args)
+    hold = _holds(args.hold, plan)
     scenario = plan["scenario"]["name"]
     steps = int(round((max(s["t"] for r in plan["robots"].values() for s in r["states"]) + args.settle) * 50))
     bar = tqdm(total=steps * len(names) * args.seeds, unit="step", desc="closed loop", disable=None, leave=False)
@@ -117,6 +144,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.delay_steps,
             on_step=lambda _k: bar.update(1),
             on_run=on_run,
+            hold=hold,
         )
     finally:
         bar.close()

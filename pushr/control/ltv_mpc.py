@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -877,7 +878,9 @@ class CvxpyLTVMPC(_LTVBase):
         qp = Stopwatch()
         prob = self._problem_cp
         try:
-            prob.solve(solver=cp.OSQP, warm_start=True, **self._solve_opts)
+            with warnings.catch_warnings():  # "solution may be inaccurate": reported as the status instead
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=cp.OSQP, warm_start=True, **self._solve_opts)
         except cp.error.SolverError as exc:
             diag.extra.update(qp_ms=qp.ms(), update_ms=update_ms, setup_ms=self.setup_ms, iterations=-1)
             return None, f"solver error: {exc}"

@@ -26,6 +26,9 @@ from ..curves import curve_poses
 from ..pose import Pose, wrap_angle
 from .base import RobotPlan
 
+_F = NDArray[np.float64]
+_ProjectionArrays = tuple[_F, _F, _F, _F, _F]
+
 RUN_IN = 0.5  # m: the planner's straight run-in before contact (PlannerConfig.run_in)
 EXTEND = 2.0  # m: straight extensions of the path beyond its ends, for projection
 
@@ -74,6 +77,7 @@ class Reference:
         self.state_s = np.array(state_s)  # along-track position of every plan state
         self.length = s
         self._ext: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._proj: _ProjectionArrays | None = None
 
     # ---- time ------------------------------------------------------------------------------
     def s_at(self, t: ArrayLike) -> NDArray[np.float64]:
@@ -177,30 +181,42 @@ class Reference:
 
         Only the part of the path with ``s`` in [s_hint - back, s_hint + ahead] is considered (so a path
         that crosses itself is not confused).  The nearest dense point is found with one matrix product,
-        then refined on its two adjacent segments.
+        then the point is projected onto the segments before and after it (both at once) and the nearer
+        projection wins.  This runs for every rollout point of the sampling MPC: keep it lean.
         """
-        pts, s_all = self._extended()
+        pts, s_all, pts_sq, seg, inv_len2 = self._projection_arrays()
         p = np.asarray(xy, dtype=float)
         flat = p.reshape(-1, 2)
         lo = max(0, int(np.searchsorted(s_all, s_hint - back)) - 1)
         hi = min(len(s_all), int(np.searchsorted(s_all, s_hint + ahead)) + 2)
-        window = pts[lo:hi]
-        d2 = (flat**2).sum(1)[:, None] + (window**2).sum(1)[None, :] - 2.0 * flat @ window.T
+        if hi - lo < 2:
+            lo, hi = max(0, hi - 2), max(2, hi)
+        d2 = pts_sq[lo:hi] - 2.0 * (flat @ pts[lo:hi].T)  # + |p|^2, the same for every column
         k = lo + np.argmin(d2, axis=1)
-        best_s = np.empty(len(flat))
-        best_d = np.full(len(flat), np.inf)
-        for a_idx in (k - 1, k):  # the segments before and after the nearest point
-            a_idx = np.clip(a_idx, lo, hi - 2) if hi - lo >= 2 else np.full_like(k, lo)
-            b_idx = np.minimum(a_idx + 1, len(pts) - 1)
-            a, b = pts[a_idx], pts[b_idx]
-            ab = b - a
-            f = np.clip(((flat - a) * ab).sum(1) / np.maximum((ab**2).sum(1), 1e-18), 0.0, 1.0)
-            d = np.hypot(*(flat - (a + f[:, None] * ab)).T)
-            better = d < best_d
-            best_d = np.where(better, d, best_d)
-            best_s = np.where(better, s_all[a_idx] + f * (s_all[b_idx] - s_all[a_idx]), best_s)
+        start = np.clip(np.stack([k - 1, k], axis=1), lo, hi - 2)  # (n, 2): the segments around the nearest point
+        a = pts[start]  # (n, 2, 2)
+        ab = seg[start]
+        rel = flat[:, None, :] - a
+        f = np.clip(np.einsum("nij,nij->ni", rel, ab) * inv_len2[start], 0.0, 1.0)
+        err = rel - f[..., None] * ab
+        dist2 = np.einsum("nij,nij->ni", err, err)
+        j = np.argmin(dist2, axis=1)
+        rows = np.arange(len(flat))
+        i = start[rows, j]
+        best_s = s_all[i] + f[rows, j] * (s_all[i + 1] - s_all[i])
+        best_d = np.sqrt(dist2[rows, j])
         shape = p.shape[:-1]
         return best_s.reshape(shape), best_d.reshape(shape)
+
+    def _projection_arrays(self) -> _ProjectionArrays:
+        """The extended path's points and ``s``, squared point norms, segment vectors and inverse squared lengths."""
+        if self._proj is None:
+            pts, s_all = self._extended()
+            seg = np.diff(pts, axis=0)
+            len2 = (seg**2).sum(1)
+            inv = np.where(len2 > 1e-18, 1.0 / np.maximum(len2, 1e-18), 0.0)
+            self._proj = (pts, s_all, (pts**2).sum(1), seg, inv)
+        return self._proj
 
     # ---- goals (for goal-seeking controllers) ---------------------------------------------------------
     def goals(self, run_in: float = RUN_IN) -> list[Goal]:

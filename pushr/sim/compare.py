@@ -3,8 +3,10 @@
 For each controller and seed: one controller per robot is built from its part of the plan, the robots start at
 their planned starts, and :func:`~pushr.sim.executor.execute` runs them at 50 Hz against a
 :class:`~pushr.sim.plant.KinematicPlant` (seeded actuation and measurement noise, one-step actuation delay) for
-the plan's makespan plus a settling time.  Blocks are not simulated here (that is the full system's
-simulator): this isolates tracking quality, timing and mutual avoidance of the controllers.
+the plan's makespan plus a settling time.  Optionally some robots are held stopped at the start (``--hold``),
+so they run late and the others meet them where the plan did not: a test of the collision terms.  Blocks are
+not simulated here (that is the full system's simulator): this isolates tracking quality, timing and mutual
+avoidance of the controllers.
 
 Rows (one per controller, over all seeds; :data:`SUMMARY_KEYS`): mean and max cross-track error, mean timing
 error, minimum distance between robots' reference points, solve time per call (median, p95, max over every
@@ -110,15 +112,22 @@ def run_controller(
     delay_steps: int = 1,
     rate_hz: float = 50.0,
     progress: Callable[[int], None] | None = None,
+    hold: Mapping[str, float] | None = None,
 ) -> RunResult:
-    """Run ``controller`` on every robot of ``plan`` (a ``pushr-plan/1`` document) with plant seed ``seed``."""
+    """Run ``controller`` on every robot of ``plan`` (a ``pushr-plan/1`` document) with plant seed ``seed``.
+
+    ``hold`` maps robot ids to seconds their motors are held stopped at the start (see :func:`execute`).
+    """
     plans = robot_plans(plan)
     controllers = [make_controller(controller, p) for p in plans]
     starts = np.array([p.poses[0] for p in plans])
     plant = KinematicPlant(starts, plans[0].car, 1.0 / rate_hz, delay_steps, noise, seed)
     duration = max(p.duration for p in plans) + settle_s
     started = time.perf_counter()
-    log = execute([p.robot for p in plans], controllers, plant, duration, progress)
+    hold = hold or {}
+    log = execute(
+        [p.robot for p in plans], controllers, plant, duration, progress, [hold.get(p.robot, 0.0) for p in plans]
+    )
     wall = time.perf_counter() - started
     metrics = tracking_metrics([Reference(p) for p in plans], log.times, log.poses)
     return RunResult(controller, seed, metrics, log.solve_ms.ravel(), wall, log)
@@ -155,6 +164,7 @@ def compare_controllers(
     delay_steps: int = 1,
     on_step: Callable[[int], None] | None = None,
     on_run: Callable[[RunResult], None] | None = None,
+    hold: Mapping[str, float] | None = None,
 ) -> tuple[list[dict[str, Any]], list[RunResult]]:
     """(summary rows, every run) for ``controllers`` x seeds ``0 .. seeds-1``."""
     runs: list[RunResult] = []
@@ -162,7 +172,7 @@ def compare_controllers(
     for name in controllers:
         mine = []
         for seed in range(seeds):
-            result = run_controller(plan, name, seed, settle_s, noise, delay_steps, progress=on_step)
+            result = run_controller(plan, name, seed, settle_s, noise, delay_steps, progress=on_step, hold=hold)
             mine.append(result)
             if on_run is not None:
                 on_run(result)

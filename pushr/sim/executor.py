@@ -47,10 +47,13 @@ def execute(
     plant: Plant,
     duration: float,
     progress: Callable[[int], None] | None = None,
+    hold_s: Sequence[float] | None = None,
 ) -> TrialLog:
     """Run ``controllers`` (one per robot, in the plant's robot order) for ``duration`` seconds.
 
     ``progress(k)`` is called every period (e.g. to advance a progress bar).  The rate is the plant's ``dt``.
+    ``hold_s[i]`` (s) holds robot i's motors stopped until that time, a disturbance the controller is not told
+    about (a robot that starts late): it is still called, its commands are logged, but stops are applied.
     """
     if len(robots) != len(controllers):
         raise ValueError(f"{len(robots)} robots but {len(controllers)} controllers")
@@ -62,6 +65,7 @@ def execute(
     solve_ms = np.empty((steps, n))
     statuses: list[dict[str, int]] = [{} for _ in range(n)]
     index = np.arange(n)
+    hold = np.zeros(n) if hold_s is None else np.asarray(hold_s, dtype=float)
     for k in range(steps):
         poses[k] = plant.true_poses
         m = plant.measure()
@@ -74,7 +78,7 @@ def execute(
             diag = controller.diagnostics
             solve_ms[k, i] = diag.solve_ms
             statuses[i][diag.status] = statuses[i].get(diag.status, 0) + 1
-        plant.apply(commands[k])
+        plant.apply(np.where((times[k] < hold)[:, None], 0.0, commands[k]))
         if progress is not None:
             progress(k)
     return TrialLog(tuple(robots), times, poses, commands, solve_ms, plant.true_poses, statuses)
