@@ -25,6 +25,7 @@ out in reverse.  ``gp`` (the GP baseline) is the same with a_col = 0.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -106,6 +107,9 @@ class SamplingMPC:
         self.steps = np.arange(1, p.T + 1) * p.dt
         self.s_est = 0.0  # along-track estimate, the projection window's centre
         self.lead = 0  # the previous call's best moving library sequence (0: straight ahead)
+        self._cache: dict[
+            tuple[float, int, int], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+        ] = {}
         self.diagnostics = Diagnostics()
 
     @classmethod
@@ -117,19 +121,49 @@ class SamplingMPC:
         self, obs: Observation, speed: NDArray[np.float64], steer: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], ...]:
         """(total, J_cte, J_time, J_col) of control sequences ``(n, T)`` rolled out from the measured pose."""
-        p, ref = self.params, self.reference
         controls = np.stack([speed, steer], axis=-1)
-        traj = rollout(obs.pose, controls, p.dt, self.car.wheelbase)[:, 1:]  # (n, T, 3)
-        s_k, cte_k = ref.project(traj[..., :2], self.s_est, back=0.5, ahead=p.T * p.dt * self.speed + 0.5)
+        traj = rollout(obs.pose, controls, self.params.dt, self.car.wheelbase)[:, 1:]  # (n, T, 3)
+        return self._costs_xy(obs, traj[..., :2])
+
+    def _costs_xy(self, obs: Observation, xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """(total, J_cte, J_time, J_col) of rollouts given by their world positions ``(n, T, 2)`` after each step."""
+        p, ref = self.params, self.reference
+        s_k, cte_k = ref.project(xy, self.s_est, back=0.5, ahead=p.T * p.dt * self.speed + 0.5)
         j_cte = cte_k.sum(axis=1)
         j_time = np.abs(s_k - ref.s_at(obs.t + self.steps)).sum(axis=1)
-        j_col = np.zeros(len(traj))
+        j_col = np.zeros(len(xy))
         if p.a_col > 0 and len(obs.others):
-            future = obs.others[None, :, :2] + self.steps[:, None, None] * obs.others_velocity[None, :, :]  # (T, n, 2)
-            gap = np.linalg.norm(traj[:, :, None, :2] - future[None], axis=-1)  # (n_seq, T, n)
-            j_col = np.maximum(p.d_thr - gap, 0.0).sum(axis=(1, 2))
+            # the others at constant velocity, (T, n) per coordinate; the gaps (n_seq, T, n)
+            fx = obs.others[:, 0] + self.steps[:, None] * obs.others_velocity[:, 0]
+            fy = obs.others[:, 1] + self.steps[:, None] * obs.others_velocity[:, 1]
+            dx = xy[:, :, 0, None] - fx
+            dy = xy[:, :, 1, None] - fy
+            j_col = np.maximum(p.d_thr - np.sqrt(dx * dx + dy * dy), 0.0).sum(axis=(1, 2))
         total = p.a_cte * j_cte + p.a_time * j_time + p.a_col * j_col
         return total, j_cte, j_time, j_col
+
+    def _candidates(
+        self, limit: float, direction: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """(speed, steer, body-frame positions ``(n, T, 2)``) of this call's sequences, cached.
+
+        The sequences depend only on the steering limit, the driving direction and the lead sequence, and their
+        rollouts from the robot's own pose are the same every call: they are computed once per combination
+        (a handful per plan) and only transformed to the measured pose each call.
+        """
+        key = (limit, direction, self.lead)
+        hit = self._cache.get(key)
+        if hit is None:
+            base = np.clip(self.library, -limit, limit)
+            steer = np.vstack([base, np.repeat(base[self.lead : self.lead + 1], len(self.variants), axis=0)])
+            speed = np.empty(steer.shape)
+            speed[: len(base)] = direction * self.speed
+            speed[len(base) - 1] = 0.0  # the stop sequence
+            speed[len(base) :] = direction * self.speed * self.variants
+            body = rollout(np.zeros(3), np.stack([speed, steer], axis=-1), self.params.dt, self.car.wheelbase)
+            hit = (speed, steer, np.ascontiguousarray(body[:, 1:, :2]))
+            self._cache[key] = hit
+        return hit
 
     def __call__(self, obs: Observation) -> Command:
         watch = Stopwatch()
@@ -144,14 +178,13 @@ class SamplingMPC:
         # One vectorized pass: the library, the stop sequence, and the creep/brake variants of the previous
         # call's best moving sequence (at 50 Hz it rarely changes between calls; a second pass for the
         # current best would cost a whole extra rollout and projection).
-        base = np.clip(self.library, -limit, limit)
-        steer = np.vstack([base, np.repeat(base[self.lead : self.lead + 1], len(self.variants), axis=0)])
-        speed = np.empty(steer.shape)
-        speed[: len(base)] = direction * self.speed
-        speed[len(base) - 1] = 0.0  # the stop sequence
-        speed[len(base) :] = direction * self.speed * self.variants
-        total, j_cte, j_time, j_col = self._costs(obs, speed, steer)
-        self.lead = int(np.argmin(total[: len(base) - 1]))
+        speed, steer, body = self._candidates(limit, direction)
+        cos, sin = math.cos(obs.pose[2]), math.sin(obs.pose[2])
+        xy = np.empty(body.shape)
+        xy[..., 0] = obs.pose[0] + cos * body[..., 0] - sin * body[..., 1]
+        xy[..., 1] = obs.pose[1] + sin * body[..., 0] + cos * body[..., 1]
+        total, j_cte, j_time, j_col = self._costs_xy(obs, xy)
+        self.lead = int(np.argmin(total[: len(self.library) - 1]))
         best = int(np.argmin(total))
         command = Command(float(speed[best, 0]), float(steer[best, 0])).clipped(self.car, limit)
         self.diagnostics = Diagnostics(
