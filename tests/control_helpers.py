@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pushr.car import CarParams
-from pushr.control.base import Command, Controller, Observation, RobotPlan
+from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
 from pushr.control.synthetic import phase_limits, plan_from_arcs
 from pushr.kinematics import step
 
@@ -113,3 +115,30 @@ def closed_loop_many(
         times.append(t + dt)
         trace.append(poses.copy())
     return np.array(times), np.array(trace), commands
+
+
+@dataclass
+class Recorder:
+    """Wraps a formal MPC (NMPC, LTV-MPC), keeping every call's diagnostics, predicted controls and states, and
+    the per-step bounds it imposed."""
+
+    mpc: Any
+    name: str = "recorder"
+    diagnostics: Diagnostics = field(default_factory=Diagnostics)
+    observations: list[Observation] = field(default_factory=list)
+    diags: list[Diagnostics] = field(default_factory=list)
+    controls: list[NDArray[np.float64]] = field(default_factory=list)
+    states: list[NDArray[np.float64]] = field(default_factory=list)
+    steer_limits: list[NDArray[np.float64]] = field(default_factory=list)
+    v_min: list[NDArray[np.float64]] = field(default_factory=list)
+
+    def __call__(self, obs: Observation) -> Command:
+        cmd = self.mpc(obs)
+        self.diagnostics = self.mpc.diagnostics
+        self.observations.append(obs)
+        self.diags.append(self.mpc.diagnostics)
+        self.controls.append(self.mpc.predicted_controls.copy())
+        self.states.append(self.mpc.predicted_states.copy())
+        self.steer_limits.append(self.mpc.steer_limits.copy())
+        self.v_min.append(self.mpc.v_min.copy())
+        return cmd

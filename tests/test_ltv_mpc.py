@@ -4,7 +4,7 @@ diagnostics and fallbacks."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
@@ -15,7 +15,7 @@ from pushr.control.base import Command, Controller, Diagnostics, Observation, Ro
 from pushr.control.ltv_mpc import LTVMPC, CvxpyLTVMPC, arc_jacobians, arc_rollout
 from pushr.kinematics import rollout, step
 from pushr.pose import wrap_angle
-from tests.control_helpers import CAR, arc_plan, closed_loop, cross_track, plan_from_arcs, straight_plan
+from tests.control_helpers import CAR, Recorder, arc_plan, closed_loop, cross_track, plan_from_arcs, straight_plan
 
 SETTLE = 2.0  # s skipped before checking the cross-track error
 CENTRE = 0.5 * (CAR.front - CAR.rear_overhang)  # rear axle to body centre, m
@@ -29,32 +29,6 @@ PLANS = {
     # An approach, then a push: the per-step steering limit changes inside the horizon.
     "approach-push": lambda: plan_from_arcs((0.0, 0.0, 0.0), [(1.0, 0.5, "approach"), (1.2, 1 / 2.5, "push")]),
 }
-
-
-@dataclass
-class Recorder:
-    """Wraps an LTV controller, keeping every call's diagnostics, predicted controls/states and bounds."""
-
-    mpc: LTVMPC | CvxpyLTVMPC
-    name: str = "recorder"
-    diagnostics: Diagnostics = field(default_factory=Diagnostics)
-    observations: list[Observation] = field(default_factory=list)
-    diags: list[Diagnostics] = field(default_factory=list)
-    controls: list[NDArray[np.float64]] = field(default_factory=list)
-    states: list[NDArray[np.float64]] = field(default_factory=list)
-    steer_limits: list[NDArray[np.float64]] = field(default_factory=list)
-    v_min: list[NDArray[np.float64]] = field(default_factory=list)
-
-    def __call__(self, obs: Observation) -> Command:
-        cmd = self.mpc(obs)
-        self.diagnostics = self.mpc.diagnostics
-        self.observations.append(obs)
-        self.diags.append(self.mpc.diagnostics)
-        self.controls.append(self.mpc.predicted_controls.copy())
-        self.states.append(self.mpc.predicted_states.copy())
-        self.steer_limits.append(self.mpc.steer_limits.copy())
-        self.v_min.append(self.mpc.v_min.copy())
-        return cmd
 
 
 @dataclass(frozen=True)

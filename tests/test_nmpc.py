@@ -5,18 +5,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
+from pushr.control.base import Command, Controller, Observation, RobotPlan
 from pushr.control.nmpc import NMPCWeights, NonlinearMPC
 from pushr.control.reference import Reference
 from pushr.kinematics import step
 from tests.control_helpers import (
     CAR,
+    Recorder,
     arc_plan,
     closed_loop,
     closed_loop_many,
@@ -27,30 +27,6 @@ from tests.control_helpers import (
 
 SETTLE = 1.0  # s skipped before checking the cross-track error
 CENTRE = 0.5 * (CAR.front - CAR.rear_overhang)  # rear axle to body centre, m
-
-
-@dataclass
-class Recorder:
-    """Wraps a NonlinearMPC, keeping every call's observation, diagnostics, predicted controls and bounds."""
-
-    mpc: NonlinearMPC
-    name: str = "recorder"
-    diagnostics: Diagnostics = field(default_factory=Diagnostics)
-    observations: list[Observation] = field(default_factory=list)
-    diags: list[Diagnostics] = field(default_factory=list)
-    controls: list[NDArray[np.float64]] = field(default_factory=list)
-    steer_limits: list[NDArray[np.float64]] = field(default_factory=list)
-    v_min: list[NDArray[np.float64]] = field(default_factory=list)
-
-    def __call__(self, obs: Observation) -> Command:
-        cmd = self.mpc(obs)
-        self.diagnostics = self.mpc.diagnostics
-        self.observations.append(obs)
-        self.diags.append(self.mpc.diagnostics)
-        self.controls.append(self.mpc.predicted_controls.copy())
-        self.steer_limits.append(self.mpc.steer_limits.copy())
-        self.v_min.append(self.mpc.v_min.copy())
-        return cmd
 
 
 def centres(poses: NDArray[np.float64]) -> NDArray[np.float64]:

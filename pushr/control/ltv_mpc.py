@@ -255,6 +255,14 @@ class _LTVBase:
         self._scale = scale  # per step k = 1..N: multiplier of the pose tracking terms
         self.diagnostics = Diagnostics()
         self.reset()
+        watch = Stopwatch()
+        self._build()
+        #: Wall-clock time of building the solver (OSQP setup, or cvxpy's compilation), ms.
+        self.setup_ms = watch.ms()
+
+    def _build(self) -> None:
+        """Set up the solver once (subclasses: OSQP directly, or cvxpy)."""
+        raise NotImplementedError
 
     def reset(self) -> None:
         """Forget the previous solution: the next call starts cold (nominal from the plan, two QP solves).
@@ -506,35 +514,6 @@ class LTVMPC(_LTVBase):
     name = "ltv"
     _last_xy: tuple[FloatArray, FloatArray] | None  # the latest accepted primal and dual solution
 
-    def __init__(
-        self,
-        plan: RobotPlan,
-        horizon: int = 12,
-        dt: float = 0.125,
-        weights: LTVWeights | None = None,
-        collision: bool = True,
-        d_safe: float = 0.6,
-        *,
-        max_neighbours: int = 4,
-        linearize: Literal["previous", "reference"] = "previous",
-        osqp_settings: Mapping[str, Any] | None = None,
-    ) -> None:
-        super().__init__(
-            plan,
-            horizon,
-            dt,
-            weights,
-            collision,
-            d_safe,
-            max_neighbours=max_neighbours,
-            linearize=linearize,
-            osqp_settings=osqp_settings,
-        )
-        watch = Stopwatch()
-        self._build()
-        #: Wall-clock time of the OSQP setup (ms).
-        self.setup_ms = watch.ms()
-
     def _build(self) -> None:
         n, m, w = self.horizon, self.max_neighbours, self.weights
         nx, nu, ns = 3 * (n + 1), 2 * n, m * n
@@ -753,34 +732,6 @@ class CvxpyLTVMPC(_LTVBase):
     """
 
     name = "ltv-cvxpy"
-
-    def __init__(
-        self,
-        plan: RobotPlan,
-        horizon: int = 12,
-        dt: float = 0.125,
-        weights: LTVWeights | None = None,
-        collision: bool = True,
-        d_safe: float = 0.6,
-        *,
-        max_neighbours: int = 4,
-        linearize: Literal["previous", "reference"] = "previous",
-        osqp_settings: Mapping[str, Any] | None = None,
-    ) -> None:
-        super().__init__(
-            plan,
-            horizon,
-            dt,
-            weights,
-            collision,
-            d_safe,
-            max_neighbours=max_neighbours,
-            linearize=linearize,
-            osqp_settings=osqp_settings,
-        )
-        watch = Stopwatch()
-        self._build()
-        self.setup_ms = watch.ms()
 
     def _build(self) -> None:
         import cvxpy as cp
