@@ -54,7 +54,7 @@ from types import ModuleType
 import numpy as np
 
 
-def _import_pybullet_quietly() -> ModuleType:
+def import_pybullet_quietly() -> ModuleType:
     """Import pybullet without its C-level "pybullet build time" banner on stderr (it would break one-line errors)."""
     saved = os.dup(2)
     try:
@@ -66,7 +66,9 @@ def _import_pybullet_quietly() -> ModuleType:
         os.close(saved)
 
 
-p = _import_pybullet_quietly()
+_import_pybullet_quietly = import_pybullet_quietly  # the former private name
+
+p = import_pybullet_quietly()
 
 __all__ = [
     "BUMPER_HEIGHT_FRACTION",
@@ -82,8 +84,12 @@ __all__ = [
     "MinRadiusResult",
     "PushRun",
     "PushSetup",
+    "apply_grid_friction",
     "empirical_min_radius",
+    "import_pybullet_quietly",
     "push_arc",
+    "set_contact_dynamics",
+    "support_points",
 ]
 
 SLIP_THRESHOLD_M = 0.01
@@ -243,20 +249,31 @@ def _car_pose(arc: float, radius: float, turn: int) -> tuple[float, float, float
     return radius * math.sin(phi), turn * radius * (1.0 - math.cos(phi)), turn * phi
 
 
-def _support_points(setup: PushSetup) -> np.ndarray:
-    """(n*n, 3) support points (m) on the cube's bottom face, cube body frame: the centres of an n x n grid of equal
-    cells, so each point stands for an equal share of a uniform pressure distribution."""
-    n = setup.support_grid
-    s = setup.block_size
+def support_points(block_size: float, n: int) -> np.ndarray:
+    """(n*n, 3) support points (m) on the bottom face of a cube of side ``block_size``, cube body frame: the centres of
+    an n x n grid of equal cells, so each point stands for an equal share of a uniform pressure distribution."""
+    s = block_size
     u = (np.arange(n) + 0.5) / n * s - s / 2
     gx, gy = np.meshgrid(u, u, indexing="ij")
     return np.column_stack([gx.ravel(), gy.ravel(), np.full(n * n, -s / 2)])
 
 
-def _apply_grid_friction(cube: int, points: np.ndarray, setup: PushSetup, cid: int) -> None:
-    """Apply hand-made Coulomb floor friction to the cube for the coming step (world frame, N).
+def _support_points(setup: PushSetup) -> np.ndarray:
+    """``support_points`` of ``setup``'s cube and grid."""
+    return support_points(setup.block_size, setup.support_grid)
 
-    Each support point i carries normal force N_i = m*g/n^2 and gets the horizontal force
+
+def _apply_grid_friction(cube: int, points: np.ndarray, setup: PushSetup, cid: int) -> None:
+    """``apply_grid_friction`` with ``setup``'s cube mass, floor friction and time step."""
+    apply_grid_friction(cube, points, setup.block_mass, setup.floor_mu, setup.dt, cid)
+
+
+def apply_grid_friction(cube: int, points: np.ndarray, mass: float, floor_mu: float, dt: float, cid: int) -> None:
+    """Apply hand-made Coulomb floor friction to the cube for the coming step of ``dt`` s (world frame, N).
+
+    ``points`` are the cube's support points (``support_points``), ``mass`` its mass (kg), ``floor_mu`` the
+    cube-floor friction coefficient, ``cid`` the pybullet client.  Each support point i carries normal force
+    N_i = m*g/n^2 and gets the horizontal force
     -floor_mu*N_i*v_i/|v_i|, v_i the horizontal world velocity of that point from the cube's linear and angular
     velocity.  Near zero speed the magnitude is capped at m_i*|v_i|/dt (m_i = m/n^2), the force that would stop that
     point's share of the mass within one step: this regularizes Coulomb's law (scale floor_mu*g*dt, 12 mm/s at the
@@ -274,16 +291,16 @@ def _apply_grid_friction(cube: int, points: np.ndarray, setup: PushSetup, cid: i
     vy = lin[1] + wz * arms[:, 0] - wx * arms[:, 2]
     speed = np.hypot(vx, vy)
     n_points = len(points)
-    normal = setup.block_mass * GRAVITY_M_S2 / n_points
-    stop = setup.block_mass / n_points / setup.dt
-    scale = np.minimum(setup.floor_mu * normal, stop * speed) / np.maximum(speed, 1e-12)
+    normal = mass * GRAVITY_M_S2 / n_points
+    stop = mass / n_points / dt
+    scale = np.minimum(floor_mu * normal, stop * speed) / np.maximum(speed, 1e-12)
     forces = np.column_stack([-vx * scale, -vy * scale, np.zeros(n_points)])
     where = arms + np.asarray(pos, dtype=float)
     for force, point in zip(forces.tolist(), where.tolist(), strict=True):
         p.applyExternalForce(cube, -1, force, point, flags=p.WORLD_FRAME, physicsClientId=cid)
 
 
-def _set_contact_dynamics(body: int, lateral: float, cid: int) -> None:
+def set_contact_dynamics(body: int, lateral: float, cid: int) -> None:
     """Coulomb friction ``lateral`` only: no spinning/rolling friction, no restitution, no velocity damping.
 
     The quasistatic model has only Coulomb friction and perfectly inelastic contact, and pybullet's default velocity
@@ -299,6 +316,9 @@ def _set_contact_dynamics(body: int, lateral: float, cid: int) -> None:
         angularDamping=0.0,
         physicsClientId=cid,
     )
+
+
+_set_contact_dynamics = set_contact_dynamics  # the former private name
 
 
 def push_arc(setup: PushSetup, radius: float, turn: int = 1) -> PushRun:

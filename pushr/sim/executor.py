@@ -1,9 +1,11 @@
 """The executor: runs one controller per robot against a plant at a fixed rate and logs the trial.
 
-Each period: the plant is measured; every robot's controller gets an :class:`~pushr.control.base.Observation`
-with the time since the plan started, its own measured pose and speed, and the *other* robots' measured poses
-and velocities (never their plans); the commands are applied together and the plant advances one period.
-Logged per period: time, true poses, commands, solve times and solver statuses.
+The plan is "published" at t = 0.  Each period: the plant is measured; every robot's controller gets an
+:class:`~pushr.control.base.Observation` with the time since then, its own measured pose and speed, and the
+*other* robots' measured poses and velocities (never their plans); the commands are applied together and the
+plant advances one period.  Logged per period: time, true robot poses, commands, solve times and solver
+statuses, and the blocks' poses and contact state.  An optional ``monitor`` looks at the plant after every
+period and may end the run early with a reason (a collision, or the work being done).
 """
 
 from __future__ import annotations
@@ -17,14 +19,18 @@ from numpy.typing import NDArray
 from ..control.base import Controller, Observation
 from .plant import Plant
 
+Monitor = Callable[[float, Plant], str | None]  # (time after the period, plant) -> reason to stop, or None
+
 
 @dataclass
 class TrialLog:
-    """What happened, per control period k (``times[k]`` s after the plan started, before the step).
+    """What happened, per control period k (``times[k]`` s after the plan was published, before the step).
 
-    ``poses[k]`` ``(n, 3)`` true poses at ``times[k]``; ``commands[k]`` ``(n, 2)`` what each controller
-    returned from that period's measurement; ``solve_ms[k]`` ``(n,)``; ``statuses[i]`` counts robot i's
-    solver statuses.  ``final_poses`` are the true poses after the last step.
+    ``poses[k]`` ``(n, 3)`` true robot poses at ``times[k]``; ``commands[k]`` ``(n, 2)`` what each controller
+    returned from that period's measurement; ``solve_ms[k]`` ``(n,)``; ``block_poses[k]`` ``(m, 3)`` and
+    ``block_contact[k]`` ``(m,)`` (index of the robot pushing each block, -1 = none) at ``times[k]``;
+    ``statuses[i]`` counts robot i's solver statuses.  ``final_*`` is the state after the last step, at
+    ``end_time``; ``end_reason`` is the monitor's reason, or ``time limit``.
     """
 
     robots: tuple[str, ...]
@@ -34,11 +40,25 @@ class TrialLog:
     solve_ms: NDArray[np.float64]
     final_poses: NDArray[np.float64]
     statuses: list[dict[str, int]] = field(default_factory=list)
+    block_poses: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    block_contact: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+    final_block_poses: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    end_time: float = 0.0
+    end_reason: str = "time limit"
 
     @property
     def all_poses(self) -> NDArray[np.float64]:
         """True poses at every period boundary, including after the last step: ``(K + 1, n, 3)``."""
         return np.concatenate([self.poses, self.final_poses[None]], axis=0)
+
+    @property
+    def all_times(self) -> NDArray[np.float64]:
+        return np.append(self.times, self.end_time)
+
+    @property
+    def all_block_poses(self) -> NDArray[np.float64]:
+        """Block poses at every period boundary, including after the last step: ``(K + 1, m, 3)``."""
+        return np.concatenate([self.block_poses, self.final_block_poses[None]], axis=0)
 
 
 def execute(
@@ -48,32 +68,42 @@ def execute(
     duration: float,
     progress: Callable[[int], None] | None = None,
     hold_s: Sequence[float] | None = None,
+    monitor: Monitor | None = None,
 ) -> TrialLog:
-    """Run ``controllers`` (one per robot, in the plant's robot order) for ``duration`` seconds.
+    """Run ``controllers`` (one per robot, in the plant's robot order) for up to ``duration`` seconds.
 
     ``progress(k)`` is called every period (e.g. to advance a progress bar).  The rate is the plant's ``dt``.
     ``hold_s[i]`` (s) holds robot i's motors stopped until that time, a disturbance the controller is not told
     about (a robot that starts late): it is still called, its commands are logged, but stops are applied.
+    ``monitor(t, plant)`` after each period may return a reason to stop early.
     """
     if len(robots) != len(controllers):
         raise ValueError(f"{len(robots)} robots but {len(controllers)} controllers")
     steps = int(round(duration / plant.dt))
     n = len(controllers)
+    m = len(plant.block_poses)
     times = np.arange(steps, dtype=float) * plant.dt
     poses = np.empty((steps, n, 3))
     commands = np.empty((steps, n, 2))
     solve_ms = np.empty((steps, n))
+    block_poses = np.empty((steps, m, 3))
+    block_contact = np.empty((steps, m), dtype=np.int64)
     statuses: list[dict[str, int]] = [{} for _ in range(n)]
     index = np.arange(n)
     hold = np.zeros(n) if hold_s is None else np.asarray(hold_s, dtype=float)
+    reason = "time limit"
+    done = steps
     for k in range(steps):
         poses[k] = plant.true_poses
-        m = plant.measure()
+        block_poses[k] = plant.block_poses
+        block_contact[k] = plant.block_contact
+        meas = plant.measure()
         for i, controller in enumerate(controllers):
             rest = index != i
-            cmd = controller(
-                Observation(float(times[k]), m.poses[i], float(m.speeds[i]), m.poses[rest], m.velocities[rest])
+            obs = Observation(
+                float(times[k]), meas.poses[i], float(meas.speeds[i]), meas.poses[rest], meas.velocities[rest]
             )
+            cmd = controller(obs)
             commands[k, i] = (cmd.v, cmd.steer)
             diag = controller.diagnostics
             solve_ms[k, i] = diag.solve_ms
@@ -81,4 +111,22 @@ def execute(
         plant.apply(np.where((times[k] < hold)[:, None], 0.0, commands[k]))
         if progress is not None:
             progress(k)
-    return TrialLog(tuple(robots), times, poses, commands, solve_ms, plant.true_poses, statuses)
+        if monitor is not None:
+            why = monitor(float(times[k]) + plant.dt, plant)
+            if why is not None:
+                reason, done = why, k + 1
+                break
+    return TrialLog(
+        tuple(robots),
+        times[:done],
+        poses[:done],
+        commands[:done],
+        solve_ms[:done],
+        plant.true_poses,
+        statuses,
+        block_poses[:done],
+        block_contact[:done],
+        plant.block_poses,
+        done * plant.dt,
+        reason,
+    )

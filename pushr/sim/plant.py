@@ -1,8 +1,11 @@
 """Plants: what the executor drives.  A plant advances the robots under commands and reports measurements.
 
 The executor (:mod:`pushr.sim.executor`) only uses the :class:`Plant` protocol, so the same loop runs a
-kinematic model, a physics engine, or (in ``hardware_io``) the lab.  Frames and units: world frame, metres,
-seconds, radians; a pose is the rear-axle centre ``(x, y, yaw)``; a command is ``(v, steer)``.
+kinematic model with quasistatic blocks (:class:`KinematicPlant`), a physics engine
+(:mod:`pushr.sim.pybullet_plant`), or (in ``hardware_io``) the lab.  Frames and units: world frame, metres,
+seconds, radians; a robot's pose is its rear-axle centre ``(x, y, yaw)``, a block's its centre; a command is
+``(v, steer)``.  Controllers see only :meth:`Plant.measure` (the robots, never the blocks: as in the paper, the
+loop is not closed on block positions); the true state is for logs and metrics.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..car import CarParams
 from ..kinematics import step
+from .blocks import BlockEvent, BlockPhysics, QuasistaticBlocks
 
 
 @dataclass(frozen=True)
@@ -36,11 +40,22 @@ class Plant(Protocol):
     dt: float  # s per apply()
 
     @property
-    def true_poses(self) -> NDArray[np.float64]: ...  # (n, 3), for logging and metrics (not for controllers)
+    def true_poses(self) -> NDArray[np.float64]: ...  # (n, 3) robots, for logging and metrics (not for controllers)
+
+    @property
+    def block_poses(self) -> NDArray[np.float64]: ...  # (m, 3) blocks' centres and yaws
+
+    @property
+    def block_contact(self) -> NDArray[np.int64]: ...  # (m,) index of the robot pushing each block, -1 = none
+
+    @property
+    def block_events(self) -> list[BlockEvent]: ...  # every contact / release / lost event so far
 
     def measure(self) -> Measurement: ...
 
     def apply(self, commands: NDArray[np.float64]) -> None: ...  # (n, 2) commands; advance by dt
+
+    def close(self) -> None: ...  # release what the plant holds (a physics server); idempotent
 
 
 @dataclass(frozen=True)
@@ -63,12 +78,15 @@ class PlantNoise:
 
 
 class KinematicPlant:
-    """Rear-axle simple cars integrated exactly (constant control per step), with actuation delay and noise.
+    """Rear-axle simple cars integrated exactly (constant control per step), with actuation delay and noise,
+    pushing quasistatic blocks (:mod:`pushr.sim.blocks`).
 
     ``starts`` ``(n, 3)`` initial poses; ``dt`` the control period (s); ``delay_steps`` how many periods a
-    command waits before it acts (1: the command computed now acts from the next period on, as on the
+    command waits before it acts (default 1: the command computed now acts from the next period on, as on the
     MuSHR's VESC); ``seed`` makes the noise reproducible.  Applied commands are clipped to the car's limits
-    (``v_max``, ``steer_max``) after the noise, as the hardware would saturate.
+    (``v_max``, ``steer_max``) after the noise, as the hardware would saturate.  ``blocks`` ``(m, 3)``: the
+    blocks' initial poses (none by default), cubes of side ``block_size`` with the simulator's own
+    ``block_physics``.
     """
 
     def __init__(
@@ -79,6 +97,9 @@ class KinematicPlant:
         delay_steps: int = 1,
         noise: PlantNoise | None = None,
         seed: int = 0,
+        blocks: ArrayLike | None = None,
+        block_size: float = 0.1,
+        block_physics: BlockPhysics | None = None,
     ) -> None:
         if dt <= 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
@@ -93,10 +114,32 @@ class KinematicPlant:
         self._pending = np.zeros((delay_steps, n, 2))  # commands waiting, oldest first
         self._speeds = np.zeros(n)
         self.applied = np.zeros((n, 2))  # the (noisy, clipped) controls of the last step
+        self.t = 0.0  # s since the start
+        self.blocks = QuasistaticBlocks(
+            np.zeros((0, 3)) if blocks is None else np.asarray(blocks, dtype=float),
+            block_size,
+            self.car,
+            block_physics or BlockPhysics(),
+        )
 
     @property
     def true_poses(self) -> NDArray[np.float64]:
         return self._poses.copy()
+
+    @property
+    def block_poses(self) -> NDArray[np.float64]:
+        return self.blocks.poses.copy()
+
+    @property
+    def block_contact(self) -> NDArray[np.int64]:
+        return self.blocks.contact.copy()
+
+    @property
+    def block_events(self) -> list[BlockEvent]:
+        return list(self.blocks.events)
+
+    def close(self) -> None:
+        """Nothing to release."""
 
     def measure(self) -> Measurement:
         n, nz = len(self._poses), self.noise
@@ -127,3 +170,5 @@ class KinematicPlant:
         self._poses = step(self._poses, v, steer, self.dt, self.car.wheelbase)
         self._speeds = v
         self.applied = np.stack([v, steer], axis=-1)
+        self.t += self.dt
+        self.blocks.update(self.t, self._poses, self.applied, self.dt)

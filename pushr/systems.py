@@ -1,0 +1,65 @@
+"""The five systems of the ablation (DESIGN.md), as named configurations of the pipeline's three layers.
+
+=========  ===============  ===========  ==============================================
+name       task assignment  global plan  controller (``pushr.control.factory`` name)
+=========  ===============  ===========  ==============================================
+``lc``     manual           none         ``nhttc``: the NH-TTC local controller
+``ta-lc``  ECBS-TA          none         ``nhttc``
+``gp``     manual           CL-CBS       ``gp``: the sampling MPC with a_col = 0
+``gp-ca``  manual           CL-CBS       ``sampling``: the sampling MPC with a_col = 15
+``pushr``  ECBS-TA          CL-CBS       ``sampling``
+=========  ===============  ===========  ==============================================
+
+"Manual" is the assignment ranked at the median of all assignments by the ECBS-TA cost. A system's controller
+can be swapped (:meth:`System.with_controller`), e.g. PuSHR with the nonlinear MPC.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from .control.factory import CONTROLLERS
+from .errors import FieldError
+
+
+@dataclass(frozen=True)
+class System:
+    """One configuration: ``assignment`` (``manual`` or ``ecbs-ta``), whether CL-CBS plans (``plans``), and the
+    per-robot ``controller``."""
+
+    name: str
+    assignment: str
+    plans: bool
+    controller: str
+    description: str
+
+    def with_controller(self, controller: str | None) -> System:
+        """The same system with another controller (``None``: unchanged)."""
+        if controller is None or controller == self.controller:
+            return self
+        if controller not in CONTROLLERS:
+            raise FieldError("--controller", f"unknown controller {controller!r}; choose from {', '.join(CONTROLLERS)}")
+        if not self.plans and controller != "nhttc":
+            raise FieldError("--controller", f"system {self.name!r} has no global plan to track; only nhttc works")
+        return replace(self, name=f"{self.name}+{controller}", controller=controller)
+
+
+SYSTEMS: dict[str, System] = {
+    s.name: s
+    for s in (
+        System("lc", "manual", False, "nhttc", "manual assignment, no global plan, NH-TTC local controller"),
+        System("ta-lc", "ecbs-ta", False, "nhttc", "ECBS-TA, no global plan, NH-TTC local controller"),
+        System("gp", "manual", True, "gp", "manual assignment, CL-CBS, sampling MPC without collision cost"),
+        System("gp-ca", "manual", True, "sampling", "manual assignment, CL-CBS, sampling MPC with collision cost"),
+        System("pushr", "ecbs-ta", True, "sampling", "ECBS-TA, CL-CBS, sampling MPC with collision cost"),
+    )
+}
+
+
+def get_system(name: str, controller: str | None = None) -> System:
+    """The system ``name`` (optionally with another controller); a :class:`FieldError` on ``--system`` if unknown."""
+    try:
+        system = SYSTEMS[name]
+    except KeyError:
+        raise FieldError("--system", f"unknown system {name!r}; choose from {', '.join(SYSTEMS)}") from None
+    return system.with_controller(controller)

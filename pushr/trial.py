@@ -1,0 +1,330 @@
+"""One trial = (scenario, system, plant, seed): perturb the starts, assign, plan, execute, measure.
+
+1. The robots' start positions are perturbed uniformly in a disc of radius ``start_noise`` (0.05 m, the paper's)
+   by the seed; headings are kept.
+2. Task assignment (the system's: manual median or ECBS-TA) and, for the planning systems, CL-CBS from the
+   perturbed starts.  A planning failure (or an assignment that cannot be found) ends the trial as
+   ``planning_failed``.
+3. One controller per robot (the system's), a plant (``kinematic``: exact cars and quasistatic blocks;
+   ``pybullet``: the same cars driving into physically simulated cubes), blocks at their starts turned to their
+   push headings, and :func:`pushr.sim.executor.execute` at 50 Hz from the plan's publication at t = 0 until
+   a collision or arena failure, until every robot is finished (a tracker 2 s after its plan ends, NH-TTC when
+   it has no goal left) and no block is on a bumper, or until the time limit (default 2x the makespan + 20 s;
+   without a plan, 2x an estimate from the straight-line distances + 20 s).
+4. Metrics (:mod:`pushr.metrics.trial`).
+
+The systems without a global plan (``lc``, ``ta-lc``) give NH-TTC a *goal plan*: per robot its start and, per
+assigned block, the contact pose, the delivery pose and a backoff pose 0.3 m behind it, tagged with the phases
+NH-TTC reads its goals from (no path, no timing).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .assignment.solve import AssignmentError, AssignmentTimeout
+from .car import CarParams
+from .control.base import RobotPlan
+from .control.factory import make_controller
+from .control.reference import Reference
+from .control.synthetic import phase_limits
+from .errors import FieldError
+from .metrics.tracking import cross_track_and_timing, minimum_distance
+from .metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
+from .planning.clcbs import PlanningFailed
+from .planning.model import PlannerConfig, build_legs
+from .pose import Pose
+from .scenario import Scenario
+from .sim.blocks import BlockPhysics, initial_block_poses
+from .sim.collisions import CollisionChecker
+from .sim.executor import TrialLog, execute
+from .sim.plant import KinematicPlant, Plant, PlantNoise
+from .systems import System
+
+SIMS = ("kinematic", "pybullet")
+FINISH_SETTLE_S = 2.0  # s a tracker keeps going after its plan ends before it counts as finished
+BACKOFF_M = 0.3  # m: the goal plan's backoff after a delivery
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """How a trial runs (everything but the scenario and the system)."""
+
+    sim: str = "kinematic"
+    seed: int = 0
+    start_noise: float = 0.05  # m: radius of the uniform disc the starts are perturbed in
+    time_limit: float | None = None  # s; default 2x the makespan + 20 s
+    block_physics: BlockPhysics = field(default_factory=BlockPhysics)
+    plant_noise: PlantNoise | None = None  # default PlantNoise()
+    delay_steps: int = 1
+    rate_hz: float = 50.0
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    planning_time_limit: float = 60.0
+    gui: bool = False  # pybullet only
+    video: str | None = None  # pybullet only: an .mp4 to record
+
+
+@dataclass
+class TrialResult:
+    """Everything a trial produced; :meth:`summary` is the ``pushr run --json`` record."""
+
+    scenario: str
+    system: str
+    sim: str
+    seed: int
+    success: bool
+    failure_reason: str | None
+    failure_detail: str
+    makespan_s: float | None
+    min_distance_m: float | None
+    block_errors_m: dict[str, float]
+    tracking_error_m: dict[str, float | None]
+    planning_s: float
+    wall_s: float
+    perturbed: Scenario
+    assignment: dict[str, list[str]]
+    plan: dict[str, Any] | None = None
+    robot_plans: list[RobotPlan] = field(default_factory=list)
+    log: TrialLog | None = None
+    block_events: list[Any] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "system": self.system,
+            "sim": self.sim,
+            "seed": self.seed,
+            "success": self.success,
+            "failure_reason": self.failure_reason,
+            "failure_detail": self.failure_detail,
+            "makespan_s": self.makespan_s,
+            "min_distance_m": self.min_distance_m,
+            "block_errors_m": self.block_errors_m,
+            "tracking_error_m": self.tracking_error_m,
+            "assignment": self.assignment,
+            "planning_s": self.planning_s,
+            "wall_s": self.wall_s,
+        }
+
+
+def perturb_starts(scenario: Scenario, radius: float, seed: int) -> Scenario:
+    """The scenario with every robot's start moved uniformly within a disc of ``radius`` m (seeded)."""
+    if radius <= 0.0:
+        return scenario
+    rng = np.random.default_rng([seed, 7919])  # a stream of its own: the plant's noise uses the plain seed
+    n = len(scenario.robots)
+    r = radius * np.sqrt(rng.uniform(0.0, 1.0, n))
+    phi = rng.uniform(-math.pi, math.pi, n)
+    starts = scenario.robot_starts().copy()
+    starts[:, 0] += r * np.cos(phi)
+    starts[:, 1] += r * np.sin(phi)
+    return scenario.with_robot_starts(starts)
+
+
+def goal_plans(scenario: Scenario, assignment: dict[str, list[str]], config: PlannerConfig) -> list[RobotPlan]:
+    """The goal plans of the systems without a global plan (see the module docstring)."""
+    car = config.car
+    limits = phase_limits(car)
+    limits["push"] = type(limits["push"])(config.push_steer, False)
+    plans = []
+    for robot in scenario.robots:
+        poses: list[tuple[float, float, float]] = [robot.start.as_tuple()]
+        phases: list[str] = ["approach"]
+        blocks: list[str | None] = [None]
+        for leg in build_legs(scenario, assignment.get(robot.id, []), config):
+            block = scenario.blocks[leg.block].id
+            if leg.kind == "approach":
+                poses.append(leg.connector[-1] if leg.connector else leg.goal)  # the contact pose
+                phases.append("push")
+                blocks.append(block)
+            else:
+                poses.append(leg.goal)  # delivery
+                phases.append("backoff")
+                blocks.append(block)
+                poses.append(Pose(*leg.goal).forward(-BACKOFF_M).as_tuple())
+                phases.append("approach")
+                blocks.append(None)
+        phases[-1] = "wait"
+        k = len(poses)
+        plans.append(
+            RobotPlan(
+                robot.id,
+                np.arange(k, dtype=float) * config.dt,
+                np.array(poses, dtype=float),
+                tuple(phases),
+                tuple(blocks),
+                limits,
+                car,
+                car.block_offset(scenario.blocks[0].size if scenario.blocks else 0.1),
+            )
+        )
+    return plans
+
+
+def _estimated_makespan(plans: list[RobotPlan], car: CarParams) -> float:
+    """Without a plan: the longest robot's straight-line tour at v_max, x1.5 for turns and manoeuvres."""
+    longest = max((float(np.hypot(*np.diff(p.poses[:, :2], axis=0).T).sum()) for p in plans), default=0.0)
+    return 1.5 * longest / car.v_max
+
+
+def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams, blocks: NDArray[np.float64]) -> Plant:
+    """The plant ``sim`` with the scenario's robots at their (perturbed) starts and its blocks."""
+    size = scenario.blocks[0].size if scenario.blocks else 0.1
+    common: dict[str, Any] = {
+        "car": car,
+        "dt": 1.0 / config.rate_hz,
+        "delay_steps": config.delay_steps,
+        "noise": config.plant_noise,
+        "seed": config.seed,
+        "blocks": blocks,
+        "block_size": size,
+        "block_physics": config.block_physics,
+    }
+    if sim == "kinematic":
+        return KinematicPlant(scenario.robot_starts(), **common)
+    if sim == "pybullet":
+        from .sim.pybullet_plant import PybulletPlant
+
+        return PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video)
+    raise FieldError("--sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
+
+
+class _Monitor:
+    """Ends the run on a collision or arena failure, or when the work is done (see the module docstring)."""
+
+    def __init__(self, checker: CollisionChecker, finish_times: list[float], controllers: list[Any]) -> None:
+        self.checker = checker
+        self.finish = np.array(finish_times)
+        self.controllers = controllers
+        self.failure: Any = None
+
+    def __call__(self, t: float, plant: Plant) -> str | None:
+        contact = plant.block_contact
+        failure = self.checker.check(t, plant.true_poses, plant.block_poses, contact)
+        if failure is not None:
+            self.failure = failure
+            return failure.kind
+        if (contact >= 0).any():
+            return None
+        finished = all(
+            t >= f or c.diagnostics.status == "done" for f, c in zip(self.finish, self.controllers, strict=True)
+        )
+        return "finished" if finished else None
+
+
+def run_trial(scenario: Scenario, system: System, config: TrialConfig | None = None) -> TrialResult:
+    """Run one trial; never raises for a failed plan (``planning_failed``), only for bad input."""
+    config = config or TrialConfig()
+    if config.sim not in SIMS:
+        raise FieldError("--sim", f"unknown simulator {config.sim!r}; choose from {', '.join(SIMS)}")
+    started = time.perf_counter()
+    car = config.planner.car
+    perturbed = perturb_starts(scenario, config.start_noise, config.seed)
+    base: dict[str, Any] = {"scenario": scenario.name, "system": system.name, "sim": config.sim, "seed": config.seed}
+    plan_doc: dict[str, Any] | None = None
+    plan_started = time.perf_counter()
+    assignment: dict[str, list[str]] = {}
+    try:
+        from .planning.pipeline import assignment_for
+
+        assignment, _ = assignment_for(perturbed, system.assignment, car, config.planner.steer_push)
+        if system.plans:
+            from .planning.clcbs import plan_scenario
+            from .planning.plan_file import plan_to_dict
+
+            result = plan_scenario(perturbed, assignment, config.planner, "joint", config.planning_time_limit)
+            plan_doc = plan_to_dict(result)
+            plans = [RobotPlan.from_plan(plan_doc, r.id) for r in perturbed.robots]
+        else:
+            plans = goal_plans(perturbed, assignment, config.planner)
+    except (PlanningFailed, AssignmentError, AssignmentTimeout) as exc:
+        planning_s = time.perf_counter() - plan_started
+        return TrialResult(
+            **base,
+            success=False,
+            failure_reason="planning_failed",
+            failure_detail=str(exc),
+            makespan_s=None,
+            min_distance_m=None,
+            block_errors_m={b.id: float(np.hypot(*np.subtract(b.start, b.goal))) for b in scenario.blocks},
+            tracking_error_m={},
+            planning_s=planning_s,
+            wall_s=time.perf_counter() - started,
+            perturbed=perturbed,
+            assignment=assignment,
+        )
+    planning_s = time.perf_counter() - plan_started
+
+    controllers = [make_controller(system.controller, p) for p in plans]
+    tracks_time = system.controller != "nhttc"
+    finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
+    makespan_plan = max(p.duration for p in plans) if system.plans else _estimated_makespan(plans, car)
+    limit = config.time_limit if config.time_limit is not None else 2.0 * makespan_plan + 20.0
+    goals = np.array([b.goal for b in perturbed.blocks]).reshape(-1, 2)
+    blocks0 = initial_block_poses([b.start for b in perturbed.blocks], [b.task.push_heading for b in perturbed.blocks])
+    size = perturbed.blocks[0].size if perturbed.blocks else 0.1
+    checker = CollisionChecker(
+        tuple(perturbed.robot_ids),
+        tuple(perturbed.block_ids),
+        car,
+        size,
+        perturbed.workspace.arena.as_array(),
+        perturbed.workspace.placed_obstacles(),
+    )
+    monitor = _Monitor(checker, finish, controllers)
+    plant = make_plant(config.sim, perturbed, config, car, blocks0)
+    try:
+        log = execute(perturbed.robot_ids, controllers, plant, limit, monitor=monitor)
+        events = plant.block_events
+    finally:
+        plant.close()
+
+    errors = block_errors(log.final_block_poses, goals) if len(goals) else np.zeros(0)
+    lost = {e.block for e in events if e.kind == "lost"}
+    success, reason = classify(log.end_reason, errors, lost)
+    detail = monitor.failure.detail if monitor.failure is not None else ""
+    if reason == "block_lost":
+        detail = "; ".join(
+            f"block {perturbed.blocks[e.block].id} at t = {e.t:.1f} s: {e.detail}" for e in events if e.kind == "lost"
+        )
+    elif reason in ("block_missed", "timeout"):
+        detail = ", ".join(
+            f"block {perturbed.blocks[j].id} {errors[j]:.2f} m from its goal"
+            for j in np.flatnonzero(errors > GOAL_TOLERANCE)
+        )
+    makespan = None
+    if success and len(goals):
+        arrivals = arrival_times(log.all_times, log.all_block_poses, goals)
+        makespan = float(np.nanmax(arrivals))
+    tracking: dict[str, float | None] = {}
+    for i, p in enumerate(plans):
+        if system.plans and len(log.times):
+            cte, _ = cross_track_and_timing(Reference(p), log.times, log.poses[:, i])
+            tracking[p.robot] = float(cte.mean())
+        else:
+            tracking[p.robot] = None
+    dist = minimum_distance(log.all_poses) if len(log.times) else float("inf")
+    return TrialResult(
+        **base,
+        success=success,
+        failure_reason=reason,
+        failure_detail=detail,
+        makespan_s=makespan,
+        min_distance_m=float(dist) if math.isfinite(dist) else None,
+        block_errors_m={b.id: float(errors[j]) for j, b in enumerate(perturbed.blocks)},
+        tracking_error_m=tracking,
+        planning_s=planning_s,
+        wall_s=time.perf_counter() - started,
+        perturbed=perturbed,
+        assignment=assignment,
+        plan=plan_doc,
+        robot_plans=plans,
+        log=log,
+        block_events=events,
+    )
