@@ -60,3 +60,20 @@ def write_text(path: str | os.PathLike[str], text: str, field: str = "output") -
     with atomic_path(path, field) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)
+
+
+def check_writable(path: str | os.PathLike[str], field: str = "output") -> Path:
+    """Check, without writing anything, that :func:`atomic_path` could write ``path``: it is not a directory, and
+    its nearest existing ancestor is a directory this process may write to.  A :class:`FieldError` otherwise;
+    for commands that check their outputs before long work."""
+    target = Path(path)
+    if target.is_dir():
+        raise FieldError(field, f"'{target}' is a directory, expected a file path")
+    ancestor = target.absolute().parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise FieldError(field, f"cannot create directory '{target.parent}': '{ancestor}' is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise FieldError(field, f"cannot write to '{ancestor}': permission denied")
+    return target

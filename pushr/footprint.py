@@ -134,6 +134,14 @@ def box_corners(placed: ArrayLike) -> NDArray[np.float64]:
     return np.stack([p[..., CX, None] + c * lx - s * ly, p[..., CY, None] + s * lx + c * ly], axis=-1)
 
 
+def inflate(placed: ArrayLike, margin: float) -> NDArray[np.float64]:
+    """Placed boxes ``(..., 6)`` grown by ``margin`` (m) on every side (NaN pads stay NaN)."""
+    out = np.array(placed, dtype=float)
+    out[..., HX] += margin
+    out[..., HY] += margin
+    return out
+
+
 # ---- tests on placed boxes -----------------------------------------------------------
 def boxes_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
     """Whether placed boxes ``a`` and ``b`` (``(..., 6)``, broadcasting) interpenetrate by more than ``tol``.

@@ -48,6 +48,12 @@ from .sim.plant import KinematicPlant, Plant, PlantNoise
 from .systems import System
 
 SIMS = ("kinematic", "pybullet")
+# The simulators' default bumper-block friction.  Kinematic: 0.25, for which the ellipsoid model gives the paper's
+# 1.6 m pushing radius (1.64 m; the paper's 0.17 rad turns are 1.69 m).  pybullet: the block also needs its
+# centripetal force from the bumper, R_min ~ (D + v^2/(mu_floor g))/mu (REFERENCE_NOTES.md section 2): 1.86 m at
+# 0.25 and 0.4 m/s, so the paper's turns slide the block 6-10 cm along the bumper per push (measured); at 0.3 it is
+# 1.55 m, inside the paper's turns.
+SIM_DEFAULT_MU = {"kinematic": 0.25, "pybullet": 0.3}
 FINISH_SETTLE_S = 2.0  # s a tracker keeps going after its plan ends before it counts as finished
 BACKOFF_M = 0.3  # m: the goal plan's backoff after a delivery
 
@@ -60,7 +66,7 @@ class TrialConfig:
     seed: int = 0
     start_noise: float = 0.05  # m: radius of the uniform disc the starts are perturbed in
     time_limit: float | None = None  # s; default 2x the makespan + 20 s
-    block_physics: BlockPhysics = field(default_factory=BlockPhysics)
+    block_physics: BlockPhysics | None = None  # default: BlockPhysics(mu=SIM_DEFAULT_MU[sim])
     plant_noise: PlantNoise | None = None  # default PlantNoise()
     delay_steps: int = 1
     rate_hz: float = 50.0
@@ -184,14 +190,15 @@ def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams
         "seed": config.seed,
         "blocks": blocks,
         "block_size": size,
-        "block_physics": config.block_physics,
+        "block_physics": config.block_physics or BlockPhysics(mu=SIM_DEFAULT_MU[sim]),
     }
     if sim == "kinematic":
         return KinematicPlant(scenario.robot_starts(), **common)
     if sim == "pybullet":
         from .sim.pybullet_plant import PybulletPlant
 
-        return PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video)
+        arena = scenario.workspace.arena.as_array()
+        return PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video, view=arena)
     raise FieldError("--sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
 
 
@@ -235,10 +242,10 @@ def run_trial(scenario: Scenario, system: System, config: TrialConfig | None = N
 
         assignment, _ = assignment_for(perturbed, system.assignment, car, config.planner.steer_push)
         if system.plans:
-            from .planning.clcbs import plan_scenario
+            from .planning.pipeline import plan_with_clearance
             from .planning.plan_file import plan_to_dict
 
-            result = plan_scenario(perturbed, assignment, config.planner, "joint", config.planning_time_limit)
+            result = plan_with_clearance(perturbed, assignment, config.planner, "joint", config.planning_time_limit)
             plan_doc = plan_to_dict(result)
             plans = [RobotPlan.from_plan(plan_doc, r.id) for r in perturbed.robots]
         else:

@@ -1,4 +1,4 @@
-"""Pictures of scenarios (and, later, of plans and trials) with matplotlib.
+"""Pictures of scenarios and plans with matplotlib (trials: :mod:`pushr.viz_trial`).
 
 Drawn as in the paper's scenario figure: cars as their footprints at the
 start poses with a heading arrow, blocks as squares, goals as circles of the
@@ -35,8 +35,18 @@ def block_colors(n: int) -> list[Any]:
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def draw_scenario(ax: Axes, scenario: Scenario, car: CarParams | None = None, labels: bool = True) -> None:
-    """Draw a scenario's workspace, robots at their starts, blocks and goals on ``ax``."""
+def draw_scenario(
+    ax: Axes,
+    scenario: Scenario,
+    car: CarParams | None = None,
+    labels: bool = True,
+    robots: bool = True,
+    start_alpha: float = 1.0,
+) -> None:
+    """Draw a scenario's workspace, robots at their starts, blocks and goals on ``ax``.
+
+    ``robots=False`` leaves the robots out; ``start_alpha`` < 1 fades the robots and blocks at their starts (for
+    pictures that draw where they went on top)."""
     car = car or CarParams()
     ws = scenario.workspace
     a, b = ws.arena, ws.bounds
@@ -51,21 +61,28 @@ def draw_scenario(ax: Axes, scenario: Scenario, car: CarParams | None = None, la
         (sx, sy), (gx, gy) = block.start, block.goal
         ax.plot([sx, gx], [sy, gy], ls=":", lw=0.8, color=color, alpha=0.6)
         ax.add_patch(Circle((gx, gy), 0.6 * s, fc=color, ec="k", lw=0.6, alpha=0.75, zorder=3))
-        ax.add_patch(Rectangle((sx - s / 2, sy - s / 2), s, s, fc=color, ec="k", lw=0.6, zorder=4))
+        ax.add_patch(Rectangle((sx - s / 2, sy - s / 2), s, s, fc=color, ec="k", lw=0.6, zorder=4, alpha=start_alpha))
         if labels:
             ax.annotate(block.id, (sx, sy), xytext=(4, 4), textcoords="offset points", fontsize=6, zorder=5)
 
     footprint = Footprint.car(car)
     arrow = 0.8 * car.front
-    for robot in scenario.robots:
+    for robot in scenario.robots if robots else ():
         corners = footprint.corners(robot.start.as_array())[0]
-        ax.add_patch(Polygon(corners, closed=True, fc=ROBOT_FACE, ec=ROBOT_EDGE, lw=0.8, zorder=2))
+        ax.add_patch(Polygon(corners, closed=True, fc=ROBOT_FACE, ec=ROBOT_EDGE, lw=0.8, zorder=2, alpha=start_alpha))
         x, y, yaw = robot.start.as_tuple()
         ax.annotate(
             "",
             xy=robot.start.forward(arrow).position,
             xytext=(x, y),
-            arrowprops={"arrowstyle": "-|>", "lw": 0.8, "color": ROBOT_EDGE, "shrinkA": 0, "shrinkB": 0},
+            arrowprops={
+                "arrowstyle": "-|>",
+                "lw": 0.8,
+                "color": ROBOT_EDGE,
+                "shrinkA": 0,
+                "shrinkB": 0,
+                "alpha": start_alpha,
+            },
             zorder=3,
         )
         if labels:
@@ -78,13 +95,13 @@ def draw_scenario(ax: Axes, scenario: Scenario, car: CarParams | None = None, la
     ax.tick_params(labelsize=6)
 
 
-def scenario_figure(scenario: Scenario, car: CarParams | None = None) -> Figure:
-    """A one-panel figure of the scenario, sized to the arena's aspect ratio."""
+def scenario_figure(scenario: Scenario, car: CarParams | None = None, height: float = 5.5, **draw: Any) -> Figure:
+    """A one-panel figure of the scenario, sized to the arena's aspect ratio (``height`` in inches); ``draw``
+    goes to :func:`draw_scenario`."""
     arena = scenario.workspace.arena
-    height = 5.5
     width = max(2.5, min(10.0, height * arena.width / arena.height + 0.6))
     fig, ax = plt.subplots(figsize=(width, height), layout="constrained")
-    draw_scenario(ax, scenario, car)
+    draw_scenario(ax, scenario, car, **draw)
     ax.set_title(f"{scenario.name}: {len(scenario.robots)} robots, {len(scenario.blocks)} blocks", fontsize=9)
     ax.set_xlabel("x (m)", fontsize=7)
     ax.set_ylabel("y (m)", fontsize=7)

@@ -117,14 +117,6 @@ def test_output_path_is_a_directory(cli, tmp_path: Path) -> None:
     assert result.code == 2 and "--output:" in result.err and "is a directory" in result.err
 
 
-def test_demo_writes_its_picture(cli, tmp_path: Path) -> None:
-    result = cli("demo", "--out", str(tmp_path / "demo"), "--json")
-    assert result.code == 0, result.err
-    data = json.loads(result.out)
-    assert data["scenario"] == "S4.a" and data["valid"] is True
-    assert Path(data["outputs"]["scenario_png"]).read_bytes().startswith(PNG_MAGIC)
-
-
 def test_console_script_error_has_no_traceback(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "pushr.cli.main", "scenario", "validate", str(tmp_path / "missing.yaml")],

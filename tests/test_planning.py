@@ -16,6 +16,7 @@ from pushr.assignment.solve import assign
 from pushr.planning.check import check_plan
 from pushr.planning.clcbs import PlanningFailed, plan_scenario
 from pushr.planning.model import PlannerConfig
+from pushr.planning.pipeline import plan_with_clearance
 from pushr.planning.plan_file import plan_to_dict, schedule_yaml
 from pushr.scenario_io import builtin_names, load_scenario, parse_scenario
 
@@ -41,7 +42,7 @@ def planned(name: str, method: str = "ecbs-ta") -> dict[str, Any]:
         assignment = {k: list(v) for k, v in scenario.assignment.items()}
     else:
         assignment = assign(scenario, method="ecbs-ta" if method == "fixed" else method).assignment
-    result = plan_scenario(scenario, assignment)
+    result = plan_with_clearance(scenario, assignment, PlannerConfig())  # as the systems plan
     return json.loads(json.dumps(plan_to_dict(result)))
 
 
@@ -217,3 +218,25 @@ def test_occupancy_padding_overlaps_nothing() -> None:
 
     pad = np.stack([ABSENT_BOX, ABSENT_BOX])
     assert not footprints_overlap(pad, pad)
+
+
+def test_clearance_is_kept_where_possible_and_dropped_where_not() -> None:
+    """Plans keep PlannerConfig.clearance between robots, their blocks and resting blocks; S4.b's blocks are too
+    close together for it, and the fallback plans it without (touching allowed)."""
+    from pushr.footprint import Footprint, footprints_overlap
+    from pushr.planning.model import block_geometry
+
+    plan = planned("S4.a")
+    assert plan["statistics"]["clearance_m"] == PlannerConfig().clearance > 0
+    s4a = load_scenario("S4.a")
+    result = plan_with_clearance(s4a, assign(s4a).assignment, PlannerConfig())
+    blocks = block_geometry(s4a, PlannerConfig().car)
+    n = max(t.length for t in result.trajectories.values())
+    occ = [t.padded(n).occupancy(4 * (n - 1) + 1, Footprint.car(), blocks) for t in result.trajectories.values()]
+    for i in range(len(occ)):
+        for j in range(i + 1, len(occ)):
+            assert not footprints_overlap(occ[i], occ[j], -0.999 * PlannerConfig().clearance).any()
+    s4b = load_scenario("S4.b")
+    with pytest.raises(PlanningFailed):
+        plan_scenario(s4b, assign(s4b).assignment, PlannerConfig())
+    assert planned("S4.b")["statistics"]["clearance_m"] == 0.0

@@ -1,7 +1,8 @@
-"""``pushr demo``: the README's main job on the built-in scenario S4.a.
+"""``pushr demo``: the README's main job: the full system on the built-in scenario S4.a.
 
-For now the demo loads S4.a, validates it and draws it; later layers
-(assignment, planning, control, execution) extend it to the full system.
+Runs system ``pushr`` (ECBS-TA, CL-CBS, the sampling MPC) on S4.a in the kinematic plant with seed 0 -- the
+same trial as ``pushr run S4.a --png ... --gif ...`` -- prints its metrics, and writes into ``--out``: the
+scenario, the trial's picture (planned and executed paths, block traces, final positions) and its animation.
 """
 
 from __future__ import annotations
@@ -13,42 +14,57 @@ from typing import Any
 from .common import add_json_flag, print_json
 
 DEMO_SCENARIO = "S4.a"
+DEMO_SYSTEM = "pushr"
+DEMO_SEED = 0
 
 
 def register(groups: Any) -> None:
-    p = groups.add_parser("demo", help=f"run the system on the built-in scenario {DEMO_SCENARIO} and write pictures")
+    p = groups.add_parser(
+        "demo",
+        help=f"run the system on the built-in scenario {DEMO_SCENARIO} and write pictures",
+        description=f"Run system '{DEMO_SYSTEM}' on {DEMO_SCENARIO} in the kinematic plant (seed {DEMO_SEED}), "
+        "print the trial's metrics and write the scenario, the trial's picture and its animation into DIR.",
+    )
     p.add_argument("--out", default="pushr-demo", metavar="DIR", help="folder for the outputs (default: ./pushr-demo)")
     add_json_flag(p)
     p.set_defaults(handler=cmd_demo)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
+    from ..atomic import check_writable
     from ..scenario_io import load_scenario
+    from ..systems import get_system
+    from ..trial import TrialConfig, run_trial
     from ..viz import save_figure, scenario_figure
+    from .run_cmd import metrics_table, write_outputs
 
     scenario = load_scenario(DEMO_SCENARIO)
     out = Path(args.out)
-    png = out / f"{scenario.name}-scenario.png"
-    save_figure(scenario_figure(scenario), png, field="--out")
+    files = {
+        "scenario_png": out / f"{scenario.name}-scenario.png",
+        "trial_png": out / f"{scenario.name}-trial.png",
+        "trial_gif": out / f"{scenario.name}-trial.gif",
+    }
+    for path in files.values():
+        check_writable(path, "--out")
+    result = run_trial(scenario, get_system(DEMO_SYSTEM), TrialConfig(sim="kinematic", seed=DEMO_SEED))
+    save_figure(scenario_figure(scenario), files["scenario_png"], field="--out")
+    written = write_outputs(result, png=str(files["trial_png"]), gif=str(files["trial_gif"]))
+    outputs = {
+        "scenario_png": str(files["scenario_png"]),
+        "trial_png": written["png"],
+        "trial_gif": written["gif"],
+    }
     if args.json:
-        print_json(
-            {
-                "scenario": scenario.name,
-                "valid": True,
-                "robots": len(scenario.robots),
-                "blocks": len(scenario.blocks),
-                "outputs": {"scenario_png": str(png)},
-            }
-        )
+        print_json({**result.summary(), "outputs": outputs})
         return 0
-    print(f"scenario {scenario.name} (valid): {len(scenario.robots)} robots, {len(scenario.blocks)} blocks")
-    for r in scenario.robots:
-        x, y, yaw = r.start.as_tuple()
-        print(f"  robot {r.id:<8} start x={x:5.2f} m  y={y:5.2f} m  yaw={yaw:+.3f} rad")
-    for b in scenario.blocks:
-        print(
-            f"  block {b.id:<8} start ({b.start[0]:.2f}, {b.start[1]:.2f}) -> goal ({b.goal[0]:.2f}, {b.goal[1]:.2f})"
-        )
+    print(metrics_table(result.summary()))
     print(f"outputs in {out}/:")
-    print(f"  {png.name}  (the scenario: cars at their starts, blocks as squares, goals as circles)")
+    notes = {
+        "scenario_png": "the scenario: cars at their starts, blocks as squares, goals as circles",
+        "trial_png": "the trial: planned paths dashed, executed solid, block traces, final positions",
+        "trial_gif": "the trial as an animation, in real time",
+    }
+    for key, path in files.items():
+        print(f"  {path.name:<20} {notes[key]}")
     return 0

@@ -80,15 +80,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
         steer_push = steering_limit(args.mu, PusherGeometry(car.wheelbase, car.bumper_offset)).steer_max_rad
     if steer_push is not None and not (0 < steer_push < 1.5):
         raise FieldError("--steer-push", f"must be in (0, 1.5) rad, got {steer_push:g}")
-    from ..planning.clcbs import plan_scenario
     from ..planning.model import PlannerConfig
     from ..planning.plan_file import plan_to_dict, schedule_yaml
 
     config = PlannerConfig(car=car, steer_push=steer_push, approach_reverse=not args.no_approach_reverse)
-    from ..planning.pipeline import assignment_for
+    from ..planning.pipeline import assignment_for, plan_with_clearance
 
     assignment, ta_seconds = assignment_for(scenario, args.assignment, car, steer_push)
-    result = plan_scenario(scenario, assignment, config, args.staging, args.time_limit)
+    result = plan_with_clearance(scenario, assignment, config, args.staging, args.time_limit)
     document = plan_to_dict(result)
     document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds  # task assignment included
     document["statistics"]["assignment_method"] = args.assignment

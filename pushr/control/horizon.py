@@ -54,14 +54,15 @@ def horizon_limits(
 ) -> tuple[FloatArray, FloatArray]:
     """Per interval k (at ``t + k dt``): steering limit (rad) and minimum speed (m/s).
 
-    ``limit_k = min(limit now, limit of the plan phase at t + k dt)``, "now" being :meth:`Reference.steer_limit`
-    at the projected along-track position ``s_now`` (m); the minimum speed is 0 where reversing is forbidden
+    ``limit_k = min(limit now, limit of the plan phase at t + k dt)``, "now" being the tighter of
+    :meth:`Reference.steer_limit` at the projected along-track position ``s_now`` (m) and at time ``t``; the
+    minimum speed is 0 where reversing is forbidden
     (at that step, now, or where the robot is along the path), else ``-v_max``.
     """
     plan, car = ref.plan, ref.plan.car
     times = t + dt * np.arange(horizon)
     steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
-    now = min(ref.steer_limit(t, s_now), car.steer_max)
+    now = min(ref.steer_limit(t, s_now), ref.steer_limit(t), car.steer_max)  # where it is and should be
     steer = np.minimum(step_steer[steps], now)
     phase_s = plan.limits.get(ref.phase_at_s(s_now))
     reverse_now = bool(step_reverse[steps[0]]) and (phase_s is None or phase_s.reverse)

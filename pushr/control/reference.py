@@ -31,6 +31,9 @@ _ProjectionArrays = tuple[_F, _F, _F, _F, _F]
 
 RUN_IN = 0.5  # m: the planner's straight run-in before contact (PlannerConfig.run_in)
 EXTEND = 2.0  # m: straight extensions of the path beyond its ends, for projection
+EXTEND_POINTS = 10  # points per extension
+LIMIT_LOOKAHEAD = 0.1  # m: see Reference.steer_limit
+CUSP_TOL = 0.05  # m: a projection hint this close before a cusp counts as having reached it
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,10 @@ class Reference:
         self.point_phases = tuple(ph)
         self.state_s = np.array(state_s)  # along-track position of every plan state
         self.length = s
+        # Cusps: the dense points where the direction of travel flips (the reversing manoeuvres of an approach).
+        flips = np.flatnonzero(self.directions[1:-1] != self.directions[2:]) + 1
+        self.cusp_index = flips  # indices into ``points``
+        self.cusp_s = self.s[flips]
         self._ext: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._proj: _ProjectionArrays | None = None
 
@@ -143,8 +150,11 @@ class Reference:
         return self.point_phases[min(i, len(self.point_phases) - 1)]
 
     def steer_limit(self, t: float, s: float | None = None) -> float:
-        """The steering limit now: the tighter of the phase at time ``t`` and at along-track position ``s``."""
-        names = [self.phase_at_time(t)] + ([self.phase_at_s(s)] if s is not None else [])
+        """The steering limit now: that of the phase where the robot is, the along-track position ``s`` (and
+        ``LIMIT_LOOKAHEAD`` ahead of it, so the pushing limit holds from just before contact); without ``s``, that
+        of the phase at time ``t``.  Where the robot is decides, not the clock: a robot that is late and has not
+        reached its block yet keeps the approach's authority to line up with it."""
+        names = [self.phase_at_time(t)] if s is None else [self.phase_at_s(s), self.phase_at_s(s + LIMIT_LOOKAHEAD)]
         limits = [self.plan.limits[n].steer_limit for n in names if n in self.plan.limits]
         return min(limits) if limits else self.plan.car.steer_max
 
@@ -165,7 +175,7 @@ class Reference:
                 yaw = self.headings[i] + (math.pi if self.directions[i] * sign < 0 else 0.0)
                 return np.array([math.cos(yaw), math.sin(yaw)])
 
-            n = 10
+            n = EXTEND_POINTS
             steps = EXTEND * np.arange(1, n + 1) / n
             after = self.points[-1] + steps[:, None] * outward(len(self.points) - 1, 1)
             before = self.points[0] - steps[::-1, None] * outward(min(1, len(self.points) - 1), 1)
@@ -180,7 +190,11 @@ class Reference:
         """Along-track position and unsigned cross-track error (m) of points ``(..., 2)``.
 
         Only the part of the path with ``s`` in [s_hint - back, s_hint + ahead] is considered (so a path
-        that crosses itself is not confused).  The nearest dense point is found with one matrix product,
+        that crosses itself is not confused), and only the cusp-free stretch ``s_hint`` is on: a reversing
+        manoeuvre retraces its own path, so points near a cusp would otherwise project onto the stretch after
+        it (the robot would seem far ahead, or behind) and a tracker would stall there.  A hint within
+        ``CUSP_TOL`` before a cusp (or on it) counts as past it: the robot has arrived there, and from then on
+        the stretch after the cusp is the reference.  The nearest dense point is found with one matrix product,
         then the point is projected onto the segments before and after it (both at once) and the nearer
         projection wins.  This runs for every rollout point of the sampling MPC: keep it lean.
         """
@@ -189,6 +203,13 @@ class Reference:
         flat = p.reshape(-1, 2)
         lo = max(0, int(np.searchsorted(s_all, s_hint - back)) - 1)
         hi = min(len(s_all), int(np.searchsorted(s_all, s_hint + ahead)) + 2)
+        if len(self.cusp_s):
+            c = self.stretch_of(s_hint)
+            offset = EXTEND_POINTS  # the extension before the path
+            if c > 0:
+                lo = max(lo, int(self.cusp_index[c - 1]) + offset)
+            if c < len(self.cusp_s):
+                hi = min(hi, int(self.cusp_index[c]) + offset + 1)
         if hi - lo < 2:
             lo, hi = max(0, hi - 2), max(2, hi)
         d2 = pts_sq[lo:hi] - 2.0 * (flat @ pts[lo:hi].T)  # + |p|^2, the same for every column
@@ -207,6 +228,14 @@ class Reference:
         best_d = np.sqrt(dist2[rows, j])
         shape = p.shape[:-1]
         return best_s.reshape(shape), best_d.reshape(shape)
+
+    def stretch_of(self, s: float) -> int:
+        """Index of the cusp-free stretch at along-track position ``s`` (0 before the first cusp), with
+        :meth:`project`'s rule that ``CUSP_TOL`` before a cusp counts as past it."""
+        c = int(np.searchsorted(self.cusp_s, s, side="right"))
+        if c < len(self.cusp_s) and self.cusp_s[c] - s < CUSP_TOL:
+            c += 1
+        return c
 
     def _projection_arrays(self) -> _ProjectionArrays:
         """The extended path's points and ``s``, squared point norms, segment vectors and inverse squared lengths."""

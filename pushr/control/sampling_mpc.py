@@ -19,7 +19,12 @@ and picks the cheapest under
 Two things upstream did not do: the steering is clipped to the pushing limit
 while the plan's phase is ``push`` (at the time or where the robot is along the
 path), and reverse segments of the plan are tracked by rolling the library
-out in reverse.  ``gp`` (the GP baseline) is the same with a_col = 0.
+out in reverse.  And a stall rule: with the paper's weights (cross-track error 10x the timing error) a
+robot that stands on its path with a large heading error -- after a cusp it reached late, say -- finds every
+motion costlier than standing still (motion adds cross-track error; the timing gain is bounded by the
+horizon however late it is), and would wait forever.  When it has stopped for ``stall_s`` while behind the
+plan and not because of a neighbour (the best moving sequence has no collision cost), the stop and brake
+sequences are left out for ``unstick_s``.  ``gp`` (the GP baseline) is the same with a_col = 0.
 """
 
 from __future__ import annotations
@@ -54,6 +59,9 @@ class SamplingMPCParams:
     d_thr: float = 0.6  # m
     creep: tuple[float, ...] = (0.95, 0.85, 0.5, 0.25)  # speed fractions of the lead sequence (see SamplingMPC)
     brake: tuple[int, ...] = (1, 2, 3, 4)  # extra straight sequences: full speed for this many steps, then stop
+    stall_s: float = 0.5  # s stopped while behind the plan (and not for a neighbour) before moving is forced ...
+    unstick_s: float = 1.5  # s ... for this long (one horizon)
+    stall_lag: float = 0.1  # m behind the plan's timing that counts as behind
 
 
 def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -107,6 +115,8 @@ class SamplingMPC:
         self.steps = np.arange(1, p.T + 1) * p.dt
         self.s_est = 0.0  # along-track estimate, the projection window's centre
         self.lead = 0  # the previous call's best moving library sequence (0: straight ahead)
+        self.stalled_since: float | None = None  # when the robot last came to a stall (see the stall rule)
+        self.unstick_until = -math.inf
         self._cache: dict[
             tuple[float, int, int], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
         ] = {}
@@ -186,6 +196,9 @@ class SamplingMPC:
         total, j_cte, j_time, j_col = self._costs_xy(obs, xy)
         self.lead = int(np.argmin(total[: len(self.library) - 1]))
         best = int(np.argmin(total))
+        moving = speed[:, -1] != 0.0  # the library's moving sequences and the creeps (no stop, no brakes)
+        if self._stalled(obs, speed[best, 0] == 0.0, float(j_col[moving][np.argmin(total[moving])])):
+            best = int(np.flatnonzero(moving)[np.argmin(total[moving])])
         command = Command(float(speed[best, 0]), float(steer[best, 0])).clipped(self.car, limit)
         self.diagnostics = Diagnostics(
             solve_ms=watch.ms(),
@@ -199,6 +212,23 @@ class SamplingMPC:
             extra={"sequence": best, "cte_now_m": float(cte_now), "s_m": self.s_est, "steer_limit": limit},
         )
         return command
+
+    def _stalled(self, obs: Observation, stopping: bool, moving_collision: float) -> bool:
+        """The stall rule (module docstring): whether this call must move."""
+        p = self.params
+        if obs.t < self.unstick_until:
+            return moving_collision == 0.0
+        behind = float(self.reference.s_at(obs.t)) - self.s_est > p.stall_lag
+        if not (stopping and behind and moving_collision == 0.0 and abs(obs.speed) < 1e-6):
+            self.stalled_since = None
+            return False
+        if self.stalled_since is None:
+            self.stalled_since = obs.t
+        if obs.t - self.stalled_since >= p.stall_s:
+            self.unstick_until = obs.t + p.unstick_s
+            self.stalled_since = None
+            return True
+        return False
 
 
 __all__ = ["SamplingMPC", "SamplingMPCParams", "dispersion_library", "hausdorff"]

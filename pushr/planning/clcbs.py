@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import PushrError
-from ..footprint import Footprint, footprints_overlap
+from ..footprint import Footprint, footprints_overlap, inflate
 from ..scenario import Scenario
 from ..search.ecbs import LowLevelPlan, RootSpec, SearchLimit, conflict_based_search
 from .constraints import FOREVER, Constraint, moving, static
@@ -96,7 +96,7 @@ class BodyConflictDomain:
         out = []
         for i in range(len(paths)):
             for j in range(i + 1, len(paths)):
-                hits = footprints_overlap(occ[i].boxes, occ[j].boxes)  # (Q,)
+                hits = footprints_overlap(occ[i].boxes, occ[j].boxes, -self.config.clearance)  # (Q,)
                 if hits.any():
                     out.append((i, j, hits))
         return out
@@ -120,17 +120,20 @@ class BodyConflictDomain:
         """What robot "mine" must avoid to resolve an overlap with robot "theirs" at sample q."""
         boxes = theirs.boxes
         real = boxes[q][~np.isnan(boxes[q][:, 0])]
+        # Conflicts are overlaps within the clearance; the constraint keeps "mine" out of their boxes grown by
+        # it (at least as strict as the conflict test on every separating axis, so the conflict is resolved).
+        margin = self.config.clearance
         if q >= theirs.settled_from:
-            return static(q, FOREVER, real)  # they stay here for good
-        hitting = real[footprints_overlap(mine.boxes[q], real[:, None, :])]
+            return static(q, FOREVER, inflate(real, margin))  # they stay here for good
+        hitting = real[footprints_overlap(mine.boxes[q], real[:, None, :], -margin)]
         if len(hitting) and all(_is_delivered(theirs, q, b) for b in hitting):
-            return static(q, FOREVER, hitting)  # delivered blocks do not move again
+            return static(q, FOREVER, inflate(hitting, margin))  # delivered blocks do not move again
         window = int(round(SAMPLES_PER_STEP * self.config.constraint_window / self.config.dt))
         last = len(boxes) - 1
         entries = []
         for k in range(q, q + window + 1):
             row = boxes[min(k, last)]
-            entries.append((k, row[~np.isnan(row[:, 0])]))
+            entries.append((k, inflate(row[~np.isnan(row[:, 0])], margin)))
         return moving(entries)
 
     def branches(self, conflict: tuple[Any, ...], tasks: Sequence[Any]) -> list[tuple[int, Constraint]]:

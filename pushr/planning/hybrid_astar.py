@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..curves import curve_length, curve_poses
-from ..footprint import Footprint, footprint_inside, footprints_overlap
+from ..footprint import Footprint, footprint_inside, footprints_overlap, inflate
 from ..kinematics import arc_step
 from ..pose import wrap_angle, wrap_scalar
 from .constraints import Constraint, ConstraintSet
@@ -77,6 +77,7 @@ class LegContext:
     primitives: NDArray[np.float64]  # (P, 2): (signed arc length m, curvature 1/m); the zero row is the wait
     delivered_boxes: NDArray[np.float64]  # (k, 6) this robot's delivered blocks during this leg
     rest: float = 0.0  # lower bound (steps) on the legs after this one
+    run_in_obstacles: NDArray[np.float64] | None = None  # (n, 6) for the run-in: all but the block it meets
     reach: float = field(init=False)  # bounding radius of the footprint about its car box's centre
     motions: NDArray[np.float64] = field(init=False)  # (P, PER, 3) body-frame poses of each primitive's samples
 
@@ -154,9 +155,15 @@ class AgentPlanner:
         contexts: list[LegContext] = []
         for leg in spec.legs:
             # Resting blocks: everybody else's at their starts (conservatively, even after they are picked up),
-            # this robot's own blocks not pushed yet, and its delivered ones where it left them.
+            # this robot's own blocks not pushed yet, and its delivered ones where it left them.  Resting blocks and
+            # obstacles are kept ``clearance`` away, for the trackers' errors -- not the delivered blocks, which the
+            # robot backs off from flush.  The run-in to the block a leg approaches meets it flush (and only heads at
+            # it): it is checked without that block.
             pending = [b for b in mine[mine.index(leg.block) :] if not (leg.kind == "push" and b == leg.block)]
-            resting = [self.blocks[b].start_box() for b in others + pending]
+            margin = self.config.clearance
+            resting = [inflate(scenario_obstacles, margin)]
+            resting += [inflate(self.blocks[b].start_box(), margin) for b in others + pending if b != leg.block]
+            target = [inflate(self.blocks[leg.block].start_box(), margin)] if leg.block in pending else []
             at_goal = [block_box(pose, self.blocks[b].square) for b, pose in delivered]
             radius = leg.profile.radius(car)
             footprint = self.blocks[leg.block].on_bumper if leg.profile.with_block else self.car
@@ -164,11 +171,12 @@ class AgentPlanner:
                 LegContext(
                     leg,
                     footprint,
-                    boxes([scenario_obstacles, *resting, *at_goal]),
+                    boxes([*resting, *target, *at_goal]),
                     radius,
                     leg.profile.reverse,
                     self._primitives(radius, leg.profile.reverse),
                     boxes(at_goal),
+                    run_in_obstacles=boxes([*resting, *at_goal]),
                 )
             )
             if leg.kind == "push":
@@ -208,8 +216,12 @@ class AgentPlanner:
         out[idx] = footprints_overlap(boxes[idx][:, None, :, :], close[:, None, :]).any(axis=-1)
         return out
 
-    def _free(self, ctx: LegContext, poses: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """Time-independent validity of ``poses`` (``(..., 3)``): in the arena, clear of resting blocks; and boxes."""
+    def _free(
+        self, ctx: LegContext, poses: NDArray[np.float64], obstacles: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """Time-independent validity of ``poses`` (``(..., 3)``): in the arena, clear of resting blocks (the leg's,
+        or ``obstacles``); and the placed boxes."""
+        obstacles = ctx.obstacles if obstacles is None else obstacles
         boxes = ctx.footprint.place(poses)
         centre = boxes[..., 0, :2]
         x0, y0, x1, y1 = self.arena
@@ -220,7 +232,7 @@ class AgentPlanner:
         edge = ~ok
         if edge.any():
             ok[edge] = footprint_inside(boxes[edge], self.arena)
-        ok &= ~self._overlaps(boxes, ctx.obstacles, ctx.reach + _box_radius(ctx.obstacles))
+        ok &= ~self._overlaps(boxes, obstacles, ctx.reach + _box_radius(obstacles))
         return ok, boxes
 
     # ---- heuristic -------------------------------------------------------------------------------
@@ -264,15 +276,19 @@ class AgentPlanner:
         else:
             both = np.zeros((0, PER, 3))
         run = np.array(leg.connector).reshape(-1, 3)
+        free, boxes = self._free(ctx, both)  # (n, PER)
+        if n and not free.all():
+            return None
         if len(run):
             run_prev = np.vstack([both[-1:, -1] if n else node.pose[None], run[:-1]])
             straight = run_prev[:, None] + (run - run_prev)[:, None] * (np.arange(1, PER + 1) / PER)[:, None]
+            free, run_boxes = self._free(ctx, straight, ctx.run_in_obstacles)
+            if not free.all():
+                return None
             both = np.concatenate([both, straight])  # the run-in is straight: interpolate linearly
+            boxes = np.concatenate([boxes, run_boxes]) if n else run_boxes
         m = len(both)
         ends, subs = both[:, -1], both[:, :-1]
-        free, boxes = self._free(ctx, both)  # (m, PER)
-        if m and not free.all():
-            return None
         delay = self._delay(node, ctx, cons, boxes.reshape(PER * m, *boxes.shape[2:])) if cons and m else 0
         if delay is None:
             return None

@@ -28,15 +28,19 @@ PoseTuple = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class Profile:
-    """A motion profile: steering limit (rad), whether reversing is allowed, whether a block is on the bumper."""
+    """A motion profile: steering limit (rad), whether reversing is allowed, whether a block is on the bumper,
+    and the steering the planner turns with (``planned_steer``, default the limit): below the limit, so a
+    tracking controller keeps some authority to correct its errors on the plan's sharpest turns."""
 
     name: str
     steer_limit: float
     reverse: bool
     with_block: bool
+    planned_steer: float | None = None
 
     def radius(self, car: CarParams) -> float:
-        return car.turning_radius(self.steer_limit)
+        """The planner's turning radius (m)."""
+        return car.turning_radius(self.steer_limit if self.planned_steer is None else self.planned_steer)
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,8 @@ class PlannerConfig:
     turn_penalty: float = 0.02
     switch_penalty: float = 1.0
     constraint_window: float = 1.0  # s a body constraint lasts after its conflict time
+    steer_margin: float = 0.1  # fraction of steer_max the approach and backoff turns leave to the trackers
+    clearance: float = 0.05  # m: robots (with their blocks) closer than this conflict; room for tracking errors
     shot_every: int = 4  # try an analytic expansion every this many expansions ...
     shot_distance: float = 1.0  # ... or whenever the leg goal is closer than this (m)
     max_delay: int = 160  # steps an analytic expansion may wait before it starts
@@ -79,10 +85,12 @@ class PlannerConfig:
 
     def profiles(self) -> dict[str, Profile]:
         c = self.car
+        turn = c.steer_max * (1.0 - self.steer_margin)
         return {
-            "approach": Profile("approach", c.steer_max, self.approach_reverse, False),
+            "approach": Profile("approach", c.steer_max, self.approach_reverse, False, turn),
+            # pushing is planned at its limit: that limit is the stable-pushing bound, not the car's
             "push": Profile("push", self.push_steer, False, True),
-            "backoff": Profile("backoff", c.steer_max, True, False),
+            "backoff": Profile("backoff", c.steer_max, True, False, turn),
         }
 
 

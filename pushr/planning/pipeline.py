@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 from ..car import CarParams
 from ..errors import FieldError
 from ..scenario import Scenario
 from .model import PlannerConfig
+
+if TYPE_CHECKING:
+    from .clcbs import PlanResult
 
 
 def assignment_for(
@@ -34,13 +38,31 @@ def plan_document(
     time_limit: float = 60.0,
 ) -> dict[str, Any]:
     """Assign and plan ``scenario``; the ``pushr-plan/1`` document (task-assignment time in ``runtime_s``)."""
-    from .clcbs import plan_scenario
     from .plan_file import plan_to_dict
 
     config = config or PlannerConfig()
     assignment, ta_seconds = assignment_for(scenario, method, config.car, config.steer_push)
-    result = plan_scenario(scenario, assignment, config, staging, time_limit)
+    result = plan_with_clearance(scenario, assignment, config, staging, time_limit)
     document = plan_to_dict(result)
     document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds
     document["statistics"]["assignment_method"] = method
     return document
+
+
+def plan_with_clearance(
+    scenario: Scenario,
+    assignment: dict[str, list[str]],
+    config: PlannerConfig,
+    staging: str = "joint",
+    time_limit: float = 60.0,
+) -> PlanResult:
+    """CL-CBS with ``config.clearance``; where no plan keeps that clearance (blocks closer together than a car
+    and its margins need, as in S4.b), the plan without it (touching allowed).  The result's config says which."""
+    from .clcbs import PlanningFailed, plan_scenario
+
+    try:
+        return plan_scenario(scenario, assignment, config, staging, time_limit)
+    except PlanningFailed:
+        if config.clearance <= 0.0:
+            raise
+    return plan_scenario(scenario, assignment, replace(config, clearance=0.0), staging, time_limit)

@@ -59,6 +59,7 @@ def plan_to_dict(result: PlanResult) -> dict[str, Any]:
             "high_level_expanded": result.high_level_expanded,
             "low_level_expanded": result.low_level_expanded,
             "staging": result.staging,
+            "clearance_m": result.config.clearance,
         },
     }
 

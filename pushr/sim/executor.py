@@ -30,7 +30,8 @@ class TrialLog:
     returned from that period's measurement; ``solve_ms[k]`` ``(n,)``; ``block_poses[k]`` ``(m, 3)`` and
     ``block_contact[k]`` ``(m,)`` (index of the robot pushing each block, -1 = none) at ``times[k]``;
     ``statuses[i]`` counts robot i's solver statuses.  ``final_*`` is the state after the last step, at
-    ``end_time``; ``end_reason`` is the monitor's reason, or ``time limit``.
+    ``end_time``; ``end_reason`` is the monitor's reason, or ``time limit``.  The ``all_*`` properties append the
+    final state to the per-period arrays (``K + 1`` rows).
     """
 
     robots: tuple[str, ...]
@@ -45,6 +46,7 @@ class TrialLog:
     final_block_poses: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
     end_time: float = 0.0
     end_reason: str = "time limit"
+    final_block_contact: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def all_poses(self) -> NDArray[np.float64]:
@@ -59,6 +61,14 @@ class TrialLog:
     def all_block_poses(self) -> NDArray[np.float64]:
         """Block poses at every period boundary, including after the last step: ``(K + 1, m, 3)``."""
         return np.concatenate([self.block_poses, self.final_block_poses[None]], axis=0)
+
+    @property
+    def all_block_contact(self) -> NDArray[np.int64]:
+        """Block contact at every period boundary, including after the last step: ``(K + 1, m)``."""
+        final = self.final_block_contact
+        if final.shape != self.block_contact.shape[1:]:  # a log made without it: contact after the end unknown
+            final = np.full(self.block_contact.shape[1:], -1, dtype=np.int64)
+        return np.concatenate([self.block_contact, final[None]], axis=0)
 
 
 def execute(
@@ -129,4 +139,5 @@ def execute(
         plant.block_poses,
         done * plant.dt,
         reason,
+        np.array(plant.block_contact, dtype=np.int64),
     )

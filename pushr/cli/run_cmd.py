@@ -1,0 +1,204 @@
+"""``pushr run``: one trial (scenario, system, simulator, seed) with its metrics, log and pictures."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+from ..errors import FieldError
+from .common import add_json_flag, add_scenario_argument, finite_float, print_json
+
+SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.systems.SYSTEMS (not imported here: --help stays fast)
+CONTROLLER_NAMES = "sampling, gp, nmpc, ltv, ltv-cvxpy, nhttc"  # pushr.control.factory.CONTROLLERS
+PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+EXIT_STATUS = (
+    "Exit status: 0 when the trial ran, whether it succeeded or not (a failed trial is a result: see 'success' "
+    "and 'failure_reason'); 2 for bad input (scenario, system, simulator, controller, an output's extension or an "
+    "unwritable path), checked before the trial runs, with nothing written."
+)
+
+
+def register(groups: Any) -> None:
+    p = groups.add_parser(
+        "run",
+        help="run one trial: assign, plan, execute in a simulator, measure; write a log and pictures",
+        description="Run SCENARIO once with a system (task assignment, global planning, per-robot controllers) in "
+        "a simulator: the robots' starts are perturbed by the seed, the plan is executed at 50 Hz until the work is "
+        "done, a collision, or the time limit. Prints success (or the failure reason), makespan, minimum distance, "
+        "per-block final errors, per-robot tracking errors and timings.",
+        epilog=EXIT_STATUS,
+    )
+    add_scenario_argument(p)
+    p.add_argument("--system", default="pushr", help=f"the system: {SYSTEM_NAMES} (default pushr)")
+    p.add_argument("--sim", default="kinematic", help="the simulator: kinematic (default) or pybullet")
+    p.add_argument("--seed", type=int, default=0, help="start perturbation and plant noise seed (default 0)")
+    p.add_argument(
+        "--controller", metavar="NAME", help=f"replace the system's controller: {CONTROLLER_NAMES} (default: its own)"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=finite_float,
+        metavar="S",
+        help="stop the execution after S seconds (default: 2x the makespan + 20 s)",
+    )
+    p.add_argument(
+        "--mu",
+        type=finite_float,
+        metavar="M",
+        help="the simulator's bumper-block friction (default 0.25 kinematic, 0.3 pybullet; the planner keeps its own "
+        "steering limit)",
+    )
+    p.add_argument("--log", metavar="OUT.parquet|OUT.csv", help="write the trial log, one row per time and entity")
+    p.add_argument("--png", metavar="OUT.png", help="draw the trial: planned and executed paths, block traces")
+    p.add_argument("--gif", metavar="OUT.gif", help="write the trial as an animation (real time, 10 frames/s)")
+    p.add_argument("--gui", action="store_true", help="show the pybullet GUI (--sim pybullet)")
+    p.add_argument("--video", metavar="OUT.mp4", help="record the pybullet view (--sim pybullet)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_run)
+
+
+def _suffix(path: str, allowed: tuple[str, ...], field: str) -> None:
+    suffix = Path(path).suffix.lower()
+    if suffix not in allowed:
+        raise FieldError(field, f"expected a {' or '.join(allowed)} file, got '{Path(path).name}'")
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Every output's extension and writability, before the trial runs (nothing is written here)."""
+    from ..atomic import check_writable
+    from ..metrics.trial_log import log_format
+
+    if args.log:
+        log_format(args.log, "--log")
+    if args.png:
+        _suffix(args.png, PICTURE_SUFFIXES, "--png")
+    if args.gif:
+        _suffix(args.gif, (".gif",), "--gif")
+    if args.video:
+        _suffix(args.video, (".mp4",), "--video")
+    for field, path in (("--log", args.log), ("--png", args.png), ("--gif", args.gif), ("--video", args.video)):
+        if path:
+            check_writable(path, field)
+
+
+def _check_sim(args: argparse.Namespace) -> None:
+    from ..trial import SIMS
+
+    if args.sim not in SIMS:
+        raise FieldError("--sim", f"unknown simulator {args.sim!r}; choose from {', '.join(SIMS)}")
+    if args.sim == "pybullet":
+        try:
+            import pushr.sim.pybullet_plant  # noqa: F401
+        except ImportError as exc:
+            raise FieldError("--sim", f"the pybullet simulator is not available: {exc}") from None
+        if args.video and shutil.which("ffmpeg") is None:
+            raise FieldError("--video", "ffmpeg is not installed (apt-get install ffmpeg), so no video can be made")
+    else:
+        for field, given in (("--gui", args.gui), ("--video", args.video)):
+            if given:
+                raise FieldError(field, "only with --sim pybullet")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from ..scenario_io import load_scenario
+    from ..systems import get_system
+
+    scenario = load_scenario(args.scenario)
+    system = get_system(args.system, args.controller)
+    _check_sim(args)
+    if args.seed < 0:
+        raise FieldError("--seed", f"must be >= 0, got {args.seed}")
+    if args.time_limit is not None and args.time_limit <= 0:
+        raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
+    if args.mu is not None and args.mu <= 0:
+        raise FieldError("--mu", f"must be > 0, got {args.mu:g}")
+    _check_outputs(args)
+
+    from ..sim.blocks import BlockPhysics
+    from ..trial import TrialConfig, run_trial
+
+    physics = None if args.mu is None else BlockPhysics(mu=args.mu)  # None: the simulator's default
+    config = TrialConfig(
+        sim=args.sim,
+        seed=args.seed,
+        time_limit=args.time_limit,
+        block_physics=physics,
+        gui=args.gui,
+        video=args.video,  # the pybullet plant writes it atomically
+    )
+    result = run_trial(scenario, system, config)
+    outputs: dict[str, str] = {}
+    if args.video and Path(args.video).is_file():  # not when planning failed: the plant never ran
+        outputs["video"] = args.video
+    outputs.update(write_outputs(result, log=args.log, png=args.png, gif=args.gif))
+    if args.json:
+        print_json({**result.summary(), "outputs": outputs})
+        return 0
+    print(metrics_table(result.summary()))
+    if outputs:
+        print("wrote " + ", ".join(outputs.values()))
+    return 0
+
+
+def write_outputs(
+    result: Any, log: str | None = None, png: str | None = None, gif: str | None = None
+) -> dict[str, str]:
+    """Write a trial's log (``.parquet``/``.csv``), picture and animation where asked; ``{kind: path}``."""
+    outputs: dict[str, str] = {}
+    if log:
+        from ..metrics.trial_log import write_trial_log
+
+        write_trial_log(result.log, result.perturbed.block_ids, log, field="--log")
+        outputs["log"] = str(log)
+    if png:
+        from ..viz import save_figure
+        from ..viz_trial import trial_figure
+
+        save_figure(trial_figure(result), png, field="--png")
+        outputs["png"] = str(png)
+    if gif:
+        from ..viz_trial import trial_animation
+
+        trial_animation(result, gif, field="--gif")
+        outputs["gif"] = str(gif)
+    return outputs
+
+
+def _m(value: float | None, digits: int = 3) -> str:
+    return f"{value:.{digits}f} m" if value is not None and math.isfinite(value) else "-"
+
+
+def metrics_table(summary: dict[str, Any]) -> str:
+    """The human-readable metrics of a trial from its :meth:`~pushr.trial.TrialResult.summary` record."""
+    from ..metrics.trial import GOAL_TOLERANCE
+
+    lines = [f"{summary['scenario']}: system {summary['system']}, {summary['sim']} plant, seed {summary['seed']}"]
+
+    def row(label: str, value: str) -> None:
+        lines.append(f"  {label:<16} {value}")
+
+    if summary["success"]:
+        row("result", "success")
+    else:
+        row("result", f"FAILED: {summary['failure_reason']}")
+        if summary.get("failure_detail"):
+            row("detail", summary["failure_detail"])
+    makespan = summary["makespan_s"]
+    row("makespan", f"{makespan:.2f} s" if makespan is not None else "-")
+    row("min distance", _m(summary["min_distance_m"]) + "  (between rear axles)")
+    row("planning time", f"{summary['planning_s']:.3f} s")
+    row("wall time", f"{summary['wall_s']:.2f} s")
+    lines.append(f"  {'block':<16} final error (goal tolerance {GOAL_TOLERANCE:g} m)")
+    for block, error in summary["block_errors_m"].items():
+        mark = "" if error <= GOAL_TOLERANCE else "  off its goal"
+        lines.append(f"    {block:<14} {_m(error)}{mark}")
+    tracking = summary.get("tracking_error_m") or {}
+    if tracking:
+        lines.append(f"  {'robot':<16} tracking error (mean cross-track from the plan)")
+        for robot, error in tracking.items():
+            lines.append(f"    {robot:<14} {_m(error) if error is not None else '-  (no global plan)'}")
+    return "\n".join(lines)

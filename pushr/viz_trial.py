@@ -1,0 +1,231 @@
+"""Pictures of a trial (:class:`pushr.trial.TrialResult`): a summary figure and a GIF animation.
+
+- :func:`trial_figure`: the (perturbed) scenario with its starts faded, each robot's planned path thin and
+  dashed and its executed path solid in the robot's colour, its final footprint outlined; each block's trace in
+  the block's colour and its final position as a square, its goal a circle of the same colour.  The title names
+  the system, scenario, seed and plant, and the outcome (success and makespan, or the failure reason).
+- :func:`trial_animation`: the trial replayed as a GIF (matplotlib, blitted; Pillow writes the GIF): the cars as their
+  footprints (``[-rear_overhang, front] x [-width/2, width/2]`` in the rear-axle frame), the blocks as squares
+  (outlined in the robot's colour while a bumper pushes them), the executed paths growing, the sim time.  One
+  frame per ``1/fps`` s of sim time, so the GIF plays in real time.
+
+Import this module only where a picture is made: it loads matplotlib (Agg).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .atomic import atomic_path
+from .car import CarParams
+from .errors import FieldError
+from .footprint import Footprint
+from .viz import block_colors, plt, scenario_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .trial import TrialResult
+
+START_ALPHA = 0.3  # the robots and blocks at their starts, faded under what happened
+
+
+def robot_colors(n: int) -> list[Any]:
+    """``n`` robot colours (Dark2, as in the plan figure)."""
+    cmap = plt.get_cmap("Dark2")
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def trial_title(result: TrialResult) -> str:
+    """``pushr on S4.a, seed 0 (kinematic): success, makespan 21.3 s`` or ``...: failed (collision)``."""
+    head = f"{result.system} on {result.scenario}, seed {result.seed} ({result.sim})"
+    if result.success:
+        makespan = f", makespan {result.makespan_s:.1f} s" if result.makespan_s is not None else ""
+        return f"{head}: success{makespan}"
+    return f"{head}: failed ({result.failure_reason})"
+
+
+def _block_size(result: TrialResult) -> float:
+    blocks = result.perturbed.blocks
+    return blocks[0].size if blocks else 0.1
+
+
+def trial_figure(result: TrialResult, car: CarParams | None = None) -> Figure:
+    """The summary picture of a trial (see the module docstring)."""
+    from matplotlib.patches import Polygon
+
+    car = car or CarParams()
+    scenario = result.perturbed
+    fig = scenario_figure(scenario, car, start_alpha=START_ALPHA)
+    ax = fig.axes[0]
+    colors = robot_colors(len(scenario.robots))
+    planned_style = "--" if result.plan is not None else ":"  # without a global plan: the goal poses, joined
+    for color, plan in zip(colors, result.robot_plans, strict=False):  # on top of the executed path, thin
+        ax.plot(plan.poses[:, 0], plan.poses[:, 1], planned_style, color="k", lw=0.6, alpha=0.7, zorder=7)
+        if result.plan is None:
+            ax.plot(plan.poses[:, 0], plan.poses[:, 1], "x", color=color, ms=3, zorder=7)
+    log = result.log
+    if log is not None and len(log.robots):
+        poses = log.all_poses
+        footprint = Footprint.car(car)
+        for i, (color, robot) in enumerate(zip(colors, log.robots, strict=False)):
+            ax.plot(poses[:, i, 0], poses[:, i, 1], "-", color=color, lw=2.0, alpha=0.8, zorder=6, label=robot)
+            corners = footprint.corners(poses[-1, i])[0]
+            ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.0, zorder=6))
+        blocks = log.all_block_poses
+        if blocks.shape[1]:
+            square = Footprint.square(_block_size(result))
+            for j, color in enumerate(block_colors(blocks.shape[1])):
+                ax.plot(blocks[:, j, 0], blocks[:, j, 1], "-", color=color, lw=0.9, alpha=0.8, zorder=5)
+                corners = square.corners(blocks[-1, j])[0]
+                ax.add_patch(Polygon(corners, closed=True, fc=color, ec="k", lw=1.0, zorder=7))
+        handles, labels = ax.get_legend_handles_labels()
+        keep = [(h, label) for h, label in zip(handles, labels, strict=True) if label in log.robots]
+        ax.legend(
+            *zip(*keep, strict=True),
+            fontsize=6,
+            loc="upper center",
+            ncol=len(keep),
+            frameon=False,
+            bbox_to_anchor=(0.5, -0.06),
+        )
+    ax.set_title(
+        trial_title(result) + "\nplanned: dashed, executed: solid; blocks at the end: squares, goals: circles",
+        fontsize=8,
+    )
+    return fig
+
+
+def _frame_indices(times: NDArray[np.float64], fps: float) -> NDArray[np.int64]:
+    """Indices into ``times`` one ``1/fps`` s of sim time apart, always including the last."""
+    if len(times) < 2:
+        return np.zeros(len(times), dtype=np.int64)
+    dt = float(times[1] - times[0])
+    step = max(1, int(round(1.0 / (fps * dt))))
+    idx = np.arange(0, len(times), step)
+    if idx[-1] != len(times) - 1:
+        idx = np.append(idx, len(times) - 1)
+    return idx.astype(np.int64)
+
+
+class _BlitPillowWriter:
+    """The frames of a blitted animation to a GIF: matplotlib's :class:`~matplotlib.animation.PillowWriter` would
+    re-render the whole figure (ticks, text, the scenario) for every frame; this takes each frame from the canvas
+    as drawn, after only the moving artists were drawn over a cached background."""
+
+    def __init__(self, fps: float) -> None:
+        self.fps = fps
+        self.frames: list[Any] = []
+
+    def grab_frame(self, canvas: Any) -> None:
+        from PIL import Image
+
+        rgba = np.asarray(canvas.buffer_rgba())
+        self.frames.append(Image.fromarray(np.ascontiguousarray(rgba[..., :3])))
+
+    def finish(self, path: Path) -> None:
+        # One palette for all frames (from the first, which has every colour): quantizing each frame on its
+        # own is slower and makes the static parts flicker.
+        palette = self.frames[0].quantize(colors=255)
+        images = [palette] + [f.quantize(palette=palette, dither=0) for f in self.frames[1:]]
+        images[0].save(
+            path,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=int(round(1000 / self.fps)),
+            loop=0,
+        )
+
+
+def trial_animation(
+    result: TrialResult,
+    path: str | os.PathLike[str],
+    fps: float = 10.0,
+    car: CarParams | None = None,
+    dpi: int = 80,
+    field: str = "--gif",
+) -> Path:
+    """Write the trial replayed as a GIF to ``path`` (atomically); returns the path.
+
+    One frame per ``1/fps`` s of sim time (every 5th control period at 50 Hz and 10 fps), shown for ``1/fps`` s:
+    the GIF plays in real time.  A trial that never ran (``planning_failed``) gives a single frame of the
+    scenario.
+    """
+    from matplotlib.patches import Polygon
+
+    if Path(path).suffix.lower() != ".gif":
+        raise FieldError(field, f"an animation is written as .gif, got '{Path(path).name}'")
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0, got {fps!r}")
+    car = car or CarParams()
+    scenario = result.perturbed
+    fig = scenario_figure(scenario, car, height=4.5, labels=False, robots=False, start_alpha=START_ALPHA)
+    try:
+        fig.set_dpi(dpi)
+        ax = fig.axes[0]
+        ax.set_title(trial_title(result), fontsize=7)
+        colors = robot_colors(len(scenario.robots))
+        for color, plan in zip(colors, result.robot_plans, strict=False):
+            ax.plot(plan.poses[:, 0], plan.poses[:, 1], "--", color=color, lw=0.5, alpha=0.7, zorder=5)
+        log = result.log
+        if log is not None and len(log.times):
+            times = log.all_times
+            poses = log.all_poses
+            blocks = log.all_block_poses
+            contact = log.all_block_contact
+        else:
+            times = np.zeros(1)
+            poses = scenario.robot_starts()[None]
+            blocks = np.array([[*b.start, b.task.push_heading] for b in scenario.blocks], dtype=float)
+            blocks = blocks.reshape(1, -1, 3)
+            contact = np.full(blocks.shape[:2], -1, dtype=np.int64)
+        car_corners = Footprint.car(car).corners(poses)[:, :, 0]  # (K+1, n, 4, 2)
+        block_corners = Footprint.square(_block_size(result)).corners(blocks)[:, :, 0]  # (K+1, m, 4, 2)
+        n, m = poses.shape[1], blocks.shape[1]
+        paths = [ax.plot([], [], "-", color=c, lw=1.0, animated=True)[0] for c in colors[:n]]
+        cars = [
+            Polygon(car_corners[0, i], closed=True, fc=c, ec="k", lw=0.6, alpha=0.85, animated=True)
+            for i, c in enumerate(colors[:n])
+        ]
+        squares = [
+            Polygon(block_corners[0, j], closed=True, fc=c, ec="k", lw=0.6, animated=True)
+            for j, c in enumerate(block_colors(m))
+        ]
+        for patch in (*cars, *squares):
+            ax.add_patch(patch)
+        clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=7, animated=True)
+        moving = [*paths, *cars, *squares, clock]  # drawn in this order, over the background
+
+        def draw(k: int) -> None:
+            for i in range(n):
+                cars[i].set_xy(car_corners[k, i])
+                paths[i].set_data(poses[: k + 1, i, 0], poses[: k + 1, i, 1])
+            for j in range(m):
+                squares[j].set_xy(block_corners[k, j])
+                pusher = int(contact[k, j])
+                squares[j].set_edgecolor(colors[pusher] if pusher >= 0 else "k")
+                squares[j].set_linewidth(1.6 if pusher >= 0 else 0.6)
+            clock.set_text(f"t = {times[k]:5.1f} s")
+
+        canvas = fig.canvas
+        canvas.draw()  # everything but the animated artists, laid out once
+        fig.set_layout_engine("none")
+        background = canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
+        writer = _BlitPillowWriter(fps)
+        for k in _frame_indices(times, fps):
+            canvas.restore_region(background)  # type: ignore[attr-defined]
+            draw(int(k))
+            for artist in moving:
+                ax.draw_artist(artist)
+            writer.grab_frame(canvas)
+        with atomic_path(path, field) as tmp:
+            writer.finish(tmp)
+    finally:
+        plt.close(fig)
+    return Path(path)

@@ -1,0 +1,186 @@
+"""Execution with blocks: the quasistatic block plant, failure detection, trials of the five systems."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pushr.car import CarParams
+from pushr.control.factory import make_controller
+from pushr.control.synthetic import plan_from_arcs
+from pushr.kinematics import step
+from pushr.metrics.trial import classify
+from pushr.scenario_io import load_scenario
+from pushr.sim.blocks import FREE, BlockPhysics
+from pushr.sim.collisions import CollisionChecker
+from pushr.sim.executor import execute
+from pushr.sim.plant import KinematicPlant, PlantNoise
+from pushr.systems import SYSTEMS, get_system
+from pushr.trial import TrialConfig, run_trial
+
+CAR = CarParams()
+D = CAR.block_offset(0.1)  # 0.41 m: rear axle to the centre of a flush cube
+
+
+def drive(plant: KinematicPlant, v: float, steer: float, seconds: float) -> None:
+    for _ in range(round(seconds / plant.dt)):
+        plant.apply(np.array([[v, steer]]))
+
+
+def test_a_block_pushed_straight_ends_where_the_kinematics_say() -> None:
+    plant = KinematicPlant([[0.0, 0.0, 0.0]], noise=PlantNoise.none(), blocks=[[1.0, 0.02, 0.0]])
+    drive(plant, 0.4, 0.0, 5.0)
+    car = plant.true_poses[0]
+    # one period of delay: 249 periods of motion at 0.4 m/s
+    assert car[0] == pytest.approx(0.4 * 249 / 50, abs=1e-9)
+    block = plant.block_poses[0]
+    assert block[0] == pytest.approx(car[0] + D, abs=1e-9)  # flush on the bumper
+    assert block[1] == pytest.approx(0.02, abs=1e-12)  # a straight push keeps the lateral offset (sticking)
+    assert block[2] == pytest.approx(0.0, abs=1e-12)
+    kinds = [e.kind for e in plant.block_events]
+    assert kinds == ["contact"] and plant.block_contact[0] == 0
+    # contact began when the bumper reached the block's rear face: x_car = 1.0 - 0.05 - 0.36 = 0.59 m
+    t_contact = plant.block_events[0].t
+    assert 0.4 * (t_contact - 0.02) == pytest.approx(0.59, abs=0.4 / 50 + 1e-9)
+
+
+def test_a_block_stays_where_it_was_left_when_the_car_backs_away() -> None:
+    plant = KinematicPlant([[0.0, 0.0, 0.0]], noise=PlantNoise.none(), blocks=[[1.0, 0.0, 0.0]])
+    drive(plant, 0.4, 0.0, 3.0)
+    left = plant.block_poses[0].copy()
+    drive(plant, -0.4, 0.0, 2.0)
+    assert [e.kind for e in plant.block_events] == ["contact", "release"]
+    assert plant.block_contact[0] == FREE
+    # the release happens on the first reversing period; the block does not move after it
+    np.testing.assert_allclose(plant.block_poses[0], left, atol=0.4 / 50 + 1e-9)
+
+
+@pytest.mark.parametrize(("radius", "stable"), [(3.0, True), (1.72, True), (1.2, False), (0.92, False)])
+def test_arcs_tighter_than_r_min_lose_the_block(radius: float, stable: bool) -> None:
+    """mu = 0.25: the ellipsoid model's R_min is 1.64 m.  Above it the block sticks; below it it slides off."""
+    steer = math.atan(CAR.wheelbase / radius)
+    start = np.array([[0.0, 0.0, 0.0]])
+    plant = KinematicPlant(start, noise=PlantNoise.none(), delay_steps=0, blocks=[[D, 0.0, 0.0]])
+    plant.apply(np.array([[0.4, 0.0]]))  # pick it up
+    drive(plant, 0.4, steer, 6.0)
+    kinds = [e.kind for e in plant.block_events]
+    if stable:
+        assert kinds == ["contact"]
+        car = plant.true_poses[0]
+        expected = car[:2] + D * np.array([math.cos(car[2]), math.sin(car[2])])
+        np.testing.assert_allclose(plant.block_poses[0, :2], expected, atol=1e-9)  # stuck flush and centred
+    else:
+        assert kinds[:2] == ["contact", "lost"], kinds
+        assert "slid off" in plant.block_events[1].detail or "turned" in plant.block_events[1].detail
+
+
+def test_a_push_tighter_than_r_min_fails_the_trial() -> None:
+    """The planner's 0.17 rad pushing turns (R = 1.69 m) with a simulator mu of 0.1 (R_min = 4.1 m)."""
+    result = run_trial(load_scenario("S2.a"), get_system("pushr"), TrialConfig(block_physics=BlockPhysics(mu=0.1)))
+    assert not result.success
+    assert result.failure_reason in ("block_lost", "block_missed")
+    assert any(e.kind == "lost" for e in result.block_events) or max(result.block_errors_m.values()) > 0.1
+
+
+def _run_two_plans(plans: list, starts: np.ndarray, arena: np.ndarray) -> tuple[str, str]:
+    checker = CollisionChecker(("car1", "car2")[: len(plans)], (), CAR, 0.1, arena)
+    found: list[str] = []
+
+    def monitor(t: float, plant: KinematicPlant) -> str | None:
+        failure = checker.check(t, plant.true_poses, plant.block_poses, plant.block_contact)
+        if failure is not None:
+            found.append(failure.detail)
+            return failure.kind
+        return None
+
+    plant = KinematicPlant(starts, noise=PlantNoise.none())
+    controllers = [make_controller("gp", p) for p in plans]  # no collision term: it drives into the other car
+    log = execute([p.robot for p in plans], controllers, plant, 30.0, monitor=monitor)
+    return classify(log.end_reason, np.zeros(0), set())[1] or "none", found[0] if found else ""
+
+
+def test_a_head_on_course_ends_in_a_collision() -> None:
+    a = plan_from_arcs((0.0, 0.0, 0.0), [(4.0, 0.0, "approach")], robot="car1")
+    b = plan_from_arcs((4.0, 0.0, math.pi), [(4.0, 0.0, "approach")], robot="car2")
+    reason, detail = _run_two_plans([a, b], np.array([[0.0, 0.0, 0.0], [4.0, 0.0, math.pi]]), np.array([-1, -2, 5, 2]))
+    assert reason == "collision"
+    assert detail == "car1 and car2"
+
+
+def test_a_car_driven_out_of_the_arena_fails_with_arena() -> None:
+    a = plan_from_arcs((0.5, 1.0, 0.0), [(3.0, 0.0, "approach")], robot="car1")
+    reason, detail = _run_two_plans([a], np.array([[0.5, 1.0, 0.0]]), np.array([0.0, 0.0, 2.5, 2.0]))
+    assert reason == "arena"
+    assert "car1" in detail
+
+
+def test_the_same_seed_gives_the_same_metrics() -> None:
+    scenario, system = load_scenario("S2.b"), get_system("pushr")
+    one = run_trial(scenario, system, TrialConfig(seed=3)).summary()
+    two = run_trial(scenario, system, TrialConfig(seed=3)).summary()
+    other = run_trial(scenario, system, TrialConfig(seed=4)).summary()
+    for s in (one, two, other):
+        s.pop("wall_s"), s.pop("planning_s")
+    assert one == two
+    assert one != other  # the seed matters (perturbed starts, plant noise)
+    assert one["success"] and one["failure_reason"] is None
+
+
+def test_pushr_succeeds_on_s4a_with_metrics_in_range() -> None:
+    result = run_trial(load_scenario("S4.a"), get_system("pushr"), TrialConfig(seed=0))
+    assert result.success, result.failure_detail
+    assert result.makespan_s is not None and 15.0 < result.makespan_s < 30.0
+    assert result.min_distance_m is not None and result.min_distance_m > 0.3
+    assert all(0.0 <= e <= 0.1 for e in result.block_errors_m.values())
+    assert all(v is not None and v < 0.05 for v in result.tracking_error_m.values())
+    assert result.log is not None and result.log.end_reason == "finished"
+    # the makespan is when the last block came to rest within the tolerance of its goal, inside the run
+    assert result.makespan_s <= result.log.end_time
+
+
+def test_the_starts_are_perturbed_within_the_disc() -> None:
+    scenario = load_scenario("S4.a")
+    result = run_trial(scenario, get_system("pushr"), TrialConfig(seed=7, time_limit=0.1))
+    moved = np.hypot(*(result.perturbed.robot_starts()[:, :2] - scenario.robot_starts()[:, :2]).T)
+    assert np.all(moved <= 0.05 + 1e-12) and np.all(moved > 0.0)
+    np.testing.assert_array_equal(result.perturbed.robot_starts()[:, 2], scenario.robot_starts()[:, 2])
+    assert result.failure_reason == "timeout"  # 0.1 s is not enough for anything
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(SYSTEMS))
+def test_every_system_runs_a_trial(name: str) -> None:
+    result = run_trial(load_scenario("S2.b"), get_system(name), TrialConfig(seed=0))
+    assert result.success or result.failure_reason in (
+        "collision",
+        "block_lost",
+        "block_missed",
+        "timeout",
+        "arena",
+        "planning_failed",
+    )
+    summary = result.summary()
+    for key in ("scenario", "system", "sim", "seed", "success", "failure_reason", "makespan_s", "min_distance_m"):
+        assert key in summary
+    assert summary["system"] == name
+
+
+def test_plant_noise_and_delay_are_what_the_docs_say() -> None:
+    """One period of delay: the first command acts from the second period on; noise is seeded."""
+    plant = KinematicPlant([[0.0, 0.0, 0.0]], noise=PlantNoise.none())
+    plant.apply(np.array([[0.4, 0.1]]))
+    np.testing.assert_allclose(plant.true_poses[0], [0.0, 0.0, 0.0])
+    plant.apply(np.array([[0.0, 0.0]]))
+    np.testing.assert_allclose(plant.true_poses[0], step(np.zeros(3), 0.4, 0.1, 0.02, CAR.wheelbase), atol=1e-12)
+    noisy = [KinematicPlant([[0.0, 0.0, 0.0]], seed=seed) for seed in (5, 5, 6)]
+    for p in noisy:
+        drive(p, 0.4, 0.05, 1.0)
+    np.testing.assert_array_equal(noisy[0].true_poses, noisy[1].true_poses)
+    assert not np.array_equal(noisy[0].true_poses, noisy[2].true_poses)
+    # the default actuation noise (0.01 m/s, 0.005 rad) moves the car by millimetres over a metre, not more
+    clean = KinematicPlant([[0.0, 0.0, 0.0]], noise=PlantNoise.none())
+    drive(clean, 0.4, 0.05, 1.0)
+    gap = np.hypot(*(noisy[0].true_poses[0, :2] - clean.true_poses[0, :2]))
+    assert 1e-5 < gap < 0.01
