@@ -4,8 +4,9 @@
                                      [--seeds 5] [--json]
 
 Each (scenario, simulator) runs seeds 0..N-1 one after another in this process (the first also pays for one-off
-set-up such as the MPC's library; its whole time is ``first_s``); the figures are the median and max wall time over the seeds, planning included, and the median simulated time (the trial's
-end), so ``realtime_x`` = simulated / wall.  Targets (issue 7): S4.a ``pushr`` kinematic < 3 s, pybullet < 20 s.
+set-up such as the MPC's library; its whole time is ``first_s``).  Reported: the median and max wall time over
+the seeds, planning included, and the median simulated time (the trial's end), so ``realtime_x`` = simulated /
+wall.  Targets (issue 7): S4.a ``pushr`` kinematic < 3 s, pybullet < 20 s.
 """
 
 from __future__ import annotations

@@ -42,6 +42,7 @@ from .model import AgentSpec, BlockGeometry, Leg, PlannerConfig, PoseTuple, bloc
 from .trajectory import SAMPLES_PER_STEP, Trajectory
 
 PER = SAMPLES_PER_STEP
+CUSP_SAMPLE = 0.02  # m: sampling of a Reeds-Shepp shot to find its cusps
 INTERIOR = np.arange(1, PER) / PER  # fractions of a step at its interior samples
 
 Delivery = tuple[int, int, PoseTuple]  # (block, delivery state index, resting pose of the block)
@@ -258,6 +259,31 @@ class AgentPlanner:
         )
 
     # ---- analytic expansion ------------------------------------------------------------------------
+    def _step_fractions(
+        self, start: NDArray[np.float64], goal: PoseTuple, radius: float, length: float
+    ) -> NDArray[np.float64]:
+        """Where a Reeds-Shepp shot is cut into steps: ``(n, PER)`` fractions of its length (interior..., end).
+
+        Each stretch between cusps is cut on its own into steps of at most one primitive's length, so a cusp is
+        always a plan state: a step never drives forward and back within itself (which would hide a change of
+        direction from the switch penalty and leave a tracker a manoeuvre of a few centimetres inside a step).
+        The cusps are found by sampling the curve every ``CUSP_SAMPLE`` m.
+        """
+        m = max(8, math.ceil(length / CUSP_SAMPLE))
+        f = np.linspace(0.0, 1.0, m + 1)
+        poses = curve_poses(start, goal, radius, True, f)
+        d = np.diff(poses[:, :2], axis=0)
+        sign = np.sign(np.cos(poses[:-1, 2]) * d[:, 0] + np.sin(poses[:-1, 2]) * d[:, 1])
+        cuts = [0.0, *(float(f[i]) for i in range(1, m) if sign[i] * sign[i - 1] < 0), 1.0]
+        rows = []
+        sub = np.arange(1, PER + 1) / PER
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+            k = max(1, math.ceil((b - a) * length / self.step - 1e-9))
+            rows.append(a + (b - a) * (np.arange(k)[:, None] + sub) / k)
+        out = np.vstack(rows)
+        out[-1, -1] = 1.0
+        return out
+
     def _shot(self, node: _Node, ctx: LegContext, cons: ConstraintSet, stats: SearchStats) -> _Node | None:
         """Finish the leg from ``node``: wait d steps, the shortest curve to the leg's goal, then its run-in.
 
@@ -270,7 +296,11 @@ class AgentPlanner:
         length = curve_length(node.pose, leg.goal, ctx.radius, ctx.reverse)
         n = math.ceil(length / self.step - 1e-9) if length > 1e-9 else 0
         if n:
-            fractions = (np.arange(n)[:, None] + np.arange(1, PER + 1) / PER) / n  # (n, PER): interior..., end
+            if ctx.reverse:
+                fractions = self._step_fractions(node.pose, leg.goal, ctx.radius, length)
+                n = len(fractions)
+            else:
+                fractions = (np.arange(n)[:, None] + np.arange(1, PER + 1) / PER) / n  # (n, PER): interior..., end
             both = curve_poses(node.pose, leg.goal, ctx.radius, ctx.reverse, fractions.ravel()).reshape(n, PER, 3)
             both[-1, -1] = leg.goal  # exact
         else:

@@ -20,10 +20,10 @@ every substep and it never touches the floor.  Physics runs at ``substep`` (abou
 substeps per control period).
 
 Contact is read back from pybullet: a block is *picked up* (a ``contact`` event) when pybullet reports a contact
-point on a car's bumper face; it stays on that bumper while it is within ``CONTACT_GAP`` of the face and within
-the bumper's reach; when it leaves, the event is ``lost`` if it went past a bumper end or turned by more than
-``BlockPhysics.tilt_loss`` against the bumper, and ``release`` otherwise (the car backed or turned away, or
-stopped and the block slid on a little).
+point on a car's bumper face (or the bumper has just reached it: the solver answers one substep late); it stays
+on that bumper while it is within ``CONTACT_GAP`` of the face and within the bumper's reach; when it leaves, the
+event is ``lost`` if it went past a bumper end or turned by more than ``BlockPhysics.tilt_loss`` against the
+bumper, and ``release`` otherwise (the car backed or turned away, or stopped and the block slid on a little).
 
 Optional: ``gui`` (pybullet's window, paced to real time) and ``video`` (an .mp4 rendered with pybullet's
 TinyRenderer and encoded by ffmpeg, which must be installed, e.g. ``apt-get install ffmpeg``).
@@ -289,6 +289,15 @@ class PybulletPlant:
             x = math.cos(cyaw) * (on_car[0] - cx) + math.sin(cyaw) * (on_car[1] - cy)
             if x >= self.car.front - FACE_TOL and pt[9] > force:
                 best, force = i, pt[9]
+        if best == FREE:
+            # The solver answers a touch one substep late: a bumper that has just reached the block at the end of
+            # the period (the car moves 1.6 mm per substep) has no contact point yet.  Count it as touching.
+            a = 0.5 * self.size
+            for i in range(len(self.car_ids)):
+                x, y, rel = self._in_car_frame(j, i)
+                extent = a * (abs(math.cos(rel)) + abs(math.sin(rel)))
+                if x > self.car.front and x - extent <= self.car.front + FACE_TOL and abs(y) < self._reach:
+                    return i
         return best
 
     def _update_contacts(self) -> None:
