@@ -25,8 +25,9 @@ from pathlib import Path
 
 from experiments.generated import generated_scenario
 from pushr.assignment.solve import assign
-from pushr.planning.clcbs import PlanningFailed, plan_scenario
+from pushr.planning.clcbs import PlanningFailed
 from pushr.planning.model import PlannerConfig
+from pushr.planning.pipeline import plan_with_clearance
 from pushr.scenario_io import builtin_names, load_scenario
 
 CPP_SECONDS = {
@@ -60,7 +61,7 @@ def run(scenario, method: str, config: PlannerConfig, staging: str, repeat: int)
             a = {k: list(v) for k, v in scenario.assignment.items()}
         else:
             a = assign(scenario).assignment
-        result = plan_scenario(scenario, a, config, staging)
+        result = plan_with_clearance(scenario, a, config, staging)  # as `pushr plan` and the systems plan
         times.append(time.perf_counter() - t0)
         makespan = result.makespan_s
     return statistics.median(times), makespan
@@ -105,7 +106,7 @@ def main() -> None:
             s = generated_scenario(n, n, size=8.0, seed=seed)
             t0 = time.perf_counter()
             try:
-                plan_scenario(s, assign(s).assignment, time_limit=30.0)
+                plan_with_clearance(s, assign(s).assignment, PlannerConfig(), time_limit=30.0)
                 solved += 1
             except PlanningFailed:
                 pass

@@ -194,7 +194,10 @@ def plain_data(value: Any, where: str, error: ErrorType = FieldError, depth: int
 
 
 def _join(where: str, key: Any) -> str:
-    return f"{where}.{key}" if where else str(key)
+    text = str(key)
+    if not text.isprintable() or not text:  # a key with a newline (or nothing) would break the one-line error
+        text = repr(text)
+    return f"{where}.{text}" if where else text
 
 
 class _FlowListDumper(yaml.SafeDumper):

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from pushr.errors import ScenarioError
@@ -83,6 +83,7 @@ def loads_or_scenario_error(text: str | bytes) -> None:
 
 
 @given(values)
+@example({"robots": None, "\n": None})  # found by hypothesis: a key with a newline broke the one-line error
 def test_random_documents(doc: Any) -> None:
     loads_or_scenario_error(yaml.safe_dump(doc))
 

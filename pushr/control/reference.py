@@ -33,7 +33,8 @@ RUN_IN = 0.5  # m: the planner's straight run-in before contact (PlannerConfig.r
 EXTEND = 2.0  # m: straight extensions of the path beyond its ends, for projection
 EXTEND_POINTS = 10  # points per extension
 LIMIT_LOOKAHEAD = 0.1  # m: see Reference.steer_limit
-CUSP_TOL = 0.05  # m: a projection hint this close before a cusp counts as having reached it
+CUSP_TOL = 0.05  # m: a projection hint this close before a cusp counts as having reached it ...
+CUSP_TOL_FRACTION = 0.2  # ... or this fraction of its stretch, if less: short manoeuvres are driven to their end
 
 
 @dataclass(frozen=True)
@@ -233,8 +234,10 @@ class Reference:
         """Index of the cusp-free stretch at along-track position ``s`` (0 before the first cusp), with
         :meth:`project`'s rule that ``CUSP_TOL`` before a cusp counts as past it."""
         c = int(np.searchsorted(self.cusp_s, s, side="right"))
-        if c < len(self.cusp_s) and self.cusp_s[c] - s < CUSP_TOL:
-            c += 1
+        if c < len(self.cusp_s):
+            begin = self.cusp_s[c - 1] if c > 0 else 0.0
+            if self.cusp_s[c] - s < min(CUSP_TOL, CUSP_TOL_FRACTION * (self.cusp_s[c] - begin)):
+                c += 1
         return c
 
     def _projection_arrays(self) -> _ProjectionArrays:

@@ -64,10 +64,11 @@ class PlannerConfig:
     heuristic_weight: float = 1.5
     reverse_penalty: float = 0.5
     turn_penalty: float = 0.02
-    switch_penalty: float = 3.0  # 1.0 made three-point turns with 15 cm legs that trackers cannot follow
+    switch_penalty: float = 2.0  # 1.0 made three-point turns with 15 cm legs that trackers cannot follow
     constraint_window: float = 1.0  # s a body constraint lasts after its conflict time
     steer_margin: float = 0.1  # fraction of steer_max the approach and backoff turns leave to the trackers
     clearance: float = 0.05  # m: robots (with their blocks) closer than this conflict; room for tracking errors
+    clearance_expansions: int = 3000  # a low-level search with the clearance gives up after this many expansions
     shot_every: int = 4  # try an analytic expansion every this many expansions ...
     shot_distance: float = 1.0  # ... or whenever the leg goal is closer than this (m)
     max_delay: int = 160  # steps an analytic expansion may wait before it starts

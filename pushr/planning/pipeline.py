@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -57,12 +58,23 @@ def plan_with_clearance(
     time_limit: float = 60.0,
 ) -> PlanResult:
     """CL-CBS with ``config.clearance``; where no plan keeps that clearance (blocks closer together than a car
-    and its margins need, as in S4.b), the plan without it (touching allowed).  The result's config says which."""
+    and its margins need, as in S4.b), the plan without it (touching allowed).  The result's config says which.
+
+    The attempt with the clearance gives its low-level searches ``config.clearance_expansions`` (3,000 instead
+    of 10,000): where the clearance cannot be kept they would otherwise spend seconds proving it (S4.b: 2.9 s
+    to fail with 10,000, 0.9 s with 3,000), and every scenario that can keep it does within 3,000."""
     from .clcbs import PlanningFailed, plan_scenario
 
-    try:
+    if config.clearance <= 0.0:
         return plan_scenario(scenario, assignment, config, staging, time_limit)
+    started = time.perf_counter()
+    attempt = replace(config, max_expansions=min(config.max_expansions, config.clearance_expansions))
+    try:
+        result = plan_scenario(scenario, assignment, attempt, staging, time_limit)
+        return replace(result, config=config)
     except PlanningFailed:
         if config.clearance <= 0.0:
             raise
-    return plan_scenario(scenario, assignment, replace(config, clearance=0.0), staging, time_limit)
+    spent = time.perf_counter() - started
+    result = plan_scenario(scenario, assignment, replace(config, clearance=0.0), staging, max(time_limit - spent, 1e-3))
+    return replace(result, runtime_s=result.runtime_s + spent)  # the failed attempt counts
