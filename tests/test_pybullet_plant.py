@@ -119,3 +119,16 @@ def test_pushr_succeeds_in_pybullet(name: str) -> None:
     assert result.success, (result.failure_reason, result.failure_detail)
     assert result.sim == "pybullet"
     assert all(e <= 0.1 for e in result.block_errors_m.values())
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg is not installed")
+def test_an_interrupted_run_leaves_no_video(tmp_path: Path) -> None:
+    out = tmp_path / "push.mp4"
+    plant = make([1.0, 0.0, 0.0], video=str(out))
+    with pytest.raises(KeyboardInterrupt):
+        try:
+            drive(plant, 0.4, 0.0, 0.5)
+            raise KeyboardInterrupt
+        finally:
+            plant.close()
+    assert list(tmp_path.iterdir()) == []

@@ -31,11 +31,12 @@ TinyRenderer and encoded by ffmpeg, which must be installed, e.g. ``apt-get inst
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import shutil
 import subprocess
-import tempfile
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -52,6 +53,7 @@ from pushing_mechanics.pybullet_validation import (
     support_points,
 )
 
+from ..atomic import atomic_path
 from ..car import CarParams
 from ..errors import FieldError
 from ..kinematics import step
@@ -258,7 +260,10 @@ class PybulletPlant:
         self._closed = True
         try:
             if self._video is not None:
-                self._video.finish()
+                if sys.exc_info()[0] is None:
+                    self._video.finish()
+                else:  # closed while an error (or Ctrl-C) propagates: no half-made video
+                    self._video.abort()
         finally:
             p.disconnect(self.cid)
 
@@ -332,10 +337,8 @@ class _VideoWriter:
     def __init__(self, plant: PybulletPlant, path: Path, ffmpeg: str | None) -> None:
         assert ffmpeg is not None
         self.plant, self.path = plant, path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".mp4", dir=path.parent)
-        os.close(fd)
-        self.tmp = Path(tmp)
+        self._output = contextlib.ExitStack()  # pushr.atomic: a temporary file, renamed onto path when complete
+        self.tmp = self._output.enter_context(atomic_path(path, "--video"))
         w, h = VIDEO_SIZE
         self.proc: subprocess.Popen[bytes] | None = subprocess.Popen(
             [ffmpeg, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{w}x{h}"]
@@ -365,18 +368,23 @@ class _VideoWriter:
         rgba = np.asarray(img[2], dtype=np.uint8).reshape(h, w, 4)
         self.proc.stdin.write(rgba.tobytes())
 
+    def abort(self) -> None:
+        """Stop ffmpeg and remove the partial file."""
+        proc, self.proc = self.proc, None
+        if proc is not None:
+            proc.kill()
+            proc.communicate()
+        self._output.__exit__(RuntimeError, RuntimeError("aborted"), None)
+
     def finish(self) -> None:
         proc, self.proc = self.proc, None
         if proc is None:
             return
-        try:
+        with self._output:  # renames the file onto the target, or (on an error) removes it
             _, err = proc.communicate()  # closes ffmpeg's stdin: the end of the stream
             if proc.returncode != 0:
                 message = err.decode(errors="replace").strip().splitlines()[-1:] or ["unknown error"]
                 raise FieldError("--video", f"ffmpeg failed: {message[0]}")
-            os.replace(self.tmp, self.path)
-        finally:
-            self.tmp.unlink(missing_ok=True)
 
 
 __all__ = ["PybulletPlant"]
