@@ -9,6 +9,7 @@ Import this module only where a picture is made: it loads matplotlib (Agg).
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from typing import Any
 
 import matplotlib
@@ -108,6 +109,22 @@ def scenario_figure(scenario: Scenario, car: CarParams | None = None, height: fl
     return fig
 
 
+def robot_legend(ax: Axes, names: Iterable[str]) -> None:
+    """A one-row legend below the axes with the entries labelled by these robot ids (the rest left out)."""
+    wanted = set(names)
+    handles, labels = ax.get_legend_handles_labels()
+    keep = [(h, label) for h, label in zip(handles, labels, strict=True) if label in wanted]
+    if keep:
+        ax.legend(
+            *zip(*keep, strict=True),
+            fontsize=6,
+            loc="upper center",
+            ncol=len(keep),
+            frameon=False,
+            bbox_to_anchor=(0.5, -0.06),
+        )
+
+
 def save_figure(fig: Figure, path: str | os.PathLike[str], field: str = "--png", dpi: int = 150) -> None:
     """Write a figure atomically and close it; the format follows the suffix (PNG when none)."""
     try:
@@ -154,16 +171,6 @@ def plan_figure(scenario: Scenario, trajectories: dict[str, Any], car: CarParams
                 start = k
         corners = footprint.corners(poses[-1])[0]
         ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.0, zorder=6))
-    handles, labels = ax.get_legend_handles_labels()
-    keep = [(h, lab) for h, lab in zip(handles, labels, strict=True) if lab in trajectories]
-    if keep:
-        ax.legend(
-            *zip(*keep, strict=True),
-            fontsize=6,
-            loc="upper center",
-            ncol=len(keep),
-            frameon=False,
-            bbox_to_anchor=(0.5, -0.06),
-        )
+    robot_legend(ax, trajectories)
     ax.set_title(ax.get_title() + " — plan (push solid, approach dashed, backoff dotted)", fontsize=8)
     return fig

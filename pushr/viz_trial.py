@@ -25,7 +25,7 @@ from .atomic import atomic_path
 from .car import CarParams
 from .errors import FieldError
 from .footprint import Footprint
-from .viz import block_colors, plt, scenario_figure
+from .viz import block_colors, plt, robot_legend, scenario_figure
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -84,16 +84,7 @@ def trial_figure(result: TrialResult, car: CarParams | None = None) -> Figure:
                 ax.plot(blocks[:, j, 0], blocks[:, j, 1], "-", color=color, lw=0.9, alpha=0.8, zorder=5)
                 corners = square.corners(blocks[-1, j])[0]
                 ax.add_patch(Polygon(corners, closed=True, fc=color, ec="k", lw=1.0, zorder=7))
-        handles, labels = ax.get_legend_handles_labels()
-        keep = [(h, label) for h, label in zip(handles, labels, strict=True) if label in log.robots]
-        ax.legend(
-            *zip(*keep, strict=True),
-            fontsize=6,
-            loc="upper center",
-            ncol=len(keep),
-            frameon=False,
-            bbox_to_anchor=(0.5, -0.06),
-        )
+        robot_legend(ax, log.robots)
     ax.set_title(
         trial_title(result) + "\nplanned: dashed, executed: solid; blocks at the end: squares, goals: circles",
         fontsize=8,
