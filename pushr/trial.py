@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,6 +73,7 @@ class TrialConfig:
     rate_hz: float = 50.0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     planning_time_limit: float = 60.0
+    weights: Mapping[str, float] | None = None  # the sampling MPC's cost weights (default the paper's)
     gui: bool = False  # pybullet only
     video: str | None = None  # pybullet only: an .mp4 to record
 
@@ -225,16 +227,31 @@ class _Monitor:
         return "finished" if finished else None
 
 
-def run_trial(scenario: Scenario, system: System, config: TrialConfig | None = None) -> TrialResult:
-    """Run one trial; never raises for a failed plan (``planning_failed``), only for bad input."""
-    config = config or TrialConfig()
-    if config.sim not in SIMS:
-        raise FieldError("--sim", f"unknown simulator {config.sim!r}; choose from {', '.join(SIMS)}")
-    started = time.perf_counter()
+@dataclass
+class PreparedTrial:
+    """A trial's first half: the perturbed scenario, the assignment and the robots' plans (or why there are none).
+
+    It depends only on the scenario, the seed, the system's assignment method and whether it plans, and the
+    trial config's planner settings: systems that agree on those (``gp`` and ``gp-ca``) can share it exactly
+    (:func:`plan_key`)."""
+
+    perturbed: Scenario
+    assignment: dict[str, list[str]]
+    plan_doc: dict[str, Any] | None
+    plans: list[RobotPlan]
+    planning_s: float
+    failure: str | None = None
+
+
+def plan_key(system: System) -> tuple[str, bool]:
+    """What of a system a :class:`PreparedTrial` depends on."""
+    return (system.assignment, system.plans)
+
+
+def prepare_trial(scenario: Scenario, system: System, config: TrialConfig) -> PreparedTrial:
+    """Perturb the starts, assign and plan (never raises for a failed plan: ``failure`` says why)."""
     car = config.planner.car
     perturbed = perturb_starts(scenario, config.start_noise, config.seed)
-    base: dict[str, Any] = {"scenario": scenario.name, "system": system.name, "sim": config.sim, "seed": config.seed}
-    plan_doc: dict[str, Any] | None = None
     plan_started = time.perf_counter()
     assignment: dict[str, list[str]] = {}
     try:
@@ -246,17 +263,40 @@ def run_trial(scenario: Scenario, system: System, config: TrialConfig | None = N
             from .planning.plan_file import plan_to_dict
 
             result = plan_with_clearance(perturbed, assignment, config.planner, "joint", config.planning_time_limit)
-            plan_doc = plan_to_dict(result)
-            plans = [RobotPlan.from_plan(plan_doc, r.id) for r in perturbed.robots]
+            plan_doc: dict[str, Any] | None = plan_to_dict(result)
+            plans = [RobotPlan.from_plan(plan_doc, r.id) for r in perturbed.robots]  # type: ignore[arg-type]
         else:
+            plan_doc = None
             plans = goal_plans(perturbed, assignment, config.planner)
     except (PlanningFailed, AssignmentError, AssignmentTimeout) as exc:
-        planning_s = time.perf_counter() - plan_started
+        return PreparedTrial(perturbed, assignment, None, [], time.perf_counter() - plan_started, str(exc))
+    return PreparedTrial(perturbed, assignment, plan_doc, plans, time.perf_counter() - plan_started)
+
+
+def run_trial(
+    scenario: Scenario, system: System, config: TrialConfig | None = None, prepared: PreparedTrial | None = None
+) -> TrialResult:
+    """Run one trial; never raises for a failed plan (``planning_failed``), only for bad input.
+
+    ``prepared``: this trial's :func:`prepare_trial` result, made for a system with the same :func:`plan_key`
+    (then its ``planning_s`` is reported, and counted in the wall time as if the trial had planned itself)."""
+    config = config or TrialConfig()
+    if config.sim not in SIMS:
+        raise FieldError("--sim", f"unknown simulator {config.sim!r}; choose from {', '.join(SIMS)}")
+    # with a shared plan, the wall time is what the trial would have taken alone: its planning counts
+    started = time.perf_counter() - (prepared.planning_s if prepared is not None else 0.0)
+    car = config.planner.car
+    base: dict[str, Any] = {"scenario": scenario.name, "system": system.name, "sim": config.sim, "seed": config.seed}
+    if prepared is None:
+        prepared = prepare_trial(scenario, system, config)
+    perturbed, assignment, plan_doc, plans = prepared.perturbed, prepared.assignment, prepared.plan_doc, prepared.plans
+    planning_s = prepared.planning_s
+    if prepared.failure is not None:
         return TrialResult(
             **base,
             success=False,
             failure_reason="planning_failed",
-            failure_detail=str(exc),
+            failure_detail=prepared.failure,
             makespan_s=None,
             min_distance_m=None,
             block_errors_m={b.id: float(np.hypot(*np.subtract(b.start, b.goal))) for b in scenario.blocks},
@@ -266,9 +306,8 @@ def run_trial(scenario: Scenario, system: System, config: TrialConfig | None = N
             perturbed=perturbed,
             assignment=assignment,
         )
-    planning_s = time.perf_counter() - plan_started
 
-    controllers = [make_controller(system.controller, p) for p in plans]
+    controllers = [make_controller(system.controller, p, config.weights) for p in plans]
     tracks_time = system.controller != "nhttc"
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
     makespan_plan = max(p.duration for p in plans) if system.plans else _estimated_makespan(plans, car)

@@ -17,7 +17,8 @@ Imports are lazy: CasADi, OSQP and cvxpy are only loaded when a controller that 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import replace
 
 from ..errors import FieldError
 from .base import Controller, RobotPlan
@@ -69,13 +70,35 @@ CONTROLLERS: dict[str, Callable[[RobotPlan], Controller]] = {
 }
 
 
-def make_controller(name: str, plan: RobotPlan) -> Controller:
-    """Build controller ``name`` (see :data:`CONTROLLERS`) for one robot's plan."""
+SAMPLING_WEIGHTS = ("a_cte", "a_time", "a_col")
+
+
+def make_controller(name: str, plan: RobotPlan, weights: Mapping[str, float] | None = None) -> Controller:
+    """Build controller ``name`` (see :data:`CONTROLLERS`) for one robot's plan.
+
+    ``weights``: cost weights of the sampling MPC (``a_cte``, ``a_time``, ``a_col``) instead of the paper's;
+    for ``gp`` the collision weight stays 0 (that is what the baseline is)."""
     try:
         build = CONTROLLERS[name]
     except KeyError:
         raise FieldError("controller", f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}") from None
-    return build(plan)
+    if not weights:
+        return build(plan)
+    if name not in ("sampling", "gp"):
+        raise FieldError("weights", f"cost weights apply to the sampling MPC (sampling, gp), not to {name!r}")
+    unknown = sorted(set(weights) - set(SAMPLING_WEIGHTS))
+    if unknown:
+        raise FieldError(f"weights.{unknown[0]}", f"unknown weight; choose from {', '.join(SAMPLING_WEIGHTS)}")
+    from .sampling_mpc import SamplingMPC, SamplingMPCParams
+
+    base = SamplingMPCParams()
+    params = replace(
+        base,
+        a_cte=float(weights.get("a_cte", base.a_cte)),
+        a_time=float(weights.get("a_time", base.a_time)),
+        a_col=float(weights.get("a_col", base.a_col)),
+    )
+    return SamplingMPC.gp(plan, params) if name == "gp" else SamplingMPC(plan, params)
 
 
 def parse_controller_list(text: str, field: str = "--controllers") -> list[str]:

@@ -1,0 +1,228 @@
+"""Experiment configs (``pushr-experiment/1`` YAML): which systems, scenarios, plant, trials, seeds and overrides.
+
+.. code-block:: yaml
+
+    format: pushr-experiment/1
+    name: ablation
+    description: the paper's ablation
+    systems: [lc, ta-lc, gp, gp-ca, pushr]
+    scenarios: [S2.a, S2.b, S3.a, S3.b, S3.c, S4.a, S4.b, S4.c]
+    plant: kinematic          # or pybullet
+    trials: 100               # per (system, scenario): seeds first_seed .. first_seed + trials - 1
+    first_seed: 0
+    overrides:                # all optional; the defaults are the trial defaults (docs/simulation.md)
+      sim_mu: 0.25            # the simulator's bumper-block friction (default: the plant's)
+      planner_mu: 0.25        # derive the planner's pushing limit from this mu (default: the paper's 0.17 rad)
+      start_noise: 0.05       # m
+      noise_scale: 1.0        # x the plant's default noise (0: a perfect plant)
+      delay_steps: 1
+      time_limit: null        # s; default 2x the makespan + 20 s
+      planning_time_limit: 60 # s
+      weights: {a_cte: 200, a_time: 20, a_col: 15}   # the sampling MPC's cost weights
+
+A trial is identified by (config hash, scenario, system, plant, seed). The config hash covers what changes a
+trial's outcome -- the plant and the overrides -- and not the lists of systems and scenarios, the number of
+trials or the name: the quick ablation's trials are the first five of the full one's, and extending a run with
+more trials or systems resumes it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pushr.errors import FieldError
+from pushr.strict_yaml import check_keys, integer, load_yaml, mapping, number, sequence, text
+
+FORMAT = "pushr-experiment/1"
+PLANTS = ("kinematic", "pybullet")
+CONFIG_DIR = Path(__file__).parent / "configs"
+
+
+class ConfigError(FieldError):
+    """A bad experiment config (one line: field and problem; exit code 2)."""
+
+
+@dataclass(frozen=True)
+class Overrides:
+    """Changes to the trial defaults (None: the default)."""
+
+    sim_mu: float | None = None
+    planner_mu: float | None = None
+    start_noise: float = 0.05
+    noise_scale: float = 1.0
+    delay_steps: int = 1
+    time_limit: float | None = None
+    planning_time_limit: float = 60.0
+    weights: dict[str, float] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial to run: where the results store keys it, and what it needs."""
+
+    config_hash: str
+    scenario: str
+    system: str
+    plant: str
+    seed: int
+    overrides: Overrides
+
+    @property
+    def key(self) -> tuple[str, str, str, str, int]:
+        return (self.config_hash, self.scenario, self.system, self.plant, self.seed)
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    name: str
+    systems: tuple[str, ...]
+    scenarios: tuple[str, ...]
+    plant: str
+    trials: int
+    first_seed: int = 0
+    overrides: Overrides = field(default_factory=Overrides)
+    description: str = ""
+
+    @property
+    def config_hash(self) -> str:
+        """sha256 (first 16 hex digits) of the canonical JSON of the plant and the overrides."""
+        blob = json.dumps({"plant": self.plant, "overrides": self.overrides.as_dict()}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def trial_specs(self, trials: int | None = None) -> list[TrialSpec]:
+        """Every trial, seed-major (so an interrupted run has covered every cell a little), then scenario, system."""
+        n = self.trials if trials is None else trials
+        h = self.config_hash
+        return [
+            TrialSpec(h, scenario, system, self.plant, seed, self.overrides)
+            for seed in range(self.first_seed, self.first_seed + n)
+            for scenario in self.scenarios
+            for system in self.systems
+        ]
+
+
+def _overrides(data: Any, where: str) -> Overrides:
+    if data is None:
+        return Overrides()
+    m = mapping(data, where, ConfigError)
+    fields = (
+        "sim_mu",
+        "planner_mu",
+        "start_noise",
+        "noise_scale",
+        "delay_steps",
+        "time_limit",
+        "planning_time_limit",
+        "weights",
+    )
+    check_keys(m, where, optional=fields, error=ConfigError)
+    out: dict[str, Any] = {}
+    for name in ("sim_mu", "planner_mu", "time_limit"):
+        if m.get(name) is not None:
+            value = number(m[name], f"{where}.{name}", ConfigError)
+            if value <= 0:
+                raise ConfigError(f"{where}.{name}", f"must be > 0, got {value:g}")
+            out[name] = value
+    for name in ("start_noise", "noise_scale"):
+        if name in m:
+            value = number(m[name], f"{where}.{name}", ConfigError)
+            if value < 0:
+                raise ConfigError(f"{where}.{name}", f"must be >= 0, got {value:g}")
+            out[name] = value
+    if "planning_time_limit" in m:
+        value = number(m["planning_time_limit"], f"{where}.planning_time_limit", ConfigError)
+        if value <= 0:
+            raise ConfigError(f"{where}.planning_time_limit", f"must be > 0, got {value:g}")
+        out["planning_time_limit"] = value
+    if "delay_steps" in m:
+        out["delay_steps"] = integer(m["delay_steps"], f"{where}.delay_steps", ConfigError, minimum=0)
+    if m.get("weights") is not None:
+        w = mapping(m["weights"], f"{where}.weights", ConfigError)
+        check_keys(w, f"{where}.weights", optional=("a_cte", "a_time", "a_col"), error=ConfigError)
+        weights = {}
+        for k, v in w.items():
+            value = number(v, f"{where}.weights.{k}", ConfigError)
+            if value < 0 or not math.isfinite(value):
+                raise ConfigError(f"{where}.weights.{k}", f"must be a finite number >= 0, got {value:g}")
+            weights[str(k)] = value
+        out["weights"] = weights
+    return Overrides(**out)
+
+
+def parse_config(data: Any, where: str = "") -> ExperimentConfig:
+    """Validate a loaded config document."""
+    from pushr.scenario_io import builtin_names
+    from pushr.systems import SYSTEMS
+
+    m = mapping(data, where or "config", ConfigError)
+    check_keys(
+        m,
+        where,
+        required=("format", "name", "systems", "scenarios", "plant", "trials"),
+        optional=("description", "first_seed", "overrides"),
+        error=ConfigError,
+    )
+    if m["format"] != FORMAT:
+        raise ConfigError("format", f"expected {FORMAT!r}, got {m['format']!r}")
+    name = text(m["name"], "name", ConfigError)
+    systems = tuple(text(s, f"systems[{i}]", ConfigError) for i, s in enumerate(sequence(m["systems"], "systems")))
+    for i, s in enumerate(systems):
+        if s not in SYSTEMS:
+            raise ConfigError(f"systems[{i}]", f"unknown system {s!r}; choose from {', '.join(SYSTEMS)}")
+    scenarios = tuple(
+        text(s, f"scenarios[{i}]", ConfigError) for i, s in enumerate(sequence(m["scenarios"], "scenarios"))
+    )
+    known = builtin_names()
+    for i, s in enumerate(scenarios):
+        if s not in known and not Path(s).is_file():
+            raise ConfigError(f"scenarios[{i}]", f"{s!r} is neither a built-in scenario nor a file")
+    for label, items in (("systems", systems), ("scenarios", scenarios)):
+        if not items:
+            raise ConfigError(label, "must not be empty")
+        if len(set(items)) != len(items):
+            raise ConfigError(label, "has duplicates")
+    plant = text(m["plant"], "plant", ConfigError)
+    if plant not in PLANTS:
+        raise ConfigError("plant", f"unknown plant {plant!r}; choose from {', '.join(PLANTS)}")
+    trials = integer(m["trials"], "trials", ConfigError, minimum=1)
+    first_seed = integer(m.get("first_seed", 0), "first_seed", ConfigError, minimum=0)
+    description = text(m.get("description", ""), "description", ConfigError, single_line=False)
+    return ExperimentConfig(
+        name, systems, scenarios, plant, trials, first_seed, _overrides(m.get("overrides"), "overrides"), description
+    )
+
+
+def load_config(path_or_name: str) -> ExperimentConfig:
+    """A config file, or the name of one under ``experiments/configs`` (``ablation``, ``ablation-quick``)."""
+    path = Path(path_or_name)
+    if not path.is_file():
+        candidate = CONFIG_DIR / f"{path_or_name}.yaml"
+        if not candidate.is_file():
+            names = ", ".join(sorted(p.stem for p in CONFIG_DIR.glob("*.yaml")))
+            raise ConfigError("CONFIG", f"no such file or built-in config {path_or_name!r} (built-in: {names})")
+        path = candidate
+    try:
+        raw = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError("CONFIG", f"cannot read {str(path)!r}: {exc}") from None
+    return parse_config(load_yaml(raw, ConfigError, where=str(path)))
+
+
+__all__ = [
+    "CONFIG_DIR",
+    "FORMAT",
+    "ConfigError",
+    "ExperimentConfig",
+    "Overrides",
+    "TrialSpec",
+    "load_config",
+    "parse_config",
+]

@@ -1,0 +1,283 @@
+"""The trial runner: every trial of an experiment config, on a local process pool or a Ray cluster, into the store.
+
+Trials already in the store (same config hash, scenario, system, plant, seed) are skipped, so an interrupted
+run resumes where it stopped, and each finished trial is stored at once in its own transaction (the parent
+process is the only writer).  Work is sent out in *groups*: the trials of one (scenario, seed) whose systems
+share assignment and planning (``gp`` and ``gp-ca``: :func:`pushr.trial.plan_key`) plan once and execute
+twice -- exact, since the plan depends on nothing else.  Plans are not shared across seeds: each seed
+perturbs the starts differently.
+
+Backends: ``local`` -- a process pool of ``workers`` processes (default: every core; 1 runs in this process);
+``ray`` -- the same groups as Ray tasks (one CPU each) on the cluster at ``ray_address``, or on a local Ray
+instance started for the run when no address is given.  The runner assumes nothing about where a task runs
+beyond pushr being installed there.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import platform
+import socket
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, replace
+from datetime import UTC, datetime
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from pushr.errors import FieldError
+
+from .config import ExperimentConfig, TrialSpec
+from .store import ResultsStore
+
+BACKENDS = ("local", "ray")
+
+
+@dataclass
+class RunSummary:
+    """What a run did: trials in the config (``total``), found in the store, run now, failed (of those run)."""
+
+    config: str
+    config_hash: str
+    db: str
+    backend: str
+    workers: int
+    total: int
+    already_done: int
+    ran: int
+    failures: int
+    wall_s: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@lru_cache(maxsize=64)
+def _scenario(name: str) -> Any:
+    from pushr.scenario_io import load_scenario
+
+    return load_scenario(name)
+
+
+def trial_config(spec: TrialSpec) -> Any:
+    """The :class:`pushr.trial.TrialConfig` of a spec (its plant, seed and overrides)."""
+    from pushr.planning.model import PlannerConfig
+    from pushr.sim.blocks import BlockPhysics
+    from pushr.sim.plant import PlantNoise
+    from pushr.trial import TrialConfig
+
+    o = spec.overrides
+    planner = PlannerConfig()
+    if o.planner_mu is not None:
+        from pushing_mechanics import PusherGeometry, steering_limit
+
+        car = planner.car
+        steer = steering_limit(o.planner_mu, PusherGeometry(car.wheelbase, car.bumper_offset)).steer_max_rad
+        planner = replace(planner, steer_push=steer)
+    noise = None
+    if o.noise_scale != 1.0:
+        base = PlantNoise()
+        noise = PlantNoise(*(o.noise_scale * getattr(base, f) for f in base.__dataclass_fields__))
+    return TrialConfig(
+        sim=spec.plant,
+        seed=spec.seed,
+        start_noise=o.start_noise,
+        time_limit=o.time_limit,
+        block_physics=BlockPhysics(mu=o.sim_mu) if o.sim_mu is not None else None,
+        plant_noise=noise,
+        delay_steps=o.delay_steps,
+        planner=planner,
+        planning_time_limit=o.planning_time_limit,
+        weights=o.weights or None,
+    )
+
+
+def _versions() -> dict[str, str]:
+    import pushr
+
+    return {
+        "pushr": pushr.__version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+    }
+
+
+def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
+    """Run trials of one (scenario, seed, plant, overrides), planning once per :func:`pushr.trial.plan_key`.
+
+    Returns one store row per spec.  A top-level function: process pools and Ray pickle it by name."""
+    from pushr.systems import get_system
+    from pushr.trial import plan_key, prepare_trial, run_trial
+
+    rows = []
+    prepared: dict[Any, Any] = {}
+    host = f"{socket.gethostname()}:{os.getpid()}"
+    versions = _versions()
+    for spec in specs:
+        scenario = _scenario(spec.scenario)
+        system = get_system(spec.system)
+        config = trial_config(spec)
+        key = plan_key(system)
+        if key not in prepared:
+            prepared[key] = prepare_trial(scenario, system, config)
+        result = run_trial(scenario, system, config, prepared=prepared[key])
+        summary = result.summary()
+        rows.append(
+            {
+                "config_hash": spec.config_hash,
+                "scenario": spec.scenario,
+                "system": spec.system,
+                "plant": spec.plant,
+                "seed": spec.seed,
+                "success": summary["success"],
+                "failure_reason": summary["failure_reason"],
+                "failure_detail": summary["failure_detail"],
+                "makespan_s": summary["makespan_s"],
+                "min_distance_m": summary["min_distance_m"],
+                "block_errors_m": summary["block_errors_m"],
+                "tracking_error_m": summary["tracking_error_m"],
+                "assignment": summary["assignment"],
+                "planning_s": summary["planning_s"],
+                "wall_s": summary["wall_s"],
+                "overrides": spec.overrides.as_dict(),
+                "versions": versions,
+                "host": host,
+                "finished_at": datetime.now(UTC).isoformat(timespec="seconds"),
+            }
+        )
+    return rows
+
+
+def groups_of(specs: Sequence[TrialSpec]) -> list[list[TrialSpec]]:
+    """Specs grouped by what can share a plan, in the order of their first member."""
+    from pushr.systems import get_system
+    from pushr.trial import plan_key
+
+    out: dict[Any, list[TrialSpec]] = {}
+    for spec in specs:
+        k = (spec.config_hash, spec.scenario, spec.plant, spec.seed, plan_key(get_system(spec.system)))
+        out.setdefault(k, []).append(spec)
+    return list(out.values())
+
+
+def _local(groups: list[list[TrialSpec]], workers: int) -> Iterator[list[dict[str, Any]]]:
+    if workers == 1:
+        for g in groups:
+            yield run_group(g)
+        return
+    # forkserver: workers start from a clean interpreter (no inherited threads or open physics clients)
+    context = multiprocessing.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    pending: set[Future[list[dict[str, Any]]]] = set()
+    queue = iter(groups)
+    try:
+        for g in queue:  # keep at most 2 groups per worker in flight: prompt stops, little lost on a kill
+            pending.add(pool.submit(run_group, g))
+            if len(pending) >= 2 * workers:
+                break
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+                nxt = next(queue, None)
+                if nxt is not None:
+                    pending.add(pool.submit(run_group, nxt))
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _ray(groups: list[list[TrialSpec]], workers: int, address: str | None) -> Iterator[list[dict[str, Any]]]:
+    try:
+        import ray
+    except ImportError:
+        raise FieldError("--backend", "ray is not installed (pip install 'pushr[ray]')") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": "ERROR"}
+        if address:
+            ray.init(address=address, **options)
+        else:
+            ray.init(num_cpus=workers, **options)
+    remote = ray.remote(num_cpus=1)(run_group)
+    queue = iter(groups)
+    window = 2 * max(1, int(ray.cluster_resources().get("CPU", workers)))
+    pending = [remote.remote(g) for _, g in zip(range(window), queue, strict=False)]
+    try:
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                yield ray.get(ref)
+                nxt = next(queue, None)
+                if nxt is not None:
+                    pending.append(remote.remote(nxt))
+    finally:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        if started_here:
+            ray.shutdown()
+
+
+def run_experiment(
+    config: ExperimentConfig,
+    db: str,
+    trials: int | None = None,
+    workers: int | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
+    progress: bool = True,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> RunSummary:
+    """Run every trial of ``config`` not yet in the store at ``db``; see the module docstring."""
+    if backend not in BACKENDS:
+        raise FieldError("--backend", f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
+    if trials is not None and trials < 1:
+        raise FieldError("--trials", f"must be >= 1, got {trials}")
+    n_workers = workers or os.cpu_count() or 1
+    if n_workers < 1:
+        raise FieldError("--workers", f"must be >= 1, got {workers}")
+    if ray_address and backend != "ray":
+        raise FieldError("--ray-address", "goes with --backend ray")
+    started = time.perf_counter()
+    specs = config.trial_specs(trials)
+    with ResultsStore(db) as store:
+        done = store.done_keys(config.config_hash)
+        todo = [s for s in specs if s.key not in done]
+        groups = groups_of(todo)
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), unit="trial", desc=config.name, disable=not progress, file=sys.stderr)
+        failures = ran = 0
+        try:
+            stream = _local(groups, n_workers) if backend == "local" else _ray(groups, n_workers, ray_address)
+            for rows in stream:
+                for row in rows:
+                    store.add(row)
+                    ran += 1
+                    failures += not row["success"]
+                    if on_row is not None:
+                        on_row(row)
+                bar.update(len(rows))
+                bar.set_postfix(failures=failures, refresh=False)
+        finally:
+            bar.close()
+    return RunSummary(
+        config.name,
+        config.config_hash,
+        str(db),
+        backend,
+        n_workers,
+        len(specs),
+        len(specs) - len(todo),
+        ran,
+        failures,
+        time.perf_counter() - started,
+    )
+
+
+__all__ = ["BACKENDS", "RunSummary", "groups_of", "run_experiment", "run_group", "trial_config"]

@@ -1,0 +1,113 @@
+"""``pushr experiment run`` (trials of a config into the results store) and ``pushr experiment tables``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import FieldError
+from .common import add_json_flag, print_json
+
+DEFAULT_DB = "results.sqlite"
+
+
+def register(groups: Any) -> None:
+    group = groups.add_parser("experiment", help="run experiments (many trials) into a results store; print tables")
+    commands = group.add_subparsers(title="commands", metavar="COMMAND", parser_class=type(group))
+    commands.required = True
+
+    p = commands.add_parser(
+        "run",
+        help="run every trial of an experiment config not yet in the database (resumable)",
+        description="Run the trials of CONFIG (a file, or a built-in config: ablation, ablation-quick) on a "
+        "process pool or a Ray cluster, storing each as it finishes. Re-running the same command resumes and "
+        "never stores a trial twice; Ctrl-C or a kill loses only the trials in flight.",
+    )
+    p.add_argument("config", metavar="CONFIG", help="experiment config YAML, or: ablation, ablation-quick")
+    p.add_argument("--trials", type=int, metavar="N", help="trials per (system, scenario) instead of the config's")
+    p.add_argument("--workers", type=int, metavar="N", help="processes (local) or CPUs (local Ray); default all")
+    p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool (default) or Ray")
+    p.add_argument("--ray-address", metavar="ADDR", help="an existing Ray cluster (default: start a local one)")
+    p.add_argument("--db", default=DEFAULT_DB, metavar="RESULTS.sqlite", help=f"results store (default {DEFAULT_DB})")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_run)
+
+    t = commands.add_parser(
+        "tables",
+        help="the paper's three tables (success, makespan, minimum distance) with the paper's values beside",
+    )
+    t.add_argument("--db", default=DEFAULT_DB, metavar="RESULTS.sqlite", help=f"results store (default {DEFAULT_DB})")
+    t.add_argument("--format", default="markdown", choices=("markdown", "latex", "csv"), help="(default markdown)")
+    t.add_argument("--config", metavar="CONFIG", help="only this config's trials (systems, scenarios, seeds)")
+    add_json_flag(t)
+    t.set_defaults(handler=cmd_tables)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from experiments.config import load_config
+    from experiments.runner import run_experiment
+
+    config = load_config(args.config)
+    if args.workers is not None and args.workers < 1:
+        raise FieldError("--workers", f"must be >= 1, got {args.workers}")
+    try:
+        summary = run_experiment(
+            config,
+            args.db,
+            trials=args.trials,
+            workers=args.workers,
+            backend=args.backend,
+            ray_address=args.ray_address,
+            progress=not args.no_progress and sys.stderr.isatty(),
+        )
+    except KeyboardInterrupt:
+        print(
+            f"pushr: interrupted; the finished trials are in {args.db}: run the same command to resume", file=sys.stderr
+        )
+        return 130
+    if args.json:
+        print_json(summary.as_dict())
+        return 0
+    print(
+        f"{summary.config}: {summary.ran} trials run now ({summary.failures} failed), {summary.already_done} "
+        f"already in {summary.db}, {summary.total} in the config; {summary.wall_s:.1f} s on {summary.workers} "
+        f"{'workers' if summary.backend == 'local' else 'Ray CPUs'}"
+    )
+    return 0
+
+
+def cmd_tables(args: argparse.Namespace) -> int:
+    from experiments.store import KEY, ResultsStore
+    from experiments.tables import render, summarize
+
+    if not Path(args.db).is_file():
+        raise FieldError("--db", f"no such database {args.db!r} (pushr experiment run writes one)")
+    with ResultsStore(args.db) as store:
+        if args.config:  # exactly the config's trials (its systems, scenarios and seeds)
+            from experiments.config import load_config
+
+            config = load_config(args.config)
+            wanted = {spec.key for spec in config.trial_specs()}
+            rows = [r for r in store.rows(config.config_hash) if tuple(r[k] for k in KEY) in wanted]
+        else:
+            rows = store.rows()
+    records = summarize(rows)
+    if args.json:
+        keys = (
+            "system",
+            "scenario",
+            "trials",
+            "success_rate",
+            "makespan_mean_s",
+            "makespan_std_s",
+            "min_distance_mean_m",
+            "min_distance_std_m",
+            "paper_success_rate",
+        )
+        print_json([{k: r[k] for k in keys} | {k: v for k, v in r.items() if k not in keys} for r in records])
+        return 0
+    sys.stdout.write(render(records, args.format))
+    return 0

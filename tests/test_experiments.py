@@ -1,0 +1,262 @@
+"""Experiments: configs, the results store, the runner (resume after a kill, determinism, Ray), the tables."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from experiments.config import ConfigError, load_config, parse_config
+from experiments.runner import run_experiment
+from experiments.store import KEY, ResultsStore
+from experiments.tables import render, summarize
+from pushr.cli.main import main
+
+TINY = """format: pushr-experiment/1
+name: tiny
+systems: [pushr]
+scenarios: [S2.b]
+plant: kinematic
+trials: {trials}
+"""
+VOLATILE = ("wall_s", "planning_s", "host", "finished_at", "versions")
+
+
+def tiny(tmp_path: Path, trials: int = 3, systems: str = "[pushr]") -> Path:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(TINY.format(trials=trials).replace("[pushr]", systems))
+    return path
+
+
+def stable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+
+
+def test_built_in_configs() -> None:
+    full, quick = load_config("ablation"), load_config("ablation-quick")
+    assert len(full.trial_specs()) == 5 * 8 * 100 and len(quick.trial_specs()) == 5 * 8 * 5
+    assert full.config_hash == quick.config_hash  # the quick trials are the first five of the full ones
+    assert {s.key for s in quick.trial_specs()} <= {s.key for s in full.trial_specs()}
+    assert full.trial_specs()[0].seed == 0 and full.trial_specs()[-1].seed == 99
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"format": "x"}, "format"),
+        ({"systems": ["pushr", "nope"]}, "systems[1]"),
+        ({"systems": []}, "systems"),
+        ({"scenarios": ["S9.z"]}, "scenarios[0]"),
+        ({"plant": "mujoco"}, "plant"),
+        ({"trials": 0}, "trials"),
+        ({"trials": 1.5}, "trials"),
+        ({"overrides": {"sim_mu": -1}}, "overrides.sim_mu"),
+        ({"overrides": {"weights": {"a_x": 1}}}, "overrides.weights.a_x"),
+        ({"overrides": {"colour": 1}}, "overrides.colour"),
+        ({"extra": 1}, "extra"),
+    ],
+)
+def test_bad_configs_name_the_field(change: dict[str, Any], field: str) -> None:
+    doc: dict[str, Any] = {
+        "format": "pushr-experiment/1",
+        "name": "x",
+        "systems": ["pushr"],
+        "scenarios": ["S2.b"],
+        "plant": "kinematic",
+        "trials": 2,
+    }
+    doc.update(change)
+    with pytest.raises(ConfigError) as info:
+        parse_config(doc)
+    assert info.value.field == field
+    assert "\n" not in str(info.value)
+
+
+def test_the_overrides_change_the_hash_and_reach_the_trial(tmp_path: Path) -> None:
+    base = load_config(str(tiny(tmp_path)))
+    path = tmp_path / "mu.yaml"
+    path.write_text(TINY.format(trials=1) + "overrides: {sim_mu: 0.1, weights: {a_col: 0}}\n")
+    changed = load_config(str(path))
+    assert changed.config_hash != base.config_hash
+    from experiments.runner import trial_config
+
+    config = trial_config(changed.trial_specs()[0])
+    assert config.block_physics.mu == 0.1 and config.weights == {"a_col": 0.0}
+
+
+def test_the_store_never_stores_a_trial_twice(tmp_path: Path) -> None:
+    row = {
+        "config_hash": "h",
+        "scenario": "S2.a",
+        "system": "pushr",
+        "plant": "kinematic",
+        "seed": 0,
+        "success": True,
+        "failure_reason": None,
+        "failure_detail": "",
+        "makespan_s": 10.0,
+        "min_distance_m": 0.5,
+        "block_errors_m": {"b": 0.01},
+        "tracking_error_m": {"r": 0.002},
+        "assignment": {"r": ["b"]},
+        "planning_s": 0.1,
+        "wall_s": 1.0,
+        "overrides": {},
+        "versions": {"pushr": "x"},
+        "host": "h:1",
+        "finished_at": "2026-12-13T00:00:00+00:00",
+    }
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        assert store.add(row) is True
+        assert store.add(dict(row, makespan_s=99.0)) is False
+        assert store.count() == 1
+        (back,) = store.rows()
+    assert back["makespan_s"] == 10.0 and back["block_errors_m"] == {"b": 0.01} and back["success"] is True
+
+
+def test_a_foreign_file_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"not a database at all" * 100)
+    assert main(["experiment", "tables", "--db", str(junk)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--db" in err[0]
+
+
+def _count(db: Path) -> int:
+    if not db.exists():
+        return 0
+    try:
+        with sqlite3.connect(db, timeout=5) as conn:
+            return int(conn.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+    except sqlite3.OperationalError:
+        return 0
+
+
+def test_resume_after_kill_9_finishes_with_every_trial_once(tmp_path: Path) -> None:
+    config, db = tiny(tmp_path, trials=6), tmp_path / "r.sqlite"
+    cmd = [sys.executable, "-m", "pushr.cli.main", "experiment", "run", str(config), "--db", str(db), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while _count(db) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    stored = _count(db)
+    assert 2 <= stored < 6  # killed mid-run: some trials stored, some not
+    done = subprocess.run(cmd + ["--json"], capture_output=True, text=True, check=True)
+    summary = json.loads(done.stdout)
+    assert summary["already_done"] == stored and summary["ran"] == 6 - stored
+    with ResultsStore(db) as store:
+        rows = store.rows()
+    assert len(rows) == 6 and len({tuple(r[k] for k in KEY) for r in rows}) == 6
+    assert sorted(r["seed"] for r in rows) == list(range(6))
+
+
+def test_same_config_and_seeds_give_identical_metrics_in_process_and_in_a_pool(tmp_path: Path) -> None:
+    config = load_config(str(tiny(tmp_path, trials=2, systems="[gp, gp-ca, pushr]")))
+    run_experiment(config, str(tmp_path / "a.sqlite"), workers=1, progress=False)
+    run_experiment(config, str(tmp_path / "b.sqlite"), workers=2, progress=False)
+    with ResultsStore(tmp_path / "a.sqlite") as a, ResultsStore(tmp_path / "b.sqlite") as b:
+        rows_a, rows_b = a.rows(), b.rows()
+    assert len(rows_a) == 6
+    assert stable(rows_a) == stable(rows_b)
+    # gp and gp-ca shared each seed's plan (same assignment and planner): the same planning time was reported
+    plans = {(r["seed"], r["system"]): r["planning_s"] for r in rows_a}
+    assert plans[(0, "gp")] == plans[(0, "gp-ca")] and plans[(1, "gp")] == plans[(1, "gp-ca")]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed")
+def test_ray_gives_the_same_rows_as_the_local_backend(tmp_path: Path) -> None:
+    config = load_config(str(tiny(tmp_path, trials=2, systems="[gp-ca, pushr]")))
+    run_experiment(config, str(tmp_path / "local.sqlite"), workers=1, progress=False)
+    summary = run_experiment(config, str(tmp_path / "ray.sqlite"), workers=2, backend="ray", progress=False)
+    assert summary.ran == 4
+    with ResultsStore(tmp_path / "local.sqlite") as a, ResultsStore(tmp_path / "ray.sqlite") as b:
+        assert stable(a.rows()) == stable(b.rows())
+
+
+def _synthetic(db: Path) -> None:
+    base = {
+        "config_hash": "h",
+        "plant": "kinematic",
+        "failure_detail": "",
+        "block_errors_m": {},
+        "tracking_error_m": {},
+        "assignment": {},
+        "planning_s": 0.0,
+        "wall_s": 0.0,
+        "overrides": {},
+        "versions": {},
+        "host": "",
+        "finished_at": "",
+    }
+    cells = [  # (system, scenario, success, makespan, min distance)
+        ("pushr", "S2.a", True, 10.0, 0.5),
+        ("pushr", "S2.a", True, 12.0, 0.6),
+        ("pushr", "S2.a", True, 14.0, 0.7),
+        ("pushr", "S2.a", False, None, 0.2),
+        ("gp", "S2.a", False, None, 0.3),
+        ("gp", "S2.a", True, 30.0, 0.4),
+    ]
+    with ResultsStore(db) as store:
+        for seed, (system, scenario, ok, mk, md) in enumerate(cells):
+            store.add(
+                base
+                | {
+                    "scenario": scenario,
+                    "system": system,
+                    "seed": seed,
+                    "success": ok,
+                    "failure_reason": None if ok else "collision",
+                    "makespan_s": mk,
+                    "min_distance_m": md,
+                }
+            )
+
+
+def test_tables_match_hand_computed_values(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    db = tmp_path / "s.sqlite"
+    _synthetic(db)
+    with ResultsStore(db) as store:
+        records = {(r["system"], r["scenario"]): r for r in summarize(store.rows())}
+    p = records[("pushr", "S2.a")]
+    assert p["trials"] == 4 and p["success_rate"] == 0.75
+    assert p["makespan_mean_s"] == pytest.approx(12.0) and p["makespan_std_s"] == pytest.approx(2.0)
+    assert p["min_distance_mean_m"] == pytest.approx(0.6) and p["min_distance_std_m"] == pytest.approx(0.1)
+    assert p["paper_success_rate"] == 1.0 and p["paper_makespan_s"] == 20.02
+    g = records[("gp", "S2.a")]
+    assert g["success_rate"] == 0.5 and g["makespan_mean_s"] == 30.0 and g["makespan_std_s"] == 0.0
+    assert g["paper_success_rate"] == 0.99
+    assert list(records) == [("gp", "S2.a"), ("pushr", "S2.a")]  # the paper's system order
+    md = render(list(records.values()), "markdown")
+    assert "| PuSHR | 0.75 (1.00) |" in md and "12.00 ± 2.00 (20.02)" in md and "| GP | 0.50 (0.99) |" in md
+    tex = render(list(records.values()), "latex")
+    assert r"12.00 $\pm$ 2.00 (20.02)" in tex and r"\toprule" in tex
+    assert main(["experiment", "tables", "--db", str(db), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    keys = {"system", "scenario", "trials", "success_rate", "makespan_mean_s", "makespan_std_s"}
+    assert keys | {"min_distance_mean_m", "min_distance_std_m", "paper_success_rate"} <= set(out[0])
+    assert main(["experiment", "tables", "--db", str(db), "--format", "csv"]) == 0
+    assert capsys.readouterr().out.count("\n") == 3  # header + two cells
+
+
+def test_run_cli_json_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    db = tmp_path / "r.sqlite"
+    assert main(["experiment", "run", str(tiny(tmp_path, 1)), "--db", str(db), "--workers", "1", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["ran"] == 1 and summary["total"] == 1 and summary["failures"] == 0
+    assert main(["experiment", "run", "nope", "--db", str(db)]) == 2
+    assert main(["experiment", "run", str(tiny(tmp_path, 1)), "--db", str(db), "--workers", "0"]) == 2
+    assert main(["experiment", "run", str(tiny(tmp_path, 1)), "--db", str(db), "--ray-address", "x:1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all(line.startswith("pushr: error: ") for line in err)
