@@ -55,6 +55,7 @@ SIMS = ("kinematic", "pybullet")
 # 0.25 and 0.4 m/s, so the paper's turns slide the block 6-10 cm along the bumper per push (measured); at 0.3 it is
 # 1.55 m, inside the paper's turns.
 SIM_DEFAULT_MU = {"kinematic": 0.25, "pybullet": 0.3}
+STALL_S = 10.0  # s with nothing moving (and no tracker with plan left) after which a run ends as a timeout
 FINISH_SETTLE_S = 2.0  # s a tracker keeps going after its plan ends before it counts as finished
 BACKOFF_M = 0.3  # m: the goal plan's backoff after a delivery
 
@@ -212,19 +213,39 @@ class _Monitor:
         self.finish = np.array(finish_times)
         self.controllers = controllers
         self.failure: Any = None
+        self._still: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None  # since when, where
 
     def __call__(self, t: float, plant: Plant) -> str | None:
-        contact = plant.block_contact
-        failure = self.checker.check(t, plant.true_poses, plant.block_poses, contact)
+        poses, blocks, contact = plant.true_poses, plant.block_poses, plant.block_contact
+        failure = self.checker.check(t, poses, blocks, contact)
         if failure is not None:
             self.failure = failure
             return failure.kind
         if (contact >= 0).any():
+            self._still = None
             return None
         finished = all(
             t >= f or c.diagnostics.status == "done" for f, c in zip(self.finish, self.controllers, strict=True)
         )
-        return "finished" if finished else None
+        if finished:
+            return "finished"
+        return "stalled" if self._stalled(t, poses, blocks) else None
+
+    def _stalled(self, t: float, poses: NDArray[np.float64], blocks: NDArray[np.float64]) -> bool:
+        """Nothing has moved (robots 1 cm, blocks 5 mm) for STALL_S while no tracker has plan left: the state
+        will not change any more (goal-seeking robots stuck in a deadlock), so waiting for the limit is moot."""
+        if np.isfinite(self.finish).any() and t < float(self.finish[np.isfinite(self.finish)].max()):
+            return False
+        if self._still is None:
+            self._still = (t, poses, blocks)
+            return False
+        since, p0, b0 = self._still
+        moved = np.hypot(*(poses[:, :2] - p0[:, :2]).T).max(initial=0.0) > 0.01
+        moved |= len(blocks) > 0 and np.hypot(*(blocks[:, :2] - b0[:, :2]).T).max(initial=0.0) > 0.005
+        if moved:
+            self._still = (t, poses, blocks)
+            return False
+        return t - since >= STALL_S
 
 
 @dataclass
@@ -338,6 +359,11 @@ def run_trial(
     if reason == "block_lost":
         detail = "; ".join(
             f"block {perturbed.blocks[e.block].id} at t = {e.t:.1f} s: {e.detail}" for e in events if e.kind == "lost"
+        )
+    elif reason == "timeout" and log.end_reason == "stalled":
+        detail = f"nothing moved for {STALL_S:g} s (a deadlock) before the time limit; " + ", ".join(
+            f"block {perturbed.blocks[j].id} {errors[j]:.2f} m from its goal"
+            for j in np.flatnonzero(errors > GOAL_TOLERANCE)
         )
     elif reason in ("block_missed", "timeout"):
         detail = ", ".join(

@@ -48,8 +48,9 @@ def classify(
 ) -> tuple[bool, str | None]:
     """(success, failure reason) of an executed trial.
 
-    ``end_reason``: why the run stopped (``collision``, ``arena``, ``finished`` or ``time limit``); ``errors``:
-    the blocks' final distances to their goals; ``lost``: indices of blocks that slid or turned off a bumper.
+    ``end_reason``: why the run stopped (``collision``, ``arena``, ``finished``, ``stalled``, ``time limit``);
+    ``errors``: the blocks' final distances to their goals; ``lost``: indices of blocks that slid or turned off a
+    bumper.
     """
     if end_reason in ("collision", "arena"):
         return False, end_reason
@@ -58,6 +59,6 @@ def classify(
         return True, None
     if any(int(j) in lost for j in missed):
         return False, "block_lost"
-    if end_reason == "time limit":
+    if end_reason in ("time limit", "stalled"):  # stalled: nothing could move any more before the limit
         return False, "timeout"
     return False, "block_missed"
