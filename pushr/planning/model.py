@@ -69,6 +69,7 @@ class PlannerConfig:
     steer_margin: float = 0.1  # fraction of steer_max the approach and backoff turns leave to the trackers
     clearance: float = 0.05  # m: robots (with their blocks) closer than this conflict; room for tracking errors
     clearance_expansions: int = 3000  # a low-level search with the clearance gives up after this many expansions
+    fallback_heuristic_weight: float = 2.0  # the plan without clearance (a second attempt) is searched greedier
     shot_every: int = 4  # try an analytic expansion every this many expansions ...
     shot_distance: float = 1.0  # ... or whenever the leg goal is closer than this (m)
     max_delay: int = 160  # steps an analytic expansion may wait before it starts

@@ -62,7 +62,9 @@ def plan_with_clearance(
 
     The attempt with the clearance gives its low-level searches ``config.clearance_expansions`` (3,000 instead
     of 10,000): where the clearance cannot be kept they would otherwise spend seconds proving it (S4.b: 2.9 s
-    to fail with 10,000, 0.9 s with 3,000), and every scenario that can keep it does within 3,000."""
+    to fail with 10,000, 0.9 s with 3,000), and every scenario that can keep it does within 3,000.  The second
+    attempt is searched with ``config.fallback_heuristic_weight`` (2.0, upstream's): at 1.5 S4.b with the manual
+    assignment took 20 s (22 high-level iterations), at 2.0 1.1 s with the same 25.5 s makespan."""
     from .clcbs import PlanningFailed, plan_scenario
 
     if config.clearance <= 0.0:
@@ -76,5 +78,8 @@ def plan_with_clearance(
         if config.clearance <= 0.0:
             raise
     spent = time.perf_counter() - started
-    result = plan_scenario(scenario, assignment, replace(config, clearance=0.0), staging, max(time_limit - spent, 1e-3))
+    fallback = replace(
+        config, clearance=0.0, heuristic_weight=max(config.heuristic_weight, config.fallback_heuristic_weight)
+    )
+    result = plan_scenario(scenario, assignment, fallback, staging, max(time_limit - spent, 1e-3))
     return replace(result, runtime_s=result.runtime_s + spent)  # the failed attempt counts
