@@ -97,15 +97,40 @@ def trial_config(spec: TrialSpec) -> Any:
     )
 
 
+@lru_cache(maxsize=1)
 def _versions() -> dict[str, str]:
     import pushr
 
     return {
         "pushr": pushr.__version__,
+        "commit": _commit(),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "platform": platform.platform(),
     }
+
+
+def _commit() -> str:
+    """The git commit of the pushr source a worker runs (plus "+dirty" for local changes), or "unknown"."""
+    import subprocess
+
+    import pushr
+
+    where = os.path.dirname(os.path.dirname(os.path.abspath(pushr.__file__)))
+    try:
+        head = subprocess.run(
+            ["git", "-C", where, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", where, "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return head + ("+dirty" if dirty else "") if head else "unknown"
 
 
 def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:

@@ -23,7 +23,7 @@ assignment         TEXT     JSON {robot id: [block ids]}
 planning_s         REAL     assignment + planning wall time
 wall_s             REAL     the whole trial's wall time
 overrides          TEXT     JSON of the overrides the trial ran with
-versions           TEXT     JSON {pushr, python, numpy, platform}
+versions           TEXT     JSON {pushr, commit, python, numpy, platform}
 host               TEXT     where it ran (hostname:pid)
 finished_at        TEXT     UTC ISO 8601
 =================  =======  =================================================================================
