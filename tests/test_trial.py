@@ -184,3 +184,36 @@ def test_plant_noise_and_delay_are_what_the_docs_say() -> None:
     drive(clean, 0.4, 0.05, 1.0)
     gap = np.hypot(*(noisy[0].true_poses[0, :2] - clean.true_poses[0, :2]))
     assert 1e-5 < gap < 0.01
+
+
+def test_the_collision_checker_names_the_first_failure() -> None:
+    """Each kind of overlap, in the checker's order, against hand-placed shapes (1 mm tolerance)."""
+    arena = np.array([0.0, 0.0, 10.0, 10.0])
+    obstacle = np.array([[[8.0, 8.0, 1.0, 0.0, 0.2, 0.2]]])  # a 0.4 m square at (8, 8)
+    checker = CollisionChecker(("a", "b"), ("x", "y"), CAR, 0.1, arena, obstacle)
+    cars = np.array([[1.0, 1.0, 0.0], [5.0, 5.0, 0.0]])
+    free = np.array([FREE, FREE])
+    far = np.array([[3.0, 3.0, 0.0], [3.0, 6.0, 0.0]])
+    assert checker.check(0.0, cars, far, free) is None
+    flush = far.copy()
+    flush[0] = [1.0 + D, 1.0, 0.0]  # flush on car a's bumper
+    assert checker.check(0.0, cars, flush, np.array([0, FREE])) is None  # pushed: not a collision
+    hit = checker.check(0.0, cars, flush - [[0.002, 0.0, 0.0], [0.0, 0.0, 0.0]], free)
+    assert hit is not None and (hit.kind, hit.detail) == ("collision", "a and block x")
+    both = checker.check(0.0, np.array([[1.0, 1.0, 0.0], [1.2, 1.0, 0.0]]), far, free)
+    assert both is not None and both.detail == "a and b"
+    blocks = checker.check(0.0, cars, np.array([[3.0, 3.0, 0.0], [3.05, 3.0, 0.0]]), free)
+    assert blocks is not None and blocks.detail == "blocks x and y"
+    obst = checker.check(0.0, np.array([[1.0, 1.0, 0.0], [7.5, 8.0, 0.0]]), far, free)
+    assert obst is not None and obst.detail == "b and obstacle 0"
+    bobst = checker.check(0.0, cars, np.array([[3.0, 3.0, 0.0], [8.2, 8.0, 0.0]]), free)
+    assert bobst is not None and bobst.detail == "block y and obstacle 0"
+    out = checker.check(0.0, np.array([[1.0, 1.0, 0.0], [9.8, 5.0, 0.0]]), far, free)
+    assert out is not None and (out.kind, out.detail) == ("arena", "b left the arena")
+    bout = checker.check(0.0, cars, np.array([[3.0, 3.0, 0.0], [9.99, 5.0, 0.0]]), free)
+    assert bout is not None and (bout.kind, bout.detail) == ("arena", "block y left the arena")
+    # touching (within the tolerance) is not a collision
+    touching = checker.check(
+        0.0, np.array([[1.0, 1.0, 0.0], [1.0 + CAR.front + CAR.rear_overhang, 1.0, 0.0]]), far, free
+    )
+    assert touching is None

@@ -52,6 +52,7 @@ class CollisionChecker:
         self.arena = np.asarray(arena, dtype=float)
         self.obstacles = np.zeros((0, 1, 6)) if obstacles is None else np.asarray(obstacles, dtype=float)
         self.tol = tol
+        self.block_names = tuple(f"block {b}" for b in blocks)
 
     def check(
         self, t: float, car_poses: NDArray[np.float64], block_poses: NDArray[np.float64], contact: NDArray[np.int64]
@@ -59,38 +60,36 @@ class CollisionChecker:
         """The first failure in this state (or None): overlaps first, then the arena."""
         cars = self.car_shape.place(car_poses)[:, 0]  # (n, 6)
         blocks = self.block_shape.place(block_poses)[:, 0] if len(block_poses) else np.zeros((0, 6))
-        n, m, tol = len(cars), len(blocks), self.tol
-        if n > 1:
-            hit = boxes_overlap(cars[:, None], cars[None, :], tol)
-            hit[np.arange(n), np.arange(n)] = False
-            if hit.any():
-                i, j = np.argwhere(hit)[0]
+        obstacles = self.obstacles[:, 0] if len(self.obstacles) else np.zeros((0, 6))
+        n, m, k = len(cars), len(blocks), len(obstacles)
+        # Every pair in one vectorized test (this runs every control period), then the first failure in the
+        # order cars-cars, cars-blocks, blocks-blocks, cars-obstacles, blocks-obstacles.
+        shapes = np.concatenate([cars, blocks, obstacles])
+        hit = boxes_overlap(shapes[:, None], shapes[None, :], self.tol)
+        if hit.any():
+            pushed = np.flatnonzero(contact >= 0)
+            hit[contact[pushed], n + pushed] = False  # a block on its own bumper touches it by design
+            cc, cb, bb = hit[:n, :n], hit[:n, n : n + m], hit[n : n + m, n : n + m]
+            np.fill_diagonal(cc, False)
+            np.fill_diagonal(bb, False)
+            if cc.any():
+                i, j = np.argwhere(cc)[0]
                 return Failure(t, "collision", f"{self.robots[i]} and {self.robots[j]}")
-        if m:
-            hit = boxes_overlap(cars[:, None], blocks[None, :], tol)  # (n, m)
-            hit[contact[contact >= 0], np.flatnonzero(contact >= 0)] = False  # a block on its own bumper
-            if hit.any():
-                i, j = np.argwhere(hit)[0]
+            if cb.any():
+                i, j = np.argwhere(cb)[0]
                 return Failure(t, "collision", f"{self.robots[i]} and block {self.blocks[j]}")
-            if m > 1:
-                hit = boxes_overlap(blocks[:, None], blocks[None, :], tol)
-                hit[np.arange(m), np.arange(m)] = False
-                if hit.any():
-                    i, j = np.argwhere(hit)[0]
-                    return Failure(t, "collision", f"blocks {self.blocks[i]} and {self.blocks[j]}")
-        if len(self.obstacles):
-            obstacles = self.obstacles[:, 0]
-            for shapes, names in ((cars, self.robots), (blocks, tuple(f"block {b}" for b in self.blocks))):
-                if len(shapes):
-                    hit = boxes_overlap(shapes[:, None], obstacles[None, :], tol)
-                    if hit.any():
-                        i, j = np.argwhere(hit)[0]
+            if bb.any():
+                i, j = np.argwhere(bb)[0]
+                return Failure(t, "collision", f"blocks {self.blocks[i]} and {self.blocks[j]}")
+            if k:
+                for rows, names in ((hit[:n, n + m :], self.robots), (hit[n : n + m, n + m :], self.block_names)):
+                    if rows.any():
+                        i, j = np.argwhere(rows)[0]
                         return Failure(t, "collision", f"{names[i]} and obstacle {j}")
-        inside = footprint_inside(cars[:, None], self.arena, tol)
+        inside = footprint_inside(shapes[: n + m, None], self.arena, self.tol)
         if not inside.all():
-            return Failure(t, "arena", f"{self.robots[int(np.argmin(inside))]} left the arena")
-        if m:
-            inside = footprint_inside(blocks[:, None], self.arena, tol)
-            if not inside.all():
-                return Failure(t, "arena", f"block {self.blocks[int(np.argmin(inside))]} left the arena")
+            i = int(np.argmin(inside))
+            if i < n:
+                return Failure(t, "arena", f"{self.robots[i]} left the arena")
+            return Failure(t, "arena", f"block {self.blocks[i - n]} left the arena")
         return None
