@@ -213,6 +213,12 @@ def _local(groups: list[list[TrialSpec]], workers: int) -> Iterator[list[dict[st
                 nxt = next(queue, None)
                 if nxt is not None:
                     pending.add(pool.submit(run_group, nxt))
+    except BaseException:
+        # Ctrl-C (or a failed trial) in the parent: the workers' trials are lost anyway, so stop them now rather
+        # than let them finish unseen (a terminal's Ctrl-C reaches them too; a signal to the parent alone not).
+        for process in list(getattr(pool, "_processes", {}).values()):  # no public API before Python 3.14
+            process.terminate()
+        raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
 

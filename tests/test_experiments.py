@@ -260,3 +260,35 @@ def test_run_cli_json_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert main(["experiment", "run", str(tiny(tmp_path, 1)), "--db", str(db), "--ray-address", "x:1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and all(line.startswith("pushr: error: ") for line in err)
+
+
+def _session_members(sid: int) -> list[int]:
+    """Pids of live processes in session ``sid`` (Linux /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[3]) == sid and fields[0] != "Z":  # field 6 of stat: the session id
+                out.append(int(entry.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_ctrl_c_to_the_runner_stops_its_workers_too(tmp_path: Path) -> None:
+    config, db = tiny(tmp_path, trials=20), tmp_path / "r.sqlite"
+    cmd = [sys.executable, "-m", "pushr.cli.main", "experiment", "run", str(config), "--db", str(db), "--workers", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while _count(db) < 1 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGINT)  # to the runner alone, not its process group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and b"resume" in err
+    deadline = time.monotonic() + 10
+    while _session_members(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _session_members(proc.pid) == []
+    assert 1 <= _count(db) < 20
