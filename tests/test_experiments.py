@@ -278,17 +278,22 @@ def _session_members(sid: int) -> list[int]:
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_ctrl_c_to_the_runner_stops_its_workers_too(tmp_path: Path) -> None:
-    config, db = tiny(tmp_path, trials=20), tmp_path / "r.sqlite"
+    """SIGINT to the runner alone (not its process group) mid-trial: it exits 130 and its workers stop at once
+    instead of finishing their (unstorable) trials: lc on S3.c runs for several seconds."""
+    config = tmp_path / "slow.yaml"
+    config.write_text(TINY.format(trials=4).replace("[pushr]", "[lc]").replace("[S2.b]", "[S3.c]"))
+    db = tmp_path / "r.sqlite"
     cmd = [sys.executable, "-m", "pushr.cli.main", "experiment", "run", str(config), "--db", str(db), "--workers", "2"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while _count(db) < 1 and time.monotonic() < deadline and proc.poll() is None:
+    deadline = time.monotonic() + 60
+    while len(_session_members(proc.pid)) < 3 and time.monotonic() < deadline:  # the runner and its workers
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGINT)  # to the runner alone, not its process group
+    time.sleep(1.5)  # the workers are inside their first trials
+    os.kill(proc.pid, signal.SIGINT)
+    sent = time.monotonic()
     _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 4.0  # promptly: not after the workers' trials (which cannot be stored)
     assert proc.returncode == 130 and b"resume" in err
-    deadline = time.monotonic() + 10
-    while _session_members(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.1)
+    time.sleep(1.0)
     assert _session_members(proc.pid) == []
-    assert 1 <= _count(db) < 20
+    assert _count(db) < 4  # not all done: it was interrupted
