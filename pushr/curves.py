@@ -47,6 +47,23 @@ def curve_length(start: Pose | ArrayLike, goal: Pose | ArrayLike, radius: float,
     return float(space.distance(a, b))
 
 
+def curve_lengths(
+    starts: NDArray[np.float64], goal: Pose | ArrayLike, radius: float, reverse: bool
+) -> NDArray[np.float64]:
+    """:func:`curve_length` from each of ``starts`` ``(n, 3)`` to one ``goal`` (m): the goal is set once and the
+    loop only moves the start state (a controller's hot path: NH-TTC's cost-to-go of every candidate)."""
+    space, a, b, _ = _space(bool(reverse), float(radius))
+    _set(b, goal)
+    distance, set_x, set_y, set_yaw = space.distance, a.setX, a.setY, a.setYaw
+    out = np.empty(len(starts))
+    for i, (x, y, yaw) in enumerate(np.asarray(starts, dtype=float).tolist()):
+        set_x(x)
+        set_y(y)
+        set_yaw(yaw)
+        out[i] = distance(a, b)
+    return out
+
+
 def curve_poses(
     start: Pose | ArrayLike, goal: Pose | ArrayLike, radius: float, reverse: bool, fractions: ArrayLike
 ) -> NDArray[np.float64]:

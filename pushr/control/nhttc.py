@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..car import CarParams
-from ..curves import curve_length
+from ..curves import curve_length, curve_lengths
 from ..pose import wrap_scalar
 from .base import Command, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
 from .reference import Goal, Reference
@@ -614,11 +614,8 @@ class NHTTCController:
             goal = np.hypot(bx - problem.target[0], by - problem.target[1]) / self._v_max
         else:
             # The exact cost-to-go; OMPL takes one pose at a time (about 3-5 microseconds each).
-            lengths = [
-                curve_length(end, problem.goal, problem.turn_radius, problem.reverse)
-                for end in np.stack([x, y, yaw], axis=-1).tolist()
-            ]
-            goal = np.array(lengths) / self._v_max
+            ends = np.stack([x, y, yaw], axis=-1)
+            goal = curve_lengths(ends, problem.goal, problem.turn_radius, problem.reverse) / self._v_max
         error = yaw - problem.goal[2]
         heading = problem.heading_weight * np.abs(np.arctan2(np.sin(error), np.cos(error)))
         steer_scale = self.car.steer_max
