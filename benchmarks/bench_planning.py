@@ -109,7 +109,7 @@ def main() -> None:
                 plan_with_clearance(s, assign(s).assignment, PlannerConfig(), time_limit=30.0)
                 solved += 1
             except PlanningFailed:
-                pass
+                solved += 0  # unsolved within the limit: counted in the time, not in "solved"
             times.append(time.perf_counter() - t0)
         growth.append(
             {

@@ -94,6 +94,13 @@ def _fmt(value: float | None, digits: int) -> str:
     return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
 
 
+def _mean_std(record: dict[str, Any], metric: str, unit: str) -> str:
+    """``mean ± std`` of a metric (``–`` without successful trials), with the paper's value in parentheses."""
+    mean, std, paper = (record[f"{metric}_mean{unit}"], record[f"{metric}_std{unit}"], record[f"paper_{metric}{unit}"])
+    text = "–" if mean is None else f"{_fmt(mean, 2)} ± {_fmt(std, 2)}"
+    return text + (f" ({paper:.2f})" if paper is not None else "")
+
+
 def _cells(records: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
     """The three tables as DataFrames of formatted cells: rows systems, columns scenarios."""
     systems = list(dict.fromkeys(r["system"] for r in records))
@@ -107,22 +114,8 @@ def _cells(records: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
         tables["success"].setdefault(name, {})[r["scenario"]] = _fmt(r["success_rate"], 2) + (
             f" ({paper_s:.2f})" if paper_s is not None else ""
         )
-        mk = (
-            f"{_fmt(r['makespan_mean_s'], 2)} ± {_fmt(r['makespan_std_s'], 2)}"
-            if r["makespan_mean_s"] is not None
-            else "–"
-        )
-        if r["paper_makespan_s"] is not None:
-            mk += f" ({r['paper_makespan_s']:.2f})"
-        tables["makespan"].setdefault(name, {})[r["scenario"]] = mk
-        md = (
-            f"{_fmt(r['min_distance_mean_m'], 2)} ± {_fmt(r['min_distance_std_m'], 2)}"
-            if r["min_distance_mean_m"] is not None
-            else "–"
-        )
-        if r["paper_min_distance_m"] is not None:
-            md += f" ({r['paper_min_distance_m']:.2f})"
-        tables["min_distance"].setdefault(name, {})[r["scenario"]] = md
+        tables["makespan"].setdefault(name, {})[r["scenario"]] = _mean_std(r, "makespan", "_s")
+        tables["min_distance"].setdefault(name, {})[r["scenario"]] = _mean_std(r, "min_distance", "_m")
     names = [SYSTEM_NAMES.get(s, s) for s in systems]
     return {
         k: pd.DataFrame.from_dict(v, orient="index").reindex(index=names, columns=scenarios).fillna("–")

@@ -67,6 +67,7 @@ from __future__ import annotations
 import contextlib
 import math
 import warnings
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -209,7 +210,7 @@ class QPData:
 # ---- the common controller logic -----------------------------------------------------------------------------
 
 
-class _LTVBase:
+class _LTVBase(ABC):
     """Everything but the QP solve: reference, limits, neighbours, nominal, linearization, fallback, diagnostics."""
 
     name = "ltv-base"
@@ -260,9 +261,9 @@ class _LTVBase:
         #: Wall-clock time of building the solver (OSQP setup, or cvxpy's compilation), ms.
         self.setup_ms = watch.ms()
 
+    @abstractmethod
     def _build(self) -> None:
         """Set up the solver once (subclasses: OSQP directly, or cvxpy)."""
-        raise NotImplementedError
 
     def reset(self) -> None:
         """Forget the previous solution: the next call starts cold (nominal from the plan, two QP solves).
@@ -399,10 +400,9 @@ class _LTVBase:
         return {"tracking": track, "input": input_, "rate": rate, "slack": slack}
 
     # ---- the solve (per subclass) --------------------------------------------------------------------------------
-    def _solve(
-        self, d: QPData, diag: Diagnostics
-    ) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _solve(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
+        """One QP solve: (states, controls, slacks) or None, and the solver's status."""
 
     # ---- the control call -------------------------------------------------------------------------------------
     def __call__(self, obs: Observation) -> Command:
@@ -421,7 +421,7 @@ class _LTVBase:
         self.diagnostics = diag
         return cmd
 
-    def _on_failure(self) -> None:
+    def _on_failure(self) -> None:  # noqa: B027 -- an optional hook: by default nothing to forget
         """Hook: forget solver warm starts after a failure."""
 
     def _fallback(self, t: float) -> Command:
@@ -566,7 +566,8 @@ class LTVMPC(_LTVBase):
         if A.nnz != nnz:
             raise AssertionError("duplicate entries in the constraint pattern")
         self._a_perm = A.data.astype(np.int64) - 1
-        self._a_vals[np.isnan(self._a_vals)] = 1.0  # placeholder values for the setup (never zero: keep pattern)
+        # entries not yet computed get 1.0 for OSQP's setup: any nonzero keeps them in the sparsity pattern
+        self._a_vals[np.isnan(self._a_vals)] = 1.0
         A.data = self._a_vals[self._a_perm]
 
         # ---- P (constant, upper triangle): pose tracking, speed, steering, rates, slack.
@@ -711,7 +712,7 @@ class LTVMPC(_LTVBase):
         )
         return z, y_new
 
-    def _on_failure(self) -> None:
+    def _on_failure(self) -> None:  # noqa: B027 -- an optional hook: by default nothing to forget
         # A failed iterate is not a good warm start: restart OSQP from zero.
         self._last_xy = None
         self._cold_start()
