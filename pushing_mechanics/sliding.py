@@ -30,6 +30,8 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -89,12 +91,30 @@ def _twist(
     return np.asarray(twist_of_wrench(force, c), dtype=float), force
 
 
+@lru_cache(maxsize=256)
+def _contact_geometry(
+    mu: float, a: float, c: float, y_lo: float, y_hi: float
+) -> tuple[Any, Any, dict[str, Wrench], dict[str, NDArray[np.float64]], tuple[tuple[NDArray[np.float64], float], ...]]:
+    """The contact's end points, wrench-cone edges, their twists and the motion cone's facet normals.
+
+    Pure functions of the five numbers, cached: a simulator calls :func:`quasistatic_contact` every period
+    with the same contact segment while a block sticks, and building the cone was most of a call's cost.
+    The returned objects are shared between calls and must not be modified.
+    """
+    r1, r2 = contact_points(a, y_lo, y_hi)
+    edges = contact_wrench_edges(mu, a, y_lo, y_hi)
+    twist_edges = {k: twist_of_wrench(w, c) for k, w in edges.items()}
+    twists = {k: np.asarray(t, dtype=float) for k, t in twist_edges.items()}
+    facets = inward_facet_normals(twist_edges, sign=np.sign)
+    normals = tuple((np.asarray(n, dtype=float), float(np.linalg.norm(n))) for n in facets.values())
+    return r1, r2, edges, twists, normals
+
+
 def _candidates(
     vp: NDArray[np.float64], mu: float, a: float, c: float, y_lo: float, y_hi: float, tol: float
 ) -> Iterator[ContactResult]:
     """Every mode whose conditions hold for pusher twist ``vp`` (normally exactly one)."""
-    r1, r2 = contact_points(a, y_lo, y_hi)
-    edges = contact_wrench_edges(mu, a, y_lo, y_hi)
+    r1, r2, edges, twist_edges, normals = _contact_geometry(mu, a, c, y_lo, y_hi)
     scale = max(1.0, float(np.abs(vp[:2]).max()), float(abs(vp[2]) * a))
     eps = tol * scale
     line = (y_hi - y_lo) > 1e-9  # a segment, not a single point
@@ -108,12 +128,9 @@ def _candidates(
 
     # Sticking: the pusher's twist is inside the motion cone.  (An end may recede, the
     # block following it, as long as the contact forces stay compressive.)
-    if line and vp[0] > eps:
-        twist_edges = {k: twist_of_wrench(w, c) for k, w in edges.items()}
-        normals = inward_facet_normals(twist_edges, sign=np.sign)
-        if all(float(np.dot(n, vp)) >= -eps * float(np.linalg.norm(n)) for n in normals.values()):
-            force = np.array([vp[0], vp[1], c**2 * vp[2]])
-            yield result("stick", vp.copy(), force, 0.0)
+    if line and vp[0] > eps and all(float(np.dot(n, vp)) >= -eps * norm for n, norm in normals):
+        force = np.array([vp[0], vp[1], c**2 * vp[2]])
+        yield result("stick", vp.copy(), force, 0.0)
 
     # Sliding along the face with the line contact kept: same normal velocity and rotation as the pusher.
     if line:
@@ -139,7 +156,7 @@ def _candidates(
         # (a) the end point sticks: the relative velocity there is zero.
         cols = []
         for key in (plus, minus):
-            t = np.asarray(twist_of_wrench(edges[key], c), dtype=float)
+            t = twist_edges[key]
             cols.append([t[0] - point[1] * t[2], t[1] + point[0] * t[2]])
         matrix = np.array(cols).T
         rhs = np.array([vp[0] - point[1] * vp[2], vp[1] + point[0] * vp[2]])
@@ -152,7 +169,7 @@ def _candidates(
         # (b) the end point slides along the face.
         for sigma, name in ((1, "+"), (-1, "-")):
             key = f"{index}{name}"
-            t = np.asarray(twist_of_wrench(edges[key], c), dtype=float)
+            t = twist_edges[key]
             denominator = t[0] - point[1] * t[2]
             if abs(denominator) < 1e-15:
                 continue

@@ -31,6 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .car import CarParams
@@ -164,6 +165,39 @@ def boxes_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArr
     ok &= np.abs(dx * cb + dy * sb) < hxb + hxa * cos_d + hya * sin_d - tol
     ok &= np.abs(-dx * sb + dy * cb) < hyb + hxa * sin_d + hya * cos_d - tol
     return ok
+
+
+@njit(cache=True, nogil=True)
+def _overlap_matrix(boxes: NDArray[np.float64], tol: float, out: NDArray[np.bool_]) -> None:
+    n = boxes.shape[0]
+    for i in range(n):
+        out[i, i] = False
+        cxa, cya, ca, sa, hxa, hya = boxes[i, 0], boxes[i, 1], boxes[i, 2], boxes[i, 3], boxes[i, 4], boxes[i, 5]
+        for j in range(i + 1, n):
+            dx, dy = boxes[j, 0] - cxa, boxes[j, 1] - cya
+            cb, sb, hxb, hyb = boxes[j, 2], boxes[j, 3], boxes[j, 4], boxes[j, 5]
+            cos_d = abs(ca * cb + sa * sb)
+            sin_d = abs(ca * sb - sa * cb)
+            hit = (
+                abs(dx * ca + dy * sa) < hxa + hxb * cos_d + hyb * sin_d - tol
+                and abs(-dx * sa + dy * ca) < hya + hxb * sin_d + hyb * cos_d - tol
+                and abs(dx * cb + dy * sb) < hxb + hxa * cos_d + hya * sin_d - tol
+                and abs(-dx * sb + dy * cb) < hyb + hxa * sin_d + hya * cos_d - tol
+            )
+            out[i, j] = hit
+            out[j, i] = hit
+
+
+def overlap_matrix(boxes: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
+    """Symmetric ``(n, n)`` matrix of :func:`boxes_overlap` among ``n`` placed boxes ``(n, 6)``; False diagonal.
+
+    The same test pair by pair in a compiled loop (numba): a simulator checks its whole world every control
+    period, and for a dozen boxes numpy's per-call overhead is most of the cost.
+    """
+    placed = np.ascontiguousarray(boxes, dtype=np.float64).reshape(-1, 6)
+    out = np.empty((len(placed), len(placed)), dtype=np.bool_)
+    _overlap_matrix(placed, float(tol), out)
+    return out
 
 
 def footprints_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:

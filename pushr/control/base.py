@@ -52,8 +52,9 @@ class Command:
     def clipped(self, car: CarParams, steer_limit: float | None = None, allow_reverse: bool = True) -> Command:
         """Within the car's limits (and a tighter steering limit, e.g. pushing)."""
         limit = car.steer_max if steer_limit is None else min(car.steer_max, steer_limit)
-        v = float(np.clip(self.v, -car.v_max if allow_reverse else 0.0, car.v_max))
-        return Command(v, float(np.clip(self.steer, -limit, limit)))
+        # min/max on floats: np.clip on scalars costs ~10 microseconds, and this runs every control call.
+        v = min(max(float(self.v), -car.v_max if allow_reverse else 0.0), car.v_max)
+        return Command(v, min(max(float(self.steer), -limit), limit))
 
 
 @dataclass

@@ -39,6 +39,23 @@ from ..car import CarParams
 from ..curves import curve_length, curve_lengths
 from ..pose import wrap_scalar
 from .base import Command, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
+from .nhttc_kernel import (
+    EFFORT_WEIGHT,
+    GOAL_YAW,
+    HEADING_WEIGHT,
+    MAX_TTC,
+    N_SCALARS,
+    PREV_STEER,
+    PREV_V,
+    SMOOTHNESS_WEIGHT,
+    SPEED_WEIGHT,
+    STEER_MAX,
+    TAU_FLOOR,
+    TTC_WEIGHT,
+    V_MAX,
+    WHEELBASE,
+    evaluate_candidates,
+)
 from .reference import Goal, Reference
 
 # The role of a goal: Reference.goals() gives pre-contact, contact, delivery per block; a backoff goal follows a
@@ -388,6 +405,21 @@ class NHTTCController:
         first = p.goal_horizon if mode == "goals" else p.path_lookahead / self._v_max
         self._arc_times = np.concatenate([[first], self._times])
         self._prev = Command(0.0, 0.0)
+        self._grids: dict[tuple[float, float, float], NDArray[np.float64]] = {}  # _seeds' grids per box
+        self._scalars = np.zeros(N_SCALARS)  # the kernel's fixed scalars; goal yaw, heading weight, prev per call
+        fixed = {
+            WHEELBASE: self.car.wheelbase,
+            V_MAX: self._v_max,
+            STEER_MAX: self.car.steer_max,
+            EFFORT_WEIGHT: p.effort_weight,
+            SMOOTHNESS_WEIGHT: p.smoothness_weight,
+            SPEED_WEIGHT: p.speed_weight,
+            TTC_WEIGHT: p.ttc_weight,
+            TAU_FLOOR: p.tau_floor,
+            MAX_TTC: p.max_ttc,
+        }
+        for index, value in fixed.items():
+            self._scalars[index] = value
         # Blocks to avoid: a key per push (the block id, or the push's index when the plan has no ids) and
         # the block's last known centre (at first: contact pose + block offset).
         self._keys: list[str] = []
@@ -599,13 +631,30 @@ class NHTTCController:
 
     # ---- cost ------------------------------------------------------------------------------------------
     def _evaluate(self, problem: _Problem, u: NDArray[np.float64]) -> _Costs:
-        """Costs (s) of candidate controls ``u`` ``(N, 2)`` (m/s, rad), vectorized over candidates, obstacles, times."""
-        p = self.params
-        v, steer = u[:, 0], u[:, 1]
-        kappa = np.tan(steer) / self.car.wheelbase
-        # One arc evaluation for all times: column 0 is the goal horizon, the rest the sampled collision times.
-        xs, ys, yaws = arc_poses(problem.pose, v[:, None], kappa[:, None], self._arc_times[None, :])
-        x, y, yaw = xs[:, 0], ys[:, 0], yaws[:, 0]
+        """Costs (s) of candidate controls ``u`` ``(N, 2)`` (m/s, rad), vectorized over candidates, obstacles, times.
+
+        The arcs, heading, effort and TTC terms come from the compiled kernel
+        (:func:`pushr.control.nhttc_kernel.evaluate_candidates`, the same arithmetic as :func:`arc_poses` and
+        :func:`time_to_collision`); the goal term from the pose after the goal horizon.
+        """
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        out = np.empty((7, len(u)))
+        scalars = self._scalars
+        scalars[GOAL_YAW] = problem.goal[2]
+        scalars[HEADING_WEIGHT] = problem.heading_weight
+        scalars[PREV_V], scalars[PREV_STEER] = problem.prev
+        evaluate_candidates(
+            problem.pose,
+            u,
+            scalars,
+            self._arc_times,
+            problem.disc_offsets,
+            problem.obstacle_centres,
+            problem.radius_sum,
+            problem.disc_starts,
+            out,
+        )
+        x, y, yaw, heading, effort, ttc, tau_min = out
         if problem.role == TRACK:  # a pure-pursuit carrot: zero cost on the exact arc through it at full speed
             goal = np.hypot(x - problem.goal[0], y - problem.goal[1]) / self._v_max
         elif problem.role == DELIVERY:
@@ -614,42 +663,23 @@ class NHTTCController:
             goal = np.hypot(bx - problem.target[0], by - problem.target[1]) / self._v_max
         else:
             # The exact cost-to-go; OMPL takes one pose at a time (about 3-5 microseconds each).
-            ends = np.stack([x, y, yaw], axis=-1)
-            goal = curve_lengths(ends, problem.goal, problem.turn_radius, problem.reverse) / self._v_max
-        error = yaw - problem.goal[2]
-        heading = problem.heading_weight * np.abs(np.arctan2(np.sin(error), np.cos(error)))
-        steer_scale = self.car.steer_max
-        effort = (
-            p.effort_weight * (steer / steer_scale) ** 2
-            + p.smoothness_weight
-            * (((v - problem.prev[0]) / self._v_max) ** 2 + ((steer - problem.prev[1]) / steer_scale) ** 2)
-            + p.speed_weight * (1.0 - np.abs(v) / self._v_max)
-        )
-        if len(problem.radius_sum) == 0:
-            ttc = np.zeros_like(v)
-            tau_min = np.full_like(v, math.inf)
-        else:
-            # Own disc centres (N, K, M) at the sampled times.
-            offsets = problem.disc_offsets[None, :, None]
-            own_x = xs[:, None, 1:] + offsets * np.cos(yaws[:, None, 1:])
-            own_y = ys[:, None, 1:] + offsets * np.sin(yaws[:, None, 1:])
-            per_disc = time_to_collision(own_x, own_y, problem.obstacle_centres, problem.radius_sum, self._times)
-            tau = np.minimum.reduceat(per_disc, problem.disc_starts, axis=1)  # (N, n): per obstacle
-            excess = 1.0 / np.maximum(tau, p.tau_floor) - 1.0 / p.max_ttc
-            ttc = p.ttc_weight * np.maximum(excess, 0.0).sum(axis=1)
-            tau_min = tau.min(axis=1)
+            goal = curve_lengths(out[:3].T, problem.goal, problem.turn_radius, problem.reverse) / self._v_max
         return _Costs(goal + heading + effort + ttc, goal, heading, effort, ttc, tau_min)
 
     # ---- optimizer -----------------------------------------------------------------------------------------
     def _seeds(self, problem: _Problem) -> NDArray[np.float64]:
         """The fixed candidates ``(N, 2)`` (m/s, rad): previous command, stop, a steering grid at a few speeds."""
-        steers = np.linspace(-problem.steer_limit, problem.steer_limit, self.params.grid_steers)
-        speeds = [problem.v_hi, 0.5 * problem.v_hi]
-        if problem.v_lo < 0.0:
-            speeds += [problem.v_lo, 0.5 * problem.v_lo]
-        grid = np.array([(sp, st) for sp in speeds for st in steers])
-        prev = np.clip(problem.prev, [problem.v_lo, -problem.steer_limit], [problem.v_hi, problem.steer_limit])
-        seeds = [prev[None], np.array([[0.0, 0.0]]), grid]
+        key = (problem.steer_limit, problem.v_lo, problem.v_hi)
+        grid = self._grids.get(key)
+        if grid is None:  # a handful of boxes per plan: built once each
+            steers = np.linspace(-problem.steer_limit, problem.steer_limit, self.params.grid_steers)
+            speeds = [problem.v_hi, 0.5 * problem.v_hi]
+            if problem.v_lo < 0.0:
+                speeds += [problem.v_lo, 0.5 * problem.v_lo]
+            grid = self._grids[key] = np.array([(0.0, 0.0)] + [(sp, st) for sp in speeds for st in steers])
+        prev_v = min(max(float(problem.prev[0]), problem.v_lo), problem.v_hi)
+        prev_steer = min(max(float(problem.prev[1]), -problem.steer_limit), problem.steer_limit)
+        seeds = [np.array([[prev_v, prev_steer]]), grid]  # the grid's first row: stop
         if problem.role == TRACK:  # pure pursuit: the arc tangent to the heading through the carrot
             x, y, yaw = problem.pose
             dx, dy = problem.goal[0] - x, problem.goal[1] - y
@@ -660,71 +690,75 @@ class NHTTCController:
             seeds.append(np.array([[speed, steer]]))
         return np.vstack(seeds)
 
-    def _fd_points(
-        self, z: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Forward-difference points ``(..., 2, 2)`` around ``z`` ``(..., 2)`` in the box, and their signed steps.
-
-        A step is backward at the upper bound; it is 0 only where the box is a single value.
-        """
-        delta = self.params.fd_step
-        step = np.where(z + delta <= hi, delta, -delta)
-        points = np.repeat(z[..., None, :], 2, axis=-2)
-        points[..., 0, 0] += step[..., 0]
-        points[..., 1, 1] += step[..., 1]
-        points = np.clip(points, lo, hi)
-        actual = np.stack([points[..., 0, 0] - z[..., 0], points[..., 1, 1] - z[..., 1]], axis=-1)
-        return points, actual
-
-    @staticmethod
-    def _gradient(values: NDArray[np.float64], value: float, steps: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Finite-difference gradient from the costs ``values`` ``(2,)`` at the points ``steps`` away."""
-        safe = np.where(steps != 0.0, steps, 1.0)
-        return np.where(steps != 0.0, (values - value) / safe, 0.0)
-
     def _optimize(self, problem: _Problem, watch: Stopwatch) -> tuple[NDArray[np.float64], _Costs, int, int]:
         """Anytime projected gradient descent from the best fixed candidate.
 
         Returns the best normalized control ``z`` (speed / v_max, steer / steer_max), its costs (a batch
-        of one), the number of iterations and of candidate evaluations.
+        of one), the number of iterations and of candidate evaluations.  The two-dimensional bookkeeping
+        is done on Python floats (numpy's per-call overhead on 2-vectors was a third of a call's time);
+        forward differences step ``fd_step`` (backward at the upper bound, 0 only where the box is a single value).
         """
         p = self.params
-        scale = np.array([self._v_max, self.car.steer_max])
-        lo = np.array([problem.v_lo, -problem.steer_limit]) / scale
-        hi = np.array([problem.v_hi, problem.steer_limit]) / scale
+        v_scale, s_scale = self._v_max, self.car.steer_max
+        lo = (problem.v_lo / v_scale, -problem.steer_limit / s_scale)
+        hi = (problem.v_hi / v_scale, problem.steer_limit / s_scale)
+        delta = p.fd_step
+
+        def clip(value: float, axis: int) -> float:
+            return min(max(value, lo[axis]), hi[axis])
+
+        def fd_points(z0: float, z1: float) -> tuple[list[tuple[float, float]], tuple[float, float]]:
+            """The two forward-difference points around ``(z0, z1)`` in the box, and their signed steps."""
+            a = clip(z0 + (delta if z0 + delta <= hi[0] else -delta), 0)
+            b = clip(z1 + (delta if z1 + delta <= hi[1] else -delta), 1)
+            return [(a, z1), (z0, b)], (a - z0, b - z1)
+
+        def gradient(values: list[float], value: float, steps: tuple[float, float]) -> tuple[float, float]:
+            return (
+                (values[0] - value) / steps[0] if steps[0] != 0.0 else 0.0,
+                (values[1] - value) / steps[1] if steps[1] != 0.0 else 0.0,
+            )
+
+        def evaluate(points: list[tuple[float, float]]) -> _Costs:
+            return self._evaluate(problem, np.array(points) * (v_scale, s_scale))
 
         seeds = self._seeds(problem)
         costs = self._evaluate(problem, seeds)
         evaluations = len(seeds)
         i = int(np.argmin(costs.total))
-        z = np.clip(seeds[i] / scale, lo, hi)
+        z0, z1 = clip(float(seeds[i, 0]) / v_scale, 0), clip(float(seeds[i, 1]) / s_scale, 1)
         value = float(costs.total[i])
         best = costs.row(i)
-        grad: NDArray[np.float64] | None = None
+        grad: tuple[float, float] | None = None
         alpha = p.initial_step
         iterations = 0
         while iterations < p.max_iterations and alpha >= p.min_step and watch.ms() < p.time_budget_ms:
             iterations += 1
             if grad is None:
-                points, step = self._fd_points(z, lo, hi)
-                grad = self._gradient(self._evaluate(problem, points * scale).total, value, step)
+                points, step = fd_points(z0, z1)
+                grad = gradient(evaluate(points).total.tolist(), value, step)
                 evaluations += 2
             # Project the descent direction onto the box: drop components pushing against an active bound.
-            direction = -grad
-            direction[((z <= lo + 1e-12) & (direction < 0.0)) | ((z >= hi - 1e-12) & (direction > 0.0))] = 0.0
-            norm = float(np.hypot(*direction))
+            d0, d1 = -grad[0], -grad[1]
+            if (z0 <= lo[0] + 1e-12 and d0 < 0.0) or (z0 >= hi[0] - 1e-12 and d0 > 0.0):
+                d0 = 0.0
+            if (z1 <= lo[1] + 1e-12 and d1 < 0.0) or (z1 >= hi[1] - 1e-12 and d1 > 0.0):
+                d1 = 0.0
+            norm = math.hypot(d0, d1)
             if norm < 1e-12:
                 break  # a (box-constrained) stationary point
-            steps = alpha * np.array([1.0, 1.0 / 3.0, 1.0 / 9.0])
-            trials = np.clip(z + steps[:, None] * (direction / norm), lo, hi)  # (3, 2)
-            points, fd_steps = self._fd_points(trials, lo, hi)  # (3, 2, 2)
-            batch = self._evaluate(problem, np.vstack([trials, points.reshape(-1, 2)]) * scale)
+            u0, u1 = d0 / norm, d1 / norm
+            steps = (alpha * 1.0, alpha * (1.0 / 3.0), alpha * (1.0 / 9.0))
+            trials = [(clip(z0 + h * u0, 0), clip(z1 + h * u1, 1)) for h in steps]
+            fds = [fd_points(t0, t1) for t0, t1 in trials]
+            batch = evaluate(trials + [q for points, _ in fds for q in points])
             evaluations += 9
-            k = int(np.argmin(batch.total[:3]))
-            if batch.total[k] < value - 1e-12:
-                z, value, best = trials[k], float(batch.total[k]), batch.row(k)
-                grad = self._gradient(batch.total[3 + 2 * k : 5 + 2 * k], value, fd_steps[k])
-                alpha = float(steps[k])  # the step size never grows
+            totals = batch.total.tolist()
+            k = min(range(3), key=totals.__getitem__)  # the first minimum, as argmin
+            if totals[k] < value - 1e-12:
+                (z0, z1), value, best = trials[k], totals[k], batch.row(k)
+                grad = gradient(totals[3 + 2 * k : 5 + 2 * k], value, fds[k][1])
+                alpha = steps[k]  # the step size never grows
             else:
-                alpha = float(steps[-1]) / 3.0
-        return z, best, iterations, evaluations
+                alpha = steps[-1] / 3.0
+        return np.array([z0, z1]), best, iterations, evaluations

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..curves import curve_poses
 from ..pose import Pose, wrap_angle
 from .base import RobotPlan
+from .projection_kernel import project_points
 
 _F = NDArray[np.float64]
 _ProjectionArrays = tuple[_F, _F, _F, _F, _F]
@@ -195,13 +196,24 @@ class Reference:
         manoeuvre retraces its own path, so points near a cusp would otherwise project onto the stretch after
         it (the robot would seem far ahead, or behind) and a tracker would stall there.  A hint within
         ``CUSP_TOL`` before a cusp (or on it) counts as past it: the robot has arrived there, and from then on
-        the stretch after the cusp is the reference.  The nearest dense point is found with one matrix product,
-        then the point is projected onto the segments before and after it (both at once) and the nearer
-        projection wins.  This runs for every rollout point of the sampling MPC: keep it lean.
+        the stretch after the cusp is the reference.  The nearest dense point of the window is found, then the
+        point is projected onto the segments before and after it and the nearer projection wins
+        (:func:`pushr.control.projection_kernel.project_points`, compiled: this runs for every rollout point
+        of the sampling MPC).
         """
         pts, s_all, pts_sq, seg, inv_len2 = self._projection_arrays()
         p = np.asarray(xy, dtype=float)
         flat = p.reshape(-1, 2)
+        lo, hi = self.projection_window(s_hint, back, ahead)
+        best_s = np.empty(len(flat))
+        best_d = np.empty(len(flat))
+        project_points(np.ascontiguousarray(flat), pts, s_all, pts_sq, seg, inv_len2, lo, hi, best_s, best_d)
+        shape = p.shape[:-1]
+        return best_s.reshape(shape), best_d.reshape(shape)
+
+    def projection_window(self, s_hint: float, back: float, ahead: float) -> tuple[int, int]:
+        """The index range ``[lo, hi)`` of :meth:`projection_arrays`' points that :meth:`project` searches."""
+        s_all = self._projection_arrays()[1]
         lo = max(0, int(np.searchsorted(s_all, s_hint - back)) - 1)
         hi = min(len(s_all), int(np.searchsorted(s_all, s_hint + ahead)) + 2)
         if len(self.cusp_s):
@@ -213,22 +225,7 @@ class Reference:
                 hi = min(hi, int(self.cusp_index[c]) + offset + 1)
         if hi - lo < 2:
             lo, hi = max(0, hi - 2), max(2, hi)
-        d2 = pts_sq[lo:hi] - 2.0 * (flat @ pts[lo:hi].T)  # + |p|^2, the same for every column
-        k = lo + np.argmin(d2, axis=1)
-        start = np.clip(np.stack([k - 1, k], axis=1), lo, hi - 2)  # (n, 2): the segments around the nearest point
-        a = pts[start]  # (n, 2, 2)
-        ab = seg[start]
-        rel = flat[:, None, :] - a
-        f = np.clip(np.einsum("nij,nij->ni", rel, ab) * inv_len2[start], 0.0, 1.0)
-        err = rel - f[..., None] * ab
-        dist2 = np.einsum("nij,nij->ni", err, err)
-        j = np.argmin(dist2, axis=1)
-        rows = np.arange(len(flat))
-        i = start[rows, j]
-        best_s = s_all[i] + f[rows, j] * (s_all[i + 1] - s_all[i])
-        best_d = np.sqrt(dist2[rows, j])
-        shape = p.shape[:-1]
-        return best_s.reshape(shape), best_d.reshape(shape)
+        return lo, hi
 
     def stretch_of(self, s: float) -> int:
         """Index of the cusp-free stretch at along-track position ``s`` (0 before the first cusp), with
@@ -239,6 +236,11 @@ class Reference:
             if self.cusp_s[c] - s < min(CUSP_TOL, CUSP_TOL_FRACTION * (self.cusp_s[c] - begin)):
                 c += 1
         return c
+
+    def projection_arrays(self) -> _ProjectionArrays:
+        """The extended path's points, ``s``, squared point norms, segment vectors and inverse squared lengths:
+        the arguments of :func:`pushr.control.projection_kernel.project_points` (for compiled callers)."""
+        return self._projection_arrays()
 
     def _projection_arrays(self) -> _ProjectionArrays:
         """The extended path's points and ``s``, squared point norms, segment vectors and inverse squared lengths."""

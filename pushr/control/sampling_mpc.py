@@ -40,6 +40,7 @@ from numpy.typing import NDArray
 from ..kinematics import rollout
 from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
 from .reference import Reference
+from .sampling_kernel import sequence_costs
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,7 @@ class SamplingMPC:
         self._cache: dict[
             tuple[float, int, int], tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
         ] = {}
+        self._weights = np.array([p.a_cte, p.a_time, p.a_col, p.d_thr])  # the compiled pass's cost weights
         self.diagnostics = Diagnostics()
 
     @classmethod
@@ -137,19 +139,36 @@ class SamplingMPC:
 
     def _costs_xy(self, obs: Observation, xy: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
         """(total, J_cte, J_time, J_col) of rollouts given by their world positions ``(n, T, 2)`` after each step."""
+        return self._score(obs, xy, np.zeros(3))
+
+    def _score(
+        self, obs: Observation, body: NDArray[np.float64], pose: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], ...]:
+        """(total, J_cte, J_time, J_col) of rollouts ``body`` ``(n, T, 2)`` given in the frame of ``pose`` ``(3,)``
+        (the compiled pass :func:`pushr.control.sampling_kernel.sequence_costs`)."""
         p, ref = self.params, self.reference
-        s_k, cte_k = ref.project(xy, self.s_est, back=0.5, ahead=p.T * p.dt * self.speed + 0.5)
-        j_cte = cte_k.sum(axis=1)
-        j_time = np.abs(s_k - ref.s_at(obs.t + self.steps)).sum(axis=1)
-        j_col = np.zeros(len(xy))
+        lo, hi = ref.projection_window(self.s_est, 0.5, p.T * p.dt * self.speed + 0.5)
+        s_ref = ref.s_at(obs.t + self.steps)
         if p.a_col > 0 and len(obs.others):
-            # the others at constant velocity, (T, n) per coordinate; the gaps (n_seq, T, n)
-            fx = obs.others[:, 0] + self.steps[:, None] * obs.others_velocity[:, 0]
-            fy = obs.others[:, 1] + self.steps[:, None] * obs.others_velocity[:, 1]
-            dx = xy[:, :, 0, None] - fx
-            dy = xy[:, :, 1, None] - fy
-            j_col = np.maximum(p.d_thr - np.sqrt(dx * dx + dy * dy), 0.0).sum(axis=(1, 2))
-        total = p.a_cte * j_cte + p.a_time * j_time + p.a_col * j_col
+            # the others at constant velocity, (T, n) per coordinate
+            others_x = obs.others[:, 0] + self.steps[:, None] * obs.others_velocity[:, 0]
+            others_y = obs.others[:, 1] + self.steps[:, None] * obs.others_velocity[:, 1]
+        else:
+            others_x = others_y = np.zeros((p.T, 0))
+        out = np.empty((4, len(body)))
+        sequence_costs(
+            np.asarray(pose, dtype=np.float64),
+            np.ascontiguousarray(body, dtype=np.float64),
+            *ref.projection_arrays(),
+            lo,
+            hi,
+            s_ref,
+            np.ascontiguousarray(others_x),
+            np.ascontiguousarray(others_y),
+            self._weights,
+            out,
+        )
+        total, j_cte, j_time, j_col = out
         return total, j_cte, j_time, j_col
 
     def _candidates(
@@ -189,11 +208,7 @@ class SamplingMPC:
         # call's best moving sequence (at 50 Hz it rarely changes between calls; a second pass for the
         # current best would cost a whole extra rollout and projection).
         speed, steer, body = self._candidates(limit, direction)
-        cos, sin = math.cos(obs.pose[2]), math.sin(obs.pose[2])
-        xy = np.empty(body.shape)
-        xy[..., 0] = obs.pose[0] + cos * body[..., 0] - sin * body[..., 1]
-        xy[..., 1] = obs.pose[1] + sin * body[..., 0] + cos * body[..., 1]
-        total, j_cte, j_time, j_col = self._costs_xy(obs, xy)
+        total, j_cte, j_time, j_col = self._score(obs, body, obs.pose)
         self.lead = int(np.argmin(total[: len(self.library) - 1]))
         best = int(np.argmin(total))
         moving = speed[:, -1] != 0.0  # the library's moving sequences and the creeps (no stop, no brakes)

@@ -98,6 +98,7 @@ class QuasistaticBlocks:
         self._a = 0.5 * self.size
         self._c = pressure_c(self.physics.pressure, self.size)
         self._reach = 0.5 * self.car.width + self._a  # |e| beyond this: off the bumper
+        self._touch_range2 = (self.car.front + self._a * math.sqrt(2.0) + 1e-6) ** 2 + self._reach**2
         self.modes: list[str] = ["free"] * m  # the last contact mode of each block (for logs)
 
     @property
@@ -117,8 +118,13 @@ class QuasistaticBlocks:
         for j in np.flatnonzero(~was_free):
             self._push(t, int(j), car_poses, applied, dt)
         driving = applied[:, 0] > 0.0  # only a bumper moving forward can start a contact
-        if driving.any():
-            for j in np.flatnonzero(was_free):
+        if driving.any() and was_free.any():
+            # Only blocks within touching range of a driving car can start a contact (a cheap exact prefilter:
+            # touching needs front < x < front + a sqrt(2) and |y| < reach in the car's frame).
+            free = np.flatnonzero(was_free)
+            gap = self.poses[free, None, :2] - car_poses[None, driving, :2]
+            near = ((gap * gap).sum(axis=-1) <= self._touch_range2).any(axis=1)
+            for j in free[near]:
                 self._touch(t, int(j), car_poses, driving)
 
     def _push(self, t: float, j: int, car_poses: NDArray[np.float64], applied: NDArray[np.float64], dt: float) -> None:

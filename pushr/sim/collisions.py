@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..car import CarParams
-from ..footprint import Footprint, boxes_overlap, footprint_inside
+from ..footprint import Footprint, footprint_inside, overlap_matrix
 
 COLLISION_TOL = 1e-3  # m
 
@@ -65,7 +65,7 @@ class CollisionChecker:
         # Every pair in one vectorized test (this runs every control period), then the first failure in the
         # order cars-cars, cars-blocks, blocks-blocks, cars-obstacles, blocks-obstacles.
         shapes = np.concatenate([cars, blocks, obstacles])
-        hit = boxes_overlap(shapes[:, None], shapes[None, :], self.tol)
+        hit = overlap_matrix(shapes, self.tol)
         if hit.any():
             pushed = np.flatnonzero(contact >= 0)
             hit[contact[pushed], n + pushed] = False  # a block on its own bumper touches it by design
