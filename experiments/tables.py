@@ -4,7 +4,8 @@ Per (system, scenario), over the stored trials:
 
 - success rate: successful / trials;
 - makespan: mean and standard deviation over the *successful* trials (s);
-- minimum distance between robots: mean and standard deviation over the successful trials (m).
+- minimum distance between robots: mean and standard deviation over the successful trials (m);
+- and, beyond the paper, the failed trials by failure reason (``failures``: reason -> count).
 
 Standard deviations are the sample standard deviation (ddof = 1; 0 for a single trial). The paper reports all
 three tables for every system; REFERENCE_NOTES.md keeps its success rates for every system and its makespans
@@ -13,6 +14,7 @@ and minimum distances for PuSHR, so those are the values shown beside ours.
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -73,9 +75,17 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "paper_success_rate": paper_value(PAPER_SUCCESS, system, scenario),
                 "paper_makespan_s": paper_value(PAPER_MAKESPAN_PUSHR, system, scenario),
                 "paper_min_distance_m": paper_value(PAPER_MIN_DISTANCE_PUSHR, system, scenario),
+                "failures": _failures(cell),
             }
         )
     return out
+
+
+def _failures(cell: pd.DataFrame) -> dict[str, int]:
+    """Failed trials per failure reason, most frequent first (ties by name)."""
+    reasons = cell.loc[~cell["success"].astype(bool), "failure_reason"].fillna("unknown")
+    counts = reasons.value_counts()
+    return {str(k): int(counts[k]) for k in sorted(counts.index, key=lambda k: (-counts[k], str(k)))}
 
 
 def _mean(values: pd.Series) -> float | None:
@@ -107,7 +117,7 @@ def _cells(records: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
     scenarios = sorted(
         {r["scenario"] for r in records}, key=lambda s: (SCENARIOS.index(s) if s in SCENARIOS else 99, s)
     )
-    tables: dict[str, dict[str, dict[str, str]]] = {"success": {}, "makespan": {}, "min_distance": {}}
+    tables: dict[str, dict[str, dict[str, str]]] = {"success": {}, "makespan": {}, "min_distance": {}, "failures": {}}
     for r in records:
         name = SYSTEM_NAMES.get(r["system"], r["system"])
         paper_s = r["paper_success_rate"]
@@ -116,9 +126,14 @@ def _cells(records: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
         )
         tables["makespan"].setdefault(name, {})[r["scenario"]] = _mean_std(r, "makespan", "_s")
         tables["min_distance"].setdefault(name, {})[r["scenario"]] = _mean_std(r, "min_distance", "_m")
+        failures = r.get("failures") or {}
+        tables["failures"].setdefault(name, {})[r["scenario"]] = ", ".join(f"{k} {n}" for k, n in failures.items())
     names = [SYSTEM_NAMES.get(s, s) for s in systems]
     return {
-        k: pd.DataFrame.from_dict(v, orient="index").reindex(index=names, columns=scenarios).fillna("–")
+        k: pd.DataFrame.from_dict(v, orient="index")
+        .reindex(index=names, columns=scenarios)
+        .fillna("–")
+        .replace("", "–")
         for k, v in tables.items()
     }
 
@@ -127,15 +142,20 @@ TITLES = {
     "success": "Success rate — ours (paper)",
     "makespan": "Makespan (s), mean ± std over successful trials — ours (paper, PuSHR)",
     "min_distance": "Minimum distance between robots (m), mean ± std over successful trials — ours (paper, PuSHR)",
+    "failures": "Failed trials by reason — ours (not in the paper)",
 }
 
 
 def render(records: list[dict[str, Any]], fmt: str) -> str:
-    """The three tables as markdown, LaTeX (booktabs) or CSV (long format: one line per cell)."""
+    """The three tables (and the failure reasons) as markdown, LaTeX (booktabs) or CSV (long format: one line per
+    cell, ``failures`` as JSON)."""
     if fmt not in FORMATS:
         raise FieldError("--format", f"unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
     if fmt == "csv":
-        return pd.DataFrame(records).to_csv(index=False)
+        frame = pd.DataFrame(records)
+        if "failures" in frame:
+            frame["failures"] = frame["failures"].map(lambda f: json.dumps(f, separators=(",", ":")))
+        return frame.to_csv(index=False)
     if not records:
         return "(no trials in the database)\n"
     parts = []

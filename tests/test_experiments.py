@@ -237,9 +237,11 @@ def test_tables_match_hand_computed_values(tmp_path: Path, capsys: pytest.Captur
     g = records[("gp", "S2.a")]
     assert g["success_rate"] == 0.5 and g["makespan_mean_s"] == 30.0 and g["makespan_std_s"] == 0.0
     assert g["paper_success_rate"] == 0.99
+    assert p["failures"] == {"collision": 1} and g["failures"] == {"collision": 1}
     assert list(records) == [("gp", "S2.a"), ("pushr", "S2.a")]  # the paper's system order
     md = render(list(records.values()), "markdown")
     assert "| PuSHR | 0.75 (1.00) |" in md and "12.00 ± 2.00 (20.02)" in md and "| GP | 0.50 (0.99) |" in md
+    assert "Failed trials by reason" in md and "| PuSHR | collision 1 |" in md
     tex = render(list(records.values()), "latex")
     assert r"12.00 $\pm$ 2.00 (20.02)" in tex and r"\toprule" in tex
     assert main(["experiment", "tables", "--db", str(db), "--json"]) == 0
