@@ -142,6 +142,15 @@ def plan_figure(scenario: Scenario, trajectories: dict[str, Any], car: CarParams
     backing off dotted; each robot's final pose outlined."""
     fig = scenario_figure(scenario, car)
     ax = fig.axes[0]
+    draw_plan(ax, trajectories, car)
+    ax.set_title(ax.get_title() + " — plan (push solid, approach dashed, backoff dotted)", fontsize=8)
+    return fig
+
+
+def draw_plan(ax: Axes, trajectories: dict[str, Any], car: CarParams | None = None, legend: bool = True) -> None:
+    """Each robot's planned path (``trajectories``: robot id -> an object with ``poses`` ``(K, 3)`` and
+    ``phases``) on ``ax``, over a scenario drawn by :func:`draw_scenario`: pushes solid, approaches dashed,
+    backing off dotted, in one colour per robot; each robot's final pose outlined."""
     cmap = plt.get_cmap("Dark2")
     styles = {"push": "-", "approach": "--", "backoff": ":"}
     footprint = Footprint.car(car or CarParams())
@@ -171,6 +180,5 @@ def plan_figure(scenario: Scenario, trajectories: dict[str, Any], car: CarParams
                 start = k
         corners = footprint.corners(poses[-1])[0]
         ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.0, zorder=6))
-    robot_legend(ax, trajectories)
-    ax.set_title(ax.get_title() + " — plan (push solid, approach dashed, backoff dotted)", fontsize=8)
-    return fig
+    if legend:
+        robot_legend(ax, trajectories)

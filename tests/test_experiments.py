@@ -21,6 +21,8 @@ from experiments.store import KEY, ResultsStore
 from experiments.tables import render, summarize
 from pushr.cli.main import main
 
+from .store_helpers import store_cells
+
 TINY = """format: pushr-experiment/1
 name: tiny
 systems: [pushr]
@@ -186,42 +188,17 @@ def test_ray_gives_the_same_rows_as_the_local_backend(tmp_path: Path) -> None:
 
 
 def _synthetic(db: Path) -> None:
-    base = {
-        "config_hash": "h",
-        "plant": "kinematic",
-        "failure_detail": "",
-        "block_errors_m": {},
-        "tracking_error_m": {},
-        "assignment": {},
-        "planning_s": 0.0,
-        "wall_s": 0.0,
-        "overrides": {},
-        "versions": {},
-        "host": "",
-        "finished_at": "",
-    }
-    cells = [  # (system, scenario, success, makespan, min distance)
-        ("pushr", "S2.a", True, 10.0, 0.5),
-        ("pushr", "S2.a", True, 12.0, 0.6),
-        ("pushr", "S2.a", True, 14.0, 0.7),
-        ("pushr", "S2.a", False, None, 0.2),
-        ("gp", "S2.a", False, None, 0.3),
-        ("gp", "S2.a", True, 30.0, 0.4),
-    ]
-    with ResultsStore(db) as store:
-        for seed, (system, scenario, ok, mk, md) in enumerate(cells):
-            store.add(
-                base
-                | {
-                    "scenario": scenario,
-                    "system": system,
-                    "seed": seed,
-                    "success": ok,
-                    "failure_reason": None if ok else "collision",
-                    "makespan_s": mk,
-                    "min_distance_m": md,
-                }
-            )
+    store_cells(
+        db,
+        [  # (system, scenario, success, makespan, min distance)
+            ("pushr", "S2.a", True, 10.0, 0.5),
+            ("pushr", "S2.a", True, 12.0, 0.6),
+            ("pushr", "S2.a", True, 14.0, 0.7),
+            ("pushr", "S2.a", False, None, 0.2),
+            ("gp", "S2.a", False, None, 0.3),
+            ("gp", "S2.a", True, 30.0, 0.4),
+        ],
+    )
 
 
 def test_tables_match_hand_computed_values(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -17,7 +17,17 @@ from pushing_mechanics.errors import MechanicsInputError
 
 from .. import __version__
 from ..errors import PushrError
-from . import assign_cmd, demo_cmd, experiment_cmd, mechanics_cmd, mpc_cmd, plan_cmd, run_cmd, scenario_cmd
+from . import (
+    assign_cmd,
+    demo_cmd,
+    experiment_cmd,
+    figures_cmd,
+    mechanics_cmd,
+    mpc_cmd,
+    plan_cmd,
+    run_cmd,
+    scenario_cmd,
+)
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -37,7 +47,17 @@ def build_parser() -> Parser:
     parser.add_argument("--version", action="version", version=f"pushr {__version__}")
     groups = parser.add_subparsers(title="command groups", metavar="GROUP", parser_class=Parser)
     groups.required = True
-    for module in (scenario_cmd, mechanics_cmd, assign_cmd, plan_cmd, mpc_cmd, run_cmd, experiment_cmd, demo_cmd):
+    for module in (
+        scenario_cmd,
+        mechanics_cmd,
+        assign_cmd,
+        plan_cmd,
+        mpc_cmd,
+        run_cmd,
+        experiment_cmd,
+        figures_cmd,
+        demo_cmd,
+    ):
         module.register(groups)
     return parser
 

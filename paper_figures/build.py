@@ -1,0 +1,196 @@
+"""Build the paper's figures into a directory: each as PNG and PDF (the tables as Markdown and LaTeX).
+
+:func:`build` is what ``pushr figures`` runs.  A figure that needs a database that was not given is skipped
+with the reason (``tables`` and ``ablation`` need ``db``; ``lab`` needs ``lab_db``); naming it in ``only``
+makes the missing database an error instead.  Every file is written atomically (a temporary file, then a
+rename), so an interrupted build leaves no half-written figure.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pushr.atomic import atomic_path
+from pushr.errors import FieldError
+
+FIGURES = ("architecture", "scenarios", "pushing", "ta_quality", "ta_simplify", "tables", "lab", "ablation")
+NEEDS = {"tables": "db", "ablation": "db", "lab": "lab_db"}
+OPTION = {"db": "--db", "lab_db": "--lab-db"}
+TA_SCENARIO = "S4.b"  # the paper's assignment-quality scenario (4! = 24 assignments)
+
+
+@dataclass
+class FigureOutput:
+    """What was written for one figure: its files, or why it was skipped; ``data`` the numbers behind it."""
+
+    name: str
+    files: list[str] = field(default_factory=list)
+    skipped: str | None = None
+    data: Any = None
+
+    def as_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"name": self.name, "files": self.files}
+        if self.skipped is not None:
+            out["skipped"] = self.skipped
+        return out
+
+
+def parse_only(text: str | None) -> list[str]:
+    """The figure names of ``--only`` (comma-separated), in the canonical order; all when None."""
+    if text is None:
+        return list(FIGURES)
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown or not names:
+        raise FieldError("--only", f"unknown figure {unknown[0]!r}" if unknown else "names no figure")
+    return [n for n in FIGURES if n in names]
+
+
+def _records(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
+    from experiments.store import ResultsStore
+    from experiments.tables import summarize
+
+    if not Path(path).is_file():
+        raise FieldError(option, f"no such database {os.fspath(path)!r}")
+    with ResultsStore(Path(path), option) as store:
+        rows = store.rows()
+    if not rows:
+        raise FieldError(option, f"database {os.fspath(path)!r} holds no trials")
+    return summarize(rows)
+
+
+def _save(fig: Any, out: Path, name: str, dpi: int) -> list[str]:
+    import matplotlib.pyplot as plt
+
+    files = []
+    try:
+        for fmt in ("png", "pdf"):
+            path = out / f"{name}.{fmt}"
+            with atomic_path(path, "--out") as tmp:
+                fig.savefig(tmp, dpi=dpi, format=fmt)
+            files.append(str(path))
+    finally:
+        plt.close(fig)
+    return files
+
+
+def _write_text(path: Path, text: str) -> str:
+    with atomic_path(path, "--out") as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    return str(path)
+
+
+def build(
+    out_dir: str | os.PathLike[str],
+    names: Sequence[str] = FIGURES,
+    db: str | os.PathLike[str] | None = None,
+    lab_db: str | os.PathLike[str] | None = None,
+    mu: float = 0.25,
+    dpi: int = 150,
+    workers: int = 1,
+    progress: bool = False,
+    explicit: bool = False,
+    on_figure: Callable[[FigureOutput], None] | None = None,
+) -> list[FigureOutput]:
+    """Write the figures ``names`` into ``out_dir`` (created); see the module docstring.
+
+    ``mu``: the friction of the ``pushing`` figure; ``dpi`` of the PNGs; ``workers``: processes planning the
+    assignments of ``ta_quality`` / ``ta_simplify``; ``explicit``: the names were asked for (a missing
+    database is then an error); ``on_figure`` is called as each figure is done."""
+    given = {"db": db, "lab_db": lab_db}
+    for name in names:
+        need = NEEDS.get(name)
+        if explicit and need is not None and given[need] is None:
+            raise FieldError(OPTION[need], f"figure {name!r} needs a results database ({OPTION[need]} FILE)")
+    records = _records(db, "--db") if db is not None and {"tables", "ablation"} & set(names) else None
+    lab = _records(lab_db, "--lab-db") if lab_db is not None and "lab" in names else None
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FieldError("--out", f"cannot create directory {os.fspath(out_dir)!r}: {exc.strerror}") from None
+    study = None
+    outputs = []
+    for name in names:
+        result = FigureOutput(name)
+        need = NEEDS.get(name)
+        if need is not None and given[need] is None:
+            result.skipped = (
+                "no --lab-db given (the lab's results store, written by hardware_io)"
+                if need == "lab_db"
+                else "no --db given (a results store from pushr experiment run)"
+            )
+        elif name == "architecture":
+            from .architecture import architecture_figure
+
+            result.files = _save(architecture_figure(), out, name, dpi)
+        elif name == "scenarios":
+            from .scenario_row import scenarios_figure
+
+            result.files = _save(scenarios_figure(), out, name, dpi)
+        elif name == "pushing":
+            from pushing_mechanics.figures import pushing_figure
+
+            result.files = _save(pushing_figure(mu), out, name, dpi)
+            result.data = {"mu": mu}
+        elif name in ("ta_quality", "ta_simplify"):
+            from pushr.scenario_io import load_scenario
+
+            from .assignment_quality import assignment_study, ta_quality_figure, ta_simplify_figure
+
+            if study is None:
+                study = assignment_study(load_scenario(TA_SCENARIO), workers=workers, progress=progress)
+            if name == "ta_quality":
+                result.files = _save(ta_quality_figure(study), out, name, dpi)
+                result.files.append(_write_text(out / "ta_quality.csv", _ta_csv(study.points)))
+                result.data = [p.__dict__ for p in study.points]
+            else:
+                result.files = _save(ta_simplify_figure(study), out, name, dpi)
+        elif name == "tables":
+            from .results import tables_latex, tables_markdown
+
+            assert records is not None
+            result.files = [
+                _write_text(out / "tables.md", tables_markdown(records)),
+                _write_text(out / "tables.tex", tables_latex(records)),
+            ]
+        elif name == "ablation":
+            from .results import ablation_figure
+
+            assert records is not None
+            result.files = _save(ablation_figure(records), out, name, dpi)
+        elif name == "lab":
+            from .results import lab_figure
+
+            assert lab is not None
+            result.files = _save(lab_figure(lab), out, name, dpi)
+        outputs.append(result)
+        if on_figure is not None:
+            on_figure(result)
+    return outputs
+
+
+def _ta_csv(points: Sequence[Any]) -> str:
+    """The data behind ``ta_quality``: one row per assignment."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(["assignment", "ta_cost", "makespan_s", "optimal", "ecbs_ta", "median"])
+    for p in points:
+        writer.writerow(
+            [
+                json.dumps(p.assignment, separators=(",", ":")),
+                p.ta_cost,
+                "" if p.makespan_s is None else p.makespan_s,
+                int(p.optimal),
+                int(p.ecbs_ta),
+                int(p.median),
+            ]
+        )
+    return buffer.getvalue()

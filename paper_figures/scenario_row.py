@@ -1,0 +1,29 @@
+"""The eight evaluation scenarios in one row, drawn as in the paper (cars at their starts, blocks, goals)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from pushr.scenario_io import load_scenario  # noqa: E402
+from pushr.viz import draw_scenario  # noqa: E402
+
+PAPER_SCENARIOS = ("S2.a", "S2.b", "S3.a", "S3.b", "S3.c", "S4.a", "S4.b", "S4.c")
+
+
+def scenarios_figure(names: Sequence[str] = PAPER_SCENARIOS) -> Figure:
+    """One panel per scenario (built-in names or files), left to right: the arena dashed, the bounds solid,
+    cars as footprints at their starts, blocks as squares and their goals as circles of the same colour."""
+    scenarios = [load_scenario(name) for name in names]
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(1.75 * len(scenarios), 2.9), layout="constrained")
+    for ax, scenario in zip(list(getattr(axes, "flat", [axes])), scenarios, strict=True):
+        draw_scenario(ax, scenario, labels=False)
+        ax.set_title(f"{scenario.name}\n{len(scenario.robots)} robots, {len(scenario.blocks)} blocks", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    return fig

@@ -1,0 +1,72 @@
+"""``pushr figures``: the paper's figures and tables from the results store (``paper_figures``)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import Any
+
+from ..errors import FieldError
+from .common import add_json_flag, print_json
+
+DEFAULT_OUT = "figures"
+NAMES = "architecture, scenarios, pushing, ta_quality, ta_simplify, tables, lab, ablation"
+
+
+def register(groups: Any) -> None:
+    p = groups.add_parser(
+        "figures",
+        help="regenerate the paper's figures and tables (PNG and PDF) from a results store",
+        description=f"Write the paper's figures ({NAMES}) into DIR, each as PNG and PDF; the tables as Markdown and "
+        "LaTeX with the best value per column in bold. tables and ablation need --db (pushr experiment run writes "
+        "one), lab needs --lab-db; without them those figures are skipped. ta_quality and ta_simplify plan all 24 "
+        "assignments of S4.b (about 40 s on one core).",
+    )
+    p.add_argument("--db", metavar="RESULTS.sqlite", help="results store of the ablation (pushr experiment run)")
+    p.add_argument("--lab-db", metavar="LAB.sqlite", help="results store of lab trials (hardware_io)")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help=f"output directory (default {DEFAULT_OUT})")
+    p.add_argument("--only", metavar="NAME,...", help="only these figures (then a missing database is an error)")
+    p.add_argument("--mu", type=float, default=0.25, help="friction of the pushing figure (default 0.25)")
+    p.add_argument("--dpi", type=int, default=150, help="resolution of the PNGs (default 150)")
+    p.add_argument("--workers", type=int, metavar="N", help="processes planning S4.b's assignments (default all)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_figures)
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    import os
+
+    from paper_figures.build import FigureOutput, build, parse_only
+
+    names = parse_only(args.only)
+    if not (math.isfinite(args.mu) and args.mu > 0.0):
+        raise FieldError("--mu", f"must be a number > 0, got {args.mu}")
+    if not 10 <= args.dpi <= 1200:
+        raise FieldError("--dpi", f"must be within 10..1200, got {args.dpi}")
+    if args.workers is not None and args.workers < 1:
+        raise FieldError("--workers", f"must be >= 1, got {args.workers}")
+
+    def report(output: FigureOutput) -> None:
+        if args.json:
+            return
+        if output.skipped is not None:
+            print(f"{output.name}: skipped: {output.skipped}")
+        else:
+            print(f"{output.name}: {', '.join(output.files)}")
+
+    outputs = build(
+        args.out,
+        names,
+        db=args.db,
+        lab_db=args.lab_db,
+        mu=args.mu,
+        dpi=args.dpi,
+        workers=args.workers or os.cpu_count() or 1,
+        progress=not args.json and sys.stderr.isatty(),
+        explicit=args.only is not None,
+        on_figure=report,
+    )
+    if args.json:
+        print_json({"out": args.out, "figures": [o.as_dict() for o in outputs]})
+    return 0
