@@ -1,0 +1,173 @@
+"""The onboard loop of one car: the newest motion-capture poses -> the robot's controller -> the VESC, at 50 Hz.
+
+The controller is the same object as in simulation (:func:`pushr.control.factory.make_controller` on the
+robot's plan); the loop only builds its :class:`~pushr.control.base.Observation` from motion capture instead
+of a plant.  ``t`` is the time since the common start signal (``start_at`` on the loop's clock).
+
+Safety: every period that cannot command a fresh, planned motion commands zero speed and neutral steering
+instead, and the reason is logged once when it begins (``events``):
+
+- no plan loaded, or the plan was withdrawn (:meth:`OnboardLoop.abort`): ``no plan``;
+- before the start signal: ``waiting for the start signal``;
+- the robot's own pose missing or older than ``max_age`` (100 ms): ``pose stale`` / ``pose missing`` (a
+  motion-capture dropout stops the car within one control period of the pose going stale);
+- the VESC link down: the commands are dropped by the link and reported (``vesc link down``); the VESC's own
+  command timeout stops the motor, and the link reconnects when the port comes back;
+- an exception in the controller, or Ctrl-C, in :meth:`OnboardLoop.run`: zero speed and neutral steering are
+  sent, the reason logged, and the loop ends (the exception is re-raised).
+
+Neighbours whose poses are missing or stale are left out of the observation (and counted in ``stale_others``).
+Commands are always clamped to the car's limits before the VESC calibration's own clamps.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from pushr.car import CarParams
+from pushr.control.base import Command, Controller, Observation
+
+from .mocap.sources import MocapSource
+from .mocap.tracker import PoseTracker, PoseUnavailable
+
+RATE_HZ = 50.0
+
+
+class Motor(Protocol):
+    """What the loop drives: :class:`hardware_io.vesc.link.VescDriver` (or a test double)."""
+
+    def command(self, v: float, steer: float) -> bool: ...
+
+    def stop(self) -> bool: ...
+
+
+@dataclass(frozen=True)
+class LoopEvent:
+    """Something the loop did: ``kind`` ``stop`` (zero speed sent from now on, ``reason`` why) or ``drive``
+    (commanding the controller's output again); ``t`` on the loop's clock (s)."""
+
+    t: float
+    kind: str
+    reason: str
+
+
+class OnboardLoop:
+    """One robot's loop (module docstring)."""
+
+    def __init__(
+        self,
+        robot: str,
+        motor: Motor,
+        source: MocapSource,
+        tracker: PoseTracker,
+        car: CarParams | None = None,
+        rate_hz: float = RATE_HZ,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        if robot not in tracker.robots:
+            raise ValueError(f"the tracker does not track {robot!r}")
+        self.robot, self.motor, self.source, self.tracker = robot, motor, source, tracker
+        self.car = car or CarParams()
+        self.period = 1.0 / rate_hz
+        self.clock, self.sleep = clock, sleep
+        self.controller: Controller | None = None
+        self.start_at: float | None = None
+        self.events: list[LoopEvent] = []
+        self.stale_others = 0
+        self.periods = 0
+        self._state = ""  # "" = driving; else the reason of the current stop
+        self._plan_reason = "no plan"
+
+    # ---- from the coordinator ----
+    def load(self, controller: Controller, start_at: float | None = None) -> None:
+        """A plan's controller; it drives from ``start_at`` (the loop's clock; None: wait for :meth:`start`)."""
+        self.controller, self.start_at = controller, start_at
+
+    def start(self, start_at: float) -> None:
+        self.start_at = start_at
+
+    def abort(self, reason: str = "no plan") -> None:
+        """Withdraw the plan: the car stops and stays stopped."""
+        self.controller, self.start_at, self._plan_reason = None, None, reason
+
+    # ---- the loop ----
+    def _stop(self, now: float, reason: str) -> Command:
+        if self._state != reason:
+            self.events.append(LoopEvent(now, "stop", reason))
+            self._state = reason
+        if not self.motor.stop():
+            self._note_link(now)
+        return Command(0.0, 0.0)
+
+    def _note_link(self, now: float) -> None:
+        if not self.events or self.events[-1].reason != "vesc link down":
+            self.events.append(LoopEvent(now, "fault", "vesc link down"))
+
+    def step(self) -> Command:
+        """One control period: read motion capture, decide, command the VESC; the command sent."""
+        self.periods += 1
+        frame = self.source.next_frame(0.0)
+        if frame is not None:
+            self.tracker.update(frame)
+        now = self.clock()
+        if self.controller is None:
+            return self._stop(now, self._plan_reason)
+        if self.start_at is None or now < self.start_at:
+            return self._stop(now, "waiting for the start signal")
+        try:
+            own = self.tracker.latest(self.robot, now)
+        except PoseUnavailable as exc:
+            return self._stop(now, f"pose {exc.reason}")
+        poses, velocities = [], []
+        for other in self.tracker.robots:
+            if other == self.robot:
+                continue
+            try:
+                p = self.tracker.latest(other, now)
+            except PoseUnavailable:
+                self.stale_others += 1
+                continue
+            poses.append(p.pose)
+            velocities.append(p.velocity)
+        obs = Observation(
+            now - self.start_at,
+            np.array(own.pose),
+            own.speed,
+            np.array(poses).reshape(-1, 3),
+            np.array(velocities).reshape(-1, 2),
+        )
+        command = self.controller(obs).clipped(self.car)
+        if self._state:
+            self.events.append(LoopEvent(now, "drive", f"after: {self._state}"))
+            self._state = ""
+        if not self.motor.command(command.v, command.steer):
+            self._note_link(now)
+        return command
+
+    def run(self, until: Callable[[], bool] | None = None, duration: float | None = None) -> None:
+        """Step at the loop's rate until ``until()`` is true or ``duration`` s have passed; on Ctrl-C or an
+        exception the car is stopped (zero speed, neutral steering) before the loop ends."""
+        started = self.clock()
+        next_tick = started
+        try:
+            while (until is None or not until()) and (duration is None or self.clock() - started < duration):
+                self.step()
+                next_tick += self.period
+                delay = next_tick - self.clock()
+                if delay > 0.0:
+                    self.sleep(delay)
+                else:
+                    next_tick = self.clock()  # late: do not try to catch up with a burst
+        except KeyboardInterrupt:
+            self._stop(self.clock(), "interrupted (Ctrl-C)")
+            raise
+        except Exception as exc:
+            self._stop(self.clock(), f"error: {type(exc).__name__}: {exc}")
+            raise
+        self._stop(self.clock(), "loop ended")
