@@ -112,7 +112,8 @@ class MessageCodec:
 class CoordinatorBus:
     """The coordinator's sockets: PUB for commands, PULL for status (module docstring)."""
 
-    def __init__(self, secret: bytes, bind: str = "tcp://127.0.0.1") -> None:
+    def __init__(self, secret: bytes, bind: str = "tcp://127.0.0.1", ports: tuple[int, int] | None = None) -> None:
+        """``ports``: (commands, status); None picks free ephemeral ports (see ``endpoints``)."""
         import zmq
 
         self._zmq = zmq
@@ -123,8 +124,8 @@ class CoordinatorBus:
         for sock in (self._pub, self._pull):
             sock.setsockopt(zmq.LINGER, 0)
         try:
-            self._pub.bind(f"{bind}:*")
-            self._pull.bind(f"{bind}:*")
+            self._pub.bind(f"{bind}:{ports[0] if ports else '*'}")
+            self._pull.bind(f"{bind}:{ports[1] if ports else '*'}")
         except zmq.ZMQError as exc:
             self.close()
             raise FieldError("--bind", f"cannot bind {bind!r}: {exc}") from None

@@ -84,6 +84,11 @@ class OnboardLoop:
         self._state = ""  # "" = driving; else the reason of the current stop
         self._plan_reason = "no plan"
 
+    @property
+    def state_reason(self) -> str:
+        """Why the car is stopped now ("" while it drives the controller's commands)."""
+        return self._state
+
     # ---- from the coordinator ----
     def load(self, controller: Controller, start_at: float | None = None) -> None:
         """A plan's controller; it drives from ``start_at`` (the loop's clock; None: wait for :meth:`start`)."""

@@ -22,6 +22,7 @@ from . import (
     demo_cmd,
     experiment_cmd,
     figures_cmd,
+    lab_cmd,
     mechanics_cmd,
     mpc_cmd,
     plan_cmd,
@@ -56,6 +57,7 @@ def build_parser() -> Parser:
         run_cmd,
         experiment_cmd,
         figures_cmd,
+        lab_cmd,
         demo_cmd,
     ):
         module.register(groups)

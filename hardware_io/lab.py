@@ -1,0 +1,416 @@
+"""The lab coordinator (``pushr lab run``) and the fake lab that runs the whole chain on one machine.
+
+A lab trial (:meth:`LabCoordinator.run_trial`):
+
+1. the robots' actual start poses from motion capture; refuse to start if a robot is missing or farther than
+   ``start_tolerance`` (0.3 m, 0.5 rad) from its start in the scenario;
+2. plan from those starts with the chosen system (:func:`pushr.trial.prepare_trial`, no perturbation: the
+   measured starts are the perturbation), a system with a global plan (``pushr``, ``gp``, ``gp-ca``);
+3. send each robot its plan and controller name until every robot reports it loaded, then a common start
+   time one second ahead (every message authenticated, :mod:`.messages`);
+4. monitor at 50 Hz from motion capture (robots and blocks, tracked as rigid bodies named by their ids):
+   collisions and the arena with the simulator's checker, the robots' status (a robot that stops for a fault,
+   e.g. a stale pose or a lost VESC link, aborts the trial for all: ``fault``), until every robot has finished
+   its plan or the time limit (2 x the plan's makespan + 20 s);
+5. stop everyone and record the trial in the lab database (the results store's schema: ``plant`` is ``lab``
+   or ``fake-lab``), with the same metrics as simulation (success, makespan, minimum distance, block errors,
+   tracking errors).
+
+The fake lab (:class:`FakeLab`): the kinematic plant with quasistatic blocks stepped in real time at 50 Hz by
+the commands its fake VESCs decode from the real byte stream (one pseudo-terminal per robot), a simulated
+motion capture of that plant, one real :class:`~.node.RobotNode` per robot (threads) and the real coordinator.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import platform
+import socket
+import tempfile
+import threading
+import time
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+
+from pushr.control.base import RobotPlan
+from pushr.control.reference import Reference
+from pushr.errors import FieldError, PushrError
+from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
+from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
+from pushr.scenario import Scenario
+from pushr.sim.collisions import CollisionChecker
+from pushr.systems import System
+
+from .messages import CoordinatorBus, Message, RobotBus
+from .mocap.calibration import MocapCalibration
+from .mocap.sources import MocapSource, SimulatedSource
+from .mocap.tracker import PoseTracker, PoseUnavailable
+from .node import RobotNode
+from .onboard import OnboardLoop
+from .vesc.fake import FakeVesc
+from .vesc.link import VescDriver, VescLink
+
+RATE_HZ = 50.0
+START_DELAY_S = 1.0
+LOAD_TIMEOUT_S = 5.0
+
+
+class LabError(PushrError):
+    """The lab cannot run the trial (a robot missing or misplaced, robots not answering): exit code 3."""
+
+    exit_code = 3
+
+
+@dataclass
+class LabTrial:
+    """One lab trial's row for the results store (see :mod:`experiments.store`) and its recorded poses."""
+
+    row: dict[str, Any]
+    times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    block_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+
+
+def _contact(car_poses: np.ndarray, blocks: np.ndarray, front: float, size: float) -> np.ndarray:
+    """Which robot's bumper each block rests on (-1: none), judged from poses alone (the lab has no contact
+    sensor): the block centre within half a block of the bumper's middle, ahead of it."""
+    out = np.full(len(blocks), -1, dtype=np.int64)
+    for j, (bx, by, _) in enumerate(blocks):
+        for i, (x, y, yaw) in enumerate(car_poses):
+            c, s = math.cos(yaw), math.sin(yaw)
+            ahead = c * (bx - x) + s * (by - y) - front
+            lateral = -s * (bx - x) + c * (by - y)
+            if -0.01 <= ahead <= size + 0.02 and abs(lateral) <= 0.5 * size + 0.13:
+                out[j] = i
+                break
+    return out
+
+
+class LabCoordinator:
+    """Runs lab trials of one scenario and system with the given robots (module docstring)."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        system: System,
+        robots: list[str],
+        source: MocapSource,
+        bus: CoordinatorBus,
+        plant_name: str = "lab",
+        calibration: MocapCalibration | None = None,
+        start_tolerance: tuple[float, float] = (0.3, 0.5),
+        log: Callable[[str], None] | None = None,
+    ) -> None:
+        if not system.plans:
+            raise FieldError(
+                "--system", f"the lab runs systems with a global plan (pushr, gp, gp-ca), not {system.name!r}"
+            )
+        if sorted(robots) != sorted(scenario.robot_ids):
+            raise FieldError(
+                "--robots", f"{scenario.name} needs robots {', '.join(scenario.robot_ids)}, got {', '.join(robots)}"
+            )
+        self.scenario, self.system, self.robots = scenario, system, list(scenario.robot_ids)
+        self.source, self.bus, self.plant_name = source, bus, plant_name
+        self.blocks = list(scenario.block_ids)
+        self.tracker = PoseTracker(self.robots + self.blocks, calibration, max_age=0.2)
+        self.start_tolerance = start_tolerance
+        self.log = log or (lambda text: None)
+        self.status: dict[str, dict[str, Any]] = {}
+
+    def _read(self) -> float:
+        frame = self.source.next_frame(0.02)
+        if frame is not None:
+            self.tracker.update(frame)
+        for message in self.bus.receive(0.0):
+            self._note(message)
+        return time.monotonic()
+
+    def _note(self, message: Message) -> None:
+        if message.kind == "status":
+            self.status[message.sender] = message.body
+
+    def _measured_starts(self) -> np.ndarray:
+        deadline = time.monotonic() + 2.0
+        while True:
+            now = self._read()
+            try:
+                return np.array([self.tracker.latest(r, now).pose for r in self.robots])
+            except PoseUnavailable as exc:
+                if time.monotonic() > deadline:
+                    raise LabError(f"motion capture: {exc}; is every robot's rigid body tracked?") from None
+
+    def run_trial(self, seed: int, config_hash: str) -> LabTrial:
+        from pushr.trial import TrialConfig, prepare_trial
+
+        started = time.perf_counter()
+        starts = self._measured_starts()
+        for robot, measured, planned in zip(self.robots, starts, self.scenario.robot_starts(), strict=True):
+            dist = math.hypot(*(measured[:2] - planned[:2]))
+            turn = abs(math.remainder(measured[2] - planned[2], 2 * math.pi))
+            if dist > self.start_tolerance[0] or turn > self.start_tolerance[1]:
+                raise LabError(
+                    f"{robot} is {dist:.2f} m and {turn:.2f} rad from its start in {self.scenario.name}; "
+                    f"place it within {self.start_tolerance[0]:g} m and {self.start_tolerance[1]:g} rad"
+                )
+        measured = self.scenario.with_robot_starts(starts)
+        prepared = prepare_trial(measured, self.system, TrialConfig(seed=seed, start_noise=0.0))
+        trial_id = uuid.uuid4().hex[:12]
+        base = {
+            "config_hash": config_hash,
+            "scenario": self.scenario.name,
+            "system": self.system.name,
+            "plant": self.plant_name,
+            "seed": seed,
+            "assignment": prepared.assignment,
+            "planning_s": prepared.planning_s,
+            "overrides": {},
+            "versions": {"pushr": _version(), "python": platform.python_version(), "trial": trial_id},
+            "host": f"{socket.gethostname()}:{os.getpid()}",
+        }
+        if prepared.failure is not None:
+            return LabTrial(self._row(base, started, False, "planning_failed", prepared.failure, None, None, {}, {}))
+        plans = prepared.plans
+        # 3. plans until every robot has loaded its own, then the start
+        self.status = {}
+        deadline = time.monotonic() + LOAD_TIMEOUT_S
+        while not all(self.status.get(r, {}).get("trial") == trial_id for r in self.robots):
+            if time.monotonic() > deadline:
+                missing = [r for r in self.robots if self.status.get(r, {}).get("trial") != trial_id]
+                self._abort("robots did not load the plan")
+                raise LabError(f"no answer to the plan from {', '.join(missing)} within {LOAD_TIMEOUT_S:g} s")
+            for r in self.robots:
+                self.bus.send(
+                    "plan",
+                    {"robot": r, "trial": trial_id, "controller": self.system.controller, "plan": prepared.plan_doc},
+                )
+            end = time.monotonic() + 0.2
+            while time.monotonic() < end:
+                self._read()
+        start_wall = time.time() + START_DELAY_S
+        start_mono = time.monotonic() + START_DELAY_S
+        for _ in range(5):
+            self.bus.send("start", {"robot": "*", "trial": trial_id, "start_at": start_wall})
+            self._read()
+        self.log(f"{self.scenario.name}: trial {trial_id} starts")
+        try:
+            return self._monitor(base, started, plans, trial_id, start_mono)
+        except BaseException as exc:  # Ctrl-C or a bug here: every robot stops before the coordinator goes
+            self._abort(f"coordinator stopped: {type(exc).__name__}")
+            raise
+
+    def _monitor(
+        self, base: dict[str, Any], started: float, plans: list[RobotPlan], trial_id: str, t0: float
+    ) -> LabTrial:
+        scenario = self.scenario
+        size = scenario.blocks[0].size if scenario.blocks else 0.1
+        car = plans[0].car
+        checker = CollisionChecker(
+            tuple(self.robots),
+            tuple(self.blocks),
+            car,
+            size,
+            scenario.workspace.arena.as_array(),
+            scenario.workspace.placed_obstacles(),
+        )
+        limit = 2.0 * max(p.duration for p in plans) + 20.0
+        goals = np.array([b.goal for b in scenario.blocks]).reshape(-1, 2)
+        times, poses, blocks = [], [], []
+        end_reason, detail = "time limit", ""
+        while True:
+            now = self._read()
+            t = now - t0
+            if t > limit:
+                break
+            try:
+                robot_poses = np.array([self.tracker.latest(r, now).pose for r in self.robots])
+                block_poses = np.array([self.tracker.latest(b, now).pose for b in self.blocks]).reshape(-1, 3)
+            except PoseUnavailable as exc:
+                end_reason, detail = "fault", f"motion capture: {exc}"
+                break
+            if t >= 0.0:
+                times.append(t)
+                poses.append(robot_poses)
+                blocks.append(block_poses)
+                failure = checker.check(
+                    t, robot_poses, block_poses, _contact(robot_poses, block_poses, car.front, size)
+                )
+                if failure is not None:
+                    end_reason, detail = failure.kind, failure.detail
+                    break
+            faults = [
+                f"{r}: {s.get('reason')}"
+                for r, s in self.status.items()
+                if s.get("trial") == trial_id
+                and s.get("state") == "stopped"
+                and t >= 0.0
+                and s.get("reason") not in ("", "waiting for the start signal")
+            ]
+            if faults:
+                end_reason, detail = "fault", "; ".join(faults)
+                break
+            if t > 0.5 and all(self.status.get(r, {}).get("finished") for r in self.robots):
+                end_reason = "finished"
+                break
+        self._abort("trial over" if end_reason == "finished" else end_reason)
+        times_a = np.array(times)
+        poses_a = np.array(poses).reshape(-1, len(self.robots), 3)
+        blocks_a = np.array(blocks).reshape(-1, len(self.blocks), 3)
+        final_blocks = blocks_a[-1] if len(blocks_a) else np.array([[*b.start, 0.0] for b in scenario.blocks])
+        errors = block_errors(final_blocks, goals) if len(goals) else np.zeros(0)
+        reason: str | None
+        if end_reason == "fault":
+            success, reason = False, "fault"
+        else:
+            success, reason = classify(end_reason, errors, set())
+        if reason in ("block_missed", "timeout") and not detail:
+            detail = ", ".join(
+                f"block {self.blocks[j]} {errors[j]:.2f} m from its goal"
+                for j in np.flatnonzero(errors > GOAL_TOLERANCE)
+            )
+        makespan = float(np.nanmax(arrival_times(times_a, blocks_a, goals))) if success and len(goals) else None
+        tracking = {
+            p.robot: float(cross_track_and_timing(Reference(p), times_a, poses_a[:, i])[0].mean())
+            if len(times_a)
+            else None
+            for i, p in enumerate(plans)
+        }
+        dist = minimum_distance(poses_a) if len(times_a) else math.inf
+        errors_by_id = {b: float(errors[j]) for j, b in enumerate(self.blocks)}
+        row = self._row(
+            base,
+            started,
+            success,
+            reason,
+            detail,
+            makespan,
+            dist if math.isfinite(dist) else None,
+            errors_by_id,
+            tracking,
+        )
+        return LabTrial(row, times_a, poses_a, blocks_a)
+
+    def _abort(self, reason: str) -> None:
+        for _ in range(5):
+            self.bus.send("abort", {"robot": "*", "reason": reason})
+            time.sleep(0.01)
+
+    @staticmethod
+    def _row(
+        base: dict[str, Any],
+        started: float,
+        success: bool,
+        reason: str | None,
+        detail: str,
+        makespan: float | None,
+        distance: float | None,
+        errors: dict[str, float],
+        tracking: dict[str, float | None],
+    ) -> dict[str, Any]:
+        return base | {
+            "success": success,
+            "failure_reason": reason,
+            "failure_detail": detail,
+            "makespan_s": makespan,
+            "min_distance_m": distance,
+            "block_errors_m": errors,
+            "tracking_error_m": tracking,
+            "wall_s": time.perf_counter() - started,
+            "finished_at": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+
+
+def _version() -> str:
+    import pushr
+
+    return pushr.__version__
+
+
+class FakeLab:
+    """The whole lab on this machine (module docstring); a context manager that stops everything on exit."""
+
+    def __init__(self, scenario: Scenario, secret: bytes, bus: CoordinatorBus, seed: int = 0) -> None:
+        from pushr.sim.blocks import BlockPhysics, initial_block_poses
+        from pushr.sim.plant import KinematicPlant
+        from pushr.trial import SIM_DEFAULT_MU
+
+        self.scenario = scenario
+        blocks0 = initial_block_poses(
+            [b.start for b in scenario.blocks], [b.task.push_heading for b in scenario.blocks]
+        )
+        size = scenario.blocks[0].size if scenario.blocks else 0.1
+        self.plant = KinematicPlant(
+            scenario.robot_starts(),
+            dt=1.0 / RATE_HZ,
+            seed=seed,
+            blocks=blocks0,
+            block_size=size,
+            block_physics=BlockPhysics(mu=SIM_DEFAULT_MU["kinematic"]),
+        )
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._dir = tempfile.TemporaryDirectory(prefix="pushr-fake-lab-")
+        self.vescs = {r: FakeVesc(link_path=os.path.join(self._dir.name, f"vesc-{r}")) for r in scenario.robot_ids}
+        self.nodes: list[RobotNode] = []
+        for r in scenario.robot_ids:
+            driver = VescDriver(VescLink(self.vescs[r].port, reconnect_s=0.1))
+            loop = OnboardLoop(r, driver, self.mocap(), PoseTracker(list(scenario.robot_ids)))
+            self.nodes.append(RobotNode(loop, RobotBus(secret, r, *bus.endpoints)))
+        self.final_commands: dict[str, tuple[float, float]] = {}  # each VESC's last command, after the exit
+        self._threads = [threading.Thread(target=self._world, name="fake-world", daemon=True)]
+        self._threads += [
+            threading.Thread(target=n.run, args=(self._stop,), name=f"node-{n.loop.robot}", daemon=True)
+            for n in self.nodes
+        ]
+
+    def poses(self) -> dict[str, tuple[float, float, float]]:
+        """True poses of the robots and blocks by id (what the simulated motion capture sees)."""
+        with self._lock:
+            robots, blocks = self.plant.true_poses.copy(), self.plant.block_poses.copy()
+        out = {r: (float(p[0]), float(p[1]), float(p[2])) for r, p in zip(self.scenario.robot_ids, robots, strict=True)}
+        out.update(
+            {b: (float(p[0]), float(p[1]), float(p[2])) for b, p in zip(self.scenario.block_ids, blocks, strict=True)}
+        )
+        return out
+
+    def mocap(self) -> SimulatedSource:
+        return SimulatedSource(self.poses)
+
+    def _world(self) -> None:
+        period = 1.0 / RATE_HZ
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            commands = np.array([self.vescs[r].command for r in self.scenario.robot_ids])
+            with self._lock:
+                self.plant.apply(commands)
+            next_tick += period
+            delay = next_tick - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_tick = time.monotonic()
+
+    def __enter__(self) -> FakeLab:
+        for thread in self._threads:
+            thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        for thread in self._threads:
+            thread.join(2.0)
+        time.sleep(0.05)  # the fake VESCs decode the nodes' last frames
+        self.final_commands = {r: vesc.command for r, vesc in self.vescs.items()}
+        for node in self.nodes:
+            node.bus.close()
+            node.loop.motor.link.close()  # type: ignore[attr-defined]
+        for vesc in self.vescs.values():
+            vesc.unplug()
+        with contextlib.suppress(OSError):
+            self._dir.cleanup()

@@ -1,0 +1,163 @@
+"""``pushr lab run`` (the coordinator, or the whole fake lab) and ``pushr robot`` (a car's onboard node)."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+from typing import Any
+
+from ..errors import FieldError
+from .common import add_json_flag, print_json
+
+DEFAULT_DB = "lab.sqlite"
+DEFAULT_PORTS = (5601, 5602)
+
+
+def register(groups: Any) -> None:
+    lab = groups.add_parser("lab", help="run trials on real robots (or on the fake lab)")
+    commands = lab.add_subparsers(title="commands", metavar="COMMAND", parser_class=type(lab))
+    commands.required = True
+    p = commands.add_parser(
+        "run",
+        help="coordinate lab trials: measured starts, plan, send, monitor, record in the lab database",
+        description="Run lab trials of SCENARIO. Robots must run `pushr robot` (or use --fake: the whole chain "
+        "on this machine, fake VESCs on pseudo-terminals and a simulated motion capture). Messages are "
+        "authenticated with PUSHR_LAB_SECRET (generated for --fake). Each trial is stored in --db with the "
+        "simulation store's schema, so `pushr figures --lab-db` and `pushr experiment tables` read it.",
+    )
+    p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or scenario file")
+    p.add_argument("--robots", required=True, help="comma-separated robot ids (the scenario's)")
+    p.add_argument("--system", default="pushr", help="pushr (default), gp or gp-ca")
+    p.add_argument(
+        "--mocap", metavar="URL", help="optitrack://HOST, vicon://HOST, qualisys://HOST, vrpn://HOST, replay:PATH"
+    )
+    p.add_argument("--mocap-calibration", metavar="FILE", help="pushr-mocap-calibration/1 file")
+    p.add_argument("--db", default=DEFAULT_DB, metavar="LAB.sqlite", help=f"lab results store (default {DEFAULT_DB})")
+    p.add_argument("--trials", type=int, default=1, help="trials to have in the database (default 1)")
+    p.add_argument("--fake", action="store_true", help="run the fake lab on this machine")
+    p.add_argument("--bind", default="tcp://127.0.0.1", help="interface for the robots (default loopback)")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_lab_run)
+
+    r = groups.add_parser(
+        "robot",
+        help="a car's onboard node: motion capture in, its controller, VESC out, at 50 Hz",
+        description="Run on a car: connect to the coordinator, wait for a plan and the start signal, drive. "
+        "Stops (zero speed, neutral steering) on a stale pose (> 100 ms), a lost plan, a missing start, an "
+        "error or Ctrl-C.",
+    )
+    r.add_argument("--id", required=True, help="this robot's id (e.g. car1)")
+    r.add_argument("--vesc", required=True, metavar="PORT", help="the VESC's serial port (e.g. /dev/ttyACM0)")
+    r.add_argument("--mocap", required=True, metavar="URL", help="motion capture URL (see pushr lab run)")
+    r.add_argument("--calibration", metavar="FILE", help="pushr-vesc-calibration/1 file (default: MuSHR nano)")
+    r.add_argument("--mocap-calibration", metavar="FILE", help="pushr-mocap-calibration/1 file")
+    r.add_argument("--robots", help="robots to track before a plan arrives (default: this one; a plan brings the rest)")
+    r.add_argument("--coordinator", default="127.0.0.1", metavar="HOST", help="the coordinator's address")
+    r.add_argument("--ports", default="5601,5602", help="coordinator's command and status ports (default 5601,5602)")
+    r.set_defaults(handler=cmd_robot)
+
+
+def _robots(text: str) -> list[str]:
+    robots = [r.strip() for r in text.split(",") if r.strip()]
+    if not robots or len(set(robots)) != len(robots):
+        raise FieldError("--robots", f"expected distinct comma-separated ids, got {text!r}")
+    return robots
+
+
+def cmd_lab_run(args: argparse.Namespace) -> int:
+    from experiments.store import ResultsStore
+    from hardware_io.lab import FakeLab, LabCoordinator
+    from hardware_io.messages import CoordinatorBus, lab_secret
+    from hardware_io.mocap.calibration import load_mocap_calibration
+    from hardware_io.mocap.sources import open_source
+
+    from ..scenario_io import load_scenario
+    from ..systems import get_system
+
+    scenario = load_scenario(args.scenario)
+    system = get_system(args.system)
+    robots = _robots(args.robots)
+    if args.trials < 1:
+        raise FieldError("--trials", f"must be >= 1, got {args.trials}")
+    if not args.fake and not args.mocap:
+        raise FieldError("--mocap", "required without --fake")
+    calibration = load_mocap_calibration(args.mocap_calibration) if args.mocap_calibration else None
+    plant = "fake-lab" if args.fake else "lab"
+    config_hash = hashlib.sha256(json.dumps({"plant": plant, "system": system.name}).encode()).hexdigest()[:16]
+    secret = lab_secret(generate=args.fake)
+    bus = CoordinatorBus(secret, args.bind, None if args.fake else DEFAULT_PORTS)
+    rows = []
+    try:
+        with ResultsStore(args.db) as store:
+            done = {k[4] for k in store.done_keys(config_hash) if k[1] == scenario.name and k[2] == system.name}
+            seeds = [s for s in range(args.trials) if s not in done]
+            for seed in seeds:
+                if args.fake:
+                    with FakeLab(scenario, secret, bus, seed) as lab:
+                        coordinator = LabCoordinator(scenario, system, robots, lab.mocap(), bus, plant, calibration)
+                        trial = coordinator.run_trial(seed, config_hash)
+                else:
+                    source = open_source(args.mocap)
+                    try:
+                        coordinator = LabCoordinator(scenario, system, robots, source, bus, plant, calibration)
+                        trial = coordinator.run_trial(seed, config_hash)
+                    finally:
+                        source.close()
+                store.add(trial.row)
+                rows.append(trial.row)
+                if not args.json:
+                    r = trial.row
+                    outcome = "success" if r["success"] else f"failed: {r['failure_reason']} {r['failure_detail']}"
+                    print(
+                        f"{scenario.name} trial {seed}: {outcome}; makespan {r['makespan_s']}, "
+                        f"min distance {r['min_distance_m']}",
+                        flush=True,
+                    )
+    finally:
+        bus.close()
+    if args.json:
+        print_json({"db": args.db, "plant": plant, "ran": len(rows), "trials": rows})
+    return 0
+
+
+def cmd_robot(args: argparse.Namespace) -> int:
+    from hardware_io.messages import RobotBus, lab_secret
+    from hardware_io.mocap.calibration import load_mocap_calibration
+    from hardware_io.mocap.sources import open_source
+    from hardware_io.mocap.tracker import PoseTracker
+    from hardware_io.node import RobotNode
+    from hardware_io.onboard import OnboardLoop
+    from hardware_io.vesc.calibration import VescCalibration, load_calibration
+    from hardware_io.vesc.link import VescDriver, VescLink
+
+    robots = _robots(args.robots) if args.robots else [args.id]
+    if args.id not in robots:
+        robots.insert(0, args.id)
+    try:
+        ports = tuple(int(p) for p in args.ports.split(","))
+    except ValueError:
+        ports = ()
+    if len(ports) != 2:
+        raise FieldError("--ports", f"expected two port numbers, got {args.ports!r}")
+    secret = lab_secret()
+    calibration = load_calibration(args.calibration) if args.calibration else VescCalibration()
+    mocap_cal = load_mocap_calibration(args.mocap_calibration) if args.mocap_calibration else None
+    source = open_source(args.mocap)
+    driver = VescDriver(VescLink(args.vesc), calibration)
+    loop = OnboardLoop(args.id, driver, source, PoseTracker(robots, mocap_cal))
+    host = args.coordinator
+    bus = RobotBus(secret, args.id, f"tcp://{host}:{ports[0]}", f"tcp://{host}:{ports[1]}")
+    node = RobotNode(loop, bus)
+    print(f"{args.id}: waiting for a plan from {host} (Ctrl-C stops the car)", file=sys.stderr)
+    try:
+        node.run()
+    except KeyboardInterrupt:
+        print(f"{args.id}: stopped (Ctrl-C); zero speed sent", file=sys.stderr)
+        return 130
+    finally:
+        bus.close()
+        source.close()
+        driver.link.close()
+    return 0

@@ -1,0 +1,92 @@
+"""The fake lab end to end (hardware_io.lab, ``pushr lab run --fake``): real onboard nodes, fake VESCs on
+pseudo-terminals, simulated motion capture, the real coordinator; the lab database read by ``pushr figures``."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pytest
+
+from experiments.store import ResultsStore
+from hardware_io.lab import FakeLab, LabCoordinator, LabError
+from hardware_io.messages import CoordinatorBus
+from pushr.cli.main import main
+from pushr.errors import FieldError
+from pushr.scenario_io import load_scenario
+from pushr.systems import get_system
+
+SECRET = b"a test secret for the fake lab"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("scenario", "robots"), [("S2.a", "car1,car2"), ("S4.a", "car1,car2,car3,car4")])
+def test_fake_lab_trial_end_to_end(
+    scenario: str, robots: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "lab.sqlite"
+    assert main(["lab", "run", scenario, "--robots", robots, "--fake", "--db", str(db), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["ran"] == 1 and report["plant"] == "fake-lab"
+    trial = report["trials"][0]
+    assert trial["success"], trial
+    # The same plan tracked in simulation takes about the same time (REPRODUCTION.md: S2.a 22.3 s, S4.a 21.3 s).
+    assert trial["makespan_s"] == pytest.approx({"S2.a": 22.3, "S4.a": 21.3}[scenario], abs=1.5)
+    with ResultsStore(db) as store:
+        rows = store.rows()
+    assert [(r["scenario"], r["plant"], r["system"], r["success"]) for r in rows] == [
+        (scenario, "fake-lab", "pushr", True)
+    ]
+    # Re-running with --trials 1 finds the trial there and runs nothing.
+    assert main(["lab", "run", scenario, "--robots", robots, "--fake", "--db", str(db), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["ran"] == 0
+    # The lab figure from the lab database.
+    out = tmp_path / "figs"
+    assert main(["figures", "--lab-db", str(db), "--only", "lab", "--out", str(out)]) == 0
+    assert (out / "lab.png").read_bytes()[:4] == b"\x89PNG" and (out / "lab.pdf").read_bytes()[:4] == b"%PDF"
+
+
+@pytest.mark.slow
+def test_ctrl_c_in_the_coordinator_stops_every_robot(monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario = load_scenario("S2.a")
+    bus = CoordinatorBus(SECRET)
+    moving: list[bool] = []
+    try:
+        with pytest.raises(KeyboardInterrupt), FakeLab(scenario, SECRET, bus) as lab:
+            coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], lab.mocap(), bus, "fake-lab")
+            real_read = coordinator._read
+            since: list[float] = []
+
+            def read() -> float:  # Ctrl-C once both cars have been driving for a second
+                if all(abs(v.command[0]) > 0.05 for v in lab.vescs.values()):
+                    since.append(time.monotonic())
+                    if since[-1] - since[0] > 1.0:
+                        moving.extend(abs(v.command[0]) > 0.05 for v in lab.vescs.values())
+                        raise KeyboardInterrupt
+                return real_read()
+
+            monkeypatch.setattr(coordinator, "_read", read)
+            coordinator.run_trial(0, "h")
+        assert moving == [True, True]  # they were driving
+        assert lab.final_commands == {"car1": pytest.approx((0.0, 0.0)), "car2": pytest.approx((0.0, 0.0))}
+    finally:
+        bus.close()
+
+
+def test_the_coordinator_refuses_misplaced_or_missing_robots() -> None:
+    scenario = load_scenario("S2.a")
+    bus = CoordinatorBus(SECRET)
+    try:
+        with pytest.raises(FieldError, match="--robots"):
+            LabCoordinator(scenario, get_system("pushr"), ["car1"], None, bus)  # type: ignore[arg-type]
+        with pytest.raises(FieldError, match="--system"):
+            LabCoordinator(scenario, get_system("lc"), ["car1", "car2"], None, bus)  # type: ignore[arg-type]
+        starts = scenario.robot_starts().copy()
+        starts[0, 0] += 0.6  # car1 put down 0.6 m off its start
+        with FakeLab(scenario.with_robot_starts(starts), SECRET, bus) as lab:
+            coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], lab.mocap(), bus, "fake-lab")
+            with pytest.raises(LabError, match=r"car1 is 0\.6\d m"):
+                coordinator.run_trial(0, "h")
+    finally:
+        bus.close()
