@@ -4,7 +4,8 @@ Messages handled: ``plan`` (``{"robot", "trial", "controller", "plan": pushr-pla
 controller is built from its part of the plan with :func:`pushr.control.factory.make_controller`, the same
 object as in simulation, the plan's other robots become the neighbours tracked, and ``loaded`` is reported),
 ``start`` (``{"trial", "start_at"}``: the common start, on the coordinator's wall clock, converted to this
-machine's monotonic clock), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial", "state", "reason", "t", "finished"}``) goes out five times a second:
+machine's monotonic clock), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial",
+"state", "reason", "t", "finished"}``) goes out five times a second:
 ``state`` is ``idle``, ``loaded``, ``driving`` or ``stopped`` (with the reason), ``finished`` once the plan's
 time is over (its duration + 2 s, as in simulation) or the controller has no goal left.
 """
