@@ -1,11 +1,12 @@
 """Authenticated messages between the lab coordinator and the robots, over ZeroMQ (pyzmq).
 
 A message is two frames: an HMAC-SHA256 tag (32 bytes) keyed with the lab's shared secret, and the JSON payload
-``{"kind", "sender", "seq", "sent_at", "body"}``.  :meth:`MessageCodec.decode` drops, and logs, anything that
-is not exactly that: a wrong or missing tag (an unauthenticated sender), malformed JSON or fields, a message
-older than ``max_age_s`` by the sender's wall clock, or a sequence number not above the last one seen from that
-sender (a replay).  The secret comes from the ``PUSHR_LAB_SECRET`` environment variable (or is generated for a
-fake lab); it never travels on the wire.
+``{"kind", "sender", "session", "seq", "sent_at", "body"}`` (``session``: random per codec, so a restarted robot
+or coordinator, whose ``seq`` starts again at 1, is not taken for a replay).  :meth:`MessageCodec.decode` drops,
+and logs, anything that is not exactly that: a wrong or missing tag (an unauthenticated sender), malformed JSON
+or fields, a message older than ``max_age_s`` by the sender's wall clock, or a sequence number not above the
+last one seen from that sender's session (a replay).  The secret comes from the ``PUSHR_LAB_SECRET``
+environment variable (or is generated for a fake lab); it never travels on the wire.
 
 Sockets (:class:`CoordinatorBus`, :class:`RobotBus`): the coordinator binds a PUB socket for commands and a
 PULL socket for the robots' status; robots connect a SUB and a PUSH socket.  The coordinator binds to the
@@ -50,6 +51,7 @@ def lab_secret(generate: bool = False) -> bytes:
 class Message:
     kind: str
     sender: str
+    session: str
     seq: int
     sent_at: float  # s, the sender's wall clock (time.time)
     body: dict[str, Any]
@@ -63,13 +65,21 @@ class MessageCodec:
             raise ValueError("the shared secret must be at least 16 bytes")
         self._secret, self.sender, self.max_age_s, self.clock = secret, sender, max_age_s, clock
         self._seq = 0
-        self._last_seen: dict[str, int] = {}
+        self.session = secrets.token_hex(8)
+        self._last_seen: dict[tuple[str, str], int] = {}
         self.rejected: dict[str, int] = {}
 
     def encode(self, kind: str, body: dict[str, Any]) -> list[bytes]:
         self._seq += 1
         payload = json.dumps(
-            {"kind": kind, "sender": self.sender, "seq": self._seq, "sent_at": self.clock(), "body": body},
+            {
+                "kind": kind,
+                "sender": self.sender,
+                "session": self.session,
+                "seq": self._seq,
+                "sent_at": self.clock(),
+                "body": body,
+            },
             separators=(",", ":"),
             sort_keys=True,
         ).encode()
@@ -91,7 +101,12 @@ class MessageCodec:
         try:
             data = json.loads(payload)
             message = Message(
-                str(data["kind"]), str(data["sender"]), int(data["seq"]), float(data["sent_at"]), dict(data["body"])
+                str(data["kind"]),
+                str(data["sender"]),
+                str(data["session"]),
+                int(data["seq"]),
+                float(data["sent_at"]),
+                dict(data["body"]),
             )
         except (ValueError, KeyError, TypeError):
             self._reject("malformed payload")
@@ -102,10 +117,11 @@ class MessageCodec:
         if abs(self.clock() - message.sent_at) > self.max_age_s:
             self._reject(f"stale (sent {self.clock() - message.sent_at:.1f} s ago)")
             return None
-        if message.seq <= self._last_seen.get(message.sender, 0):
+        key = (message.sender, message.session)
+        if message.seq <= self._last_seen.get(key, 0):
             self._reject(f"replayed sequence number {message.seq} from {message.sender}")
             return None
-        self._last_seen[message.sender] = message.seq
+        self._last_seen[key] = message.seq
         return message
 
 

@@ -53,9 +53,8 @@ def parse_only(text: str | None) -> list[str]:
     return [n for n in FIGURES if n in names]
 
 
-def _records(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
+def _rows(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
     from experiments.store import ResultsStore
-    from experiments.tables import summarize
 
     if not Path(path).is_file():
         raise FieldError(option, f"no such database {os.fspath(path)!r}")
@@ -63,7 +62,13 @@ def _records(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
         rows = store.rows()
     if not rows:
         raise FieldError(option, f"database {os.fspath(path)!r} holds no trials")
-    return summarize(rows)
+    return rows
+
+
+def _records(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
+    from experiments.tables import summarize
+
+    return summarize(_rows(path, option))
 
 
 def _save(fig: Any, out: Path, name: str, dpi: int) -> list[str]:
@@ -110,7 +115,7 @@ def build(
         if explicit and need is not None and given[need] is None:
             raise FieldError(OPTION[need], f"figure {name!r} needs a results database ({OPTION[need]} FILE)")
     records = _records(db, "--db") if db is not None and {"tables", "ablation"} & set(names) else None
-    lab = _records(lab_db, "--lab-db") if lab_db is not None and "lab" in names else None
+    lab_rows = _rows(lab_db, "--lab-db") if lab_db is not None and "lab" in names else None
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -167,10 +172,13 @@ def build(
             assert records is not None
             result.files = _save(ablation_figure(records), out, name, dpi)
         elif name == "lab":
+            from experiments.tables import summarize
+
             from .results import lab_figure
 
-            assert lab is not None
-            result.files = _save(lab_figure(lab), out, name, dpi)
+            assert lab_rows is not None
+            plants = sorted({str(r["plant"]) for r in lab_rows})
+            result.files = _save(lab_figure(summarize(lab_rows), plants), out, name, dpi)
         outputs.append(result)
         if on_figure is not None:
             on_figure(result)

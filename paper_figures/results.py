@@ -152,8 +152,9 @@ def ablation_figure(records: list[dict[str, Any]]) -> Figure:
     return fig
 
 
-def lab_figure(records: list[dict[str, Any]]) -> Figure:
-    """Makespan and minimum distance (mean ± std over successful trials) per scenario and system, from lab trials."""
+def lab_figure(records: list[dict[str, Any]], plants: list[str] | None = None) -> Figure:
+    """Makespan and minimum distance (mean ± std over successful trials) per scenario and system, from lab trials
+    (``plants``: where they ran, for the title: ``lab``, ``fake-lab``)."""
     systems, scenarios = _ordered(records)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), layout="constrained")
     width = 0.8 / max(len(systems), 1)
@@ -176,6 +177,7 @@ def lab_figure(records: list[dict[str, Any]]) -> Figure:
         ax.set_ylabel(label)
         ax.grid(axis="y", alpha=0.3)
     trials = ", ".join(f"{r['scenario']} {r['trials']}" for r in records)
-    fig.suptitle(f"Lab trials (successful ones; trials per scenario: {trials})", fontsize=9)
+    where = ", ".join(plants) if plants else "lab"
+    fig.suptitle(f"Lab trials ({where}; successful ones; trials per scenario: {trials})", fontsize=9)
     axes[0].legend(fontsize=7, frameon=False)
     return fig

@@ -29,6 +29,8 @@ def test_only_authentic_fresh_new_messages_pass() -> None:
     now[0] += 10.0
     assert receiver.decode(old) is None  # stale
     assert receiver.decode(sender.encode("launch", {})) is None  # unknown kind
+    restarted = MessageCodec(SECRET, "coordinator", clock=lambda: now[0])  # a new session: seq 1 again is fine
+    assert receiver.decode(restarted.encode("abort", {})) is not None
     assert set(receiver.rejected) == {
         "replayed sequence number 1 from coordinator",
         "bad authentication tag",
