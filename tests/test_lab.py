@@ -90,3 +90,27 @@ def test_the_coordinator_refuses_misplaced_or_missing_robots() -> None:
                 coordinator.run_trial(0, "h")
     finally:
         bus.close()
+
+
+def test_lab_and_robot_commands_reject_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    db = str(tmp_path / "lab.sqlite")
+    monkeypatch.delenv("PUSHR_LAB_SECRET", raising=False)
+    for argv in (
+        ["lab", "run", "S2.a", "--robots", "car1,car2", "--db", db],  # a real lab needs --mocap
+        ["lab", "run", "S2.a", "--robots", "car1", "--fake", "--db", db],  # S2.a has two robots
+        ["lab", "run", "S2.a", "--robots", "car1,car1", "--fake", "--db", db],
+        ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--trials", "0", "--db", db],
+        ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--system", "lc", "--db", db],
+        ["lab", "run", "S2.a", "--robots", "car1,car2", "--mocap", "optitrack", "--db", db],  # no secret
+        ["robot", "--id", "car1", "--vesc", "/dev/null", "--mocap", "replay:x.csv"],  # no secret
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("pushr: error: ") and err.count("\n") == 1, (argv, err)
+    monkeypatch.setenv("PUSHR_LAB_SECRET", "a-long-enough-lab-secret")
+    assert main(["robot", "--id", "car1", "--vesc", "/dev/null", "--mocap", "x", "--ports", "5601"]) == 2
+    assert "--ports" in capsys.readouterr().err
+    assert main(["robot", "--id", "car1", "--vesc", "/dev/null", "--mocap", "replay:/nonexistent.csv"]) == 2
+    assert "--mocap" in capsys.readouterr().err
