@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from pushr.car import CarParams
 from pushr.control.base import RobotPlan
 from pushr.control.reference import Reference
 from pushr.errors import FieldError, PushrError
@@ -78,16 +79,18 @@ class LabTrial:
     block_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
 
 
-def _contact(car_poses: np.ndarray, blocks: np.ndarray, front: float, size: float) -> np.ndarray:
+def _contact(car_poses: np.ndarray, blocks: np.ndarray, car: CarParams, size: float) -> np.ndarray:
     """Which robot's bumper each block rests on (-1: none), judged from poses alone (the lab has no contact
-    sensor): the block centre within half a block of the bumper's middle, ahead of it."""
+    sensor): the block centre at most a block side (+2 cm) ahead of the bumper face and within the bumper's
+    reach sideways (half the car's width plus half a block, as the simulator's block model)."""
     out = np.full(len(blocks), -1, dtype=np.int64)
+    reach = 0.5 * car.width + 0.5 * size
     for j, (bx, by, _) in enumerate(blocks):
         for i, (x, y, yaw) in enumerate(car_poses):
             c, s = math.cos(yaw), math.sin(yaw)
-            ahead = c * (bx - x) + s * (by - y) - front
+            ahead = c * (bx - x) + s * (by - y) - car.front
             lateral = -s * (bx - x) + c * (by - y)
-            if -0.01 <= ahead <= size + 0.02 and abs(lateral) <= 0.5 * size + 0.13:
+            if -0.01 <= ahead <= size + 0.02 and abs(lateral) <= reach:
                 out[j] = i
                 break
     return out
@@ -211,14 +214,7 @@ class LabCoordinator:
         scenario = self.scenario
         size = scenario.blocks[0].size if scenario.blocks else 0.1
         car = plans[0].car
-        checker = CollisionChecker(
-            tuple(self.robots),
-            tuple(self.blocks),
-            car,
-            size,
-            scenario.workspace.arena.as_array(),
-            scenario.workspace.placed_obstacles(),
-        )
+        checker = CollisionChecker.for_scenario(scenario, car)
         limit = 2.0 * max(p.duration for p in plans) + 20.0
         goals = np.array([b.goal for b in scenario.blocks]).reshape(-1, 2)
         times, poses, blocks = [], [], []
@@ -238,9 +234,7 @@ class LabCoordinator:
                 times.append(t)
                 poses.append(robot_poses)
                 blocks.append(block_poses)
-                failure = checker.check(
-                    t, robot_poses, block_poses, _contact(robot_poses, block_poses, car.front, size)
-                )
+                failure = checker.check(t, robot_poses, block_poses, _contact(robot_poses, block_poses, car, size))
                 if failure is not None:
                     end_reason, detail = failure.kind, failure.detail
                     break

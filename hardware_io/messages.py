@@ -125,6 +125,23 @@ class MessageCodec:
         return message
 
 
+def _drain(sock: Any, codec: MessageCodec, timeout: float) -> list[Message]:
+    """Every message waiting on ``sock`` (after up to ``timeout`` s for the first), decoded; forgeries dropped."""
+    import zmq
+
+    out = []
+    if sock.poll(int(timeout * 1000)):
+        while True:
+            try:
+                frames = sock.recv_multipart(zmq.NOBLOCK)
+            except zmq.Again:
+                break
+            message = codec.decode(frames)
+            if message is not None:
+                out.append(message)
+    return out
+
+
 class CoordinatorBus:
     """The coordinator's sockets: PUB for commands, PULL for status (module docstring)."""
 
@@ -155,17 +172,7 @@ class CoordinatorBus:
 
     def receive(self, timeout: float = 0.0) -> list[Message]:
         """The authentic messages that have arrived (waiting up to ``timeout`` s for the first)."""
-        out = []
-        if self._pull.poll(int(timeout * 1000)):
-            while True:
-                try:
-                    frames = self._pull.recv_multipart(self._zmq.NOBLOCK)
-                except self._zmq.Again:
-                    break
-                message = self.codec.decode(frames)
-                if message is not None:
-                    out.append(message)
-        return out
+        return _drain(self._pull, self.codec, timeout)
 
     def close(self) -> None:
         self._pub.close()
@@ -191,17 +198,8 @@ class RobotBus:
         self._push.connect(status)
 
     def receive(self, timeout: float = 0.0) -> list[Message]:
-        out = []
-        if self._sub.poll(int(timeout * 1000)):
-            while True:
-                try:
-                    frames = self._sub.recv_multipart(self._zmq.NOBLOCK)
-                except self._zmq.Again:
-                    break
-                message = self.codec.decode(frames)
-                if message is not None and message.body.get("robot", "*") in ("*", self.robot):
-                    out.append(message)
-        return out
+        """The authentic commands for this robot (or for all) that have arrived (waiting up to ``timeout`` s)."""
+        return [m for m in _drain(self._sub, self.codec, timeout) if m.body.get("robot", "*") in ("*", self.robot)]
 
     def send_status(self, body: dict[str, Any]) -> None:
         self._push.send_multipart(self.codec.encode("status", {"robot": self.robot, **body}))

@@ -9,8 +9,10 @@ traceback from deep inside a consumer.
 from __future__ import annotations
 
 import math
+import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -56,6 +58,21 @@ def load_yaml(text: str, error: ErrorType = FieldError, where: str = "file") -> 
         raise error(where, f"invalid YAML: {exc}") from None
     except RecursionError:
         raise error(where, "invalid YAML: nesting too deep") from None
+
+
+def load_yaml_mapping_file(
+    path: str | os.PathLike[str], field: str, error: ErrorType = FieldError
+) -> Mapping[Any, Any]:
+    """Read and parse a YAML file whose document is a mapping; an unreadable file is ``error(field, ...)``, any
+    problem inside it ``error(<path>, ...)``."""
+    where = os.fspath(path)
+    try:
+        content = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise error(field, f"cannot read {where!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise error(field, f"{where!r} is not UTF-8 text") from None
+    return mapping(load_yaml(content, error, where), where, error)
 
 
 def describe(value: Any) -> str:

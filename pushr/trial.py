@@ -335,15 +335,7 @@ def run_trial(
     limit = config.time_limit if config.time_limit is not None else 2.0 * makespan_plan + 20.0
     goals = np.array([b.goal for b in perturbed.blocks]).reshape(-1, 2)
     blocks0 = initial_block_poses([b.start for b in perturbed.blocks], [b.task.push_heading for b in perturbed.blocks])
-    size = perturbed.blocks[0].size if perturbed.blocks else 0.1
-    checker = CollisionChecker(
-        tuple(perturbed.robot_ids),
-        tuple(perturbed.block_ids),
-        car,
-        size,
-        perturbed.workspace.arena.as_array(),
-        perturbed.workspace.placed_obstacles(),
-    )
+    checker = CollisionChecker.for_scenario(perturbed, car)
     monitor = _Monitor(checker, finish, controllers)
     plant = make_plant(config.sim, perturbed, config, car, blocks0)
     try:

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pushr.errors import FieldError
-from pushr.strict_yaml import check_keys, identifier, load_yaml, mapping, number, text, vector
+from pushr.strict_yaml import check_keys, identifier, load_yaml_mapping_file, mapping, number, text, vector
 
 FORMAT = "pushr-mocap-calibration/1"
 _Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -86,12 +86,7 @@ class MocapCalibration:
 
 def load_mocap_calibration(path: str | Path) -> MocapCalibration:
     """Read a ``pushr-mocap-calibration/1`` file (module docstring)."""
-    where = str(path)
-    try:
-        content = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MocapCalibrationError("--calibration", f"cannot read {where!r}: {exc.strerror or exc}") from None
-    data = mapping(load_yaml(content, MocapCalibrationError, where), where, MocapCalibrationError)
+    data = load_yaml_mapping_file(path, "--mocap-calibration", MocapCalibrationError)
     check_keys(data, "", ["format"], ["up_axis", "bodies"], MocapCalibrationError)
     if data["format"] != FORMAT:
         raise MocapCalibrationError("format", f"expected {FORMAT!r}, got {data['format']!r}")

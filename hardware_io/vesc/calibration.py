@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from pushr.errors import FieldError
-from pushr.strict_yaml import check_keys, load_yaml, mapping, number
+from pushr.strict_yaml import check_keys, load_yaml_mapping_file, number
 
 FORMAT = "pushr-vesc-calibration/1"
 
@@ -79,12 +79,7 @@ class VescCalibration:
 
 def load_calibration(path: str | Path) -> VescCalibration:
     """Read a ``pushr-vesc-calibration/1`` YAML file."""
-    where = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CalibrationError("--calibration", f"cannot read {where!r}: {exc.strerror or exc}") from None
-    data = mapping(load_yaml(text, CalibrationError, where), where, CalibrationError)
+    data = load_yaml_mapping_file(path, "--calibration", CalibrationError)
     names = [f.name for f in fields(VescCalibration)]
     check_keys(data, "", ["format"], names, CalibrationError)
     if data["format"] != FORMAT:

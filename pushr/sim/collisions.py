@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from ..car import CarParams
 from ..footprint import Footprint, footprint_inside, overlap_matrix
+from ..scenario import Scenario
 
 COLLISION_TOL = 1e-3  # m
 
@@ -53,6 +54,20 @@ class CollisionChecker:
         self.obstacles = np.zeros((0, 1, 6)) if obstacles is None else np.asarray(obstacles, dtype=float)
         self.tol = tol
         self.block_names = tuple(f"block {b}" for b in blocks)
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, car: CarParams, tol: float = COLLISION_TOL) -> CollisionChecker:
+        """The checker of a scenario's world: its robots, blocks (their size), arena and obstacles."""
+        size = scenario.blocks[0].size if scenario.blocks else 0.1
+        return cls(
+            tuple(scenario.robot_ids),
+            tuple(scenario.block_ids),
+            car,
+            size,
+            scenario.workspace.arena.as_array(),
+            scenario.workspace.placed_obstacles(),
+            tol,
+        )
 
     def check(
         self, t: float, car_poses: NDArray[np.float64], block_poses: NDArray[np.float64], contact: NDArray[np.int64]
