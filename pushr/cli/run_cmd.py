@@ -12,7 +12,7 @@ from ..errors import FieldError
 from .common import add_json_flag, add_scenario_argument, finite_float, print_json
 
 SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.systems.SYSTEMS (not imported here: --help stays fast)
-CONTROLLER_NAMES = "sampling, gp, nmpc, ltv, ltv-cvxpy, nhttc"  # pushr.control.factory.CONTROLLERS
+CONTROLLER_NAMES = "sampling, gp, nmpc, pushing-nmpc, ltv, ltv-cvxpy, nhttc"  # pushr.control.factory.CONTROLLERS
 PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 EXIT_STATUS = (

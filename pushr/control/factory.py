@@ -1,16 +1,18 @@
 """Controllers by name: what ``pushr mpc compare``, ``pushr mpc bench`` and the systems build per robot.
 
-=============  ==========================================================================================
-name           controller
-=============  ==========================================================================================
-``sampling``   the paper's sampling MPC (:class:`~pushr.control.sampling_mpc.SamplingMPC`, a_col = 15)
-``gp``         the same without the collision term (a_col = 0): the GP baseline's controller
-``nmpc``       nonlinear MPC, CasADi + IPOPT (:class:`~pushr.control.nmpc.NonlinearMPC`)
-``ltv``        linear time-varying MPC, OSQP with a fixed sparsity (:class:`~pushr.control.ltv_mpc.LTVMPC`)
-``ltv-cvxpy``  the same QP written in cvxpy (:class:`~pushr.control.ltv_mpc.CvxpyLTVMPC`; readable, slower)
-``nhttc``      the NH-TTC local controller of the lc / ta-lc baselines
-               (:class:`~pushr.control.nhttc.NHTTCController`)
-=============  ==========================================================================================
+=================  ================================================================================================
+name               controller
+=================  ================================================================================================
+``sampling``       the paper's sampling MPC (:class:`~pushr.control.sampling_mpc.SamplingMPC`, a_col = 15)
+``gp``             the same without the collision term (a_col = 0): the GP baseline's controller
+``nmpc``           nonlinear MPC, CasADi + IPOPT (:class:`~pushr.control.nmpc.NonlinearMPC`)
+``pushing-nmpc``   the NMPC with the block's motion cone as constraints while pushing (mu 0.25 assumed,
+                   block centred; :class:`~pushr.control.pushing_nmpc.PushingNMPC`)
+``ltv``            linear time-varying MPC, OSQP with a fixed sparsity (:class:`~pushr.control.ltv_mpc.LTVMPC`)
+``ltv-cvxpy``      the same QP written in cvxpy (:class:`~pushr.control.ltv_mpc.CvxpyLTVMPC`; readable, slower)
+``nhttc``          the NH-TTC local controller of the lc / ta-lc baselines
+                   (:class:`~pushr.control.nhttc.NHTTCController`)
+=================  ================================================================================================
 
 Imports are lazy: CasADi, OSQP and cvxpy are only loaded when a controller that needs them is built.
 """
@@ -42,6 +44,12 @@ def _nmpc(plan: RobotPlan) -> Controller:
     return NonlinearMPC(plan)
 
 
+def _pushing_nmpc(plan: RobotPlan) -> Controller:
+    from .pushing_nmpc import PushingNMPC
+
+    return PushingNMPC(plan)
+
+
 def _ltv(plan: RobotPlan) -> Controller:
     from .ltv_mpc import LTVMPC
 
@@ -64,6 +72,7 @@ CONTROLLERS: dict[str, Callable[[RobotPlan], Controller]] = {
     "sampling": _sampling,
     "gp": _gp,
     "nmpc": _nmpc,
+    "pushing-nmpc": _pushing_nmpc,
     "ltv": _ltv,
     "ltv-cvxpy": _ltv_cvxpy,
     "nhttc": _nhttc,

@@ -187,7 +187,8 @@ class NonlinearMPC:
         p_ref = ca.SX.sym("ref", 5, n)
         p_obs = ca.SX.sym("obs", 2 * m, n)
         p_mask = ca.SX.sym("mask", m)
-        P = ca.vertcat(p_x0, p_u, ca.vec(p_ref), ca.vec(p_obs), p_mask)
+        p_extra = self._extra_parameters()
+        P = ca.vertcat(p_x0, p_u, ca.vec(p_ref), ca.vec(p_obs), p_mask, p_extra)
 
         g = [X[:, 0] - p_x0]  # equality rows first (x0, then the dynamics per step), then the collision rows
         g_col = []
@@ -210,12 +211,15 @@ class NonlinearMPC:
                     d2 = (cx - p_obs[2 * j, k]) ** 2 + (cy - p_obs[2 * j + 1, k]) ** 2
                     g_col.append(p_mask[j] * (d2 - self.d_safe**2) + S[j, k])
                     slack += w.slack_linear * S[j, k] + w.slack_quadratic * S[j, k] ** 2
+            rows, extra_cost = self._extra_terms(k, xk, U[:, k], p_ref[:, k], p_extra)
+            g_col.extend(rows)  # after step k's collision rows: the rows stay step-major (see _initial_guess)
+            track += extra_cost
         wvec = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S))
         gvec = ca.vertcat(*g, *g_col)
         self._nx, self._nu, self._ns = 3 * (n + 1), 2 * n, m * n
         self._n_eq = 3 * (n + 1)
-        self._lbg = np.concatenate([np.zeros(self._n_eq), np.zeros(m * n)])
-        self._ubg = np.concatenate([np.zeros(self._n_eq), np.full(m * n, np.inf)])
+        self._lbg = np.concatenate([np.zeros(self._n_eq), np.zeros(len(g_col))])
+        self._ubg = np.concatenate([np.zeros(self._n_eq), np.full(len(g_col), np.inf)])
         self._terms = ca.Function("terms", [wvec, P], [track, input_, rate, slack])
         common: dict[str, Any] = {"print_time": False, "error_on_fail": False}
         ipopt_common: dict[str, Any] = {
@@ -244,6 +248,20 @@ class NonlinearMPC:
         # Without multipliers (first call, after a failure) a warm-start configuration would start from zero
         # duals and a tiny barrier, which IPOPT handles badly: a second instance with the default start is used.
         self._solver_cold = ca.nlpsol("nmpc_cold", "ipopt", nlp, common | {"ipopt": ipopt_common | ipopt_options})
+
+    # ---- extension points (pushr.control.pushing_nmpc) ------------------------------------------------------------
+    def _extra_parameters(self) -> ca.SX:
+        """Extra NLP parameters (a column; none here)."""
+        return ca.SX(0, 1)
+
+    def _extra_terms(self, k: int, x_next: ca.SX, u: ca.SX, ref: ca.SX, params: ca.SX) -> tuple[list[ca.SX], ca.SX]:
+        """Extra rows ``>= 0`` and cost of step ``k`` (state after the step, its control, its reference column
+        (x, y, yaw, v_ref, steer_ff)); every step must return the same number of rows.  None here."""
+        return [], ca.SX(0)
+
+    def _extra_parameter_values(self, obs: Observation, t: float) -> NDArray[np.float64]:
+        """Values of :meth:`_extra_parameters` for this call."""
+        return np.zeros(0)
 
     # ---- state between calls ---------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -376,7 +394,9 @@ class NonlinearMPC:
             if self._prev_cmd is not None
             else np.array([float(obs.speed), 0.0])
         )
-        p = np.concatenate([pose, u_prev, ref_par.T.ravel(), obs_pred.ravel(), mask])
+        p = np.concatenate(
+            [pose, u_prev, ref_par.T.ravel(), obs_pred.ravel(), mask, self._extra_parameter_values(obs, t)]
+        )
 
         n, m = self.horizon, self.max_neighbours
         lbx = np.concatenate([np.full(self._nx, -np.inf), np.stack([v_min, -steer_lim], -1).ravel(), np.zeros(n * m)])

@@ -1,0 +1,113 @@
+"""A pushing-aware nonlinear MPC: while pushing, the car's motion is kept inside the block's motion cone.
+
+The paper's MPCs hold the steering to a constant clip ``phi_push`` while pushing (0.17 rad).  This controller
+(``pushing-nmpc``) is the NMPC of :mod:`pushr.control.nmpc` with, at every step ``k`` of the horizon whose plan
+phase is ``push``:
+
+- the steering bound lifted to the car's ``steer_max``;
+- four constraints ``m_i(V_k) >= 0``, the margins of the block twist ``V_k`` to the facets of the motion cone:
+  the *same* CasADi expressions the stable-pushing derivation builds
+  (:func:`pushing_mechanics.derivation.motion_cone_expressions`, not re-typed formulas), for the assumed ``mu``,
+  the block's half side ``a``, the limit surface's ``c`` and the contact segment on the face; ``V_k`` is the
+  bumper's twist at the block for the control ``U_k = (v, steer)``:
+  ``omega = v tan(steer) / L``, ``V = (v - omega e, omega D, omega)`` (block frame, ``D`` rear axle to block
+  centre, ``e`` the block's lateral offset along the bumper, positive left);
+- a cost on the block's position: ``w_block |b_k - b_ref,k|^2`` with ``b = (x, y) + D h(yaw) + e n(yaw)`` and the
+  reference block position on the plan's pose at that time (``e = 0``).
+
+So the controller may turn exactly as tightly as the configured ``mu`` and the current offset allow (for a
+centred block at ``mu`` = 0.25: R_min = D / mu = 1.64 m, 0.175 rad, against the clip's 0.17 rad; with an offset
+``e`` the two sides differ: R_left = D / mu + e, R_right = D / mu - e, where the friction condition binds).
+
+The offset ``e`` (m) is a parameter of each call: ``offset="centred"`` assumes 0 (the lab without block
+tracking), ``offset="observed"`` takes :attr:`PushingNMPC.block_offset`, which whoever knows it sets (a
+simulator from its contact state, a lab from block tracking); until it is set it is 0.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from pushing_mechanics.derivation import motion_cone_expressions
+from pushing_mechanics.geometry import pressure_c
+
+from .base import Observation, RobotPlan
+from .nmpc import NonlinearMPC
+
+
+class PushingNMPC(NonlinearMPC):
+    """See the module docstring; ``mu``: the bumper-block friction assumed; ``pressure``: the block's support
+    pressure distribution (``pushing_mechanics.geometry.pressure_c``); ``block_weight``: the block position
+    cost (per m^2); other arguments as :class:`NonlinearMPC`."""
+
+    name = "pushing-nmpc"
+
+    def __init__(
+        self,
+        plan: RobotPlan,
+        mu: float = 0.25,
+        pressure: str | float = "uniform-square",
+        offset: Literal["centred", "observed"] = "centred",
+        block_weight: float = 20.0,
+        **kwargs: Any,
+    ) -> None:
+        if not (math.isfinite(mu) and mu > 0.0):
+            raise ValueError(f"mu must be > 0, got {mu!r}")
+        if offset not in ("centred", "observed"):
+            raise ValueError(f"offset must be 'centred' or 'observed', got {offset!r}")
+        car = plan.car
+        size = 2.0 * (plan.block_offset - car.front)
+        if size <= 0.0:
+            raise ValueError(f"the plan's block offset {plan.block_offset} m puts the block inside the car")
+        self.mu = float(mu)
+        self.half_side = 0.5 * size
+        self.c = pressure_c(pressure, size)
+        self.block_distance = float(plan.block_offset)  # D: rear axle to block centre, m
+        self.offset_mode = offset
+        self.block_weight = float(block_weight)
+        self.block_offset = 0.0  # e (m), used with offset="observed"
+        self._push_mask = np.zeros(int(kwargs.get("horizon", 12)))
+        super().__init__(plan, **kwargs)
+        self._push_limit = plan.limits["push"].steer_limit if "push" in plan.limits else car.steer_push
+
+    # ---- the NLP's extra parts ----
+    def _extra_parameters(self) -> ca.SX:
+        # per step: pushing (0/1); then the offset e (m) and mu
+        return ca.SX.sym("push", self.horizon + 2)
+
+    def twist(self, v: Any, steer: Any, e: Any) -> tuple[Any, Any, Any]:
+        """The bumper's twist at the block (block frame) for the control (v m/s, steer rad) and offset e (m)."""
+        omega = v * ca.tan(steer) / self.car.wheelbase
+        return (v - omega * e, omega * self.block_distance, omega)
+
+    def _extra_terms(self, k: int, x_next: ca.SX, u: ca.SX, ref: ca.SX, params: ca.SX) -> tuple[list[ca.SX], ca.SX]:
+        pushing, e, mu = params[k], params[self.horizon], params[self.horizon + 1]
+        a, half_width = self.half_side, 0.5 * self.car.width
+        y_lo, y_hi = ca.fmax(-a, -half_width - e), ca.fmin(a, half_width - e)  # the contact segment on the face
+        margins = motion_cone_expressions(self.twist(u[0], u[1], e), mu, a, self.c, y_lo, y_hi)
+        rows = [pushing * margins[key] for key in sorted(margins)]
+        d = self.block_distance
+        bx = x_next[0] + d * ca.cos(x_next[2]) - e * ca.sin(x_next[2])
+        by = x_next[1] + d * ca.sin(x_next[2]) + e * ca.cos(x_next[2])
+        rx, ry = ref[0] + d * ca.cos(ref[2]), ref[1] + d * ca.sin(ref[2])
+        return rows, pushing * self.block_weight * ((bx - rx) ** 2 + (by - ry) ** 2)
+
+    def _limits(self, t: float, s_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        steer, v_min = super()._limits(t, s_now)
+        plan = self.plan
+        times = t + self.dt * np.arange(self.horizon)
+        steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
+        mask = np.array([plan.phases[i] == "push" for i in steps])
+        mask[0] |= self.reference.pushing(t, s_now)
+        self._push_mask = mask.astype(float)
+        # Where the motion cone holds the motion, the steering may go to the car's limit.
+        return np.where(mask, self.car.steer_max, steer), np.where(mask, 0.0, v_min)
+
+    def _extra_parameter_values(self, obs: Observation, t: float) -> NDArray[np.float64]:
+        e = self.block_offset if self.offset_mode == "observed" else 0.0
+        return np.concatenate([self._push_mask, [e, self.mu]])

@@ -1,0 +1,93 @@
+"""The pushing-aware NMPC (pushr.control.pushing_nmpc): its motion-cone constraints against closed forms and the
+independent NNLS membership oracle, in closed loop."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from pushr.car import CarParams
+from pushr.control.pushing_nmpc import PushingNMPC
+from pushr.control.synthetic import plan_from_arcs
+
+from .control_helpers import closed_loop
+from .test_mechanics import nnls_member
+
+MU = 0.25
+D = 0.41  # rear axle to block centre (m)
+L = 0.29
+
+
+def push_plan(radius: float = 1.7) -> object:
+    """A straight push, then a left push arc; the plan's push steering limit is the stable set's at MU (0.175 rad),
+    so that its reference path (Dubins between the planned states at that limit) follows the arc."""
+    car = CarParams(steer_push=math.atan(L / (D / MU)))
+    return plan_from_arcs((0.0, 0.0, 0.0), [(0.4, 0.0, "push"), (1.2, 1.0 / radius, "push")], car=car)
+
+
+def feasible(controller: PushingNMPC, v: float, steer: float, e: float) -> bool:
+    """Whether the controller's push constraints hold for one control (its own CasADi rows, evaluated)."""
+    u = ca.SX.sym("u", 2)
+    params = ca.vertcat(ca.DM.ones(controller.horizon), e, controller.mu)
+    rows, _ = controller._extra_terms(0, ca.SX.zeros(3), u, ca.SX.zeros(5), params)
+    values = np.asarray(ca.Function("rows", [u], [ca.vertcat(*rows)])([v, steer])).ravel()
+    return bool(np.all(values >= -1e-12))
+
+
+def max_steer(controller: PushingNMPC, e: float, side: int) -> float:
+    lo, hi = 0.0, controller.car.steer_max
+    for _ in range(50):  # bisection on the feasible steering magnitude
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if feasible(controller, 0.3, side * mid, e) else (lo, mid)
+    return lo
+
+
+@pytest.mark.parametrize("e", [0.0, 0.03, -0.02])
+def test_the_constraints_allow_exactly_the_friction_limited_turns(e: float) -> None:
+    controller = PushingNMPC(push_plan(), mu=MU)  # type: ignore[arg-type]
+    # Closed form (REFERENCE_NOTES.md section 2, step 6): sticking needs D <= mu R about the turning centre, with
+    # the offset: R_left = D / mu + e, R_right = D / mu - e (the c^2 + a D <= a R condition does not bind here).
+    left = math.atan(L / (D / MU + e))
+    right = math.atan(L / (D / MU - e))
+    assert max_steer(controller, e, +1) == pytest.approx(left, abs=1e-6)
+    assert max_steer(controller, e, -1) == pytest.approx(right, abs=1e-6)
+    if e > 0.0:  # the block left of centre: a tighter turn is allowed to the right than to the left
+        assert right > left
+    assert feasible(controller, 0.3, 0.0, e) and not feasible(controller, 0.3, 0.3, e)
+
+
+def test_closed_loop_predictions_stay_in_the_motion_cone_and_beyond_the_clip() -> None:
+    plan = push_plan(radius=1.68)  # tighter than the 0.17 rad clip (R 1.689 m), inside the stable set (1.64 m)
+    controller = PushingNMPC(plan, mu=MU)  # type: ignore[arg-type]
+    a, c = controller.half_side, controller.c
+    checked, steepest = 0, 0.0
+    predictions: list[np.ndarray] = []
+
+    class Recorder:
+        name = controller.name
+
+        def __call__(self, obs: object) -> object:
+            cmd = controller(obs)  # type: ignore[arg-type]
+            predictions.append(controller.predicted_controls.copy())
+            self.diagnostics = controller.diagnostics
+            return cmd
+
+    times, poses, commands = closed_loop(Recorder(), (0.0, 0.0, 0.0), 5.0)  # type: ignore[arg-type]
+    for us in predictions:
+        for v, steer in us:
+            omega = v * math.tan(steer) / L
+            twist = np.array([v, omega * D, omega])  # block centred
+            if v > 1e-3:
+                inside, residual = nnls_member(twist, MU, a, c)
+                assert inside or residual <= 1e-6 * v, (v, steer, residual)
+                checked += 1
+                steepest = max(steepest, abs(steer))
+    assert checked > 500
+    assert steepest > 0.1705  # it turned tighter than the constant clip when the plan needed it
+    assert steepest <= math.atan(L / (D / MU)) + 1e-4  # and never beyond the stable set
+    # It follows the arc: the final pose is close to the plan's end.
+    end = plan.poses[-1]
+    assert math.hypot(*(poses[-1, :2] - end[:2])) < 0.05
