@@ -91,3 +91,29 @@ def test_closed_loop_predictions_stay_in_the_motion_cone_and_beyond_the_clip() -
     # It follows the arc: the final pose is close to the plan's end.
     end = plan.poses[-1]
     assert math.hypot(*(poses[-1, :2] - end[:2])) < 0.05
+
+
+def test_the_executor_tells_a_controller_its_block_offset() -> None:
+    from pushr.control.base import Command, Diagnostics, Observation
+    from pushr.sim.blocks import bumper_offsets
+    from pushr.sim.executor import execute
+    from pushr.sim.plant import KinematicPlant, PlantNoise
+
+    seen: list[float | None] = []
+
+    class Forward:
+        name = "forward"
+        diagnostics = Diagnostics()
+
+        def __call__(self, obs: Observation) -> Command:
+            seen.append(obs.block_offset)
+            return Command(0.2, 0.0)
+
+    # A block 3 cm left of the bumper's middle, 2 cm ahead of it: free at first, on the bumper once reached.
+    car = CarParams()
+    block = np.array([[car.front + 0.05 + 0.02, 0.03, 0.0]])
+    plant = KinematicPlant(np.zeros((1, 3)), car=car, blocks=block, block_size=0.1, noise=PlantNoise.none())
+    execute(["car1"], [Forward()], plant, 1.0)  # type: ignore[list-item]
+    assert seen[0] is None  # not in contact yet
+    assert seen[-1] == pytest.approx(0.03, abs=1e-9)  # pushed straight: the offset is kept
+    assert np.isnan(bumper_offsets(np.zeros((2, 3)), block, np.array([-1]))).all()

@@ -7,7 +7,7 @@ name               controller
 ``gp``             the same without the collision term (a_col = 0): the GP baseline's controller
 ``nmpc``           nonlinear MPC, CasADi + IPOPT (:class:`~pushr.control.nmpc.NonlinearMPC`)
 ``pushing-nmpc``   the NMPC with the block's motion cone as constraints while pushing (mu 0.25 assumed,
-                   block centred; :class:`~pushr.control.pushing_nmpc.PushingNMPC`)
+                   the block's offset as observed; :class:`~pushr.control.pushing_nmpc.PushingNMPC`)
 ``ltv``            linear time-varying MPC, OSQP with a fixed sparsity (:class:`~pushr.control.ltv_mpc.LTVMPC`)
 ``ltv-cvxpy``      the same QP written in cvxpy (:class:`~pushr.control.ltv_mpc.CvxpyLTVMPC`; readable, slower)
 ``nhttc``          the NH-TTC local controller of the lc / ta-lc baselines

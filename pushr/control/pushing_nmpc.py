@@ -19,9 +19,10 @@ So the controller may turn exactly as tightly as the configured ``mu`` and the c
 centred block at ``mu`` = 0.25: R_min = D / mu = 1.64 m, 0.175 rad, against the clip's 0.17 rad; with an offset
 ``e`` the two sides differ: R_left = D / mu + e, R_right = D / mu - e, where the friction condition binds).
 
-The offset ``e`` (m) is a parameter of each call: ``offset="centred"`` assumes 0 (the lab without block
-tracking), ``offset="observed"`` takes :attr:`PushingNMPC.block_offset`, which whoever knows it sets (a
-simulator from its contact state, a lab from block tracking); until it is set it is 0.
+The offset ``e`` (m) is a parameter of each call: ``offset="observed"`` (the default) takes the observation's
+``block_offset`` where the executor provides it (the simulators, from their contact state) and else
+:attr:`PushingNMPC.block_offset` (0 unless set, e.g. by a lab that tracks the block: the lab's onboard loop
+passes None, so there the block is assumed centred); ``offset="centred"`` always assumes 0.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ class PushingNMPC(NonlinearMPC):
         plan: RobotPlan,
         mu: float = 0.25,
         pressure: str | float = "uniform-square",
-        offset: Literal["centred", "observed"] = "centred",
+        offset: Literal["centred", "observed"] = "observed",
         block_weight: float = 20.0,
         **kwargs: Any,
     ) -> None:
@@ -109,5 +110,8 @@ class PushingNMPC(NonlinearMPC):
         return np.where(mask, self.car.steer_max, steer), np.where(mask, 0.0, v_min)
 
     def _extra_parameter_values(self, obs: Observation, t: float) -> NDArray[np.float64]:
-        e = self.block_offset if self.offset_mode == "observed" else 0.0
+        if self.offset_mode == "centred":
+            e = 0.0
+        else:
+            e = obs.block_offset if obs.block_offset is not None else self.block_offset
         return np.concatenate([self._push_mask, [e, self.mu]])

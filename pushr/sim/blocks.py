@@ -186,6 +186,19 @@ class QuasistaticBlocks:
         self.events.append(BlockEvent(t, "contact", j, i))
 
 
+def bumper_offsets(
+    car_poses: NDArray[np.float64], block_poses: NDArray[np.float64], contact: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """Per robot ``(n,)``: the lateral offset (m, positive left, car frame) of the block its bumper pushes, NaN
+    for a robot pushing none; ``contact`` ``(m,)`` the pushing robot of each block (-1: free)."""
+    out = np.full(len(car_poses), np.nan)
+    for j in np.flatnonzero(contact >= 0):
+        i = int(contact[j])
+        x, y, yaw = car_poses[i]
+        out[i] = -math.sin(yaw) * (block_poses[j, 0] - x) + math.cos(yaw) * (block_poses[j, 1] - y)
+    return out
+
+
 def initial_block_poses(starts: ArrayLike, headings: ArrayLike) -> NDArray[np.float64]:
     """Block poses ``(m, 3)`` at their starts ``(m, 2)``, each turned to its push heading (a face towards the
     bumper that will push it, as the planner assumes)."""

@@ -10,6 +10,7 @@ period and may end the run early with a reason (a collision, or the work being d
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -17,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..control.base import Controller, Observation
+from .blocks import bumper_offsets
 from .plant import Plant
 
 Monitor = Callable[[float, Plant], str | None]  # (time after the period, plant) -> reason to stop, or None
@@ -100,6 +102,7 @@ def execute(
     block_contact = np.empty((steps, m), dtype=np.int64)
     statuses: list[dict[str, int]] = [{} for _ in range(n)]
     index = np.arange(n)
+    no_offsets = np.full(n, np.nan)
     hold = np.zeros(n) if hold_s is None else np.asarray(hold_s, dtype=float)
     reason = "time limit"
     done = steps
@@ -108,10 +111,12 @@ def execute(
         block_poses[k] = plant.block_poses
         block_contact[k] = plant.block_contact
         meas = plant.measure()
+        offsets = bumper_offsets(poses[k], block_poses[k], block_contact[k]) if m else no_offsets
         for i, controller in enumerate(controllers):
             rest = index != i
+            offset = None if math.isnan(offsets[i]) else float(offsets[i])
             obs = Observation(
-                float(times[k]), meas.poses[i], float(meas.speeds[i]), meas.poses[rest], meas.velocities[rest]
+                float(times[k]), meas.poses[i], float(meas.speeds[i]), meas.poses[rest], meas.velocities[rest], offset
             )
             cmd = controller(obs)
             commands[k, i] = (cmd.v, cmd.steer)
