@@ -84,18 +84,10 @@ class RobotNode:
             self._last_status = now
 
     def run(self, stop: threading.Event | None = None) -> None:
-        """Step at the loop's rate until ``stop`` is set (or Ctrl-C); the car is stopped on the way out."""
-        period = self.loop.period
-        next_tick = self.loop.clock()
+        """Step at the loop's rate until ``stop`` is set (or Ctrl-C, or an error); the car is stopped on the way
+        out (:meth:`OnboardLoop.run`'s safety), and the plan dropped."""
         try:
-            while stop is None or not stop.is_set():
-                self.step()
-                next_tick += period
-                delay = next_tick - self.loop.clock()
-                if delay > 0:
-                    time.sleep(delay)
-                else:
-                    next_tick = self.loop.clock()
+            self.loop.run(until=stop.is_set if stop is not None else None, step=self.step)
         finally:
             self.loop.abort("node stopped")
-            self.loop.step()  # sends the stop
+            self.loop.step()  # sends the stop for the dropped plan

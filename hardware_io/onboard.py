@@ -155,14 +155,21 @@ class OnboardLoop:
             self._note_link(now)
         return command
 
-    def run(self, until: Callable[[], bool] | None = None, duration: float | None = None) -> None:
+    def run(
+        self,
+        until: Callable[[], bool] | None = None,
+        duration: float | None = None,
+        step: Callable[[], object] | None = None,
+    ) -> None:
         """Step at the loop's rate until ``until()`` is true or ``duration`` s have passed; on Ctrl-C or an
-        exception the car is stopped (zero speed, neutral steering) before the loop ends."""
+        exception the car is stopped (zero speed, neutral steering) before the loop ends.  ``step``: what one
+        period does (default :meth:`step`; a node adds its messages around it)."""
+        period_work = step if step is not None else self.step
         started = self.clock()
         next_tick = started
         try:
             while (until is None or not until()) and (duration is None or self.clock() - started < duration):
-                self.step()
+                period_work()
                 next_tick += self.period
                 delay = next_tick - self.clock()
                 if delay > 0.0:

@@ -85,7 +85,7 @@ class SimulatedSource:
         return MocapFrame(stamp, bodies)
 
     def close(self) -> None:
-        pass
+        """Nothing to release (no socket or file is held open)."""
 
 
 class ReplaySource:
@@ -98,7 +98,7 @@ class ReplaySource:
         return next(self._frames, None)
 
     def close(self) -> None:
-        pass
+        """Nothing to release (no socket or file is held open)."""
 
 
 LOG_COLUMNS = ("stamp", "body", "x", "y", "z", "qw", "qx", "qy", "qz")

@@ -111,16 +111,16 @@ def evaluate_candidates(
                     )
                     - r
                 )
-                tau = math.inf
                 # An exact shortcut: the gap cannot close within the horizon if it exceeds both discs' travel
-                # (an obstacle disc moves in a straight line at constant speed, or not at all).
+                # (an obstacle disc moves in a straight line at constant speed, or not at all): tau is inf.
                 moved = math.hypot(
                     obstacle_centres[d, n_times - 1, 0] - obstacle_centres[d, 0, 0],
                     obstacle_centres[d, n_times - 1, 1] - obstacle_centres[d, 0, 1],
                 )
                 if g0 > reach + moved + 1e-9:
-                    pass
-                elif g0 < 0.0:
+                    continue
+                tau = math.inf
+                if g0 < 0.0:
                     g1 = (
                         math.hypot(
                             xs[2] + offset * cos_yaw[2] - obstacle_centres[d, 1, 0],

@@ -72,9 +72,8 @@ class PushingNMPC(NonlinearMPC):
         self.offset_mode = offset
         self.block_weight = float(block_weight)
         self.block_offset = 0.0  # e (m), used with offset="observed"
-        self._push_mask = np.zeros(int(kwargs.get("horizon", 12)))
         super().__init__(plan, **kwargs)
-        self._push_limit = plan.limits["push"].steer_limit if "push" in plan.limits else car.steer_push
+        self._push_mask = np.zeros(self.horizon)  # per step of the latest call: pushing (1) or not (0)
 
     # ---- the NLP's extra parts ----
     def _extra_parameters(self) -> ca.SX:
