@@ -75,6 +75,7 @@ class TrialConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     planning_time_limit: float = 60.0
     weights: Mapping[str, float] | None = None  # the sampling MPC's cost weights (default the paper's)
+    controller_options: Mapping[str, Any] | None = None  # the controller's options (control.factory.OPTIONS)
     gui: bool = False  # pybullet only
     video: str | None = None  # pybullet only: an .mp4 to record
 
@@ -328,7 +329,7 @@ def run_trial(
             assignment=assignment,
         )
 
-    controllers = [make_controller(system.controller, p, config.weights) for p in plans]
+    controllers = [make_controller(system.controller, p, config.weights, config.controller_options) for p in plans]
     tracks_time = system.controller != "nhttc"
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
     makespan_plan = max(p.duration for p in plans) if system.plans else _estimated_makespan(plans, car)

@@ -13,6 +13,7 @@ from .common import add_json_flag, add_scenario_argument, finite_float, print_js
 
 DEFAULT_COMPARE = "sampling,nmpc,ltv,gp,nhttc"
 DEFAULT_BENCH = "sampling,gp,nmpc,ltv,ltv-cvxpy,nhttc"
+PUSH_COMPARE = "sampling,pushing-nmpc"  # pushr.sim.push_compare.PUSH_CONTROLLERS (not imported: --help stays fast)
 
 
 def register(groups: Any) -> None:
@@ -48,6 +49,54 @@ def register(groups: Any) -> None:
     )
     add_json_flag(p)
     p.set_defaults(handler=cmd_compare)
+
+    c = commands.add_parser(
+        "compare-push",
+        help="the paper's clipped sampling MPC against the pushing-aware NMPC on whole trials, with model mismatch",
+        description="Run SCENARIO with the PuSHR pipeline (ECBS-TA, CL-CBS) once per seed and controller, the "
+        "blocks' friction in the simulator set to --sim-mu while the pushing NMPC assumes --assumed-mu; report per "
+        "controller and simulator friction: success, block final error (mean/max), block slip along the bumper "
+        "(max), lost blocks, makespan and solve time per call. Seeds share one plan across controllers.",
+        epilog="Exit status: 0 when the trials ran (failed trials are results), 2 for bad input.",
+    )
+    add_scenario_argument(c)
+    c.add_argument(
+        "--controllers",
+        default=PUSH_COMPARE,
+        metavar="LIST",
+        help=f"comma-separated controller names (default {PUSH_COMPARE}; nmpc or gp may be added)",
+    )
+    c.add_argument(
+        "--sim-mu",
+        default="0.25",
+        metavar="MU[,MU...]",
+        help="the simulator's bumper-block friction; a comma-separated list runs each (model mismatch: lower than "
+        "--assumed-mu) (default 0.25)",
+    )
+    c.add_argument(
+        "--assumed-mu", type=finite_float, default=0.25, metavar="MU", help="the friction the NMPC assumes (0.25)"
+    )
+    c.add_argument("--seeds", type=int, default=10, metavar="N", help="seeds 0..N-1 (default 10)")
+    c.add_argument("--sim", default="kinematic", help="kinematic (default: quasistatic blocks) or pybullet")
+    c.add_argument(
+        "--clip",
+        type=finite_float,
+        metavar="RAD",
+        help="the sampling MPC's pushing steering clip (default: the plan's push limit, the paper's 0.17 rad)",
+    )
+    c.add_argument(
+        "--plan-steer",
+        type=finite_float,
+        metavar="RAD",
+        help="the planner's push steering limit: how tight the planned push turns are (default 0.17 rad)",
+    )
+    c.add_argument(
+        "--runs",
+        metavar="RUNS.jsonl",
+        help="append one record per trial to this file and reuse the trials already in it (resume an interrupted run)",
+    )
+    add_json_flag(c)
+    c.set_defaults(handler=cmd_compare_push)
 
     b = commands.add_parser(
         "bench",
@@ -172,6 +221,111 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.csv:
         print(f"wrote {args.csv}")
     return 0
+
+
+def _mu_list(text: str) -> list[float]:
+    values = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise FieldError("--sim-mu", f"expected numbers separated by commas, got {part.strip()!r}") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise FieldError("--sim-mu", f"a friction must be > 0, got {part.strip()!r}")
+        values.append(value)
+    return list(dict.fromkeys(values))
+
+
+def cmd_compare_push(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..control.factory import parse_controller_list
+    from ..scenario_io import load_scenario
+    from ..trial import SIMS
+
+    names = parse_controller_list(args.controllers)
+    for name in names:
+        if name == "nhttc":
+            raise FieldError("--controllers", "nhttc tracks no plan; compare-push compares plan trackers")
+    sim_mus = _mu_list(args.sim_mu)
+    if not (math.isfinite(args.assumed_mu) and args.assumed_mu > 0.0):
+        raise FieldError("--assumed-mu", f"must be > 0, got {args.assumed_mu:g}")
+    if args.seeds < 1:
+        raise FieldError("--seeds", f"must be >= 1, got {args.seeds}")
+    if args.sim not in SIMS:
+        raise FieldError("--sim", f"unknown simulator {args.sim!r}; choose from {', '.join(SIMS)}")
+    from ..car import CarParams
+
+    steer_max = CarParams().steer_max
+    for flag, value in (("--clip", args.clip), ("--plan-steer", args.plan_steer)):
+        if value is not None and not (0.0 < value <= steer_max):
+            raise FieldError(flag, f"must be in (0, {steer_max:g}] rad, got {value:g}")
+    scenario = load_scenario(args.scenario)
+    runs_path = Path(args.runs) if args.runs else None
+    if runs_path is not None and runs_path.is_dir():
+        raise FieldError("--runs", f"{runs_path} is a directory")
+    from tqdm import tqdm
+
+    from ..sim.push_compare import compare_push
+
+    bar = tqdm(total=args.seeds * len(sim_mus) * len(names), unit="trial", desc="compare-push", disable=None)
+
+    def on_trial(run: Any, reused: bool) -> None:
+        bar.update(1)
+        bar.set_postfix_str(f"{run.controller} mu {run.sim_mu:g} seed {run.seed}{' (reused)' if reused else ''}")
+
+    try:
+        rows, _ = compare_push(
+            scenario,
+            names,
+            sim_mus,
+            args.assumed_mu,
+            range(args.seeds),
+            args.sim,
+            args.clip,
+            args.plan_steer,
+            runs_path,
+            on_trial,
+        )
+    finally:
+        bar.close()
+    if args.json:
+        print_json(rows)
+        return 0
+    first = rows[0]
+    clip = f"{args.clip:g} rad" if args.clip is not None else f"the plan's {first['plan_steer_rad']:g} rad"
+    print(
+        f"{scenario.name}, {args.sim} simulator, {args.seeds} seed(s): the NMPC assumes mu {args.assumed_mu:g}, "
+        f"the sampling MPC clips at {clip}"
+    )
+    print(
+        f"{'controller':<13} {'sim mu':>6} {'success':>8} {'err mean':>9} {'err max':>8} {'slip max':>9} "
+        f"{'lost':>5} {'makespan':>9} {'solve med':>10} {'p95':>7} {'push med':>9}"
+    )
+    for r in rows:
+        print(
+            f"{r['controller']:<13} {r['sim_mu']:6.2f} {r['successes']:>4}/{r['seeds']:<3} "
+            f"{_cm(r['block_error_mean_m']):>9} {_cm(r['block_error_max_m']):>8} {_cm(r['slip_max_m']):>9} "
+            f"{r['blocks_lost']:>5} {_s(r['makespan_mean_s']):>9} {_ms(r['solve_ms_median']):>10} "
+            f"{_ms(r['solve_ms_p95']):>7} {_ms(r['solve_ms_push_median']):>9}"
+        )
+        if r["failures"]:
+            print(f"{'':<13} failures: " + ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())))
+    if runs_path is not None:
+        print(f"trials in {runs_path}")
+    return 0
+
+
+def _cm(value: float | None) -> str:
+    return "-" if value is None else f"{100 * value:.1f}cm"
+
+
+def _s(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}s"
+
+
+def _ms(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}ms"
 
 
 def _m(value: float | None) -> str:

@@ -19,56 +19,59 @@ Imports are lazy: CasADi, OSQP and cvxpy are only loaded when a controller that 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import replace
+from typing import Any
 
 from ..errors import FieldError
 from .base import Controller, RobotPlan
 
 
-def _sampling(plan: RobotPlan) -> Controller:
+def _sampling(plan: RobotPlan, params: Any) -> Controller:
     from .sampling_mpc import SamplingMPC
 
-    return SamplingMPC(plan)
+    return SamplingMPC(plan, params)
 
 
-def _gp(plan: RobotPlan) -> Controller:
+def _gp(plan: RobotPlan, params: Any) -> Controller:
     from .sampling_mpc import SamplingMPC
 
-    return SamplingMPC.gp(plan)
+    return SamplingMPC.gp(plan, params)
 
 
-def _nmpc(plan: RobotPlan) -> Controller:
+def _nmpc(plan: RobotPlan, params: Any) -> Controller:
     from .nmpc import NonlinearMPC
 
     return NonlinearMPC(plan)
 
 
-def _pushing_nmpc(plan: RobotPlan) -> Controller:
+def _pushing_nmpc(plan: RobotPlan, params: Any) -> Controller:
     from .pushing_nmpc import PushingNMPC
 
-    return PushingNMPC(plan)
+    return PushingNMPC(plan, **(params or {}))
 
 
-def _ltv(plan: RobotPlan) -> Controller:
+def _ltv(plan: RobotPlan, params: Any) -> Controller:
     from .ltv_mpc import LTVMPC
 
     return LTVMPC(plan)
 
 
-def _ltv_cvxpy(plan: RobotPlan) -> Controller:
+def _ltv_cvxpy(plan: RobotPlan, params: Any) -> Controller:
     from .ltv_mpc import CvxpyLTVMPC
 
     return CvxpyLTVMPC(plan)
 
 
-def _nhttc(plan: RobotPlan) -> Controller:
+def _nhttc(plan: RobotPlan, params: Any) -> Controller:
     from .nhttc import NHTTCController
 
     return NHTTCController(plan)
 
 
-CONTROLLERS: dict[str, Callable[[RobotPlan], Controller]] = {
+# (plan, the controller's parameters: SamplingMPCParams for sampling / gp, keyword options for pushing-nmpc)
+CONTROLLERS: dict[str, Callable[[RobotPlan, Any], Controller]] = {
     "sampling": _sampling,
     "gp": _gp,
     "nmpc": _nmpc,
@@ -80,34 +83,85 @@ CONTROLLERS: dict[str, Callable[[RobotPlan], Controller]] = {
 
 
 SAMPLING_WEIGHTS = ("a_cte", "a_time", "a_col")
+# Options per controller (``make_controller(..., options=)``), with what each must be.
+OPTIONS: dict[str, dict[str, str]] = {
+    "sampling": {"push_steer": "the pushing steering clip, rad in (0, steer_max]"},
+    "gp": {"push_steer": "the pushing steering clip, rad in (0, steer_max]"},
+    "pushing-nmpc": {
+        "mu": "the assumed bumper-block friction, > 0",
+        "offset": "'observed' or 'centred'",
+        "block_weight": "the block position cost, >= 0",
+        "pressure": "a pressure distribution name or the moment arm c in m",
+    },
+}
 
 
-def make_controller(name: str, plan: RobotPlan, weights: Mapping[str, float] | None = None) -> Controller:
+def _checked_options(name: str, plan: RobotPlan, options: Mapping[str, Any]) -> dict[str, Any]:
+    allowed = OPTIONS.get(name, {})
+    for key in options:
+        if key not in allowed:
+            choices = ", ".join(allowed) if allowed else "none"
+            raise FieldError(f"options.{key}", f"not an option of controller {name!r} (options: {choices})")
+    out = dict(options)
+    for key in ("push_steer", "mu", "block_weight"):
+        if key not in out:
+            continue
+        try:
+            value = float(out[key])
+        except (TypeError, ValueError):
+            raise FieldError(f"options.{key}", f"expected a number, got {out[key]!r}") from None
+        ok = (
+            math.isfinite(value)
+            and {
+                "push_steer": 0.0 < value <= plan.car.steer_max,
+                "mu": value > 0.0,
+                "block_weight": value >= 0.0,
+            }[key]
+        )
+        if not ok:
+            raise FieldError(f"options.{key}", f"must be {allowed[key].split(', ', 1)[-1]}, got {out[key]!r}")
+        out[key] = value
+    if "offset" in out and out["offset"] not in ("observed", "centred"):
+        raise FieldError("options.offset", f"must be 'observed' or 'centred', got {out['offset']!r}")
+    return out
+
+
+def make_controller(
+    name: str,
+    plan: RobotPlan,
+    weights: Mapping[str, float] | None = None,
+    options: Mapping[str, Any] | None = None,
+) -> Controller:
     """Build controller ``name`` (see :data:`CONTROLLERS`) for one robot's plan.
 
     ``weights``: cost weights of the sampling MPC (``a_cte``, ``a_time``, ``a_col``) instead of the paper's;
-    for ``gp`` the collision weight stays 0 (that is what the baseline is)."""
+    for ``gp`` the collision weight stays 0 (that is what the baseline is).  ``options``: the controller's
+    settings of :data:`OPTIONS` (e.g. ``{"mu": 0.3}`` for ``pushing-nmpc``, ``{"push_steer": 0.17}`` for
+    ``sampling``); a :class:`FieldError` names any that does not apply or is out of range."""
     try:
         build = CONTROLLERS[name]
     except KeyError:
         raise FieldError("controller", f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}") from None
-    if not weights:
-        return build(plan)
-    if name not in ("sampling", "gp"):
+    checked = _checked_options(name, plan, options or {})
+    if weights and name not in ("sampling", "gp"):
         raise FieldError("weights", f"cost weights apply to the sampling MPC (sampling, gp), not to {name!r}")
-    unknown = sorted(set(weights) - set(SAMPLING_WEIGHTS))
+    if name not in ("sampling", "gp"):
+        return build(plan, checked)
+    unknown = sorted(set(weights or {}) - set(SAMPLING_WEIGHTS))
     if unknown:
         raise FieldError(f"weights.{unknown[0]}", f"unknown weight; choose from {', '.join(SAMPLING_WEIGHTS)}")
-    from .sampling_mpc import SamplingMPC, SamplingMPCParams
+    from .sampling_mpc import SamplingMPCParams
 
     base = SamplingMPCParams()
+    weights = weights or {}
     params = replace(
         base,
         a_cte=float(weights.get("a_cte", base.a_cte)),
         a_time=float(weights.get("a_time", base.a_time)),
         a_col=float(weights.get("a_col", base.a_col)),
+        push_steer=checked.get("push_steer"),
     )
-    return SamplingMPC.gp(plan, params) if name == "gp" else SamplingMPC(plan, params)
+    return build(plan, params)
 
 
 def parse_controller_list(text: str, field: str = "--controllers") -> list[str]:

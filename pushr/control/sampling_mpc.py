@@ -18,8 +18,9 @@ and picks the cheapest under
 
 Two things upstream did not do: the steering is clipped to the pushing limit
 while the plan's phase is ``push`` (at the time or where the robot is along the
-path), and reverse segments of the plan are tracked by rolling the library
-out in reverse.  And a stall rule: with the paper's weights (cross-track error 10x the timing error) a
+path; the plan's push limit unless ``push_steer`` sets a clip of its own), and
+reverse segments of the plan are tracked by rolling the library out in reverse.
+And a stall rule: with the paper's weights (cross-track error 10x the timing error) a
 robot that stands on its path with a large heading error -- after a cusp it reached late, say -- finds every
 motion costlier than standing still (motion adds cross-track error; the timing gain is bounded by the
 horizon however late it is), and would wait forever.  When it has stopped for ``stall_s`` while behind the
@@ -39,7 +40,7 @@ from numpy.typing import NDArray
 
 from ..kinematics import rollout
 from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
-from .reference import Reference
+from .reference import LIMIT_LOOKAHEAD, Reference
 from .sampling_kernel import sequence_costs
 
 
@@ -63,6 +64,7 @@ class SamplingMPCParams:
     stall_s: float = 0.5  # s stopped while behind the plan (and not for a neighbour) before moving is forced ...
     unstick_s: float = 1.5  # s ... for this long (one horizon)
     stall_lag: float = 0.1  # m behind the plan's timing that counts as behind
+    push_steer: float | None = None  # rad: the pushing clip; default the plan's push limit (the paper's 0.17)
 
 
 def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -200,6 +202,12 @@ class SamplingMPC:
         s_now, cte_now = ref.project(obs.pose[:2], self.s_est, back=0.5, ahead=1.0)
         self.s_est = float(s_now)
         limit = ref.steer_limit(obs.t, self.s_est)
+        if p.push_steer is not None and (
+            ref.phase_at_s(self.s_est) == "push" or ref.phase_at_s(self.s_est + LIMIT_LOOKAHEAD) == "push"
+        ):
+            # A clip of its own, apart from the plan's limit (which also shapes the reference path): e.g. the
+            # paper's constant 0.17 rad on a plan whose push turns are tighter.
+            limit = min(limit, p.push_steer)
         direction = ref.direction_at_s(self.s_est)
         lim = ref.plan.limits.get(ref.phase_at_s(self.s_est))
         if direction < 0 and lim is not None and not lim.reverse:

@@ -1,0 +1,308 @@
+"""``pushr mpc compare-push``: the paper's clipped sampling MPC against the pushing-aware NMPC, on whole trials.
+
+Each trial is the PuSHR pipeline (ECBS-TA, CL-CBS, :func:`pushr.trial.run_trial`) with the system's controller
+swapped, in the kinematic plant (quasistatic blocks) or pybullet, the blocks' friction set to the *simulator's*
+``sim_mu`` while the pushing NMPC assumes ``assumed_mu``: ``sim_mu < assumed_mu`` is the model mismatch in which
+the NMPC allows turns the real block does not follow.  The sampling MPC's model of the block is its steering clip
+while pushing (the plan's push limit, the paper's 0.17 rad, unless ``clip`` sets one): a constant that stands for
+a friction of ``D tan(clip) / L`` (0.243 for 0.17 rad and a centred block).
+
+Per seed the plan is made once (perturbed starts, assignment and paths do not depend on the controller) and shared
+by every controller and simulator friction.  Per (controller, sim_mu), over seeds: success rate, the blocks'
+final errors to their goals (mean and max over blocks and seeds), the block slip along the bumper (the largest
+change of a block's lateral offset within one contact, m; a block that slid off reaches ~0.19 m), lost blocks,
+the makespan of the successful trials, and the controller's solve time per call (median and 95th percentile over
+every call of every robot; and the median of the calls made while that robot pushed a block).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import FieldError
+from ..planning.model import PlannerConfig
+from ..scenario import Scenario
+from .blocks import BlockPhysics, bumper_offsets
+from .executor import TrialLog
+
+PUSH_CONTROLLERS = "sampling,pushing-nmpc"
+
+
+@dataclass(frozen=True)
+class PushRun:
+    """One trial's figures (a ``--runs`` JSON line)."""
+
+    scenario: str
+    controller: str
+    sim: str
+    sim_mu: float
+    assumed_mu: float
+    clip: float | None  # rad: the sampling MPC's clip (None: the plan's push limit)
+    plan_steer: float  # rad: the planner's push steering limit
+    seed: int
+    success: bool
+    failure_reason: str | None
+    block_errors_m: list[float]
+    slip_max_m: float
+    blocks_lost: int
+    makespan_s: float | None
+    solve_ms_median: float
+    solve_ms_p95: float
+    solve_ms_push_median: float | None
+    solve_ms: list[float] = field(default_factory=list, repr=False)  # a sample of calls (for pooled percentiles)
+
+    def key(self) -> tuple[Any, ...]:
+        return run_key(
+            self.scenario,
+            self.controller,
+            self.sim,
+            self.sim_mu,
+            self.assumed_mu,
+            self.clip,
+            self.plan_steer,
+            self.seed,
+        )
+
+
+def run_key(
+    scenario: str,
+    controller: str,
+    sim: str,
+    sim_mu: float,
+    assumed_mu: float,
+    clip: float | None,
+    plan_steer: float,
+    seed: int,
+) -> tuple[Any, ...]:
+    """What identifies a trial of the comparison (floats rounded, so a reloaded record matches)."""
+    r = lambda x: None if x is None else round(float(x), 9)  # noqa: E731
+    return (scenario, controller, sim, r(sim_mu), r(assumed_mu), r(clip), r(plan_steer), int(seed))
+
+
+def bumper_slip(log: TrialLog) -> float:
+    """The largest slip of a block along a bumper within one contact (m): ``max |e(t) - e(t0)|`` over every
+    contact episode (consecutive periods with the same pushing robot), ``e`` the block's lateral offset in the
+    pushing car's frame.  0 for a trial without contact."""
+    contact = log.all_block_contact
+    if contact.size == 0:
+        return 0.0
+    poses, blocks = log.all_poses, log.all_block_poses
+    worst = 0.0
+    for j in range(contact.shape[1]):
+        who = contact[:, j]
+        start_e = math.nan
+        for k in np.flatnonzero(who >= 0):
+            i = int(who[k])
+            mask = np.full(contact.shape[1], -1, dtype=np.int64)
+            mask[j] = i
+            e = float(bumper_offsets(poses[k], blocks[k], mask)[i])
+            if k == 0 or who[k - 1] != i:
+                start_e = e  # a new contact episode
+            worst = max(worst, abs(e - start_e))
+    return worst
+
+
+def _push_calls(log: TrialLog) -> NDArray[np.bool_]:
+    """``(K, n)``: whether robot i was pushing a block during period k."""
+    out = np.zeros(log.solve_ms.shape, dtype=bool)
+    for j in range(log.block_contact.shape[1] if log.block_contact.ndim == 2 else 0):
+        who = log.block_contact[:, j]
+        k = np.flatnonzero(who >= 0)
+        out[k, who[k]] = True
+    return out
+
+
+SOLVE_SAMPLE = 400  # calls per trial kept for the pooled solve-time percentiles
+
+
+def run_record(
+    result: Any, controller: str, sim_mu: float, assumed_mu: float, clip: float | None, plan_steer: float
+) -> PushRun:
+    """A :class:`PushRun` from a :class:`pushr.trial.TrialResult`."""
+    log = result.log
+    errors = [float(v) for v in result.block_errors_m.values()]
+    if log is not None and log.solve_ms.size:
+        ms = log.solve_ms.ravel()
+        push = log.solve_ms[_push_calls(log)]
+        slip = bumper_slip(log)
+        sample = ms[np.linspace(0, ms.size - 1, min(SOLVE_SAMPLE, ms.size)).astype(int)]
+        med, p95 = float(np.median(ms)), float(np.percentile(ms, 95))
+        push_med = float(np.median(push)) if push.size else None
+    else:  # the trial did not run (planning failed)
+        sample, slip, med, p95, push_med = np.zeros(0), 0.0, math.nan, math.nan, None
+    return PushRun(
+        result.scenario,
+        controller,
+        result.sim,
+        sim_mu,
+        assumed_mu,
+        clip,
+        plan_steer,
+        result.seed,
+        bool(result.success),
+        result.failure_reason,
+        errors,
+        float(slip),
+        sum(1 for e in result.block_events if e.kind == "lost"),
+        result.makespan_s,
+        med,
+        p95,
+        push_med,
+        [float(x) for x in sample],
+    )
+
+
+def summarize(runs: Sequence[PushRun]) -> dict[str, Any]:
+    """One row of the comparison: the runs of one (controller, sim_mu)."""
+    first = runs[0]
+    errors = np.array([e for r in runs for e in r.block_errors_m])
+    spans = [r.makespan_s for r in runs if r.success and r.makespan_s is not None]
+    ms = np.array([x for r in runs for x in r.solve_ms])
+    push = [r.solve_ms_push_median for r in runs if r.solve_ms_push_median is not None]
+    failures: dict[str, int] = {}
+    for r in runs:
+        if not r.success:
+            failures[r.failure_reason or "unknown"] = failures.get(r.failure_reason or "unknown", 0) + 1
+    return {
+        "scenario": first.scenario,
+        "controller": first.controller,
+        "sim": first.sim,
+        "sim_mu": first.sim_mu,
+        "assumed_mu": first.assumed_mu if first.controller == "pushing-nmpc" else None,
+        "clip_rad": first.clip if first.controller in ("sampling", "gp") else None,
+        "plan_steer_rad": first.plan_steer,
+        "seeds": len(runs),
+        "successes": sum(r.success for r in runs),
+        "success_rate": sum(r.success for r in runs) / len(runs),
+        "block_error_mean_m": _finite(float(errors.mean())) if errors.size else None,
+        "block_error_max_m": _finite(float(errors.max())) if errors.size else None,
+        "slip_max_m": max(r.slip_max_m for r in runs),
+        "blocks_lost": sum(r.blocks_lost for r in runs),
+        "makespan_mean_s": float(np.mean(spans)) if spans else None,
+        "solve_ms_median": _finite(float(np.median(ms))) if ms.size else None,
+        "solve_ms_p95": _finite(float(np.percentile(ms, 95))) if ms.size else None,
+        "solve_ms_push_median": float(np.median(push)) if push else None,
+        "failures": failures,
+    }
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def controller_options(controller: str, assumed_mu: float, clip: float | None) -> dict[str, Any]:
+    """What each controller is told about the block: the NMPC its friction, the sampling MPC its clip."""
+    if controller == "pushing-nmpc":
+        return {"mu": assumed_mu}
+    if controller in ("sampling", "gp") and clip is not None:
+        return {"push_steer": clip}
+    return {}
+
+
+def load_runs(path: Path) -> dict[tuple[Any, ...], PushRun]:
+    """The records of an earlier (maybe interrupted) run file, by key; a torn last line is ignored."""
+    out: dict[tuple[Any, ...], PushRun] = {}
+    if not path.exists():
+        return out
+    lines = path.read_text().splitlines()
+    for n, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            run = PushRun(**json.loads(line))
+        except (json.JSONDecodeError, TypeError) as exc:
+            if n == len(lines):
+                break  # interrupted while writing: that trial runs again
+            raise FieldError("--runs", f"{path} line {n} is not a compare-push record ({exc})") from None
+        out[run.key()] = run
+    return out
+
+
+def compare_push(
+    scenario: Scenario,
+    controllers: Sequence[str],
+    sim_mus: Sequence[float],
+    assumed_mu: float,
+    seeds: Iterable[int],
+    sim: str = "kinematic",
+    clip: float | None = None,
+    plan_steer: float | None = None,
+    runs_path: Path | None = None,
+    on_trial: Callable[[PushRun, bool], None] | None = None,
+) -> tuple[list[dict[str, Any]], list[PushRun]]:
+    """Run every (seed, controller, sim_mu) trial; returns (one summary row per controller and sim_mu, the runs).
+
+    ``runs_path``: a JSON-lines file of per-trial records, appended as trials finish; trials already in it (same
+    scenario, controller, simulator, frictions, clip, plan steering and seed) are taken from it instead of run,
+    so an interrupted comparison resumes.  ``on_trial(run, reused)`` after each trial."""
+    from ..systems import get_system
+    from ..trial import TrialConfig, prepare_trial, run_trial
+
+    car_planner = PlannerConfig() if plan_steer is None else PlannerConfig(steer_push=plan_steer)
+    steer = car_planner.push_steer
+    done = load_runs(runs_path) if runs_path is not None else {}
+    runs: list[PushRun] = []
+    out = None
+    if runs_path is not None:
+        runs_path.parent.mkdir(parents=True, exist_ok=True)
+        out = runs_path.open("a")
+    try:
+        for seed in seeds:
+            prepared = None
+            for mu in sim_mus:
+                for name in controllers:
+                    key = run_key(scenario.name, name, sim, mu, assumed_mu, clip, steer, seed)
+                    if key in done:
+                        run = done[key]
+                        runs.append(run)
+                        if on_trial is not None:
+                            on_trial(run, True)
+                        continue
+                    system = get_system("pushr", name)
+                    config = TrialConfig(
+                        sim=sim,
+                        seed=seed,
+                        block_physics=BlockPhysics(mu=mu),
+                        planner=car_planner,
+                        controller_options=controller_options(name, assumed_mu, clip),
+                    )
+                    if prepared is None:
+                        prepared = prepare_trial(scenario, system, config)
+                    result = run_trial(scenario, system, config, prepared)
+                    run = run_record(result, name, mu, assumed_mu, clip, steer)
+                    runs.append(run)
+                    if out is not None:
+                        out.write(json.dumps(asdict(run), allow_nan=True) + "\n")
+                        out.flush()
+                        os.fsync(out.fileno())
+                    if on_trial is not None:
+                        on_trial(run, False)
+    finally:
+        if out is not None:
+            out.close()
+    groups: dict[tuple[str, float], list[PushRun]] = {}
+    for run in runs:
+        groups.setdefault((run.controller, run.sim_mu), []).append(run)
+    rows = [summarize(groups[(name, mu)]) for mu in sim_mus for name in controllers if (name, mu) in groups]
+    return rows, runs
+
+
+__all__ = [
+    "PUSH_CONTROLLERS",
+    "PushRun",
+    "bumper_slip",
+    "compare_push",
+    "load_runs",
+    "run_key",
+    "run_record",
+    "summarize",
+]
