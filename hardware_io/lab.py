@@ -32,7 +32,7 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
@@ -110,6 +110,7 @@ class LabCoordinator:
         calibration: MocapCalibration | None = None,
         start_tolerance: tuple[float, float] = (0.3, 0.5),
         log: Callable[[str], None] | None = None,
+        controller_options: Mapping[str, Any] | None = None,
     ) -> None:
         if not system.plans:
             raise FieldError(
@@ -126,6 +127,8 @@ class LabCoordinator:
         self.start_tolerance = start_tolerance
         self.log = log or (lambda text: None)
         self.status: dict[str, dict[str, Any]] = {}
+        # sent with the plan to every robot's node (pushr.control.factory.OPTIONS), e.g. pushing-nmpc's mu
+        self.controller_options = dict(controller_options or {})
 
     def _read(self) -> float:
         frame = self.source.next_frame(0.02)
@@ -191,7 +194,13 @@ class LabCoordinator:
             for r in self.robots:
                 self.bus.send(
                     "plan",
-                    {"robot": r, "trial": trial_id, "controller": self.system.controller, "plan": prepared.plan_doc},
+                    {
+                        "robot": r,
+                        "trial": trial_id,
+                        "controller": self.system.controller,
+                        "options": self.controller_options,
+                        "plan": prepared.plan_doc,
+                    },
                 )
             end = time.monotonic() + 0.2
             while time.monotonic() < end:

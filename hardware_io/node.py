@@ -1,8 +1,9 @@
 """A robot's node: the onboard loop (:mod:`.onboard`) driven by the coordinator's messages (:mod:`.messages`).
 
-Messages handled: ``plan`` (``{"robot", "trial", "controller", "plan": pushr-plan/1 document}``: the robot's
-controller is built from its part of the plan with :func:`pushr.control.factory.make_controller`, the same
-object as in simulation, the plan's other robots become the neighbours tracked, and ``loaded`` is reported),
+Messages handled: ``plan`` (``{"robot", "trial", "controller", "options", "plan": pushr-plan/1 document}``: the
+robot's controller, with its options (:data:`pushr.control.factory.OPTIONS`; may be absent), is built from its
+part of the plan with :func:`pushr.control.factory.make_controller`, the same object as in simulation, the
+plan's other robots become the neighbours tracked, and ``loaded`` is reported),
 ``start`` (``{"trial", "start_at"}``: the common start, on the coordinator's wall clock, converted to this
 machine's monotonic clock), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial",
 "state", "reason", "t", "finished"}``) goes out five times a second:
@@ -18,6 +19,7 @@ from typing import Any
 
 from pushr.control.base import RobotPlan
 from pushr.control.factory import make_controller
+from pushr.errors import FieldError
 
 from .messages import RobotBus
 from .onboard import OnboardLoop
@@ -40,8 +42,8 @@ class RobotNode:
             if m.kind == "plan" and m.body.get("trial") != self.trial:
                 try:
                     plan = RobotPlan.from_plan(m.body["plan"], self.loop.robot)
-                    controller = make_controller(str(m.body["controller"]), plan)
-                except (KeyError, TypeError, ValueError) as exc:
+                    controller = make_controller(str(m.body["controller"]), plan, None, m.body.get("options") or None)
+                except (KeyError, TypeError, ValueError, FieldError) as exc:
                     self.bus.send_status(
                         {"trial": m.body.get("trial"), "state": "stopped", "reason": f"bad plan: {exc}"}
                     )

@@ -105,6 +105,9 @@ def test_lab_and_robot_commands_reject_bad_input(
         ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--system", "lc", "--db", db],
         ["lab", "run", "S2.a", "--robots", "car1,car2", "--mocap", "optitrack", "--db", db],  # no secret
         ["robot", "--id", "car1", "--vesc", "/dev/null", "--mocap", "replay:x.csv"],  # no secret
+        ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--assumed-mu", "0.3", "--db", db],  # not the NMPC
+        ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--controller", "pushing", "--db", db],
+        ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--controller", "pushing-nmpc", "--assumed-mu", "0"],
     ):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err
@@ -114,3 +117,39 @@ def test_lab_and_robot_commands_reject_bad_input(
     assert "--ports" in capsys.readouterr().err
     assert main(["robot", "--id", "car1", "--vesc", "/dev/null", "--mocap", "replay:/nonexistent.csv"]) == 2
     assert "--mocap" in capsys.readouterr().err
+
+
+def test_a_node_builds_the_controller_with_the_options_sent_with_the_plan() -> None:
+    from types import SimpleNamespace
+
+    from hardware_io.mocap.tracker import PoseTracker
+    from hardware_io.node import RobotNode
+    from hardware_io.onboard import OnboardLoop
+    from pushr.planning.pipeline import plan_document
+
+    class Bus:
+        def __init__(self) -> None:
+            self.sent: list[dict[str, object]] = []
+
+        def send_status(self, body: dict[str, object]) -> None:
+            self.sent.append(body)
+
+    class Motor:
+        def command(self, v: float, steer: float) -> bool:
+            return True
+
+        def stop(self) -> bool:
+            return True
+
+    plan = plan_document(load_scenario("S2.a"))
+    bus = Bus()
+    loop = OnboardLoop("car1", Motor(), SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)  # type: ignore[arg-type]
+    node = RobotNode(loop, bus)  # type: ignore[arg-type]
+    body = {"robot": "car1", "trial": "t1", "controller": "pushing-nmpc", "options": {"mu": 0.3}, "plan": plan}
+    node.handle([SimpleNamespace(kind="plan", body=body)])
+    assert node.trial == "t1" and loop.controller is not None
+    assert loop.controller.name == "pushing-nmpc" and loop.controller.mu == 0.3  # type: ignore[attr-defined]
+    # A bad option is refused like a bad plan: the robot reports why and loads nothing.
+    bad = dict(body, trial="t2", options={"mu": -1})
+    node.handle([SimpleNamespace(kind="plan", body=bad)])
+    assert node.trial == "t1" and "options.mu" in str(bus.sent[-1]["reason"])

@@ -9,7 +9,7 @@ import sys
 from typing import Any
 
 from ..errors import FieldError
-from .common import add_json_flag, print_json
+from .common import add_json_flag, finite_float, print_json
 
 DEFAULT_DB = "lab.sqlite"
 DEFAULT_PORTS = (5601, 5602)
@@ -30,6 +30,18 @@ def register(groups: Any) -> None:
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or scenario file")
     p.add_argument("--robots", required=True, help="comma-separated robot ids (the scenario's)")
     p.add_argument("--system", default="pushr", help="pushr (default), gp or gp-ca")
+    p.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="replace the system's controller on every robot (e.g. pushing-nmpc, nmpc; default: the system's)",
+    )
+    p.add_argument(
+        "--assumed-mu",
+        type=finite_float,
+        metavar="MU",
+        help="with --controller pushing-nmpc: the bumper-block friction it assumes (default 0.25); the lab does not "
+        "estimate the block's offset on the bumper, the controller assumes it centred",
+    )
     p.add_argument(
         "--mocap", metavar="URL", help="optitrack://HOST, vicon://HOST, qualisys://HOST, vrpn://HOST, replay:PATH"
     )
@@ -77,7 +89,14 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     from ..systems import get_system
 
     scenario = load_scenario(args.scenario)
-    system = get_system(args.system)
+    system = get_system(args.system, args.controller)
+    options: dict[str, Any] = {}
+    if args.assumed_mu is not None:
+        if system.controller != "pushing-nmpc":
+            raise FieldError("--assumed-mu", "applies to --controller pushing-nmpc only")
+        if not args.assumed_mu > 0.0:
+            raise FieldError("--assumed-mu", f"must be > 0, got {args.assumed_mu:g}")
+        options["mu"] = args.assumed_mu
     robots = _robots(args.robots)
     if args.trials < 1:
         raise FieldError("--trials", f"must be >= 1, got {args.trials}")
@@ -85,7 +104,10 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
         raise FieldError("--mocap", "required without --fake")
     calibration = load_mocap_calibration(args.mocap_calibration) if args.mocap_calibration else None
     plant = "fake-lab" if args.fake else "lab"
-    config_hash = hashlib.sha256(json.dumps({"plant": plant, "system": system.name}).encode()).hexdigest()[:16]
+    identity: dict[str, Any] = {"plant": plant, "system": system.name}
+    if options:
+        identity["options"] = options  # (kept out when empty: the hashes of earlier lab databases stay valid)
+    config_hash = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
     secret = lab_secret(generate=args.fake)
     bus = CoordinatorBus(secret, args.bind, None if args.fake else DEFAULT_PORTS)
     rows = []
@@ -96,12 +118,16 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
             for seed in seeds:
                 if args.fake:
                     with FakeLab(scenario, secret, bus, seed) as lab:
-                        coordinator = LabCoordinator(scenario, system, robots, lab.mocap(), bus, plant, calibration)
+                        coordinator = LabCoordinator(
+                            scenario, system, robots, lab.mocap(), bus, plant, calibration, controller_options=options
+                        )
                         trial = coordinator.run_trial(seed, config_hash)
                 else:
                     source = open_source(args.mocap)
                     try:
-                        coordinator = LabCoordinator(scenario, system, robots, source, bus, plant, calibration)
+                        coordinator = LabCoordinator(
+                            scenario, system, robots, source, bus, plant, calibration, controller_options=options
+                        )
                         trial = coordinator.run_trial(seed, config_hash)
                     finally:
                         source.close()
