@@ -309,3 +309,34 @@ def test_weights_are_used() -> None:
     obs = Observation(1.0, np.array([0.4, 0.15, 0.2]), 0.4)
     a, b = stiff(obs), free(obs)
     assert abs(a.steer) < abs(b.steer)  # a heavy steering-rate penalty keeps the first steer near the previous (0)
+
+
+@pytest.mark.parametrize("name", ["nmpc", "ltv"])
+def test_a_late_robot_finishes_its_push_before_backing_off(name: str) -> None:
+    """The plan pushes 1.2 m, then backs off 0.6 m.  A robot held for 1 s is late: when the plan's timing has
+    reached the backoff it is still pushing, may not reverse yet, and must not stop short of the push's end
+    (the reference waits there: pushr.control.horizon.forward_stretch_end), then backs off (S3.c's car1 stopped
+    5 cm short of a push's end for good, its block 21 cm from the goal)."""
+    from pushr.control.factory import make_controller
+    from pushr.control.horizon import forward_stretch_end, horizon_reference
+    from pushr.control.synthetic import plan_from_arcs
+
+    plan = plan_from_arcs((0.0, 0.0, 0.0), [(1.2, 0.0, "push"), (-0.6, 0.0, "backoff")])
+    ref = Reference(plan)
+    assert forward_stretch_end(ref, 0.5) == pytest.approx(1.2, abs=1e-9)
+    assert forward_stretch_end(ref, 1.5) is None  # in the backoff: reversing is allowed
+    late = horizon_reference(ref, 3.6, 10, 0.1, s_now=1.0)[0]  # by the clock it backs off; the robot is at 1.0 m
+    assert np.allclose(late[:, 0], 1.2, atol=1e-9)
+    assert horizon_reference(ref, 3.6, 10, 0.1)[0][-1, 0] < 1.1  # the clock's reference backs away
+    controller = make_controller(name, plan)
+    pose, xs = np.zeros(3), []
+    for k in range(int(9.0 * 50)):
+        t = k / 50
+        cmd = controller(Observation(t, pose, 0.0, np.zeros((0, 3)), np.zeros((0, 2))))
+        if t >= 1.0:  # held for the first second
+            pose = step(pose, cmd.v, cmd.steer, 0.02, 0.29)
+        xs.append(pose[0])
+    # It finishes the push (within 5 cm: the backoff runs back along the same line, and the projection takes the
+    # robot for backing off from there) and then backs off; with the clock's reference it stopped at 0.78 m.
+    assert max(xs) > 1.14
+    assert pose[0] < max(xs) - 0.1

@@ -91,6 +91,12 @@ def register(groups: Any) -> None:
         help="the planner's push steering limit: how tight the planned push turns are (default 0.17 rad)",
     )
     c.add_argument(
+        "--trust-plan",
+        action="store_true",
+        help="run the NMPCs without their collision constraints (d_safe 0.6 m between body centres, more than "
+        "some plans leave): they trust the plan's separation, as the sampling MPC with the paper's weights does",
+    )
+    c.add_argument(
         "--runs",
         metavar="RUNS.jsonl",
         help="append one record per trial to this file and reuse the trials already in it (resume an interrupted run)",
@@ -286,6 +292,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
             args.plan_steer,
             runs_path,
             on_trial,
+            avoidance=not args.trust_plan,
         )
     finally:
         bar.close()
@@ -297,6 +304,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
     print(
         f"{scenario.name}, {args.sim} simulator, {args.seeds} seed(s): the NMPC assumes mu {args.assumed_mu:g}, "
         f"the sampling MPC clips at {clip}"
+        + ("; the NMPCs trust the plan (no collision constraints)" if args.trust_plan else "")
     )
     print(
         f"{'controller':<13} {'sim mu':>6} {'success':>8} {'err mean':>9} {'err max':>8} {'slip max':>9} "

@@ -43,7 +43,7 @@ def _gp(plan: RobotPlan, params: Any) -> Controller:
 def _nmpc(plan: RobotPlan, params: Any) -> Controller:
     from .nmpc import NonlinearMPC
 
-    return NonlinearMPC(plan)
+    return NonlinearMPC(plan, **(params or {}))
 
 
 def _pushing_nmpc(plan: RobotPlan, params: Any) -> Controller:
@@ -87,7 +87,9 @@ SAMPLING_WEIGHTS = ("a_cte", "a_time", "a_col")
 OPTIONS: dict[str, dict[str, str]] = {
     "sampling": {"push_steer": "the pushing steering clip, rad in (0, steer_max]"},
     "gp": {"push_steer": "the pushing steering clip, rad in (0, steer_max]"},
+    "nmpc": {"collision": "whether to keep d_safe from the neighbours, true or false"},
     "pushing-nmpc": {
+        "collision": "whether to keep d_safe from the neighbours, true or false",
         "mu": "the assumed bumper-block friction, > 0",
         "offset": "'observed' or 'centred'",
         "block_weight": "the block position cost, >= 0",
@@ -121,6 +123,8 @@ def _checked_options(name: str, plan: RobotPlan, options: Mapping[str, Any]) -> 
         if not ok:
             raise FieldError(f"options.{key}", f"must be {allowed[key].split(', ', 1)[-1]}, got {out[key]!r}")
         out[key] = value
+    if "collision" in out and not isinstance(out["collision"], bool):
+        raise FieldError("options.collision", f"must be true or false, got {out['collision']!r}")
     if "offset" in out and out["offset"] not in ("observed", "centred"):
         raise FieldError("options.offset", f"must be 'observed' or 'centred', got {out['offset']!r}")
     return out

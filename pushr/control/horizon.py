@@ -18,11 +18,23 @@ FloatArray = NDArray[np.float64]
 FAR = 1.0e3  # m: where unused neighbour slots are parked (their constraints are also switched off)
 
 
-def horizon_reference(ref: Reference, t: float, horizon: int, dt: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def horizon_reference(
+    ref: Reference, t: float, horizon: int, dt: float, s_now: float | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Reference poses ``(N+1, 3)`` at ``t + k dt`` (world frame, m, m, rad wrapped), signed speeds ``(N,)`` (m/s)
-    and feed-forward steering angles ``(N,)`` (rad) per interval, shared by the formal MPCs."""
+    and feed-forward steering angles ``(N,)`` (rad) per interval, shared by the formal MPCs.
+
+    ``s_now`` (m): the robot's projected along-track position.  Where the robot is in a phase that may not
+    reverse (a push) and the plan's timing has already moved on past the end of that forward stretch (the robot
+    is late), the reference waits at the stretch's end (:func:`forward_stretch_end`) until the robot gets there:
+    a time-indexed reference would back away while reversing is still forbidden, and the robot would stop short
+    of the push's end for good."""
     times = t + dt * np.arange(horizon + 1)
     s = ref.s_at(times)
+    if s_now is not None:
+        end = forward_stretch_end(ref, s_now)
+        if end is not None and s_now < end:
+            s = np.minimum(s, end)
     poses = ref.pose_at_s(s)
     ds = np.diff(s)
     # Driving direction of the path around each interval's midpoint (vectorized Reference.direction_at_s).
@@ -33,6 +45,19 @@ def horizon_reference(ref: Reference, t: float, horizon: int, dt: float) -> tupl
     moving = ds > 1e-6
     kappa = np.where(moving, dyaw / np.where(moving, direction * ds, 1.0), 0.0)
     return poses, v_ref, np.arctan(ref.plan.car.wheelbase * kappa)
+
+
+def forward_stretch_end(ref: Reference, s_now: float) -> float | None:
+    """The along-track position (m) where the stretch of path the robot is on ends, if it is in a phase that may
+    not reverse and a reversing part of the path follows; else None."""
+    lim = ref.plan.limits.get(ref.phase_at_s(s_now))
+    if lim is None or lim.reverse:
+        return None
+    i = int(np.searchsorted(ref.s, s_now, side="right"))
+    later = np.flatnonzero(ref.directions[i:] < 0)
+    if not len(later):
+        return None
+    return float(ref.s[i + int(later[0]) - 1])
 
 
 def plan_step_limits(plan: RobotPlan) -> tuple[FloatArray, NDArray[np.bool_]]:

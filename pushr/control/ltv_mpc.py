@@ -296,7 +296,7 @@ class _LTVBase(ABC):
 
     def _problem(self, obs: Observation, pose: FloatArray, s_now: float) -> QPData:
         n, m, car, t = self.horizon, self.max_neighbours, self.car, float(obs.t)
-        ref_poses, v_ref, steer_ff = horizon_reference(self.reference, t, n, self.dt)
+        ref_poses, v_ref, steer_ff = horizon_reference(self.reference, t, n, self.dt, s_now)
         steer_lim, v_min = horizon_limits(self.reference, self._step_steer, self._step_reverse, t, s_now, n, self.dt)
         steer_ff = np.clip(steer_ff, -steer_lim, steer_lim)
         ref_yaw = pose[2] + np.cumsum(wrap_angle(np.diff(np.concatenate([[pose[2]], ref_poses[1:, 2]]))))

@@ -287,9 +287,11 @@ class NonlinearMPC:
         return xs, us, ss
 
     # ---- per-call problem data -----------------------------------------------------------------------------
-    def _reference(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def _reference(
+        self, t: float, s_now: float | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Reference poses (N+1, 3) at t + k dt, signed speeds (N,) and feed-forward steering (N,) per interval."""
-        return horizon_reference(self.reference, t, self.horizon, self.dt)
+        return horizon_reference(self.reference, t, self.horizon, self.dt, s_now)
 
     def _limits(self, t: float, s_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Per interval k: steering limit (rad) and minimum speed (m/s)."""
@@ -372,7 +374,7 @@ class NonlinearMPC:
         hint = self._s_hint if self._s_hint is not None else float(ref.s_at(t))
         s_now = float(ref.project(pose[:2], hint)[0])
         self._s_hint = s_now
-        ref_poses, v_ref, steer_ff = self._reference(t)
+        ref_poses, v_ref, steer_ff = self._reference(t, s_now)
         steer_lim, v_min = self._limits(t, s_now)
         self.steer_limits, self.v_min = steer_lim, v_min
         steer_ff = np.clip(steer_ff, -steer_lim, steer_lim)

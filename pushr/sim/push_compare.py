@@ -35,6 +35,7 @@ from .blocks import BlockPhysics, bumper_offsets
 from .executor import TrialLog
 
 PUSH_CONTROLLERS = "sampling,pushing-nmpc"
+AVOIDING = ("nmpc", "pushing-nmpc")  # controllers whose collision constraints --trust-plan switches off
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class PushRun:
     solve_ms_p95: float
     solve_ms_push_median: float | None
     solve_ms: list[float] = field(default_factory=list, repr=False)  # a sample of calls (for pooled percentiles)
+    avoidance: bool = True  # the NMPCs' collision constraints on (False: --trust-plan)
 
     def key(self) -> tuple[Any, ...]:
         return run_key(
@@ -70,6 +72,7 @@ class PushRun:
             self.clip,
             self.plan_steer,
             self.seed,
+            self.avoidance,
         )
 
 
@@ -82,10 +85,12 @@ def run_key(
     clip: float | None,
     plan_steer: float,
     seed: int,
+    avoidance: bool = True,
 ) -> tuple[Any, ...]:
     """What identifies a trial of the comparison (floats rounded, so a reloaded record matches)."""
     r = lambda x: None if x is None else round(float(x), 9)  # noqa: E731
-    return (scenario, controller, sim, r(sim_mu), r(assumed_mu), r(clip), r(plan_steer), int(seed))
+    avoid = bool(avoidance) if controller in AVOIDING else True  # only the NMPCs have the switch
+    return (scenario, controller, sim, r(sim_mu), r(assumed_mu), r(clip), r(plan_steer), int(seed), avoid)
 
 
 def bumper_slip(log: TrialLog) -> float:
@@ -125,7 +130,13 @@ SOLVE_SAMPLE = 400  # calls per trial kept for the pooled solve-time percentiles
 
 
 def run_record(
-    result: Any, controller: str, sim_mu: float, assumed_mu: float, clip: float | None, plan_steer: float
+    result: Any,
+    controller: str,
+    sim_mu: float,
+    assumed_mu: float,
+    clip: float | None,
+    plan_steer: float,
+    avoidance: bool = True,
 ) -> PushRun:
     """A :class:`PushRun` from a :class:`pushr.trial.TrialResult`."""
     log = result.log
@@ -158,6 +169,7 @@ def run_record(
         p95,
         push_med,
         [float(x) for x in sample],
+        bool(avoidance) if controller in AVOIDING else True,
     )
 
 
@@ -180,6 +192,7 @@ def summarize(runs: Sequence[PushRun]) -> dict[str, Any]:
         "assumed_mu": first.assumed_mu if first.controller == "pushing-nmpc" else None,
         "clip_rad": first.clip if first.controller in ("sampling", "gp") else None,
         "plan_steer_rad": first.plan_steer,
+        "avoidance": first.avoidance,
         "seeds": len(runs),
         "successes": sum(r.success for r in runs),
         "success_rate": sum(r.success for r in runs) / len(runs),
@@ -199,13 +212,19 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def controller_options(controller: str, assumed_mu: float, clip: float | None) -> dict[str, Any]:
-    """What each controller is told about the block: the NMPC its friction, the sampling MPC its clip."""
+def controller_options(
+    controller: str, assumed_mu: float, clip: float | None, avoidance: bool = True
+) -> dict[str, Any]:
+    """What each controller is told about the block (the NMPC its friction, the sampling MPC its clip) and
+    whether the NMPCs keep their collision constraints."""
+    out: dict[str, Any] = {}
     if controller == "pushing-nmpc":
-        return {"mu": assumed_mu}
+        out["mu"] = assumed_mu
     if controller in ("sampling", "gp") and clip is not None:
-        return {"push_steer": clip}
-    return {}
+        out["push_steer"] = clip
+    if controller in AVOIDING and not avoidance:
+        out["collision"] = False
+    return out
 
 
 def load_runs(path: Path) -> dict[tuple[Any, ...], PushRun]:
@@ -238,12 +257,15 @@ def compare_push(
     plan_steer: float | None = None,
     runs_path: Path | None = None,
     on_trial: Callable[[PushRun, bool], None] | None = None,
+    avoidance: bool = True,
 ) -> tuple[list[dict[str, Any]], list[PushRun]]:
     """Run every (seed, controller, sim_mu) trial; returns (one summary row per controller and sim_mu, the runs).
 
     ``runs_path``: a JSON-lines file of per-trial records, appended as trials finish; trials already in it (same
     scenario, controller, simulator, frictions, clip, plan steering and seed) are taken from it instead of run,
-    so an interrupted comparison resumes.  ``on_trial(run, reused)`` after each trial."""
+    so an interrupted comparison resumes.  ``on_trial(run, reused)`` after each trial.  ``avoidance=False``: the
+    NMPCs without their collision constraints (they trust the plan's separation, as the sampling MPC with the
+    paper's weights in effect does)."""
     from ..systems import get_system
     from ..trial import TrialConfig, prepare_trial, run_trial
 
@@ -260,7 +282,7 @@ def compare_push(
             prepared = None
             for mu in sim_mus:
                 for name in controllers:
-                    key = run_key(scenario.name, name, sim, mu, assumed_mu, clip, steer, seed)
+                    key = run_key(scenario.name, name, sim, mu, assumed_mu, clip, steer, seed, avoidance)
                     if key in done:
                         run = done[key]
                         runs.append(run)
@@ -273,12 +295,12 @@ def compare_push(
                         seed=seed,
                         block_physics=BlockPhysics(mu=mu),
                         planner=car_planner,
-                        controller_options=controller_options(name, assumed_mu, clip),
+                        controller_options=controller_options(name, assumed_mu, clip, avoidance),
                     )
                     if prepared is None:
                         prepared = prepare_trial(scenario, system, config)
                     result = run_trial(scenario, system, config, prepared)
-                    run = run_record(result, name, mu, assumed_mu, clip, steer)
+                    run = run_record(result, name, mu, assumed_mu, clip, steer, avoidance)
                     runs.append(run)
                     if out is not None:
                         out.write(json.dumps(asdict(run), allow_nan=True) + "\n")
