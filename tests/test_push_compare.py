@@ -132,10 +132,29 @@ def test_controller_options_are_checked() -> None:
         ("pushing-nmpc", {"offset": "left"}, "options.offset"),
         ("sampling", {"push_steer": 2.0}, "options.push_steer"),
         ("sampling", {"push_steer": "x"}, "options.push_steer"),
+        ("nmpc", {"d_safe": 0.0}, "options.d_safe"),
+        ("nmpc", {"collision": "no"}, "options.collision"),
     ]:
         with pytest.raises(FieldError) as info:
             make_controller(name, plan, None, options)  # type: ignore[arg-type]
         assert info.value.field == field
+
+
+def test_a_trial_is_keyed_by_what_its_controller_is_told() -> None:
+    from pushr.sim.push_compare import controller_options, run_key
+
+    # The sampling MPC is not told the assumed mu (nor the NMPC the clip): its trial is the same at any value.
+    key = run_key("S", "sampling", "kinematic", 0.2, 0.25, None, 0.17, 3)
+    assert key == run_key("S", "sampling", "kinematic", 0.2, 0.4, None, 0.17, 3, avoidance=False, d_safe=0.4)
+    assert key != run_key("S", "sampling", "kinematic", 0.2, 0.25, 0.15, 0.17, 3)
+    nmpc = run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, None, 0.17, 3)
+    assert nmpc == run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, 0.15, 0.17, 3)
+    assert nmpc != run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.3, None, 0.17, 3)
+    assert nmpc != run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, None, 0.17, 3, avoidance=False)
+    assert nmpc != run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, None, 0.17, 3, d_safe=0.4)
+    assert controller_options("pushing-nmpc", 0.3, 0.15, True, 0.4) == {"mu": 0.3, "d_safe": 0.4}
+    assert controller_options("nmpc", 0.3, None, False, None) == {"collision": False}
+    assert controller_options("sampling", 0.3, 0.15, False, 0.4) == {"push_steer": 0.15}
 
 
 def test_the_sampling_clip_binds_only_while_pushing() -> None:
@@ -199,6 +218,8 @@ def test_compare_push_cli_json_and_resume(cli, tmp_path: Path) -> None:
         (("--controllers", "nhttc"), "--controllers"),
         (("--controllers", "foo"), "--controllers"),
         (("--clip", "1.0"), "--clip"),
+        (("--d-safe", "-0.1"), "--d-safe"),
+        (("--d-safe", "0.4", "--trust-plan"), "--d-safe"),
     ],
 )
 def test_compare_push_bad_input_is_one_line_exit_2(cli, args: tuple[str, ...], field: str) -> None:

@@ -32,7 +32,7 @@ def register(groups: Any) -> None:
         "--controllers",
         default=DEFAULT_COMPARE,
         metavar="LIST",
-        help=f"comma-separated: sampling, gp, nmpc, ltv, ltv-cvxpy, nhttc (default {DEFAULT_COMPARE})",
+        help=f"comma-separated: sampling, gp, nmpc, pushing-nmpc, ltv, ltv-cvxpy, nhttc (default {DEFAULT_COMPARE})",
     )
     p.add_argument("--seeds", type=int, default=5, metavar="N", help="plant seeds 0..N-1 per controller (5)")
     p.add_argument("--csv", metavar="OUT.csv", help="also write one row per controller and seed")
@@ -95,6 +95,13 @@ def register(groups: Any) -> None:
         action="store_true",
         help="run the NMPCs without their collision constraints (d_safe 0.6 m between body centres, more than "
         "some plans leave): they trust the plan's separation, as the sampling MPC with the paper's weights does",
+    )
+    c.add_argument(
+        "--d-safe",
+        type=finite_float,
+        metavar="M",
+        help="the NMPCs' distance kept between body centres (default theirs, 0.6 m; 0.4 m fits plans that pass "
+        "robots side by side)",
     )
     c.add_argument(
         "--runs",
@@ -266,6 +273,10 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
     for flag, value in (("--clip", args.clip), ("--plan-steer", args.plan_steer)):
         if value is not None and not (0.0 < value <= steer_max):
             raise FieldError(flag, f"must be in (0, {steer_max:g}] rad, got {value:g}")
+    if args.d_safe is not None and not args.d_safe > 0.0:
+        raise FieldError("--d-safe", f"must be > 0 m, got {args.d_safe:g}")
+    if args.d_safe is not None and args.trust_plan:
+        raise FieldError("--d-safe", "has no effect with --trust-plan (no collision constraints)")
     scenario = load_scenario(args.scenario)
     runs_path = Path(args.runs) if args.runs else None
     if runs_path is not None and runs_path.is_dir():
@@ -293,6 +304,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
             runs_path,
             on_trial,
             avoidance=not args.trust_plan,
+            d_safe=args.d_safe,
         )
     finally:
         bar.close()
@@ -305,6 +317,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
         f"{scenario.name}, {args.sim} simulator, {args.seeds} seed(s): the NMPC assumes mu {args.assumed_mu:g}, "
         f"the sampling MPC clips at {clip}"
         + ("; the NMPCs trust the plan (no collision constraints)" if args.trust_plan else "")
+        + (f"; the NMPCs keep {args.d_safe:g} m between body centres" if args.d_safe is not None else "")
     )
     print(
         f"{'controller':<13} {'sim mu':>6} {'success':>8} {'err mean':>9} {'err max':>8} {'slip max':>9} "

@@ -87,9 +87,13 @@ SAMPLING_WEIGHTS = ("a_cte", "a_time", "a_col")
 OPTIONS: dict[str, dict[str, str]] = {
     "sampling": {"push_steer": "the pushing steering clip, rad in (0, steer_max]"},
     "gp": {"push_steer": "the pushing steering clip, rad in (0, steer_max]"},
-    "nmpc": {"collision": "whether to keep d_safe from the neighbours, true or false"},
+    "nmpc": {
+        "collision": "whether to keep d_safe from the neighbours, true or false",
+        "d_safe": "the distance kept between body centres, m > 0",
+    },
     "pushing-nmpc": {
         "collision": "whether to keep d_safe from the neighbours, true or false",
+        "d_safe": "the distance kept between body centres, m > 0",
         "mu": "the assumed bumper-block friction, > 0",
         "offset": "'observed' or 'centred'",
         "block_weight": "the block position cost, >= 0",
@@ -105,22 +109,20 @@ def _checked_options(name: str, plan: RobotPlan, options: Mapping[str, Any]) -> 
             choices = ", ".join(allowed) if allowed else "none"
             raise FieldError(f"options.{key}", f"not an option of controller {name!r} (options: {choices})")
     out = dict(options)
-    for key in ("push_steer", "mu", "block_weight"):
+    in_range: dict[str, Callable[[float], bool]] = {
+        "push_steer": lambda value: 0.0 < value <= plan.car.steer_max,
+        "mu": lambda value: value > 0.0,
+        "block_weight": lambda value: value >= 0.0,
+        "d_safe": lambda value: value > 0.0,
+    }
+    for key, ok in in_range.items():
         if key not in out:
             continue
         try:
             value = float(out[key])
         except (TypeError, ValueError):
             raise FieldError(f"options.{key}", f"expected a number, got {out[key]!r}") from None
-        ok = (
-            math.isfinite(value)
-            and {
-                "push_steer": 0.0 < value <= plan.car.steer_max,
-                "mu": value > 0.0,
-                "block_weight": value >= 0.0,
-            }[key]
-        )
-        if not ok:
+        if not (math.isfinite(value) and ok(value)):
             raise FieldError(f"options.{key}", f"must be {allowed[key].split(', ', 1)[-1]}, got {out[key]!r}")
         out[key] = value
     if "collision" in out and not isinstance(out["collision"], bool):

@@ -61,6 +61,7 @@ class PushRun:
     solve_ms_push_median: float | None
     solve_ms: list[float] = field(default_factory=list, repr=False)  # a sample of calls (for pooled percentiles)
     avoidance: bool = True  # the NMPCs' collision constraints on (False: --trust-plan)
+    d_safe: float | None = None  # m: the NMPCs' distance between body centres (None: their default, 0.6)
 
     def key(self) -> tuple[Any, ...]:
         return run_key(
@@ -73,6 +74,7 @@ class PushRun:
             self.plan_steer,
             self.seed,
             self.avoidance,
+            self.d_safe,
         )
 
 
@@ -86,11 +88,17 @@ def run_key(
     plan_steer: float,
     seed: int,
     avoidance: bool = True,
+    d_safe: float | None = None,
 ) -> tuple[Any, ...]:
     """What identifies a trial of the comparison (floats rounded, so a reloaded record matches)."""
     r = lambda x: None if x is None else round(float(x), 9)  # noqa: E731
+    # What a controller is not told does not tell its trials apart: the sampling MPC's trial at one assumed mu is
+    # the trial at any other (and is reused), the NMPC's at one clip the same at any other.
+    assumed = r(assumed_mu) if controller == "pushing-nmpc" else None
+    clipped = r(clip) if controller in ("sampling", "gp") else None
     avoid = bool(avoidance) if controller in AVOIDING else True  # only the NMPCs have the switch
-    return (scenario, controller, sim, r(sim_mu), r(assumed_mu), r(clip), r(plan_steer), int(seed), avoid)
+    safe = r(d_safe) if controller in AVOIDING and avoid else None
+    return (scenario, controller, sim, r(sim_mu), assumed, clipped, r(plan_steer), int(seed), avoid, safe)
 
 
 def bumper_slip(log: TrialLog) -> float:
@@ -137,6 +145,7 @@ def run_record(
     clip: float | None,
     plan_steer: float,
     avoidance: bool = True,
+    d_safe: float | None = None,
 ) -> PushRun:
     """A :class:`PushRun` from a :class:`pushr.trial.TrialResult`."""
     log = result.log
@@ -170,6 +179,7 @@ def run_record(
         push_med,
         [float(x) for x in sample],
         bool(avoidance) if controller in AVOIDING else True,
+        d_safe if controller in AVOIDING and avoidance else None,
     )
 
 
@@ -193,6 +203,7 @@ def summarize(runs: Sequence[PushRun]) -> dict[str, Any]:
         "clip_rad": first.clip if first.controller in ("sampling", "gp") else None,
         "plan_steer_rad": first.plan_steer,
         "avoidance": first.avoidance,
+        "d_safe_m": first.d_safe,
         "seeds": len(runs),
         "successes": sum(r.success for r in runs),
         "success_rate": sum(r.success for r in runs) / len(runs),
@@ -213,7 +224,7 @@ def _finite(value: float) -> float | None:
 
 
 def controller_options(
-    controller: str, assumed_mu: float, clip: float | None, avoidance: bool = True
+    controller: str, assumed_mu: float, clip: float | None, avoidance: bool = True, d_safe: float | None = None
 ) -> dict[str, Any]:
     """What each controller is told about the block (the NMPC its friction, the sampling MPC its clip) and
     whether the NMPCs keep their collision constraints."""
@@ -224,6 +235,8 @@ def controller_options(
         out["push_steer"] = clip
     if controller in AVOIDING and not avoidance:
         out["collision"] = False
+    elif controller in AVOIDING and d_safe is not None:
+        out["d_safe"] = d_safe
     return out
 
 
@@ -258,6 +271,7 @@ def compare_push(
     runs_path: Path | None = None,
     on_trial: Callable[[PushRun, bool], None] | None = None,
     avoidance: bool = True,
+    d_safe: float | None = None,
 ) -> tuple[list[dict[str, Any]], list[PushRun]]:
     """Run every (seed, controller, sim_mu) trial; returns (one summary row per controller and sim_mu, the runs).
 
@@ -265,7 +279,7 @@ def compare_push(
     scenario, controller, simulator, frictions, clip, plan steering and seed) are taken from it instead of run,
     so an interrupted comparison resumes.  ``on_trial(run, reused)`` after each trial.  ``avoidance=False``: the
     NMPCs without their collision constraints (they trust the plan's separation, as the sampling MPC with the
-    paper's weights in effect does)."""
+    paper's weights in effect does); ``d_safe``: their distance between body centres instead of 0.6 m."""
     from ..systems import get_system
     from ..trial import TrialConfig, prepare_trial, run_trial
 
@@ -282,7 +296,7 @@ def compare_push(
             prepared = None
             for mu in sim_mus:
                 for name in controllers:
-                    key = run_key(scenario.name, name, sim, mu, assumed_mu, clip, steer, seed, avoidance)
+                    key = run_key(scenario.name, name, sim, mu, assumed_mu, clip, steer, seed, avoidance, d_safe)
                     if key in done:
                         run = done[key]
                         runs.append(run)
@@ -295,12 +309,12 @@ def compare_push(
                         seed=seed,
                         block_physics=BlockPhysics(mu=mu),
                         planner=car_planner,
-                        controller_options=controller_options(name, assumed_mu, clip, avoidance),
+                        controller_options=controller_options(name, assumed_mu, clip, avoidance, d_safe),
                     )
                     if prepared is None:
                         prepared = prepare_trial(scenario, system, config)
                     result = run_trial(scenario, system, config, prepared)
-                    run = run_record(result, name, mu, assumed_mu, clip, steer, avoidance)
+                    run = run_record(result, name, mu, assumed_mu, clip, steer, avoidance, d_safe)
                     runs.append(run)
                     if out is not None:
                         out.write(json.dumps(asdict(run), allow_nan=True) + "\n")
