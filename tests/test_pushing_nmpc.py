@@ -117,3 +117,19 @@ def test_the_executor_tells_a_controller_its_block_offset() -> None:
     assert seen[0] is None  # not in contact yet
     assert seen[-1] == pytest.approx(0.03, abs=1e-9)  # pushed straight: the offset is kept
     assert np.isnan(bumper_offsets(np.zeros((2, 3)), block, np.array([-1]))).all()
+
+
+def test_the_offset_is_observed_or_assumed_centred() -> None:
+    from pushr.control.base import Observation
+
+    none = np.zeros((0, 3)), np.zeros((0, 2))
+    seen = Observation(0.0, np.zeros(3), 0.0, *none, 0.03)  # the executor's contact state: 3 cm left
+    lab = Observation(0.0, np.zeros(3), 0.0, *none)  # the lab's onboard loop: no estimate
+    observed = PushingNMPC(push_plan(), mu=MU)  # type: ignore[arg-type]
+    centred = PushingNMPC(push_plan(), mu=MU, offset="centred")  # type: ignore[arg-type]
+    n = observed.horizon
+    assert observed._extra_parameter_values(seen, 0.0)[n:] == pytest.approx([0.03, MU])
+    assert observed._extra_parameter_values(lab, 0.0)[n:] == pytest.approx([0.0, MU])  # no estimate: centred
+    assert centred._extra_parameter_values(seen, 0.0)[n:] == pytest.approx([0.0, MU])
+    with pytest.raises(ValueError, match="offset"):
+        PushingNMPC(push_plan(), offset="left")  # type: ignore[arg-type]
