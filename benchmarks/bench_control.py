@@ -19,7 +19,7 @@ import numpy as np
 from pushr.control.bench import bench_controller
 from pushr.control.factory import CONTROLLERS
 
-TARGETS_MS = {"sampling": 0.5, "gp": 0.5, "ltv": 2.0, "nmpc": 15.0}
+TARGETS_MS = {"sampling": 0.5, "gp": 0.5, "ltv": 2.0, "nmpc": 15.0, "pushing-nmpc": 20.0}
 
 
 def main() -> None:
