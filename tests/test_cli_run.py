@@ -184,3 +184,20 @@ def test_demo_text_names_its_folder_and_files(cli, tmp_path: Path) -> None:
     assert f"outputs in {out}/:" in result.out
     for name in ("S4.a-scenario.png", "S4.a-trial.png", "S4.a-trial.gif"):
         assert name in result.out and (out / name).stat().st_size > 0
+
+
+def test_controller_options_on_the_command_line(cli) -> None:
+    from pushr.cli.common import parse_options
+
+    assert parse_options(["d_safe=0.4", "collision=false", "offset=centred"]) == {
+        "d_safe": 0.4,
+        "collision": False,
+        "offset": "centred",
+    }
+    for args, says in [
+        (("--option", "mu=0.3"), "'mu' is not an option of controller 'sampling'"),
+        (("--controller", "nmpc", "--option", "d_safe=-1"), "options.d_safe: must be > 0 m"),
+        (("--option", "d_safe"), "expected KEY=VALUE"),
+    ]:
+        result = cli("run", "S2.a", *args)
+        assert result.code == 2 and says in result.err and result.err.count("\n") == 1, result.err

@@ -36,3 +36,26 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
     return value
+
+
+def parse_options(items: list[str], field: str = "--option") -> dict[str, Any]:
+    """``KEY=VALUE`` items (repeatable flag) as a dict: ``true`` / ``false`` become booleans, numbers floats,
+    anything else stays a string; a malformed item is a one-line error on ``field``."""
+    from ..errors import FieldError
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise FieldError(field, f"expected KEY=VALUE, got {item!r}")
+        value: Any
+        if text.lower() in ("true", "false"):
+            value = text.lower() == "true"
+        else:
+            try:
+                value = float(text)
+            except ValueError:
+                value = text
+        out[key] = value
+    return out

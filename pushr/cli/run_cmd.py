@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FieldError
-from .common import add_json_flag, add_scenario_argument, finite_float, print_json
+from .common import add_json_flag, add_scenario_argument, finite_float, parse_options, print_json
 
 SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.systems.SYSTEMS (not imported here: --help stays fast)
 CONTROLLER_NAMES = "sampling, gp, nmpc, pushing-nmpc, ltv, ltv-cvxpy, nhttc"  # pushr.control.factory.CONTROLLERS
@@ -38,6 +38,14 @@ def register(groups: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="start perturbation and plant noise seed (default 0)")
     p.add_argument(
         "--controller", metavar="NAME", help=f"replace the system's controller: {CONTROLLER_NAMES} (default: its own)"
+    )
+    p.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a controller option (repeatable), e.g. d_safe=0.4 or mu=0.3 for nmpc / pushing-nmpc, push_steer=0.17 "
+        "for sampling (pushr.control.factory.OPTIONS)",
     )
     p.add_argument(
         "--time-limit",
@@ -109,6 +117,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     system = get_system(args.system, args.controller)
+    options = parse_options(args.option)
+    from ..control.factory import OPTIONS
+
+    allowed = OPTIONS.get(system.controller, {})
+    for key in options:
+        if key not in allowed:
+            choices = ", ".join(allowed) if allowed else "none"
+            raise FieldError("--option", f"{key!r} is not an option of controller {system.controller!r} ({choices})")
     _check_sim(args)
     if args.seed < 0:
         raise FieldError("--seed", f"must be >= 0, got {args.seed}")
@@ -127,6 +143,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         seed=args.seed,
         time_limit=args.time_limit,
         block_physics=physics,
+        controller_options=options or None,
         gui=args.gui,
         video=args.video,  # the pybullet plant writes it atomically
     )

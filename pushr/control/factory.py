@@ -89,11 +89,11 @@ OPTIONS: dict[str, dict[str, str]] = {
     "gp": {"push_steer": "the pushing steering clip, rad in (0, steer_max]"},
     "nmpc": {
         "collision": "whether to keep d_safe from the neighbours, true or false",
-        "d_safe": "the distance kept between body centres, m > 0",
+        "d_safe": "the distance kept between body centres, > 0 m",
     },
     "pushing-nmpc": {
         "collision": "whether to keep d_safe from the neighbours, true or false",
-        "d_safe": "the distance kept between body centres, m > 0",
+        "d_safe": "the distance kept between body centres, > 0 m",
         "mu": "the assumed bumper-block friction, > 0",
         "offset": "'observed' or 'centred'",
         "block_weight": "the block position cost, >= 0",
