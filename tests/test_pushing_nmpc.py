@@ -54,8 +54,12 @@ def test_the_constraints_allow_exactly_the_friction_limited_turns(e: float) -> N
     right = math.atan(L / (D / MU - e))
     assert max_steer(controller, e, +1) == pytest.approx(left, abs=1e-6)
     assert max_steer(controller, e, -1) == pytest.approx(right, abs=1e-6)
-    if e > 0.0:  # the block left of centre: a tighter turn is allowed to the right than to the left
+    # Offset e > 0: the block left of the bumper's middle, i.e. the car offset to the block's right; a tighter turn
+    # is allowed towards the car's offset side (right) than away from it, and mirrored for e < 0.
+    if e > 0.0:
         assert right > left
+    elif e < 0.0:
+        assert left > right
     assert feasible(controller, 0.3, 0.0, e) and not feasible(controller, 0.3, 0.3, e)
 
 
