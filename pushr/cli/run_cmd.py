@@ -118,13 +118,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     system = get_system(args.system, args.controller)
     options = parse_options(args.option)
-    from ..control.factory import OPTIONS
+    from ..control.factory import check_option_names
 
-    allowed = OPTIONS.get(system.controller, {})
-    for key in options:
-        if key not in allowed:
-            choices = ", ".join(allowed) if allowed else "none"
-            raise FieldError("--option", f"{key!r} is not an option of controller {system.controller!r} ({choices})")
+    check_option_names(system.controller, options, "--option")  # before planning; the values when it is built
     _check_sim(args)
     if args.seed < 0:
         raise FieldError("--seed", f"must be >= 0, got {args.seed}")

@@ -102,12 +102,18 @@ OPTIONS: dict[str, dict[str, str]] = {
 }
 
 
-def _checked_options(name: str, plan: RobotPlan, options: Mapping[str, Any]) -> dict[str, Any]:
+def check_option_names(name: str, options: Mapping[str, Any], field: str | None = None) -> None:
+    """A :class:`FieldError` (on ``field``, default ``options.KEY``) for an option controller ``name`` lacks."""
     allowed = OPTIONS.get(name, {})
     for key in options:
         if key not in allowed:
             choices = ", ".join(allowed) if allowed else "none"
-            raise FieldError(f"options.{key}", f"not an option of controller {name!r} (options: {choices})")
+            raise FieldError(field or f"options.{key}", f"{key!r} is not an option of controller {name!r} ({choices})")
+
+
+def _checked_options(name: str, plan: RobotPlan, options: Mapping[str, Any]) -> dict[str, Any]:
+    allowed = OPTIONS.get(name, {})
+    check_option_names(name, options)
     out = dict(options)
     in_range: dict[str, Callable[[float], bool]] = {
         "push_steer": lambda value: 0.0 < value <= plan.car.steer_max,

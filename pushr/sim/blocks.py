@@ -192,11 +192,17 @@ def bumper_offsets(
     """Per robot ``(n,)``: the lateral offset (m, positive left, car frame) of the block its bumper pushes, NaN
     for a robot pushing none; ``contact`` ``(m,)`` the pushing robot of each block (-1: free)."""
     out = np.full(len(car_poses), np.nan)
-    for j in np.flatnonzero(contact >= 0):
-        i = int(contact[j])
-        x, y, yaw = car_poses[i]
-        out[i] = -math.sin(yaw) * (block_poses[j, 0] - x) + math.cos(yaw) * (block_poses[j, 1] - y)
+    pushed = np.flatnonzero(contact >= 0)
+    pushers = contact[pushed]
+    out[pushers] = lateral_offsets(car_poses[pushers], block_poses[pushed])
     return out
+
+
+def lateral_offsets(car_poses: NDArray[np.float64], block_poses: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(k,)``: each block's lateral offset (m, positive left) in the frame of the car paired with it, both
+    ``(k, 3)`` (only the blocks' x, y are used)."""
+    dx, dy = block_poses[:, 0] - car_poses[:, 0], block_poses[:, 1] - car_poses[:, 1]
+    return -np.sin(car_poses[:, 2]) * dx + np.cos(car_poses[:, 2]) * dy
 
 
 def initial_block_poses(starts: ArrayLike, headings: ArrayLike) -> NDArray[np.float64]:

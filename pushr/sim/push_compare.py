@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from ..errors import FieldError
 from ..planning.model import PlannerConfig
 from ..scenario import Scenario
-from .blocks import BlockPhysics, bumper_offsets
+from .blocks import BlockPhysics, lateral_offsets
 from .executor import TrialLog
 
 PUSH_CONTROLLERS = "sampling,pushing-nmpc"
@@ -106,21 +106,19 @@ def bumper_slip(log: TrialLog) -> float:
     contact episode (consecutive periods with the same pushing robot), ``e`` the block's lateral offset in the
     pushing car's frame.  0 for a trial without contact."""
     contact = log.all_block_contact
-    if contact.size == 0:
-        return 0.0
     poses, blocks = log.all_poses, log.all_block_poses
     worst = 0.0
-    for j in range(contact.shape[1]):
+    for j in range(contact.shape[1] if contact.ndim == 2 else 0):
         who = contact[:, j]
-        start_e = math.nan
-        for k in np.flatnonzero(who >= 0):
-            i = int(who[k])
-            mask = np.full(contact.shape[1], -1, dtype=np.int64)
-            mask[j] = i
-            e = float(bumper_offsets(poses[k], blocks[k], mask)[i])
-            if k == 0 or who[k - 1] != i:
-                start_e = e  # a new contact episode
-            worst = max(worst, abs(e - start_e))
+        k = np.flatnonzero(who >= 0)
+        if not len(k):
+            continue
+        e = lateral_offsets(poses[k, who[k]], blocks[k, j])
+        # a new episode where the pusher changes or the previous period had no contact
+        new = np.ones(len(k), dtype=bool)
+        new[1:] = (np.diff(k) > 1) | (who[k[1:]] != who[k[:-1]])
+        episode = np.cumsum(new) - 1
+        worst = max(worst, float(np.abs(e - e[new][episode]).max()))
     return worst
 
 
