@@ -223,11 +223,19 @@ def _local(groups: list[list[TrialSpec]], workers: int) -> Iterator[list[dict[st
         pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _ray(groups: list[list[TrialSpec]], workers: int, address: str | None) -> Iterator[list[dict[str, Any]]]:
+def _import_ray() -> Any:
+    """The ray module, or a one-line ``--backend`` error naming the extra that brings it."""
     try:
         import ray
     except ImportError:
-        raise FieldError("--backend", "ray is not installed (pip install 'pushr[ray]')") from None
+        raise FieldError(
+            "--backend", "ray is not installed: install the 'ray' extra, pip install '.[ray]' (in the pushr checkout)"
+        ) from None
+    return ray
+
+
+def _ray(groups: list[list[TrialSpec]], workers: int, address: str | None) -> Iterator[list[dict[str, Any]]]:
+    ray = _import_ray()
     started_here = not ray.is_initialized()
     if started_here:
         options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": "ERROR"}
@@ -274,6 +282,8 @@ def run_experiment(
         raise FieldError("--workers", f"must be >= 1, got {workers}")
     if ray_address and backend != "ray":
         raise FieldError("--ray-address", "goes with --backend ray")
+    if backend == "ray":
+        _import_ray()  # before the store is created: bad input writes nothing
     started = time.perf_counter()
     specs = config.trial_specs(trials)
     with ResultsStore(db) as store:

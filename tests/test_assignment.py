@@ -216,7 +216,8 @@ def test_generated_eight_robot_instance() -> None:
     s = generated_scenario(8, 8, size=8.0, seed=0)
     result = assign(s)
     assert sum(len(v) for v in result.assignment.values()) == 8
-    assert result.runtime_s < 10.0
+    assert sorted(b for v in result.assignment.values() for b in v) == sorted(b.id for b in s.blocks)
+    # Its time is a benchmark, not a test: benchmarks/bench_assignment.py (BENCHMARKS.md).
 
 
 # ---- kinematic cost --------------------------------------------------------------------------------

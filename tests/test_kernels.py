@@ -114,10 +114,12 @@ def _project_oracle(
 @given(seed=SEEDS)
 def test_projection_kernel_finds_the_nearest_point_of_a_smooth_path(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    # A smooth curve of 1 cm steps with slowly varying curvature (radius > 0.5 m): the nearest segment is one of
-    # the two around the nearest vertex for points within the radius.
+    # A smooth curve of 1 cm steps with slowly varying curvature (turn rate <= 0.008 rad/cm: radius > 1.25 m and
+    # at most 3.2 rad of turning over 4 m, so the curve never comes back near itself): the nearest segment is
+    # one of the two around the nearest vertex for points within 0.3 m.  (A faster-turning curve spirals back
+    # on itself, and a vertex of another loop can then be nearer than the ends of the nearest segment.)
     steps = 400
-    yaw = np.cumsum(rng.uniform(-0.02, 0.02) + 0.002 * np.sin(np.arange(steps) / rng.uniform(20, 60)))
+    yaw = np.cumsum(rng.uniform(-0.006, 0.006) + 0.002 * np.sin(np.arange(steps) / rng.uniform(20, 60)))
     path = np.vstack([[0.0, 0.0], np.cumsum(0.01 * np.column_stack([np.cos(yaw), np.sin(yaw)]), axis=0)])
     s_path = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     lo, hi = int(rng.integers(0, 100)), int(rng.integers(200, len(path) + 1))

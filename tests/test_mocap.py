@@ -113,16 +113,17 @@ def test_replay_log_round_trip_and_errors(tmp_path: Path) -> None:
 
 
 def test_a_connection_that_never_answers_times_out() -> None:
-    release = threading.Event()
+    release, returned = threading.Event(), threading.Event()
 
     def blocking_connect(kind: str, options: dict[str, str]) -> object:
         release.wait(5.0)  # like motioncapture.connect without a server
+        returned.set()
         raise RuntimeError("gave up")
 
-    started = time.monotonic()
     with pytest.raises(MocapError, match=r"no answer from optitrack://10\.0\.0\.9 within 0\.2 s"):
         MotionCaptureSource("optitrack", "10.0.0.9", timeout=0.2, connect=blocking_connect)
-    assert time.monotonic() - started < 1.0
+    # Given up on, not waited for: the connection attempt is still blocked when the error is raised.
+    assert not returned.is_set()
     release.set()
 
 

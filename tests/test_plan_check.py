@@ -11,7 +11,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -534,9 +533,10 @@ def test_any_corruption_is_reported_not_raised(path: tuple[Any, ...], value: Any
     assert all(v.kind in KINDS and "\n" not in v.message for v in found)
 
 
-# ---- speed ----------------------------------------------------------------------------
-def test_four_robots_by_150_states_check_fast() -> None:
-    """Every robot moves at every step: 4 x 149 curve lengths, 4 x 149 x 3 interpolated poses."""
+# ---- a larger plan ----------------------------------------------------------------------
+def test_four_robots_by_150_states_check_clean() -> None:
+    """Every robot moves at every step: 4 x 149 curve lengths, 4 x 149 x 3 interpolated poses.  (The checker's
+    speed is a benchmark, not a test: benchmarks/bench_plan_check.py, BENCHMARKS.md.)"""
     specs = [
         Spec(
             f"car{i}",
@@ -550,7 +550,4 @@ def test_four_robots_by_150_states_check_fast() -> None:
         for i in range(4)
     ]
     plan = build_plan(*specs, n_states=150, bounds=(0.0, 0.0, 8.0, 30.0), arena=(-0.5, -0.5, 8.5, 30.5))
-    check_plan(plan)  # warm up OMPL's state spaces
-    start = time.perf_counter()
     assert check_plan(plan) == []
-    assert time.perf_counter() - start < 1.0

@@ -192,10 +192,11 @@ def test_compare_push_cli_json_and_resume(cli, tmp_path: Path) -> None:
     }  # fmt: skip
     assert keys <= set(rows[0])
     at = {(r["controller"], r["sim_mu"]): r for r in rows}
-    # Matched friction: both deliver, with the block sticking; the NMPC's calls take milliseconds.
+    # Matched friction: both deliver, with the block sticking.
     for name in ("sampling", "pushing-nmpc"):
         assert at[(name, 0.25)]["successes"] == 1 and at[(name, 0.25)]["slip_max_m"] < 0.02
-    assert 0.5 < at[("pushing-nmpc", 0.25)]["solve_ms_median"] < 20.0
+    # Measured, per call (its size is a benchmark: benchmarks/bench_control.py, BENCHMARKS.md).
+    assert at[("pushing-nmpc", 0.25)]["solve_ms_median"] > 0.0
     # mu 0.15 is below both models (the clip's 0.243, the NMPC's 0.25): the paper's turns slide the block.
     for name in ("sampling", "pushing-nmpc"):
         assert at[(name, 0.15)]["successes"] == 0 and at[(name, 0.15)]["slip_max_m"] > 0.05

@@ -159,7 +159,11 @@ class MotionCaptureSource:
             try:
                 import motioncapture
             except ImportError:
-                raise MocapError("--mocap", "the motioncapture package is missing: pip install '.[lab]'") from None
+                raise MocapError(
+                    "--mocap",
+                    "the motioncapture package is missing: install the 'lab' extra, pip install '.[lab]' "
+                    "(in the pushr checkout)",
+                ) from None
             connect = motioncapture.connect
         result: dict[str, Any] = {}
 

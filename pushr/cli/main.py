@@ -32,6 +32,14 @@ from . import (
 
 Handler = Callable[[argparse.Namespace], int]
 
+# Optional dependencies (import name -> the install that brings it).  A command that needs one of them and
+# finds it missing ends with one line naming the extra, never a traceback; any other missing module is a
+# broken install and still shows its traceback.
+OPTIONAL_MODULES = {
+    "ray": "the 'ray' extra: pip install '.[ray]' (in the pushr checkout)",
+    "motioncapture": "the 'lab' extra: pip install '.[lab]' (in the pushr checkout)",
+}
+
 
 class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line and exit with code 2."""
@@ -73,6 +81,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (PushrError, MechanicsInputError) as exc:
         print(f"pushr: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except ModuleNotFoundError as exc:
+        if exc.name not in OPTIONAL_MODULES:
+            raise
+        print(f"pushr: error: this command needs {exc.name}, which is not installed: {OPTIONAL_MODULES[exc.name]}",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("pushr: interrupted", file=sys.stderr)
         return 130
