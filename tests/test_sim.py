@@ -101,12 +101,17 @@ def test_metrics_on_a_known_run() -> None:
 def test_contacts_and_minimum_distance() -> None:
     plan = plan_from_arcs((0.0, 0.0, 0.0), [(1.0, 0.0, "approach"), (1.0, 0.0, "push")])
     ref = Reference(plan)
-    (goal,) = ref.goals()[0::3]
-    assert goal.pose == pytest.approx((0.5, 0.0, 0.0))  # 0.5 m behind the contact at x = 1
-    near = np.array([[0.0, 0.0, 0.0], [0.47, 0.02, 0.05]])
+    pre_contact, contact, _ = ref.goals()
+    assert pre_contact.pose == pytest.approx((0.5, 0.0, 0.0))  # 0.5 m behind the contact at x = 1
+    assert contact.pose == pytest.approx((1.0, 0.0, 0.0))
+    near = np.array([[0.0, 0.0, 0.0], [0.97, 0.02, 0.05]])
     assert contacts_reached(ref, near) == (1, 1)
     assert contacts_reached(ref, near + [0.0, 0.04, 0.0]) == (0, 1)  # 6 cm off
     assert contacts_reached(ref, near + [0.0, 0.0, 0.06]) == (0, 1)  # 0.11 rad off
+    # The pre-contact pose passed 0.12 rad off and 4 cm aside, straightened out by the contact: reached (what
+    # matters for the push; the sampling MPC on S3.b's car3).
+    run_in = np.array([[0.5, 0.04, 0.12], [0.75, 0.02, 0.05], [0.99, 0.005, 0.01]])
+    assert contacts_reached(ref, run_in) == (1, 1)
     poses = np.zeros((3, 3, 3))
     poses[:, 1, 0] = [3.0, 2.0, 1.0]
     poses[:, 2, 1] = [5.0, 0.5, 5.0]

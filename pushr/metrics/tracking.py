@@ -5,8 +5,13 @@ the robot is behind (+) or ahead of (-) where the plan's timing puts it, along t
 at the plan's speed ``v_max`` (an along-track error in metres divided by ``v_max``: robust at the plan's
 waits, where a robot a centimetre short of a waiting point is 0.025 s late, not "late by the whole wait").
 Over the team: the minimum distance between any two robots' reference points (rear axles, m; DESIGN.md), and
-whether each pre-contact pose (0.5 m behind each contact, :meth:`pushr.control.reference.Reference.goals`) was reached
-within ``position_tol`` m and ``yaw_tol`` rad at some instant.
+whether each contact pose (the planned pose where a push starts, :meth:`pushr.control.reference.Reference.goals`)
+was reached within ``position_tol`` m and ``yaw_tol`` rad at some instant: the push would start with the block on
+the bumper (the block's 0.1 m face is then within 5 cm of the bumper's centre, well inside its 0.25 m width).
+
+"Contact" is the contact pose, not the pre-contact pose 0.5 m before it: the pre-contact pose is only a waypoint
+of the run-in, which a tracker may pass 0.1 rad off and straighten out before the bumper reaches the block (the
+sampling MPC does so on S3.b, then delivers every block in ``pushr run``).
 """
 
 from __future__ import annotations
@@ -62,8 +67,8 @@ def contacts_reached(
     position_tol: float = CONTACT_POSITION_TOL,
     yaw_tol: float = CONTACT_YAW_TOL,
 ) -> tuple[int, int]:
-    """(reached, total) pre-contact poses of one robot's plan, reached by its poses ``(K, 3)`` at some instant."""
-    goals = reference.goals()[0::3]  # per block: pre-contact, contact, delivery
+    """(reached, total) contact poses of one robot's plan, reached by its poses ``(K, 3)`` at some instant."""
+    goals = reference.goals()[1::3]  # per block: pre-contact, contact, delivery
     reached = 0
     for goal in goals:
         gx, gy, gyaw = goal.pose

@@ -10,8 +10,8 @@ avoidance of the controllers.
 
 Rows (one per controller, over all seeds; :data:`SUMMARY_KEYS`): mean and max cross-track error, mean timing
 error, minimum distance between robots' reference points, solve time per call (median, p95, max over every
-call of every robot and seed), and ``reached_contact``: the fraction of pre-contact poses reached within
-5 cm and 0.1 rad (:mod:`pushr.metrics.tracking`).
+call of every robot and seed), and ``reached_contact``: the fraction of contact poses (where a push starts)
+reached within 5 cm and 0.1 rad (:mod:`pushr.metrics.tracking`).
 """
 
 from __future__ import annotations
