@@ -36,7 +36,7 @@ TWIST = "#36cdc4"
 STABLE = "#ff1672"
 GREY = "0.6"
 
-# Paper and upstream reference points (REFERENCE_NOTES.md section 2).
+# Paper and upstream reference points (docs/pushing.md), for the MuSHR car and a centred 0.1 m cube.
 PAPER_POINT = {"mu": 0.6, "r_min_m": 1.6, "steer_rad": 0.17}
 UPSTREAM_POINT = {"mu": 0.214, "r_min_m": 1.916, "steer_rad": 0.150}
 
@@ -60,10 +60,15 @@ def _ellipsoid_mesh(c: float, scale_m: float) -> tuple[NDArray[np.float64], ...]
 
 
 def pushing_figure(
-    mu: float, geometry: PusherGeometry | None = None, steer_full: float = 0.314, v_max: float = 0.4
+    mu: float, geometry: PusherGeometry | None = None, steer_full: float | None = None, v_max: float = 0.4
 ) -> Figure:
-    """The five-panel stable-pushing figure for friction ``mu`` and ``geometry``."""
+    """The five-panel stable-pushing figure for friction ``mu`` and ``geometry``.
+
+    ``steer_full`` (rad): the car's steering range in panel e (default ``geometry.steer_max``).
+    """
     g = geometry or PusherGeometry()
+    if steer_full is None:
+        steer_full = g.steer_max
     a, c, d = g.half_side, g.c, g.block_offset
     ellipsoid = steering_limit(mu, g)
     stable = steering_limit(mu, g, "stable")
@@ -172,8 +177,31 @@ def pushing_figure(
     return fig
 
 
-def sweep_figure(mu: NDArray[np.float64], geometry: PusherGeometry | None = None) -> Figure:
-    """R_min and phi_push against mu for both models, with the paper's and upstream's points marked."""
+def is_reference_geometry(geometry: PusherGeometry) -> bool:
+    """True for the geometry the paper's and the upstream script's numbers belong to.
+
+    The MuSHR car (L 0.29 m, bumper 0.07 m ahead of the front axle) and a centred 0.1 m cube.
+    Both reference points are friction-bound (R = D / mu), so the pressure distribution, the
+    bumper's width and the car's steering limit do not change them and are not compared.
+    """
+    reference = PusherGeometry()
+    return all(
+        math.isclose(getattr(geometry, name), getattr(reference, name), rel_tol=0.0, abs_tol=1e-9)
+        for name in ("wheelbase", "bumper_offset", "block_size", "lateral_offset")
+    )
+
+
+def sweep_figure(
+    mu: NDArray[np.float64], geometry: PusherGeometry | None = None, steer_push: float | None = 0.17
+) -> Figure:
+    """R_min and phi_push against mu for both models, with the car's steering limit phi_max.
+
+    Dashed lines: phi_max (``geometry.steer_max``) and its radius L / tan(phi_max), below which
+    the car cannot turn whatever the friction, and the planner's default push steering
+    ``steer_push`` (rad; None: not drawn).  Every dashed line has a legend entry.  The paper's
+    and the upstream script's points are marked only for their geometry
+    (:func:`is_reference_geometry`) and only inside the plotted range of mu.
+    """
     g = geometry or PusherGeometry()
     ell = steering_limits(mu, g, "ellipsoid")
     stb = steering_limits(mu, g, "stable")
@@ -181,15 +209,27 @@ def sweep_figure(mu: NDArray[np.float64], geometry: PusherGeometry | None = None
     for data, label, color in ((ell, "ellipsoid limit surface", STABLE), (stb, "Lynch-Mason STABLE", "#2a6f97")):
         ax_r.plot(mu, data["r_min_m"], color=color, label=label)
         ax_p.plot(mu, data["steer_max_rad"], color=color, label=label)
+    r_car = g.wheelbase / math.tan(g.steer_max)
+    ax_p.axhline(
+        g.steer_max, color="#b23a48", ls="--", lw=1.0, label=f"car's steering limit phi_max {g.steer_max:.3g} rad"
+    )
+    ax_r.axhline(r_car, color="#b23a48", ls="--", lw=1.0, label=f"car's least radius L / tan(phi_max) {r_car:.3f} m")
+    if steer_push is not None:
+        r_push = g.wheelbase / math.tan(steer_push)
+        ax_p.axhline(steer_push, color="k", ls="--", lw=0.8, label=f"planner's default phi_push {steer_push:g} rad")
+        ax_r.axhline(r_push, color="k", ls="--", lw=0.8, label=f"planner's default phi_push: R {r_push:.3f} m")
+    lo, hi = float(np.min(mu)), float(np.max(mu))
     for ax, key in ((ax_r, "r_min_m"), (ax_p, "steer_rad")):
-        ax.plot(PAPER_POINT["mu"], PAPER_POINT[key], "k*", ms=11, label="paper: mu 0.6 -> 1.6 m -> 0.17 rad")
-        ax.plot(UPSTREAM_POINT["mu"], UPSTREAM_POINT[key], "kx", ms=8, mew=2, label="upstream script: mu 0.214")
+        if is_reference_geometry(g):
+            if lo <= PAPER_POINT["mu"] <= hi:
+                ax.plot(PAPER_POINT["mu"], PAPER_POINT[key], "k*", ms=11, label="paper: mu 0.6 -> 1.6 m -> 0.17 rad")
+            if lo <= UPSTREAM_POINT["mu"] <= hi:
+                ax.plot(UPSTREAM_POINT["mu"], UPSTREAM_POINT[key], "kx", ms=8, mew=2, label="upstream script: mu 0.214")
         ax.set_xlabel("bumper-block friction mu", fontsize=9)
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
     ax_r.set_ylabel("R_min (m), rear axle", fontsize=9)
     ax_p.set_ylabel("phi_push = atan(L / R_min) (rad)", fontsize=9)
-    ax_p.axhline(0.17, color="k", ls="--", lw=0.8)
-    ax_r.legend(fontsize=7)
     fig.suptitle(
         f"Steering limit while pushing (L {g.wheelbase:g} m, D {g.block_offset:g} m, block {g.block_size:g} m, "
         f"pressure {g.pressure})",

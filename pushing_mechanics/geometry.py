@@ -58,8 +58,12 @@ class PusherGeometry:
 
     ``wheelbase`` L, ``bumper_offset`` b (front axle to bumper face), ``block_size`` s,
     ``lateral_offset`` e (block centre along the bumper, +left, |e| <= s/2), all in m;
-    ``pressure``: a name of :data:`PRESSURE_DISTRIBUTIONS` or the moment arm c in m.
-    Defaults: the MuSHR car and the paper's 0.1 m cube, centred.
+    ``pressure``: a name of :data:`PRESSURE_DISTRIBUTIONS` or the moment arm c in m;
+    ``bumper_width`` w (m): the derivation takes the block's whole face as the line
+    contact, so the face must lie on the bumper, |e| + s/2 <= w/2 (a wider block is refused);
+    ``steer_max`` phi_max (rad): the car's own steering limit, which caps the usable
+    steering while pushing (:attr:`limits.SteeringLimit.usable_steer_rad`).
+    Defaults: the MuSHR car (0.25 m bumper, 0.314 rad) and the paper's 0.1 m cube, centred.
     """
 
     wheelbase: float = 0.29
@@ -67,9 +71,11 @@ class PusherGeometry:
     block_size: float = 0.1
     lateral_offset: float = 0.0
     pressure: str | float = "uniform-square"
+    bumper_width: float = 0.25
+    steer_max: float = 0.314
 
     def __post_init__(self) -> None:
-        for name in ("wheelbase", "bumper_offset", "block_size", "lateral_offset"):
+        for name in ("wheelbase", "bumper_offset", "block_size", "lateral_offset", "bumper_width", "steer_max"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise MechanicsInputError(name, f"expected a finite number, got {value!r}")
@@ -83,6 +89,25 @@ class PusherGeometry:
         if abs(self.lateral_offset) > self.half_side + 1e-12:
             raise MechanicsInputError(
                 "offset", f"|{self.lateral_offset:g}| m is beyond half the block ({self.half_side:g} m)"
+            )
+        if self.bumper_width <= 0:
+            raise MechanicsInputError("bumper_width", f"must be > 0 m, got {self.bumper_width:g}")
+        if not 0 < self.steer_max < 0.5 * math.pi:
+            raise MechanicsInputError("steer_max", f"must be in (0, pi/2) rad, got {self.steer_max:g}")
+        # The line contact is the block's whole face: a face wider than the bumper, or hanging over
+        # its edge, touches along a shorter segment, and the rotation (pivot) bound would be optimistic.
+        if self.block_size > self.bumper_width + 1e-12:
+            raise MechanicsInputError(
+                "block_size",
+                f"the {self.block_size:g} m block is wider than the {self.bumper_width:g} m bumper; the derivation "
+                "needs the block's whole face on the bumper (give the bumper width if it is wider)",
+            )
+        overhang = abs(self.lateral_offset) + self.half_side - 0.5 * self.bumper_width
+        if overhang > 1e-12:
+            raise MechanicsInputError(
+                "offset",
+                f"a {self.block_size:g} m block {self.lateral_offset:g} m off centre hangs {overhang:.4g} m over "
+                f"the edge of the {self.bumper_width:g} m bumper; the derivation needs the block's whole face on it",
             )
         pressure_c(self.pressure, self.block_size)  # validates
 

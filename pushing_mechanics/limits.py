@@ -4,11 +4,18 @@
 while pushing this block without losing it": the minimum rear-axle turning
 radius R_min (m) and the steering limit phi_push = atan(L / R_min) (rad), per
 side and overall, for the ``ellipsoid`` model (Lynch & Mason with an
-ellipsoidal limit surface) or the conservative ``stable`` bound.
+ellipsoidal limit surface) or the conservative ``stable`` bound, and the
+*usable* limit min(phi_push, phi_max) once the car's own steering limit
+phi_max (``PusherGeometry.steer_max``) is applied.
+
+:func:`limit_warnings` says in words when an answer needs care: the car's
+limit binds, or the STABLE bound is no longer conservative (mu above 1, see
+:func:`stable_crossover_mu`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -31,6 +38,9 @@ class SteeringLimit:
     sits off-centre.  ``binding`` names the constraint that sets ``r_min_m``:
     ``friction`` (the contact would slide along the bumper, R >= D / mu) or
     ``rotation`` (the block would pivot about one end of the contact, R >= D + c^2 / a).
+    ``car_steer_max_rad`` is the car's steering limit phi_max; ``usable_steer_rad`` =
+    min(``steer_max_rad``, phi_max) and ``usable_r_min_m`` = L / tan(usable) are what the car
+    can actually do while pushing; ``car_limit_binds`` is true when phi_max is the smaller.
     """
 
     model: str
@@ -44,6 +54,10 @@ class SteeringLimit:
     binding: str
     binding_left: str
     binding_right: str
+    car_steer_max_rad: float
+    usable_steer_rad: float
+    usable_r_min_m: float
+    car_limit_binds: bool
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -64,19 +78,20 @@ def steer_from_radius(wheelbase: float, radius: ArrayLike) -> NDArray[np.float64
 
 def steering_limits(
     mu: ArrayLike, geometry: PusherGeometry | None = None, model: str = "ellipsoid"
-) -> dict[str, NDArray[np.float64]]:
+) -> dict[str, NDArray[Any]]:
     """Vectorized :func:`steering_limit` over an array of friction coefficients.
 
     Returns arrays ``r_min_left_m``, ``r_min_right_m``, ``r_min_m``, ``steer_max_rad``,
-    ``steer_left_rad``, ``steer_right_rad`` and, for the ellipsoid model, the
-    per-constraint radii ``r_{left,right}_{friction,rotation}_m``.
+    ``steer_left_rad``, ``steer_right_rad``, the usable ``usable_steer_rad`` /
+    ``usable_r_min_m`` with the car's limit applied, the boolean ``car_limit_binds`` and,
+    for the ellipsoid model, the per-constraint radii ``r_{left,right}_{friction,rotation}_m``.
     """
     g = geometry or PusherGeometry()
     if model not in MODELS:
         raise MechanicsInputError("model", f"unknown model {model!r} (use {', '.join(MODELS)})")
     mu_arr = np.asarray(mu, dtype=float)
     _check_mu(np.atleast_1d(mu_arr))
-    out: dict[str, NDArray[np.float64]] = {}
+    out: dict[str, NDArray[Any]] = {}
     if model == "ellipsoid":
         left, right, fl, rl, fr, rr = evaluate("ellipsoid", mu_arr, g.half_side, g.block_offset, g.lateral_offset, g.c)
         out.update(r_left_friction_m=fl, r_left_rotation_m=rl, r_right_friction_m=fr, r_right_rotation_m=rr)
@@ -88,6 +103,9 @@ def steering_limits(
     out["steer_max_rad"] = steer_from_radius(g.wheelbase, out["r_min_m"])
     out["steer_left_rad"] = steer_from_radius(g.wheelbase, left)
     out["steer_right_rad"] = steer_from_radius(g.wheelbase, right)
+    out["car_limit_binds"] = out["steer_max_rad"] > g.steer_max
+    out["usable_steer_rad"] = np.minimum(out["steer_max_rad"], g.steer_max)
+    out["usable_r_min_m"] = np.maximum(out["r_min_m"], g.wheelbase / np.tan(g.steer_max))
     return out
 
 
@@ -99,7 +117,8 @@ def steering_limit(mu: float, geometry: PusherGeometry | None = None, model: str
     """
     if isinstance(mu, bool) or not isinstance(mu, (int, float)):
         raise MechanicsInputError("mu", f"expected a number, got {mu!r}")
-    values = {k: float(v) for k, v in steering_limits(float(mu), geometry, model).items()}
+    g = geometry or PusherGeometry()
+    values = {k: float(v) for k, v in steering_limits(float(mu), g, model).items()}
 
     def side(name: str) -> str:
         if model == "stable":
@@ -119,7 +138,112 @@ def steering_limit(mu: float, geometry: PusherGeometry | None = None, model: str
         binding=side("left" if left >= right else "right"),
         binding_left=side("left"),
         binding_right=side("right"),
+        car_steer_max_rad=g.steer_max,
+        usable_steer_rad=values["usable_steer_rad"],
+        usable_r_min_m=values["usable_r_min_m"],
+        car_limit_binds=bool(values["car_limit_binds"]),
     )
 
 
-__all__ = ["MODELS", "SteeringLimit", "steer_from_radius", "steering_limit", "steering_limits"]
+# ---- where an answer needs care ------------------------------------------------------------------
+STABLE_CONSERVATIVE_MU = 1.0
+"""Up to this friction the STABLE bound is >= the ellipsoid model's for every pressure distribution."""
+
+
+def stable_crossover_mu(geometry: PusherGeometry | None = None, c: float | None = None) -> float:
+    """The friction above which the STABLE bound falls below the ellipsoid model's rotation (pivot) bound.
+
+    Only STABLE's no-slip condition is modelled: R_stable = e + a + (D + a) / mu falls like 1 / mu,
+    while the ellipsoid model's pivot bound R = e + D + c^2 / a does not depend on mu; they cross at
+    mu* = (D + a) / (D - a + c^2 / a).  Every pressure distribution inside the footprint has
+    c <= s / sqrt 2, i.e. c^2 / a <= 2a, so mu* >= 1, with equality when all the weight is on the
+    corners (:data:`STABLE_CONSERVATIVE_MU`); ``c`` defaults to the geometry's (1.18 for MuSHR and
+    a uniform 0.1 m cube).
+    """
+    g = geometry or PusherGeometry()
+    a, d = g.half_side, g.block_offset
+    arm = g.c if c is None else c
+    return (d + a) / (d - a + arm * arm / a)
+
+
+@dataclass(frozen=True, slots=True)
+class LimitWarning:
+    """A caution about an answer (it is not an error): ``field`` is the input it concerns."""
+
+    field: str
+    problem: str
+
+    def __str__(self) -> str:
+        return f"{self.field}: {self.problem}"
+
+
+def _mu_span(mu: NDArray[np.float64]) -> str:
+    if mu.size == 1:
+        return f"mu {float(mu[0]):g}"
+    return f"{mu.size} values of mu, {float(mu.min()):g} to {float(mu.max()):g}"
+
+
+def limit_warnings(
+    mu: ArrayLike, geometry: PusherGeometry | None = None, model: str = "ellipsoid"
+) -> list[LimitWarning]:
+    """Cautions for one friction value or an array of them (a sweep), one line each.
+
+    - ``steer_max``: phi_push exceeds the car's steering limit phi_max, so the usable limit is phi_max;
+    - ``mu`` (STABLE only): mu > 1, where the STABLE bound stops being conservative
+      (:func:`stable_crossover_mu`): for all weight on the block's corners it is below the ellipsoid
+      model's pivot bound, and above mu* also for the geometry's own pressure distribution.
+    """
+    g = geometry or PusherGeometry()
+    mu_arr = np.atleast_1d(np.asarray(mu, dtype=float))
+    limits = steering_limits(mu_arr, g, model)
+    warnings = []
+    binds = limits["car_limit_binds"]
+    if binds.any():
+        name = "STABLE" if model == "stable" else model
+        if mu_arr.size == 1:
+            where = f"phi_push {float(limits['steer_max_rad'][0]):.3f} rad"
+        else:
+            where = f"phi_push for mu >= {float(mu_arr[binds].min()):g} ({int(binds.sum())} of {mu_arr.size} values)"
+        warnings.append(
+            LimitWarning(
+                "steer_max",
+                f"{name} {where} exceeds the car's steering limit {g.steer_max:.3f} rad: the usable limit there is "
+                f"{g.steer_max:.3f} rad (R_min {g.wheelbase / math.tan(g.steer_max):.3f} m)",
+            )
+        )
+    high = mu_arr > STABLE_CONSERVATIVE_MU + 1e-9  # a range's float end 1.0000000001 is still 1
+    if model == "stable" and high.any():
+        a, d, e = g.half_side, g.block_offset, abs(g.lateral_offset)
+        crossover = stable_crossover_mu(g)
+        corners = e + d + 2.0 * a  # pivot bound with c^2 / a = 2a, all the weight on the corners
+        own = e + d + g.c**2 / a
+        pressure = f"{g.pressure} pressure" if isinstance(g.pressure, str) else f"c = {g.c:g} m"
+        here = (
+            f"mu {float(mu_arr[0]):g} > 1: its R_min {float(limits['r_min_m'][0]):.3f} m"
+            if mu_arr.size == 1
+            else f"mu > 1 ({int(high.sum())} of {mu_arr.size} values): its R_min"
+        )
+        warnings.append(
+            LimitWarning(
+                "mu",
+                f"the STABLE bound is not conservative for {here} is below the ellipsoid model's pivot bound "
+                f"D + c^2/a for all weight on the block's corners ({corners:.3f} m), and for the {pressure} "
+                f"({own:.3f} m) above mu {crossover:.3g}: only STABLE's no-slip condition is modelled, "
+                "not the tip-line and bisector conditions that exclude rotation centres close to the block, where it "
+                "pivots about an end of the contact; do not rely on it as a bound there",
+            )
+        )
+    return warnings
+
+
+__all__ = [
+    "MODELS",
+    "STABLE_CONSERVATIVE_MU",
+    "LimitWarning",
+    "SteeringLimit",
+    "limit_warnings",
+    "stable_crossover_mu",
+    "steer_from_radius",
+    "steering_limit",
+    "steering_limits",
+]

@@ -7,6 +7,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -134,3 +135,125 @@ def test_pushing_mechanics_does_not_import_pushr() -> None:
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+# ---- answers that exceed the car (issue 17, item 7) ----------------------------------------------
+CAR_STEER_MAX = 0.314  # MuSHR's steering limit (pushr.car.CarParams.steer_max)
+CAR_R_MIN = 0.29 / math.tan(CAR_STEER_MAX)  # 0.893 m: the tightest turn the car can make at all
+
+
+def _warning_lines(err: str) -> list[str]:
+    return [line.removeprefix("pushr: warning: ") for line in err.splitlines() if line.startswith("pushr: warning: ")]
+
+
+def test_derive_reports_the_usable_limit_when_the_car_binds(cli) -> None:
+    result = cli("mechanics", "derive", "--mu", "0.6", "--json")
+    assert result.code == 0, result.err
+    ellipsoid, stable = json.loads(result.out)
+    # the old keys keep the stable-pushing answer: D / mu = 0.683 m, atan(0.29 / 0.683) = 0.401 rad
+    assert ellipsoid["steer_max_rad"] == pytest.approx(math.atan(0.29 / (0.41 / 0.6)))
+    assert stable["steer_max_rad"] == pytest.approx(math.atan(0.29 / (0.05 + 0.46 / 0.6)))  # 0.341 rad
+    for row in (ellipsoid, stable):
+        assert row["car_steer_max_rad"] == CAR_STEER_MAX
+        assert row["usable_steer_rad"] == CAR_STEER_MAX
+        assert row["usable_r_min_m"] == pytest.approx(CAR_R_MIN)
+        assert row["car_limit_binds"] is True
+        (warning,) = row["warnings"]
+        assert warning.startswith("--steer-max: ") and "exceeds the car's steering limit 0.314 rad" in warning
+    assert _warning_lines(result.err) == ellipsoid["warnings"] + stable["warnings"]
+    assert len(result.err.strip().splitlines()) == 2
+
+    text = cli("mechanics", "derive", "--mu", "0.6")
+    assert text.out.count("usable 0.314 rad / 0.893 m (the car's limit binds)") == 2
+    assert len(_warning_lines(text.err)) == 2
+
+
+def test_derive_usable_limit_when_the_car_does_not_bind(cli) -> None:
+    low = json.loads(cli("mechanics", "derive", "--mu", "0.25", "--json").out)
+    for row in low:
+        assert row["car_limit_binds"] is False and row["warnings"] == []
+        assert row["usable_steer_rad"] == row["steer_max_rad"] and row["usable_r_min_m"] == row["r_min_m"]
+    # a car that steers further: at mu 0.6 only the ellipsoid model's 0.401 rad exceeds 0.38 rad
+    result = cli("mechanics", "derive", "--mu", "0.6", "--steer-max", "0.38", "--json")
+    ellipsoid, stable = json.loads(result.out)
+    assert ellipsoid["car_limit_binds"] is True and ellipsoid["usable_steer_rad"] == 0.38
+    assert stable["car_limit_binds"] is False and stable["usable_steer_rad"] == pytest.approx(0.341213, abs=1e-6)
+    assert len(_warning_lines(result.err)) == 1
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--block-size", "0.3"], "--block-size: the 0.3 m block is wider than the 0.25 m bumper"),
+        (["--block-size", "0.2", "--offset", "0.05"], "--offset: a 0.2 m block 0.05 m off centre hangs 0.025 m over"),
+        (["--bumper-width", "0.08"], "--block-size: the 0.1 m block is wider than the 0.08 m bumper"),
+        (["--bumper-width", "0"], "--bumper-width: must be > 0 m"),
+        (["--steer-max", "1.6"], "--steer-max: must be in (0, pi/2) rad"),
+    ],
+)
+def test_block_must_fit_on_the_bumper(cli, tmp_path: Path, args: list[str], message: str) -> None:
+    for command in ("derive", "sweep"):
+        out = tmp_path / f"{command}.csv"
+        extra = ["--mu", "0.3"] if command == "derive" else ["--mu", "0.2:0.4:0.1", "--csv", str(out)]
+        result = cli("mechanics", command, *extra, *args)
+        assert result.code == 2, result.out
+        assert len(result.err.strip().splitlines()) == 1 and message in result.err, result.err
+        assert not out.exists()
+
+
+def test_wide_block_on_a_wide_bumper(cli) -> None:
+    result = cli("mechanics", "derive", "--mu", "0.3", "--block-size", "0.3", "--bumper-width", "0.3", "--json")
+    assert result.code == 0, result.err
+    ellipsoid = json.loads(result.out)[0]
+    assert ellipsoid["bumper_width_m"] == 0.3
+    assert ellipsoid["r_min_m"] == pytest.approx((0.29 + 0.07 + 0.15) / 0.3)
+
+
+def test_sweep_json_prints_the_data(cli) -> None:
+    result = cli("mechanics", "sweep", "--mu", "0.1:0.9:0.01", "--json")
+    assert result.code == 0, result.err
+    data = json.loads(result.out)
+    assert data["points"] == 81 and data["car_steer_max_rad"] == CAR_STEER_MAX
+    mu = np.array(data["mu"])
+    assert mu.shape == (81,) and mu[0] == 0.1 and mu[-1] == pytest.approx(0.9)
+    for key in (
+        "ellipsoid_r_min_m",
+        "ellipsoid_steer_rad",
+        "ellipsoid_binding",
+        "stable_r_min_m",
+        "stable_steer_rad",
+        "ellipsoid_usable_steer_rad",
+        "ellipsoid_car_limit_binds",
+        "stable_usable_steer_rad",
+        "stable_car_limit_binds",
+    ):
+        assert len(data[key]) == 81, key
+    np.testing.assert_allclose(data["ellipsoid_r_min_m"], 0.41 / mu, rtol=1e-12)  # friction binds below 0.93
+    np.testing.assert_allclose(data["stable_r_min_m"], 0.05 + 0.46 / mu, rtol=1e-12)
+    for model in ("ellipsoid", "stable"):
+        steer = np.array(data[f"{model}_steer_rad"])
+        np.testing.assert_allclose(data[f"{model}_usable_steer_rad"], np.minimum(steer, CAR_STEER_MAX))
+        assert data[f"{model}_car_limit_binds"] == (steer > CAR_STEER_MAX).tolist()
+    # the ellipsoid's 0.41 / mu passes L / tan(0.314) = 0.893 m at mu 0.459; STABLE's at mu 0.545
+    assert mu[np.array(data["ellipsoid_car_limit_binds"])].min() == pytest.approx(0.46)
+    assert mu[np.array(data["stable_car_limit_binds"])].min() == pytest.approx(0.55)
+    assert data["warnings"] == _warning_lines(result.err) and len(data["warnings"]) == 2
+    assert "ellipsoid phi_push for mu >= 0.46 (45 of 81 values)" in data["warnings"][0]
+
+
+def test_stable_warns_above_mu_one(cli) -> None:
+    (stable,) = json.loads(cli("mechanics", "derive", "--mu", "1.2", "--model", "stable", "--json").out)
+    mu_warning = [w for w in stable["warnings"] if w.startswith("--mu: ")]
+    assert len(mu_warning) == 1 and "the STABLE bound is not conservative for mu 1.2 > 1" in mu_warning[0]
+    # 0.05 + 0.46 / 1.2 = 0.433 m, below D + c^2/a = 0.41 + 2 * 0.05 (corners) and 0.41 + 0.0293 (uniform)
+    assert "its R_min 0.433 m" in mu_warning[0] and "(0.510 m)" in mu_warning[0] and "(0.439 m)" in mu_warning[0]
+    for mu in ("1", "0.9"):
+        (row,) = json.loads(cli("mechanics", "derive", "--mu", mu, "--model", "stable", "--json").out)
+        assert not [w for w in row["warnings"] if w.startswith("--mu: ")]
+    # the ellipsoid model gets no such warning
+    (ellipsoid,) = json.loads(cli("mechanics", "derive", "--mu", "1.2", "--model", "ellipsoid", "--json").out)
+    assert not [w for w in ellipsoid["warnings"] if w.startswith("--mu: ")]
+    sweep = json.loads(cli("mechanics", "sweep", "--mu", "0.5:1.5:0.1", "--json").out)
+    assert any(
+        w.startswith("--mu: the STABLE bound is not conservative for mu > 1 (5 of 11") for w in sweep["warnings"]
+    )

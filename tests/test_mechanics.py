@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from scipy.optimize import nnls
 
 from pushing_mechanics.contact import contact_wrench_edges
@@ -65,7 +68,7 @@ def test_the_papers_pair_does_not_follow_from_the_derivation() -> None:
 
 
 geometries = st.builds(
-    lambda wb, b, s, frac, pressure: PusherGeometry(wb, b, s, frac * s / 2, pressure),
+    lambda wb, b, s, frac, pressure: PusherGeometry(wb, b, s, frac * s / 2, pressure, bumper_width=2 * s),
     st.floats(0.1, 1.0),
     st.floats(0.0, 0.3),
     st.floats(0.02, 0.3),
@@ -266,3 +269,122 @@ def test_exactly_one_mode(vp: tuple[float, float, float], mu: float, lo: float, 
 def test_contact_segment_outside_the_face_is_rejected() -> None:
     with pytest.raises(ValueError, match="contact segment"):
         quasistatic_contact([0.4, 0.0, 0.0], 0.3, A, C, y_lo=-0.2, y_hi=0.0)
+
+
+# ---- the car's limits and the STABLE model's range (issue 17, item 7) ------------------------------
+def test_usable_limit_is_the_smaller_of_the_two() -> None:
+    lim = steering_limit(0.6)  # phi_push 0.401 rad > MuSHR's 0.314 rad
+    assert lim.car_steer_max_rad == 0.314 and lim.car_limit_binds
+    assert lim.usable_steer_rad == 0.314 and lim.usable_r_min_m == pytest.approx(L / math.tan(0.314))
+    low = steering_limit(0.25)
+    assert not low.car_limit_binds and low.usable_steer_rad == low.steer_max_rad and low.usable_r_min_m == low.r_min_m
+    sweep = steering_limits(np.linspace(0.1, 0.9, 81), PusherGeometry(steer_max=0.2))
+    np.testing.assert_array_equal(sweep["usable_steer_rad"], np.minimum(sweep["steer_max_rad"], 0.2))
+    np.testing.assert_array_equal(sweep["car_limit_binds"], sweep["steer_max_rad"] > 0.2)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field", "text"),
+    [
+        ({"block_size": 0.3}, "block_size", "the 0.3 m block is wider than the 0.25 m bumper"),
+        ({"block_size": 0.1, "bumper_width": 0.09}, "block_size", "wider than the 0.09 m bumper"),
+        ({"block_size": 0.2, "lateral_offset": -0.04}, "offset", "hangs 0.015 m over the edge"),
+        ({"bumper_width": -1.0}, "bumper_width", "must be > 0 m"),
+        ({"steer_max": 0.0}, "steer_max", "must be in (0, pi/2) rad"),
+    ],
+)
+def test_block_must_fit_on_the_bumper(kwargs: dict[str, float], field: str, text: str) -> None:
+    with pytest.raises(MechanicsInputError) as info:
+        PusherGeometry(**kwargs)
+    assert info.value.field == field and text in info.value.problem
+    PusherGeometry(block_size=0.2, lateral_offset=0.025)  # 0.125 m: exactly at the bumper's edge
+
+
+@given(geometries)
+def test_stable_crossover(g: PusherGeometry) -> None:
+    """STABLE (no-slip only) falls below the ellipsoid's pivot bound exactly above mu* >= 1."""
+    from pushing_mechanics.limits import STABLE_CONSERVATIVE_MU, stable_crossover_mu
+
+    corners = PusherGeometry(g.wheelbase, g.bumper_offset, g.block_size, g.lateral_offset, "corners", g.bumper_width)
+    assert stable_crossover_mu(corners) == pytest.approx(STABLE_CONSERVATIVE_MU, rel=1e-12)
+    crossover = stable_crossover_mu(g)
+    assert crossover >= 1.0 - 1e-12
+    above, below = 1.01 * crossover, 0.99 * crossover
+    assert steering_limit(above, g, "stable").r_min_m < steering_limit(above, g).r_min_m
+    assert steering_limit(below, g, "stable").r_min_m >= steering_limit(below, g).r_min_m
+    assert steering_limit(above, g).binding == "rotation"  # the ellipsoid model's pivot bound D + c^2/a
+
+
+def test_limit_warnings() -> None:
+    from pushing_mechanics.limits import limit_warnings
+
+    assert limit_warnings(0.25) == [] and limit_warnings(1.0, PusherGeometry(steer_max=1.0), "stable") == []
+    (car,) = limit_warnings(0.6)
+    assert car.field == "steer_max" and "ellipsoid phi_push 0.401 rad exceeds the car's steering limit 0.314" in str(
+        car
+    )
+    fields = [w.field for w in limit_warnings(1.05, model="stable")]
+    assert fields == ["steer_max", "mu"]
+    (only,) = limit_warnings(1.05, PusherGeometry(steer_max=1.0), "stable")
+    assert "not conservative for mu 1.05 > 1" in only.problem and "above mu 1.18" in only.problem
+    assert limit_warnings(1.05, PusherGeometry(steer_max=1.0), "ellipsoid") == []
+
+
+# ---- the sweep figure ------------------------------------------------------------------------------
+def _dashed(ax: Axes) -> list[Line2D]:
+    return [line for line in ax.get_lines() if line.get_linestyle() == "--"]
+
+
+def _legend_labels(ax: Axes) -> list[str]:
+    legend = ax.get_legend()
+    return [] if legend is None else [t.get_text() for t in legend.get_texts()]
+
+
+def test_sweep_figure_draws_the_cars_limit_and_labels_every_dashed_line() -> None:
+    import matplotlib.pyplot as plt
+
+    from pushing_mechanics.figures import sweep_figure
+
+    fig = sweep_figure(np.linspace(0.1, 0.9, 81))
+    try:
+        ax_r, ax_p = fig.axes
+        limits = [ln for ln in _dashed(ax_p) if np.allclose(ln.get_ydata(), 0.314)]
+        assert len(limits) == 1 and "phi_max" in str(limits[0].get_label())
+        radius = [ln for ln in _dashed(ax_r) if np.allclose(ln.get_ydata(), L / math.tan(0.314))]
+        assert len(radius) == 1
+        for ax in (ax_r, ax_p):
+            dashed = _dashed(ax)
+            assert len(dashed) == 2  # the car's limit and the planner's default 0.17 rad
+            assert {str(ln.get_label()) for ln in dashed} <= set(_legend_labels(ax))
+    finally:
+        plt.close(fig)
+
+
+def _reference_markers(fig: Figure) -> list[str]:
+    labels = [str(ln.get_label()) for ax in fig.axes for ln in ax.get_lines()]
+    return [label for label in labels if label.startswith(("paper", "upstream"))]
+
+
+@pytest.mark.parametrize(
+    ("geometry", "mu", "expected"),
+    [
+        (PusherGeometry(), (0.1, 0.9), 4),  # two points on two panels
+        (PusherGeometry(pressure="disc"), (0.1, 0.9), 4),  # both points are friction-bound: c does not matter
+        (PusherGeometry(wheelbase=0.33), (0.1, 0.9), 0),
+        (PusherGeometry(block_size=0.15), (0.1, 0.9), 0),
+        (PusherGeometry(lateral_offset=0.02), (0.1, 0.9), 0),
+        (PusherGeometry(), (0.3, 0.9), 2),  # the upstream script's mu 0.214 is outside the range
+    ],
+)
+def test_reference_markers_only_for_their_geometry(
+    geometry: PusherGeometry, mu: tuple[float, float], expected: int
+) -> None:
+    import matplotlib.pyplot as plt
+
+    from pushing_mechanics.figures import sweep_figure
+
+    fig = sweep_figure(np.linspace(*mu, 41), geometry)
+    try:
+        assert len(_reference_markers(fig)) == expected
+    finally:
+        plt.close(fig)

@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
+from ..car import CarParams
 from ..errors import FieldError
 from .common import add_json_flag, finite_float, print_json
+
+CAR = CarParams()  # the MuSHR car: the defaults of the geometry flags
 
 MODEL_CHOICES = ("ellipsoid", "stable", "both")
 
@@ -46,13 +50,29 @@ def parse_mu_values(text: str) -> list[float]:
 
 def _add_geometry(p: argparse.ArgumentParser) -> None:
     p.add_argument("--block-size", type=finite_float, default=0.1, metavar="M", help="cube side (default 0.1 m)")
-    p.add_argument("--wheelbase", type=finite_float, default=0.29, metavar="M", help="wheelbase L (default 0.29 m)")
+    p.add_argument(
+        "--wheelbase", type=finite_float, default=CAR.wheelbase, metavar="M", help="wheelbase L (default %(default)g m)"
+    )
     p.add_argument(
         "--bumper-offset",
         type=finite_float,
-        default=0.07,
+        default=CAR.bumper_offset,
         metavar="M",
-        help="front axle to bumper face (default 0.07 m)",
+        help="front axle to bumper face (default %(default)g m)",
+    )
+    p.add_argument(
+        "--bumper-width",
+        type=finite_float,
+        default=CAR.width,
+        metavar="M",
+        help="bumper width; a block whose face does not fit on it is refused (default %(default)g m, the car's width)",
+    )
+    p.add_argument(
+        "--steer-max",
+        type=finite_float,
+        default=CAR.steer_max,
+        metavar="RAD",
+        help="the car's steering limit phi_max; the usable limit is min(phi_push, phi_max) (default %(default)g rad)",
     )
     p.add_argument(
         "--offset",
@@ -75,6 +95,8 @@ FLAGS = {
     "bumper_offset": "--bumper-offset",
     "offset": "--offset",
     "pressure": "--pressure",
+    "bumper_width": "--bumper-width",
+    "steer_max": "--steer-max",
     "mu": "--mu",
 }
 
@@ -85,9 +107,30 @@ def _geometry(args: argparse.Namespace) -> Any:
     from pushing_mechanics.geometry import PusherGeometry
 
     try:
-        return PusherGeometry(args.wheelbase, args.bumper_offset, args.block_size, args.offset, args.pressure)
+        return PusherGeometry(
+            args.wheelbase,
+            args.bumper_offset,
+            args.block_size,
+            args.offset,
+            args.pressure,
+            bumper_width=args.bumper_width,
+            steer_max=args.steer_max,
+        )
     except MechanicsInputError as exc:
         raise FieldError(FLAGS.get(exc.field, exc.field), exc.problem) from None
+
+
+def _warnings(mu: Any, geometry: Any, models: tuple[str, ...]) -> list[str]:
+    """The cautions of :func:`pushing_mechanics.limits.limit_warnings` as ``--flag: problem`` lines."""
+    from pushing_mechanics.limits import limit_warnings
+
+    return [f"{FLAGS.get(w.field, w.field)}: {w.problem}" for m in models for w in limit_warnings(mu, geometry, m)]
+
+
+def _print_warnings(lines: list[str]) -> None:
+    """One line each on stderr (also under --json, which carries them in its ``warnings``)."""
+    for line in lines:
+        print(f"pushr: warning: {line}", file=sys.stderr)
 
 
 def register(groups: Any) -> None:
@@ -146,31 +189,40 @@ def register(groups: Any) -> None:
 def _limits(mu: float, geometry: Any, model: str) -> list[dict[str, Any]]:
     from pushing_mechanics.limits import steering_limit
 
-    models = ("ellipsoid", "stable") if model == "both" else (model,)
     rows = []
-    for name in models:
+    for name in _models(model):
         row = steering_limit(mu, geometry, name).to_dict()
         row["c_m"] = geometry.c
         row["block_offset_m"] = geometry.block_offset
+        row["bumper_width_m"] = geometry.bumper_width
+        row["warnings"] = _warnings(mu, geometry, (name,))
         rows.append(row)
     return rows
+
+
+def _models(model: str) -> tuple[str, ...]:
+    return ("ellipsoid", "stable") if model == "both" else (model,)
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
     (mu,) = _single_mu(args.mu)
     geometry = _geometry(args)
     rows = _limits(mu, geometry, args.model)
+    _print_warnings([w for r in rows for w in r["warnings"]])
     if args.json:
         print_json(rows)
         return 0
     print(
         f"mu {mu:g}, block {geometry.block_size:g} m, L {geometry.wheelbase:g} m, bumper offset "
         f"{geometry.bumper_offset:g} m, lateral offset {geometry.lateral_offset:g} m, D {geometry.block_offset:g} m, "
-        f"c {geometry.c:.4g} m ({geometry.pressure})"
+        f"c {geometry.c:.4g} m ({geometry.pressure}); car: phi_max {geometry.steer_max:g} rad, "
+        f"bumper {geometry.bumper_width:g} m wide"
     )
     for r in rows:
+        binds = " (the car's limit binds)" if r["car_limit_binds"] else ""
         print(
             f"  {r['model']:<9} R_min {r['r_min_m']:.3f} m  phi_push {r['steer_max_rad']:.3f} rad  "
+            f"usable {r['usable_steer_rad']:.3f} rad / {r['usable_r_min_m']:.3f} m{binds}  "
             f"(left {r['r_min_left_m']:.3f} m, right {r['r_min_right_m']:.3f} m; binding: {r['binding']})"
         )
     return 0
@@ -197,6 +249,10 @@ SWEEP_COLUMNS = (
     "ellipsoid_binding",
     "stable_r_min_m",
     "stable_steer_rad",
+    "ellipsoid_usable_steer_rad",
+    "ellipsoid_car_limit_binds",
+    "stable_usable_steer_rad",
+    "stable_car_limit_binds",
 )
 
 
@@ -217,12 +273,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         "friction",
         "rotation",
     )
-    rows = [
-        (f"{m:.6g}", f"{er:.6f}", f"{ep:.6f}", b, f"{sr:.6f}", f"{sp:.6f}")
-        for m, er, ep, b, sr, sp in zip(
-            mu, ell["r_min_m"], ell["steer_max_rad"], binding, stb["r_min_m"], stb["steer_max_rad"], strict=True
-        )
-    ]
+    columns: dict[str, list[Any]] = {
+        "mu": mu.tolist(),
+        "ellipsoid_r_min_m": ell["r_min_m"].tolist(),
+        "ellipsoid_steer_rad": ell["steer_max_rad"].tolist(),
+        "ellipsoid_binding": binding.tolist(),
+        "stable_r_min_m": stb["r_min_m"].tolist(),
+        "stable_steer_rad": stb["steer_max_rad"].tolist(),
+        "ellipsoid_usable_steer_rad": ell["usable_steer_rad"].tolist(),
+        "ellipsoid_car_limit_binds": ell["car_limit_binds"].tolist(),
+        "stable_usable_steer_rad": stb["usable_steer_rad"].tolist(),
+        "stable_car_limit_binds": stb["car_limit_binds"].tolist(),
+    }
+    rows = [(f"{m:.6g}", *(_cell(columns[c][i]) for c in SWEEP_COLUMNS[1:])) for i, m in enumerate(mu)]
+    warnings = _warnings(mu, geometry, ("ellipsoid", "stable"))
+    _print_warnings(warnings)
     outputs: dict[str, str] = {}
     if args.csv:
         from ..atomic import write_text
@@ -237,17 +302,37 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
         from ..viz import save_figure
 
-        save_figure(sweep_figure(mu, geometry), args.png, dpi=_dpi(args.dpi))
+        save_figure(sweep_figure(mu, geometry, steer_push=CAR.steer_push), args.png, dpi=_dpi(args.dpi))
         outputs["png"] = str(Path(args.png))
     if args.json:
-        print_json({"points": len(rows), "mu_min": float(mu.min()), "mu_max": float(mu.max()), **outputs})
+        print_json(
+            {
+                "points": len(rows),
+                "mu_min": float(mu.min()),
+                "mu_max": float(mu.max()),
+                **outputs,
+                "car_steer_max_rad": geometry.steer_max,
+                "warnings": warnings,
+                **columns,
+            }
+        )
     elif outputs:
         print(f"{len(rows)} values of mu from {mu.min():g} to {mu.max():g}; wrote " + ", ".join(outputs.values()))
     else:
-        print("  ".join(f"{c:>19}" for c in SWEEP_COLUMNS))
+        widths = [max(len(c), 9) for c in SWEEP_COLUMNS]
+        print("  ".join(f"{c:>{w}}" for c, w in zip(SWEEP_COLUMNS, widths, strict=True)))
         for r in rows:
-            print("  ".join(f"{v:>19}" for v in r))
+            print("  ".join(f"{v:>{w}}" for v, w in zip(r, widths, strict=True)))
     return 0
+
+
+def _cell(value: Any) -> str:
+    """A CSV / table cell: numbers to 6 decimals, booleans as true / false."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:.6f}"
+    return str(value)
 
 
 # ---- figure ------------------------------------------------------------------------------------
@@ -258,9 +343,11 @@ def cmd_figure(args: argparse.Namespace) -> int:
 
     from ..viz import save_figure
 
+    warnings = _warnings(mu, geometry, ("ellipsoid", "stable"))
+    _print_warnings(warnings)
     save_figure(pushing_figure(mu, geometry), args.png, dpi=_dpi(args.dpi))
     if args.json:
-        print_json({"mu": mu, "png": str(Path(args.png))})
+        print_json({"mu": mu, "png": str(Path(args.png)), "warnings": warnings})
     else:
         print(f"wrote {args.png}")
     return 0
@@ -275,7 +362,13 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
 
     mu, params, turn = job
     geometry = PusherGeometry(
-        params["wheelbase"], params["bumper_offset"], params["block_size"], params["lateral_offset"], params["pressure"]
+        params["wheelbase"],
+        params["bumper_offset"],
+        params["block_size"],
+        params["lateral_offset"],
+        params["pressure"],
+        bumper_width=params["bumper_width"],
+        steer_max=params["steer_max"],
     )
     ellipsoid = steering_limit(mu, geometry)
     stable = steering_limit(mu, geometry, "stable")
@@ -287,6 +380,7 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
         floor_mu=params["floor_mu"],
         wheelbase=params["wheelbase"],
         bumper_offset=params["bumper_offset"],
+        car_width=params["bumper_width"],
         lateral_offset=params["lateral_offset"],
         speed=params["speed"],
         distance=params["distance"],
@@ -326,6 +420,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         "block_size": geometry.block_size,
         "lateral_offset": geometry.lateral_offset,
         "pressure": geometry.pressure,
+        "bumper_width": geometry.bumper_width,
+        "steer_max": geometry.steer_max,
         "block_mass": args.block_mass,
         "floor_mu": args.floor_mu,
         "speed": args.speed,
@@ -338,6 +434,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         PushSetup(
             mu=mus[0],
             block_size=geometry.block_size,
+            car_width=geometry.bumper_width,
             block_mass=args.block_mass,
             floor_mu=args.floor_mu,
             speed=args.speed,
