@@ -74,11 +74,9 @@ def trial_config(spec: TrialSpec) -> Any:
     o = spec.overrides
     planner = PlannerConfig()
     if o.planner_mu is not None:
-        from pushing_mechanics import PusherGeometry, steering_limit
+        from pushr.push_steering import usable_push_steer
 
-        car = planner.car
-        steer = steering_limit(o.planner_mu, PusherGeometry(car.wheelbase, car.bumper_offset)).steer_max_rad
-        planner = replace(planner, steer_push=steer)
+        planner = replace(planner, steer_push=usable_push_steer(o.planner_mu, planner.car))
     noise = None
     if o.noise_scale != 1.0:
         base = PlantNoise()

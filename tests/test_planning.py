@@ -240,3 +240,20 @@ def test_clearance_is_kept_where_possible_and_dropped_where_not() -> None:
     with pytest.raises(PlanningFailed):
         plan_scenario(s4b, assign(s4b).assignment, PlannerConfig())
     assert planned("S4.b")["statistics"]["clearance_m"] == 0.0
+
+
+def test_a_friction_beyond_the_cars_steering_plans_at_the_cars_limit(tmp_path: Path) -> None:
+    """At mu 0.6 the stable set allows 0.401 rad while pushing, more than the car's 0.314 rad: the planner (and
+    every other user of ``--mu`` / ``planner_mu``) gets the usable min(stable, car) limit."""
+    from pushing_mechanics import PusherGeometry, steering_limit
+    from pushr.car import CarParams
+    from pushr.cli.main import main
+    from pushr.push_steering import usable_push_steer
+
+    car = CarParams()
+    assert steering_limit(0.6, PusherGeometry()).steer_max_rad == pytest.approx(0.4014, abs=1e-4)
+    assert usable_push_steer(0.6, car) == car.steer_max
+    assert usable_push_steer(0.25, car) == pytest.approx(steering_limit(0.25, PusherGeometry()).steer_max_rad)
+    out = tmp_path / "plan.json"
+    assert main(["plan", "S2.a", "--mu", "0.6", "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["phases"]["push"]["steer_limit"] == car.steer_max

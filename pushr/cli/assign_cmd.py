@@ -54,10 +54,9 @@ def cmd_assign(args: argparse.Namespace) -> int:
     car = CarParams()
     steer_push = None
     if args.mu is not None:
-        from pushing_mechanics import PusherGeometry, steering_limit
+        from ..push_steering import usable_push_steer
 
-        geometry = PusherGeometry(car.wheelbase, car.bumper_offset)
-        steer_push = steering_limit(args.mu, geometry).steer_max_rad
+        steer_push = usable_push_steer(args.mu, car)
     if args.time_limit <= 0:
         raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
     result = assign(scenario, args.method, args.cost, args.w, args.cell, car, steer_push, args.time_limit)

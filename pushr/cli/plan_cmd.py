@@ -75,9 +75,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     car = CarParams()
     steer_push = args.steer_push
     if args.mu is not None:
-        from pushing_mechanics import PusherGeometry, steering_limit
+        from ..push_steering import usable_push_steer
 
-        steer_push = steering_limit(args.mu, PusherGeometry(car.wheelbase, car.bumper_offset)).steer_max_rad
+        steer_push = usable_push_steer(args.mu, car)
     if steer_push is not None and not (0 < steer_push < 1.5):
         raise FieldError("--steer-push", f"must be in (0, 1.5) rad, got {steer_push:g}")
     from ..planning.model import PlannerConfig
