@@ -31,7 +31,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -96,6 +97,25 @@ class ExperimentConfig:
         """sha256 (first 16 hex digits) of the canonical JSON of the plant and the overrides."""
         blob = json.dumps({"plant": self.plant, "overrides": self.overrides.as_dict()}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def subset(self, systems: Sequence[str] | None = None, scenarios: Sequence[str] | None = None) -> ExperimentConfig:
+        """The same config restricted to some of its systems and scenarios (``--systems``, ``--scenarios``).
+
+        The config hash is unchanged (it covers the plant and the overrides only), so the trials of a subset are
+        the whole config's: a later run of the whole config finds them done.
+        """
+        picked = {}
+        for flag, wanted, have in (("--systems", systems, self.systems), ("--scenarios", scenarios, self.scenarios)):
+            if wanted is None:
+                picked[flag] = have
+                continue
+            unknown = [w for w in wanted if w not in have]
+            if unknown or not wanted:
+                raise ConfigError(
+                    flag, f"{', '.join(unknown) or 'nothing'} not in config {self.name!r} (it has: {', '.join(have)})"
+                )
+            picked[flag] = tuple(w for w in have if w in wanted)  # the config's order
+        return replace(self, systems=picked["--systems"], scenarios=picked["--scenarios"])
 
     def trial_specs(self, trials: int | None = None) -> list[TrialSpec]:
         """Every trial, seed-major (so an interrupted run has covered every cell a little), then scenario, system."""

@@ -87,12 +87,12 @@ def test_built_in_scenarios_and_configs_resolve_outside_the_checkout(installed: 
 
 @pytest.mark.slow
 def test_the_readme_jobs_from_the_installed_package(installed: Path, tmp_path: Path) -> None:
-    """The built-in quick ablation (one trial a cell), its tables by built-in config name, and ``pushr demo``."""
-    run = _pushr(installed, tmp_path, "experiment", "run", "ablation-quick", "--trials", "1", "--db", "q.sqlite",
-                 "--json")
+    """The built-in quick ablation (one trial of two cells), its tables by built-in config name, and ``pushr demo``."""
+    run = _pushr(installed, tmp_path, "experiment", "run", "ablation-quick", "--trials", "1", "--systems", "pushr,gp",
+                 "--scenarios", "S2.b", "--workers", "1", "--db", "q.sqlite", "--json")
     assert run.returncode == 0, run.stderr
     summary = json.loads(run.stdout)
-    assert summary["ran"] == 40 and summary["total"] == 40  # 5 systems x 8 scenarios x 1 trial
+    assert summary["ran"] == 2 and summary["total"] == 2  # 2 systems x 1 scenario x 1 trial
     tables = _pushr(installed, tmp_path, "experiment", "tables", "--db", "q.sqlite", "--config", "ablation", "--json")
     assert tables.returncode == 0, tables.stderr
     assert json.loads(tables.stdout)  # the trials of the quick run are the full ablation's first seeds

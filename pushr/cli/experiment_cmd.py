@@ -27,6 +27,8 @@ def register(groups: Any) -> None:
     )
     p.add_argument("config", metavar="CONFIG", help="experiment config YAML, or: ablation, ablation-quick")
     p.add_argument("--trials", type=int, metavar="N", help="trials per (system, scenario) instead of the config's")
+    p.add_argument("--systems", metavar="A,B", help="only these of the config's systems (same trials, same store)")
+    p.add_argument("--scenarios", metavar="A,B", help="only these of the config's scenarios (same trials, same store)")
     p.add_argument("--workers", type=int, metavar="N", help="processes (local) or CPUs (local Ray); default all")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool (default) or Ray")
     p.add_argument("--ray-address", metavar="ADDR", help="an existing Ray cluster (default: start a local one)")
@@ -46,11 +48,16 @@ def register(groups: Any) -> None:
     t.set_defaults(handler=cmd_tables)
 
 
+def _names(text: str | None) -> list[str] | None:
+    """A comma-separated list flag (None: not given)."""
+    return None if text is None else [n.strip() for n in text.split(",") if n.strip()]
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from experiments.config import load_config
     from experiments.runner import run_experiment
 
-    config = load_config(args.config)
+    config = load_config(args.config).subset(_names(args.systems), _names(args.scenarios))
     if args.workers is not None and args.workers < 1:
         raise FieldError("--workers", f"must be >= 1, got {args.workers}")
     try:
