@@ -25,6 +25,7 @@ from .pose import Pose, wrap_scalar
 from .workspace import Workspace
 
 DEFAULT_BLOCK_SIZE = 0.1  # m, the paper's wooden cubes
+RUN_IN = 0.5  # m: the straight drive from the pre-contact pose into contact (the planner's PlannerConfig.run_in)
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,9 +56,20 @@ class Task:
         """Rear-axle pose with the block flush on the bumper, ``block_offset`` behind its centre."""
         return Pose(self.start[0], self.start[1], self.push_heading).forward(-block_offset)
 
-    def pre_contact_pose(self, block_offset: float, run_in: float = 0.5) -> Pose:
+    def pre_contact_pose(self, block_offset: float, run_in: float = RUN_IN) -> Pose:
         """The pose ``run_in`` metres further back, from which the car drives straight into contact."""
         return self.contact_pose(block_offset).forward(-run_in)
+
+    @property
+    def delivery_heading(self) -> float:
+        """The car's heading (rad, CCW) on delivery: ``goal_heading`` where given, else the start-to-goal direction."""
+        if self.goal_heading is not None:
+            return self.goal_heading
+        return math.atan2(self.goal[1] - self.start[1], self.goal[0] - self.start[0])
+
+    def delivery_pose(self, block_offset: float) -> Pose:
+        """Rear-axle pose with the block's centre on its goal, ``block_offset`` ahead on the delivery heading."""
+        return Pose(self.goal[0], self.goal[1], self.delivery_heading).forward(-block_offset)
 
     @property
     def distance(self) -> float:
@@ -192,8 +204,10 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
     start footprint (car rectangle, block square) in the arena and clear of
     obstacles; no two blocks overlapping; no two goals overlapping (two blocks
     cannot share a goal); no robot overlapping another robot or a block at the
-    start; a block's goal distinct from its start; a fixed assignment that
-    names known robots and assigns every block exactly once.
+    start; a block's goal distinct from its start; the car inside the arena and
+    clear of obstacles at each block's contact pose, pre-contact pose and
+    run-in, and (with the block) at its delivery pose (:func:`_check_push_poses`);
+    a fixed assignment that names known robots and assigns every block exactly once.
     """
     car = car or CarParams()
     ws = scenario.workspace
@@ -261,9 +275,68 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
         i, j = pair
         raise ScenarioError(f"robots[{robots[i].id}].start", f"car footprint overlaps block '{blocks[j].id}'")
 
+    for b in blocks:
+        _check_push_poses(b, car, ws)
     _check_assignment(scenario)
     _check_cell_size(scenario)
     return scenario
+
+
+def _fmt_pose(pose: Pose) -> str:
+    return f"[{pose.x:.3f}, {pose.y:.3f}, {pose.yaw:.4f}]"
+
+
+def _obstacle_hit(placed: NDArray[np.float64], ws: Workspace) -> str | None:
+    """The id of the first obstacle the placed footprint ``(nb, 6)`` overlaps, or None."""
+    if not ws.obstacles:
+        return None
+    hits = footprints_overlap(placed[None], ws.placed_obstacles())
+    return ws.obstacles[int(np.argmax(hits))].id if hits.any() else None
+
+
+def _check_push_poses(block: Block, car: CarParams, ws: Workspace) -> None:
+    """The poses the planner must reach to push ``block`` hold the car inside the arena and off obstacles.
+
+    The planner pushes a block on one heading only (its ``push_heading``, else the start-to-goal
+    direction; :mod:`pushr.planning.model`) and delivers it on one (``goal_heading``, else the same
+    direction), so each of these poses is a necessary condition of any plan: the car at the contact
+    pose (rear axle ``car.block_offset(size)`` behind the block's centre), at the pre-contact pose
+    ``RUN_IN`` m further back and everywhere on the straight run-in between them, and the car with the
+    block on its bumper at the delivery pose.  Other blocks are not obstacles here: whether they are in
+    the way depends on who pushes them first.
+    """
+    task = block.task
+    offset = car.block_offset(block.size)
+    arena = ws.arena.as_array()
+    contact = task.contact_pose(offset)
+    pre = contact.forward(-RUN_IN)
+    car_fp = Footprint.car(car)
+    # The car swept along the run-in: its rectangle stretched RUN_IN m backwards (exact for a straight drive).
+    run_in = Footprint(((-car.rear_overhang - RUN_IN, car.front, -0.5 * car.width, 0.5 * car.width),))
+    heading = f"push heading {task.push_heading:.4f} rad"
+    checks = (
+        (f"blocks[{block.id}].start", f"at the contact pose {_fmt_pose(contact)} ({heading})", car_fp, contact),
+        (
+            f"blocks[{block.id}].start",
+            f"at the pre-contact pose {_fmt_pose(pre)} ({RUN_IN:g} m run-in before contact, {heading})",
+            car_fp,
+            pre,
+        ),
+        (f"blocks[{block.id}].start", f"on the {RUN_IN:g} m run-in to contact ({heading})", run_in, contact),
+        (
+            f"blocks[{block.id}].goal",
+            f"with the block at the delivery pose {_fmt_pose(task.delivery_pose(offset))} "
+            f"(delivery heading {task.delivery_heading:.4f} rad)",
+            Footprint.car_pushing(car, block.size),
+            task.delivery_pose(offset),
+        ),
+    )
+    for where, what, footprint, pose in checks:
+        placed = footprint.place(pose.as_tuple())
+        if not footprint_inside(placed, arena):
+            raise ScenarioError(where, f"car footprint {what} leaves workspace.arena {ws.arena.as_list()}")
+        if (hit := _obstacle_hit(placed, ws)) is not None:
+            raise ScenarioError(where, f"car footprint {what} overlaps obstacle '{hit}'")
 
 
 def _first_pair(hits: NDArray[np.bool_]) -> tuple[int, int] | None:

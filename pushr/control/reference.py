@@ -24,13 +24,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..curves import curve_poses
 from ..pose import Pose, wrap_angle
+from ..scenario import RUN_IN
 from .base import RobotPlan
 from .projection_kernel import project_points
 
 _F = NDArray[np.float64]
 _ProjectionArrays = tuple[_F, _F, _F, _F, _F]
 
-RUN_IN = 0.5  # m: the planner's straight run-in before contact (PlannerConfig.run_in)
 EXTEND = 2.0  # m: straight extensions of the path beyond its ends, for projection
 EXTEND_POINTS = 10  # points per extension
 LIMIT_LOOKAHEAD = 0.1  # m: see Reference.steer_limit

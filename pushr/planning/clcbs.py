@@ -32,7 +32,7 @@ from ..scenario import Scenario
 from ..search.ecbs import LowLevelPlan, RootSpec, SearchLimit, conflict_based_search
 from .constraints import FOREVER, Constraint, moving, static
 from .holonomic import HolonomicHeuristic
-from .hybrid_astar import AgentPlanner
+from .hybrid_astar import AgentPlanner, LegFailure
 from .model import AgentSpec, BlockGeometry, PlannerConfig, block_geometry, build_legs
 from .trajectory import SAMPLES_PER_STEP, Trajectory
 
@@ -40,9 +40,16 @@ STAGINGS = ("joint", "two-stage")
 
 
 class PlanningFailed(PushrError):
-    """No plan within the limits: exit code 3."""
+    """No plan within the limits: exit code 3.
+
+    ``failure`` (where known): the robot, the leg and the block whose low-level search failed, and why.
+    """
 
     exit_code = 3
+
+    def __init__(self, message: str, failure: LegFailure | None = None) -> None:
+        super().__init__(" ".join(message.split()))  # one line
+        self.failure = failure
 
 
 @dataclass
@@ -60,6 +67,8 @@ class BodyConflictDomain:
         self.blocks = blocks
         self.car = Footprint.car(config.car)
         self._cache: dict[tuple[int, int], _Occupancy] = {}
+        self.root_failure: LegFailure | None = None  # a robot that cannot plan even without constraints
+        self.last_failure: LegFailure | None = None  # the latest low-level failure under constraints
 
     @property
     def num_agents(self) -> int:
@@ -75,6 +84,11 @@ class BodyConflictDomain:
     ) -> LowLevelPlan[Trajectory] | None:
         trajectory, expanded = self.planners[agent].plan(sorted(constraints))
         if trajectory is None:
+            failure = self.planners[agent].failure
+            if constraints:
+                self.last_failure = failure
+            elif self.root_failure is None:
+                self.root_failure = failure
             return None
         return LowLevelPlan(trajectory, trajectory.cost, trajectory.cost, expanded)
 
@@ -184,6 +198,10 @@ def _specs(scenario: Scenario, assignment: dict[str, list[str]], config: Planner
 
 
 def _search(planners: list[AgentPlanner], config: PlannerConfig, blocks: list[BlockGeometry], deadline: float):
+    """CBS over ``planners``; :class:`PlanningFailed` naming the robot, leg and block that failed."""
+    for p in planners:  # a leg whose fixed end is blocked fails now, before any search
+        if p.unreachable is not None:
+            raise PlanningFailed(f"no plan: {p.unreachable}", p.unreachable)
     domain = BodyConflictDomain(planners, config, blocks)
     left = deadline - time.monotonic()
     if left <= 0:
@@ -191,9 +209,17 @@ def _search(planners: list[AgentPlanner], config: PlannerConfig, blocks: list[Bl
     try:
         result = conflict_based_search(domain, [RootSpec(0.0, (None,) * len(planners))], 1.0, time_limit=left)
     except SearchLimit as exc:
-        raise PlanningFailed(str(exc)) from None
+        last = domain.last_failure
+        raise PlanningFailed(f"{exc}" + (f"; last low-level failure: {last}" if last else ""), last) from None
     if result is None:
-        raise PlanningFailed("no collision-free plan: a robot's low-level search failed under its constraints")
+        if domain.root_failure is not None:
+            raise PlanningFailed(f"no plan even without other robots: {domain.root_failure}", domain.root_failure)
+        last = domain.last_failure
+        raise PlanningFailed(
+            "no collision-free plan: every branch of the conflict-based search failed"
+            + (f"; the last: {last}" if last else ""),
+            last,
+        )
     return result
 
 
@@ -213,12 +239,13 @@ def plan_scenario(
     blocks = block_geometry(scenario, config.car)
     ws = scenario.workspace
     obstacles = ws.placed_obstacles()
+    obstacle_ids = [o.id for o in ws.obstacles]
     arena = ws.arena.as_array()
     holonomic = HolonomicHeuristic(ws, config.xy_resolution) if ws.obstacles else None
     specs = _specs(scenario, assignment, config)
 
     def planner(spec: AgentSpec, prefix: Trajectory | None = None) -> AgentPlanner:
-        return AgentPlanner(spec, config, blocks, obstacles, arena, holonomic, prefix)
+        return AgentPlanner(spec, config, blocks, obstacles, arena, holonomic, prefix, obstacle_ids)
 
     if staging == "joint":
         result = _search([planner(s) for s in specs], config, blocks, deadline)

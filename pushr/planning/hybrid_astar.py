@@ -19,6 +19,12 @@ ceil(max(Dubins / Reeds-Shepp length with the CCW yaw, holonomic distance) /
 step) for the current leg plus exact lower bounds for the later legs.  A
 robot that has finished waits at its final pose and is accepted once no
 constraint can reach it there.
+
+Before it searches, the planner checks each leg's fixed end -- its goal pose and
+its run-in -- against the arena and the resting blocks and obstacles: these do
+not depend on time or on CBS constraints, so a leg whose end is blocked can
+never be finished and the search fails at once (:attr:`AgentPlanner.failure`
+says which leg and why) instead of spending its expansion limit.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,6 +52,32 @@ CUSP_SAMPLE = 0.02  # m: sampling of a Reeds-Shepp shot to find its cusps
 INTERIOR = np.arange(1, PER) / PER  # fractions of a step at its interior samples
 
 Delivery = tuple[int, int, PoseTuple]  # (block, delivery state index, resting pose of the block)
+
+
+@dataclass(frozen=True)
+class LegFailure:
+    """Why a robot's low-level search found no trajectory: its robot, the leg it could not finish, the reason.
+
+    ``leg`` is ``approach``, ``push``, ``backoff`` (an approach that starts by backing away from a delivered
+    block) or ``wait`` (every leg done, but the final pose stays blocked by constraints); ``block`` is the id of
+    the block the leg approaches or pushes (None for ``wait``).  ``before_search``: found by the checks of the
+    legs' fixed ends, with no node expanded.
+    """
+
+    robot: str
+    leg: str
+    block: str | None
+    reason: str
+    before_search: bool = False
+
+    def __str__(self) -> str:
+        if self.block is None:
+            where = "after its last leg"
+        elif self.leg == "push":
+            where = f"push leg of block '{self.block}'"
+        else:
+            where = f"{self.leg} leg to block '{self.block}'"
+        return f"robot '{self.robot}', {where}: {self.reason}"
 
 
 @dataclass(slots=True)
@@ -79,6 +111,8 @@ class LegContext:
     delivered_boxes: NDArray[np.float64]  # (k, 6) this robot's delivered blocks during this leg
     rest: float = 0.0  # lower bound (steps) on the legs after this one
     run_in_obstacles: NDArray[np.float64] | None = None  # (n, 6) for the run-in: all but the block it meets
+    labels: tuple[str, ...] = ()  # what each row of ``obstacles`` is, for failure messages
+    run_in_labels: tuple[str, ...] = ()  # the same for ``run_in_obstacles``
     reach: float = field(init=False)  # bounding radius of the footprint about its car box's centre
     motions: NDArray[np.float64] = field(init=False)  # (P, PER, 3) body-frame poses of each primitive's samples
 
@@ -113,8 +147,10 @@ class AgentPlanner:
         arena: NDArray[np.float64],  # [xmin, ymin, xmax, ymax]
         holonomic: HolonomicHeuristic | None = None,
         prefix: Trajectory | None = None,
+        obstacle_ids: Sequence[str] = (),
     ) -> None:
-        """``prefix``: what the robot did before ``spec.start_time`` (an earlier planning stage), kept as is."""
+        """``prefix``: what the robot did before ``spec.start_time`` (an earlier planning stage), kept as is;
+        ``obstacle_ids``: the scenario obstacles' ids, in the order of ``scenario_obstacles`` (for messages)."""
         self.spec = spec
         self.config = config
         self.blocks = blocks
@@ -123,7 +159,11 @@ class AgentPlanner:
         self.prefix = prefix
         self.car = Footprint.car(config.car)
         self.step = config.step
-        self.contexts = self._contexts(scenario_obstacles.reshape(-1, 6))
+        n_obstacles = len(scenario_obstacles.reshape(-1, 6))
+        ids = list(obstacle_ids) if len(obstacle_ids) == n_obstacles else [str(k) for k in range(n_obstacles)]
+        self.contexts = self._contexts(scenario_obstacles.reshape(-1, 6), tuple(f"obstacle '{i}'" for i in ids))
+        self.unreachable = self._unreachable_leg()  # a leg whose fixed end is blocked, or None
+        self.failure: LegFailure | None = None  # why the last call of plan() found nothing
 
     # ---- precomputation ---------------------------------------------------------------------
     def _primitives(self, radius: float, reverse: bool) -> NDArray[np.float64]:
@@ -144,7 +184,7 @@ class AgentPlanner:
     def _leg_end(leg: Leg) -> PoseTuple:
         return leg.connector[-1] if leg.connector else leg.goal
 
-    def _contexts(self, scenario_obstacles: NDArray[np.float64]) -> list[LegContext]:
+    def _contexts(self, scenario_obstacles: NDArray[np.float64], obstacle_labels: tuple[str, ...]) -> list[LegContext]:
         spec, car = self.spec, self.config.car
         mine = [b for b in spec.blocks if b not in spec.delivered_before]
         others = [b for b in range(len(self.blocks)) if b not in spec.blocks]
@@ -166,6 +206,11 @@ class AgentPlanner:
             resting += [inflate(self.blocks[b].start_box(), margin) for b in others + pending if b != leg.block]
             target = [inflate(self.blocks[leg.block].start_box(), margin)] if leg.block in pending else []
             at_goal = [block_box(pose, self.blocks[b].square) for b, pose in delivered]
+            resting_labels = obstacle_labels + tuple(
+                f"block '{self.blocks[b].id}' resting at its start" for b in others + pending if b != leg.block
+            )
+            target_labels = (f"block '{self.blocks[leg.block].id}' resting at its start",) if target else ()
+            at_goal_labels = tuple(f"block '{self.blocks[b].id}' where it was delivered" for b, _ in delivered)
             radius = leg.profile.radius(car)
             footprint = self.blocks[leg.block].on_bumper if leg.profile.with_block else self.car
             contexts.append(
@@ -178,6 +223,8 @@ class AgentPlanner:
                     self._primitives(radius, leg.profile.reverse),
                     boxes(at_goal),
                     run_in_obstacles=boxes([*resting, *at_goal]),
+                    labels=resting_labels + target_labels + at_goal_labels,
+                    run_in_labels=resting_labels + at_goal_labels,
                 )
             )
             if leg.kind == "push":
@@ -235,6 +282,60 @@ class AgentPlanner:
             ok[edge] = footprint_inside(boxes[edge], self.arena)
         ok &= ~self._overlaps(boxes, obstacles, ctx.reach + _box_radius(obstacles))
         return ok, boxes
+
+    @staticmethod
+    def _run_in_samples(start: NDArray[np.float64], run: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The run-in's sample poses ``(n, PER, 3)`` from ``start`` through the connector poses ``run`` ``(n, 3)``:
+        the run-in is straight, so it is interpolated linearly."""
+        run_prev = np.vstack([start[None], run[:-1]])
+        return run_prev[:, None] + (run - run_prev)[:, None] * (np.arange(1, PER + 1) / PER)[:, None]
+
+    def _blocked(
+        self, ctx: LegContext, poses: NDArray[np.float64], obstacles: NDArray[np.float64], labels: tuple[str, ...]
+    ) -> str | None:
+        """What keeps the leg's footprint at ``poses`` (``(..., 3)``) from being free: leaving the arena, or the
+        first resting block or obstacle it overlaps; None if every pose is free."""
+        free, boxes = self._free(ctx, poses, obstacles)
+        if free.all():
+            return None
+        bad = boxes[~free]  # (k, nb, 6)
+        if not footprint_inside(bad, self.arena).all():
+            return f"leaves the arena {[float(v) for v in self.arena]}"
+        hits = footprints_overlap(bad[:, None], obstacles[None, :, None, :]).any(axis=0)  # (n,)
+        k = int(np.argmax(hits))
+        return f"overlaps {labels[k]}" if hits.any() and k < len(labels) else "overlaps a resting block or obstacle"
+
+    def _unreachable_leg(self) -> LegFailure | None:
+        """The first leg whose goal pose or run-in can never be free (time- and constraint-independent), or None.
+
+        A leg ends only at its goal pose, followed by its fixed run-in, checked against the same arena and resting
+        blocks as in :meth:`_shot`: if either is blocked no search can finish the leg.
+        """
+        for i, ctx in enumerate(self.contexts[:-1]):
+            leg = ctx.leg
+            assert leg is not None
+            goal = np.array(leg.goal, dtype=float)
+            name = "delivery pose" if leg.kind == "push" else "pre-contact pose"
+            what = self._blocked(ctx, goal[None], ctx.obstacles, ctx.labels)
+            if what is not None:
+                pose = ", ".join(f"{v:.3f}" for v in goal)
+                return self._leg_failure(i, f"its {name} [{pose}] {what} (found before searching)", True)
+            if leg.connector:
+                run = np.array(leg.connector, dtype=float).reshape(-1, 3)
+                obstacles = ctx.run_in_obstacles if ctx.run_in_obstacles is not None else ctx.obstacles
+                labels = ctx.run_in_labels if ctx.run_in_obstacles is not None else ctx.labels
+                what = self._blocked(ctx, self._run_in_samples(goal, run), obstacles, labels)
+                if what is not None:
+                    return self._leg_failure(i, f"its run-in to contact {what} (found before searching)", True)
+        return None
+
+    def _leg_failure(self, leg: int, reason: str, before_search: bool = False) -> LegFailure:
+        """A :class:`LegFailure` for leg index ``leg`` of this robot (``len(legs)``: after its last leg)."""
+        if leg >= len(self.spec.legs):
+            return LegFailure(self.spec.robot, "wait", None, reason, before_search)
+        info = self.spec.legs[leg]
+        name = "backoff" if info.kind == "approach" and info.profile.name == "backoff" else info.kind
+        return LegFailure(self.spec.robot, name, self.blocks[info.block].id, reason, before_search)
 
     # ---- heuristic -------------------------------------------------------------------------------
     def _h(self, ctx: LegContext, node: _Node) -> float:
@@ -310,8 +411,7 @@ class AgentPlanner:
         if n and not free.all():
             return None
         if len(run):
-            run_prev = np.vstack([both[-1:, -1] if n else node.pose[None], run[:-1]])
-            straight = run_prev[:, None] + (run - run_prev)[:, None] * (np.arange(1, PER + 1) / PER)[:, None]
+            straight = self._run_in_samples(both[-1, -1] if n else node.pose, run)
             free, run_boxes = self._free(ctx, straight, ctx.run_in_obstacles)
             if not free.all():
                 return None
@@ -382,8 +482,17 @@ class AgentPlanner:
 
     # ---- the search -----------------------------------------------------------------------------------
     def plan(self, constraints: Iterable[Constraint]) -> tuple[Trajectory | None, int]:
-        """The cheapest trajectory under ``constraints`` (None if none within the limits), and the expansions used."""
+        """The cheapest trajectory under ``constraints`` (None if none within the limits), and the expansions used.
+
+        On None, :attr:`failure` says which leg could not be finished and why: a leg whose fixed end is blocked
+        fails before any expansion; otherwise the leg is the furthest one the search reached.
+        """
         cfg = self.config
+        self.failure = None
+        if self.unreachable is not None:
+            self.failure = self.unreachable
+            return None, 0
+        constraints = list(constraints)
         cons = ConstraintSet(constraints)
         stats = SearchStats()
         counter = itertools.count()
@@ -410,11 +519,13 @@ class AgentPlanner:
         first = self.contexts[0]
         at_start = first.footprint.place(start.pose)[None]
         if n_legs and cons.violated(at_start, np.array([PER * start.t]), first.reach, first.delivered_boxes).any():
+            self.failure = self._leg_failure(0, "a constraint forbids its start pose")
             return None, 0
         push(start)
         since_shot: dict[int, int] = {}
         t_limit = self.spec.start_time + cfg.max_steps
         done = self.contexts[n_legs]
+        furthest = 0  # the furthest leg any expanded node was on
         while heap:
             node = heapq.heappop(heap)[3]
             ctx = self.contexts[node.leg]
@@ -427,7 +538,12 @@ class AgentPlanner:
                 continue
             closed.add(key)
             stats.expanded += 1
+            furthest = max(furthest, node.leg)
             if stats.expanded > cfg.max_expansions:
+                self.failure = self._leg_failure(
+                    furthest,
+                    f"the search gave up after {cfg.max_expansions} expansions under {len(constraints)} constraint(s)",
+                )
                 return None, stats.expanded
             if node.t >= t_limit:
                 continue
@@ -443,6 +559,11 @@ class AgentPlanner:
                     since_shot[node.leg] = since + 1
             for child in self._children(node, ctx, cons):
                 push(child)
+        self.failure = self._leg_failure(
+            furthest,
+            f"no state left to expand after {stats.expanded} expansions under {len(constraints)} constraint(s)"
+            f" within {cfg.max_steps} steps",
+        )
         return None, stats.expanded
 
     def _children(self, node: _Node, ctx: LegContext, cons: ConstraintSet) -> list[_Node]:

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..car import CarParams
 from ..footprint import Footprint
 from ..pose import Pose
-from ..scenario import Scenario
+from ..scenario import RUN_IN, Scenario
 
 PoseTuple = tuple[float, float, float]
 
@@ -58,7 +58,7 @@ class PlannerConfig:
     steer_push: float | None = None  # rad; default car.steer_push (the paper's 0.17)
     approach_reverse: bool = True  # upstream's approach profile was forward only; see docs/planning.md
     dt: float = 0.5
-    run_in: float = 0.5
+    run_in: float = RUN_IN  # m: straight drive from the pre-contact pose into contact
     xy_resolution: float = 0.1
     yaw_bins: int = 72
     heuristic_weight: float = 1.5
