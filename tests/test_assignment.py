@@ -260,7 +260,8 @@ WALLED = {
         ],
     },
     "robots": [{"id": "r1", "start": [0.5, 0.5, 0.0]}],
-    "blocks": [{"id": "b1", "start": [3.0, 2.0], "goal": [1.0, 3.5]}],
+    # pushed out of the pocket's open end (x = 4): the car's push poses fit, only the grid cell is walled in
+    "blocks": [{"id": "b1", "start": [3.0, 2.0], "goal": [1.0, 3.5], "push_heading": math.pi}],
 }
 
 
@@ -275,7 +276,7 @@ def test_unreachable_block_is_an_error(cli, tmp_path: Path) -> None:
 
 
 def test_unreachable_goal_is_an_error() -> None:
-    doc = {**WALLED, "blocks": [{"id": "b1", "start": [1.0, 3.5], "goal": [3.0, 2.0]}]}
+    doc = {**WALLED, "blocks": [{"id": "b1", "start": [1.0, 3.5], "goal": [3.0, 2.0], "goal_heading": 0.0}]}
     with pytest.raises(
         AssignmentError, match=r"blocks\[b1\]\.goal: grid cell \(6, 4\) is unreachable from the block's"
     ):

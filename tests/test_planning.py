@@ -18,7 +18,10 @@ from pushr.planning.clcbs import PlanningFailed, plan_scenario
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import plan_with_clearance
 from pushr.planning.plan_file import plan_to_dict, schedule_yaml
+from pushr.pose import Pose
+from pushr.scenario import Block, Robot, Scenario
 from pushr.scenario_io import builtin_names, load_scenario, parse_scenario
+from pushr.workspace import Rect, Workspace
 
 from .scenario_docs import dump
 
@@ -160,6 +163,106 @@ def test_an_impossible_push_fails_with_exit_code_3() -> None:
     with pytest.raises(PlanningFailed) as info:
         plan_scenario(s, {"car1": ["b1"]}, PlannerConfig(max_expansions=2000), time_limit=10)
     assert info.value.exit_code == 3
+    # The failure names the robot, the leg the search could not finish, the block, and why (issue 17 item 6).
+    failure = info.value.failure
+    assert failure is not None and (failure.robot, failure.leg, failure.block) == ("car1", "push", "b1")
+    assert not failure.before_search  # its poses are all free: only the search can find it impossible
+    assert str(info.value) == (
+        "no plan even without other robots: robot 'car1', push leg of block 'b1': "
+        "the search gave up after 2000 expansions under 0 constraint(s)"
+    )
+
+
+# ---- unreachable legs fail before searching (issue 17 item 6) ---------------------------------------------
+def _edge_scenario() -> Scenario:
+    """A block 0.2 m from the bottom edge pushed up: its pre-contact pose (rear axle 0.91 m behind the block)
+    leaves the arena.  Built without validation, which refuses it, as a program calling the planner could."""
+    return Scenario(
+        "edge",
+        Workspace.from_bounds(Rect(0.0, 0.0, 4.0, 6.0)),
+        (Robot("car1", Pose(1.0, 1.0, math.pi / 2)),),
+        (Block("block1", (3.0, 0.2), (3.0, 3.0)),),
+    )
+
+
+def test_an_unreachable_pre_contact_pose_fails_before_searching() -> None:
+    from pushr.errors import ScenarioError
+    from pushr.planning.hybrid_astar import AgentPlanner
+    from pushr.planning.model import AgentSpec, block_geometry, build_legs
+    from pushr.scenario import validate
+
+    scenario = _edge_scenario()
+    with pytest.raises(ScenarioError, match=r"^blocks\[block1\]\.start: car footprint at the pre-contact pose"):
+        validate(scenario)
+    config = PlannerConfig()
+    spec = AgentSpec("car1", 0, (1.0, 1.0, math.pi / 2), 0, build_legs(scenario, ["block1"], config), (0,))
+    ws = scenario.workspace
+    planner = AgentPlanner(spec, config, block_geometry(scenario, config.car), ws.placed_obstacles(), ws.arena.as_array())
+    trajectory, expanded = planner.plan([])
+    assert trajectory is None and expanded == 0  # not one node expanded
+    assert planner.failure is not None and planner.failure.before_search
+    assert (planner.failure.robot, planner.failure.leg, planner.failure.block) == ("car1", "approach", "block1")
+    # Through the pipeline (clearance attempt, then the fallback): the same failure, raised before any search.
+    with pytest.raises(PlanningFailed) as info:
+        plan_with_clearance(scenario, {"car1": ["block1"]}, config)
+    assert str(info.value) == (
+        "no plan: robot 'car1', approach leg to block 'block1': its pre-contact pose [3.000, -0.710, 1.571] "
+        "leaves the arena [-0.5, -0.5, 4.5, 6.5] (found before searching)"
+    )
+    assert info.value.failure == planner.failure
+
+
+# Valid scenarios the planner's model cannot push: other robots' blocks stay at their starts for the whole plan.
+BLOCKED_RUN_IN = {
+    "workspace": {"bounds": [0, 0, 4, 6]},
+    "robots": [{"id": "car1", "start": [1.0, 0.5, math.pi / 2]}, {"id": "car2", "start": [3.0, 0.5, math.pi / 2]}],
+    "blocks": [
+        {"id": "b1", "start": [2.0, 3.0], "goal": [2.0, 5.0], "push_heading": math.pi / 2},
+        # on b1's run-in: the car spans y 2.01..2.45 at b1's pre-contact pose and 2.51..2.95 at contact
+        {"id": "b2", "start": [2.0, 2.65], "goal": [3.5, 2.65], "push_heading": 0.0},
+    ],
+    "assignment": {"car1": ["b1"], "car2": ["b2"]},
+}
+
+
+def test_a_blocked_run_in_fails_before_searching_naming_robot_leg_and_block(cli, tmp_path: Path) -> None:
+    s = parse_scenario(dump(BLOCKED_RUN_IN))  # valid: whether b2 is in the way depends on who pushes it first
+    with pytest.raises(PlanningFailed) as info:
+        plan_with_clearance(s, {"car1": ["b1"], "car2": ["b2"]}, PlannerConfig())
+    failure = info.value.failure
+    assert failure is not None and failure.before_search
+    assert (failure.robot, failure.leg, failure.block) == ("car1", "approach", "b1")
+    assert "its run-in to contact overlaps block 'b2' resting at its start" in str(info.value)
+    # One robot pushing b2 out of the way first can do it.
+    assert plan_scenario(s, {"car1": ["b2", "b1"], "car2": []}).trajectories["car1"].deliveries
+    path, out = tmp_path / "blocked.yaml", tmp_path / "p.json"
+    path.write_text(dump(BLOCKED_RUN_IN))
+    result = cli("plan", str(path), "--assignment", "fixed", "--out", str(out))
+    assert result.code == 3 and not out.exists()
+    lines = result.err.strip().splitlines()
+    assert len(lines) == 1 and "robot 'car1', approach leg to block 'b1'" in lines[0], result.err
+
+
+def test_a_backoff_leg_onto_a_delivered_block_fails_before_searching() -> None:
+    """car1 delivers b1 where b2's pre-contact pose is: the backoff-and-approach leg to b2 can never end."""
+    doc = {
+        "workspace": {"bounds": [0, 0, 4, 6]},
+        "robots": [{"id": "car1", "start": [3.5, 0.5, math.pi / 2]}],
+        "blocks": [
+            {"id": "b1", "start": [1.0, 1.5], "goal": [2.0, 2.3]},
+            {"id": "b2", "start": [2.0, 3.0], "goal": [2.0, 5.0], "push_heading": math.pi / 2},
+        ],
+    }
+    s = parse_scenario(dump(doc))
+    with pytest.raises(PlanningFailed) as info:
+        plan_with_clearance(s, {"car1": ["b1", "b2"]}, PlannerConfig())
+    failure = info.value.failure
+    assert failure is not None and failure.before_search
+    assert (failure.robot, failure.leg, failure.block) == ("car1", "backoff", "b2")
+    assert str(info.value) == (
+        "no plan: robot 'car1', backoff leg to block 'b2': its pre-contact pose [2.000, 2.090, 1.571] "
+        "overlaps block 'b1' where it was delivered (found before searching)"
+    )
 
 
 def test_schedule_yaml_uses_the_clockwise_yaw() -> None:

@@ -143,6 +143,44 @@ CASES: list[tuple[str, Callable[[Doc], None], str]] = [
         "blocks[b1].start: overlaps obstacle 'o1'",
     ),
     ("huge integer", _set(["robots", 0, "start"], [10**400, 0, 0]), "robots[0].start[0]: number is too large"),
+    # Issue 17 item 6: the poses the planner must reach to push a block (push heading: b1's 1.5708, b2's towards
+    # its goal; delivery heading: towards the goal) must hold the car inside the arena and off obstacles.
+    (
+        "block too near the edge: pre-contact pose outside the arena",
+        _set(["blocks", 1, "start"], [3.0, 0.2]),  # pushed towards [3.5, 5.5]: the car starts 0.91 m below it
+        "blocks[b2].start: car footprint at the pre-contact pose [2.915, -0.706, 1.4767] (0.5 m run-in before "
+        "contact, push heading 1.4767 rad) leaves workspace.arena [-0.5, -0.5, 4.5, 6.5]",
+    ),
+    (
+        "contact pose outside a tight arena",
+        lambda doc: (
+            doc["workspace"].update(arena=[-0.1, -0.1, 4.1, 6.1]),
+            doc["blocks"][0].update(start=[1.0, 0.3], goal=[1.0, 3.0]),
+        ),
+        "blocks[b1].start: car footprint at the contact pose [1.000, -0.110, 1.5708]",  # rear end at y = -0.19
+    ),
+    (
+        "run-in crosses an obstacle between the pre-contact and contact poses",
+        # b1's car spans y 2.01..2.45 at the pre-contact pose and 2.51..2.95 at contact: the wall lies between
+        _set(["workspace", "obstacles"], [{"id": "sill", "center": [1.0, 2.48], "size": [0.5, 0.04]}]),
+        "blocks[b1].start: car footprint on the 0.5 m run-in to contact (push heading 1.5708 rad) "
+        "overlaps obstacle 'sill'",
+    ),
+    (
+        "delivery pose on an obstacle",
+        # b1 is delivered to [0.5, 5.5] heading 1.7682 rad: the car's rear axle is at [0.580, 5.098]
+        _set(["workspace", "obstacles"], [{"id": "post", "center": [0.6, 5.0], "size": [0.1, 0.1]}]),
+        "blocks[b1].goal: car footprint with the block at the delivery pose [0.580, 5.098, 1.7682] "
+        "(delivery heading 1.7682 rad) overlaps obstacle 'post'",
+    ),
+    (
+        "delivery pose outside the arena for the given goal heading",
+        lambda doc: (  # delivered facing down onto the top edge: the car's rear axle 0.41 m above it
+            doc["workspace"].update(arena=[-0.5, -0.5, 4.5, 6.3]),
+            doc["blocks"][1].update(goal=[3.5, 6.0], goal_heading=-1.5708),
+        ),
+        "blocks[b2].goal: car footprint with the block at the delivery pose [3.500, 6.410, -1.5708]",
+    ),
 ]
 
 
@@ -215,3 +253,30 @@ def test_binary_file(cli, tmp_path: Path) -> None:
     path.write_bytes(b"\xff\xfe\x00garbage")
     result = cli("scenario", "validate", str(path))
     assert result.code == 2 and "file: not UTF-8 text" in result.err
+
+
+def test_the_push_pose_check_uses_the_planners_headings() -> None:
+    """The planner pushes a block on one heading and delivers it on one (pushr.planning.model.build_legs):
+    validation checks exactly those poses, so a block by the edge is fine when pushed along the edge and refused
+    when pushed away from it."""
+    from pushr.errors import ScenarioError
+    from pushr.planning.model import PlannerConfig, build_legs
+    from pushr.scenario_io import parse_scenario
+
+    along = base()
+    along["blocks"][1].update(start=[3.0, 0.2], goal=[3.8, 0.2])  # heading 0: the car waits at x = 2.09, y = 0.2
+    scenario = parse_scenario(dump(along))
+    away = base()
+    away["blocks"][1].update(start=[3.0, 0.2], goal=[3.8, 0.2], push_heading=math.pi / 2)
+    with pytest.raises(ScenarioError, match=r"^blocks\[b2\]\.start: car footprint at the pre-contact pose"):
+        parse_scenario(dump(away))
+    # The poses validation checks are the planner's leg goals and run-in end, to the micrometre.
+    config = PlannerConfig()
+    b2 = scenario.block("b2")
+    offset = config.car.block_offset(b2.size)
+    approach, push = build_legs(scenario, ["b2"], config)
+    assert approach.goal == pytest.approx(b2.task.pre_contact_pose(offset).as_tuple(), abs=1e-6)
+    assert approach.connector[-1] == pytest.approx(b2.task.contact_pose(offset).as_tuple(), abs=1e-6)
+    assert push.goal == pytest.approx(b2.task.delivery_pose(offset).as_tuple(), abs=1e-6)
+    assert approach.goal == pytest.approx((3.0 - 0.91, 0.2, 0.0), abs=1e-9)  # 0.41 m contact + 0.5 m run-in
+    assert config.run_in == 0.5
