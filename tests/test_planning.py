@@ -197,7 +197,9 @@ def test_an_unreachable_pre_contact_pose_fails_before_searching() -> None:
     config = PlannerConfig()
     spec = AgentSpec("car1", 0, (1.0, 1.0, math.pi / 2), 0, build_legs(scenario, ["block1"], config), (0,))
     ws = scenario.workspace
-    planner = AgentPlanner(spec, config, block_geometry(scenario, config.car), ws.placed_obstacles(), ws.arena.as_array())
+    planner = AgentPlanner(
+        spec, config, block_geometry(scenario, config.car), ws.placed_obstacles(), ws.arena.as_array()
+    )
     trajectory, expanded = planner.plan([])
     assert trajectory is None and expanded == 0  # not one node expanded
     assert planner.failure is not None and planner.failure.before_search
