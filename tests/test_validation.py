@@ -34,6 +34,24 @@ def _delete(path: list[Any]) -> Callable[[Doc], None]:
     return mutate
 
 
+def _update(path: list[Any], **fields: Any) -> Callable[[Doc], None]:
+    def mutate(doc: Doc) -> None:
+        node: Any = doc
+        for key in path:
+            node = node[key]
+        node.update(fields)
+
+    return mutate
+
+
+def _all(*mutations: Callable[[Doc], None]) -> Callable[[Doc], None]:
+    def mutate(doc: Doc) -> None:
+        for m in mutations:
+            m(doc)
+
+    return mutate
+
+
 CASES: list[tuple[str, Callable[[Doc], None], str]] = [
     ("unknown top-level key", _set(["colour"], "red"), "colour: unknown key"),
     ("unknown robot key", _set(["robots", 0, "speed"], 1), "robots[0].speed: unknown key"),
@@ -153,9 +171,9 @@ CASES: list[tuple[str, Callable[[Doc], None], str]] = [
     ),
     (
         "contact pose outside a tight arena",
-        lambda doc: (
-            doc["workspace"].update(arena=[-0.1, -0.1, 4.1, 6.1]),
-            doc["blocks"][0].update(start=[1.0, 0.3], goal=[1.0, 3.0]),
+        _all(
+            _update(["workspace"], arena=[-0.1, -0.1, 4.1, 6.1]),
+            _update(["blocks", 0], start=[1.0, 0.3], goal=[1.0, 3.0]),
         ),
         "blocks[b1].start: car footprint at the contact pose [1.000, -0.110, 1.5708]",  # rear end at y = -0.19
     ),
@@ -175,9 +193,10 @@ CASES: list[tuple[str, Callable[[Doc], None], str]] = [
     ),
     (
         "delivery pose outside the arena for the given goal heading",
-        lambda doc: (  # delivered facing down onto the top edge: the car's rear axle 0.41 m above it
-            doc["workspace"].update(arena=[-0.5, -0.5, 4.5, 6.3]),
-            doc["blocks"][1].update(goal=[3.5, 6.0], goal_heading=-1.5708),
+        # delivered facing down onto the top edge: the car's rear axle 0.41 m above it, the arena 0.3 m
+        _all(
+            _update(["workspace"], arena=[-0.5, -0.5, 4.5, 6.3]),
+            _update(["blocks", 1], goal=[3.5, 6.0], goal_heading=-1.5708),
         ),
         "blocks[b2].goal: car footprint with the block at the delivery pose [3.500, 6.410, -1.5708]",
     ),
