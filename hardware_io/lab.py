@@ -79,13 +79,14 @@ class LabTrial:
     block_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
 
 
-def _contact(car_poses: np.ndarray, blocks: np.ndarray, car: CarParams, size: float) -> np.ndarray:
+def _contact(car_poses: np.ndarray, blocks: np.ndarray, car: CarParams, sizes: np.ndarray) -> np.ndarray:
     """Which robot's bumper each block rests on (-1: none), judged from poses alone (the lab has no contact
-    sensor): the block centre at most a block side (+2 cm) ahead of the bumper face and within the bumper's
-    reach sideways (half the car's width plus half a block, as the simulator's block model)."""
+    sensor): the block centre at most its side (+2 cm) ahead of the bumper face and within the bumper's
+    reach sideways (half the car's width plus half the block, as the simulator's block model); ``sizes`` ``(m,)``
+    the blocks' sides (m)."""
     out = np.full(len(blocks), -1, dtype=np.int64)
-    reach = 0.5 * car.width + 0.5 * size
-    for j, (bx, by, _) in enumerate(blocks):
+    for j, ((bx, by, _), size) in enumerate(zip(blocks, sizes, strict=True)):
+        reach = 0.5 * car.width + 0.5 * size
         for i, (x, y, yaw) in enumerate(car_poses):
             c, s = math.cos(yaw), math.sin(yaw)
             ahead = c * (bx - x) + s * (by - y) - car.front
@@ -221,7 +222,7 @@ class LabCoordinator:
         self, base: dict[str, Any], started: float, plans: list[RobotPlan], trial_id: str, t0: float
     ) -> LabTrial:
         scenario = self.scenario
-        size = scenario.blocks[0].size if scenario.blocks else 0.1
+        sizes = np.array([b.size for b in scenario.blocks], dtype=float)
         car = plans[0].car
         checker = CollisionChecker.for_scenario(scenario, car)
         limit = 2.0 * max(p.duration for p in plans) + 20.0
@@ -243,7 +244,7 @@ class LabCoordinator:
                 times.append(t)
                 poses.append(robot_poses)
                 blocks.append(block_poses)
-                failure = checker.check(t, robot_poses, block_poses, _contact(robot_poses, block_poses, car, size))
+                failure = checker.check(t, robot_poses, block_poses, _contact(robot_poses, block_poses, car, sizes))
                 if failure is not None:
                     end_reason, detail = failure.kind, failure.detail
                     break
@@ -347,13 +348,12 @@ class FakeLab:
         blocks0 = initial_block_poses(
             [b.start for b in scenario.blocks], [b.task.push_heading for b in scenario.blocks]
         )
-        size = scenario.blocks[0].size if scenario.blocks else 0.1
         self.plant = KinematicPlant(
             scenario.robot_starts(),
             dt=1.0 / RATE_HZ,
             seed=seed,
             blocks=blocks0,
-            block_size=size,
+            block_size=np.array([b.size for b in scenario.blocks], dtype=float),
             block_physics=BlockPhysics(mu=SIM_DEFAULT_MU["kinematic"]),
         )
         self._lock = threading.Lock()

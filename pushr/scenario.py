@@ -208,6 +208,7 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
 
     _check_unique_ids(scenario)
     _check_sizes(scenario)
+    _check_block_widths(scenario, car)
 
     obstacles = ws.placed_obstacles()
     bounds, arena = ws.bounds, ws.arena.as_array()
@@ -279,6 +280,18 @@ def _check_sizes(scenario: Scenario) -> None:
     for o in scenario.workspace.obstacles:
         if not (o.size[0] > 0.0 and o.size[1] > 0.0):
             raise ScenarioError(f"workspace.obstacles[{o.id}].size", f"sizes must be > 0, got {list(o.size)}")
+
+
+def _check_block_widths(scenario: Scenario, car: CarParams) -> None:
+    """Blocks may differ in size, but none may be wider than the bumper: the pushing model (the motion cone and
+    the stable steering limit of :mod:`pushing_mechanics`) assumes the block's whole face on the bumper."""
+    for b in scenario.blocks:
+        if b.size > car.width + 1e-9:
+            raise ScenarioError(
+                f"blocks[{b.id}].size",
+                f"{b.size:g} m is wider than the car's {car.width:g} m bumper; the pushing model needs the "
+                "block's whole face on the bumper",
+            )
 
 
 def _check_unique_ids(scenario: Scenario) -> None:

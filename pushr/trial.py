@@ -172,6 +172,7 @@ def goal_plans(scenario: Scenario, assignment: dict[str, list[str]], config: Pla
                 limits,
                 car,
                 car.block_offset(scenario.blocks[0].size if scenario.blocks else 0.1),
+                {b.id: car.block_offset(b.size) for b in scenario.blocks},
             )
         )
     return plans
@@ -184,8 +185,7 @@ def _estimated_makespan(plans: list[RobotPlan], car: CarParams) -> float:
 
 
 def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams, blocks: NDArray[np.float64]) -> Plant:
-    """The plant ``sim`` with the scenario's robots at their (perturbed) starts and its blocks."""
-    size = scenario.blocks[0].size if scenario.blocks else 0.1
+    """The plant ``sim`` with the scenario's robots at their (perturbed) starts and its blocks, each at its size."""
     common: dict[str, Any] = {
         "car": car,
         "dt": 1.0 / config.rate_hz,
@@ -193,7 +193,7 @@ def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams
         "noise": config.plant_noise,
         "seed": config.seed,
         "blocks": blocks,
-        "block_size": size,
+        "block_size": np.array([b.size for b in scenario.blocks], dtype=float),
         "block_physics": config.block_physics or BlockPhysics(mu=SIM_DEFAULT_MU[sim]),
     }
     if sim == "kinematic":

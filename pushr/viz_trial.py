@@ -7,7 +7,11 @@
 - :func:`trial_animation`: the trial replayed as a GIF (matplotlib, blitted; Pillow writes the GIF): the cars as their
   footprints (``[-rear_overhang, front] x [-width/2, width/2]`` in the rear-axle frame), the blocks as squares
   (outlined in the robot's colour while a bumper pushes them), the executed paths growing, the sim time.  One
-  frame per ``1/fps`` s of sim time, so the GIF plays in real time.
+  frame per ``1/fps`` s of sim time, so the GIF plays in real time.  Its size in pixels is ``size`` (width,
+  height; default :data:`DEFAULT_GIF_HEIGHT` px tall, as wide as the arena's aspect needs); the fonts scale with
+  the height so the title, ticks and clock stay legible.
+
+Every block is drawn at its own size.
 
 Import this module only where a picture is made: it loads matplotlib (Agg).
 """
@@ -33,6 +37,13 @@ if TYPE_CHECKING:
     from .trial import TrialResult
 
 START_ALPHA = 0.3  # the robots and blocks at their starts, faded under what happened
+GIF_DPI = 100  # dots per inch the GIF is rendered at (only the pixel size matters)
+DEFAULT_GIF_HEIGHT = 640  # px: the GIF's default height
+GIF_FONT_HEIGHT = 640  # px: the height at which the GIF's fonts have their nominal sizes (below)
+GIF_FONTS = {"title": 11.0, "label": 10.0, "ticks": 9.0, "clock": 11.0}  # pt at GIF_FONT_HEIGHT
+MIN_GIF_FONT = 6.0  # pt: no GIF text is smaller
+MIN_GIF_SIZE = 100  # px: the smallest width or height a GIF may have
+MAX_GIF_SIZE = 4000  # px: the largest (every frame is held in memory until the GIF is written)
 
 
 def robot_colors(n: int) -> list[Any]:
@@ -43,16 +54,33 @@ def robot_colors(n: int) -> list[Any]:
 
 def trial_title(result: TrialResult) -> str:
     """``pushr on S4.a, seed 0 (kinematic): success, makespan 21.3 s`` or ``...: failed (collision)``."""
+    return ": ".join(_title_parts(result))
+
+
+def _title_parts(result: TrialResult) -> tuple[str, str]:
+    """The title's two halves: what ran (system, scenario, seed, plant) and how it went."""
     head = f"{result.system} on {result.scenario}, seed {result.seed} ({result.sim})"
     if result.success:
         makespan = f", makespan {result.makespan_s:.1f} s" if result.makespan_s is not None else ""
-        return f"{head}: success{makespan}"
-    return f"{head}: failed ({result.failure_reason})"
+        return head, f"success{makespan}"
+    return head, f"failed ({result.failure_reason})"
 
 
-def _block_size(result: TrialResult) -> float:
-    blocks = result.perturbed.blocks
-    return blocks[0].size if blocks else 0.1
+def _block_squares(result: TrialResult) -> list[Footprint]:
+    """Each block's square, at its own size."""
+    return [Footprint.square(b.size) for b in result.perturbed.blocks]
+
+
+def parse_gif_size(text: str, field: str = "--gif-size") -> tuple[int, int]:
+    """``"WxH"`` (pixels, e.g. ``960x720``) as ``(width, height)``; a one-line :class:`FieldError` otherwise."""
+    parts = text.lower().replace("×", "x").split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise FieldError(field, f"expected WIDTHxHEIGHT in pixels (e.g. 960x720), got {text!r}")
+    width, height = (int(p) for p in parts)
+    for name, value in (("width", width), ("height", height)):
+        if not MIN_GIF_SIZE <= value <= MAX_GIF_SIZE:
+            raise FieldError(field, f"{name} must be {MIN_GIF_SIZE}..{MAX_GIF_SIZE} px, got {value}")
+    return width, height
 
 
 def trial_figure(result: TrialResult, car: CarParams | None = None) -> Figure:
@@ -79,8 +107,8 @@ def trial_figure(result: TrialResult, car: CarParams | None = None) -> Figure:
             ax.add_patch(Polygon(corners, closed=True, fill=False, ec=color, lw=1.0, zorder=6))
         blocks = log.all_block_poses
         if blocks.shape[1]:
-            square = Footprint.square(_block_size(result))
-            for j, color in enumerate(block_colors(blocks.shape[1])):
+            squares = _block_squares(result)
+            for j, (color, square) in enumerate(zip(block_colors(blocks.shape[1]), squares, strict=True)):
                 ax.plot(blocks[:, j, 0], blocks[:, j, 1], "-", color=color, lw=0.9, alpha=0.8, zorder=5)
                 corners = square.corners(blocks[-1, j])[0]
                 ax.add_patch(Polygon(corners, closed=True, fc=color, ec="k", lw=1.0, zorder=7))
@@ -107,7 +135,9 @@ def _frame_indices(times: NDArray[np.float64], fps: float) -> NDArray[np.int64]:
 class _BlitPillowWriter:
     """The frames of a blitted animation to a GIF: matplotlib's :class:`~matplotlib.animation.PillowWriter` would
     re-render the whole figure (ticks, text, the scenario) for every frame; this takes each frame from the canvas
-    as drawn, after only the moving artists were drawn over a cached background."""
+    as drawn, after only the moving artists were drawn over a cached background.  Frames are kept palettized
+    (one byte per pixel), with one palette for all (from the first frame, which has every colour): quantizing
+    each frame on its own is slower and makes the static parts flicker."""
 
     def __init__(self, fps: float) -> None:
         self.fps = fps
@@ -117,18 +147,18 @@ class _BlitPillowWriter:
         from PIL import Image
 
         rgba = np.asarray(canvas.buffer_rgba())
-        self.frames.append(Image.fromarray(np.ascontiguousarray(rgba[..., :3])))
+        frame = Image.fromarray(np.ascontiguousarray(rgba[..., :3]))
+        if self.frames:
+            self.frames.append(frame.quantize(palette=self.frames[0], dither=Image.Dither.NONE))
+        else:
+            self.frames.append(frame.quantize(colors=255))
 
     def finish(self, path: Path) -> None:
-        # One palette for all frames (from the first, which has every colour): quantizing each frame on its
-        # own is slower and makes the static parts flicker.
-        palette = self.frames[0].quantize(colors=255)
-        images = [palette] + [f.quantize(palette=palette, dither=0) for f in self.frames[1:]]
-        images[0].save(
+        self.frames[0].save(
             path,
             format="GIF",
             save_all=True,
-            append_images=images[1:],
+            append_images=self.frames[1:],
             duration=int(round(1000 / self.fps)),
             loop=0,
         )
@@ -139,14 +169,15 @@ def trial_animation(
     path: str | os.PathLike[str],
     fps: float = 10.0,
     car: CarParams | None = None,
-    dpi: int = 80,
+    size: tuple[int, int] | None = None,
     field: str = "--gif",
 ) -> Path:
     """Write the trial replayed as a GIF to ``path`` (atomically); returns the path.
 
     One frame per ``1/fps`` s of sim time (every 5th control period at 50 Hz and 10 fps), shown for ``1/fps`` s:
-    the GIF plays in real time.  A trial that never ran (``planning_failed``) gives a single frame of the
-    scenario.
+    the GIF plays in real time.  ``size``: (width, height) in pixels, exactly (default
+    :data:`DEFAULT_GIF_HEIGHT` px tall, the width from the arena's aspect ratio).  A trial that never ran
+    (``planning_failed``) gives a single frame of the scenario.
     """
     from matplotlib.patches import Polygon
 
@@ -156,11 +187,23 @@ def trial_animation(
         raise ValueError(f"fps must be > 0, got {fps!r}")
     car = car or CarParams()
     scenario = result.perturbed
-    fig = scenario_figure(scenario, car, height=4.5, labels=False, robots=False, start_alpha=START_ALPHA)
+    fig = scenario_figure(
+        scenario, car, height=DEFAULT_GIF_HEIGHT / GIF_DPI, labels=False, robots=False, start_alpha=START_ALPHA
+    )
     try:
-        fig.set_dpi(dpi)
+        fig.set_dpi(GIF_DPI)
+        if size is None:
+            w_in, h_in = fig.get_size_inches()
+            size = (int(round(w_in * GIF_DPI)), int(round(h_in * GIF_DPI)))
+        width_px, height_px = size
+        # Agg truncates the canvas to whole pixels: half a pixel more makes it exactly the size asked for.
+        fig.set_size_inches((width_px + 0.5) / GIF_DPI, (height_px + 0.5) / GIF_DPI)
+        fonts = {k: max(MIN_GIF_FONT, v * height_px / GIF_FONT_HEIGHT) for k, v in GIF_FONTS.items()}
         ax = fig.axes[0]
-        ax.set_title(trial_title(result), fontsize=7)
+        ax.set_title("\n".join(_title_parts(result)), fontsize=fonts["title"])  # two lines: fits narrow arenas
+        ax.xaxis.label.set_fontsize(fonts["label"])
+        ax.yaxis.label.set_fontsize(fonts["label"])
+        ax.tick_params(labelsize=fonts["ticks"])
         colors = robot_colors(len(scenario.robots))
         for color, plan in zip(colors, result.robot_plans, strict=False):
             ax.plot(plan.poses[:, 0], plan.poses[:, 1], "--", color=color, lw=0.5, alpha=0.7, zorder=5)
@@ -177,7 +220,10 @@ def trial_animation(
             blocks = blocks.reshape(1, -1, 3)
             contact = np.full(blocks.shape[:2], -1, dtype=np.int64)
         car_corners = Footprint.car(car).corners(poses)[:, :, 0]  # (K+1, n, 4, 2)
-        block_corners = Footprint.square(_block_size(result)).corners(blocks)[:, :, 0]  # (K+1, m, 4, 2)
+        squares_at = _block_squares(result)
+        block_corners = np.zeros((len(blocks), blocks.shape[1], 4, 2))  # (K+1, m, 4, 2), each at its own size
+        for j, square in enumerate(squares_at):
+            block_corners[:, j] = square.corners(blocks[:, j])[:, 0]
         n, m = poses.shape[1], blocks.shape[1]
         paths = [ax.plot([], [], "-", color=c, lw=1.0, animated=True)[0] for c in colors[:n]]
         cars = [
@@ -190,7 +236,9 @@ def trial_animation(
         ]
         for patch in (*cars, *squares):
             ax.add_patch(patch)
-        clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=7, animated=True)
+        clock = ax.text(
+            0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=fonts["clock"], animated=True
+        )
         moving = [*paths, *cars, *squares, clock]  # drawn in this order, over the background
 
         def draw(k: int) -> None:

@@ -63,6 +63,12 @@ def register(groups: Any) -> None:
     p.add_argument("--log", metavar="OUT.parquet|OUT.csv", help="write the trial log, one row per time and entity")
     p.add_argument("--png", metavar="OUT.png", help="draw the trial: planned and executed paths, block traces")
     p.add_argument("--gif", metavar="OUT.gif", help="write the trial as an animation (real time, 10 frames/s)")
+    p.add_argument(
+        "--gif-size",
+        metavar="WxH",
+        help="the animation's size in pixels, e.g. 1280x960 (default 640 px tall, as wide as the arena needs; "
+        "the fonts scale with the height)",
+    )
     p.add_argument("--gui", action="store_true", help="show the pybullet GUI (--sim pybullet)")
     p.add_argument("--video", metavar="OUT.mp4", help="record the pybullet view (--sim pybullet)")
     add_json_flag(p)
@@ -86,6 +92,12 @@ def _check_outputs(args: argparse.Namespace) -> None:
         _suffix(args.png, PICTURE_SUFFIXES, "--png")
     if args.gif:
         _suffix(args.gif, (".gif",), "--gif")
+    if args.gif_size is not None:
+        if not args.gif:
+            raise FieldError("--gif-size", "sizes the animation: give --gif OUT.gif too")
+        from ..viz_trial import parse_gif_size
+
+        args.gif_size = parse_gif_size(args.gif_size)
     if args.video:
         _suffix(args.video, (".mp4",), "--video")
     for field, path in (("--log", args.log), ("--png", args.png), ("--gif", args.gif), ("--video", args.video)):
@@ -147,7 +159,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     outputs: dict[str, str] = {}
     if args.video and Path(args.video).is_file():  # not when planning failed: the plant never ran
         outputs["video"] = args.video
-    outputs.update(write_outputs(result, log=args.log, png=args.png, gif=args.gif))
+    outputs.update(write_outputs(result, log=args.log, png=args.png, gif=args.gif, gif_size=args.gif_size))
     if args.json:
         print_json({**result.summary(), "outputs": outputs})
         return 0
@@ -158,9 +170,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def write_outputs(
-    result: Any, log: str | None = None, png: str | None = None, gif: str | None = None
+    result: Any,
+    log: str | None = None,
+    png: str | None = None,
+    gif: str | None = None,
+    gif_size: tuple[int, int] | None = None,
 ) -> dict[str, str]:
-    """Write a trial's log (``.parquet``/``.csv``), picture and animation where asked; ``{kind: path}``."""
+    """Write a trial's log (``.parquet``/``.csv``), picture and animation (``gif_size``: (width, height) px, default
+    :data:`pushr.viz_trial.DEFAULT_GIF_HEIGHT` tall) where asked; ``{kind: path}``."""
     outputs: dict[str, str] = {}
     if log:
         from ..metrics.trial_log import write_trial_log
@@ -176,7 +193,7 @@ def write_outputs(
     if gif:
         from ..viz_trial import trial_animation
 
-        trial_animation(result, gif, field="--gif")
+        trial_animation(result, gif, size=gif_size, field="--gif")
         outputs["gif"] = str(gif)
     return outputs
 

@@ -83,6 +83,9 @@ class RobotPlan:
 
     ``times`` ``(K+1,)`` s; ``poses`` ``(K+1, 3)``; ``phases[k]`` governs the motion
     from state k to k + 1 (see docs/plan-format.md); ``blocks[k]`` the block id or None.
+    ``block_offsets``: per block id, rear axle to the centre of that block flush on the bumper (m: the car's
+    front + half the block's size); ``block_offset`` is the value for a block not listed (and for plans of
+    one block size).  Use :meth:`offset_for` and :meth:`size_for`.
     """
 
     robot: str
@@ -93,6 +96,22 @@ class RobotPlan:
     limits: Mapping[str, PhaseLimits]
     car: CarParams
     block_offset: float = 0.41
+    block_offsets: Mapping[str, float] = field(default_factory=dict)
+
+    def offset_for(self, block: str | None) -> float:
+        """Rear axle to the centre of ``block`` flush on the bumper (m); :attr:`block_offset` if not listed."""
+        if block is None:
+            return self.block_offset
+        return float(self.block_offsets.get(block, self.block_offset))
+
+    def size_for(self, block: str | None) -> float:
+        """The side (m) of ``block``, from its offset: ``2 (offset - car.front)``."""
+        return 2.0 * (self.offset_for(block) - self.car.front)
+
+    @property
+    def largest_block(self) -> float:
+        """The side (m) of the largest block this plan's robot may push (its offsets' largest)."""
+        return max([self.size_for(None), *(self.size_for(b) for b in self.block_offsets)])
 
     @classmethod
     def from_plan(cls, plan: Mapping[str, Any], robot: str) -> RobotPlan:
@@ -117,6 +136,7 @@ class RobotPlan:
             {name: PhaseLimits(float(p["steer_limit"]), bool(p["reverse"])) for name, p in plan["phases"].items()},
             car,
             float(car_doc.get("block_offset", 0.41)),
+            _block_offsets(plan, car.front),
         )
 
     @property
@@ -126,6 +146,16 @@ class RobotPlan:
     @property
     def duration(self) -> float:
         return float(self.times[-1])
+
+
+def _block_offsets(plan: Mapping[str, Any], front: float) -> dict[str, float]:
+    """Per block id, rear axle to the block's centre flush on the bumper (m): the plan's ``block_offsets``,
+    or, in files written before that key existed, ``front`` + half of each scenario block's ``size``."""
+    listed = plan.get("block_offsets")
+    if isinstance(listed, Mapping):
+        return {str(k): float(v) for k, v in listed.items()}
+    blocks = plan.get("scenario", {}).get("blocks") or []
+    return {str(b["id"]): front + 0.5 * float(b["size"]) for b in blocks if b.get("size") is not None}
 
 
 @runtime_checkable

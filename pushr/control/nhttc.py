@@ -264,6 +264,7 @@ class _Problem:
     role: int  # PRE_CONTACT, CONTACT, DELIVERY or BACKOFF
     goal: tuple[float, float, float]  # the goal pose (rear axle)
     target: NDArray[np.float64]  # (2,) delivery: the block's goal point
+    block_offset: float  # m: rear axle to the centre of the goal's block flush on the bumper
     turn_radius: float  # m, at the phase's steering limit (the cost-to-go's paths)
     reverse: bool  # the phase allows reversing (box and cost-to-go)
     heading_weight: float  # already ramped by closeness (0 for delivery and backoff goals)
@@ -309,7 +310,7 @@ class NHTTCController:
       ``heading_tolerance`` of the pose;
     - contact: the rear axle is within ``position_tolerance``, or beyond the pose's normal line (the
       robot is past it; pushing starts either way, and the miss is recorded in ``misses``);
-    - delivery: the block point (rear axle + ``plan.block_offset`` ahead) is within
+    - delivery: the block point (rear axle + ``plan.offset_for(block)`` ahead) is within
       ``delivery_precision`` of the delivery pose's block point, or that goal point is behind the
       block point (pushing is forward only, so it cannot get closer); farther than
       ``delivery_tolerance`` is recorded in ``misses``.  The block is then assumed to rest there;
@@ -393,12 +394,12 @@ class NHTTCController:
         self.misses: list[dict[str, Any]] = []  # goals accepted outside their tolerance: role, goal_index, error_m
         p = self.params
         self._v_max = min(p.speed, self.car.v_max)
-        block_size = 2.0 * (plan.block_offset - self.car.front)
+        block_size = plan.largest_block  # the loaded footprint covers the largest of the plan's blocks
         if block_size <= 0.0:  # a block offset inside the car: fall back to the default 0.1 m cube
             block_size = 0.1
         self._bare_discs = footprint_discs(self.car, 0.0, p.discs_per_car)
         self._loaded_discs = footprint_discs(self.car, block_size, p.discs_per_car)
-        self._block_radius = block_size / math.sqrt(2.0)  # covers the cube in any orientation
+        self._block_radius: dict[str, float] = {}  # per block key: a disc covering the cube in any orientation
         n_samples = max(2, math.ceil(p.max_ttc / p.ttc_dt - 1e-9))
         self._times = np.linspace(0.0, p.max_ttc, n_samples + 1)  # (M,) sampled collision times (s)
         # Column 0 of every arc evaluation: where the goal cost is measured (path mode: when the carrot is reached).
@@ -430,8 +431,10 @@ class NHTTCController:
             self._keys.append(key)
             if key not in self._blocks:
                 cx, cy, cyaw = triples[3 * j + 1].pose
-                off = plan.block_offset
+                off = plan.offset_for(block)
                 self._blocks[key] = np.array([cx + off * math.cos(cyaw), cy + off * math.sin(cyaw)])
+                size = plan.size_for(block)
+                self._block_radius[key] = (size if size > 0.0 else 0.1) / math.sqrt(2.0)
         # OMPL's state spaces are created lazily; create them now so the first call is not slow.
         for goal in self.goals:
             lim = self._limits(goal)
@@ -530,8 +533,9 @@ class NHTTCController:
                     continue
                 return
             heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
-            block = pose[:2] + self.plan.block_offset * heading
-            target = np.array([gx, gy]) + self.plan.block_offset * h
+            offset = self.plan.offset_for(goal.block)
+            block = pose[:2] + offset * heading
+            target = np.array([gx, gy]) + offset * h
             error = float(np.hypot(*(target - block)))
             if error < p.delivery_precision or float((target - block) @ heading) < 0.0:
                 self._blocks[self._keys[self._group[self.goal_index]]] = block  # where the block is left
@@ -579,6 +583,7 @@ class NHTTCController:
             lim = self._limits(goal)
             direction = 0
         gx, gy, gyaw = goal.pose
+        block_offset = self.plan.offset_for(goal.block)
         pushing = role == DELIVERY or (role == TRACK and self.reference.phase_at_s(self._s) == "push")
         dist = math.hypot(pose[0] - gx, pose[1] - gy)
         closeness = min(max(1.0 - dist / p.heading_radius, 0.0), 1.0)
@@ -605,17 +610,18 @@ class NHTTCController:
             current = self._keys[self._group[self.goal_index]]
             # The block being handled is avoided while far from its pre-contact pose and after its delivery.
             avoid_current = role == BACKOFF or (role == PRE_CONTACT and dist > p.block_release)
-            static = [xy for key, xy in self._blocks.items() if key != current or avoid_current]
+            static = [key for key in self._blocks if key != current or avoid_current]
             if static:
-                xy = np.array(static)
+                xy = np.array([self._blocks[key] for key in static])
                 centres.append(np.broadcast_to(xy[:, None, :], (len(xy), len(self._times), 2)))
-                radii += [own_radius + self._block_radius + p.block_clearance] * len(xy)
+                radii += [own_radius + self._block_radius[key] + p.block_clearance for key in static]
                 n_discs += [1] * len(xy)
         return _Problem(
             pose=pose,
             role=role,
             goal=(gx, gy, gyaw),
-            target=np.array([gx, gy]) + self.plan.block_offset * np.array([math.cos(gyaw), math.sin(gyaw)]),
+            target=np.array([gx, gy]) + block_offset * np.array([math.cos(gyaw), math.sin(gyaw)]),
+            block_offset=block_offset,
             turn_radius=self._turn_radius(lim),
             reverse=lim.reverse and not pushing,
             heading_weight=0.0 if role in (DELIVERY, BACKOFF, TRACK) else p.heading_weight * closeness,
@@ -658,7 +664,7 @@ class NHTTCController:
         if problem.role == TRACK:  # a pure-pursuit carrot: zero cost on the exact arc through it at full speed
             goal = np.hypot(x - problem.goal[0], y - problem.goal[1]) / self._v_max
         elif problem.role == DELIVERY:
-            offset = self.plan.block_offset
+            offset = problem.block_offset
             bx, by = x + offset * np.cos(yaw), y + offset * np.sin(yaw)
             goal = np.hypot(bx - problem.target[0], by - problem.target[1]) / self._v_max
         else:

@@ -8,7 +8,8 @@ phase is ``push``:
 - four constraints ``m_i(V_k) >= 0``, the margins of the block twist ``V_k`` to the facets of the motion cone:
   the *same* CasADi expressions the stable-pushing derivation builds
   (:func:`pushing_mechanics.derivation.motion_cone_expressions`, not re-typed formulas), for the assumed ``mu``,
-  the block's half side ``a``, the limit surface's ``c`` and the contact segment on the face; ``V_k`` is the
+  the pushed block's half side ``a``, the limit surface's ``c`` and the contact segment on the face (``a``, ``c``
+  and ``D`` are parameters of each call: each block at its own size, ``RobotPlan.offset_for``); ``V_k`` is the
   bumper's twist at the block for the control ``U_k = (v, steer)``:
   ``omega = v tan(steer) / L``, ``V = (v - omega e, omega D, omega)`` (block frame, ``D`` rear axle to block
   centre, ``e`` the block's lateral offset along the bumper, positive left);
@@ -61,14 +62,15 @@ class PushingNMPC(NonlinearMPC):
             raise ValueError(f"mu must be > 0, got {mu!r}")
         if offset not in ("centred", "observed"):
             raise ValueError(f"offset must be 'centred' or 'observed', got {offset!r}")
-        car = plan.car
-        size = 2.0 * (plan.block_offset - car.front)
-        if size <= 0.0:
-            raise ValueError(f"the plan's block offset {plan.block_offset} m puts the block inside the car")
         self.mu = float(mu)
-        self.half_side = 0.5 * size
-        self.c = pressure_c(pressure, size)
-        self.block_distance = float(plan.block_offset)  # D: rear axle to block centre, m
+        # Per block id (None: a block the plan does not list): (a half side m, c m, D rear axle to centre m).
+        self.geometry: dict[str | None, tuple[float, float, float]] = {}
+        for block in (None, *plan.block_offsets):
+            size = plan.size_for(block)
+            if size <= 0.0:
+                raise ValueError(f"the plan's block offset {plan.offset_for(block)} m puts the block inside the car")
+            self.geometry[block] = (0.5 * size, pressure_c(pressure, size), plan.offset_for(block))
+        self.half_side, self.c, self.block_distance = self.geometry[None]  # the block of the latest call
         self.offset_mode = offset
         self.block_weight = float(block_weight)
         self.block_offset = 0.0  # e (m), used with offset="observed"
@@ -77,21 +79,23 @@ class PushingNMPC(NonlinearMPC):
 
     # ---- the NLP's extra parts ----
     def _extra_parameters(self) -> ca.SX:
-        # per step: pushing (0/1); then the offset e (m) and mu
-        return ca.SX.sym("push", self.horizon + 2)
+        # per step: pushing (0/1); then the offset e (m), mu, and the pushed block's a, c and D (m)
+        return ca.SX.sym("push", self.horizon + 5)
 
-    def twist(self, v: Any, steer: Any, e: Any) -> tuple[Any, Any, Any]:
-        """The bumper's twist at the block (block frame) for the control (v m/s, steer rad) and offset e (m)."""
+    def twist(self, v: Any, steer: Any, e: Any, d: Any = None) -> tuple[Any, Any, Any]:
+        """The bumper's twist at the block (block frame) for the control (v m/s, steer rad), offset e (m) and
+        rear axle to block centre ``d`` (m; default that of the latest call's block)."""
         omega = v * ca.tan(steer) / self.car.wheelbase
-        return (v - omega * e, omega * self.block_distance, omega)
+        return (v - omega * e, omega * (self.block_distance if d is None else d), omega)
 
     def _extra_terms(self, k: int, x_next: ca.SX, u: ca.SX, ref: ca.SX, params: ca.SX) -> tuple[list[ca.SX], ca.SX]:
-        pushing, e, mu = params[k], params[self.horizon], params[self.horizon + 1]
-        a, half_width = self.half_side, 0.5 * self.car.width
+        h = self.horizon
+        pushing, e, mu = params[k], params[h], params[h + 1]
+        a, c, d = params[h + 2], params[h + 3], params[h + 4]
+        half_width = 0.5 * self.car.width
         y_lo, y_hi = ca.fmax(-a, -half_width - e), ca.fmin(a, half_width - e)  # the contact segment on the face
-        margins = motion_cone_expressions(self.twist(u[0], u[1], e), mu, a, self.c, y_lo, y_hi)
+        margins = motion_cone_expressions(self.twist(u[0], u[1], e, d), mu, a, c, y_lo, y_hi)
         rows = [pushing * margins[key] for key in sorted(margins)]
-        d = self.block_distance
         bx = x_next[0] + d * ca.cos(x_next[2]) - e * ca.sin(x_next[2])
         by = x_next[1] + d * ca.sin(x_next[2]) + e * ca.cos(x_next[2])
         rx, ry = ref[0] + d * ca.cos(ref[2]), ref[1] + d * ca.sin(ref[2])
@@ -105,6 +109,9 @@ class PushingNMPC(NonlinearMPC):
         mask = np.array([plan.phases[i] == "push" for i in steps])
         mask[0] |= self.reference.pushing(t, s_now)
         self._push_mask = mask.astype(float)
+        # The block pushed in this horizon (the first push step's): its geometry goes into the call's parameters.
+        block = plan.blocks[int(steps[np.argmax(mask)])] if mask.any() else None
+        self.half_side, self.c, self.block_distance = self.geometry.get(block, self.geometry[None])
         # Where the motion cone holds the motion, the steering may go to the car's limit.
         return np.where(mask, self.car.steer_max, steer), np.where(mask, 0.0, v_min)
 
@@ -113,4 +120,4 @@ class PushingNMPC(NonlinearMPC):
             e = 0.0
         else:
             e = obs.block_offset if obs.block_offset is not None else self.block_offset
-        return np.concatenate([self._push_mask, [e, self.mu]])
+        return np.concatenate([self._push_mask, [e, self.mu, self.half_side, self.c, self.block_distance]])

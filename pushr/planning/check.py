@@ -12,7 +12,8 @@ the rear-axle pose.  The phase of state k governs the motion k -> k+1.
 Checks, in order (the :class:`Violation` kinds):
 
 ``format``
-    required keys, types and finite numbers; known phases, robots and blocks.
+    required keys, types and finite numbers; known phases, robots and blocks; where the plan lists
+    ``block_offsets``, each block's entry is car front + half the block's ``size`` (within 1e-6 m).
     Nothing else is checked when the format is broken.
 ``time_grid``
     equal state counts for all robots (nothing else is checked otherwise) and
@@ -41,6 +42,9 @@ Checks, in order (the :class:`Violation` kinds):
     each robot pushes exactly its blocks of ``plan["assignment"]``, in order,
     each once; every block is pushed.  (A scenario's fixed assignment is not
     required: a plan may use any assignment, e.g. ECBS-TA's.)
+
+Every block is checked at its own ``size`` (a scenario may mix sizes): its square, its place on the bumper
+(car front + size / 2 ahead of the rear axle) and the pushing footprint (car plus that square).
 
 Block model: a block rests at its start until its first push begins, then is
 part of the pusher's footprint (a square flush on the bumper, oriented with
@@ -448,6 +452,33 @@ def _read_scene(plan: Mapping[str, Any], r: _Reader) -> _Scene | None:
     return _Scene((xmin, ymin, xmax, ymax), kept, good_blocks, good_robots)
 
 
+OFFSET_TOL = 1e-6  # m, a listed block offset vs. car front + size / 2
+
+
+def _read_block_offsets(plan: Mapping[str, Any], car: CarParams, blocks: Sequence[_Block], r: _Reader) -> None:
+    """The optional ``block_offsets`` table (block id -> m): every block listed, each at car front + size / 2."""
+    if "block_offsets" not in plan:
+        return  # files before the key: the offsets follow from the blocks' sizes
+    table = r.obj(plan["block_offsets"], "block_offsets")
+    if table is None:
+        return
+    sizes = {b.id: b.size for b in blocks}
+    for ident in table:
+        if ident not in sizes:
+            r.fail(f"block_offsets.{ident}", "not a block of the scenario")
+    for ident, size in sizes.items():
+        if ident not in table:
+            r.fail("block_offsets", f"missing block '{ident}'")
+            continue
+        value = r.number(table[ident], f"block_offsets.{ident}")
+        expected = car.front + 0.5 * size
+        if value is not None and abs(value - expected) > OFFSET_TOL:
+            r.fail(
+                f"block_offsets.{ident}",
+                f"{value:g} m, but a {size:g} m block flush on the bumper is at car.front + size/2 = {expected:g} m",
+            )
+
+
 def _read_state(
     raw: Any, where: str, defined: Collection[str], blocks: Sequence[str], r: _Reader
 ) -> tuple[float, float, float, float, str, str | None] | None:
@@ -539,6 +570,8 @@ def _read_plan(plan: Any, r: _Reader) -> _Plan | None:
     assignment = (
         _read_assignment(raw, "assignment", scene.robot_ids, [b.id for b in scene.blocks], r) if found else None
     )
+    if car is not None:
+        _read_block_offsets(plan, car[0], scene.blocks, r)
     if r.problems or dt is None or car is None or robots is None or assignment is None:
         return None
     params, offset = car

@@ -16,7 +16,7 @@ def plan_to_dict(result: PlanResult) -> dict[str, Any]:
     cfg = result.config
     car = cfg.car
     blocks = result.scenario.blocks
-    size = blocks[0].size if blocks else 0.1
+    first = blocks[0].size if blocks else 0.1  # car.block_offset: the first block's (files before block_offsets)
     profiles = cfg.profiles()
     phases = {name: {"steer_limit": p.steer_limit, "reverse": p.reverse} for name, p in profiles.items()}
     phases["wait"] = {"steer_limit": car.steer_max, "reverse": False}
@@ -47,9 +47,10 @@ def plan_to_dict(result: PlanResult) -> dict[str, Any]:
             "width": car.width,
             "front": car.front,
             "rear": car.rear_overhang,
-            "block_offset": car.block_offset(size),
+            "block_offset": car.block_offset(first),
             "v_max": car.v_max,
         },
+        "block_offsets": {b.id: car.block_offset(b.size) for b in blocks},
         "phases": phases,
         "robots": robots,
         "statistics": {

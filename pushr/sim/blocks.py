@@ -1,6 +1,7 @@
 """Blocks pushed by bumpers, quasistatically: the kinematic plant's block model.
 
-A block is a cube of side ``s`` lying on the floor at a pose ``(x, y, yaw)`` (world frame, m, rad; its centre).
+A block is a cube of side ``s`` (its own: blocks of one simulation may differ in size) lying on the floor at a
+pose ``(x, y, yaw)`` (world frame, m, rad; its centre).
 It is at rest until a bumper touches it.  Each control period, after the cars have moved:
 
 1. **Contact begins** when a free block's rear extent reaches the bumper plane (car frame ``x = front``) of a car
@@ -77,11 +78,12 @@ class BlockEvent:
 
 @dataclass
 class QuasistaticBlocks:
-    """The blocks of one simulation: poses ``(m, 3)``, which robot pushes each (``contact``, -1 = free), the
-    offset along the bumper ``e`` (m) and the relative yaw ``tilt`` (rad) of pushed blocks, and the events."""
+    """The blocks of one simulation: poses ``(m, 3)``, their sides ``size`` (m: one for all, or ``(m,)`` one per
+    block), which robot pushes each (``contact``, -1 = free), the offset along the bumper ``e`` (m) and the
+    relative yaw ``tilt`` (rad) of pushed blocks, and the events."""
 
     poses: NDArray[np.float64]
-    size: float
+    size: float | NDArray[np.float64]
     car: CarParams
     physics: BlockPhysics = field(default_factory=BlockPhysics)
     contact: NDArray[np.int64] = field(init=False)
@@ -95,20 +97,20 @@ class QuasistaticBlocks:
         self.contact = np.full(m, FREE, dtype=np.int64)
         self.offset = np.zeros(m)
         self.tilt = np.zeros(m)
-        self._a = 0.5 * self.size
-        self._c = pressure_c(self.physics.pressure, self.size)
-        self._reach = 0.5 * self.car.width + self._a  # |e| beyond this: off the bumper
+        self.sizes = np.broadcast_to(np.asarray(self.size, dtype=float), (m,)).copy()  # (m,) m
+        self._a = 0.5 * self.sizes  # (m,) half sides
+        self._c = np.array([pressure_c(self.physics.pressure, float(s)) for s in self.sizes])
+        self._reach = 0.5 * self.car.width + self._a  # (m,): |e| beyond this, off the bumper
         self._touch_range2 = (self.car.front + self._a * math.sqrt(2.0) + 1e-6) ** 2 + self._reach**2
         self.modes: list[str] = ["free"] * m  # the last contact mode of each block (for logs)
 
-    @property
-    def flush_offset(self) -> float:
-        """D: rear axle to the centre of a block flush on the bumper (m)."""
-        return self.car.front + self._a
+    def flush_offset(self, j: int) -> float:
+        """D: rear axle to the centre of block ``j`` flush on the bumper (m): the car's front + half its side."""
+        return self.car.front + float(self._a[j])
 
-    def _place(self, car_pose: NDArray[np.float64], e: float, tilt: float) -> NDArray[np.float64]:
+    def _place(self, j: int, car_pose: NDArray[np.float64], e: float, tilt: float) -> NDArray[np.float64]:
         c, s = math.cos(car_pose[2]), math.sin(car_pose[2])
-        d = self.flush_offset
+        d = self.flush_offset(j)
         return np.array([car_pose[0] + c * d - s * e, car_pose[1] + s * d + c * e, wrap_angle(car_pose[2] + tilt)])
 
     def update(self, t: float, car_poses: NDArray[np.float64], applied: NDArray[np.float64], dt: float) -> None:
@@ -123,18 +125,18 @@ class QuasistaticBlocks:
             # touching needs front < x < front + a sqrt(2) and |y| < reach in the car's frame).
             free = np.flatnonzero(was_free)
             gap = self.poses[free, None, :2] - car_poses[None, driving, :2]
-            near = ((gap * gap).sum(axis=-1) <= self._touch_range2).any(axis=1)
+            near = ((gap * gap).sum(axis=-1) <= self._touch_range2[free, None]).any(axis=1)
             for j in free[near]:
                 self._touch(t, int(j), car_poses, driving)
 
     def _push(self, t: float, j: int, car_poses: NDArray[np.float64], applied: NDArray[np.float64], dt: float) -> None:
         i = int(self.contact[j])
         v, steer = float(applied[i, 0]), float(applied[i, 1])
-        e = float(self.offset[j])
-        twist = car_pusher_twist(v, steer, self.car.wheelbase, self.flush_offset, e)
-        lo = max(-self._a, -0.5 * self.car.width - e)
-        hi = min(self._a, 0.5 * self.car.width - e)
-        result = quasistatic_contact(twist, self.physics.mu, self._a, self._c, lo, hi)
+        e, a = float(self.offset[j]), float(self._a[j])
+        twist = car_pusher_twist(v, steer, self.car.wheelbase, self.flush_offset(j), e)
+        lo = max(-a, -0.5 * self.car.width - e)
+        hi = min(a, 0.5 * self.car.width - e)
+        result = quasistatic_contact(twist, self.physics.mu, a, float(self._c[j]), lo, hi)
         self.modes[j] = result.mode
         if result.mode == "separate":
             self.contact[j] = FREE
@@ -146,8 +148,8 @@ class QuasistaticBlocks:
         else:
             self.tilt[j] = 0.0
         self.offset[j] = e
-        self.poses[j] = self._place(car_poses[i], e, float(self.tilt[j]))
-        if abs(e) > self._reach:
+        self.poses[j] = self._place(j, car_poses[i], e, float(self.tilt[j]))
+        if abs(e) > self._reach[j]:
             self._lose(t, j, i, car_poses[i], f"slid off the bumper (offset {e:+.3f} m)", math.copysign(1.0, e))
         elif abs(self.tilt[j]) > self.physics.tilt_loss:
             side = 1.0 if result.mode.startswith("pivot1") else -1.0  # pivot1: about the +y end of the contact
@@ -156,9 +158,9 @@ class QuasistaticBlocks:
     def _lose(self, t: float, j: int, i: int, car_pose: NDArray[np.float64], why: str, side: float) -> None:
         """Block ``j`` leaves robot ``i``'s bumper over the end on ``side`` (+1 left): it is put just clear of the
         bumper's end (a cube turning about that end falls off there) and comes to rest."""
-        clear = self._reach + self._a * (math.sqrt(2.0) - 1.0) + 1e-3  # clear of the bumper even when turned
+        clear = self._reach[j] + self._a[j] * (math.sqrt(2.0) - 1.0) + 1e-3  # clear of the bumper even when turned
         if abs(self.offset[j]) < clear:
-            self.poses[j] = self._place(car_pose, side * clear, float(self.tilt[j]))
+            self.poses[j] = self._place(j, car_pose, side * clear, float(self.tilt[j]))
         self.contact[j] = FREE
         self.modes[j] = "lost"
         self.events.append(BlockEvent(t, "lost", j, i, why))
@@ -172,9 +174,9 @@ class QuasistaticBlocks:
         y = -s * rel[:, 0] + c * rel[:, 1]
         delta = wrap_angle(byaw - car_poses[:, 2])
         square = (delta + math.pi / 4) % (math.pi / 2) - math.pi / 4  # relative yaw modulo 90 degrees
-        extent = self._a * (np.abs(np.cos(square)) + np.abs(np.sin(square)))  # half-extent along car x
+        extent = self._a[j] * (np.abs(np.cos(square)) + np.abs(np.sin(square)))  # half-extent along car x
         front = self.car.front
-        touching = driving & (x > front) & (x - extent < front + 1e-9) & (np.abs(y) < self._reach)
+        touching = driving & (x > front) & (x - extent < front + 1e-9) & (np.abs(y) < self._reach[j])
         if not touching.any():
             return
         i = int(np.flatnonzero(touching)[np.argmin(x[touching])])
@@ -182,7 +184,7 @@ class QuasistaticBlocks:
         self.offset[j] = float(y[i])
         self.tilt[j] = 0.0
         self.modes[j] = "contact"
-        self.poses[j] = self._place(car_poses[i], float(y[i]), 0.0)
+        self.poses[j] = self._place(j, car_poses[i], float(y[i]), 0.0)
         self.events.append(BlockEvent(t, "contact", j, i))
 
 

@@ -15,13 +15,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..car import CarParams
-from ..footprint import Footprint, footprint_inside, overlap_matrix
+from ..footprint import HX, HY, Footprint, footprint_inside, overlap_matrix
 from ..scenario import Scenario
 
 COLLISION_TOL = 1e-3  # m
+_UNIT_SQUARE = Footprint.square(1.0)  # placed, then given each block's half side
 
 
 @dataclass(frozen=True)
@@ -34,22 +35,23 @@ class Failure:
 
 
 class CollisionChecker:
-    """Checks one world: ``robots`` and ``blocks`` ids, the car, the block side (m), the arena
-    ``[x_min, y_min, x_max, y_max]`` and the obstacles as placed footprints ``(k, 1, 6)``."""
+    """Checks one world: ``robots`` and ``blocks`` ids, the car, the blocks' sides (m: one for all, or one per
+    block ``(m,)``), the arena ``[x_min, y_min, x_max, y_max]`` and the obstacles as placed footprints ``(k, 1, 6)``."""
 
     def __init__(
         self,
         robots: tuple[str, ...],
         blocks: tuple[str, ...],
         car: CarParams,
-        block_size: float,
+        block_size: float | ArrayLike,
         arena: NDArray[np.float64],
         obstacles: NDArray[np.float64] | None = None,
         tol: float = COLLISION_TOL,
     ) -> None:
         self.robots, self.blocks = robots, blocks
         self.car_shape = Footprint.car(car)
-        self.block_shape = Footprint.square(block_size)
+        sizes = np.broadcast_to(np.asarray(block_size, dtype=float), (len(blocks),))
+        self.block_halves = 0.5 * sizes  # (m,) m: each block's square, half side
         self.arena = np.asarray(arena, dtype=float)
         self.obstacles = np.zeros((0, 1, 6)) if obstacles is None else np.asarray(obstacles, dtype=float)
         self.tol = tol
@@ -57,13 +59,12 @@ class CollisionChecker:
 
     @classmethod
     def for_scenario(cls, scenario: Scenario, car: CarParams, tol: float = COLLISION_TOL) -> CollisionChecker:
-        """The checker of a scenario's world: its robots, blocks (their size), arena and obstacles."""
-        size = scenario.blocks[0].size if scenario.blocks else 0.1
+        """The checker of a scenario's world: its robots, blocks (each at its size), arena and obstacles."""
         return cls(
             tuple(scenario.robot_ids),
             tuple(scenario.block_ids),
             car,
-            size,
+            np.array([b.size for b in scenario.blocks], dtype=float),
             scenario.workspace.arena.as_array(),
             scenario.workspace.placed_obstacles(),
             tol,
@@ -74,7 +75,8 @@ class CollisionChecker:
     ) -> Failure | None:
         """The first failure in this state (or None): overlaps first, then the arena."""
         cars = self.car_shape.place(car_poses)[:, 0]  # (n, 6)
-        blocks = self.block_shape.place(block_poses)[:, 0] if len(block_poses) else np.zeros((0, 6))
+        blocks = _UNIT_SQUARE.place(block_poses)[:, 0] if len(block_poses) else np.zeros((0, 6))
+        blocks[:, HX] = blocks[:, HY] = self.block_halves  # each block's square at its own size
         obstacles = self.obstacles[:, 0] if len(self.obstacles) else np.zeros((0, 6))
         n, m, k = len(cars), len(blocks), len(obstacles)
         # Every pair in one vectorized test (this runs every control period), then the first failure in the

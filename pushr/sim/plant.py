@@ -85,7 +85,8 @@ class KinematicPlant:
     command waits before it acts (default 1: the command computed now acts from the next period on, as on the
     MuSHR's VESC); ``seed`` makes the noise reproducible.  Applied commands are clipped to the car's limits
     (``v_max``, ``steer_max``) after the noise, as the hardware would saturate.  ``blocks`` ``(m, 3)``: the
-    blocks' initial poses (none by default), cubes of side ``block_size`` with the simulator's own
+    blocks' initial poses (none by default), cubes of side ``block_size`` (m: one for all, or ``(m,)`` one per
+    block) with the simulator's own
     ``block_physics``.
     """
 
@@ -98,7 +99,7 @@ class KinematicPlant:
         noise: PlantNoise | None = None,
         seed: int = 0,
         blocks: ArrayLike | None = None,
-        block_size: float = 0.1,
+        block_size: float | ArrayLike = 0.1,
         block_physics: BlockPhysics | None = None,
     ) -> None:
         if dt <= 0.0:
@@ -117,7 +118,7 @@ class KinematicPlant:
         self.t = 0.0  # s since the start
         self.blocks = QuasistaticBlocks(
             np.zeros((0, 3)) if blocks is None else np.asarray(blocks, dtype=float),
-            block_size,
+            np.asarray(block_size, dtype=float),
             self.car,
             block_physics or BlockPhysics(),
         )

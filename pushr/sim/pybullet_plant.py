@@ -10,13 +10,14 @@ footprint is not the MuSHR's and it has no flat bumper; and a constraint-driven 
 ``changeConstraint``) was measured in :mod:`pushing_mechanics.pybullet_validation` to add 1.5-2 mm of false slip.
 With the car's motion fixed, the physics engine decides only what the study is about: what the blocks do.
 
-Blocks.  Cubes of side ``block_size`` and ``block_mass`` (0.6 kg), at rest at their poses until a car touches
-them.  Friction as validated in :mod:`pushing_mechanics.pybullet_validation`: pybullet multiplies the two bodies'
-coefficients, so the car gets ``lateralFriction = mu`` (the simulator's bumper-block friction,
-:class:`~pushr.sim.blocks.BlockPhysics`) and the cubes 1.0; the floor is a frictionless static box and Coulomb
-floor friction (``floor_mu``, 0.3) is applied by hand at a 5 x 5 grid of support points (a uniform pressure
-distribution), because pybullet's own floor friction pushes a turned cube sideways.  The car's weight is cancelled
-every substep and it never touches the floor.  Physics runs at ``substep`` (about 1/240 s: an integer number of
+Blocks. Cubes of side ``block_size`` (one for all, or one per block) and ``block_mass`` (0.6 kg), at rest at their
+poses until a car touches them. Friction as validated in :mod:`pushing_mechanics.pybullet_validation`: pybullet
+multiplies the two bodies' coefficients, so the car gets ``lateralFriction = mu`` (the simulator's bumper-block
+friction, :class:`~pushr.sim.blocks.BlockPhysics`) and the cubes 1.0; the floor is a frictionless static box and
+Coulomb floor friction (``floor_mu``, 0.3) is applied by hand at a 5 x 5 grid of support points (a uniform pressure
+distribution), because pybullet's own floor friction pushes a turned cube sideways. The car's weight is cancelled
+every substep and it never touches the floor: its box spans 10-90 % of the smallest block's height, so its bumper
+meets every block's face, whatever their sizes. Physics runs at ``substep`` (about 1/240 s: an integer number of
 substeps per control period).
 
 Contact is read back from pybullet: a block is *picked up* (a ``contact`` event) when pybullet reports a contact
@@ -90,7 +91,7 @@ class PybulletPlant:
         noise: PlantNoise | None = None,
         seed: int = 0,
         blocks: ArrayLike | None = None,
-        block_size: float = 0.1,
+        block_size: float | ArrayLike = 0.1,
         block_physics: BlockPhysics | None = None,
         gui: bool = False,
         video: str | os.PathLike[str] | None = None,
@@ -112,19 +113,20 @@ class PybulletPlant:
         self.car = self.cars.car
         self.dt = self.cars.dt
         self.t = 0.0
-        self.size = float(block_size)
         self.n_sub = max(1, round(self.dt / substep))
         self.h = self.dt / self.n_sub
         self.floor_mu = float(floor_mu)
         self.block_mass = float(block_mass)
         poses0 = np.zeros((0, 3)) if blocks is None else np.asarray(blocks, dtype=float).reshape(-1, 3)
         m = len(poses0)
+        self.sizes = np.broadcast_to(np.asarray(block_size, dtype=float), (m,)).copy()  # (m,) m, per block
+        self._body_size = float(self.sizes.min()) if m else 0.1  # m: the car box's height scale (no blocks: any)
         self._block_poses = poses0.copy()
         self._contact = np.full(m, FREE, dtype=np.int64)
         self.events: list[BlockEvent] = []
-        self._reach = 0.5 * self.car.width + 0.5 * self.size
+        self._reach = 0.5 * self.car.width + 0.5 * self.sizes  # (m,): |y| beyond this, off the bumper
         self._centre = 0.5 * (self.car.front - self.car.rear_overhang)  # car box centre ahead of the rear axle
-        self._z = 0.5 * (BODY_Z[0] + BODY_Z[1]) * self.size
+        self._z = 0.5 * (BODY_Z[0] + BODY_Z[1]) * self._body_size
         self._closed = False
         self._gui = gui
         self.cid = p.connect(p.GUI if gui else p.DIRECT)
@@ -138,7 +140,7 @@ class PybulletPlant:
 
     # ---- world ------------------------------------------------------------------------------------------
     def _build(self, blocks: NDArray[np.float64], view: ArrayLike | None) -> None:
-        cid, s, car = self.cid, self.size, self.car
+        cid, s, car = self.cid, self._body_size, self.car
         p.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=cid)
         p.setTimeStep(self.h, physicsClientId=cid)
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=cid)
@@ -164,23 +166,27 @@ class PybulletPlant:
         for i, a in enumerate(self.car_ids):  # cars are driven; their overlaps are the collision checker's business
             for b in self.car_ids[i + 1 :]:
                 p.setCollisionFilterPair(a, b, -1, -1, 0, physicsClientId=cid)
-        cube_shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[s / 2] * 3, physicsClientId=cid)
-        cube_look = p.createVisualShape(
-            p.GEOM_BOX, halfExtents=[s / 2] * 3, rgbaColor=[0.9, 0.5, 0.1, 1], physicsClientId=cid
-        )
+        shapes: dict[float, tuple[int, int]] = {}  # one collision and visual shape per block size
+        for size in np.unique(self.sizes):
+            half = [0.5 * float(size)] * 3
+            shapes[float(size)] = (
+                p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid),
+                p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.9, 0.5, 0.1, 1], physicsClientId=cid),
+            )
         self.block_ids = []
-        for x, y, yaw in blocks:
+        for (x, y, yaw), size in zip(blocks, self.sizes, strict=True):
+            cube_shape, cube_look = shapes[float(size)]
             body = p.createMultiBody(
                 self.block_mass,
                 cube_shape,
                 cube_look,
-                basePosition=[x, y, s / 2],
+                basePosition=[x, y, 0.5 * size],
                 baseOrientation=p.getQuaternionFromEuler([0.0, 0.0, yaw]),
                 physicsClientId=cid,
             )
             set_contact_dynamics(body, 1.0, cid)
             self.block_ids.append(body)
-        self._points = support_points(s, SUPPORT_GRID)
+        self._points = [support_points(float(size), SUPPORT_GRID) for size in self.sizes]
         self._index = {body: i for i, body in enumerate(self.car_ids)}
         pts = np.vstack([self.cars.true_poses[:, :2], blocks[:, :2]]) if len(blocks) else self.cars.true_poses[:, :2]
         if view is None:
@@ -240,8 +246,8 @@ class PybulletPlant:
                     physicsClientId=cid,
                 )
                 p.applyExternalForce(body, -1, lift, pa, flags=p.WORLD_FRAME, physicsClientId=cid)
-            for cube in self.block_ids:
-                apply_grid_friction(cube, self._points, self.block_mass, self.floor_mu, h, cid)
+            for cube, points in zip(self.block_ids, self._points, strict=True):
+                apply_grid_friction(cube, points, self.block_mass, self.floor_mu, h, cid)
             p.stepSimulation(physicsClientId=cid)
             prev = nxt
         self.t += self.dt
@@ -297,17 +303,17 @@ class PybulletPlant:
         if best == FREE:
             # The solver answers a touch one substep late: a bumper that has just reached the block at the end of
             # the period (the car moves 1.6 mm per substep) has no contact point yet.  Count it as touching.
-            a = 0.5 * self.size
+            a = 0.5 * float(self.sizes[j])
             for i in range(len(self.car_ids)):
                 x, y, rel = self._in_car_frame(j, i)
                 extent = a * (abs(math.cos(rel)) + abs(math.sin(rel)))
-                if x > self.car.front and x - extent <= self.car.front + FACE_TOL and abs(y) < self._reach:
+                if x > self.car.front and x - extent <= self.car.front + FACE_TOL and abs(y) < self._reach[j]:
                     return i
         return best
 
     def _update_contacts(self) -> None:
-        a = 0.5 * self.size
         for j in range(len(self.block_ids)):
+            a = 0.5 * float(self.sizes[j])
             i = int(self._contact[j])
             if i == FREE:
                 touch = self._bumper_touch(j)
@@ -318,7 +324,7 @@ class PybulletPlant:
             x, y, rel = self._in_car_frame(j, i)
             extent = a * (abs(math.cos(rel)) + abs(math.sin(rel)))
             gap = x - extent - self.car.front
-            if abs(y) > self._reach:
+            if abs(y) > self._reach[j]:
                 self._leave(j, i, "lost", f"slid off the bumper (offset {y:+.3f} m)")
             elif abs(rel) > self.physics.tilt_loss:
                 self._leave(j, i, "lost", f"turned {rel:+.2f} rad against the bumper")
