@@ -31,7 +31,8 @@ def push_plan(radius: float = 1.7) -> object:
 def feasible(controller: PushingNMPC, v: float, steer: float, e: float) -> bool:
     """Whether the controller's push constraints hold for one control (its own CasADi rows, evaluated)."""
     u = ca.SX.sym("u", 2)
-    params = ca.vertcat(ca.DM.ones(controller.horizon), e, controller.mu)
+    geometry = (controller.half_side, controller.c, controller.block_distance)  # the pushed block's a, c, D
+    params = ca.vertcat(ca.DM.ones(controller.horizon), e, controller.mu, *geometry)
     rows, _ = controller._extra_terms(0, ca.SX.zeros(3), u, ca.SX.zeros(5), params)
     values = np.asarray(ca.Function("rows", [u], [ca.vertcat(*rows)])([v, steer])).ravel()
     return bool(np.all(values >= -1e-12))
@@ -132,8 +133,8 @@ def test_the_offset_is_observed_or_assumed_centred() -> None:
     observed = PushingNMPC(push_plan(), mu=MU)  # type: ignore[arg-type]
     centred = PushingNMPC(push_plan(), mu=MU, offset="centred")  # type: ignore[arg-type]
     n = observed.horizon
-    assert observed._extra_parameter_values(seen, 0.0)[n:] == pytest.approx([0.03, MU])
-    assert observed._extra_parameter_values(lab, 0.0)[n:] == pytest.approx([0.0, MU])  # no estimate: centred
-    assert centred._extra_parameter_values(seen, 0.0)[n:] == pytest.approx([0.0, MU])
+    assert observed._extra_parameter_values(seen, 0.0)[n : n + 2] == pytest.approx([0.03, MU])
+    assert observed._extra_parameter_values(lab, 0.0)[n : n + 2] == pytest.approx([0.0, MU])  # no estimate: centred
+    assert centred._extra_parameter_values(seen, 0.0)[n : n + 2] == pytest.approx([0.0, MU])
     with pytest.raises(ValueError, match="offset"):
         PushingNMPC(push_plan(), offset="left")  # type: ignore[arg-type]
