@@ -73,6 +73,7 @@ def test_the_plan_lists_each_blocks_offset_and_contact_is_bumper_plus_half_its_s
     plan = RobotPlan.from_plan(mixed_plan, "car1")
     assert plan.offset_for("big") == pytest.approx(0.46) and plan.offset_for("small") == pytest.approx(0.41)
     assert plan.size_for("big") == pytest.approx(0.2) and plan.largest_block == pytest.approx(0.2)
+    assert RobotPlan.from_plan(mixed_plan, "car2").largest_block == pytest.approx(0.15)  # car2 pushes mid only
     # The contact state of each push: the block's start lies front + size / 2 ahead of the rear axle (1 cm).
     for robot, block, start, size in (("car1", "small", (0.5, 1.5), 0.1), ("car1", "big", (2.0, 2.0), 0.2)):
         s = first_push(mixed_plan, robot, block)
@@ -190,6 +191,26 @@ def test_the_lab_judges_contact_with_each_blocks_size() -> None:
     # A 0.2 m block flush on the bumper, 0.2 m to the left: within the reach 0.125 + 0.1 m (not 0.125 + 0.05).
     blocks = np.array([[FRONT + 0.1, 0.2, 0.0], [FRONT + 0.1, 0.2, 0.0]])
     assert list(_contact(car, blocks, CAR, np.array([0.2, 0.1]))) == [0, -1]
+
+
+# ---- the pictures ---------------------------------------------------------------------------------------------
+def test_the_trial_figure_draws_each_block_at_its_size() -> None:
+    from matplotlib.patches import Polygon
+
+    from pushr.systems import get_system
+    from pushr.trial import run_trial
+    from pushr.viz import plt
+    from pushr.viz_trial import trial_figure
+
+    result = run_trial(two_blocks(), get_system("gp", None), TrialConfig(time_limit=0.2, start_noise=0.0))
+    fig = trial_figure(result)
+    try:
+        # the blocks where the run left them: filled squares over the paths (zorder 7)
+        squares = [p for p in fig.axes[0].patches if isinstance(p, Polygon) and p.get_zorder() == 7 and p.get_fill()]
+        sides = sorted(float(np.hypot(*np.subtract(q.get_xy()[1], q.get_xy()[0]))) for q in squares)
+        assert sides == pytest.approx([0.1, 0.2], abs=1e-9)
+    finally:
+        plt.close(fig)
 
 
 # ---- validation ----------------------------------------------------------------------------------------------

@@ -110,8 +110,9 @@ class RobotPlan:
 
     @property
     def largest_block(self) -> float:
-        """The side (m) of the largest block this plan's robot may push (its offsets' largest)."""
-        return max([self.size_for(None), *(self.size_for(b) for b in self.block_offsets)])
+        """The side (m) of the largest block this robot's plan names (the default block's if it names none)."""
+        named = {b for b in self.blocks if b is not None}
+        return max(self.size_for(b) for b in named) if named else self.size_for(None)
 
     @classmethod
     def from_plan(cls, plan: Mapping[str, Any], robot: str) -> RobotPlan:
