@@ -1,7 +1,7 @@
 """The stable-pushing derivation, step by step, as CasADi expressions.
 
-Following Lynch & Mason (1996) with an ellipsoidal limit surface (REFERENCE_NOTES.md
-section 2, the paper's pushing figure), in the block frame of
+Following Lynch & Mason (1996) with an ellipsoidal limit surface (docs/pushing.md,
+"The derivation, step by step"; the paper's pushing figure), in the block frame of
 :mod:`pushing_mechanics.geometry`:
 
 1. the line contact is two point contacts r1 = (-a, +a), r2 = (-a, -a);

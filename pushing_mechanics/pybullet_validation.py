@@ -13,7 +13,7 @@ Units are SI throughout (m, s, kg, rad, N).  Frames:
   x = wheelbase + bumper_offset; the cube's flush position has its centre at x = D = wheelbase + bumper_offset +
   block_size/2, y = lateral_offset.
 
-Choices taken from the reference notes (REFERENCE_NOTES.md section 2, "What a physics engine shows"), all measured
+Choices (docs/pushing.md, "Checked in a physics engine"), all measured
 with pybullet 3.2.7:
 
 * Every run uses its own pybullet client in DIRECT mode (connect ... disconnect), so runs do not share state, can run

@@ -18,7 +18,7 @@ from .errors import InputError
 class CarParams:
     """A car-like robot with a flat front bumper.
 
-    Defaults are the MuSHR car and the PuSHR paper (DESIGN.md "Defaults"):
+    Defaults are the MuSHR car and the PuSHR paper (docs/conventions.md, "Defaults"):
 
     - ``wheelbase`` L = 0.29 m (MuSHR vesc config, upstream planner and MPC),
     - ``bumper_offset`` = 0.07 m, front axle to bumper face (upstream limit-surface config),

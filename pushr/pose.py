@@ -1,6 +1,6 @@
 """SE(2) poses in the world frame.
 
-Conventions (DESIGN.md): metres and radians; yaw is counter-clockwise from +x,
+Conventions (docs/conventions.md): metres and radians; yaw is counter-clockwise from +x,
 wrapped to the half-open interval (-pi, pi].  A robot's pose is its rear-axle
 centre.  The array helpers work on ``(..., 3)`` arrays ``[x, y, yaw]`` and
 broadcast, so planners and controllers can transform many poses at once.

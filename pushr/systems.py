@@ -1,4 +1,4 @@
-"""The five systems of the ablation (DESIGN.md), as named configurations of the pipeline's three layers.
+"""The five systems of the ablation (docs/conventions.md), as named configurations of the pipeline's three layers.
 
 =========  ===============  ===========  ==============================================
 name       task assignment  global plan  controller (``pushr.control.factory`` name)

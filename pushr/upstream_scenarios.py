@@ -1,4 +1,4 @@
-"""Readers for the upstream PuSHR benchmark files (../shared/upstream_pushr/).
+"""Readers for the upstream PuSHR benchmark files (copies in ``tests/data/upstream_pushr/``; docs/scenarios.md).
 
 Three upstream layouts exist, all with ``minx/miny/maxx/maxy`` bounds, a
 ``scale`` (task-assignment grid cells per metre) and CCW yaw in radians:

@@ -2,7 +2,7 @@
 
 The upstream scenario files bound only the reference points (robots start on
 the boundary, blocks are delivered to corners), so a workspace has two
-rectangles (DESIGN.md): ``bounds`` for reference points (robot rear axles,
+rectangles (docs/conventions.md): ``bounds`` for reference points (robot rear axles,
 block centres) and ``arena`` for whole footprints, by default ``bounds`` grown
 by 0.5 m on every side.  Both are axis-aligned, in world metres.
 """

@@ -26,7 +26,7 @@ MUSHR = PusherGeometry()
 L, D = 0.29, 0.41
 
 
-# ---- independent oracles (REFERENCE_NOTES.md section 2, items 6 and 7) --------------------
+# ---- independent oracles (docs/pushing.md, "The derivation, step by step") --------------------
 def oracle_ellipsoid(mu: float, g: PusherGeometry) -> tuple[float, float]:
     a, d = g.block_size / 2, g.wheelbase + g.bumper_offset + g.block_size / 2
     base = max(d / mu, d + g.c**2 / a)

@@ -49,7 +49,7 @@ def max_steer(controller: PushingNMPC, e: float, side: int) -> float:
 @pytest.mark.parametrize("e", [0.0, 0.03, -0.02])
 def test_the_constraints_allow_exactly_the_friction_limited_turns(e: float) -> None:
     controller = PushingNMPC(push_plan(), mu=MU)  # type: ignore[arg-type]
-    # Closed form (REFERENCE_NOTES.md section 2, step 6): sticking needs D <= mu R about the turning centre, with
+    # Closed form (docs/pushing.md, "The derivation, step by step"): sticking needs D <= mu R about the turning centre, with
     # the offset: R_left = D / mu + e, R_right = D / mu - e (the c^2 + a D <= a R condition does not bind here).
     left = math.atan(L / (D / MU + e))
     right = math.atan(L / (D / MU - e))

@@ -2,7 +2,7 @@
 
 Reference numbers (ellipsoidal limit surface, D = 0.41 m, a = 0.05 m, c = 0.3826*0.1 m):
 R_min = max(D/mu, D + c^2/a) = 1.367 m for mu = 0.3.  At 0.4 m/s the bumper must also supply the centripetal force,
-R_min ~ (D + v^2/(floor_mu*g))/mu = 1.548 m (REFERENCE_NOTES.md section 2).
+R_min ~ (D + v^2/(floor_mu*g))/mu = 1.548 m (docs/pushing.md, "Checked in a physics engine").
 """
 
 from __future__ import annotations

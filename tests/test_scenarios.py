@@ -15,7 +15,7 @@ from pushr.scenario_io import builtin_names, import_upstream, load_scenario, par
 
 from .scenario_docs import base, dump
 
-# REFERENCE_NOTES.md section 1
+# The paper's labels, upstream files and team sizes (docs/scenarios.md, "The built-in scenarios")
 PAPER = {
     "S2.a": ("ex1", 2, 2),
     "S2.b": ("ex4", 2, 2),

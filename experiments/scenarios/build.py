@@ -2,9 +2,9 @@
 
     python -m experiments.scenarios.build UPSTREAM_DIR [--out DIR] [--check]
 
-UPSTREAM_DIR holds the raw upstream files (``../shared/upstream_pushr`` or
+UPSTREAM_DIR holds the raw upstream files (for example
 ``tests/data/upstream_pushr``).  The label-to-file mapping follows from the
-robot/block counts (REFERENCE_NOTES.md section 1; the letter order inside a
+robot/block counts (docs/scenarios.md; the letter order inside a
 group is inferred, as upstream never states it).  ``--check`` compares instead
 of writing and exits 1 when a committed file differs from a fresh conversion.
 """

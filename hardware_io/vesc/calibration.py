@@ -4,7 +4,7 @@
     servo = steering_to_servo_gain * steer + steering_to_servo_offset, clamped to [servo_min, servo_max]
 
 ``v`` in m/s (rear axle, positive forward), ``steer`` in rad (front wheels, positive left).  Defaults: the
-MuSHR nano's ``vesc.yaml`` (REFERENCE_NOTES.md §6): gain -3500 ERPM per m/s (the motor is mounted
+MuSHR nano's ``vesc.yaml`` (docs/lab.md, "Calibration"): gain -3500 ERPM per m/s (the motor is mounted
 reversed), limits +-3250 ERPM; servo gain 0.8 per rad, offset 0.5 (straight), clipped to [0.15, 0.85].
 
 File format (YAML, ``pushr-vesc-calibration/1``): the fields of :class:`VescCalibration`, all optional but

@@ -4,7 +4,7 @@ Per robot and control period: the cross-track error (m) to the planned path and 
 the robot is behind (+) or ahead of (-) where the plan's timing puts it, along the path, in seconds of driving
 at the plan's speed ``v_max`` (an along-track error in metres divided by ``v_max``: robust at the plan's
 waits, where a robot a centimetre short of a waiting point is 0.025 s late, not "late by the whole wait").
-Over the team: the minimum distance between any two robots' reference points (rear axles, m; DESIGN.md), and
+Over the team: the minimum distance between any two robots' reference points (rear axles, m; docs/conventions.md), and
 whether each contact pose (the planned pose where a push starts, :meth:`pushr.control.reference.Reference.goals`)
 was reached within ``position_tol`` m and ``yaw_tol`` rad at some instant: the push would start with the block on
 the bumper (the block's 0.1 m face is then within 5 cm of the bumper's centre, well inside its 0.25 m width).

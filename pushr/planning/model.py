@@ -1,6 +1,6 @@
 """What the planner plans: per-phase motion profiles, the PuSHR task structure as legs, planner settings.
 
-A robot's work is a sequence of *legs* (REFERENCE_NOTES.md section 4, issue 5):
+A robot's work is a sequence of *legs* (docs/planning.md, "The task structure"):
 for each of its blocks in order, an **approach** leg to the pre-contact pose
 (``run_in`` metres behind the contact pose on the block's push heading) followed
 by a fixed straight run-in to contact (the block's centre ``block_offset`` ahead
