@@ -51,9 +51,9 @@ from .systems import System
 SIMS = ("kinematic", "pybullet")
 # The simulators' default bumper-block friction.  Kinematic: 0.25, for which the ellipsoid model gives the paper's
 # 1.6 m pushing radius (1.64 m; the paper's 0.17 rad turns are 1.69 m).  pybullet: the block also needs its
-# centripetal force from the bumper, R_min ~ (D + v^2/(mu_floor g))/mu (docs/pushing.md, "Checked in a physics engine"): 1.86 m at
-# 0.25 and 0.4 m/s, so the paper's turns slide the block 6-10 cm along the bumper per push (measured); at 0.3 it is
-# 1.55 m, inside the paper's turns.
+# centripetal force from the bumper, R_min ~ (D + v^2/(mu_floor g))/mu (docs/pushing.md, "Checked in a physics
+# engine"): 1.86 m at 0.25 and 0.4 m/s, so the paper's turns slide the block 6-10 cm along the bumper per push
+# (measured); at 0.3 it is 1.55 m, inside the paper's turns.
 SIM_DEFAULT_MU = {"kinematic": 0.25, "pybullet": 0.3}
 STALL_S = 10.0  # s with nothing moving (and no tracker with plan left) after which a run ends as a timeout
 FINISH_SETTLE_S = 2.0  # s a tracker keeps going after its plan ends before it counts as finished

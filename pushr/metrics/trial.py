@@ -1,4 +1,4 @@
-"""Trial metrics as docs/simulation.md ("Metrics") defines them: success (with a failure reason), makespan, minimum distance.
+"""Trial metrics as docs/simulation.md defines them: success (with a failure reason), makespan, minimum distance.
 
 - success: every block within ``GOAL_TOLERANCE`` (0.1 m, the paper's) of its goal at the end, and no robot-robot,
   robot-block or robot-arena collision (:mod:`pushr.sim.collisions`).  Otherwise the reason is, in this order:
