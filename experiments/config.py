@@ -40,6 +40,7 @@ from pushr.strict_yaml import check_keys, integer, load_yaml, mapping, number, s
 
 FORMAT = "pushr-experiment/1"
 PLANTS = ("kinematic", "pybullet")
+WEIGHT_KEYS = ("a_cte", "a_time", "a_col")  # the sampling MPC's cost weights an override may set
 CONFIG_DIR = Path(__file__).parent / "configs"
 
 
@@ -62,6 +63,13 @@ class Overrides:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+def config_hash(plant: str, overrides: Overrides) -> str:
+    """The config hash of trials in ``plant`` under ``overrides``: sha256 (first 16 hex digits) of the canonical
+    JSON of both (:attr:`ExperimentConfig.config_hash`)."""
+    blob = json.dumps({"plant": plant, "overrides": overrides.as_dict()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -94,8 +102,7 @@ class ExperimentConfig:
     @property
     def config_hash(self) -> str:
         """sha256 (first 16 hex digits) of the canonical JSON of the plant and the overrides."""
-        blob = json.dumps({"plant": self.plant, "overrides": self.overrides.as_dict()}, sort_keys=True)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        return config_hash(self.plant, self.overrides)
 
     def trial_specs(self, trials: int | None = None) -> list[TrialSpec]:
         """Every trial, seed-major (so an interrupted run has covered every cell a little), then scenario, system."""
@@ -146,7 +153,7 @@ def _overrides(data: Any, where: str) -> Overrides:
         out["delay_steps"] = integer(m["delay_steps"], f"{where}.delay_steps", ConfigError, minimum=0)
     if m.get("weights") is not None:
         w = mapping(m["weights"], f"{where}.weights", ConfigError)
-        check_keys(w, f"{where}.weights", optional=("a_cte", "a_time", "a_col"), error=ConfigError)
+        check_keys(w, f"{where}.weights", optional=WEIGHT_KEYS, error=ConfigError)
         weights = {}
         for k, v in w.items():
             value = number(v, f"{where}.weights.{k}", ConfigError)
@@ -223,6 +230,8 @@ __all__ = [
     "ExperimentConfig",
     "Overrides",
     "TrialSpec",
+    "WEIGHT_KEYS",
+    "config_hash",
     "load_config",
     "parse_config",
 ]

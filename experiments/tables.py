@@ -1,26 +1,34 @@
-"""The paper's three tables from the results store, with the paper's values beside ours (REFERENCE_NOTES.md §7).
+"""The paper's three tables from the results store, with the paper's values beside ours.
 
-Per (system, scenario), over the stored trials:
+Per cell -- (setting, config hash, system, scenario): trials of different plants, overrides or config hashes
+are never pooled (:mod:`experiments.settings`) -- over the stored trials:
 
 - success rate: successful / trials;
 - makespan: mean and standard deviation over the *successful* trials (s);
 - minimum distance between robots: mean and standard deviation over the successful trials (m);
 - and, beyond the paper, the failed trials by failure reason (``failures``: reason -> count).
 
-Standard deviations are the sample standard deviation (ddof = 1; 0 for a single trial). The paper reports all
-three tables for every system; REFERENCE_NOTES.md keeps its success rates for every system and its makespans
-and minimum distances for PuSHR, so those are the values shown beside ours.
+Standard deviations are the sample standard deviation (ddof = 1; 0 for a single trial); every cell gives its n
+(trials for the success rate, successful trials for the means).  The paper's values (its success rates for every
+system, its makespans and minimum distances for PuSHR) are shown only beside cells of the paper's settings (the
+built-in ``ablation`` config's config hash) and the paper's scenarios.  A scenario file's column is the
+scenario's name, not the file's path.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from pushr.errors import FieldError
+from pushr.scenario_io import builtin_names, load_scenario
+
+from .settings import Setting, paper_config_hash, setting_of
 
 SCENARIOS = ("S2.a", "S2.b", "S3.a", "S3.b", "S3.c", "S4.a", "S4.b", "S4.c")
 SYSTEMS = ("lc", "ta-lc", "gp", "gp-ca", "pushr")
@@ -47,21 +55,76 @@ def paper_value(table: dict[str, tuple[float, ...]] | tuple[float, ...], system:
     return float(table[i]) if system == "pushr" else None
 
 
+def scenario_name(source: str) -> str:
+    """The name a stored scenario is shown by: a built-in's name as stored; a scenario file's ``name`` (read from
+    the file when it is still where the trials ran it from, else the file's name without its extension)."""
+    return _scenario_name(source)
+
+
+@lru_cache(maxsize=256)
+def _scenario_name(source: str) -> str:
+    if source in builtin_names():
+        return source
+    path = Path(source)
+    if path.is_file():
+        try:
+            return load_scenario(path).name
+        except FieldError:  # no longer a valid scenario: fall back to the file name
+            pass
+    return path.stem if len(path.parts) > 1 or path.suffix.lower() in (".yaml", ".yml", ".json") else source
+
+
+def _scenario_names(sources: set[str]) -> dict[str, str]:
+    """Display names of the stored scenarios; two files of the same name are shown by their paths instead."""
+    names = {s: scenario_name(s) for s in sources}
+    taken: dict[str, int] = {}
+    for name in names.values():
+        taken[name] = taken.get(name, 0) + 1
+    return {s: (name if taken[name] == 1 else s) for s, name in names.items()}
+
+
 def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One record per (system, scenario) with the JSON keys of ``pushr experiment tables --json``."""
+    """One record per cell -- (setting, config hash, system, scenario) -- with the JSON keys of
+    ``pushr experiment tables --json``.  Trials of different settings or config hashes are never pooled
+    (:mod:`experiments.settings`); the paper's values are given only for cells of the paper's settings.
+
+    Records come block by block: the paper's settings first, then the others by description; within a block by
+    the paper's system and scenario order."""
     if not rows:
         return []
-    df = pd.DataFrame(rows)
-    out = []
+    cells: dict[tuple[Setting, str, str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        cells.setdefault((setting_of(r), str(r["config_hash"]), r["system"], r["scenario"]), []).append(r)
+    names = _scenario_names({str(r["scenario"]) for r in rows})
+    paper_hash = paper_config_hash()
     order_sys = {s: i for i, s in enumerate(SYSTEMS)}
     order_sc = {s: i for i, s in enumerate(SCENARIOS)}
-    keys = sorted(
-        {(r["system"], r["scenario"]) for r in rows},
-        key=lambda k: (order_sys.get(k[0], 99), k[0], order_sc.get(k[1], 99), k[1]),
-    )
-    for system, scenario in keys:
-        cell = df[(df["system"] == system) & (df["scenario"] == scenario)]
+
+    def order(key: tuple[Setting, str, str, str]) -> tuple[Any, ...]:
+        setting, config_hash, system, scenario = key
+        paper = any(k[0] == setting and k[1] == paper_hash for k in cells)
+        return (
+            not paper,
+            setting.describe(),
+            setting,
+            order_sys.get(system, 99),
+            system,
+            config_hash,
+            order_sc.get(scenario, 99),
+            names[scenario],
+            scenario,
+        )
+
+    out = []
+    for key in sorted(cells, key=order):
+        setting, config_hash, system, scenario = key
+        cell = pd.DataFrame(cells[key])
         ok = cell[cell["success"].astype(bool)]
+        paper = config_hash == paper_hash
+
+        def from_paper(table: dict[str, tuple[float, ...]] | tuple[float, ...]) -> float | None:
+            return paper_value(table, system, scenario) if paper else None
+
         out.append(
             {
                 "system": system,
@@ -72,10 +135,19 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "makespan_std_s": _std(ok["makespan_s"]),
                 "min_distance_mean_m": _mean(ok["min_distance_m"]),
                 "min_distance_std_m": _std(ok["min_distance_m"]),
-                "paper_success_rate": paper_value(PAPER_SUCCESS, system, scenario),
-                "paper_makespan_s": paper_value(PAPER_MAKESPAN_PUSHR, system, scenario),
-                "paper_min_distance_m": paper_value(PAPER_MIN_DISTANCE_PUSHR, system, scenario),
+                "paper_success_rate": from_paper(PAPER_SUCCESS),
+                "paper_makespan_s": from_paper(PAPER_MAKESPAN_PUSHR),
+                "paper_min_distance_m": from_paper(PAPER_MIN_DISTANCE_PUSHR),
                 "failures": _failures(cell),
+                "n": int(len(cell)),
+                "n_successful": int(len(ok)),
+                "scenario_name": names[scenario],
+                "config_hash": config_hash,
+                "plant": setting.plant,
+                "overrides": cells[key][0].get("overrides") or {},
+                "setting": setting.describe(),
+                "changes": setting.changes(),
+                "paper_settings": paper,
             }
         )
     return out
@@ -105,30 +177,56 @@ def _fmt(value: float | None, digits: int) -> str:
 
 
 def _mean_std(record: dict[str, Any], metric: str, unit: str) -> str:
-    """``mean ± std`` of a metric (``–`` without successful trials), with the paper's value in parentheses."""
+    """``mean ± std`` of a metric (``–`` without successful trials), the paper's value in parentheses, then n."""
     mean, std, paper = (record[f"{metric}_mean{unit}"], record[f"{metric}_std{unit}"], record[f"paper_{metric}{unit}"])
     text = "–" if mean is None else f"{_fmt(mean, 2)} ± {_fmt(std, 2)}"
-    return text + (f" ({paper:.2f})" if paper is not None else "")
+    return text + (f" ({paper:.2f})" if paper is not None else "") + f" n={record['n_successful']}"
 
 
-def _cells(records: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
-    """The three tables as DataFrames of formatted cells: rows systems, columns scenarios."""
-    systems = list(dict.fromkeys(r["system"] for r in records))
-    scenarios = sorted(
-        {r["scenario"] for r in records}, key=lambda s: (SCENARIOS.index(s) if s in SCENARIOS else 99, s)
-    )
-    tables: dict[str, dict[str, dict[str, str]]] = {"success": {}, "makespan": {}, "min_distance": {}, "failures": {}}
+def blocks(records: list[dict[str, Any]]) -> list[list[dict[str, Any]]]:
+    """The records of each setting, in the records' order (:func:`summarize`)."""
+    out: dict[Setting, list[dict[str, Any]]] = {}
     for r in records:
-        name = SYSTEM_NAMES.get(r["system"], r["system"])
+        out.setdefault(setting_of(r), []).append(r)
+    return list(out.values())
+
+
+def row_labels(block: list[dict[str, Any]]) -> dict[tuple[str, str], str]:
+    """(system, config hash) -> the row's name: the system's, with the hash's start where one system has trials
+    of several config hashes in one setting (lab trials with different controller options)."""
+    hashes: dict[str, set[str]] = {}
+    for r in block:
+        hashes.setdefault(r["system"], set()).add(r["config_hash"])
+    return {
+        (r["system"], r["config_hash"]): SYSTEM_NAMES.get(r["system"], r["system"])
+        + (f" [{r['config_hash'][:8]}]" if len(hashes[r["system"]]) > 1 else "")
+        for r in block
+    }
+
+
+def caption(block: list[dict[str, Any]]) -> str:
+    """What a block's trials ran with: the setting and the config hash(es)."""
+    hashes = sorted({r["config_hash"] for r in block})
+    paper = " (the paper's settings)" if all(r["paper_settings"] for r in block) else ""
+    return f"{block[0]['setting']}{paper}; config {', '.join(hashes)}"
+
+
+def _cells(block: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
+    """The tables of one setting as DataFrames of formatted cells: rows systems, columns scenarios (by name)."""
+    labels = row_labels(block)
+    scenarios = list(dict.fromkeys(r["scenario_name"] for r in sorted(block, key=_scenario_order)))
+    tables: dict[str, dict[str, dict[str, str]]] = {"success": {}, "makespan": {}, "min_distance": {}, "failures": {}}
+    for r in block:
+        name, column = labels[(r["system"], r["config_hash"])], r["scenario_name"]
         paper_s = r["paper_success_rate"]
-        tables["success"].setdefault(name, {})[r["scenario"]] = _fmt(r["success_rate"], 2) + (
-            f" ({paper_s:.2f})" if paper_s is not None else ""
+        tables["success"].setdefault(name, {})[column] = (
+            _fmt(r["success_rate"], 2) + (f" ({paper_s:.2f})" if paper_s is not None else "") + f" n={r['n']}"
         )
-        tables["makespan"].setdefault(name, {})[r["scenario"]] = _mean_std(r, "makespan", "_s")
-        tables["min_distance"].setdefault(name, {})[r["scenario"]] = _mean_std(r, "min_distance", "_m")
+        tables["makespan"].setdefault(name, {})[column] = _mean_std(r, "makespan", "_s")
+        tables["min_distance"].setdefault(name, {})[column] = _mean_std(r, "min_distance", "_m")
         failures = r.get("failures") or {}
-        tables["failures"].setdefault(name, {})[r["scenario"]] = ", ".join(f"{k} {n}" for k, n in failures.items())
-    names = [SYSTEM_NAMES.get(s, s) for s in systems]
+        tables["failures"].setdefault(name, {})[column] = ", ".join(f"{k} {n}" for k, n in failures.items())
+    names = list(dict.fromkeys(labels.values()))
     return {
         k: pd.DataFrame.from_dict(v, orient="index")
         .reindex(index=names, columns=scenarios)
@@ -138,46 +236,91 @@ def _cells(records: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
     }
 
 
+def _scenario_order(record: dict[str, Any]) -> tuple[int, str]:
+    s = record["scenario"]
+    return (SCENARIOS.index(s) if s in SCENARIOS else 99, record["scenario_name"])
+
+
 TITLES = {
-    "success": "Success rate — ours (paper)",
-    "makespan": "Makespan (s), mean ± std over successful trials — ours (paper, PuSHR)",
-    "min_distance": "Minimum distance between robots (m), mean ± std over successful trials — ours (paper, PuSHR)",
-    "failures": "Failed trials by reason — ours (not in the paper)",
+    "success": "Success rate (n: trials)",
+    "makespan": "Makespan (s), mean ± std over successful trials (n: successful trials)",
+    "min_distance": "Minimum distance between robots (m), mean ± std over successful trials (n: successful trials)",
+    "failures": "Failed trials by reason",
 }
+PAPER_NOTE = {
+    "success": "ours (paper)",
+    "makespan": "ours (paper, PuSHR)",
+    "min_distance": "ours (paper, PuSHR)",
+    "failures": "ours (not in the paper)",
+}
+NOT_PAPER_NOTE = "ours (not the paper's settings: no paper values)"
+JSON_COLUMNS = ("failures", "overrides", "changes")
+
+
+def title(key: str, block: list[dict[str, Any]]) -> str:
+    """A table's caption: what it shows, whose values, and the setting its trials ran with."""
+    paper = all(r["paper_settings"] for r in block)
+    note = PAPER_NOTE[key] if paper or key == "failures" else NOT_PAPER_NOTE
+    return f"{TITLES[key]} — {note} — {caption(block)}"
 
 
 def render(records: list[dict[str, Any]], fmt: str) -> str:
-    """The three tables (and the failure reasons) as markdown, LaTeX (booktabs) or CSV (long format: one line per
-    cell, ``failures`` as JSON)."""
+    """The three tables (and the failure reasons) of each setting as markdown, LaTeX (booktabs) or CSV (long
+    format: one line per cell, ``failures``, ``overrides`` and ``changes`` as JSON)."""
     if fmt not in FORMATS:
         raise FieldError("--format", f"unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
     if fmt == "csv":
         frame = pd.DataFrame(records)
-        if "failures" in frame:
-            frame["failures"] = frame["failures"].map(lambda f: json.dumps(f, separators=(",", ":")))
+        for column in JSON_COLUMNS:
+            if column in frame:
+                frame[column] = frame[column].map(lambda f: json.dumps(f, separators=(",", ":"), sort_keys=True))
         return frame.to_csv(index=False)
     if not records:
         return "(no trials in the database)\n"
     parts = []
-    for key, table in _cells(records).items():
-        header = ["system", *table.columns]
-        lines = [[str(i), *map(str, row)] for i, row in zip(table.index, table.to_numpy(), strict=True)]
-        if fmt == "markdown":
-            md = [f"**{TITLES[key]}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-            md += ["| " + " | ".join(cells) + " |" for cells in lines]
-            parts.append("\n".join(md) + "\n")
-        else:  # hand-written: pandas' to_latex needs jinja2, not a dependency
-            tex = [f"% {TITLES[key]}", r"\begin{tabular}{l" + "c" * len(table.columns) + "}", r"\toprule"]
-            tex.append(" & ".join(_tex(h) for h in header) + r" \\")
-            tex.append(r"\midrule")
-            tex += [" & ".join(_tex(c) for c in cells) + r" \\" for cells in lines]
-            tex += [r"\bottomrule", r"\end{tabular}"]
-            parts.append("\n".join(tex) + "\n")
+    groups = blocks(records)
+    if len(groups) > 1:
+        note = (
+            f"The trials are of {len(groups)} settings, never averaged together: one block of tables per setting "
+            "(choose one with --where FIELD=VALUE or --config-hash HASH)."
+        )
+        parts.append(note + "\n" if fmt == "markdown" else f"% {note}\n")
+    for block in groups:
+        for key, table in _cells(block).items():
+            header = ["system", *table.columns]
+            lines = [[str(i), *map(str, row)] for i, row in zip(table.index, table.to_numpy(), strict=True)]
+            if fmt == "markdown":
+                md = [f"**{title(key, block)}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+                md += ["| " + " | ".join(cells) + " |" for cells in lines]
+                parts.append("\n".join(md) + "\n")
+            else:  # hand-written: pandas' to_latex needs jinja2, not a dependency
+                tex = [f"% {title(key, block)}", r"\begin{tabular}{l" + "c" * len(table.columns) + "}", r"\toprule"]
+                tex.append(" & ".join(_tex(h) for h in header) + r" \\")
+                tex.append(r"\midrule")
+                tex += [" & ".join(_tex(c) for c in cells) + r" \\" for cells in lines]
+                tex += [r"\bottomrule", latex_caption(caption(block), len(header)), r"\end{tabular}"]
+                parts.append("\n".join(tex) + "\n")
     return "\n".join(parts)
+
+
+def latex_caption(text: str, columns: int) -> str:
+    """A line under a tabular saying what its trials ran with (visible in the typeset table)."""
+    return rf"\multicolumn{{{columns}}}{{l}}{{\footnotesize {_tex(text)}}} \\"
 
 
 def _tex(text: str) -> str:
     return text.replace("_", r"\_").replace("±", r"$\pm$").replace("–", "--")
 
 
-__all__ = ["FORMATS", "PAPER_SUCCESS", "render", "summarize"]
+__all__ = [
+    "FORMATS",
+    "PAPER_SUCCESS",
+    "blocks",
+    "caption",
+    "latex_caption",
+    "render",
+    "row_labels",
+    "scenario_name",
+    "summarize",
+    "title",
+]

@@ -15,10 +15,13 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pushr.atomic import atomic_path
 from pushr.errors import FieldError
+
+if TYPE_CHECKING:
+    from experiments.settings import Selection
 
 FIGURES = ("architecture", "scenarios", "pushing", "ta_quality", "ta_simplify", "tables", "lab", "ablation")
 NEEDS = {"tables": "db", "ablation": "db", "lab": "lab_db"}
@@ -65,10 +68,17 @@ def _rows(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
     return rows
 
 
-def _records(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
+def _records(path: str | os.PathLike[str], option: str, selection: Selection | None = None) -> list[dict[str, Any]]:
+    """The table records of one setting's trials (``selection``: an ``experiments.settings.Selection``); a
+    database of several settings is an error naming how they differ and how to choose one."""
+    from experiments.settings import require_one_setting
     from experiments.tables import summarize
 
-    return summarize(_rows(path, option))
+    rows = _rows(path, option)
+    if selection is not None:
+        rows = selection.apply(rows, os.fspath(path))
+    require_one_setting(rows, option, os.fspath(path))
+    return summarize(rows)
 
 
 def _save(fig: Any, out: Path, name: str, dpi: int) -> list[str]:
@@ -103,18 +113,21 @@ def build(
     progress: bool = False,
     explicit: bool = False,
     on_figure: Callable[[FigureOutput], None] | None = None,
+    selection: Selection | None = None,
 ) -> list[FigureOutput]:
     """Write the figures ``names`` into ``out_dir`` (created); see the module docstring.
 
     ``mu``: the friction of the ``pushing`` figure; ``dpi`` of the PNGs; ``workers``: processes planning the
     assignments of ``ta_quality`` / ``ta_simplify``; ``explicit``: the names were asked for (a missing
-    database is then an error); ``on_figure`` is called as each figure is done."""
+    database is then an error); ``on_figure`` is called as each figure is done; ``selection`` (an
+    ``experiments.settings.Selection``) chooses the trials of ``db`` for ``tables`` and ``ablation``, which must
+    be of one setting."""
     given = {"db": db, "lab_db": lab_db}
     for name in names:
         need = NEEDS.get(name)
         if explicit and need is not None and given[need] is None:
             raise FieldError(OPTION[need], f"figure {name!r} needs a results database ({OPTION[need]} FILE)")
-    records = _records(db, "--db") if db is not None and {"tables", "ablation"} & set(names) else None
+    records = _records(db, "--db", selection) if db is not None and {"tables", "ablation"} & set(names) else None
     lab_rows = _rows(lab_db, "--lab-db") if lab_db is not None and "lab" in names else None
     out = Path(out_dir)
     try:

@@ -5,11 +5,18 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from experiments.config import ExperimentConfig, Overrides
 from experiments.store import ResultsStore
 
-# Everything a stored trial needs besides its key, outcome and metrics.
+
+def config_hash(plant: str, overrides: Overrides) -> str:
+    """The config hash the runner stores trials of ``plant`` under ``overrides`` with."""
+    return ExperimentConfig("synthetic", ("pushr",), ("S2.a",), plant, 1, overrides=overrides).config_hash
+
+
+# Everything a stored trial needs besides its key, outcome and metrics (the setting: set by store_cells).
 BASE_ROW: dict[str, Any] = {
-    "config_hash": "h",
+    "config_hash": config_hash("kinematic", Overrides()),
     "plant": "kinematic",
     "failure_detail": "",
     "block_errors_m": {},
@@ -17,7 +24,7 @@ BASE_ROW: dict[str, Any] = {
     "assignment": {},
     "planning_s": 0.0,
     "wall_s": 0.0,
-    "overrides": {},
+    "overrides": Overrides().as_dict(),
     "versions": {},
     "host": "",
     "finished_at": "",
@@ -26,13 +33,20 @@ BASE_ROW: dict[str, Any] = {
 Cell = tuple[str, str, bool, float | None, float | None]  # (system, scenario, success, makespan s, min distance m)
 
 
-def store_cells(db: Path, cells: list[Cell], plant: str = "kinematic") -> None:
-    """One trial per cell (seeds 0, 1, ...); a failed one fails by collision."""
+def store_cells(
+    db: Path, cells: list[Cell], plant: str = "kinematic", overrides: Overrides | None = None, first_seed: int = 0
+) -> None:
+    """One trial per cell (seeds first_seed, first_seed + 1, ...), run in ``plant`` under ``overrides`` (default
+    none: with the kinematic plant, the paper's settings) and stored under their config hash, as the runner
+    does; a failed one fails by collision."""
+    overrides = overrides or Overrides()
     with ResultsStore(db) as store:
-        for seed, (system, scenario, ok, makespan, distance) in enumerate(cells):
+        for seed, (system, scenario, ok, makespan, distance) in enumerate(cells, start=first_seed):
             store.add(
                 BASE_ROW
                 | {
+                    "config_hash": config_hash(plant, overrides),
+                    "overrides": overrides.as_dict(),
                     "plant": plant,
                     "scenario": scenario,
                     "system": system,

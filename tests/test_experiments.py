@@ -15,13 +15,13 @@ from typing import Any
 
 import pytest
 
-from experiments.config import ConfigError, load_config, parse_config
+from experiments.config import ConfigError, Overrides, load_config, parse_config
 from experiments.runner import run_experiment
 from experiments.store import KEY, ResultsStore
 from experiments.tables import render, summarize
 from pushr.cli.main import main
 
-from .store_helpers import store_cells
+from .store_helpers import config_hash, store_cells
 
 TINY = """format: pushr-experiment/1
 name: tiny
@@ -217,16 +217,127 @@ def test_tables_match_hand_computed_values(tmp_path: Path, capsys: pytest.Captur
     assert p["failures"] == {"collision": 1} and g["failures"] == {"collision": 1}
     assert list(records) == [("gp", "S2.a"), ("pushr", "S2.a")]  # the paper's system order
     md = render(list(records.values()), "markdown")
-    assert "| PuSHR | 0.75 (1.00) |" in md and "12.00 ± 2.00 (20.02)" in md and "| GP | 0.50 (0.99) |" in md
+    assert "| PuSHR | 0.75 (1.00) n=4 |" in md and "12.00 ± 2.00 (20.02) n=3" in md and "| GP | 0.50 (0.99) n=2 |" in md
     assert "Failed trials by reason" in md and "| PuSHR | collision 1 |" in md
     tex = render(list(records.values()), "latex")
-    assert r"12.00 $\pm$ 2.00 (20.02)" in tex and r"\toprule" in tex
+    assert r"12.00 $\pm$ 2.00 (20.02) n=3" in tex and r"\toprule" in tex
     assert main(["experiment", "tables", "--db", str(db), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     keys = {"system", "scenario", "trials", "success_rate", "makespan_mean_s", "makespan_std_s"}
     assert keys | {"min_distance_mean_m", "min_distance_std_m", "paper_success_rate"} <= set(out[0])
     assert main(["experiment", "tables", "--db", str(db), "--format", "csv"]) == 0
     assert capsys.readouterr().out.count("\n") == 3  # header + two cells
+
+
+MU_02, MU_01 = Overrides(sim_mu=0.2), Overrides(sim_mu=0.1)
+
+
+def mixed_settings(db: Path) -> None:
+    """PuSHR on S2.a under three settings, two trials each: the paper's (10 s, 12 s), sim_mu 0.2 (both succeed in
+    20 s and 22 s), sim_mu 0.1 (both fail): pooled, they would be one cell of 4/6."""
+    store_cells(db, [("pushr", "S2.a", True, 10.0, 0.5), ("pushr", "S2.a", True, 12.0, 0.7)])
+    store_cells(db, [("pushr", "S2.a", True, 20.0, 0.4), ("pushr", "S2.a", True, 22.0, 0.6)], overrides=MU_02)
+    store_cells(db, [("pushr", "S2.a", False, None, 0.3), ("pushr", "S2.a", False, None, 0.3)], overrides=MU_01)
+
+
+def test_tables_never_pool_trials_of_different_overrides(tmp_path: Path) -> None:
+    db = tmp_path / "mixed.sqlite"
+    mixed_settings(db)
+    with ResultsStore(db) as store:
+        records = summarize(store.rows())
+    assert [(r["system"], r["scenario"], r["trials"]) for r in records] == [("pushr", "S2.a", 2)] * 3  # not 1 x 6
+    assert [r["n"] for r in records] == [2, 2, 2]
+    paper, mu01, mu02 = records  # the paper's settings first, then the others by their description
+    assert paper["paper_settings"] and paper["changes"] == {} and paper["config_hash"] == load_config("ablation").config_hash
+    assert paper["success_rate"] == 1.0 and paper["makespan_mean_s"] == pytest.approx(11.0)
+    assert paper["paper_success_rate"] == 1.0 and paper["paper_makespan_s"] == 20.02
+    assert mu01["changes"] == {"sim_mu": 0.1} and mu01["setting"] == "kinematic plant, overrides sim_mu=0.1"
+    assert mu01["success_rate"] == 0.0 and mu01["n_successful"] == 0 and mu01["failures"] == {"collision": 2}
+    assert mu02["success_rate"] == 1.0 and mu02["makespan_mean_s"] == pytest.approx(21.0)
+    assert mu02["makespan_std_s"] == pytest.approx(2**0.5) and mu02["config_hash"] == config_hash("kinematic", MU_02)
+    for other in (mu01, mu02):  # not the paper's settings: no paper values beside them
+        assert not other["paper_settings"]
+        assert other["paper_success_rate"] is None and other["paper_makespan_s"] is None
+        assert other["paper_min_distance_m"] is None
+    md = render(records, "markdown")
+    assert "of 3 settings, never averaged together" in md
+    blocks = md.split("**Success rate")[1:]
+    assert len(blocks) == 3
+    assert "the paper's settings" in blocks[0] and "| PuSHR | 1.00 (1.00) n=2 |" in blocks[0]
+    assert "11.00 ± 1.41 (20.02) n=2" in blocks[0]
+    assert "overrides sim_mu=0.1" in blocks[1] and "| PuSHR | 0.00 n=2 |" in blocks[1] and "| PuSHR | – n=0 |" in blocks[1]
+    assert "overrides sim_mu=0.2" in blocks[2] and "| PuSHR | 1.00 n=2 |" in blocks[2] and "21.00 ± 1.41 n=2" in blocks[2]
+    assert md.count("(1.00)") == 1 and md.count("(20.02)") == 1  # the paper's values beside the paper's cell only
+    tex = render(records, "latex")
+    assert r"\footnotesize kinematic plant, overrides sim\_mu=0.1" in tex
+
+
+def test_tables_cli_chooses_a_setting_with_where_or_config_hash(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "mixed.sqlite"
+    mixed_settings(db)
+
+    def tables(*flags: str) -> list[dict[str, Any]]:
+        assert main(["experiment", "tables", "--db", str(db), "--json", *flags]) == 0
+        return list(json.loads(capsys.readouterr().out))
+
+    every = tables()
+    assert len(every) == 3 and sorted(r["success_rate"] for r in every) == [0.0, 1.0, 1.0]
+    old = {"system", "scenario", "trials", "success_rate", "makespan_mean_s", "makespan_std_s", "min_distance_mean_m"}
+    new = {"n", "n_successful", "config_hash", "plant", "overrides", "setting", "changes", "paper_settings"}
+    assert old | new | {"min_distance_std_m", "paper_success_rate", "failures", "scenario_name"} <= set(every[0])
+    (only,) = tables("--where", "sim_mu=0.1")
+    assert only["success_rate"] == 0.0 and only["n"] == 2 and only["overrides"]["sim_mu"] == 0.1
+    (paper,) = tables("--where", "sim_mu=default", "--where", "plant=kinematic")
+    assert paper["paper_settings"] and paper["paper_success_rate"] == 1.0
+    (mu02,) = tables("--config-hash", config_hash("kinematic", MU_02)[:6])
+    assert mu02["makespan_mean_s"] == pytest.approx(21.0)
+    assert tables("--where", "plant=kinematic") == every
+    assert main(["experiment", "tables", "--db", str(db), "--where", "sim_mu=0.1"]) == 0
+    text = capsys.readouterr().out
+    assert "overrides sim_mu=0.1" in text and "sim_mu=0.2" not in text and "never averaged" not in text
+    for bad, field in (
+        (["--where", "colour=red"], "--where"),
+        (["--where", "sim_mu"], "--where"),
+        (["--where", "sim_mu=slippery"], "--where"),
+        (["--where", "sim_mu=0.3"], "--where"),
+        (["--config-hash", "zz"], "--config-hash"),
+        (["--config-hash", "0000000"], "--config-hash"),
+    ):
+        assert main(["experiment", "tables", "--db", str(db), *bad]) == 2, bad
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith(f"pushr: error: {field}: "), line
+    assert main(["experiment", "tables", "--db", str(db), "--where", "sim_mu=0.3"]) == 2
+    err = capsys.readouterr().err  # names what the database does hold
+    assert "sim_mu=0.1" in err and "sim_mu=0.2" in err and config_hash("kinematic", MU_01) in err
+
+
+def test_a_custom_scenario_is_shown_by_its_name_without_the_papers_values(tmp_path: Path) -> None:
+    import dataclasses
+
+    from pushr.scenario_io import load_scenario, scenario_to_yaml
+
+    path = tmp_path / "scenarios" / "my-file.yaml"
+    path.parent.mkdir()
+    path.write_text(scenario_to_yaml(dataclasses.replace(load_scenario("S2.a"), name="corridor")))
+    db = tmp_path / "custom.sqlite"
+    store_cells(db, [("pushr", str(path), True, 9.0, 0.5), ("pushr", "S2.a", True, 10.0, 0.5)])
+    with ResultsStore(db) as store:
+        records = summarize(store.rows())
+    md = render(records, "markdown")
+    assert "| system | S2.a | corridor |" in md and str(path) not in md and "my-file" not in md
+    assert "| PuSHR | 1.00 (1.00) n=1 | 1.00 n=1 |" in md  # a custom scenario has no paper values
+    built_in, custom = records  # the paper's scenarios first
+    assert custom["scenario"] == str(path) and custom["scenario_name"] == "corridor"
+    assert custom["paper_settings"] and custom["paper_success_rate"] is None and custom["paper_makespan_s"] is None
+    assert built_in["scenario_name"] == "S2.a" and built_in["paper_success_rate"] == 1.0
+    path.unlink()  # gone since the run: the file's name stands in
+    from experiments.tables import _scenario_name
+
+    _scenario_name.cache_clear()
+    with ResultsStore(db) as store:
+        assert summarize(store.rows())[1]["scenario_name"] == "my-file"
 
 
 def test_run_cli_json_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -158,3 +158,55 @@ def test_ablation_error_bars_sit_on_their_own_bars(tmp_path: Path) -> None:
     assert spans == expected and len(spans) == 5
     lc_error = next(c for c in errors if abs(c.lines[0].get_ydata()[0] - 32.0) < 1e-9)
     assert lc_error.lines[2][0].get_segments()[0][1, 1] == pytest.approx(32.0 + 2.0**1.5, abs=1e-9)
+
+
+def test_figures_refuse_a_database_of_several_settings_until_one_is_chosen(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from experiments.config import Overrides
+
+    from .store_helpers import config_hash
+
+    db, out = tmp_path / "mixed.sqlite", tmp_path / "figs"
+    _store(db, "kinematic", ABLATION)
+    slippery = [("pushr", "S2.a", False, None, 0.3), ("pushr", "S2.a", True, 30.0, 0.5)]
+    store_cells(db, slippery, overrides=Overrides(sim_mu=0.1))
+    for only in ("tables", "ablation"):
+        assert main(["figures", "--db", str(db), "--only", only, "--out", str(out)]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith("pushr: error: --db: ") and "2 settings" in line
+        assert "sim_mu: default, 0.1" in line and "--where sim_mu=VALUE" in line and "--config-hash" in line
+    assert not out.exists() or not any(out.iterdir())  # nothing written
+    args = ["figures", "--db", str(db), "--only", "tables,ablation", "--out", str(out), "--json"]
+    assert main([*args, "--where", "sim_mu=0.1"]) == 0
+    capsys.readouterr()
+    md = (out / "tables.md").read_text()
+    assert "overrides sim_mu=0.1" in md and "| PuSHR | **0.50** n=2 |" in md and "**30.00 ± 0.00** n=1" in md
+    assert "GP" not in md and "S4.b" not in md  # only the chosen setting's trials
+    assert r"\footnotesize kinematic plant, overrides sim\_mu=0.1" in (out / "tables.tex").read_text()
+    assert _is_png(out / "ablation.png")
+    assert main([*args, "--config-hash", config_hash("kinematic", Overrides())]) == 0
+    capsys.readouterr()
+    md = (out / "tables.md").read_text()
+    assert "no overrides (the paper's settings)" in md and "| PuSHR | **1.00** n=2 | **1.00** n=1 |" in md
+
+
+def test_lab_figure_draws_each_plant_as_its_own_series(tmp_path: Path) -> None:
+    from experiments.tables import summarize
+    from paper_figures.results import lab_figure
+
+    lab = tmp_path / "lab.sqlite"
+    _store(lab, "lab", LAB)
+    _store(lab, "fake-lab", [("pushr", "S2.b", True, 30.0, 0.5)])
+    with ResultsStore(lab) as store:
+        fig = lab_figure(summarize(store.rows()))
+    makespan = fig.axes[0]
+    legend = [t.get_text() for t in makespan.get_legend().get_texts()]
+    assert sorted(legend) == ["PuSHR (fake-lab)", "PuSHR (lab)"]  # not one pooled PuSHR
+    import matplotlib.container as mc
+
+    bars = [bar for c in makespan.containers if isinstance(c, mc.BarContainer) for bar in c]
+    heights = sorted(round(float(bar.get_height()), 6) for bar in bars)
+    assert heights == [14.5, 25.0, 30.0]  # lab S2.b 14.5 (of 14, 15), lab S4.a 25, fake-lab S2.b 30
+    labels = sorted(t.get_text() for t in makespan.texts)
+    assert labels == ["n=1", "n=1", "n=2"]

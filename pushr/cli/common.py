@@ -18,6 +18,24 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print machine-readable JSON instead of text")
 
 
+def add_selection_flags(parser: argparse.ArgumentParser) -> None:
+    """``--config-hash`` and ``--where``: which stored trials to use (experiments.settings.Selection)."""
+    parser.add_argument(
+        "--config-hash",
+        metavar="HASH",
+        help="only trials of this config hash (or of the hashes starting with it)",
+    )
+    parser.add_argument(
+        "--where",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="only trials with this plant or override value, e.g. --where sim_mu=0.1, --where plant=pybullet, "
+        "--where sim_mu=default (repeatable: all must hold); fields: plant and the override names "
+        "(weights.a_cte, ...)",
+    )
+
+
 def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "scenario",

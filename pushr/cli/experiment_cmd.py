@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import FieldError
-from .common import add_json_flag, print_json
+from .common import add_json_flag, add_selection_flags, print_json
 
 DEFAULT_DB = "results.sqlite"
 
@@ -38,10 +38,15 @@ def register(groups: Any) -> None:
     t = commands.add_parser(
         "tables",
         help="the paper's three tables (success, makespan, minimum distance) with the paper's values beside",
+        description="The three tables, n per cell. Trials of different settings (plant, overrides: the config "
+        "hash) are never averaged together: each setting gets its own block of tables, its setting in the "
+        "captions; the paper's values stand only beside cells run with the paper's settings (the built-in "
+        "ablation configs). --config, --config-hash and --where choose trials (all must hold).",
     )
     t.add_argument("--db", default=DEFAULT_DB, metavar="RESULTS.sqlite", help=f"results store (default {DEFAULT_DB})")
     t.add_argument("--format", default="markdown", choices=("markdown", "latex", "csv"), help="(default markdown)")
     t.add_argument("--config", metavar="CONFIG", help="only this config's trials (systems, scenarios, seeds)")
+    add_selection_flags(t)
     add_json_flag(t)
     t.set_defaults(handler=cmd_tables)
 
@@ -80,9 +85,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_tables(args: argparse.Namespace) -> int:
+    from experiments.settings import Selection
     from experiments.store import KEY, ResultsStore
     from experiments.tables import render, summarize
 
+    selection = Selection.from_flags(args.config_hash, args.where)
     if not Path(args.db).is_file():
         raise FieldError("--db", f"no such database {args.db!r} (pushr experiment run writes one)")
     with ResultsStore(args.db) as store:
@@ -94,7 +101,7 @@ def cmd_tables(args: argparse.Namespace) -> int:
             rows = [r for r in store.rows(config.config_hash) if tuple(r[k] for k in KEY) in wanted]
         else:
             rows = store.rows()
-    records = summarize(rows)
+    records = summarize(selection.apply(rows, args.db))
     if args.json:
         keys = (
             "system",

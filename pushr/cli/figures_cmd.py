@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from ..errors import FieldError
-from .common import add_json_flag, print_json
+from .common import add_json_flag, add_selection_flags, print_json
 
 DEFAULT_OUT = "figures"
 NAMES = "architecture, scenarios, pushing, ta_quality, ta_simplify, tables, lab, ablation"
@@ -20,8 +20,9 @@ def register(groups: Any) -> None:
         help="regenerate the paper's figures and tables (PNG and PDF) from a results store",
         description=f"Write the paper's figures ({NAMES}) into DIR, each as PNG and PDF; the tables as Markdown and "
         "LaTeX with the best value per column in bold. tables and ablation need --db (pushr experiment run writes "
-        "one), lab needs --lab-db; without them those figures are skipped. ta_quality and ta_simplify plan all 24 "
-        "assignments of S4.b (about 40 s on one core).",
+        "one), lab needs --lab-db; without them those figures are skipped. tables and ablation draw trials of one "
+        "setting (plant and overrides): a --db holding several is refused unless --where or --config-hash "
+        "chooses one. ta_quality and ta_simplify plan all 24 assignments of S4.b (about 40 s on one core).",
     )
     p.add_argument("--db", metavar="RESULTS.sqlite", help="results store of the ablation (pushr experiment run)")
     p.add_argument("--lab-db", metavar="LAB.sqlite", help="results store of lab trials (hardware_io)")
@@ -30,6 +31,7 @@ def register(groups: Any) -> None:
     p.add_argument("--mu", type=float, default=0.25, help="friction of the pushing figure (default 0.25)")
     p.add_argument("--dpi", type=int, default=150, help="resolution of the PNGs (default 150)")
     p.add_argument("--workers", type=int, metavar="N", help="processes planning S4.b's assignments (default all)")
+    add_selection_flags(p)  # of --db's trials
     add_json_flag(p)
     p.set_defaults(handler=cmd_figures)
 
@@ -37,9 +39,11 @@ def register(groups: Any) -> None:
 def cmd_figures(args: argparse.Namespace) -> int:
     import os
 
+    from experiments.settings import Selection
     from paper_figures.build import FigureOutput, build, parse_only
 
     names = parse_only(args.only)
+    selection = Selection.from_flags(args.config_hash, args.where)
     if not (math.isfinite(args.mu) and args.mu > 0.0):
         raise FieldError("--mu", f"must be a number > 0, got {args.mu}")
     if not 10 <= args.dpi <= 1200:
@@ -66,6 +70,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
         progress=not args.json and sys.stderr.isatty(),
         explicit=args.only is not None,
         on_figure=report,
+        selection=selection,
     )
     if args.json:
         print_json({"out": args.out, "figures": [o.as_dict() for o in outputs]})
