@@ -103,9 +103,7 @@ def differing_fields(settings: Iterable[Setting]) -> dict[str, list[Any]]:
     for s in settings:
         for k, v in s.fields().items():
             values.setdefault(k, set()).add(v)
-    return {
-        k: sorted(vs, key=lambda v: (v is not None, format_value(v))) for k, vs in values.items() if len(vs) > 1
-    }
+    return {k: sorted(vs, key=lambda v: (v is not None, format_value(v))) for k, vs in values.items() if len(vs) > 1}
 
 
 def _parse_value(name: str, text: str) -> Any:
@@ -143,7 +141,9 @@ class Selection:
         if config_hash is not None:
             config_hash = config_hash.strip().lower()
             if not config_hash or any(c not in "0123456789abcdef" for c in config_hash):
-                raise FieldError("--config-hash", f"expected hex digits (a config hash or its start), got {config_hash!r}")
+                raise FieldError(
+                    "--config-hash", f"expected hex digits (a config hash or its start), got {config_hash!r}"
+                )
         pairs = []
         for item in where or ():
             name, sep, text = item.partition("=")

@@ -121,10 +121,14 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         cell = pd.DataFrame(cells[key])
         ok = cell[cell["success"].astype(bool)]
         paper = config_hash == paper_hash
-
-        def from_paper(table: dict[str, tuple[float, ...]] | tuple[float, ...]) -> float | None:
-            return paper_value(table, system, scenario) if paper else None
-
+        paper_values = {  # only beside the paper's settings
+            name: paper_value(table, system, scenario) if paper else None
+            for name, table in (
+                ("success", PAPER_SUCCESS),
+                ("makespan", PAPER_MAKESPAN_PUSHR),
+                ("min_distance", PAPER_MIN_DISTANCE_PUSHR),
+            )
+        }
         out.append(
             {
                 "system": system,
@@ -135,9 +139,9 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "makespan_std_s": _std(ok["makespan_s"]),
                 "min_distance_mean_m": _mean(ok["min_distance_m"]),
                 "min_distance_std_m": _std(ok["min_distance_m"]),
-                "paper_success_rate": from_paper(PAPER_SUCCESS),
-                "paper_makespan_s": from_paper(PAPER_MAKESPAN_PUSHR),
-                "paper_min_distance_m": from_paper(PAPER_MIN_DISTANCE_PUSHR),
+                "paper_success_rate": paper_values["success"],
+                "paper_makespan_s": paper_values["makespan"],
+                "paper_min_distance_m": paper_values["min_distance"],
                 "failures": _failures(cell),
                 "n": int(len(cell)),
                 "n_successful": int(len(ok)),
@@ -285,7 +289,9 @@ def render(records: list[dict[str, Any]], fmt: str) -> str:
             "(choose one with --where FIELD=VALUE or --config-hash HASH)."
         )
         parts.append(note + "\n" if fmt == "markdown" else f"% {note}\n")
-    for block in groups:
+    for k, block in enumerate(groups, start=1):
+        if len(groups) > 1 and fmt == "markdown":
+            parts.append(f"### Setting {k} of {len(groups)}: {caption(block)}\n")
         for key, table in _cells(block).items():
             header = ["system", *table.columns]
             lines = [[str(i), *map(str, row)] for i, row in zip(table.index, table.to_numpy(), strict=True)]

@@ -248,7 +248,11 @@ def test_tables_never_pool_trials_of_different_overrides(tmp_path: Path) -> None
     assert [(r["system"], r["scenario"], r["trials"]) for r in records] == [("pushr", "S2.a", 2)] * 3  # not 1 x 6
     assert [r["n"] for r in records] == [2, 2, 2]
     paper, mu01, mu02 = records  # the paper's settings first, then the others by their description
-    assert paper["paper_settings"] and paper["changes"] == {} and paper["config_hash"] == load_config("ablation").config_hash
+    assert (
+        paper["paper_settings"]
+        and paper["changes"] == {}
+        and paper["config_hash"] == load_config("ablation").config_hash
+    )
     assert paper["success_rate"] == 1.0 and paper["makespan_mean_s"] == pytest.approx(11.0)
     assert paper["paper_success_rate"] == 1.0 and paper["paper_makespan_s"] == 20.02
     assert mu01["changes"] == {"sim_mu": 0.1} and mu01["setting"] == "kinematic plant, overrides sim_mu=0.1"
@@ -265,8 +269,12 @@ def test_tables_never_pool_trials_of_different_overrides(tmp_path: Path) -> None
     assert len(blocks) == 3
     assert "the paper's settings" in blocks[0] and "| PuSHR | 1.00 (1.00) n=2 |" in blocks[0]
     assert "11.00 ± 1.41 (20.02) n=2" in blocks[0]
-    assert "overrides sim_mu=0.1" in blocks[1] and "| PuSHR | 0.00 n=2 |" in blocks[1] and "| PuSHR | – n=0 |" in blocks[1]
-    assert "overrides sim_mu=0.2" in blocks[2] and "| PuSHR | 1.00 n=2 |" in blocks[2] and "21.00 ± 1.41 n=2" in blocks[2]
+    assert (
+        "overrides sim_mu=0.1" in blocks[1] and "| PuSHR | 0.00 n=2 |" in blocks[1] and "| PuSHR | – n=0 |" in blocks[1]
+    )
+    assert (
+        "overrides sim_mu=0.2" in blocks[2] and "| PuSHR | 1.00 n=2 |" in blocks[2] and "21.00 ± 1.41 n=2" in blocks[2]
+    )
     assert md.count("(1.00)") == 1 and md.count("(20.02)") == 1  # the paper's values beside the paper's cell only
     tex = render(records, "latex")
     assert r"\footnotesize kinematic plant, overrides sim\_mu=0.1" in tex

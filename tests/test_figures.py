@@ -169,7 +169,7 @@ def test_figures_refuse_a_database_of_several_settings_until_one_is_chosen(
 
     db, out = tmp_path / "mixed.sqlite", tmp_path / "figs"
     _store(db, "kinematic", ABLATION)
-    slippery = [("pushr", "S2.a", False, None, 0.3), ("pushr", "S2.a", True, 30.0, 0.5)]
+    slippery: list[Cell] = [("pushr", "S2.a", False, None, 0.3), ("pushr", "S2.a", True, 30.0, 0.5)]
     store_cells(db, slippery, overrides=Overrides(sim_mu=0.1))
     for only in ("tables", "ablation"):
         assert main(["figures", "--db", str(db), "--only", only, "--out", str(out)]) == 2
@@ -197,11 +197,14 @@ def test_lab_figure_draws_each_plant_as_its_own_series(tmp_path: Path) -> None:
 
     lab = tmp_path / "lab.sqlite"
     _store(lab, "lab", LAB)
-    _store(lab, "fake-lab", [("pushr", "S2.b", True, 30.0, 0.5)])
+    fake: list[Cell] = [("pushr", "S2.b", True, 30.0, 0.5)]
+    _store(lab, "fake-lab", fake)
     with ResultsStore(lab) as store:
         fig = lab_figure(summarize(store.rows()))
     makespan = fig.axes[0]
-    legend = [t.get_text() for t in makespan.get_legend().get_texts()]
+    box = makespan.get_legend()
+    assert box is not None
+    legend = [t.get_text() for t in box.get_texts()]
     assert sorted(legend) == ["PuSHR (fake-lab)", "PuSHR (lab)"]  # not one pooled PuSHR
     import matplotlib.container as mc
 
