@@ -100,11 +100,12 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     order_sys = {s: i for i, s in enumerate(SYSTEMS)}
     order_sc = {s: i for i, s in enumerate(SCENARIOS)}
 
+    papers = {k[0] for k in cells if k[1] == paper_hash}  # settings with trials of the paper's config hash
+
     def order(key: tuple[Setting, str, str, str]) -> tuple[Any, ...]:
         setting, config_hash, system, scenario = key
-        paper = any(k[0] == setting and k[1] == paper_hash for k in cells)
         return (
-            not paper,
+            setting not in papers,
             setting.describe(),
             setting,
             order_sys.get(system, 99),

@@ -177,6 +177,8 @@ def test_figures_refuse_a_database_of_several_settings_until_one_is_chosen(
         assert line.startswith("pushr: error: --db: ") and "2 settings" in line
         assert "sim_mu: default, 0.1" in line and "--where sim_mu=VALUE" in line and "--config-hash" in line
     assert not out.exists() or not any(out.iterdir())  # nothing written
+    assert main(["figures", "--only", "architecture", "--out", str(out), "--where", "sim_mu=0.1"]) == 2  # no --db
+    assert capsys.readouterr().err.startswith("pushr: error: --where: ")
     args = ["figures", "--db", str(db), "--only", "tables,ablation", "--out", str(out), "--json"]
     assert main([*args, "--where", "sim_mu=0.1"]) == 0
     capsys.readouterr()

@@ -44,6 +44,8 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
     names = parse_only(args.only)
     selection = Selection.from_flags(args.config_hash, args.where)
+    if selection and args.db is None:
+        raise FieldError("--where" if args.where else "--config-hash", "chooses trials of --db: give --db FILE")
     if not (math.isfinite(args.mu) and args.mu > 0.0):
         raise FieldError("--mu", f"must be a number > 0, got {args.mu}")
     if not 10 <= args.dpi <= 1200:
