@@ -55,14 +55,10 @@ def paper_value(table: dict[str, tuple[float, ...]] | tuple[float, ...], system:
     return float(table[i]) if system == "pushr" else None
 
 
+@lru_cache(maxsize=256)
 def scenario_name(source: str) -> str:
     """The name a stored scenario is shown by: a built-in's name as stored; a scenario file's ``name`` (read from
     the file when it is still where the trials ran it from, else the file's name without its extension)."""
-    return _scenario_name(source)
-
-
-@lru_cache(maxsize=256)
-def _scenario_name(source: str) -> str:
     if source in builtin_names():
         return source
     path = Path(source)

@@ -341,9 +341,9 @@ def test_a_custom_scenario_is_shown_by_its_name_without_the_papers_values(tmp_pa
     assert custom["paper_settings"] and custom["paper_success_rate"] is None and custom["paper_makespan_s"] is None
     assert built_in["scenario_name"] == "S2.a" and built_in["paper_success_rate"] == 1.0
     path.unlink()  # gone since the run: the file's name stands in
-    from experiments.tables import _scenario_name
+    from experiments.tables import scenario_name
 
-    _scenario_name.cache_clear()
+    scenario_name.cache_clear()
     with ResultsStore(db) as store:
         assert summarize(store.rows())[1]["scenario_name"] == "my-file"
 
