@@ -65,13 +65,6 @@ class Overrides:
         return asdict(self)
 
 
-def config_hash(plant: str, overrides: Overrides) -> str:
-    """The config hash of trials in ``plant`` under ``overrides``: sha256 (first 16 hex digits) of the canonical
-    JSON of both (:attr:`ExperimentConfig.config_hash`)."""
-    blob = json.dumps({"plant": plant, "overrides": overrides.as_dict()}, sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
 @dataclass(frozen=True)
 class TrialSpec:
     """One trial to run: where the results store keys it, and what it needs."""
@@ -102,7 +95,8 @@ class ExperimentConfig:
     @property
     def config_hash(self) -> str:
         """sha256 (first 16 hex digits) of the canonical JSON of the plant and the overrides."""
-        return config_hash(self.plant, self.overrides)
+        blob = json.dumps({"plant": self.plant, "overrides": self.overrides.as_dict()}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def trial_specs(self, trials: int | None = None) -> list[TrialSpec]:
         """Every trial, seed-major (so an interrupted run has covered every cell a little), then scenario, system."""
@@ -231,7 +225,6 @@ __all__ = [
     "Overrides",
     "TrialSpec",
     "WEIGHT_KEYS",
-    "config_hash",
     "load_config",
     "parse_config",
 ]
