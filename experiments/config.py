@@ -41,6 +41,7 @@ from pushr.strict_yaml import check_keys, integer, load_yaml, mapping, number, s
 
 FORMAT = "pushr-experiment/1"
 PLANTS = ("kinematic", "pybullet")
+WEIGHT_KEYS = ("a_cte", "a_time", "a_col")  # the sampling MPC's cost weights an override may set
 CONFIG_DIR = Path(__file__).parent / "configs"
 
 
@@ -166,7 +167,7 @@ def _overrides(data: Any, where: str) -> Overrides:
         out["delay_steps"] = integer(m["delay_steps"], f"{where}.delay_steps", ConfigError, minimum=0)
     if m.get("weights") is not None:
         w = mapping(m["weights"], f"{where}.weights", ConfigError)
-        check_keys(w, f"{where}.weights", optional=("a_cte", "a_time", "a_col"), error=ConfigError)
+        check_keys(w, f"{where}.weights", optional=WEIGHT_KEYS, error=ConfigError)
         weights = {}
         for k, v in w.items():
             value = number(v, f"{where}.weights.{k}", ConfigError)
@@ -243,6 +244,7 @@ __all__ = [
     "ExperimentConfig",
     "Overrides",
     "TrialSpec",
+    "WEIGHT_KEYS",
     "load_config",
     "parse_config",
 ]
