@@ -15,14 +15,13 @@ beyond pushr being installed there.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import platform
 import socket
-import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Generator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from contextlib import closing
 from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from functools import lru_cache
@@ -31,6 +30,8 @@ from typing import Any
 import numpy as np
 
 from pushr.errors import FieldError
+from pushr.pool import worker_pool
+from pushr.progress import Progress
 
 from .config import ExperimentConfig, TrialSpec
 from .store import ResultsStore
@@ -191,17 +192,15 @@ def groups_of(specs: Sequence[TrialSpec]) -> list[list[TrialSpec]]:
     return list(out.values())
 
 
-def _local(groups: list[list[TrialSpec]], workers: int) -> Iterator[list[dict[str, Any]]]:
+def _local(groups: list[list[TrialSpec]], workers: int) -> Generator[list[dict[str, Any]], None, None]:
     if workers == 1:
         for g in groups:
             yield run_group(g)
         return
-    # forkserver: workers start from a clean interpreter (no inherited threads or open physics clients)
-    context = multiprocessing.get_context("forkserver" if sys.platform.startswith("linux") else "spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
-    pending: set[Future[list[dict[str, Any]]]] = set()
-    queue = iter(groups)
-    try:
+    # workers die with this process, and stop at once when it is interrupted (pushr.pool)
+    with worker_pool(workers) as pool:
+        pending: set[Future[list[dict[str, Any]]]] = set()
+        queue = iter(groups)
         for g in queue:  # keep at most 2 groups per worker in flight: prompt stops, little lost on a kill
             pending.add(pool.submit(run_group, g))
             if len(pending) >= 2 * workers:
@@ -213,17 +212,11 @@ def _local(groups: list[list[TrialSpec]], workers: int) -> Iterator[list[dict[st
                 nxt = next(queue, None)
                 if nxt is not None:
                     pending.add(pool.submit(run_group, nxt))
-    except BaseException:
-        # Ctrl-C (or a failed trial) in the parent: the workers' trials are lost anyway, so stop them now rather
-        # than let them finish unseen (a terminal's Ctrl-C reaches them too; a signal to the parent alone not).
-        for process in list(getattr(pool, "_processes", {}).values()):  # no public API before Python 3.14
-            process.terminate()
-        raise
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _ray(groups: list[list[TrialSpec]], workers: int, address: str | None) -> Iterator[list[dict[str, Any]]]:
+def _ray(
+    groups: list[list[TrialSpec]], workers: int, address: str | None
+) -> Generator[list[dict[str, Any]], None, None]:
     try:
         import ray
     except ImportError:
@@ -280,23 +273,21 @@ def run_experiment(
         done = store.done_keys(config.config_hash)
         todo = [s for s in specs if s.key not in done]
         groups = groups_of(todo)
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(todo), unit="trial", desc=config.name, disable=not progress, file=sys.stderr)
         failures = ran = 0
-        try:
-            stream = _local(groups, n_workers) if backend == "local" else _ray(groups, n_workers, ray_address)
+        stream = _local(groups, n_workers) if backend == "local" else _ray(groups, n_workers, ray_address)
+        note = f"{len(specs) - len(todo)} already in {os.path.basename(str(db))}" if len(todo) < len(specs) else ""
+        bar = Progress(len(todo), "trial", f"experiment {config.name}", progress, count_failures=True, note=note)
+        with bar, closing(stream):  # closing: an interrupt here, not inside the stream, still stops its workers now
             for rows in stream:
+                failed = 0
                 for row in rows:
                     store.add(row)
                     ran += 1
-                    failures += not row["success"]
+                    failed += not row["success"]
                     if on_row is not None:
                         on_row(row)
-                bar.update(len(rows))
-                bar.set_postfix(failures=failures, refresh=False)
-        finally:
-            bar.close()
+                failures += failed
+                bar.update(len(rows), failed)
     return RunSummary(
         config.name,
         config.config_hash,

@@ -9,9 +9,7 @@ draws the plans of the median ("manual") assignment and of ECBS-TA's beside each
 
 from __future__ import annotations
 
-import multiprocessing
-from collections.abc import Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +23,8 @@ from pushr.assignment.solve import assign  # noqa: E402
 from pushr.planning.clcbs import PlanResult  # noqa: E402
 from pushr.planning.model import PlannerConfig  # noqa: E402
 from pushr.planning.pipeline import plan_with_clearance  # noqa: E402
+from pushr.pool import worker_pool  # noqa: E402
+from pushr.progress import Progress  # noqa: E402
 from pushr.scenario import Scenario  # noqa: E402
 from pushr.viz import draw_plan, draw_scenario  # noqa: E402
 
@@ -74,13 +74,12 @@ def _plan(scenario: Scenario, assignment: dict[str, list[str]], time_limit: floa
 def _plans(
     scenario: Scenario, assignments: list[dict[str, list[str]]], time_limit: float, workers: int
 ) -> Iterator[PlanResult | None]:
-    """The plans in order, on ``workers`` processes (forkserver: no inherited state) or in this one."""
+    """The plans in order, on ``workers`` processes (that stop with this one: :mod:`pushr.pool`) or in this one."""
     if workers <= 1:
         for a in assignments:
             yield _plan(scenario, a, time_limit)
         return
-    context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with worker_pool(workers) as pool:
         yield from pool.map(_plan, [scenario] * len(assignments), assignments, [time_limit] * len(assignments))
 
 
@@ -93,11 +92,8 @@ def assignment_study(
     ranking = list(manual.ranking or ())
     lowest = min(r.cost for r in ranking)
     assignments = [r.assignment for r in ranking]
-    results: Iterable[PlanResult | None] = _plans(scenario, assignments, time_limit, workers)
-    if progress:
-        from tqdm import tqdm
-
-        results = tqdm(results, total=len(assignments), desc=f"planning {scenario.name}'s assignments", unit="plan")
+    bar = Progress(len(assignments), "plan", f"planning {scenario.name}'s assignments", progress)
+    results = bar.wrap(_plans(scenario, assignments, time_limit, workers))
     points, plans = [], {}
     for ranked, plan in zip(ranking, results, strict=True):
         point = AssignmentPoint(

@@ -19,6 +19,7 @@ from typing import Any
 
 from pushr.atomic import atomic_path
 from pushr.errors import FieldError
+from pushr.progress import Progress
 
 FIGURES = ("architecture", "scenarios", "pushing", "ta_quality", "ta_simplify", "tables", "lab", "ablation")
 NEEDS = {"tables": "db", "ablation": "db", "lab": "lab_db"}
@@ -123,7 +124,9 @@ def build(
         raise FieldError("--out", f"cannot create directory {os.fspath(out_dir)!r}: {exc.strerror}") from None
     study = None
     outputs = []
-    for name in names:
+    bar = Progress(len(names), "figure", "figures", progress)
+    for name in bar.wrap(names):
+        bar.set_note(f"making {name}")
         result = FigureOutput(name)
         need = NEEDS.get(name)
         if need is not None and given[need] is None:

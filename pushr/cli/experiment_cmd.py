@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .. import interrupt
 from ..errors import FieldError
 from .common import add_json_flag, print_json
 
@@ -23,7 +24,10 @@ def register(groups: Any) -> None:
         help="run every trial of an experiment config not yet in the database (resumable)",
         description="Run the trials of CONFIG (a file, or a built-in config: ablation, ablation-quick) on a "
         "process pool or a Ray cluster, storing each as it finishes. Re-running the same command resumes and "
-        "never stores a trial twice; Ctrl-C or a kill loses only the trials in flight.",
+        "never stores a trial twice; Ctrl-C, SIGTERM or a kill loses only the trials in flight (the workers stop with "
+        "the run). Progress goes to stderr: a bar on a terminal, else a line every 10 s (PUSHR_PROGRESS_SECONDS).",
+        epilog="Exit status: 0 when the trials ran (failed trials are results), 2 for bad input, 130 after Ctrl-C, "
+        "143 after SIGTERM.",
     )
     p.add_argument("config", metavar="CONFIG", help="experiment config YAML, or: ablation, ablation-quick")
     p.add_argument("--trials", type=int, metavar="N", help="trials per (system, scenario) instead of the config's")
@@ -31,7 +35,7 @@ def register(groups: Any) -> None:
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool (default) or Ray")
     p.add_argument("--ray-address", metavar="ADDR", help="an existing Ray cluster (default: start a local one)")
     p.add_argument("--db", default=DEFAULT_DB, metavar="RESULTS.sqlite", help=f"results store (default {DEFAULT_DB})")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
     add_json_flag(p)
     p.set_defaults(handler=cmd_run)
 
@@ -61,13 +65,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             workers=args.workers,
             backend=args.backend,
             ray_address=args.ray_address,
-            progress=not args.no_progress and sys.stderr.isatty(),
+            progress=not args.no_progress,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(
             f"pushr: interrupted; the finished trials are in {args.db}: run the same command to resume", file=sys.stderr
         )
-        return 130
+        return interrupt.exit_code(exc)
     if args.json:
         print_json(summary.as_dict())
         return 0

@@ -7,6 +7,7 @@ import math
 import sys
 from typing import Any
 
+from .. import interrupt
 from ..errors import FieldError
 from .common import add_json_flag, print_json
 
@@ -21,7 +22,10 @@ def register(groups: Any) -> None:
         description=f"Write the paper's figures ({NAMES}) into DIR, each as PNG and PDF; the tables as Markdown and "
         "LaTeX with the best value per column in bold. tables and ablation need --db (pushr experiment run writes "
         "one), lab needs --lab-db; without them those figures are skipped. ta_quality and ta_simplify plan all 24 "
-        "assignments of S4.b (about 40 s on one core).",
+        "assignments of S4.b (about 40 s on one core). Progress goes to stderr: a bar on a terminal, else a line every "
+        "10 s (PUSHR_PROGRESS_SECONDS). Ctrl-C or SIGTERM stops it at once; the figures written are kept and it "
+        "prints the --only that finishes the rest.",
+        epilog="Exit status: 0 when done, 2 for bad input, 130 after Ctrl-C, 143 after SIGTERM.",
     )
     p.add_argument("--db", metavar="RESULTS.sqlite", help="results store of the ablation (pushr experiment run)")
     p.add_argument("--lab-db", metavar="LAB.sqlite", help="results store of lab trials (hardware_io)")
@@ -30,6 +34,7 @@ def register(groups: Any) -> None:
     p.add_argument("--mu", type=float, default=0.25, help="friction of the pushing figure (default 0.25)")
     p.add_argument("--dpi", type=int, default=150, help="resolution of the PNGs (default 150)")
     p.add_argument("--workers", type=int, metavar="N", help="processes planning S4.b's assignments (default all)")
+    p.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
     add_json_flag(p)
     p.set_defaults(handler=cmd_figures)
 
@@ -47,26 +52,39 @@ def cmd_figures(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise FieldError("--workers", f"must be >= 1, got {args.workers}")
 
+    finished: list[str] = []
+
     def report(output: FigureOutput) -> None:
+        finished.append(output.name)
         if args.json:
             return
         if output.skipped is not None:
-            print(f"{output.name}: skipped: {output.skipped}")
+            print(f"{output.name}: skipped: {output.skipped}", flush=True)
         else:
-            print(f"{output.name}: {', '.join(output.files)}")
+            print(f"{output.name}: {', '.join(output.files)}", flush=True)
 
-    outputs = build(
-        args.out,
-        names,
-        db=args.db,
-        lab_db=args.lab_db,
-        mu=args.mu,
-        dpi=args.dpi,
-        workers=args.workers or os.cpu_count() or 1,
-        progress=not args.json and sys.stderr.isatty(),
-        explicit=args.only is not None,
-        on_figure=report,
-    )
+    try:
+        outputs = build(
+            args.out,
+            names,
+            db=args.db,
+            lab_db=args.lab_db,
+            mu=args.mu,
+            dpi=args.dpi,
+            workers=args.workers or os.cpu_count() or 1,
+            progress=not args.no_progress,
+            explicit=args.only is not None,
+            on_figure=report,
+        )
+    except KeyboardInterrupt as exc:
+        # every file is written atomically: the figures finished so far are complete, the rest not begun
+        rest = [n for n in names if n not in finished]
+        done = f"the figures finished ({', '.join(finished)}) are in {args.out}" if finished else "no figure finished"
+        print(
+            f"pushr: interrupted; {done}; to finish, run the same command with --only {','.join(rest)}",
+            file=sys.stderr,
+        )
+        return interrupt.exit_code(exc)
     if args.json:
         print_json({"out": args.out, "figures": [o.as_dict() for o in outputs]})
     return 0

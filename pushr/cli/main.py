@@ -4,7 +4,9 @@ Each command group lives in its own module with a ``register(subparsers)``
 function; heavy libraries are imported inside the command handlers so that
 ``pushr --help`` and quick commands start fast.  Errors the user can cause
 (:class:`~pushr.errors.PushrError`) print one line and exit with their code
-(2 for bad input); a bug still shows its traceback.
+(2 for bad input); a bug still shows its traceback.  Every command runs inside
+:func:`pushr.interrupt.stop_on_signals`: Ctrl-C and SIGTERM stop it with exit
+status 130 and 143 (long commands keep what finished and say how to resume).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from collections.abc import Callable, Sequence
 
 from pushing_mechanics.errors import MechanicsInputError
 
-from .. import __version__
+from .. import __version__, interrupt
 from ..errors import PushrError
 from . import (
     assign_cmd,
@@ -69,13 +71,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(plan_cmd.rewrite_argv(list(sys.argv[1:] if argv is None else argv)))
     handler: Handler = args.handler
     try:
-        return handler(args)
+        with interrupt.stop_on_signals():
+            return handler(args)
     except (PushrError, MechanicsInputError) as exc:
         print(f"pushr: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("pushr: interrupted", file=sys.stderr)
-        return 130
+        return interrupt.exit_code(exc)
     except BrokenPipeError:  # e.g. `pushr scenario list | head -1`
         sys.stderr.close()
         return 0

@@ -6,14 +6,18 @@ import argparse
 import csv
 import io
 import math
+import sys
 from typing import Any
 
+from .. import interrupt
 from ..errors import FieldError
+from ..progress import Progress
 from .common import add_json_flag, add_scenario_argument, finite_float, print_json
 
 DEFAULT_COMPARE = "sampling,nmpc,ltv,gp,nhttc"
 DEFAULT_BENCH = "sampling,gp,nmpc,ltv,ltv-cvxpy,nhttc"
 PUSH_COMPARE = "sampling,pushing-nmpc"  # pushr.sim.push_compare.PUSH_CONTROLLERS (not imported: --help stays fast)
+DEFAULT_D_SAFE = 0.4  # m: compare-push's NMPC distance between body centres (docs/mpc.md: 0.6 fails S4.b)
 
 
 def register(groups: Any) -> None:
@@ -25,7 +29,10 @@ def register(groups: Any) -> None:
         "compare",
         help="run controllers closed loop on a scenario's plan (kinematic plant, noise, 1-step delay)",
         description="Plan SCENARIO (ECBS-TA + CL-CBS, or take --plan), then run each controller on every robot "
-        "against a seeded kinematic plant and report tracking, timing, distance and solve-time figures.",
+        "against a seeded kinematic plant and report tracking, timing, distance and solve-time figures. Ctrl-C or "
+        "SIGTERM stops it at once, prints the controllers that finished (and writes their --csv rows) and the "
+        "--controllers that finishes the rest.",
+        epilog="Exit status: 0 when done, 2 for bad input, 130 after Ctrl-C, 143 after SIGTERM.",
     )
     add_scenario_argument(p)
     p.add_argument(
@@ -47,6 +54,7 @@ def register(groups: Any) -> None:
         metavar="ROBOT:S",
         help="hold ROBOT stopped for S seconds at the start, unknown to its controller (repeatable): it runs late",
     )
+    p.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
     add_json_flag(p)
     p.set_defaults(handler=cmd_compare)
 
@@ -57,7 +65,8 @@ def register(groups: Any) -> None:
         "blocks' friction in the simulator set to --sim-mu while the pushing NMPC assumes --assumed-mu; report per "
         "controller and simulator friction: success, block final error (mean/max), block slip along the bumper "
         "(max), lost blocks, makespan and solve time per call. Seeds share one plan across controllers.",
-        epilog="Exit status: 0 when the trials ran (failed trials are results), 2 for bad input.",
+        epilog="Exit status: 0 when the trials ran (failed trials are results), 2 for bad input, 130 after Ctrl-C, "
+        "143 after SIGTERM (with --runs, the same command resumes).",
     )
     add_scenario_argument(c)
     c.add_argument(
@@ -93,21 +102,22 @@ def register(groups: Any) -> None:
     c.add_argument(
         "--trust-plan",
         action="store_true",
-        help="run the NMPCs without their collision constraints (d_safe 0.6 m between body centres, more than "
-        "some plans leave): they trust the plan's separation, as the sampling MPC with the paper's weights does",
+        help="run the NMPCs without their collision constraints: they trust the plan's separation, as the "
+        "sampling MPC with the paper's weights does",
     )
     c.add_argument(
         "--d-safe",
         type=finite_float,
         metavar="M",
-        help="the NMPCs' distance kept between body centres (default theirs, 0.6 m; 0.4 m fits plans that pass "
-        "robots side by side)",
+        help=f"the NMPCs' distance kept between body centres (default {DEFAULT_D_SAFE:g} m, which the plans' "
+        "side-by-side passes leave; the controllers' own 0.6 m makes pushing-nmpc swerve off S4.b's plan: 1/10)",
     )
     c.add_argument(
         "--runs",
         metavar="RUNS.jsonl",
         help="append one record per trial to this file and reuse the trials already in it (resume an interrupted run)",
     )
+    c.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
     add_json_flag(c)
     c.set_defaults(handler=cmd_compare_push)
 
@@ -179,37 +189,58 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise FieldError("--settle", f"must be >= 0 s, got {args.settle:g}")
     if args.delay_steps < 0:
         raise FieldError("--delay-steps", f"must be >= 0, got {args.delay_steps}")
-    from tqdm import tqdm
-
-    from ..sim.compare import RUN_KEYS, compare_controllers, plan_sha
+    from ..sim.compare import RUN_KEYS, compare_controllers, plan_sha, summarize
     from ..sim.plant import PlantNoise
 
     plan = _plan(args)
     hold = _holds(args.hold, plan)
     scenario = plan["scenario"]["name"]
     steps = int(round((max(s["t"] for r in plan["robots"].values() for s in r["states"]) + args.settle) * 50))
-    bar = tqdm(total=steps * len(names) * args.seeds, unit="step", desc="closed loop", disable=None, leave=False)
+    runs_total = len(names) * args.seeds
+    bar = Progress(steps * runs_total, "step", "mpc compare", not args.no_progress, note=f"0/{runs_total} runs done")
     sha = plan_sha(plan)
     run_rows: list[dict[str, Any]] = []
+    finished: list[Any] = []
 
     def on_run(result: Any) -> None:
         run_rows.append({"scenario": scenario, **result.row(sha)})
-        bar.set_postfix_str(f"{result.controller} seed {result.seed}")
+        finished.append(result)
+        bar.set_note(f"{len(finished)}/{runs_total} runs done, last {result.controller} seed {result.seed}")
 
     try:
-        rows, _ = compare_controllers(
-            plan,
-            names,
-            args.seeds,
-            args.settle,
-            PlantNoise.none() if args.no_noise else None,
-            args.delay_steps,
-            on_step=lambda _k: bar.update(1),
-            on_run=on_run,
-            hold=hold,
+        with bar:
+            rows, _ = compare_controllers(
+                plan,
+                names,
+                args.seeds,
+                args.settle,
+                PlantNoise.none() if args.no_noise else None,
+                args.delay_steps,
+                on_step=lambda _k: bar.update(1),
+                on_run=on_run,
+                hold=hold,
+            )
+    except KeyboardInterrupt as exc:
+        # keep what finished: the rows of the controllers whose every seed ran, and every finished run's CSV row
+        complete = [n for n in names if sum(r.controller == n for r in finished) == args.seeds]
+        rest = [n for n in names if n not in complete]
+        if args.csv and run_rows:
+            _write_csv(args.csv, run_rows, RUN_KEYS)
+        if complete:
+            partial = [summarize([r for r in finished if r.controller == n]) | {"scenario": scenario} for n in complete]
+            if args.json:
+                print_json(partial)
+            else:
+                _print_compare(partial, plan, scenario, args.seeds)
+        kept = f"{len(finished)}/{runs_total} runs finished"
+        if args.csv and run_rows:
+            kept += f" (their rows are in {args.csv})"
+        print(
+            f"pushr: interrupted; {kept}; to finish, run the same command with --controllers {','.join(rest)}"
+            + (" and another --csv" if args.csv else ""),
+            file=sys.stderr,
         )
-    finally:
-        bar.close()
+        return interrupt.exit_code(exc)
     if args.csv:
         _write_csv(args.csv, run_rows, RUN_KEYS)
     for row in rows:
@@ -217,8 +248,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.json:
         print_json(rows)
         return 0
+    _print_compare(rows, plan, scenario, args.seeds)
+    if args.csv:
+        print(f"wrote {args.csv}")
+    return 0
+
+
+def _print_compare(rows: list[dict[str, Any]], plan: dict[str, Any], scenario: str, seeds: int) -> None:
     makespan = plan["statistics"].get("makespan_s", float("nan"))
-    print(f"{scenario}: {len(plan['robots'])} robots, makespan {makespan:.1f} s, {args.seeds} seed(s) per controller")
+    print(f"{scenario}: {len(plan['robots'])} robots, makespan {makespan:.1f} s, {seeds} seed(s) per controller")
     header = (
         f"{'controller':<10} {'cte mean':>9} {'cte max':>8} {'time err':>9} {'min dist':>9} "
         f"{'solve med':>10} {'p95':>7} {'max':>7} {'contact':>8}"
@@ -231,9 +269,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
             f"{r['solve_ms_p95']:5.1f}ms {r['solve_ms_max']:5.0f}ms "
             f"{r['contacts_reached']:>4}/{r['contacts_total']:<3}"
         )
-    if args.csv:
-        print(f"wrote {args.csv}")
-    return 0
 
 
 def _mu_list(text: str) -> list[float]:
@@ -281,33 +316,39 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
     runs_path = Path(args.runs) if args.runs else None
     if runs_path is not None and runs_path.is_dir():
         raise FieldError("--runs", f"{runs_path} is a directory")
-    from tqdm import tqdm
-
     from ..sim.push_compare import compare_push
 
-    bar = tqdm(total=args.seeds * len(sim_mus) * len(names), unit="trial", desc="compare-push", disable=None)
+    d_safe = None if args.trust_plan else (args.d_safe if args.d_safe is not None else DEFAULT_D_SAFE)
+    total = args.seeds * len(sim_mus) * len(names)
+    bar = Progress(total, "trial", "mpc compare-push", not args.no_progress, count_failures=True)
 
     def on_trial(run: Any, reused: bool) -> None:
-        bar.update(1)
-        bar.set_postfix_str(f"{run.controller} mu {run.sim_mu:g} seed {run.seed}{' (reused)' if reused else ''}")
+        note = f"{run.controller} mu {run.sim_mu:g} seed {run.seed}{' (reused)' if reused else ''}"
+        bar.update(1, failed=not run.success, note=note)
 
     try:
-        rows, _ = compare_push(
-            scenario,
-            names,
-            sim_mus,
-            args.assumed_mu,
-            range(args.seeds),
-            args.sim,
-            args.clip,
-            args.plan_steer,
-            runs_path,
-            on_trial,
-            avoidance=not args.trust_plan,
-            d_safe=args.d_safe,
-        )
-    finally:
-        bar.close()
+        with bar:
+            rows, _ = compare_push(
+                scenario,
+                names,
+                sim_mus,
+                args.assumed_mu,
+                range(args.seeds),
+                args.sim,
+                args.clip,
+                args.plan_steer,
+                runs_path,
+                on_trial,
+                avoidance=not args.trust_plan,
+                d_safe=d_safe,
+            )
+    except KeyboardInterrupt as exc:
+        if runs_path is not None:
+            how = f"the {bar.done} finished trials are in {runs_path}: run the same command to resume"
+        else:
+            how = f"{bar.done}/{total} trials had finished and are lost: add --runs FILE to make a run resumable"
+        print(f"pushr: interrupted; {how}", file=sys.stderr)
+        return interrupt.exit_code(exc)
     if args.json:
         print_json(rows)
         return 0
@@ -317,7 +358,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
         f"{scenario.name}, {args.sim} simulator, {args.seeds} seed(s): the NMPC assumes mu {args.assumed_mu:g}, "
         f"the sampling MPC clips at {clip}"
         + ("; the NMPCs trust the plan (no collision constraints)" if args.trust_plan else "")
-        + (f"; the NMPCs keep {args.d_safe:g} m between body centres" if args.d_safe is not None else "")
+        + (f"; the NMPCs keep {d_safe:g} m between body centres" if d_safe is not None else "")
     )
     print(
         f"{'controller':<13} {'sim mu':>6} {'success':>8} {'err mean':>9} {'err max':>8} {'slip max':>9} "

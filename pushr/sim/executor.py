@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import interrupt
 from ..control.base import Controller, Observation
 from .blocks import bumper_offsets
 from .plant import Plant
@@ -119,6 +120,7 @@ def execute(
                 float(times[k]), meas.poses[i], float(meas.speeds[i]), meas.poses[rest], meas.velocities[rest], offset
             )
             cmd = controller(obs)
+            interrupt.check()  # a Ctrl-C a solver swallowed (CasADi does) stops the run here, not at its end
             commands[k, i] = (cmd.v, cmd.steer)
             diag = controller.diagnostics
             solve_ms[k, i] = diag.solve_ms
