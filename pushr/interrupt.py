@@ -13,11 +13,15 @@ shell's convention (130 for SIGINT, 143 for SIGTERM).
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import NoReturn
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -48,6 +52,21 @@ def _handle(signum: int, _frame: FrameType | None) -> None:
     raise Interrupted(signum)
 
 
+def received() -> int | None:
+    """The signal received inside :func:`stop_on_signals`, if one was."""
+    return _received
+
+
+def exit_now(code: int) -> NoReturn:
+    """End the process with ``code`` at once, after flushing stdout and stderr: no interpreter teardown (with
+    CasADi's solvers and numba's kernels loaded it alone can take seconds).  Only for the program's last act,
+    once everything worth keeping is stored and closed."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):  # a closed or broken stream: nothing more can be said anyway
+            stream.flush()
+    os._exit(code)
+
+
 def check() -> None:
     """Raise :class:`Interrupted` if a signal arrived (even one whose exception a library swallowed)."""
     if _received is not None:
@@ -72,4 +91,4 @@ def stop_on_signals() -> Iterator[None]:
         _received = None
 
 
-__all__ = ["Interrupted", "check", "exit_code", "stop_on_signals"]
+__all__ = ["Interrupted", "check", "exit_code", "exit_now", "received", "stop_on_signals"]

@@ -21,6 +21,7 @@ from experiments.store import KEY, ResultsStore
 from experiments.tables import render, summarize
 from pushr.cli.main import main
 
+from .signal_helpers import SIGNALS, PushrProcess, session_members, wait_until_gone
 from .store_helpers import store_cells
 
 TINY = """format: pushr-experiment/1
@@ -241,38 +242,48 @@ def test_run_cli_json_and_bad_input(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert len(err) == 3 and all(line.startswith("pushr: error: ") for line in err)
 
 
-def _session_members(sid: int) -> list[int]:
-    """Pids of live processes in session ``sid`` (Linux /proc)."""
-    out = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[3]) == sid and fields[0] != "Z":  # field 6 of stat: the session id
-                out.append(int(entry.name))
-    return out
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize(("signum", "code"), SIGNALS, ids=["SIGINT", "SIGTERM"])
+def test_a_signal_to_the_runner_stops_it_and_its_workers_keeping_what_finished(
+    tmp_path: Path, signum: int, code: int
+) -> None:
+    """SIGINT or SIGTERM to the runner alone (not its process group) after its first finished trial, with trials
+    still running on 2 workers: it exits 130 / 143 with a resume hint, its workers stop too (they do not finish
+    their unstorable trials), the finished trials are kept, and the same command resumes."""
+    config, db = tiny(tmp_path, trials=4), tmp_path / "r.sqlite"
+    args = ["experiment", "run", str(config), "--db", str(db), "--workers", "2"]
+    run = PushrProcess(args, tmp_path)
+    try:
+        assert "0/4 trials, 0 failed" in run.wait_for("experiment tiny:")  # progress off a terminal, at once
+        run.wait_for("1/4 trials")
+        run.send(signum)
+        assert run.finish() == code
+        assert wait_until_gone(run.sid) == []  # no worker (nor forkserver) left
+    finally:
+        run.kill_session()
+    assert "interrupted" in run.stderr and "run the same command to resume" in run.stderr
+    stored = _count(db)
+    assert 1 <= stored < 4  # what finished is kept; the trials in flight were abandoned
+    again = PushrProcess([*args, "--json", "--no-progress"], tmp_path)
+    assert again.finish() == 0 and again.stderr == ""
+    summary = json.loads(again.stdout)
+    assert summary["already_done"] == stored and summary["ran"] == 4 - stored
+    assert _count(db) == 4
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
-def test_ctrl_c_to_the_runner_stops_its_workers_too(tmp_path: Path) -> None:
-    """SIGINT to the runner alone (not its process group) mid-trial: it exits 130 and its workers stop at once
-    instead of finishing their (unstorable) trials: lc on S3.c runs for several seconds."""
-    config = tmp_path / "slow.yaml"
-    config.write_text(TINY.format(trials=4).replace("[pushr]", "[lc]").replace("[S2.b]", "[S3.c]"))
-    db = tmp_path / "r.sqlite"
-    cmd = [sys.executable, "-m", "pushr.cli.main", "experiment", "run", str(config), "--db", str(db), "--workers", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
-    deadline = time.monotonic() + 60
-    while len(_session_members(proc.pid)) < 3 and time.monotonic() < deadline:  # the runner and its workers
-        time.sleep(0.05)
-    time.sleep(1.5)  # the workers are inside their first trials
-    os.kill(proc.pid, signal.SIGINT)
-    sent = time.monotonic()
-    _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - sent < 4.0  # promptly: not after the workers' trials (which cannot be stored)
-    assert proc.returncode == 130 and b"resume" in err
-    time.sleep(1.0)
-    assert _session_members(proc.pid) == []
-    assert _count(db) < 4  # not all done: it was interrupted
+def test_kill_9_of_the_runner_leaves_no_process_of_its_pool(tmp_path: Path) -> None:
+    """``kill -9`` of the runner mid-run (its 2 workers inside trials): no worker, forkserver or resource tracker
+    of its pool survives it (they used to run on, parented to init)."""
+    config, db = tiny(tmp_path, trials=6), tmp_path / "r.sqlite"
+    run = PushrProcess(["experiment", "run", str(config), "--db", str(db), "--workers", "2"], tmp_path)
+    try:
+        run.wait_for("1/6 trials")  # the pool is up and its workers are running the next trials
+        assert len(session_members(run.sid)) >= 4  # the runner, the forkserver, 2 workers (and a resource tracker)
+        run.send(signal.SIGKILL)
+        assert run.finish() == -signal.SIGKILL
+        survivors = wait_until_gone(run.sid)
+    finally:
+        run.kill_session()
+    assert survivors == []
+    assert 1 <= _count(db) < 6

@@ -7,6 +7,7 @@ import json
 import math
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -226,3 +227,29 @@ def test_compare_push_bad_input_is_one_line_exit_2(cli, args: tuple[str, ...], f
     result = cli("mpc", "compare-push", "S2.a", *args)
     assert result.code == 2
     assert len(result.err.strip().splitlines()) == 1 and field in result.err, result.err
+
+
+def test_compare_push_keeps_the_documented_d_safe_by_default(cli, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The NMPCs keep 0.4 m between body centres unless told otherwise (docs/mpc.md: their own 0.6 m fails
+    S4.b, 1/10); --d-safe overrides it, --trust-plan drops the constraints (no distance)."""
+    seen: list[float | None] = []
+
+    def fake_compare_push(*args: Any, **kwargs: Any) -> tuple[list[dict[str, Any]], list[Any]]:
+        seen.append(kwargs["d_safe"])
+        raise KeyboardInterrupt  # stop before any trial: only the options matter here
+
+    monkeypatch.setattr("pushr.sim.push_compare.compare_push", fake_compare_push)
+    for extra in ((), ("--d-safe", "0.5"), ("--trust-plan",)):
+        assert cli("mpc", "compare-push", "S2.a", "--no-progress", *extra).code == 130
+    assert seen == [0.4, 0.5, None]
+    assert "default 0.4 m" in " ".join(cli("mpc", "compare-push", "--help").out.split())
+
+
+@pytest.mark.slow
+def test_the_default_d_safe_delivers_s4b_where_the_controllers_own_fails(cli) -> None:
+    """docs/mpc.md: on S4.b the pushing NMPC at d_safe 0.6 m swerves off its plan (1/10); at 0.4 m 10/10."""
+    base = ("mpc", "compare-push", "S4.b", "--controllers", "pushing-nmpc", "--seeds", "1", "--json", "--no-progress")
+    default = cli(*base)
+    assert default.code == 0, default.err
+    (row,) = json.loads(default.out)
+    assert row["d_safe_m"] == 0.4 and row["successes"] == 1

@@ -7,6 +7,9 @@ function; heavy libraries are imported inside the command handlers so that
 (2 for bad input); a bug still shows its traceback.  Every command runs inside
 :func:`pushr.interrupt.stop_on_signals`: Ctrl-C and SIGTERM stop it with exit
 status 130 and 143 (long commands keep what finished and say how to resume).
+Run as the program (``argv`` None), an interrupted command then ends the process
+at once: the interpreter's teardown of CasADi's solvers and numba's kernels
+alone can take seconds, and everything worth keeping is stored by then.
 """
 
 from __future__ import annotations
@@ -69,10 +72,17 @@ def build_parser() -> Parser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(plan_cmd.rewrite_argv(list(sys.argv[1:] if argv is None else argv)))
-    handler: Handler = args.handler
+    with interrupt.stop_on_signals():
+        code = _run(args.handler, args)
+        interrupted = interrupt.received() is not None
+    if interrupted and argv is None:  # the program: end now, not after seconds of teardown (all is stored)
+        interrupt.exit_now(code)
+    return code
+
+
+def _run(handler: Handler, args: argparse.Namespace) -> int:
     try:
-        with interrupt.stop_on_signals():
-            return handler(args)
+        return handler(args)
     except (PushrError, MechanicsInputError) as exc:
         print(f"pushr: error: {exc}", file=sys.stderr)
         return exc.exit_code

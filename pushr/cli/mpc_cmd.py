@@ -237,7 +237,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             kept += f" (their rows are in {args.csv})"
         print(
             f"pushr: interrupted; {kept}; to finish, run the same command with --controllers {','.join(rest)}"
-            + (" and another --csv" if args.csv else ""),
+            + (" and another --csv" if args.csv and run_rows else ""),
             file=sys.stderr,
         )
         return interrupt.exit_code(exc)
