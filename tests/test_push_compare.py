@@ -253,3 +253,7 @@ def test_the_default_d_safe_delivers_s4b_where_the_controllers_own_fails(cli) ->
     assert default.code == 0, default.err
     (row,) = json.loads(default.out)
     assert row["d_safe_m"] == 0.4 and row["successes"] == 1
+    own = cli(*base, "--d-safe", "0.6")  # the controllers' own distance, compare-push's default before
+    assert own.code == 0, own.err
+    (row,) = json.loads(own.out)
+    assert row["d_safe_m"] == 0.6 and row["successes"] == 0
