@@ -15,7 +15,9 @@ import json
 import re
 import signal
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 from pushr import interrupt
@@ -84,6 +86,44 @@ def test_a_swallowed_interrupt_is_raised_again_at_the_next_check() -> None:
     interrupt.check()  # left: forgotten
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
     assert interrupt.exit_code(KeyboardInterrupt()) == 130
+
+
+class SwallowsInterrupts:
+    """A controller that, on call ``at_call``, gets a Ctrl-C in the middle of its work and swallows it, returning
+    a command as if nothing happened: what CasADi's IPOPT interface does (it prints KeyboardInterruptException
+    and returns a failed status, on which the NMPC falls back)."""
+
+    name = "swallows"
+
+    def __init__(self, inner: Any, at_call: int) -> None:
+        self.inner, self.at_call, self.calls = inner, at_call, 0
+        self.diagnostics = inner.diagnostics
+
+    def __call__(self, obs: Any) -> Any:
+        self.calls += 1
+        if self.calls == self.at_call:
+            with contextlib.suppress(KeyboardInterrupt):
+                signal.raise_signal(signal.SIGINT)
+        command = self.inner(obs)
+        self.diagnostics = self.inner.diagnostics
+        return command
+
+
+def test_the_executor_stops_on_an_interrupt_its_controller_swallowed() -> None:
+    from pushr.car import CarParams
+    from pushr.control.factory import make_controller
+    from pushr.control.synthetic import plan_from_arcs
+    from pushr.sim.executor import execute
+    from pushr.sim.plant import KinematicPlant
+
+    car = CarParams()
+    plan = plan_from_arcs((0.0, 0.0, 0.0), [(2.0, 0.0, "approach")], car=car)
+    controller = SwallowsInterrupts(make_controller("sampling", plan), at_call=10)
+    plant = KinematicPlant(np.zeros((1, 3)), car=car)
+    with interrupt.stop_on_signals(), pytest.raises(interrupt.Interrupted) as info:
+        execute(["car1"], [controller], plant, plan.duration + 3.0)  # 250+ periods without the stop
+    assert info.value.exit_code == 130
+    assert controller.calls == 10  # it stopped right after the call that swallowed the Ctrl-C
 
 
 def _csv_controllers(path: Path) -> list[str]:
@@ -155,7 +195,9 @@ def test_figures_stop_keep_the_written_ones_and_name_the_rest(tmp_path: Path) ->
     kept = (out / "architecture.png").stat().st_mtime_ns
     rest = PushrProcess(["figures", "--out", str(out), "--only", "scenarios", "--no-progress"], tmp_path)
     assert rest.finish() == 0, rest.stderr
-    assert {p.name for p in out.iterdir()} == {f"{n}.{e}" for n in ("architecture", "scenarios") for e in ("png", "pdf")}
+    assert {p.name for p in out.iterdir()} == {
+        f"{n}.{e}" for n in ("architecture", "scenarios") for e in ("png", "pdf")
+    }
     assert (out / "architecture.png").stat().st_mtime_ns == kept
 
 
