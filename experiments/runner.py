@@ -7,7 +7,8 @@ share assignment and planning (``gp`` and ``gp-ca``: :func:`pushr.trial.plan_key
 twice -- exact, since the plan depends on nothing else.  Plans are not shared across seeds: each seed
 perturbs the starts differently.
 
-Backends: ``local`` -- a process pool of ``workers`` processes (default: every core; 1 runs in this process);
+Backends: ``local`` -- a process pool of ``workers`` processes (default: every core; 1 runs in this process)
+that stop with the runner, on an interrupt and on a ``kill -9`` (:mod:`pushr.pool`);
 ``ray`` -- the same groups as Ray tasks (one CPU each) on the cluster at ``ray_address``, or on a local Ray
 instance started for the run when no address is given.  The runner assumes nothing about where a task runs
 beyond pushr being installed there.

@@ -5,7 +5,9 @@ The plan is "published" at t = 0.  Each period: the plant is measured; every rob
 *other* robots' measured poses and velocities (never their plans); the commands are applied together and the
 plant advances one period.  Logged per period: time, true robot poses, commands, solve times and solver
 statuses, and the blocks' poses and contact state.  An optional ``monitor`` looks at the plant after every
-period and may end the run early with a reason (a collision, or the work being done).
+period and may end the run early with a reason (a collision, or the work being done).  After every control
+call it raises a Ctrl-C or SIGTERM that arrived meanwhile (:func:`pushr.interrupt.check`), even one the
+controller's solver swallowed.
 """
 
 from __future__ import annotations
