@@ -4,7 +4,12 @@ Each command group lives in its own module with a ``register(subparsers)``
 function; heavy libraries are imported inside the command handlers so that
 ``pushr --help`` and quick commands start fast.  Errors the user can cause
 (:class:`~pushr.errors.PushrError`) print one line and exit with their code
-(2 for bad input); a bug still shows its traceback.
+(2 for bad input); a bug still shows its traceback.  Every command runs inside
+:func:`pushr.interrupt.stop_on_signals`: Ctrl-C and SIGTERM stop it with exit
+status 130 and 143 (long commands keep what finished and say how to resume).
+Run as the program (``argv`` None), an interrupted command then ends the process
+at once: the interpreter's teardown of CasADi's solvers and numba's kernels
+alone can take seconds, and everything worth keeping is stored by then.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from collections.abc import Callable, Sequence
 
 from pushing_mechanics.errors import MechanicsInputError
 
-from .. import __version__
+from .. import __version__, interrupt
 from ..errors import PushrError
 from . import (
     assign_cmd,
@@ -75,7 +80,15 @@ def build_parser() -> Parser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(plan_cmd.rewrite_argv(list(sys.argv[1:] if argv is None else argv)))
-    handler: Handler = args.handler
+    with interrupt.stop_on_signals():
+        code = _run(args.handler, args)
+        interrupted = interrupt.received() is not None
+    if interrupted and argv is None:  # the program: end now, not after seconds of teardown (all is stored)
+        interrupt.exit_now(code)
+    return code
+
+
+def _run(handler: Handler, args: argparse.Namespace) -> int:
     try:
         return handler(args)
     except (PushrError, MechanicsInputError) as exc:
@@ -87,9 +100,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pushr: error: this command needs {exc.name}, which is not installed: {OPTIONAL_MODULES[exc.name]}",
               file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("pushr: interrupted", file=sys.stderr)
-        return 130
+        return interrupt.exit_code(exc)
     except BrokenPipeError:  # e.g. `pushr scenario list | head -1`
         sys.stderr.close()
         return 0

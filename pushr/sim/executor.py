@@ -5,7 +5,9 @@ The plan is "published" at t = 0.  Each period: the plant is measured; every rob
 *other* robots' measured poses and velocities (never their plans); the commands are applied together and the
 plant advances one period.  Logged per period: time, true robot poses, commands, solve times and solver
 statuses, and the blocks' poses and contact state.  An optional ``monitor`` looks at the plant after every
-period and may end the run early with a reason (a collision, or the work being done).
+period and may end the run early with a reason (a collision, or the work being done).  After every control
+call it raises a Ctrl-C or SIGTERM that arrived meanwhile (:func:`pushr.interrupt.check`), even one the
+controller's solver swallowed.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import interrupt
 from ..control.base import Controller, Observation
 from .blocks import bumper_offsets
 from .plant import Plant
@@ -119,6 +122,7 @@ def execute(
                 float(times[k]), meas.poses[i], float(meas.speeds[i]), meas.poses[rest], meas.velocities[rest], offset
             )
             cmd = controller(obs)
+            interrupt.check()  # a Ctrl-C a solver swallowed (CasADi does) stops the run here, not at its end
             commands[k, i] = (cmd.v, cmd.steer)
             diag = controller.diagnostics
             solve_ms[k, i] = diag.solve_ms
