@@ -88,8 +88,24 @@ def test_built_in_scenarios_and_configs_resolve_outside_the_checkout(installed: 
 @pytest.mark.slow
 def test_the_readme_jobs_from_the_installed_package(installed: Path, tmp_path: Path) -> None:
     """The built-in quick ablation (one trial of two cells), its tables by built-in config name, and ``pushr demo``."""
-    run = _pushr(installed, tmp_path, "experiment", "run", "ablation-quick", "--trials", "1", "--systems", "pushr,gp",
-                 "--scenarios", "S2.b", "--workers", "1", "--db", "q.sqlite", "--json")
+    run = _pushr(
+        installed,
+        tmp_path,
+        "experiment",
+        "run",
+        "ablation-quick",
+        "--trials",
+        "1",
+        "--systems",
+        "pushr,gp",
+        "--scenarios",
+        "S2.b",
+        "--workers",
+        "1",
+        "--db",
+        "q.sqlite",
+        "--json",
+    )
     assert run.returncode == 0, run.stderr
     summary = json.loads(run.stdout)
     assert summary["ran"] == 2 and summary["total"] == 2  # 2 systems x 1 scenario x 1 trial
@@ -105,8 +121,9 @@ def test_the_readme_jobs_from_the_installed_package(installed: Path, tmp_path: P
 @pytest.mark.slow
 def test_the_fake_lab_runs_from_the_core_install(installed: Path, tmp_path: Path) -> None:
     """pyzmq and pyserial are core dependencies: the fake lab needs no extra."""
-    lab = _pushr(installed, tmp_path, "lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--db", "lab.sqlite",
-                 "--json")
+    lab = _pushr(
+        installed, tmp_path, "lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--db", "lab.sqlite", "--json"
+    )
     assert lab.returncode == 0, lab.stderr
     assert "Traceback" not in lab.stderr
     assert json.loads(lab.stdout)["ran"] == 1

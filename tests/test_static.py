@@ -68,8 +68,12 @@ def test_no_test_asserts_a_wall_clock_time() -> None:
 
 
 def test_the_timing_pattern_catches_what_it_must() -> None:
-    for line in ("assert time.monotonic() - sent < 4.0", "    assert 0.5 < row['solve_ms_median'] < 20.0",
-                 "assert result.runtime_s < 10.0", "assert time.perf_counter() - start < 1.0"):
+    for line in (
+        "assert time.monotonic() - sent < 4.0",
+        "    assert 0.5 < row['solve_ms_median'] < 20.0",
+        "assert result.runtime_s < 10.0",
+        "assert time.perf_counter() - start < 1.0",
+    ):
         assert TIMED.search(line), line
     for line in ("assert row['solve_ms_median'] > 0.0", "assert makespan_s < 30.0", "proc.wait(timeout=60)"):
         assert not TIMED.search(line), line

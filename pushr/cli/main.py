@@ -97,8 +97,10 @@ def _run(handler: Handler, args: argparse.Namespace) -> int:
     except ModuleNotFoundError as exc:
         if exc.name not in OPTIONAL_MODULES:
             raise
-        print(f"pushr: error: this command needs {exc.name}, which is not installed: {OPTIONAL_MODULES[exc.name]}",
-              file=sys.stderr)
+        print(
+            f"pushr: error: this command needs {exc.name}, which is not installed: {OPTIONAL_MODULES[exc.name]}",
+            file=sys.stderr,
+        )
         return 2
     except KeyboardInterrupt as exc:
         print("pushr: interrupted", file=sys.stderr)
