@@ -410,7 +410,6 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     import os
-    from concurrent.futures import ProcessPoolExecutor
 
     mus = parse_mu_values(args.mu)
     geometry = _geometry(args)  # validates the shared geometry flags up front
@@ -447,20 +446,21 @@ def cmd_validate(args: argparse.Namespace) -> int:
     turn = 1 if args.turn == "left" else -1
     jobs = [(mu, params, turn) for mu in mus]
     workers = args.workers if args.workers > 0 else min(len(jobs), os.cpu_count() or 1)
-    from tqdm import tqdm
+    from ..pool import worker_pool
+    from ..progress import Progress
 
     results: list[dict[str, Any]] = []
-    progress = tqdm(total=len(jobs), desc="validating", unit="mu", disable=len(jobs) == 1 or None)
-    if workers <= 1 or len(jobs) == 1:
-        for job in jobs:
-            results.append(_validate_one(job))
-            progress.update()
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for row in pool.map(_validate_one, jobs):
-                results.append(row)
+    # Progress lines also off a terminal; the pool's workers stop with this process however it ends.
+    with Progress(len(jobs), "mu value", "mechanics validate", enabled=len(jobs) > 1) as progress:
+        if workers <= 1 or len(jobs) == 1:
+            for job in jobs:
+                results.append(_validate_one(job))
                 progress.update()
-    progress.close()
+        else:
+            with worker_pool(workers) as pool:
+                for row in pool.map(_validate_one, jobs):
+                    results.append(row)
+                    progress.update()
     if args.json:
         print_json(results if len(results) > 1 else results[0])
         return 0
