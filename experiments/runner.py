@@ -110,6 +110,12 @@ def _versions() -> dict[str, str]:
     }
 
 
+def versions() -> dict[str, str]:
+    """What the results store records of the code that ran a trial (``versions``: pushr, commit, python,
+    numpy, platform), for other writers of the store (the lab)."""
+    return dict(_versions())
+
+
 def _commit() -> str:
     """The git commit of the pushr source a worker runs (plus "+dirty" for local changes), or "unknown"."""
     import subprocess

@@ -59,8 +59,9 @@ from .vesc.fake import FakeVesc
 from .vesc.link import VescDriver, VescLink
 
 RATE_HZ = 50.0
-START_DELAY_S = 1.0
-LOAD_TIMEOUT_S = 5.0
+START_DELAY_S = 1.0  # s: the common start this far ahead of the robots' acknowledgement of the plan
+PLAN_RESEND_S = 0.5  # s: the plan again to a robot that has not answered (a message lost while connecting)
+LOAD_TIMEOUT_S = 60.0  # s: for every robot to load the plan and warm its controller up (compiles, when cold)
 
 
 class LabError(PushrError):
@@ -111,6 +112,7 @@ class LabCoordinator:
         start_tolerance: tuple[float, float] = (0.3, 0.5),
         log: Callable[[str], None] | None = None,
         controller_options: Mapping[str, Any] | None = None,
+        versions: Mapping[str, str] | None = None,
     ) -> None:
         if not system.plans:
             raise FieldError(
@@ -129,14 +131,21 @@ class LabCoordinator:
         self.status: dict[str, dict[str, Any]] = {}
         # sent with the plan to every robot's node (pushr.control.factory.OPTIONS), e.g. pushing-nmpc's mu
         self.controller_options = dict(controller_options or {})
+        # recorded in every row (``versions``), e.g. the git commit; the CLI gives the results store's
+        self.versions = dict(versions or {})
 
     def _read(self) -> float:
+        """Take in the newest frame and the robots' messages; the time (monotonic, s) the poses are judged at:
+        the newest frame's stamp when it is newer than the start of this read (a frame the source waited for), else
+        the start (so this thread's own delays do not age the poses it just read)."""
+        now = time.monotonic()
         frame = self.source.next_frame(0.02)
         if frame is not None:
             self.tracker.update(frame)
+            now = max(now, frame.stamp)
         for message in self.bus.receive(0.0):
             self._note(message)
-        return time.monotonic()
+        return now
 
     def _note(self, message: Message) -> None:
         if message.kind == "status":
@@ -177,45 +186,69 @@ class LabCoordinator:
             "assignment": prepared.assignment,
             "planning_s": prepared.planning_s,
             "overrides": {},
-            "versions": {"pushr": _version(), "python": platform.python_version(), "trial": trial_id},
+            "versions": {"pushr": _version(), "python": platform.python_version(), **self.versions, "trial": trial_id},
             "host": f"{socket.gethostname()}:{os.getpid()}",
         }
         if prepared.failure is not None:
             return LabTrial(self._row(base, started, False, "planning_failed", prepared.failure, None, None, {}, {}))
         plans = prepared.plans
-        # 3. plans until every robot has loaded its own, then the start
+        # 3. plans until every robot has loaded its own and is warm, then the start
         self.status = {}
         deadline = time.monotonic() + LOAD_TIMEOUT_S
-        while not all(self.status.get(r, {}).get("trial") == trial_id for r in self.robots):
+        while True:
+            states = {r: self.status.get(r, {}) for r in self.robots}
+            mine = {r: s for r, s in states.items() if s.get("trial") == trial_id}
+            refused = [f"{r}: {s.get('reason')}" for r, s in mine.items() if s.get("state") == "stopped"]
+            if refused:
+                self._abort("a robot refused the plan")
+                raise LabError(f"the plan was refused: {'; '.join(refused)}")
+            if all(mine.get(r, {}).get("state") == "loaded" for r in self.robots):
+                break
             if time.monotonic() > deadline:
-                missing = [r for r in self.robots if self.status.get(r, {}).get("trial") != trial_id]
+                missing = [r for r in self.robots if mine.get(r, {}).get("state") != "loaded"]
                 self._abort("robots did not load the plan")
                 raise LabError(f"no answer to the plan from {', '.join(missing)} within {LOAD_TIMEOUT_S:g} s")
             for r in self.robots:
-                self.bus.send(
-                    "plan",
-                    {
-                        "robot": r,
-                        "trial": trial_id,
-                        "controller": self.system.controller,
-                        "options": self.controller_options,
-                        "plan": prepared.plan_doc,
-                    },
-                )
-            end = time.monotonic() + 0.2
+                if r not in mine:  # (a robot warming up has it: it is not sent again)
+                    self.bus.send("plan", self._plan_body(r, trial_id, prepared.plan_doc))
+            end = time.monotonic() + PLAN_RESEND_S
             while time.monotonic() < end:
                 self._read()
-        start_wall = time.time() + START_DELAY_S
-        start_mono = time.monotonic() + START_DELAY_S
-        for _ in range(5):
-            self.bus.send("start", {"robot": "*", "trial": trial_id, "start_at": start_wall})
-            self._read()
+        base["warmup_ms"] = {r: self.status[r].get("warmup_ms") for r in self.robots}
+        start_mono = self._start(trial_id)
         self.log(f"{self.scenario.name}: trial {trial_id} starts")
         try:
             return self._monitor(base, started, plans, trial_id, start_mono)
         except BaseException as exc:  # Ctrl-C or a bug here: every robot stops before the coordinator goes
             self._abort(f"coordinator stopped: {type(exc).__name__}")
             raise
+
+    def _plan_body(self, robot: str, trial_id: str, plan_doc: dict[str, Any] | None) -> dict[str, Any]:
+        return {
+            "robot": robot,
+            "trial": trial_id,
+            "controller": self.system.controller,
+            "options": self.controller_options,
+            "plan": plan_doc,
+        }
+
+    def _start(self, trial_id: str) -> float:
+        """Send the common start time (``START_DELAY_S`` ahead, this machine's wall clock) until every robot has
+        echoed it, and return it on this machine's monotonic clock; :class:`LabError` (everyone stopped) if a
+        robot has not acknowledged it by then: no robot drives on a start the others may not have."""
+        start_wall = time.time() + START_DELAY_S
+        start_mono = time.monotonic() + START_DELAY_S
+        while True:
+            self.bus.send("start", {"robot": "*", "trial": trial_id, "start_at": start_wall})
+            end = time.monotonic() + 0.05
+            while time.monotonic() < end:
+                self._read()
+            pending = [r for r in self.robots if self.status.get(r, {}).get("start_at") != start_wall]
+            if not pending:
+                return start_mono
+            if time.monotonic() >= start_mono:
+                self._abort("a robot missed the start signal")
+                raise LabError(f"{', '.join(pending)} did not acknowledge the start within {START_DELAY_S:g} s")
 
     def _monitor(
         self, base: dict[str, Any], started: float, plans: list[RobotPlan], trial_id: str, t0: float
@@ -358,6 +391,7 @@ class FakeLab:
         )
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self.world_steps = 0  # periods the plant has been stepped
         self._dir = tempfile.TemporaryDirectory(prefix="pushr-fake-lab-")
         self.vescs = {r: FakeVesc(link_path=os.path.join(self._dir.name, f"vesc-{r}")) for r in scenario.robot_ids}
         self.nodes: list[RobotNode] = []
@@ -386,18 +420,26 @@ class FakeLab:
         return SimulatedSource(self.poses)
 
     def _world(self) -> None:
-        period = 1.0 / RATE_HZ
-        next_tick = time.monotonic()
+        started = time.monotonic()
         while not self._stop.is_set():
+            self.advance_to(time.monotonic() - started)
+            delay = started + self.world_steps / RATE_HZ - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+
+    def advance_to(self, elapsed: float) -> int:
+        """Step the plant with the VESCs' commands until its time is ``elapsed`` (s since the world started),
+        one period at a time; the number of periods stepped.  The world keeps the clock's time whatever the
+        thread's lateness: a late tick makes up the periods it missed (with the commands of now, as the real
+        cars would keep driving on theirs) instead of losing them, which would leave the plant behind the clock
+        the robots' plans run on."""
+        due = int(math.floor(elapsed * RATE_HZ + 1e-9)) + 1 - self.world_steps
+        for _ in range(max(due, 0)):
             commands = np.array([self.vescs[r].command for r in self.scenario.robot_ids])
             with self._lock:
                 self.plant.apply(commands)
-            next_tick += period
-            delay = next_tick - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            else:
-                next_tick = time.monotonic()
+            self.world_steps += 1
+        return max(due, 0)
 
     def __enter__(self) -> FakeLab:
         for thread in self._threads:
@@ -407,7 +449,8 @@ class FakeLab:
     def __exit__(self, *exc: object) -> None:
         self._stop.set()
         for thread in self._threads:
-            thread.join(2.0)
+            if thread.ident is not None:  # (started: a lab used without entering it has none running)
+                thread.join(2.0)
         time.sleep(0.05)  # the fake VESCs decode the nodes' last frames
         self.final_commands = {r: vesc.command for r, vesc in self.vescs.items()}
         for node in self.nodes:

@@ -3,12 +3,17 @@
 Messages handled: ``plan`` (``{"robot", "trial", "controller", "options", "plan": pushr-plan/1 document}``: the
 robot's controller, with its options (:data:`pushr.control.factory.OPTIONS`; may be absent), is built from its
 part of the plan with :func:`pushr.control.factory.make_controller`, the same object as in simulation, the
-plan's other robots become the neighbours tracked, and ``loaded`` is reported),
+plan's other robots become the neighbours tracked; then the controller is warmed up
+(:func:`pushr.control.base.warm_up`: its kernels compiled or loaded on the plan's start, so that its first
+call after the start signal takes milliseconds, not the seconds that would leave the pose stale and the robot
+late), and only then is ``loaded`` reported, with ``warmup_ms``; ``warming`` is reported before it starts),
 ``start`` (``{"trial", "start_at"}``: the common start, on the coordinator's wall clock, converted to this
-machine's monotonic clock), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial",
-"state", "reason", "t", "finished"}``) goes out five times a second:
-``state`` is ``idle``, ``loaded``, ``driving`` or ``stopped`` (with the reason), ``finished`` once the plan's
-time is over (its duration + 2 s, as in simulation) or the controller has no goal left.
+machine's monotonic clock; the status echoes ``start_at`` at once, so the coordinator knows every robot has
+the same start), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial", "state", "reason",
+"t", "finished", "warmup_ms", "start_at"}``) goes out five times a second:
+``state`` is ``idle``, ``warming``, ``loaded`` (warm, waiting for the start), ``driving`` or ``stopped`` (with
+the reason), ``finished`` once the plan's time is over (its duration + 2 s, as in simulation) or the controller
+has no goal left.
 """
 
 from __future__ import annotations
@@ -17,7 +22,9 @@ import threading
 import time
 from typing import Any
 
-from pushr.control.base import RobotPlan
+import numpy as np
+
+from pushr.control.base import RobotPlan, start_observation, warm_up
 from pushr.control.factory import make_controller
 from pushr.errors import FieldError
 
@@ -35,27 +42,35 @@ class RobotNode:
         self.loop, self.bus = loop, bus
         self.trial: str | None = None
         self.plan: RobotPlan | None = None
+        self.warmup_ms: float | None = None
+        self.start_wall: float | None = None  # the coordinator's start time (its wall clock, s)
         self._last_status = -1.0
 
     def handle(self, messages: list[Any]) -> None:
         for m in messages:
             if m.kind == "plan" and m.body.get("trial") != self.trial:
+                trial = str(m.body.get("trial"))
+                # Building and warming up the controller keep the loop from stepping (seconds when the kernels
+                # compile): the coordinator is told first, so that it does not resend the plan meanwhile.
+                self.bus.send_status({"trial": trial, "state": "warming", "reason": "", "t": None, "finished": False})
                 try:
                     plan = RobotPlan.from_plan(m.body["plan"], self.loop.robot)
                     controller = make_controller(str(m.body["controller"]), plan, None, m.body.get("options") or None)
+                    others = [_start_pose(m.body["plan"], r) for r in m.body["plan"]["robots"] if r != plan.robot]
                 except (KeyError, TypeError, ValueError, FieldError) as exc:
-                    self.bus.send_status(
-                        {"trial": m.body.get("trial"), "state": "stopped", "reason": f"bad plan: {exc}"}
-                    )
+                    self.bus.send_status({"trial": trial, "state": "stopped", "reason": f"bad plan: {exc}"})
                     continue
-                self.trial, self.plan = str(m.body["trial"]), plan
+                self.loop.hold("warming up")  # the car stands still while it warms up
+                self.warmup_ms = warm_up(controller, start_observation(plan, others))
+                self.trial, self.plan, self.start_wall = trial, plan, None
                 # The neighbours to avoid are the plan's other robots (motion capture tracks them all).
                 self.loop.tracker.robots = list(dict.fromkeys([self.loop.robot, *m.body["plan"]["robots"]]))
                 self.loop.load(controller, None)
                 self._last_status = -1.0  # report at once
             elif m.kind == "start" and m.body.get("trial") == self.trial and self.loop.start_at is None:
-                start_wall = float(m.body["start_at"])
-                self.loop.start(self.loop.clock() + (start_wall - time.time()))
+                self.start_wall = float(m.body["start_at"])
+                self.loop.start(self.loop.clock() + (self.start_wall - time.time()))
+                self._last_status = -1.0  # acknowledge the start at once
             elif m.kind == "abort":
                 self.loop.abort(str(m.body.get("reason", "aborted")))
                 self.plan = None
@@ -75,7 +90,15 @@ class RobotNode:
             state = "loaded"
         else:
             state = "stopped" if reason else "driving"
-        return {"trial": self.trial, "state": state, "reason": reason, "t": t, "finished": finished}
+        return {
+            "trial": self.trial,
+            "state": state,
+            "reason": reason,
+            "t": t,
+            "finished": finished,
+            "warmup_ms": self.warmup_ms,
+            "start_at": self.start_wall if loop.start_at is not None else None,
+        }
 
     def step(self) -> None:
         self.handle(self.bus.receive(0.0))
@@ -93,3 +116,9 @@ class RobotNode:
         finally:
             self.loop.abort("node stopped")
             self.loop.step()  # sends the stop for the dropped plan
+
+
+def _start_pose(plan: dict[str, Any], robot: str) -> np.ndarray:
+    """A robot's start pose (x, y, yaw) in a pushr-plan/1 document."""
+    first = plan["robots"][robot]["states"][0]
+    return np.array([first["x"], first["y"], first["yaw"]], dtype=float)

@@ -9,8 +9,8 @@ instead, and the reason is logged once when it begins (``events``):
 
 - no plan loaded, or the plan was withdrawn (:meth:`OnboardLoop.abort`): ``no plan``;
 - before the start signal: ``waiting for the start signal``;
-- the robot's own pose missing or older than ``max_age`` (100 ms): ``pose stale`` / ``pose missing`` (a
-  motion-capture dropout stops the car within one control period of the pose going stale);
+- the robot's own pose missing or older than ``max_age`` (100 ms) at the start of the period: ``pose stale`` /
+  ``pose missing`` (a motion-capture dropout stops the car within one control period of the pose going stale);
 - the VESC link down: the commands are dropped by the link and reported (``vesc link down``); the VESC's own
   command timeout stops the motor, and the link reconnects when the port comes back;
 - an exception in the controller, or Ctrl-C, in :meth:`OnboardLoop.run`: zero speed and neutral steering are
@@ -101,6 +101,12 @@ class OnboardLoop:
         """Withdraw the plan: the car stops and stays stopped."""
         self.controller, self.start_at, self._plan_reason = None, None, reason
 
+    def hold(self, reason: str) -> None:
+        """Withdraw the plan and command a stop now (without reading motion capture): before something that
+        keeps the loop from stepping for a while, e.g. a controller's warm-up."""
+        self.abort(reason)
+        self._stop(self.clock(), reason)
+
     # ---- the loop ----
     def _stop(self, now: float, reason: str) -> Command:
         if self._state != reason:
@@ -117,10 +123,13 @@ class OnboardLoop:
     def step(self) -> Command:
         """One control period: read motion capture, decide, command the VESC; the command sent."""
         self.periods += 1
+        # The period's time first, then the newest frame: a pose's age is how old it was when the period began,
+        # so a loop that is itself delayed (preempted on a loaded computer) between reading motion capture and
+        # deciding does not take the newest pose for a stale one and stop the car.
+        now = self.clock()
         frame = self.source.next_frame(0.0)
         if frame is not None:
             self.tracker.update(frame)
-        now = self.clock()
         if self.controller is None:
             return self._stop(now, self._plan_reason)
         if self.start_at is None or now < self.start_at:

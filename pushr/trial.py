@@ -7,7 +7,9 @@
    ``planning_failed``.
 3. One controller per robot (the system's), a plant (``kinematic``: exact cars and quasistatic blocks;
    ``pybullet``: the same cars driving into physically simulated cubes), blocks at their starts turned to their
-   push headings, and :func:`pushr.sim.executor.execute` at 50 Hz from the plan's publication at t = 0 until
+   push headings, the controllers warmed up (their compile/load before t = 0, ``warmup_ms``; counted in
+   ``wall_s``, never in the solve times), and :func:`pushr.sim.executor.execute` at 50 Hz from the plan's
+   publication at t = 0 until
    a collision or arena failure, until every robot is finished (a tracker 2 s after its plan ends, NH-TTC when
    it has no goal left) and no block is on a bumper, or until the time limit (default 2x the makespan + 20 s;
    without a plan, 2x an estimate from the straight-line distances + 20 s).
@@ -103,6 +105,7 @@ class TrialResult:
     robot_plans: list[RobotPlan] = field(default_factory=list)
     log: TrialLog | None = None
     block_events: list[Any] = field(default_factory=list)
+    warmup_ms: dict[str, float] = field(default_factory=dict)  # each robot's controller warm-up, before t = 0
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -120,6 +123,7 @@ class TrialResult:
             "assignment": self.assignment,
             "planning_s": self.planning_s,
             "wall_s": self.wall_s,
+            "warmup_ms": self.warmup_ms,
         }
 
 
@@ -392,4 +396,5 @@ def run_trial(
         robot_plans=plans,
         log=log,
         block_events=events,
+        warmup_ms={r: float(ms) for r, ms in zip(perturbed.robot_ids, log.warmup_ms, strict=True)},
     )

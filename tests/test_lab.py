@@ -7,11 +7,17 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from experiments.runner import versions
 from experiments.store import ResultsStore
 from hardware_io.lab import FakeLab, LabCoordinator, LabError
 from hardware_io.messages import CoordinatorBus
+from hardware_io.mocap.sources import SimulatedSource
+from hardware_io.node import RobotNode
+from pushr.cli.lab_cmd import trial_line
+from pushr.metrics.trial import FAILURE_REASONS
 from pushr.cli.main import main
 from pushr.errors import FieldError
 from pushr.scenario_io import load_scenario
@@ -38,8 +44,12 @@ def test_fake_lab_trial_end_to_end(
     assert [(r["scenario"], r["plant"], r["system"], r["success"]) for r in rows] == [
         (scenario, "fake-lab", "pushr", True)
     ]
-    # Re-running with --trials 1 finds the trial there and runs nothing.
-    assert main(["lab", "run", scenario, "--robots", robots, "--fake", "--db", str(db), "--json"]) == 0
+    # The git commit the results store records (docs/experiments.md), and each robot's warm-up, apart.
+    assert trial["versions"]["commit"] == versions()["commit"] and trial["versions"]["numpy"] == versions()["numpy"]
+    assert set(trial["warmup_ms"]) == set(robots.split(",")) and min(trial["warmup_ms"].values()) > 0.0
+    assert trial["failure_reason"] is None
+    # Re-running with --trials 1 finds the trial there and runs nothing; --robots defaults to the scenario's.
+    assert main(["lab", "run", scenario, "--fake", "--db", str(db), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["ran"] == 0
     # The lab figure from the lab database.
     out = tmp_path / "figs"
@@ -153,3 +163,156 @@ def test_a_node_builds_the_controller_with_the_options_sent_with_the_plan() -> N
     bad = dict(body, trial="t2", options={"mu": -1})
     node.handle([SimpleNamespace(kind="plan", body=bad)])
     assert node.trial == "t1" and "options.mu" in str(bus.sent[-1]["reason"])
+
+
+@pytest.mark.slow
+def test_a_robot_that_loses_its_pose_ends_the_trial_as_a_fault(monkeypatch: pytest.MonkeyPatch) -> None:
+    # car1's own motion capture goes dark 2 s after the start: it stops ("pose stale"), and the coordinator ends
+    # the trial for everyone with a failure reason the metrics know.
+    scenario = load_scenario("S2.a")
+    bus = CoordinatorBus(SECRET)
+    started: list[float] = []
+    real_start = RobotNode.handle
+
+    def handle(node: RobotNode, messages: list[object]) -> None:
+        real_start(node, messages)
+        if node.loop.start_at is not None and not started:
+            started.append(node.loop.start_at)
+
+    monkeypatch.setattr(RobotNode, "handle", handle)
+    try:
+        with FakeLab(scenario, SECRET, bus) as lab:
+            car1 = lab.nodes[0].loop
+            car1.source = SimulatedSource(
+                lab.poses, dropout=lambda name, t: name == "car1" and bool(started) and t > started[0] + 2.0
+            )
+            coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], lab.mocap(), bus, "fake-lab")
+            row = coordinator.run_trial(0, "h").row
+        assert (row["success"], row["failure_reason"]) == (False, "fault")
+        assert row["failure_reason"] in FAILURE_REASONS
+        assert row["failure_detail"].startswith("car1: pose stale")
+        assert lab.final_commands == {"car1": pytest.approx((0.0, 0.0)), "car2": pytest.approx((0.0, 0.0))}
+    finally:
+        bus.close()
+
+
+@pytest.mark.slow
+def test_no_robot_drives_unless_every_robot_acknowledged_the_start(monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario = load_scenario("S2.a")
+    bus = CoordinatorBus(SECRET)
+    real_handle = RobotNode.handle
+
+    def handle(node: RobotNode, messages: list[object]) -> None:  # car2 never hears the start
+        real_handle(node, [m for m in messages if not (node.loop.robot == "car2" and m.kind == "start")])  # type: ignore[attr-defined]
+
+    monkeypatch.setattr(RobotNode, "handle", handle)
+    try:
+        with FakeLab(scenario, SECRET, bus) as lab:
+            coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], lab.mocap(), bus, "fake-lab")
+            with pytest.raises(LabError, match="car2 did not acknowledge the start"):
+                coordinator.run_trial(0, "h")
+            time.sleep(0.2)
+            assert all(node.loop.controller is None for node in lab.nodes)  # aborted: nobody drives
+        assert lab.final_commands == {"car1": pytest.approx((0.0, 0.0)), "car2": pytest.approx((0.0, 0.0))}
+    finally:
+        bus.close()
+
+
+def test_the_fake_world_keeps_the_clocks_time() -> None:
+    # The plant is stepped once per 20 ms period that has begun, and a late tick makes up the periods it missed
+    # (with the VESCs' commands of now), so the plant's time is the clock's however late its thread runs.
+    scenario = load_scenario("S2.a")
+    bus = CoordinatorBus(SECRET)
+    try:
+        lab = FakeLab(scenario, SECRET, bus)  # not entered: no world or node thread runs; the plant by hand
+        try:
+            start = lab.plant.true_poses[0].copy()
+            vesc = lab.vescs["car1"]
+            vesc.erpm = vesc.calibration.erpm(0.3)
+            v = vesc.command[0]
+            assert lab.advance_to(0.0) == 1 and lab.advance_to(0.01) == 0
+            assert lab.advance_to(0.5) == 25  # a tick 490 ms late: every period it missed
+            assert lab.advance_to(1.0) == 25 and lab.world_steps == 51
+            moved = float(np.hypot(*(lab.plant.true_poses[0, :2] - start[:2])))
+        finally:
+            lab.__exit__(None, None, None)
+        # 51 periods of 20 ms at v, less the plant's one-period actuation delay (and its actuation noise)
+        assert moved == pytest.approx(v * 0.02 * 50, rel=0.05)
+    finally:
+        bus.close()
+
+
+def test_a_node_reports_loaded_only_once_its_controller_is_warm(monkeypatch: pytest.MonkeyPatch) -> None:
+    from types import SimpleNamespace
+
+    from hardware_io import node as node_module
+    from hardware_io.mocap.tracker import PoseTracker
+    from hardware_io.onboard import OnboardLoop
+    from pushr.control.base import Command, Diagnostics, Observation
+    from pushr.planning.pipeline import plan_document
+
+    events: list[object] = []
+
+    class Bus:
+        def send_status(self, body: dict[str, object]) -> None:
+            events.append(("status", body.get("state"), body.get("warmup_ms"), body.get("start_at")))
+
+    class Motor:
+        def command(self, v: float, steer: float) -> bool:
+            events.append(("drive", v))
+            return True
+
+        def stop(self) -> bool:
+            events.append(("stop",))
+            return True
+
+    class Recorder:
+        name = "recorder"
+        diagnostics = Diagnostics()
+
+        def warm_up(self, obs: Observation) -> None:
+            events.append(("warm_up", obs))
+
+        def __call__(self, obs: Observation) -> Command:
+            return Command(0.0, 0.0)
+
+    monkeypatch.setattr(node_module, "make_controller", lambda *args: Recorder())
+    plan = plan_document(load_scenario("S2.a"))
+    loop = OnboardLoop("car1", Motor(), SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)  # type: ignore[arg-type]
+    node = RobotNode(loop, Bus())  # type: ignore[arg-type]
+    body = {"robot": "car1", "trial": "t1", "controller": "sampling", "plan": plan}
+    node.handle([SimpleNamespace(kind="plan", body=body)])
+    kinds = [e[0] for e in events]
+    # told "warming" first (the coordinator does not resend the plan), the car stopped, then the warm-up ...
+    assert events[0][:2] == ("status", "warming") and kinds[1:] == ["stop", "warm_up"]
+    obs = events[2][1]
+    assert obs.t == 0.0 and obs.speed == 0.0  # type: ignore[attr-defined]
+    car1, car2 = (plan["robots"][r]["states"][0] for r in ("car1", "car2"))
+    np.testing.assert_allclose(obs.pose, [car1["x"], car1["y"], car1["yaw"]])  # type: ignore[attr-defined]
+    np.testing.assert_allclose(obs.others, [[car2["x"], car2["y"], car2["yaw"]]])  # type: ignore[attr-defined]
+    # ... and only then "loaded", with the warm-up time
+    status = node.status()
+    assert status["state"] == "loaded" and status["warmup_ms"] is not None and status["warmup_ms"] >= 0.0
+    # The start is acknowledged at once, with the coordinator's start time (the status echoes it).
+    assert status["start_at"] is None
+    node.handle([SimpleNamespace(kind="start", body={"robot": "*", "trial": "t1", "start_at": time.time() + 1.0})])
+    assert node.status()["start_at"] == node.start_wall and node._last_status < 0
+
+
+def test_lab_text_output_gives_units() -> None:
+    row = {
+        "success": True,
+        "failure_reason": None,
+        "failure_detail": "",
+        "makespan_s": 22.2987,
+        "min_distance_m": 0.51234,
+        "block_errors_m": {"block1": 0.0312, "block2": 0.0451},
+        "tracking_error_m": {"car1": 0.0047, "car2": None},
+        "warmup_ms": {"car1": 812.4, "car2": 790.0},
+    }
+    assert trial_line("S2.a", 0, row) == (
+        "S2.a trial 0: success; makespan 22.30 s; min distance 0.512 m; block errors block1 0.031 m, "
+        "block2 0.045 m; tracking error car1 0.005 m, car2 -; warm-up car1 812 ms, car2 790 ms"
+    )
+    failed = dict(row, success=False, failure_reason="fault", failure_detail="car1: pose stale", makespan_s=None)
+    assert trial_line("S2.a", 1, failed).startswith("S2.a trial 1: failed: fault (car1: pose stale); makespan -;")

@@ -94,6 +94,19 @@ def test_simulated_source_drops_bodies_on_request() -> None:
     assert [sorted(f.bodies) for f in frames if f is not None] == [["car1"], [], ["car1"]]
 
 
+def test_a_simulated_frame_is_stamped_when_its_poses_were_taken() -> None:
+    # poses() that waits 300 ms (e.g. for the fake lab's plant lock): the stamp is the time after the wait, not
+    # before it, or the frame would be 300 ms old on arrival and the robot's pose taken for stale.
+    now = [10.0]
+
+    def poses() -> dict[str, tuple[float, float, float]]:
+        now[0] += 0.3
+        return {"car1": (1.0, 2.0, 0.5)}
+
+    frame = SimulatedSource(poses, clock=lambda: now[0]).next_frame()
+    assert frame is not None and frame.stamp == pytest.approx(10.3) and set(frame.bodies) == {"car1"}
+
+
 def test_replay_log_round_trip_and_errors(tmp_path: Path) -> None:
     frames = [
         MocapFrame(0.0, {"a": planar_body("a", 1.0, 2.0, 0.3), "b": planar_body("b", -1.0, 0.5, -2.0)}),

@@ -162,3 +162,22 @@ def test_over_a_serial_stream_to_a_fake_vesc_unplugged_and_replugged(tmp_path: P
     finally:
         driver.link.close()
         fake.unplug()
+
+
+def test_a_loop_delayed_between_reading_motion_capture_and_deciding_drives_on_the_newest_pose() -> None:
+    # Every clock reading comes 150 ms after the previous one (a loop preempted on a loaded computer): the
+    # newest pose, taken after the period began, is fresh for that period -- no "pose stale" stop.
+    class LateClock:
+        t = 0.0
+
+        def __call__(self) -> float:
+            self.t += 0.15
+            return self.t
+
+    clock = LateClock()
+    world = World()
+    loop = OnboardLoop("car1", world, SimulatedSource(world.poses, clock=clock), PoseTracker(["car1"]), clock=clock)
+    loop.load(plan_controller(), start_at=0.0)  # type: ignore[arg-type]
+    run_steps(world, loop, 0.4)
+    assert [e.reason for e in loop.events if e.kind == "stop"] == []
+    assert all(v > 0.0 for _, v, _ in world.sent)

@@ -122,7 +122,7 @@ def test_the_same_seed_gives_the_same_metrics() -> None:
     two = run_trial(scenario, system, TrialConfig(seed=3)).summary()
     other = run_trial(scenario, system, TrialConfig(seed=4)).summary()
     for s in (one, two, other):
-        s.pop("wall_s"), s.pop("planning_s")
+        s.pop("wall_s"), s.pop("planning_s"), s.pop("warmup_ms")
     assert one == two
     assert one != other  # the seed matters (perturbed starts, plant noise)
     assert one["success"] and one["failure_reason"] is None

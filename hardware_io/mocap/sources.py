@@ -63,7 +63,8 @@ def planar_body(name: str, x: float, y: float, yaw: float, z: float = 0.0) -> Ri
 
 
 class SimulatedSource:
-    """Frames from ``poses()`` -> {body name: (x, y, yaw)} (z-up), stamped with ``clock()``, one per call.
+    """Frames from ``poses()`` -> {body name: (x, y, yaw)} (z-up), stamped with ``clock()`` read once the poses
+    are in, one per call.
 
     ``dropout(name, stamp)`` -> True leaves a body out of that frame (fault injection)."""
 
@@ -76,10 +77,11 @@ class SimulatedSource:
         self.poses, self.clock, self.dropout = poses, clock, dropout
 
     def next_frame(self, timeout: float = 0.0) -> MocapFrame | None:
-        stamp = self.clock()
+        poses = self.poses()
+        stamp = self.clock()  # when the poses were taken (after any wait for them, e.g. for a plant's lock)
         bodies = {
             name: planar_body(name, *pose)
-            for name, pose in self.poses().items()
+            for name, pose in poses.items()
             if self.dropout is None or not self.dropout(name, stamp)
         }
         return MocapFrame(stamp, bodies)

@@ -28,7 +28,7 @@ def register(groups: Any) -> None:
         "simulation store's schema, so `pushr figures --lab-db` and `pushr experiment tables` read it.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or scenario file")
-    p.add_argument("--robots", required=True, help="comma-separated robot ids (the scenario's)")
+    p.add_argument("--robots", help="comma-separated robot ids (default: the scenario's robots; must be those)")
     p.add_argument("--system", default="pushr", help="pushr (default), gp or gp-ca")
     p.add_argument(
         "--controller",
@@ -79,6 +79,7 @@ def _robots(text: str) -> list[str]:
 
 
 def cmd_lab_run(args: argparse.Namespace) -> int:
+    from experiments.runner import versions
     from experiments.store import ResultsStore
     from hardware_io.lab import FakeLab, LabCoordinator
     from hardware_io.messages import CoordinatorBus, lab_secret
@@ -97,7 +98,7 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
         if not args.assumed_mu > 0.0:
             raise FieldError("--assumed-mu", f"must be > 0, got {args.assumed_mu:g}")
         options["mu"] = args.assumed_mu
-    robots = _robots(args.robots)
+    robots = _robots(args.robots) if args.robots is not None else list(scenario.robot_ids)
     if args.trials < 1:
         raise FieldError("--trials", f"must be >= 1, got {args.trials}")
     if not args.fake and not args.mocap:
@@ -119,14 +120,30 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
                 if args.fake:
                     with FakeLab(scenario, secret, bus, seed) as lab:
                         coordinator = LabCoordinator(
-                            scenario, system, robots, lab.mocap(), bus, plant, calibration, controller_options=options
+                            scenario,
+                            system,
+                            robots,
+                            lab.mocap(),
+                            bus,
+                            plant,
+                            calibration,
+                            controller_options=options,
+                            versions=versions(),
                         )
                         trial = coordinator.run_trial(seed, config_hash)
                 else:
                     source = open_source(args.mocap)
                     try:
                         coordinator = LabCoordinator(
-                            scenario, system, robots, source, bus, plant, calibration, controller_options=options
+                            scenario,
+                            system,
+                            robots,
+                            source,
+                            bus,
+                            plant,
+                            calibration,
+                            controller_options=options,
+                            versions=versions(),
                         )
                         trial = coordinator.run_trial(seed, config_hash)
                     finally:
@@ -134,18 +151,36 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
                 store.add(trial.row)
                 rows.append(trial.row)
                 if not args.json:
-                    r = trial.row
-                    outcome = "success" if r["success"] else f"failed: {r['failure_reason']} {r['failure_detail']}"
-                    print(
-                        f"{scenario.name} trial {seed}: {outcome}; makespan {r['makespan_s']}, "
-                        f"min distance {r['min_distance_m']}",
-                        flush=True,
-                    )
+                    print(trial_line(scenario.name, seed, trial.row), flush=True)
     finally:
         bus.close()
     if args.json:
         print_json({"db": args.db, "plant": plant, "ran": len(rows), "trials": rows})
     return 0
+
+
+def trial_line(scenario: str, seed: int, row: dict[str, Any]) -> str:
+    """One lab trial in words, with units: outcome, makespan (s), minimum distance (m), block errors (m),
+    tracking errors (m) and the controllers' warm-up (ms)."""
+
+    def unit(value: float | None, fmt: str, suffix: str) -> str:
+        return "-" if value is None else f"{value:{fmt}} {suffix}"
+
+    detail = f" ({row['failure_detail']})" if row.get("failure_detail") else ""
+    outcome = "success" if row["success"] else f"failed: {row['failure_reason']}{detail}"
+    parts = [
+        f"makespan {unit(row['makespan_s'], '.2f', 's')}",
+        f"min distance {unit(row['min_distance_m'], '.3f', 'm')}",
+    ]
+    if row["block_errors_m"]:
+        parts.append("block errors " + ", ".join(f"{b} {e:.3f} m" for b, e in row["block_errors_m"].items()))
+    if row["tracking_error_m"]:
+        tracking = ", ".join(f"{r} {unit(e, '.3f', 'm')}" for r, e in row["tracking_error_m"].items())
+        parts.append(f"tracking error {tracking}")
+    warm = {r: ms for r, ms in (row.get("warmup_ms") or {}).items() if ms is not None}
+    if warm:
+        parts.append("warm-up " + ", ".join(f"{r} {ms:.0f} ms" for r, ms in warm.items()))
+    return f"{scenario} trial {seed}: {outcome}; " + "; ".join(parts)
 
 
 def cmd_robot(args: argparse.Namespace) -> int:

@@ -221,7 +221,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"{scenario}: {len(plan['robots'])} robots, makespan {makespan:.1f} s, {args.seeds} seed(s) per controller")
     header = (
         f"{'controller':<10} {'cte mean':>9} {'cte max':>8} {'time err':>9} {'min dist':>9} "
-        f"{'solve med':>10} {'p95':>7} {'max':>7} {'contact':>8}"
+        f"{'solve med':>10} {'p95':>7} {'max':>7} {'contact':>8} {'warm-up':>8}"
     )
     print(header)
     for r in rows:
@@ -229,7 +229,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             f"{r['controller']:<10} {100 * r['cte_mean_m']:7.2f}cm {100 * r['cte_max_m']:6.1f}cm "
             f"{r['time_err_mean_s']:8.2f}s {_m(r['min_dist_m'])} {r['solve_ms_median']:8.2f}ms "
             f"{r['solve_ms_p95']:5.1f}ms {r['solve_ms_max']:5.0f}ms "
-            f"{r['contacts_reached']:>4}/{r['contacts_total']:<3}"
+            f"{r['contacts_reached']:>4}/{r['contacts_total']:<3} {r['warmup_ms_max']:6.0f}ms"
         )
     if args.csv:
         print(f"wrote {args.csv}")
@@ -365,9 +365,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print_json(rows)
         return 0
     print(f"solve time per call, 4 robots with 3 neighbours each, {args.duration:g} s at 50 Hz")
-    print(f"{'controller':<10} {'median':>9} {'p95':>9} {'max':>9}")
+    print(f"{'controller':<10} {'median':>9} {'p95':>9} {'max':>9} {'warm-up':>9}")
     for r in rows:
         print(
             f"{r['controller']:<10} {r['solve_ms_median']:7.3f}ms {r['solve_ms_p95']:7.3f}ms {r['solve_ms_max']:7.2f}ms"
+            f" {r['warmup_ms']:7.0f}ms"
         )
     return 0

@@ -205,6 +205,8 @@ def metrics_table(summary: dict[str, Any]) -> str:
     row("min distance", _m(summary["min_distance_m"]) + "  (between rear axles)")
     row("planning time", f"{summary['planning_s']:.3f} s")
     row("wall time", f"{summary['wall_s']:.2f} s")
+    if summary.get("warmup_ms"):
+        row("warm-up", f"{sum(summary['warmup_ms'].values()):.0f} ms  (controllers, before t = 0; in the wall time)")
     lines.append(f"  {'block':<16} final error (goal tolerance {GOAL_TOLERANCE:g} m)")
     for block, error in summary["block_errors_m"].items():
         mark = "" if error <= GOAL_TOLERANCE else "  off its goal"

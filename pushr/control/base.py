@@ -7,6 +7,14 @@ simulator or the lab.  Each call returns a :class:`Command` and leaves
 :class:`Diagnostics` (cost terms, solve time, solver status) in
 ``controller.diagnostics``.
 
+Warm-up: the first call of some controllers compiles or loads code (the numba kernels of the sampling MPC and
+NH-TTC, once per process; IPOPT's plugin and the CasADi functions' memory) and takes seconds instead of
+milliseconds.  :func:`warm_up` runs that path before a trial's clock starts, on a representative input
+(:func:`start_observation`), through a controller's ``warm_up(obs)`` where it has one
+(:class:`CopyWarmUp`: a call of a deep copy, so the controller's own state -- estimates, warm starts, stall
+timers, diagnostics -- is as if it had not happened).  Warm-up time is reported on its own (``warmup_ms``),
+never in the per-call ``solve_ms``.
+
 Frames and units: world frame, metres, seconds, radians, CCW yaw in (-pi, pi];
 a pose is the rear-axle centre; ``v`` is the rear-axle speed (m/s, negative =
 reverse), ``steer`` the front-wheel angle (rad, positive = left).
@@ -14,9 +22,10 @@ reverse), ``steer`` the front-wheel angle (rad, positive = left).
 
 from __future__ import annotations
 
+import copy
 import time
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -136,6 +145,43 @@ class Controller(Protocol):
     diagnostics: Diagnostics
 
     def __call__(self, obs: Observation) -> Command: ...
+
+
+class CopyWarmUp:
+    """Mixin giving a controller ``warm_up(obs)``: two calls (``obs`` and one period later) of a deep copy.
+
+    What is compiled or loaded once per process (numba kernels, IPOPT's plugin) or shared by the copy (the
+    CasADi functions) is ready afterwards; the copy's state changes are dropped with it.  Two calls, because
+    some controllers take a different path on their first call (a cold solve) than later (a warm-started one).
+    """
+
+    def warm_up(self, obs: Observation) -> None:
+        twin = copy.deepcopy(self)
+        twin(obs)  # type: ignore[operator]
+        twin(replace(obs, t=obs.t + 1.0 / DEFAULT_RATE_HZ))  # type: ignore[operator]
+
+
+def start_observation(plan: RobotPlan, others: Sequence[NDArray[np.float64]] = ()) -> Observation:
+    """A representative first input: at t = 0, at the plan's start, standing, the other robots (their start
+    poses ``(3,)`` each) standing too; what :func:`warm_up` is given where no measurement is taken yet."""
+    return Observation(
+        0.0,
+        np.array(plan.poses[0], dtype=np.float64),
+        0.0,
+        np.array(others, dtype=np.float64).reshape(-1, 3),
+        np.zeros((len(others), 2)),
+    )
+
+
+def warm_up(controller: Controller, obs: Observation) -> float:
+    """Run ``controller``'s compile/load path on ``obs`` (its ``warm_up(obs)``; nothing for a controller without
+    one) and return the time it took (ms): the warm-up, kept apart from the per-call solve times.  The
+    controller's later commands are the same as without it (tests/test_controllers.py)."""
+    watch = Stopwatch()
+    hook = getattr(controller, "warm_up", None)
+    if hook is not None:
+        hook(obs)
+    return watch.ms()
 
 
 class Stopwatch:

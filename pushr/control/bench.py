@@ -5,7 +5,9 @@ that every robot has three neighbours within ~2.5 m (inside the collision terms'
 Every controller is called for each robot at 50 Hz along its plan for ``duration`` seconds, with its own
 pose 2 cm off the plan and the neighbours at their planned poses and velocities; the controllers' own
 ``Diagnostics.solve_ms`` (the whole call: problem update and solve) are collected, after ``warmup`` calls
-per robot that are not counted (first-call set-up, cold solver).
+per robot that are not counted (cold solver, the first estimates).  Before the first call each controller is
+warmed up (:func:`~pushr.control.base.warm_up`: numba kernels compiled or loaded, CasADi functions run once);
+that time is reported apart, ``warmup_ms`` (the largest of the four robots'), and is in no solve time.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import Observation, RobotPlan
+from .base import Observation, RobotPlan, start_observation, warm_up
 from .factory import make_controller
 from .reference import Reference
 from .synthetic import plan_from_arcs
@@ -36,9 +38,21 @@ def bench_controller(
     name: str, duration: float = 4.0, rate_hz: float = 50.0, warmup: int = 10, offset: float = 0.02
 ) -> np.ndarray:
     """Solve times (ms) of every counted call of controller ``name`` on :func:`four_robot_plans`."""
+    return bench_controller_timed(name, duration, rate_hz, warmup, offset)[0]
+
+
+def bench_controller_timed(
+    name: str, duration: float = 4.0, rate_hz: float = 50.0, warmup: int = 10, offset: float = 0.02
+) -> tuple[np.ndarray, float]:
+    """(:func:`bench_controller`'s solve times, ms; the largest warm-up of the four controllers, ms)."""
     plans = four_robot_plans()
     refs = [Reference(p) for p in plans]
     controllers = [make_controller(name, p) for p in plans]
+    starts = [p.poses[0] for p in plans]
+    warm_ms = max(
+        warm_up(c, start_observation(p, starts[:i] + starts[i + 1 :]))
+        for i, (c, p) in enumerate(zip(controllers, plans, strict=True))
+    )
     times = np.arange(int(round(duration * rate_hz))) / rate_hz
     h = 1.0 / rate_hz
     samples: list[float] = []
@@ -51,7 +65,7 @@ def bench_controller(
             controller(Observation(float(t), own, float(np.hypot(*velocity[i])), poses[rest], velocity[rest]))
             if k >= warmup:
                 samples.append(controller.diagnostics.solve_ms)
-    return np.array(samples)
+    return np.array(samples), warm_ms
 
 
 def bench_controllers(
@@ -62,7 +76,7 @@ def bench_controllers(
     for name in names:
         if progress is not None:
             progress(name)
-        ms = bench_controller(name, duration)
+        ms, warm_ms = bench_controller_timed(name, duration)
         rows.append(
             {
                 "controller": name,
@@ -71,6 +85,7 @@ def bench_controllers(
                 "solve_ms_max": float(ms.max()),
                 "calls": int(ms.size),
                 "neighbours": 3,
+                "warmup_ms": warm_ms,
             }
         )
     return rows

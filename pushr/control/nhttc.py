@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from ..car import CarParams
 from ..curves import curve_length, curve_lengths
 from ..pose import wrap_scalar
-from .base import Command, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
+from .base import Command, CopyWarmUp, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
 from .nhttc_kernel import (
     EFFORT_WEIGHT,
     GOAL_YAW,
@@ -297,7 +297,7 @@ class _Costs:
         return _Costs(self.total[k], self.goal[k], self.heading[k], self.effort[k], self.ttc[k], self.tau_min[k])
 
 
-class NHTTCController:
+class NHTTCController(CopyWarmUp):
     """The NH-TTC local controller for one robot (``name`` = ``"nhttc"``).
 
     Goals.  Per block, ``Reference(plan).goals()``: the pre-contact pose (0.5 m behind the contact

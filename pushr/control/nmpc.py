@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..pose import wrap_angle, wrap_scalar
-from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
+from .base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
 from .horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
 from .reference import Reference
 
@@ -116,7 +116,7 @@ def _rk4_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -
 # ---- the controller ------------------------------------------------------------------------------------------
 
 
-class NonlinearMPC:
+class NonlinearMPC(CopyWarmUp):
     """Nonlinear MPC over ``horizon`` steps of ``dt`` seconds (default 12 x 0.125 s = 1.5 s, the paper's horizon).
 
     ``plan``: this robot's plan; ``weights``: cost weights (:class:`NMPCWeights`); ``collision``: add the soft

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..kinematics import rollout
-from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
+from .base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
 from .reference import LIMIT_LOOKAHEAD, Reference
 from .sampling_kernel import sequence_costs
 
@@ -93,7 +93,7 @@ def dispersion_library(
     return candidates[chosen]
 
 
-class SamplingMPC:
+class SamplingMPC(CopyWarmUp):
     """The paper's sampling MPC for one robot (``gp`` = the same with ``a_col = 0``)."""
 
     def __init__(self, plan: RobotPlan, params: SamplingMPCParams | None = None, name: str = "sampling") -> None:

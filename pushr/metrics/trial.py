@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 GOAL_TOLERANCE = 0.1  # m
-FAILURE_REASONS = ("collision", "block_lost", "block_missed", "timeout", "arena", "planning_failed")
+# "fault": the lab only (a robot stopped for a fault, e.g. a stale pose or a lost VESC link; hardware_io.lab)
+FAILURE_REASONS = ("collision", "block_lost", "block_missed", "timeout", "arena", "planning_failed", "fault")
 
 
 def block_errors(block_poses: NDArray[np.float64], goals: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -11,7 +11,9 @@ avoidance of the controllers.
 Rows (one per controller, over all seeds; :data:`SUMMARY_KEYS`): mean and max cross-track error, mean timing
 error, minimum distance between robots' reference points, solve time per call (median, p95, max over every
 call of every robot and seed), and ``reached_contact``: the fraction of pre-contact poses reached within
-5 cm and 0.1 rad (:mod:`pushr.metrics.tracking`).
+5 cm and 0.1 rad (:mod:`pushr.metrics.tracking`).  The controllers are warmed up before each run's first period
+(:func:`~pushr.sim.executor.execute`): the compile/load time is ``warmup_ms`` (per run: the largest of its
+robots'; summary: the largest over the seeds), and no solve time includes it.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ SUMMARY_KEYS = (
     "solve_ms_p95",
     "solve_ms_max",
     "reached_contact",
+    "warmup_ms_max",
 )
 RUN_KEYS = (
     "controller",
@@ -59,6 +62,7 @@ RUN_KEYS = (
     "calls",
     "wall_s",
     "plan_sha",
+    "warmup_ms",
 )
 
 
@@ -86,6 +90,7 @@ class RunResult:
             "calls": int(self.solve_ms.size),
             "wall_s": self.wall_s,
             "plan_sha": plan_sha,
+            "warmup_ms": float(self.log.warmup_ms.max(initial=0.0)),
         }
 
 
@@ -152,6 +157,7 @@ def summarize(runs: Sequence[RunResult]) -> dict[str, Any]:
         "contacts_total": total,
         "seeds": len(runs),
         "calls": int(solve.size),
+        "warmup_ms_max": max(float(r.log.warmup_ms.max(initial=0.0)) for r in runs),
     }
 
 

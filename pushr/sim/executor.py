@@ -6,6 +6,11 @@ The plan is "published" at t = 0.  Each period: the plant is measured; every rob
 plant advances one period.  Logged per period: time, true robot poses, commands, solve times and solver
 statuses, and the blocks' poses and contact state.  An optional ``monitor`` looks at the plant after every
 period and may end the run early with a reason (a collision, or the work being done).
+
+Before the first period every controller is warmed up (:func:`pushr.control.base.warm_up`, on the true start
+poses, standing: the plant is not measured, so its noise stream is untouched): the first call's compile/load
+time is not spent inside the first control period, and it is logged apart (``warmup_ms``), never in
+``solve_ms``.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control.base import Controller, Observation
+from ..control.base import Controller, Observation, warm_up
 from .blocks import bumper_offsets
 from .plant import Plant
 
@@ -49,6 +54,7 @@ class TrialLog:
     end_time: float = 0.0
     end_reason: str = "time limit"
     final_block_contact: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    warmup_ms: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # (n,) each controller's warm-up
 
     @property
     def all_poses(self) -> NDArray[np.float64]:
@@ -81,13 +87,15 @@ def execute(
     progress: Callable[[int], None] | None = None,
     hold_s: Sequence[float] | None = None,
     monitor: Monitor | None = None,
+    warm: bool = True,
 ) -> TrialLog:
     """Run ``controllers`` (one per robot, in the plant's robot order) for up to ``duration`` seconds.
 
     ``progress(k)`` is called every period (e.g. to advance a progress bar).  The rate is the plant's ``dt``.
     ``hold_s[i]`` (s) holds robot i's motors stopped until that time, a disturbance the controller is not told
     about (a robot that starts late): it is still called, its commands are logged, but stops are applied.
-    ``monitor(t, plant)`` after each period may return a reason to stop early.
+    ``monitor(t, plant)`` after each period may return a reason to stop early.  ``warm``: warm every controller
+    up before the first period (module docstring); False leaves the compile/load to the first call.
     """
     if len(robots) != len(controllers):
         raise ValueError(f"{len(robots)} robots but {len(controllers)} controllers")
@@ -104,6 +112,13 @@ def execute(
     index = np.arange(n)
     no_offsets = np.full(n, np.nan)
     hold = np.zeros(n) if hold_s is None else np.asarray(hold_s, dtype=float)
+    warmup_ms = np.zeros(n)
+    if warm:
+        start = plant.true_poses
+        for i, controller in enumerate(controllers):
+            rest = index != i
+            obs = Observation(0.0, start[i].copy(), 0.0, start[rest].copy(), np.zeros((n - 1, 2)))
+            warmup_ms[i] = warm_up(controller, obs)
     reason = "time limit"
     done = steps
     for k in range(steps):
@@ -145,4 +160,5 @@ def execute(
         done * plant.dt,
         reason,
         np.array(plant.block_contact, dtype=np.int64),
+        warmup_ms,
     )
