@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -17,9 +18,9 @@ from hardware_io.messages import CoordinatorBus
 from hardware_io.mocap.sources import SimulatedSource
 from hardware_io.node import RobotNode
 from pushr.cli.lab_cmd import trial_line
-from pushr.metrics.trial import FAILURE_REASONS
 from pushr.cli.main import main
 from pushr.errors import FieldError
+from pushr.metrics.trial import FAILURE_REASONS
 from pushr.scenario_io import load_scenario
 from pushr.systems import get_system
 
@@ -153,7 +154,7 @@ def test_a_node_builds_the_controller_with_the_options_sent_with_the_plan() -> N
 
     plan = plan_document(load_scenario("S2.a"))
     bus = Bus()
-    loop = OnboardLoop("car1", Motor(), SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)  # type: ignore[arg-type]
+    loop = OnboardLoop("car1", Motor(), SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)
     node = RobotNode(loop, bus)  # type: ignore[arg-type]
     body = {"robot": "car1", "trial": "t1", "controller": "pushing-nmpc", "options": {"mu": 0.3}, "plan": plan}
     node.handle([SimpleNamespace(kind="plan", body=body)])
@@ -174,7 +175,7 @@ def test_a_robot_that_loses_its_pose_ends_the_trial_as_a_fault(monkeypatch: pyte
     started: list[float] = []
     real_start = RobotNode.handle
 
-    def handle(node: RobotNode, messages: list[object]) -> None:
+    def handle(node: RobotNode, messages: list[Any]) -> None:
         real_start(node, messages)
         if node.loop.start_at is not None and not started:
             started.append(node.loop.start_at)
@@ -202,8 +203,8 @@ def test_no_robot_drives_unless_every_robot_acknowledged_the_start(monkeypatch: 
     bus = CoordinatorBus(SECRET)
     real_handle = RobotNode.handle
 
-    def handle(node: RobotNode, messages: list[object]) -> None:  # car2 never hears the start
-        real_handle(node, [m for m in messages if not (node.loop.robot == "car2" and m.kind == "start")])  # type: ignore[attr-defined]
+    def handle(node: RobotNode, messages: list[Any]) -> None:  # car2 never hears the start
+        real_handle(node, [m for m in messages if not (node.loop.robot == "car2" and m.kind == "start")])
 
     monkeypatch.setattr(RobotNode, "handle", handle)
     try:
@@ -251,7 +252,7 @@ def test_a_node_reports_loaded_only_once_its_controller_is_warm(monkeypatch: pyt
     from pushr.control.base import Command, Diagnostics, Observation
     from pushr.planning.pipeline import plan_document
 
-    events: list[object] = []
+    events: list[Any] = []
 
     class Bus:
         def send_status(self, body: dict[str, object]) -> None:
@@ -278,7 +279,7 @@ def test_a_node_reports_loaded_only_once_its_controller_is_warm(monkeypatch: pyt
 
     monkeypatch.setattr(node_module, "make_controller", lambda *args: Recorder())
     plan = plan_document(load_scenario("S2.a"))
-    loop = OnboardLoop("car1", Motor(), SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)  # type: ignore[arg-type]
+    loop = OnboardLoop("car1", Motor(), SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)
     node = RobotNode(loop, Bus())  # type: ignore[arg-type]
     body = {"robot": "car1", "trial": "t1", "controller": "sampling", "plan": plan}
     node.handle([SimpleNamespace(kind="plan", body=body)])
@@ -286,10 +287,10 @@ def test_a_node_reports_loaded_only_once_its_controller_is_warm(monkeypatch: pyt
     # told "warming" first (the coordinator does not resend the plan), the car stopped, then the warm-up ...
     assert events[0][:2] == ("status", "warming") and kinds[1:] == ["stop", "warm_up"]
     obs = events[2][1]
-    assert obs.t == 0.0 and obs.speed == 0.0  # type: ignore[attr-defined]
+    assert obs.t == 0.0 and obs.speed == 0.0
     car1, car2 = (plan["robots"][r]["states"][0] for r in ("car1", "car2"))
-    np.testing.assert_allclose(obs.pose, [car1["x"], car1["y"], car1["yaw"]])  # type: ignore[attr-defined]
-    np.testing.assert_allclose(obs.others, [[car2["x"], car2["y"], car2["yaw"]]])  # type: ignore[attr-defined]
+    np.testing.assert_allclose(obs.pose, [car1["x"], car1["y"], car1["yaw"]])
+    np.testing.assert_allclose(obs.others, [[car2["x"], car2["y"], car2["yaw"]]])
     # ... and only then "loaded", with the warm-up time
     status = node.status()
     assert status["state"] == "loaded" and status["warmup_ms"] is not None and status["warmup_ms"] >= 0.0

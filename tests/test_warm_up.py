@@ -74,7 +74,7 @@ def test_the_executor_warms_up_before_the_first_period_and_keeps_it_out_of_solve
     plans = two_robot_plans()
     controllers = [SlowFirstCall(p) for p in plans]
     plant = KinematicPlant(np.array([p.poses[0] for p in plans]), plans[0].car, 0.02, 1, None, seed=0)
-    log = execute(["car1", "car2"], controllers, plant, 0.2)  # type: ignore[list-item]
+    log = execute(["car1", "car2"], controllers, plant, 0.2)
     assert log.solve_ms.max() == 1.0  # no call paid the compile
     assert log.warmup_ms.shape == (2,)
     for i, c in enumerate(controllers):
