@@ -13,7 +13,7 @@ system             TEXT     lc, ta-lc, gp, gp-ca, pushr
 plant              TEXT     kinematic or pybullet
 seed               INTEGER  the trial's seed (start perturbation and plant noise)
 success            INTEGER  1 or 0
-failure_reason     TEXT     NULL, collision, block_lost, block_missed, timeout, arena, planning_failed
+failure_reason     TEXT     NULL, collision, block_lost, block_missed, timeout, arena, planning_failed, fault (lab)
 failure_detail     TEXT     who and where
 makespan_s         REAL     NULL unless successful
 min_distance_m     REAL     NULL when nothing ran

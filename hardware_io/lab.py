@@ -134,12 +134,13 @@ class LabCoordinator:
         # recorded in every row (``versions``), e.g. the git commit; the CLI gives the results store's
         self.versions = dict(versions or {})
 
-    def _read(self) -> float:
-        """Take in the newest frame and the robots' messages; the time (monotonic, s) the poses are judged at:
-        the newest frame's stamp when it is newer than the start of this read (a frame the source waited for), else
-        the start (so this thread's own delays do not age the poses it just read)."""
+    def _read(self, timeout: float = 0.02) -> float:
+        """Take in the newest frame (waiting up to ``timeout`` s for one) and the robots' messages; the time
+        (monotonic, s) the poses are judged at: the newest frame's stamp when it is newer than the start of this
+        read (a frame the source waited for), else the start (so this thread's own delays do not age the poses it
+        just read)."""
         now = time.monotonic()
-        frame = self.source.next_frame(0.02)
+        frame = self.source.next_frame(timeout)
         if frame is not None:
             self.tracker.update(frame)
             now = max(now, frame.stamp)
@@ -261,8 +262,18 @@ class LabCoordinator:
         goals = np.array([b.goal for b in scenario.blocks]).reshape(-1, 2)
         times, poses, blocks = [], [], []
         end_reason, detail = "time limit", ""
+        # Paced at RATE_HZ: a source that never waits (the fake lab's simulated motion capture gives a frame per
+        # call) would otherwise spin this loop at hundreds of hertz, taking the CPU and the interpreter lock from
+        # the robots' nodes and the fake world that share the process.
+        period, next_tick = 1.0 / RATE_HZ, time.monotonic()
         while True:
-            now = self._read()
+            delay = next_tick - time.monotonic()
+            if delay > 0.0:
+                time.sleep(delay)
+            else:
+                next_tick = time.monotonic()  # late: no burst of catching-up periods
+            next_tick += period
+            now = self._read(0.0)  # the newest frame (a real capture system's is at most one of its periods old)
             t = now - t0
             if t > limit:
                 break

@@ -69,13 +69,13 @@ def test_ctrl_c_in_the_coordinator_stops_every_robot(monkeypatch: pytest.MonkeyP
             real_read = coordinator._read
             since: list[float] = []
 
-            def read() -> float:  # Ctrl-C once both cars have been driving for a second
+            def read(*timeout: float) -> float:  # Ctrl-C once both cars have been driving for a second
                 if all(abs(v.command[0]) > 0.05 for v in lab.vescs.values()):
                     since.append(time.monotonic())
                     if since[-1] - since[0] > 1.0:
                         moving.extend(abs(v.command[0]) > 0.05 for v in lab.vescs.values())
                         raise KeyboardInterrupt
-                return real_read()
+                return real_read(*timeout)
 
             monkeypatch.setattr(coordinator, "_read", read)
             coordinator.run_trial(0, "h")
@@ -317,3 +317,45 @@ def test_lab_text_output_gives_units() -> None:
     )
     failed = dict(row, success=False, failure_reason="fault", failure_detail="car1: pose stale", makespan_s=None)
     assert trial_line("S2.a", 1, failed).startswith("S2.a trial 1: failed: fault (car1: pose stale); makespan -;")
+
+
+def test_the_coordinator_monitors_at_50_hz_even_from_a_source_that_never_waits(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The fake lab's simulated motion capture gives a frame on every call without waiting: the monitor must pace
+    # itself (in virtual time here: the clock advances only in sleeps), not spin and starve the robots' threads.
+    from types import SimpleNamespace
+
+    from hardware_io import lab as lab_module
+    from pushr.control.base import RobotPlan
+    from pushr.planning.pipeline import plan_document
+
+    clock = SimpleNamespace(t=1000.0)
+
+    def sleep(seconds: float) -> None:
+        clock.t += seconds
+
+    virtual = SimpleNamespace(
+        monotonic=lambda: clock.t, sleep=sleep, time=lambda: clock.t, perf_counter=lambda: clock.t
+    )
+    monkeypatch.setattr(lab_module, "time", virtual)
+    scenario = load_scenario("S2.a")
+    doc = plan_document(scenario)
+    poses = {r: (s[0], s[1], s[2]) for r, s in zip(scenario.robot_ids, scenario.robot_starts(), strict=True)}
+    poses |= {b.id: (b.start[0], b.start[1], 0.0) for b in scenario.blocks}
+    reads = []
+
+    def frames() -> dict[str, tuple[float, float, float]]:
+        reads.append(clock.t)
+        if len(reads) > 10_000:
+            raise RuntimeError("the monitor spins: 10,000 frames read without the clock moving on")
+        return poses
+
+    bus = SimpleNamespace(receive=lambda timeout=0.0: [], send=lambda kind, body: None)
+    source = SimulatedSource(frames, clock=lambda: clock.t)
+    coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
+    coordinator.status = {r: {"trial": "t", "state": "driving", "finished": True} for r in ("car1", "car2")}
+    plans = [RobotPlan.from_plan(doc, r) for r in ("car1", "car2")]
+    trial = coordinator._monitor({}, clock.t, plans, "t", clock.t)  # ends once finished and past t = 0.5 s
+    assert np.diff(trial.times) == pytest.approx(np.full(len(trial.times) - 1, 0.02))
+    assert len(trial.times) == 27  # t = 0, 0.02, ..., 0.52 (the first check past 0.5 s ends it): one per period
