@@ -6,9 +6,12 @@ A lab trial (:meth:`LabCoordinator.run_trial`):
    ``start_tolerance`` (0.3 m, 0.5 rad) from its start in the scenario;
 2. plan from those starts with the chosen system (:func:`pushr.trial.prepare_trial`, no perturbation: the
    measured starts are the perturbation), a system with a global plan (``pushr``, ``gp``, ``gp-ca``);
-3. send each robot its plan and controller name until every robot reports it loaded, then a common start
-   time one second ahead (every message authenticated, :mod:`.messages`);
-4. monitor at 50 Hz from motion capture (robots and blocks, tracked as rigid bodies named by their ids):
+3. send each robot its plan and controller name until every robot reports it loaded -- which a robot does
+   only once its controller is warmed up (:mod:`.node`; ``warmup_ms`` per robot in the row) -- then one common
+   start time, one second ahead, sent until every robot has echoed it (else everyone is stopped: a
+   :class:`LabError`); every message authenticated, :mod:`.messages`;
+4. monitor at 50 Hz (paced: a source that never waits must not make it spin) from motion capture (robots and
+   blocks, tracked as rigid bodies named by their ids):
    collisions and the arena with the simulator's checker, the robots' status (a robot that stops for a fault,
    e.g. a stale pose or a lost VESC link, aborts the trial for all: ``fault``), until every robot has finished
    its plan or the time limit (2 x the plan's makespan + 20 s);
@@ -16,8 +19,9 @@ A lab trial (:meth:`LabCoordinator.run_trial`):
    or ``fake-lab``), with the same metrics as simulation (success, makespan, minimum distance, block errors,
    tracking errors).
 
-The fake lab (:class:`FakeLab`): the kinematic plant with quasistatic blocks stepped in real time at 50 Hz by
-the commands its fake VESCs decode from the real byte stream (one pseudo-terminal per robot), a simulated
+The fake lab (:class:`FakeLab`): the kinematic plant with quasistatic blocks stepped in real time at 50 Hz
+(periods a late thread missed are made up: :meth:`FakeLab.advance_to`) by the commands its fake VESCs decode
+from the real byte stream (one pseudo-terminal per robot), a simulated
 motion capture of that plant, one real :class:`~.node.RobotNode` per robot (threads) and the real coordinator.
 """
 
