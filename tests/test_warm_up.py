@@ -19,7 +19,7 @@ from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant
 
 ROOT = Path(__file__).resolve().parents[1]
-WARMED = ["sampling", "gp", "nmpc", "pushing-nmpc", "nhttc"]  # the controllers with a compile/load path
+WARMED = ["sampling", "gp", "nmpc", "pushing-nmpc", "nhttc", "ltv"]  # every controller (ltv-cvxpy is ltv's twin)
 
 
 def two_robot_plans() -> list[RobotPlan]:
@@ -96,12 +96,19 @@ def test_mpc_compare_rows_report_warm_up_apart(monkeypatch: pytest.MonkeyPatch) 
     assert row["warmup_ms"] >= 0.0 and "warmup_ms" in row
 
 
-def test_warm_up_of_a_controller_without_a_hook_does_nothing() -> None:
+def test_warm_up_calls_the_hook_and_a_controller_without_one_is_left_alone() -> None:
+    class Plain:
+        name = "plain"
+        diagnostics = Diagnostics()
+
+        def __call__(self, obs: Observation) -> Command:
+            raise AssertionError("warm-up must not call a controller without a hook")
+
     plan = plan_from_arcs((0.0, 0.0, 0.0), [(1.0, 0.0, "approach")])
-    controller = make_controller("ltv", plan)
-    before = dict(vars(controller))
-    assert warm_up(controller, start_observation(plan)) >= 0.0
-    assert vars(controller).keys() == before.keys()
+    assert warm_up(Plain(), start_observation(plan)) >= 0.0
+    recorder = SlowFirstCall(plan)
+    warm_up(recorder, start_observation(plan))
+    assert recorder.compiled and recorder.calls == 0
 
 
 def test_after_warm_up_a_trial_compiles_nothing_more() -> None:
@@ -119,7 +126,7 @@ from tests.test_warm_up import two_robot_plans
 
 kernels = [sampling_kernel.sequence_costs, projection_kernel.project_points, nhttc_kernel.evaluate_candidates]
 out = {}
-for name in ("sampling", "nhttc"):
+for name in ("ltv", "sampling", "nhttc"):
     plans = two_robot_plans()
     controllers = [make_controller(name, p) for p in plans]
     for i, (c, p) in enumerate(zip(controllers, plans)):
@@ -136,4 +143,5 @@ print(json.dumps(out))
     out = json.loads(done.stdout)
     for name, (warmed, after_run) in out.items():
         assert warmed == after_run, name
-    assert out["sampling"][0][0] >= 1 and out["nhttc"][0][2] >= 1  # each compiled its kernel in the warm-up
+    # each compiled its kernels in the warm-up (the LTV MPC its path projection's)
+    assert out["sampling"][0][0] >= 1 and out["nhttc"][0][2] >= 1 and out["ltv"][0][1] >= 1

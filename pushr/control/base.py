@@ -155,8 +155,13 @@ class CopyWarmUp:
     some controllers take a different path on their first call (a cold solve) than later (a warm-started one).
     """
 
+    def _shared_in_warm_up(self) -> tuple[object, ...]:
+        """What the copy shares with this controller instead of copying it: code, not state (e.g. compiled
+        solvers that keep nothing between calls but what they are given, whose first run is the warm-up)."""
+        return ()
+
     def warm_up(self, obs: Observation) -> None:
-        twin = copy.deepcopy(self)
+        twin = copy.deepcopy(self, {id(shared): shared for shared in self._shared_in_warm_up()})
         twin(obs)  # type: ignore[operator]
         twin(replace(obs, t=obs.t + 1.0 / DEFAULT_RATE_HZ))  # type: ignore[operator]
 

@@ -405,6 +405,11 @@ class _LTVBase(ABC):
         """One QP solve: (states, controls, slacks) or None, and the solver's status."""
 
     # ---- the control call -------------------------------------------------------------------------------------
+    def warm_up(self, obs: Observation) -> None:
+        """The first call's compile/load: the path projection's numba kernel (OSQP is set up in the constructor).
+        Nothing of the controller's state changes (the projection is a pure function of the plan)."""
+        self.reference.project(np.asarray(obs.pose[:2], dtype=np.float64), 0.0)
+
     def __call__(self, obs: Observation) -> Command:
         """The command (rear-axle speed m/s, steering rad) for observation ``obs``; never raises."""
         watch = Stopwatch()

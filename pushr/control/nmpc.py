@@ -341,6 +341,11 @@ class NonlinearMPC(CopyWarmUp):
         return np.concatenate([xs.ravel(), us.ravel(), np.zeros(self._ns)]), None, None
 
     # ---- the control call -------------------------------------------------------------------------------------
+    def _shared_in_warm_up(self) -> tuple[object, ...]:
+        # The IPOPT solvers: the warm-up's calls run (and so load and set up) these very functions; every call is
+        # given its initial guess and multipliers explicitly, so nothing of the warm-up carries over.
+        return (self._solver, self._solver_cold)
+
     def __call__(self, obs: Observation) -> Command:
         watch = Stopwatch()
         diag = Diagnostics()
