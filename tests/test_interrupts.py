@@ -77,6 +77,7 @@ def test_progress_interval_from_the_environment_and_its_errors(monkeypatch: pyte
 
 def test_a_swallowed_interrupt_is_raised_again_at_the_next_check() -> None:
     """What CasADi does to a Ctrl-C inside a solve (catch it, return a failed status) cannot hide it."""
+    before = signal.getsignal(signal.SIGTERM)  # not necessarily SIG_DFL: e.g. ray.init installs its own
     with interrupt.stop_on_signals():
         with contextlib.suppress(interrupt.Interrupted):  # swallowed, as a solver would
             signal.raise_signal(signal.SIGTERM)
@@ -84,7 +85,7 @@ def test_a_swallowed_interrupt_is_raised_again_at_the_next_check() -> None:
             interrupt.check()
         assert info.value.exit_code == 143 and interrupt.received() == signal.SIGTERM
     interrupt.check()  # left: forgotten
-    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    assert signal.getsignal(signal.SIGTERM) == before  # restored
     assert interrupt.exit_code(KeyboardInterrupt()) == 130
 
 
