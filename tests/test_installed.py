@@ -118,17 +118,6 @@ def test_the_readme_jobs_from_the_installed_package(installed: Path, tmp_path: P
         assert (tmp_path / "demo" / name).stat().st_size > 1000
 
 
-@pytest.mark.slow
-def test_the_fake_lab_runs_from_the_core_install(installed: Path, tmp_path: Path) -> None:
-    """pyzmq and pyserial are core dependencies: the fake lab needs no extra."""
-    lab = _pushr(
-        installed, tmp_path, "lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--db", "lab.sqlite", "--json"
-    )
-    assert lab.returncode == 0, lab.stderr
-    assert "Traceback" not in lab.stderr
-    assert json.loads(lab.stdout)["ran"] == 1
-
-
 def test_a_missing_optional_dependency_is_one_line_naming_its_extra(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -170,3 +159,19 @@ def test_a_missing_optional_dependency_is_one_line_naming_its_extra(
     monkeypatch.setattr(scenario_cmd, "cmd_list", broken)
     with pytest.raises(ModuleNotFoundError):
         cli.main(["scenario", "list"])
+
+
+def test_the_fake_lab_needs_no_extra() -> None:
+    """pyzmq and pyserial are core dependencies and no extra brings them, so the fake-lab tests (tests/test_lab.py,
+    run by CI on ``pip install '.[test]'``) run on what the core install provides."""
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+
+    def names(requirements: list[str]) -> set[str]:
+        return {r.split(">")[0].split("=")[0].split("[")[0].strip().lower() for r in requirements}
+
+    core = names(project["dependencies"])
+    assert {"pyzmq", "pyserial"} <= core
+    for extra, requirements in project["optional-dependencies"].items():
+        assert not {"pyzmq", "pyserial"} & names(requirements), extra

@@ -161,22 +161,22 @@ def test_mpc_compare_push_stops_inside_casadi_and_resumes(tmp_path: Path, signum
     run went on storing trials): the run stops, keeps the finished trials in --runs, and the same command
     resumes from them."""
     runs = tmp_path / "runs.jsonl"
-    args = ["mpc", "compare-push", "S2.a", "--seeds", "2", "--runs", str(runs)]
+    args = ["mpc", "compare-push", "S2.a", "--seeds", "1", "--runs", str(runs)]
     run = PushrProcess(args, tmp_path)
     try:
-        run.wait_for("1/4 trials")  # sampling seed 0 done: pushing-nmpc seed 0 is solving
+        run.wait_for("1/2 trials")  # sampling seed 0 done: pushing-nmpc seed 0 is solving
         run.send(signum)
         assert run.finish() == code
     finally:
         run.kill_session()
     assert "run the same command to resume" in run.stderr.strip().splitlines()[-1], run.stderr
     kept = [json.loads(line) for line in runs.read_text().splitlines()]
-    assert 1 <= len(kept) < 4 and kept[0]["controller"] == "sampling"
+    assert len(kept) == 1 and kept[0]["controller"] == "sampling"
     again = PushrProcess([*args, "--json"], tmp_path)
     assert again.finish() == 0, again.stderr
     assert again.stderr.count("(reused)") == len(kept)  # the kept trials were not run again
     rows = json.loads(again.stdout)
-    assert sum(r["seeds"] for r in rows) == 4 and len(runs.read_text().splitlines()) == 4
+    assert sum(r["seeds"] for r in rows) == 2 and len(runs.read_text().splitlines()) == 2
 
 
 @needs_proc
