@@ -17,6 +17,7 @@ scenario's name, not the file's path.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from functools import lru_cache
@@ -63,10 +64,8 @@ def scenario_name(source: str) -> str:
         return source
     path = Path(source)
     if path.is_file():
-        try:
+        with contextlib.suppress(FieldError):  # no longer a valid scenario: fall back to the file name
             return load_scenario(path).name
-        except FieldError:  # no longer a valid scenario: fall back to the file name
-            pass
     return path.stem if len(path.parts) > 1 or path.suffix.lower() in (".yaml", ".yml", ".json") else source
 
 

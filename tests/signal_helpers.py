@@ -75,7 +75,7 @@ class PushrProcess:
         code = self.proc.wait(timeout)
         deadline = time.monotonic() + timeout
         while self._lines.get(timeout=max(deadline - time.monotonic(), 0.01)) is not None:
-            pass
+            continue  # drain the reader's queue up to its end-of-stream marker
         return code
 
     @property
