@@ -17,7 +17,7 @@ import time
 
 from experiments.generated import generated_scenario
 from pushr.assignment.solve import assign
-from pushr.scenario_io import builtin_names, load_scenario
+from pushr.models.scenario_io import builtin_names, load_scenario
 
 
 def timed(scenario, repeat: int, **kwargs) -> tuple[float, object]:  # type: ignore[no-untyped-def]

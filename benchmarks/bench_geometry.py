@@ -17,9 +17,9 @@ import timeit
 
 import numpy as np
 
-from pushr.car import CarParams
-from pushr.footprint import Footprint, footprints_overlap, pairwise_overlap
-from pushr.kinematics import rollout
+from pushr.models.car import CarParams
+from pushr.models.footprint import Footprint, footprints_overlap, pairwise_overlap
+from pushr.models.kinematics import rollout
 
 
 def cases() -> dict[str, tuple[object, int]]:

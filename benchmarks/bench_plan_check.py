@@ -15,11 +15,11 @@ import json
 import statistics
 import time
 
+from pushr.models.scenario_io import builtin_names, load_scenario
 from pushr.planning.check import check_plan
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import assignment_for, plan_with_clearance
 from pushr.planning.plan_file import plan_to_dict
-from pushr.scenario_io import builtin_names, load_scenario
 
 
 def main() -> None:

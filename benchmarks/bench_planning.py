@@ -25,10 +25,10 @@ from pathlib import Path
 
 from experiments.generated import generated_scenario
 from pushr.assignment.solve import assign
+from pushr.models.scenario_io import builtin_names, load_scenario
 from pushr.planning.clcbs import PlanningFailed
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import plan_with_clearance
-from pushr.scenario_io import builtin_names, load_scenario
 
 CPP_SECONDS = {
     "S2.a": 0.047,

@@ -28,14 +28,14 @@ from pathlib import Path
 
 import yaml
 
-from pushr.errors import PushrError, ScenarioError
+from pushr.models.pose import Pose
+from pushr.models.scenario import Block, Robot, Scenario
+from pushr.models.scenario_io import load_scenario, parse_scenario
+from pushr.models.workspace import Rect, Workspace
 from pushr.planning.clcbs import PlanningFailed, plan_scenario
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import plan_with_clearance
-from pushr.pose import Pose
-from pushr.scenario import Block, Robot, Scenario
-from pushr.scenario_io import load_scenario, parse_scenario
-from pushr.workspace import Rect, Workspace
+from pushr.util.errors import PushrError, ScenarioError
 
 EDGE_DOC = {
     "workspace": {"bounds": [0, 0, 4, 6]},

@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from pushr.scenario_io import load_scenario
-from pushr.systems import get_system
-from pushr.trial import TrialConfig, run_trial
+from pushr.models.scenario_io import load_scenario
+from pushr.trial.run import TrialConfig, run_trial
+from pushr.trial.systems import get_system
 
 TARGETS_S = {("S4.a", "kinematic"): 3.0, ("S4.a", "pybullet"): 20.0}
 

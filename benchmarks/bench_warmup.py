@@ -30,7 +30,7 @@ from pushr.control.base import start_observation, warm_up
 from pushr.control.factory import make_controller
 from pushr.planning.pipeline import plan_document
 from pushr.control.base import RobotPlan
-from pushr.scenario_io import load_scenario
+from pushr.models.scenario_io import load_scenario
 
 name, warm = sys.argv[1], sys.argv[2] == "warm"
 doc = plan_document(load_scenario("S2.a"))

@@ -36,8 +36,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from pushr.errors import FieldError
-from pushr.strict_yaml import check_keys, integer, load_yaml, mapping, number, sequence, text
+from pushr.util.errors import FieldError
+from pushr.util.strict_yaml import check_keys, integer, load_yaml, mapping, number, sequence, text
 
 FORMAT = "pushr-experiment/1"
 PLANTS = ("kinematic", "pybullet")
@@ -180,8 +180,8 @@ def _overrides(data: Any, where: str) -> Overrides:
 
 def parse_config(data: Any, where: str = "") -> ExperimentConfig:
     """Validate a loaded config document."""
-    from pushr.scenario_io import builtin_names
-    from pushr.systems import SYSTEMS
+    from pushr.models.scenario_io import builtin_names
+    from pushr.trial.systems import SYSTEMS
 
     m = mapping(data, where or "config", ConfigError)
     check_keys(

@@ -15,12 +15,12 @@ import math
 
 import numpy as np
 
-from pushr.car import CarParams
-from pushr.errors import ScenarioError
-from pushr.footprint import Footprint, footprints_overlap
-from pushr.pose import Pose
-from pushr.scenario import Block, Robot, Scenario, validate
-from pushr.workspace import Rect, Workspace
+from pushr.models.car import CarParams
+from pushr.models.footprint import Footprint, footprints_overlap
+from pushr.models.pose import Pose
+from pushr.models.scenario import Block, Robot, Scenario, validate
+from pushr.models.workspace import Rect, Workspace
+from pushr.util.errors import ScenarioError
 
 RUN_IN = 0.5  # m, as the planner's PlannerConfig.run_in
 

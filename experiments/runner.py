@@ -3,12 +3,12 @@
 Trials already in the store (same config hash, scenario, system, plant, seed) are skipped, so an interrupted
 run resumes where it stopped, and each finished trial is stored at once in its own transaction (the parent
 process is the only writer).  Work is sent out in *groups*: the trials of one (scenario, seed) whose systems
-share assignment and planning (``gp`` and ``gp-ca``: :func:`pushr.trial.plan_key`) plan once and execute
+share assignment and planning (``gp`` and ``gp-ca``: :func:`pushr.trial.run.plan_key`) plan once and execute
 twice -- exact, since the plan depends on nothing else.  Plans are not shared across seeds: each seed
 perturbs the starts differently.
 
 Backends: ``local`` -- a process pool of ``workers`` processes (default: every core; 1 runs in this process)
-that stop with the runner, on an interrupt and on a ``kill -9`` (:mod:`pushr.pool`);
+that stop with the runner, on an interrupt and on a ``kill -9`` (:mod:`pushr.util.pool`);
 ``ray`` -- the same groups as Ray tasks (one CPU each) on the cluster at ``ray_address``, or on a local Ray
 instance started for the run when no address is given.  The runner assumes nothing about where a task runs
 beyond pushr being installed there.
@@ -30,12 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from pushr.errors import FieldError
-from pushr.pool import worker_pool
-from pushr.progress import Progress
-
-from .config import ExperimentConfig, TrialSpec
-from .store import ResultsStore
+from experiments.config import ExperimentConfig, TrialSpec
+from experiments.store import ResultsStore
+from pushr.util.errors import FieldError
+from pushr.util.pool import worker_pool
+from pushr.util.progress import Progress
 
 BACKENDS = ("local", "ray")
 
@@ -61,22 +60,22 @@ class RunSummary:
 
 @lru_cache(maxsize=64)
 def _scenario(name: str) -> Any:
-    from pushr.scenario_io import load_scenario
+    from pushr.models.scenario_io import load_scenario
 
     return load_scenario(name)
 
 
 def trial_config(spec: TrialSpec) -> Any:
-    """The :class:`pushr.trial.TrialConfig` of a spec (its plant, seed and overrides)."""
+    """The :class:`pushr.trial.run.TrialConfig` of a spec (its plant, seed and overrides)."""
     from pushr.planning.model import PlannerConfig
     from pushr.sim.blocks import BlockPhysics
     from pushr.sim.plant import PlantNoise
-    from pushr.trial import TrialConfig
+    from pushr.trial.run import TrialConfig
 
     o = spec.overrides
     planner = PlannerConfig()
     if o.planner_mu is not None:
-        from pushr.push_steering import usable_push_steer
+        from pushr.models.push_steering import usable_push_steer
 
         planner = replace(planner, steer_push=usable_push_steer(o.planner_mu, planner.car))
     noise = None
@@ -140,11 +139,11 @@ def _commit() -> str:
 
 
 def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
-    """Run trials of one (scenario, seed, plant, overrides), planning once per :func:`pushr.trial.plan_key`.
+    """Run trials of one (scenario, seed, plant, overrides), planning once per :func:`pushr.trial.run.plan_key`.
 
     Returns one store row per spec.  A top-level function: process pools and Ray pickle it by name."""
-    from pushr.systems import get_system
-    from pushr.trial import plan_key, prepare_trial, run_trial
+    from pushr.trial.run import plan_key, prepare_trial, run_trial
+    from pushr.trial.systems import get_system
 
     rows = []
     prepared: dict[Any, Any] = {}
@@ -187,8 +186,8 @@ def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
 
 def groups_of(specs: Sequence[TrialSpec]) -> list[list[TrialSpec]]:
     """Specs grouped by what can share a plan, in the order of their first member."""
-    from pushr.systems import get_system
-    from pushr.trial import plan_key
+    from pushr.trial.run import plan_key
+    from pushr.trial.systems import get_system
 
     out: dict[Any, list[TrialSpec]] = {}
     for spec in specs:
@@ -202,7 +201,7 @@ def _local(groups: list[list[TrialSpec]], workers: int) -> Generator[list[dict[s
         for g in groups:
             yield run_group(g)
         return
-    # workers die with this process, and stop at once when it is interrupted (pushr.pool)
+    # workers die with this process, and stop at once when it is interrupted (pushr.util.pool)
     with worker_pool(workers) as pool:
         pending: set[Future[list[dict[str, Any]]]] = set()
         queue = iter(groups)

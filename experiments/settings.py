@@ -22,9 +22,8 @@ from dataclasses import dataclass, fields
 from functools import lru_cache
 from typing import Any
 
-from pushr.errors import FieldError
-
-from .config import WEIGHT_KEYS, Overrides, load_config
+from experiments.config import WEIGHT_KEYS, Overrides, load_config
+from pushr.util.errors import FieldError
 
 PAPER_CONFIG = "ablation"
 _DEFAULTS = Overrides().as_dict()

@@ -42,7 +42,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from pushr.errors import FieldError
+from pushr.util.errors import FieldError
 
 SCHEMA_VERSION = 1
 KEY = ("config_hash", "scenario", "system", "plant", "seed")

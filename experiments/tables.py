@@ -26,10 +26,9 @@ from typing import Any
 
 import pandas as pd
 
-from pushr.errors import FieldError
-from pushr.scenario_io import builtin_names, load_scenario
-
-from .settings import Setting, paper_config_hash, setting_of
+from experiments.settings import Setting, paper_config_hash, setting_of
+from pushr.models.scenario_io import builtin_names, load_scenario
+from pushr.util.errors import FieldError
 
 SCENARIOS = ("S2.a", "S2.b", "S3.a", "S3.b", "S3.c", "S4.a", "S4.b", "S4.c")
 SYSTEMS = ("lc", "ta-lc", "gp", "gp-ca", "pushr")

@@ -4,7 +4,7 @@ A lab trial (:meth:`LabCoordinator.run_trial`):
 
 1. the robots' actual start poses from motion capture; refuse to start if a robot is missing or farther than
    ``start_tolerance`` (0.3 m, 0.5 rad) from its start in the scenario;
-2. plan from those starts with the chosen system (:func:`pushr.trial.prepare_trial`, no perturbation: the
+2. plan from those starts with the chosen system (:func:`pushr.trial.run.prepare_trial`, no perturbation: the
    measured starts are the perturbation), a system with a global plan (``pushr``, ``gp``, ``gp-ca``);
 3. send each robot its plan and controller name until every robot reports it loaded -- which a robot does
    only once its controller is warmed up (:mod:`.node`; ``warmup_ms`` per robot in the row) -- then one common
@@ -43,24 +43,23 @@ from typing import Any
 
 import numpy as np
 
-from pushr.car import CarParams
+from hardware_io.messages import CoordinatorBus, Message, RobotBus
+from hardware_io.mocap.calibration import MocapCalibration
+from hardware_io.mocap.sources import MocapSource, SimulatedSource
+from hardware_io.mocap.tracker import PoseTracker, PoseUnavailable
+from hardware_io.node import RobotNode
+from hardware_io.onboard import OnboardLoop
+from hardware_io.vesc.fake import FakeVesc
+from hardware_io.vesc.link import VescDriver, VescLink
 from pushr.control.base import RobotPlan
 from pushr.control.reference import Reference
-from pushr.errors import FieldError, PushrError
 from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
 from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
-from pushr.scenario import Scenario
+from pushr.models.car import CarParams
+from pushr.models.scenario import Scenario
 from pushr.sim.collisions import CollisionChecker
-from pushr.systems import System
-
-from .messages import CoordinatorBus, Message, RobotBus
-from .mocap.calibration import MocapCalibration
-from .mocap.sources import MocapSource, SimulatedSource
-from .mocap.tracker import PoseTracker, PoseUnavailable
-from .node import RobotNode
-from .onboard import OnboardLoop
-from .vesc.fake import FakeVesc
-from .vesc.link import VescDriver, VescLink
+from pushr.trial.systems import System
+from pushr.util.errors import FieldError, PushrError
 
 RATE_HZ = 50.0
 START_DELAY_S = 1.0  # s: the common start this far ahead of the robots' acknowledgement of the plan
@@ -168,7 +167,7 @@ class LabCoordinator:
                     raise LabError(f"motion capture: {exc}; is every robot's rigid body tracked?") from None
 
     def run_trial(self, seed: int, config_hash: str) -> LabTrial:
-        from pushr.trial import TrialConfig, prepare_trial
+        from pushr.trial.run import TrialConfig, prepare_trial
 
         started = time.perf_counter()
         starts = self._measured_starts()
@@ -390,7 +389,7 @@ class FakeLab:
     def __init__(self, scenario: Scenario, secret: bytes, bus: CoordinatorBus, seed: int = 0) -> None:
         from pushr.sim.blocks import BlockPhysics, initial_block_poses
         from pushr.sim.plant import KinematicPlant
-        from pushr.trial import SIM_DEFAULT_MU
+        from pushr.trial.run import SIM_DEFAULT_MU
 
         self.scenario = scenario
         blocks0 = initial_block_poses(

@@ -28,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from pushr.errors import FieldError
+from pushr.util.errors import FieldError
 
 log = logging.getLogger("pushr.lab")
 SECRET_ENV = "PUSHR_LAB_SECRET"

@@ -29,11 +29,10 @@ from typing import Protocol
 
 import numpy as np
 
-from pushr.car import CarParams
+from hardware_io.mocap.sources import MocapSource
+from hardware_io.mocap.tracker import PoseTracker, PoseUnavailable
 from pushr.control.base import Command, Controller, Observation
-
-from .mocap.sources import MocapSource
-from .mocap.tracker import PoseTracker, PoseUnavailable
+from pushr.models.car import CarParams
 
 RATE_HZ = 50.0
 

@@ -20,13 +20,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from pushr.assignment.solve import assign  # noqa: E402
+from pushr.models.scenario import Scenario  # noqa: E402
 from pushr.planning.clcbs import PlanResult  # noqa: E402
 from pushr.planning.model import PlannerConfig  # noqa: E402
 from pushr.planning.pipeline import plan_with_clearance  # noqa: E402
-from pushr.pool import worker_pool  # noqa: E402
-from pushr.progress import Progress  # noqa: E402
-from pushr.scenario import Scenario  # noqa: E402
-from pushr.viz import draw_plan, draw_scenario  # noqa: E402
+from pushr.util.pool import worker_pool  # noqa: E402
+from pushr.util.progress import Progress  # noqa: E402
+from pushr.viz.scene import draw_plan, draw_scenario  # noqa: E402
 
 PLAN_TIME_LIMIT = 60.0  # s per plan, the trials' planning limit
 
@@ -74,7 +74,7 @@ def _plan(scenario: Scenario, assignment: dict[str, list[str]], time_limit: floa
 def _plans(
     scenario: Scenario, assignments: list[dict[str, list[str]]], time_limit: float, workers: int
 ) -> Iterator[PlanResult | None]:
-    """The plans in order, on ``workers`` processes (that stop with this one: :mod:`pushr.pool`) or in this one."""
+    """The plans in order, on ``workers`` processes (that stop with this one: :mod:`pushr.util.pool`) or in this one."""
     if workers <= 1:
         for a in assignments:
             yield _plan(scenario, a, time_limit)

@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pushr.atomic import atomic_path
-from pushr.errors import FieldError
-from pushr.progress import Progress
+from pushr.util.atomic import atomic_path
+from pushr.util.errors import FieldError
+from pushr.util.progress import Progress
 
 if TYPE_CHECKING:
     from experiments.settings import Selection
@@ -149,11 +149,11 @@ def build(
                 else "no --db given (a results store from pushr experiment run)"
             )
         elif name == "architecture":
-            from .architecture import architecture_figure
+            from paper_figures.architecture import architecture_figure
 
             result.files = _save(architecture_figure(), out, name, dpi)
         elif name == "scenarios":
-            from .scenario_row import scenarios_figure
+            from paper_figures.scenario_row import scenarios_figure
 
             result.files = _save(scenarios_figure(), out, name, dpi)
         elif name == "pushing":
@@ -162,9 +162,8 @@ def build(
             result.files = _save(pushing_figure(mu), out, name, dpi)
             result.data = {"mu": mu}
         elif name in ("ta_quality", "ta_simplify"):
-            from pushr.scenario_io import load_scenario
-
-            from .assignment_quality import assignment_study, ta_quality_figure, ta_simplify_figure
+            from paper_figures.assignment_quality import assignment_study, ta_quality_figure, ta_simplify_figure
+            from pushr.models.scenario_io import load_scenario
 
             if study is None:
                 study = assignment_study(load_scenario(TA_SCENARIO), workers=workers, progress=progress)
@@ -175,7 +174,7 @@ def build(
             else:
                 result.files = _save(ta_simplify_figure(study), out, name, dpi)
         elif name == "tables":
-            from .results import tables_latex, tables_markdown
+            from paper_figures.results import tables_latex, tables_markdown
 
             assert records is not None
             result.files = [
@@ -183,14 +182,13 @@ def build(
                 _write_text(out / "tables.tex", tables_latex(records)),
             ]
         elif name == "ablation":
-            from .results import ablation_figure
+            from paper_figures.results import ablation_figure
 
             assert records is not None
             result.files = _save(ablation_figure(records), out, name, dpi)
         elif name == "lab":
             from experiments.tables import summarize
-
-            from .results import lab_figure
+            from paper_figures.results import lab_figure
 
             assert lab_rows is not None
             plants = sorted({str(r["plant"]) for r in lab_rows})

@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from pushr.scenario_io import load_scenario  # noqa: E402
-from pushr.viz import draw_scenario  # noqa: E402
+from pushr.models.scenario_io import load_scenario  # noqa: E402
+from pushr.viz.scene import draw_scenario  # noqa: E402
 
 PAPER_SCENARIOS = ("S2.a", "S2.b", "S3.a", "S3.b", "S3.c", "S4.a", "S4.b", "S4.c")
 

@@ -40,7 +40,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .contact import FACETS, Wrench, contact_wrench_edges
+from pushing_mechanics.contact import FACETS, Wrench, contact_wrench_edges
 
 FRICTION_FACETS = ("friction+", "friction-")
 ROTATION_FACETS = ("rotation1", "rotation2")

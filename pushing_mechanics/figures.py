@@ -25,11 +25,11 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Polygon, Rectangle  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from .contact import FACETS, contact_points, contact_wrench_edges, friction_cone_edges  # noqa: E402
-from .derivation import car_block_twist, motion_cone_margins  # noqa: E402
-from .geometry import PusherGeometry  # noqa: E402
-from .limit_surface import twist_of_wrench  # noqa: E402
-from .limits import steering_limit, steering_limits  # noqa: E402
+from pushing_mechanics.contact import FACETS, contact_points, contact_wrench_edges, friction_cone_edges  # noqa: E402
+from pushing_mechanics.derivation import car_block_twist, motion_cone_margins  # noqa: E402
+from pushing_mechanics.geometry import PusherGeometry  # noqa: E402
+from pushing_mechanics.limit_surface import twist_of_wrench  # noqa: E402
+from pushing_mechanics.limits import steering_limit, steering_limits  # noqa: E402
 
 CONE = "#5c2686"
 TWIST = "#36cdc4"

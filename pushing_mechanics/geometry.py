@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import MechanicsInputError
+from pushing_mechanics.errors import MechanicsInputError
 
 # The limit surface's moment scale c = m_max / f_max is the mean distance of the
 # support area from the block's centre (Lynch & Mason), for a square block of side s:

@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .derivation import evaluate
-from .errors import MechanicsInputError
-from .geometry import PusherGeometry
+from pushing_mechanics.derivation import evaluate
+from pushing_mechanics.errors import MechanicsInputError
+from pushing_mechanics.geometry import PusherGeometry
 
 MODELS = ("ellipsoid", "stable")
 

@@ -36,9 +36,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .contact import Wrench, contact_points, contact_wrench_edges
-from .derivation import inward_facet_normals
-from .limit_surface import twist_of_wrench
+from pushing_mechanics.contact import Wrench, contact_points, contact_wrench_edges
+from pushing_mechanics.derivation import inward_facet_normals
+from pushing_mechanics.limit_surface import twist_of_wrench
 
 TOL = 1e-12
 

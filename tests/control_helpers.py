@@ -1,6 +1,6 @@
 """Shared helpers for controller tests: hand-made plans (straight lines, arcs) and a tiny closed loop.
 
-The closed loop integrates the car exactly (pushr.kinematics.step) at the controller rate, optionally with
+The closed loop integrates the car exactly (pushr.models.kinematics.step) at the controller rate, optionally with
 a one-step actuation delay; it is deliberately independent of pushr.sim so controller tests stand alone.
 """
 
@@ -14,10 +14,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.car import CarParams
 from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
 from pushr.control.synthetic import phase_limits, plan_from_arcs
-from pushr.kinematics import step
+from pushr.models.car import CarParams
+from pushr.models.kinematics import step
 
 CAR = CarParams()
 LIMITS = phase_limits(CAR)
@@ -67,7 +67,7 @@ def closed_loop(
 
 def cross_track(plan: RobotPlan, poses: NDArray[np.float64]) -> NDArray[np.float64]:
     """Distance of each pose to the planned path (dense, brute force: an independent check)."""
-    from pushr.kinematics import arc_samples  # noqa: F401 - keep imports local and explicit
+    from pushr.models.kinematics import arc_samples  # noqa: F401 - keep imports local and explicit
 
     fine = []
     for a, b in zip(plan.poses[:-1], plan.poses[1:], strict=True):

@@ -15,9 +15,9 @@ from pushr.assignment.grid import GridMap
 from pushr.assignment.kinematic_cost import KinematicCost
 from pushr.assignment.solve import AssignmentError, TaskAssignmentProblem, assign, enumerate_assignments
 from pushr.assignment.waypoint_domain import WaypointDomain, WaypointTask
-from pushr.curves import curve_length
-from pushr.pose import Pose
-from pushr.scenario_io import builtin_names, load_scenario, parse_scenario
+from pushr.models.curves import curve_length
+from pushr.models.pose import Pose
+from pushr.models.scenario_io import builtin_names, load_scenario, parse_scenario
 from pushr.search.ecbs import RootSpec, SearchLimit, conflict_based_search
 from pushr.search.next_best_assignment import assignments_in_order
 

@@ -17,20 +17,20 @@ from typing import Any
 import numpy as np
 import pytest
 
-from pushr.car import CarParams
 from pushr.control.base import RobotPlan
 from pushr.control.nhttc import NHTTCController
 from pushr.control.pushing_nmpc import PushingNMPC
 from pushr.control.synthetic import plan_from_arcs
-from pushr.errors import ScenarioError
+from pushr.models.car import CarParams
+from pushr.models.scenario_io import load_scenario, parse_scenario
 from pushr.planning.check import check_plan
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import plan_document
-from pushr.scenario_io import load_scenario, parse_scenario
 from pushr.sim.blocks import initial_block_poses
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.plant import PlantNoise
-from pushr.trial import TrialConfig, goal_plans, make_plant
+from pushr.trial.run import TrialConfig, goal_plans, make_plant
+from pushr.util.errors import ScenarioError
 
 from .test_pushing_nmpc import max_steer
 
@@ -197,10 +197,10 @@ def test_the_lab_judges_contact_with_each_blocks_size() -> None:
 def test_the_trial_figure_draws_each_block_at_its_size() -> None:
     from matplotlib.patches import Polygon
 
-    from pushr.systems import get_system
-    from pushr.trial import run_trial
-    from pushr.viz import plt
-    from pushr.viz_trial import trial_figure
+    from pushr.trial.run import run_trial
+    from pushr.trial.systems import get_system
+    from pushr.viz.scene import plt
+    from pushr.viz.trial import trial_figure
 
     result = run_trial(two_blocks(), get_system("gp", None), TrialConfig(time_limit=0.2, start_noise=0.0))
     fig = trial_figure(result)

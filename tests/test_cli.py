@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from pushr.scenario_io import load_scenario
+from pushr.models.scenario_io import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -138,7 +138,7 @@ def test_pushing_mechanics_does_not_import_pushr() -> None:
 
 
 # ---- answers that exceed the car (issue 17, item 7) ----------------------------------------------
-CAR_STEER_MAX = 0.314  # MuSHR's steering limit (pushr.car.CarParams.steer_max)
+CAR_STEER_MAX = 0.314  # MuSHR's steering limit (pushr.models.car.CarParams.steer_max)
 CAR_R_MIN = 0.29 / math.tan(CAR_STEER_MAX)  # 0.893 m: the tightest turn the car can make at all
 
 

@@ -15,8 +15,8 @@ BENCH_KEYS = {"controller", "solve_ms_median", "solve_ms_p95"}
 
 @pytest.fixture(scope="module")
 def s2a_plan(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from pushr.models.scenario_io import load_scenario
     from pushr.planning.pipeline import plan_document
-    from pushr.scenario_io import load_scenario
 
     path = tmp_path_factory.mktemp("plan") / "S2.a.json"
     path.write_text(json.dumps(plan_document(load_scenario("S2.a"))))

@@ -10,11 +10,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-import pushr.trial
+import pushr.trial.run
 from pushr.control.factory import CONTROLLERS
 from pushr.metrics.trial_log import read_trial_log
-from pushr.systems import SYSTEMS
-from pushr.trial import TrialResult
+from pushr.trial.run import TrialResult
+from pushr.trial.systems import SYSTEMS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 GIF_MAGIC = b"GIF89a"
@@ -36,14 +36,14 @@ REQUIRED = {
 def trials(monkeypatch: pytest.MonkeyPatch) -> list[TrialResult]:
     """The results of the trials the CLI runs in this test."""
     seen: list[TrialResult] = []
-    real = pushr.trial.run_trial
+    real = pushr.trial.run.run_trial
 
     def spy(*args: Any, **kwargs: Any) -> TrialResult:
         result = real(*args, **kwargs)
         seen.append(result)
         return result
 
-    monkeypatch.setattr(pushr.trial, "run_trial", spy)
+    monkeypatch.setattr(pushr.trial.run, "run_trial", spy)
     return seen
 
 
@@ -133,7 +133,7 @@ def test_bad_input_exit_2_before_the_trial(
     def never(*_a: Any, **_k: Any) -> None:
         raise AssertionError("the trial ran despite bad input")
 
-    monkeypatch.setattr(pushr.trial, "run_trial", never)
+    monkeypatch.setattr(pushr.trial.run, "run_trial", never)
     (tmp_path / "file").write_text("a file, not a folder\n")
     result = cli("run", *(a.replace("{tmp}", str(tmp_path)) for a in args))
     assert result.code == 2, result.err
@@ -144,9 +144,9 @@ def test_bad_input_exit_2_before_the_trial(
 
 
 def test_pictures_of_a_trial_that_never_ran(tmp_path: Path) -> None:
-    from pushr.scenario_io import load_scenario
-    from pushr.viz import save_figure
-    from pushr.viz_trial import trial_animation, trial_figure
+    from pushr.models.scenario_io import load_scenario
+    from pushr.viz.scene import save_figure
+    from pushr.viz.trial import trial_animation, trial_figure
 
     scenario = load_scenario("S2.a")
     failed = TrialResult(

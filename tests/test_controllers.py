@@ -10,7 +10,7 @@ import pytest
 from pushr.control.base import Command, Controller, Observation, RobotPlan
 from pushr.control.factory import CONTROLLERS, make_controller, parse_controller_list
 from pushr.control.reference import Reference
-from pushr.errors import FieldError
+from pushr.util.errors import FieldError
 from tests.control_helpers import CAR, closed_loop, plan_from_arcs
 
 NAMES = list(CONTROLLERS)

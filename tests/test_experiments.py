@@ -325,7 +325,7 @@ def test_tables_cli_chooses_a_setting_with_where_or_config_hash(
 def test_a_custom_scenario_is_shown_by_its_name_without_the_papers_values(tmp_path: Path) -> None:
     import dataclasses
 
-    from pushr.scenario_io import load_scenario, scenario_to_yaml
+    from pushr.models.scenario_io import load_scenario, scenario_to_yaml
 
     path = tmp_path / "scenarios" / "my-file.yaml"
     path.parent.mkdir()

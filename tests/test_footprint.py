@@ -11,8 +11,8 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from shapely.geometry import Polygon, box
 
-from pushr.car import CarParams
-from pushr.footprint import (
+from pushr.models.car import CarParams
+from pushr.models.footprint import (
     Footprint,
     box_corners,
     boxes_overlap,

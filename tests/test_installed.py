@@ -123,7 +123,7 @@ def test_a_missing_optional_dependency_is_one_line_naming_its_extra(
 ) -> None:
     from hardware_io.mocap.sources import open_source
     from pushr.cli import main as cli
-    from pushr.errors import PushrError
+    from pushr.util.errors import PushrError
 
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` now fails as if it were not installed
     db = tmp_path / "r.sqlite"

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from pushr import interrupt
-from pushr.progress import Progress, clock, interval_s
+from pushr.util import interrupt
+from pushr.util.progress import Progress, clock, interval_s
 
 from .signal_helpers import SIGNALS, PushrProcess, wait_until_gone
 
@@ -38,7 +38,7 @@ class FakeClock:
 
 def test_plain_lines_off_a_terminal_at_most_every_interval(monkeypatch: pytest.MonkeyPatch) -> None:
     clock_ = FakeClock()
-    monkeypatch.setattr("pushr.progress.time.monotonic", clock_)
+    monkeypatch.setattr("pushr.util.progress.time.monotonic", clock_)
     monkeypatch.delenv("PUSHR_PROGRESS_SECONDS", raising=False)
     out = io.StringIO()  # not a terminal
     bar = Progress(10, "trial", "experiment x", count_failures=True, stream=out)
@@ -111,9 +111,9 @@ class SwallowsInterrupts:
 
 
 def test_the_executor_stops_on_an_interrupt_its_controller_swallowed() -> None:
-    from pushr.car import CarParams
     from pushr.control.factory import make_controller
     from pushr.control.synthetic import plan_from_arcs
+    from pushr.models.car import CarParams
     from pushr.sim.executor import execute
     from pushr.sim.plant import KinematicPlant
 

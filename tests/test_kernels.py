@@ -15,14 +15,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from pushr.car import CarParams
 from pushr.control import nhttc_kernel as nk
 from pushr.control.nhttc import arc_poses, time_to_collision
 from pushr.control.projection_kernel import project_points
 from pushr.control.reference import Reference
 from pushr.control.sampling_kernel import sequence_costs
 from pushr.control.synthetic import plan_from_arcs
-from pushr.footprint import Footprint, boxes_overlap, overlap_matrix
+from pushr.models.car import CarParams
+from pushr.models.footprint import Footprint, boxes_overlap, overlap_matrix
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
 TOL = 1e-9  # m, s: agreement to rounding

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pushr.car import CarParams
-from pushr.errors import InputError
-from pushr.kinematics import arc_samples, arc_step, rollout, state_derivative, step
-from pushr.pose import wrap_angle
+from pushr.models.car import CarParams
+from pushr.models.kinematics import arc_samples, arc_step, rollout, state_derivative, step
+from pushr.models.pose import wrap_angle
+from pushr.util.errors import InputError
 
 L = CarParams().wheelbase
 

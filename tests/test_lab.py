@@ -19,10 +19,10 @@ from hardware_io.mocap.sources import SimulatedSource
 from hardware_io.node import RobotNode
 from pushr.cli.lab_cmd import trial_line
 from pushr.cli.main import main
-from pushr.errors import FieldError
 from pushr.metrics.trial import FAILURE_REASONS
-from pushr.scenario_io import load_scenario
-from pushr.systems import get_system
+from pushr.models.scenario_io import load_scenario
+from pushr.trial.systems import get_system
+from pushr.util.errors import FieldError
 
 SECRET = b"a test secret for the fake lab"
 

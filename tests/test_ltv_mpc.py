@@ -13,8 +13,8 @@ from numpy.typing import NDArray
 
 from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
 from pushr.control.ltv_mpc import LTVMPC, CvxpyLTVMPC, arc_jacobians, arc_rollout
-from pushr.kinematics import rollout, step
-from pushr.pose import wrap_angle
+from pushr.models.kinematics import rollout, step
+from pushr.models.pose import wrap_angle
 from tests.control_helpers import CAR, Recorder, arc_plan, closed_loop, cross_track, plan_from_arcs, straight_plan
 
 SETTLE = 2.0  # s skipped before checking the cross-track error
@@ -78,7 +78,7 @@ def test_model_and_jacobians() -> None:
     assert np.abs(fd[:, 0] - a02).max() < 1e-7
     assert np.abs(fd[:, 1] - a12).max() < 1e-7
     assert np.abs(fd[:, 2] - 1.0).max() < 1e-7
-    # The unwrapped rollout is pushr.kinematics.rollout (up to the yaw wrap).
+    # The unwrapped rollout is pushr.models.kinematics.rollout (up to the yaw wrap).
     states = arc_rollout(x[0], u[:12], dt, L)
     ref = rollout(x[0], u[:12], dt, L)
     assert np.abs(states[:, :2] - ref[:, :2]).max() < 1e-12

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from hardware_io.messages import CoordinatorBus, MessageCodec, RobotBus, lab_secret
-from pushr.errors import FieldError
+from pushr.util.errors import FieldError
 
 SECRET = b"0123456789abcdef-lab"
 

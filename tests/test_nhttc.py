@@ -15,7 +15,6 @@ import pytest
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
-from pushr.car import CarParams
 from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
 from pushr.control.nhttc import (
     BACKOFF,
@@ -27,8 +26,9 @@ from pushr.control.nhttc import (
     footprint_discs,
     time_to_collision,
 )
-from pushr.kinematics import step
-from pushr.pose import transform_points, wrap_scalar
+from pushr.models.car import CarParams
+from pushr.models.kinematics import step
+from pushr.models.pose import transform_points, wrap_scalar
 
 from .control_helpers import CAR, closed_loop, cross_track, plan_from_arcs, straight_plan
 

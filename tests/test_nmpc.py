@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from pushr.control.base import Command, Controller, Observation, RobotPlan
 from pushr.control.nmpc import NMPCWeights, NonlinearMPC
 from pushr.control.reference import Reference
-from pushr.kinematics import step
+from pushr.models.kinematics import step
 from tests.control_helpers import (
     CAR,
     Recorder,

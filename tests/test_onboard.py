@@ -17,7 +17,7 @@ from hardware_io.vesc.fake import FakeVesc
 from hardware_io.vesc.link import VescDriver, VescLink
 from pushr.control.factory import make_controller
 from pushr.control.synthetic import plan_from_arcs
-from pushr.kinematics import step
+from pushr.models.kinematics import step
 
 DT = 0.02
 

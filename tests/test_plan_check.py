@@ -19,8 +19,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pushr.errors import FieldError
 from pushr.planning.check import KINDS, MAX_PER_KIND, Violation, check_plan, load_plan, summarize
+from pushr.util.errors import FieldError
 
 DT = 0.5  # s
 V_MAX = 0.4  # m/s

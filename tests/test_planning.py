@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 
 from pushr.assignment.solve import assign
+from pushr.models.pose import Pose
+from pushr.models.scenario import Block, Robot, Scenario
+from pushr.models.scenario_io import builtin_names, load_scenario, parse_scenario
+from pushr.models.workspace import Rect, Workspace
 from pushr.planning.check import check_plan
 from pushr.planning.clcbs import PlanningFailed, plan_scenario
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import plan_with_clearance
 from pushr.planning.plan_file import plan_to_dict, schedule_yaml
-from pushr.pose import Pose
-from pushr.scenario import Block, Robot, Scenario
-from pushr.scenario_io import builtin_names, load_scenario, parse_scenario
-from pushr.workspace import Rect, Workspace
 
 from .scenario_docs import dump
 
@@ -186,10 +186,10 @@ def _edge_scenario() -> Scenario:
 
 
 def test_an_unreachable_pre_contact_pose_fails_before_searching() -> None:
-    from pushr.errors import ScenarioError
+    from pushr.models.scenario import validate
     from pushr.planning.hybrid_astar import AgentPlanner
     from pushr.planning.model import AgentSpec, block_geometry, build_legs
-    from pushr.scenario import validate
+    from pushr.util.errors import ScenarioError
 
     scenario = _edge_scenario()
     with pytest.raises(ScenarioError, match=r"^blocks\[block1\]\.start: car footprint at the pre-contact pose"):
@@ -318,7 +318,7 @@ def test_cli_timeout_exits_3_without_a_plan_file(cli, tmp_path: Path) -> None:
 
 
 def test_occupancy_padding_overlaps_nothing() -> None:
-    from pushr.footprint import footprints_overlap
+    from pushr.models.footprint import footprints_overlap
     from pushr.planning.trajectory import ABSENT_BOX
 
     pad = np.stack([ABSENT_BOX, ABSENT_BOX])
@@ -328,7 +328,7 @@ def test_occupancy_padding_overlaps_nothing() -> None:
 def test_clearance_is_kept_where_possible_and_dropped_where_not() -> None:
     """Plans keep PlannerConfig.clearance between robots, their blocks and resting blocks; S4.b's blocks are too
     close together for it, and the fallback plans it without (touching allowed)."""
-    from pushr.footprint import Footprint, footprints_overlap
+    from pushr.models.footprint import Footprint, footprints_overlap
     from pushr.planning.model import block_geometry
 
     plan = planned("S4.a")
@@ -351,9 +351,9 @@ def test_a_friction_beyond_the_cars_steering_plans_at_the_cars_limit(tmp_path: P
     """At mu 0.6 the stable set allows 0.401 rad while pushing, more than the car's 0.314 rad: the planner (and
     every other user of ``--mu`` / ``planner_mu``) gets the usable min(stable, car) limit."""
     from pushing_mechanics import PusherGeometry, steering_limit
-    from pushr.car import CarParams
     from pushr.cli.main import main
-    from pushr.push_steering import usable_push_steer
+    from pushr.models.car import CarParams
+    from pushr.models.push_steering import usable_push_steer
 
     car = CarParams()
     assert steering_limit(0.6, PusherGeometry()).steer_max_rad == pytest.approx(0.4014, abs=1e-4)

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pushr.pose import Pose, compose, inverse, transform_points, wrap_angle, wrap_scalar
+from pushr.models.pose import Pose, compose, inverse, transform_points, wrap_angle, wrap_scalar
 
 angles = st.floats(-50.0, 50.0, allow_nan=False)
 coords = st.floats(-10.0, 10.0, allow_nan=False)

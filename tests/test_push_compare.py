@@ -12,15 +12,15 @@ from typing import Any
 import numpy as np
 import pytest
 
-from pushr.car import CarParams
 from pushr.control.factory import make_controller
 from pushr.control.synthetic import plan_from_arcs
-from pushr.errors import FieldError
 from pushr.metrics.trial import GOAL_TOLERANCE
+from pushr.models.car import CarParams
 from pushr.sim.blocks import BlockPhysics
 from pushr.sim.executor import TrialLog, execute
 from pushr.sim.plant import KinematicPlant
 from pushr.sim.push_compare import PushRun, bumper_slip, load_runs, summarize
+from pushr.util.errors import FieldError
 
 SIM_MU = 0.3
 RADIUS = 1.45  # m: the push turn

@@ -9,9 +9,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pushr.car import CarParams
 from pushr.control.pushing_nmpc import PushingNMPC
 from pushr.control.synthetic import plan_from_arcs
+from pushr.models.car import CarParams
 
 from .control_helpers import closed_loop
 from .test_mechanics import nnls_member

@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pushr.car import CarParams
-from pushr.errors import FieldError
-from pushr.scenario_io import load_scenario
+from pushr.models.car import CarParams
+from pushr.models.scenario_io import load_scenario
 from pushr.sim.blocks import FREE, BlockPhysics
 from pushr.sim.plant import KinematicPlant, PlantNoise
 from pushr.sim.pybullet_plant import PybulletPlant
-from pushr.systems import get_system
-from pushr.trial import TrialConfig, run_trial
+from pushr.trial.run import TrialConfig, run_trial
+from pushr.trial.systems import get_system
+from pushr.util.errors import FieldError
 
 CAR = CarParams()
 D = CAR.block_offset(0.1)

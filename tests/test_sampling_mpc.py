@@ -9,7 +9,7 @@ import pytest
 
 from pushr.control.base import Command, Observation
 from pushr.control.sampling_mpc import SamplingMPC, SamplingMPCParams, dispersion_library, hausdorff
-from pushr.kinematics import rollout
+from pushr.models.kinematics import rollout
 from tests.control_helpers import (
     CAR,
     arc_plan,

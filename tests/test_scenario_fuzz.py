@@ -10,9 +10,9 @@ import yaml
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from pushr.errors import ScenarioError
-from pushr.scenario import Scenario
-from pushr.scenario_io import load_scenario, parse_scenario, scenario_to_native
+from pushr.models.scenario import Scenario
+from pushr.models.scenario_io import load_scenario, parse_scenario, scenario_to_native
+from pushr.util.errors import ScenarioError
 
 from .conftest import UPSTREAM
 from .scenario_docs import base, dump

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from experiments.scenarios import build
-from pushr.errors import ScenarioError
-from pushr.scenario import validate
-from pushr.scenario_io import builtin_names, import_upstream, load_scenario, parse_scenario, scenario_to_yaml
+from pushr.models.scenario import validate
+from pushr.models.scenario_io import builtin_names, import_upstream, load_scenario, parse_scenario, scenario_to_yaml
+from pushr.util.errors import ScenarioError
 
 from .scenario_docs import base, dump
 

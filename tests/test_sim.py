@@ -9,8 +9,8 @@ import pytest
 
 from pushr.control.base import Command, Diagnostics, Observation
 from pushr.control.reference import Reference
-from pushr.kinematics import step
 from pushr.metrics.tracking import contacts_reached, cross_track_and_timing, minimum_distance, tracking_metrics
+from pushr.models.kinematics import step
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant, PlantNoise
 from tests.control_helpers import CAR, plan_from_arcs, straight_plan

@@ -7,18 +7,18 @@ import math
 import numpy as np
 import pytest
 
-from pushr.car import CarParams
 from pushr.control.factory import make_controller
 from pushr.control.synthetic import plan_from_arcs
-from pushr.kinematics import step
 from pushr.metrics.trial import classify
-from pushr.scenario_io import load_scenario
+from pushr.models.car import CarParams
+from pushr.models.kinematics import step
+from pushr.models.scenario_io import load_scenario
 from pushr.sim.blocks import FREE, BlockPhysics
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant, PlantNoise
-from pushr.systems import SYSTEMS, get_system
-from pushr.trial import TrialConfig, run_trial
+from pushr.trial.run import TrialConfig, run_trial
+from pushr.trial.systems import SYSTEMS, get_system
 
 CAR = CarParams()
 D = CAR.block_offset(0.1)  # 0.41 m: rear axle to the centre of a flush cube

@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from pushr.errors import FieldError
-from pushr.scenario_io import load_scenario
-from pushr.trial import TrialResult
-from pushr.viz_trial import DEFAULT_GIF_HEIGHT, parse_gif_size, trial_animation
+from pushr.models.scenario_io import load_scenario
+from pushr.trial.run import TrialResult
+from pushr.util.errors import FieldError
+from pushr.viz.trial import DEFAULT_GIF_HEIGHT, parse_gif_size, trial_animation
 
 
 def never_ran(name: str = "S2.a") -> TrialResult:

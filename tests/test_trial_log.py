@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pushr.errors import FieldError
 from pushr.metrics.trial_log import COLUMNS, read_trial_log, trial_log_frame, write_trial_log
 from pushr.sim.executor import TrialLog
+from pushr.util.errors import FieldError
 
 
 def _log(k: int = 3) -> TrialLog:

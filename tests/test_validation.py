@@ -278,9 +278,9 @@ def test_the_push_pose_check_uses_the_planners_headings() -> None:
     """The planner pushes a block on one heading and delivers it on one (pushr.planning.model.build_legs):
     validation checks exactly those poses, so a block by the edge is fine when pushed along the edge and refused
     when pushed away from it."""
-    from pushr.errors import ScenarioError
+    from pushr.models.scenario_io import parse_scenario
     from pushr.planning.model import PlannerConfig, build_legs
-    from pushr.scenario_io import parse_scenario
+    from pushr.util.errors import ScenarioError
 
     along = base()
     along["blocks"][1].update(start=[3.0, 0.2], goal=[3.8, 0.2])  # heading 0: the car waits at x = 2.09, y = 0.2

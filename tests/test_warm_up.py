@@ -86,8 +86,8 @@ def test_the_executor_warms_up_before_the_first_period_and_keeps_it_out_of_solve
 
 
 def test_mpc_compare_rows_report_warm_up_apart(monkeypatch: pytest.MonkeyPatch) -> None:
+    from pushr.models.scenario_io import load_scenario
     from pushr.planning.pipeline import plan_document
-    from pushr.scenario_io import load_scenario
 
     monkeypatch.setitem(CONTROLLERS, "slow-first", lambda plan, params: SlowFirstCall(plan))
     result = run_controller(plan_document(load_scenario("S2.a")), "slow-first", seed=0, settle_s=0.0)

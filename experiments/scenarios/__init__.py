@@ -2,5 +2,5 @@
 
 They are converted from the upstream PuSHR benchmark files by
 ``python -m experiments.scenarios.build UPSTREAM_DIR`` (see :mod:`.build`);
-load them with ``pushr.scenario_io.load_scenario("S4.a")``.
+load them with ``pushr.models.scenario_io.load_scenario("S4.a")``.
 """

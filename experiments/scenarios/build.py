@@ -16,9 +16,9 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from pushr.atomic import write_text
-from pushr.errors import PushrError
-from pushr.scenario_io import import_upstream, scenario_to_yaml
+from pushr.models.scenario_io import import_upstream, scenario_to_yaml
+from pushr.util.atomic import write_text
+from pushr.util.errors import PushrError
 
 UPSTREAM_REPOSITORY = "github.com/prl-mushr/mushr_pixelart_mpc"
 UPSTREAM_COMMIT = "21598184ead10bc4ba84a285510d973cb0e83d10"  # branch devel, pinned by prl-mushr/pushr@858747b

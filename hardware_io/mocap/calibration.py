@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pushr.errors import FieldError
-from pushr.strict_yaml import check_keys, identifier, load_yaml_mapping_file, mapping, number, text, vector
+from pushr.util.errors import FieldError
+from pushr.util.strict_yaml import check_keys, identifier, load_yaml_mapping_file, mapping, number, text, vector
 
 FORMAT = "pushr-mocap-calibration/1"
 _Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])

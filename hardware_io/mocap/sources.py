@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from pushr.errors import FieldError
+from pushr.util.errors import FieldError
 
 
 class MocapError(FieldError):
@@ -108,7 +108,7 @@ LOG_COLUMNS = ("stamp", "body", "x", "y", "z", "qw", "qx", "qy", "qz")
 
 def record(frames: Iterable[MocapFrame], path: str | Path) -> None:
     """Write frames as a replay log (atomically)."""
-    from pushr.atomic import atomic_path
+    from pushr.util.atomic import atomic_path
 
     with atomic_path(path, "--log") as tmp, open(tmp, "w", newline="") as f:
         writer = csv.writer(f)

@@ -11,10 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pushr.errors import PushrError
-
-from .calibration import MocapCalibration
-from .sources import MocapFrame
+from hardware_io.mocap.calibration import MocapCalibration
+from hardware_io.mocap.sources import MocapFrame
+from pushr.util.errors import PushrError
 
 DEFAULT_MAX_AGE = 0.1  # s: the onboard loop's staleness limit
 

@@ -17,8 +17,8 @@ import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from pushr.errors import FieldError
-from pushr.strict_yaml import check_keys, load_yaml_mapping_file, number
+from pushr.util.errors import FieldError
+from pushr.util.strict_yaml import check_keys, load_yaml_mapping_file, number
 
 FORMAT = "pushr-vesc-calibration/1"
 

@@ -16,8 +16,8 @@ import select
 import threading
 import tty
 
-from .calibration import VescCalibration
-from .protocol import (
+from hardware_io.vesc.calibration import VescCalibration
+from hardware_io.vesc.protocol import (
     COMM_GET_VALUES,
     COMM_SET_RPM,
     COMM_SET_SERVO_POS,

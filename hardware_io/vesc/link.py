@@ -16,8 +16,8 @@ import contextlib
 import time
 from typing import Any
 
-from .calibration import VescCalibration
-from .protocol import (
+from hardware_io.vesc.calibration import VescCalibration
+from hardware_io.vesc.protocol import (
     COMM_GET_VALUES,
     FrameDecoder,
     VescProtocolError,

@@ -19,8 +19,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from ..footprint import Footprint, footprints_overlap
-from ..workspace import Workspace
+from pushr.models.footprint import Footprint, footprints_overlap
+from pushr.models.workspace import Workspace
 
 UNREACHABLE = -1
 

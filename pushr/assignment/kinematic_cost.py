@@ -9,7 +9,7 @@ The paper's stated future work.  For a robot and a block the cost is
 
 in metres.  The approach is a Dubins path (forward only, as the upstream approach
 profile), or Reeds-Shepp when reversing is allowed -- always when the robot
-starts from a delivered block it must back away from (:mod:`pushr.curves`).
+starts from a delivered block it must back away from (:mod:`pushr.models.curves`).
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..car import CarParams
-from ..curves import curve_length
-from ..pose import Pose
-from ..scenario import Task
+from pushr.models.car import CarParams
+from pushr.models.curves import curve_length
+from pushr.models.pose import Pose
+from pushr.models.scenario import Task
 
 UPSTREAM_STANDOFF = 0.45  # m, rear axle to block centre at the upstream planner's targets
 

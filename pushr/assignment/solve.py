@@ -34,15 +34,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..car import CarParams
-from ..errors import FieldError, PushrError
-from ..pose import Pose
-from ..scenario import Scenario
-from ..search.ecbs import CBSResult, RootSpec, SearchLimit, conflict_based_search
-from ..search.next_best_assignment import assignments_in_order
-from .grid import UNREACHABLE, GridMap
-from .kinematic_cost import KinematicCost
-from .waypoint_domain import GridPath, WaypointDomain, WaypointTask
+from pushr.assignment.grid import UNREACHABLE, GridMap
+from pushr.assignment.kinematic_cost import KinematicCost
+from pushr.assignment.waypoint_domain import GridPath, WaypointDomain, WaypointTask
+from pushr.models.car import CarParams
+from pushr.models.pose import Pose
+from pushr.models.scenario import Scenario
+from pushr.search.ecbs import CBSResult, RootSpec, SearchLimit, conflict_based_search
+from pushr.search.next_best_assignment import assignments_in_order
+from pushr.util.errors import FieldError, PushrError
 
 METHODS = ("ecbs-ta", "manual", "exhaustive")
 COST_MODELS = ("grid", "kinematic")

@@ -28,9 +28,9 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from ..search.ecbs import LowLevelPlan
-from ..search.focal_astar import focal_astar
-from .grid import UNREACHABLE, GridMap
+from pushr.assignment.grid import UNREACHABLE, GridMap
+from pushr.search.ecbs import LowLevelPlan
+from pushr.search.focal_astar import focal_astar
 
 State = tuple[int, int, int]  # (cell, waypoints reached, time)
 Constraint = tuple  # ("v", cell, t) | ("e", from, to, t) | ("d", t)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..errors import FieldError
-from .common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.util.errors import FieldError
 
 
 def register(groups: Any) -> None:
@@ -46,15 +46,15 @@ def register(groups: Any) -> None:
 
 
 def cmd_assign(args: argparse.Namespace) -> int:
-    from ..assignment.solve import assign
-    from ..car import CarParams
-    from ..scenario_io import load_scenario
+    from pushr.assignment.solve import assign
+    from pushr.models.car import CarParams
+    from pushr.models.scenario_io import load_scenario
 
     scenario = load_scenario(args.scenario)
     car = CarParams()
     steer_push = None
     if args.mu is not None:
-        from ..push_steering import usable_push_steer
+        from pushr.models.push_steering import usable_push_steer
 
         steer_push = usable_push_steer(args.mu, car)
     if args.time_limit <= 0:

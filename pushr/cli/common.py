@@ -59,7 +59,7 @@ def finite_float(text: str) -> float:
 def parse_options(items: list[str], field: str = "--option") -> dict[str, Any]:
     """``KEY=VALUE`` items (repeatable flag) as a dict: ``true`` / ``false`` become booleans, numbers floats,
     anything else stays a string; a malformed item is a one-line error on ``field``."""
-    from ..errors import FieldError
+    from pushr.util.errors import FieldError
 
     out: dict[str, Any] = {}
     for item in items:

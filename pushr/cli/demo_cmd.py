@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .common import add_json_flag, print_json
+from pushr.cli.common import add_json_flag, print_json
 
 DEMO_SCENARIO = "S4.a"
 DEMO_SYSTEM = "pushr"
@@ -31,12 +31,12 @@ def register(groups: Any) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from ..atomic import check_writable
-    from ..scenario_io import load_scenario
-    from ..systems import get_system
-    from ..trial import TrialConfig, run_trial
-    from ..viz import save_figure, scenario_figure
-    from .run_cmd import metrics_table, write_outputs
+    from pushr.cli.run_cmd import metrics_table, write_outputs
+    from pushr.models.scenario_io import load_scenario
+    from pushr.trial.run import TrialConfig, run_trial
+    from pushr.trial.systems import get_system
+    from pushr.util.atomic import check_writable
+    from pushr.viz.scene import save_figure, scenario_figure
 
     scenario = load_scenario(DEMO_SCENARIO)
     out = Path(args.out)

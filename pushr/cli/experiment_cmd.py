@@ -7,9 +7,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .. import interrupt
-from ..errors import FieldError
-from .common import add_json_flag, add_selection_flags, print_json
+from pushr.cli.common import add_json_flag, add_selection_flags, print_json
+from pushr.util import interrupt
+from pushr.util.errors import FieldError
 
 DEFAULT_DB = "results.sqlite"
 

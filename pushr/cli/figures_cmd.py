@@ -7,9 +7,9 @@ import math
 import sys
 from typing import Any
 
-from .. import interrupt
-from ..errors import FieldError
-from .common import add_json_flag, add_selection_flags, print_json
+from pushr.cli.common import add_json_flag, add_selection_flags, print_json
+from pushr.util import interrupt
+from pushr.util.errors import FieldError
 
 DEFAULT_OUT = "figures"
 NAMES = "architecture, scenarios, pushing, ta_quality, ta_simplify, tables, lab, ablation"

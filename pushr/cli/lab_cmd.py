@@ -8,8 +8,8 @@ import json
 import sys
 from typing import Any
 
-from ..errors import FieldError
-from .common import add_json_flag, finite_float, print_json
+from pushr.cli.common import add_json_flag, finite_float, print_json
+from pushr.util.errors import FieldError
 
 DEFAULT_DB = "lab.sqlite"
 DEFAULT_PORTS = (5601, 5602)
@@ -85,9 +85,8 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     from hardware_io.messages import CoordinatorBus, lab_secret
     from hardware_io.mocap.calibration import load_mocap_calibration
     from hardware_io.mocap.sources import open_source
-
-    from ..scenario_io import load_scenario
-    from ..systems import get_system
+    from pushr.models.scenario_io import load_scenario
+    from pushr.trial.systems import get_system
 
     scenario = load_scenario(args.scenario)
     system = get_system(args.system, args.controller)

@@ -3,9 +3,9 @@
 Each command group lives in its own module with a ``register(subparsers)``
 function; heavy libraries are imported inside the command handlers so that
 ``pushr --help`` and quick commands start fast.  Errors the user can cause
-(:class:`~pushr.errors.PushrError`) print one line and exit with their code
+(:class:`~pushr.util.errors.PushrError`) print one line and exit with their code
 (2 for bad input); a bug still shows its traceback.  Every command runs inside
-:func:`pushr.interrupt.stop_on_signals`: Ctrl-C and SIGTERM stop it with exit
+:func:`pushr.util.interrupt.stop_on_signals`: Ctrl-C and SIGTERM stop it with exit
 status 130 and 143 (long commands keep what finished and say how to resume).
 Run as the program (``argv`` None), an interrupted command then ends the process
 at once: the interpreter's teardown of CasADi's solvers and numba's kernels
@@ -19,10 +19,8 @@ import sys
 from collections.abc import Callable, Sequence
 
 from pushing_mechanics.errors import MechanicsInputError
-
-from .. import __version__, interrupt
-from ..errors import PushrError
-from . import (
+from pushr import __version__
+from pushr.cli import (
     assign_cmd,
     demo_cmd,
     experiment_cmd,
@@ -34,6 +32,8 @@ from . import (
     run_cmd,
     scenario_cmd,
 )
+from pushr.util import interrupt
+from pushr.util.errors import PushrError
 
 Handler = Callable[[argparse.Namespace], int]
 

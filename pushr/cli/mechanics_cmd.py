@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..car import CarParams
-from ..errors import FieldError
-from .common import add_json_flag, finite_float, print_json
+from pushr.cli.common import add_json_flag, finite_float, print_json
+from pushr.models.car import CarParams
+from pushr.util.errors import FieldError
 
 CAR = CarParams()  # the MuSHR car: the defaults of the geometry flags
 
@@ -290,7 +290,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     _print_warnings(warnings)
     outputs: dict[str, str] = {}
     if args.csv:
-        from ..atomic import write_text
+        from pushr.util.atomic import write_text
 
         buffer = io.StringIO()
         buffer.write(",".join(SWEEP_COLUMNS) + "\n")
@@ -299,8 +299,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         outputs["csv"] = str(Path(args.csv))
     if args.png:
         from pushing_mechanics.figures import sweep_figure
-
-        from ..viz import save_figure
+        from pushr.viz.scene import save_figure
 
         save_figure(sweep_figure(mu, geometry, steer_push=CAR.steer_push), args.png, dpi=_dpi(args.dpi))
         outputs["png"] = str(Path(args.png))
@@ -340,8 +339,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
     (mu,) = _single_mu(args.mu)
     geometry = _geometry(args)
     from pushing_mechanics.figures import pushing_figure
-
-    from ..viz import save_figure
+    from pushr.viz.scene import save_figure
 
     warnings = _warnings(mu, geometry, ("ellipsoid", "stable"))
     _print_warnings(warnings)
@@ -446,8 +444,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     turn = 1 if args.turn == "left" else -1
     jobs = [(mu, params, turn) for mu in mus]
     workers = args.workers if args.workers > 0 else min(len(jobs), os.cpu_count() or 1)
-    from ..pool import worker_pool
-    from ..progress import Progress
+    from pushr.util.pool import worker_pool
+    from pushr.util.progress import Progress
 
     results: list[dict[str, Any]] = []
     # Progress lines also off a terminal; the pool's workers stop with this process however it ends.

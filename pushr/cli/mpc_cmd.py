@@ -9,10 +9,10 @@ import math
 import sys
 from typing import Any
 
-from .. import interrupt
-from ..errors import FieldError
-from ..progress import Progress
-from .common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.util import interrupt
+from pushr.util.errors import FieldError
+from pushr.util.progress import Progress
 
 DEFAULT_COMPARE = "sampling,nmpc,ltv,gp,nhttc"
 DEFAULT_BENCH = "sampling,gp,nmpc,ltv,ltv-cvxpy,nhttc"
@@ -132,11 +132,11 @@ def register(groups: Any) -> None:
 
 
 def _plan(args: argparse.Namespace) -> dict[str, Any]:
-    from ..scenario_io import load_scenario
+    from pushr.models.scenario_io import load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.plan:
-        from ..planning.check import check_plan, load_plan
+        from pushr.planning.check import check_plan, load_plan
 
         plan = load_plan(args.plan)
         problems = check_plan(plan)
@@ -145,7 +145,7 @@ def _plan(args: argparse.Namespace) -> dict[str, Any]:
         if plan["scenario"]["name"] != scenario.name:
             raise FieldError("--plan", f"the plan is for scenario '{plan['scenario']['name']}', not '{scenario.name}'")
         return plan
-    from ..planning.pipeline import plan_document
+    from pushr.planning.pipeline import plan_document
 
     return plan_document(scenario)
 
@@ -170,7 +170,7 @@ def _holds(items: list[str], plan: dict[str, Any]) -> dict[str, float]:
 
 
 def _write_csv(path: str, rows: list[dict[str, Any]], keys: tuple[str, ...]) -> None:
-    from ..atomic import write_text
+    from pushr.util.atomic import write_text
 
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=["scenario", *keys], extrasaction="ignore", lineterminator="\n")
@@ -180,7 +180,7 @@ def _write_csv(path: str, rows: list[dict[str, Any]], keys: tuple[str, ...]) -> 
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from ..control.factory import parse_controller_list
+    from pushr.control.factory import parse_controller_list
 
     names = parse_controller_list(args.controllers)
     if args.seeds < 1:
@@ -189,8 +189,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise FieldError("--settle", f"must be >= 0 s, got {args.settle:g}")
     if args.delay_steps < 0:
         raise FieldError("--delay-steps", f"must be >= 0, got {args.delay_steps}")
-    from ..sim.compare import RUN_KEYS, compare_controllers, plan_sha, summarize
-    from ..sim.plant import PlantNoise
+    from pushr.sim.compare import RUN_KEYS, compare_controllers, plan_sha, summarize
+    from pushr.sim.plant import PlantNoise
 
     plan = _plan(args)
     hold = _holds(args.hold, plan)
@@ -287,9 +287,9 @@ def _mu_list(text: str) -> list[float]:
 def cmd_compare_push(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..control.factory import parse_controller_list
-    from ..scenario_io import load_scenario
-    from ..trial import SIMS
+    from pushr.control.factory import parse_controller_list
+    from pushr.models.scenario_io import load_scenario
+    from pushr.trial.run import SIMS
 
     names = parse_controller_list(args.controllers)
     for name in names:
@@ -302,7 +302,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
         raise FieldError("--seeds", f"must be >= 1, got {args.seeds}")
     if args.sim not in SIMS:
         raise FieldError("--sim", f"unknown simulator {args.sim!r}; choose from {', '.join(SIMS)}")
-    from ..car import CarParams
+    from pushr.models.car import CarParams
 
     steer_max = CarParams().steer_max
     for flag, value in (("--clip", args.clip), ("--plan-steer", args.plan_steer)):
@@ -316,7 +316,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
     runs_path = Path(args.runs) if args.runs else None
     if runs_path is not None and runs_path.is_dir():
         raise FieldError("--runs", f"{runs_path} is a directory")
-    from ..sim.push_compare import compare_push
+    from pushr.sim.push_compare import compare_push
 
     d_safe = None if args.trust_plan else (args.d_safe if args.d_safe is not None else DEFAULT_D_SAFE)
     total = args.seeds * len(sim_mus) * len(names)
@@ -395,8 +395,8 @@ def _m(value: float | None) -> str:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from ..control.bench import bench_controllers
-    from ..control.factory import parse_controller_list
+    from pushr.control.bench import bench_controllers
+    from pushr.control.factory import parse_controller_list
 
     names = parse_controller_list(args.controllers)
     if args.duration <= 0:

@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..errors import FieldError
-from .common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.util.errors import FieldError
 
 
 def register(groups: Any) -> None:
@@ -66,8 +66,8 @@ def rewrite_argv(argv: list[str]) -> list[str]:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from ..car import CarParams
-    from ..scenario_io import load_scenario
+    from pushr.models.car import CarParams
+    from pushr.models.scenario_io import load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.time_limit <= 0:
@@ -75,23 +75,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
     car = CarParams()
     steer_push = args.steer_push
     if args.mu is not None:
-        from ..push_steering import usable_push_steer
+        from pushr.models.push_steering import usable_push_steer
 
         steer_push = usable_push_steer(args.mu, car)
     if steer_push is not None and not (0 < steer_push < 1.5):
         raise FieldError("--steer-push", f"must be in (0, 1.5) rad, got {steer_push:g}")
-    from ..planning.model import PlannerConfig
-    from ..planning.plan_file import plan_to_dict, schedule_yaml
+    from pushr.planning.model import PlannerConfig
+    from pushr.planning.plan_file import plan_to_dict, schedule_yaml
 
     config = PlannerConfig(car=car, steer_push=steer_push, approach_reverse=not args.no_approach_reverse)
-    from ..planning.pipeline import assignment_for, plan_with_clearance
+    from pushr.planning.pipeline import assignment_for, plan_with_clearance
 
     assignment, ta_seconds = assignment_for(scenario, args.assignment, car, steer_push)
     result = plan_with_clearance(scenario, assignment, config, args.staging, args.time_limit)
     document = plan_to_dict(result)
     document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds  # task assignment included
     document["statistics"]["assignment_method"] = args.assignment
-    from ..atomic import write_text
+    from pushr.util.atomic import write_text
 
     write_text(args.out, json.dumps(document, indent=1, allow_nan=False) + "\n", field="--out")
     outputs = {"plan": str(Path(args.out))}
@@ -99,7 +99,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         write_text(args.schedule_yaml, schedule_yaml(result), field="--schedule-yaml")
         outputs["schedule_yaml"] = str(Path(args.schedule_yaml))
     if args.png:
-        from ..viz import plan_figure, save_figure
+        from pushr.viz.scene import plan_figure, save_figure
 
         save_figure(plan_figure(scenario, result.trajectories, car), args.png)
         outputs["png"] = str(Path(args.png))
@@ -119,7 +119,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from ..planning.check import check_plan, load_plan, summarize
+    from pushr.planning.check import check_plan, load_plan, summarize
 
     plan = load_plan(args.plan)
     violations = check_plan(plan)

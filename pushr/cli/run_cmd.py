@@ -8,10 +8,10 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from ..errors import FieldError
-from .common import add_json_flag, add_scenario_argument, finite_float, parse_options, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, parse_options, print_json
+from pushr.util.errors import FieldError
 
-SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.systems.SYSTEMS (not imported here: --help stays fast)
+SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.trial.systems.SYSTEMS (not imported here: --help stays fast)
 CONTROLLER_NAMES = "sampling, gp, nmpc, pushing-nmpc, ltv, ltv-cvxpy, nhttc"  # pushr.control.factory.CONTROLLERS
 PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -83,8 +83,8 @@ def _suffix(path: str, allowed: tuple[str, ...], field: str) -> None:
 
 def _check_outputs(args: argparse.Namespace) -> None:
     """Every output's extension and writability, before the trial runs (nothing is written here)."""
-    from ..atomic import check_writable
-    from ..metrics.trial_log import log_format
+    from pushr.metrics.trial_log import log_format
+    from pushr.util.atomic import check_writable
 
     if args.log:
         log_format(args.log, "--log")
@@ -95,7 +95,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
     if args.gif_size is not None:
         if not args.gif:
             raise FieldError("--gif-size", "sizes the animation: give --gif OUT.gif too")
-        from ..viz_trial import parse_gif_size
+        from pushr.viz.trial import parse_gif_size
 
         args.gif_size = parse_gif_size(args.gif_size)
     if args.video:
@@ -106,7 +106,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def _check_sim(args: argparse.Namespace) -> None:
-    from ..trial import SIMS
+    from pushr.trial.run import SIMS
 
     if args.sim not in SIMS:
         raise FieldError("--sim", f"unknown simulator {args.sim!r}; choose from {', '.join(SIMS)}")
@@ -124,13 +124,13 @@ def _check_sim(args: argparse.Namespace) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from ..scenario_io import load_scenario
-    from ..systems import get_system
+    from pushr.models.scenario_io import load_scenario
+    from pushr.trial.systems import get_system
 
     scenario = load_scenario(args.scenario)
     system = get_system(args.system, args.controller)
     options = parse_options(args.option)
-    from ..control.factory import check_option_names
+    from pushr.control.factory import check_option_names
 
     check_option_names(system.controller, options, "--option")  # before planning; the values when it is built
     _check_sim(args)
@@ -142,8 +142,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise FieldError("--mu", f"must be > 0, got {args.mu:g}")
     _check_outputs(args)
 
-    from ..sim.blocks import BlockPhysics
-    from ..trial import TrialConfig, run_trial
+    from pushr.sim.blocks import BlockPhysics
+    from pushr.trial.run import TrialConfig, run_trial
 
     physics = None if args.mu is None else BlockPhysics(mu=args.mu)  # None: the simulator's default
     config = TrialConfig(
@@ -177,21 +177,21 @@ def write_outputs(
     gif_size: tuple[int, int] | None = None,
 ) -> dict[str, str]:
     """Write a trial's log (``.parquet``/``.csv``), picture and animation (``gif_size``: (width, height) px, default
-    :data:`pushr.viz_trial.DEFAULT_GIF_HEIGHT` tall) where asked; ``{kind: path}``."""
+    :data:`pushr.viz.trial.DEFAULT_GIF_HEIGHT` tall) where asked; ``{kind: path}``."""
     outputs: dict[str, str] = {}
     if log:
-        from ..metrics.trial_log import write_trial_log
+        from pushr.metrics.trial_log import write_trial_log
 
         write_trial_log(result.log, result.perturbed.block_ids, log, field="--log")
         outputs["log"] = str(log)
     if png:
-        from ..viz import save_figure
-        from ..viz_trial import trial_figure
+        from pushr.viz.scene import save_figure
+        from pushr.viz.trial import trial_figure
 
         save_figure(trial_figure(result), png, field="--png")
         outputs["png"] = str(png)
     if gif:
-        from ..viz_trial import trial_animation
+        from pushr.viz.trial import trial_animation
 
         trial_animation(result, gif, size=gif_size, field="--gif")
         outputs["gif"] = str(gif)
@@ -203,8 +203,8 @@ def _m(value: float | None, digits: int = 3) -> str:
 
 
 def metrics_table(summary: dict[str, Any]) -> str:
-    """The human-readable metrics of a trial from its :meth:`~pushr.trial.TrialResult.summary` record."""
-    from ..metrics.trial import GOAL_TOLERANCE
+    """The human-readable metrics of a trial from its :meth:`~pushr.trial.run.TrialResult.summary` record."""
+    from pushr.metrics.trial import GOAL_TOLERANCE
 
     lines = [f"{summary['scenario']}: system {summary['system']}, {summary['sim']} plant, seed {summary['seed']}"]
 

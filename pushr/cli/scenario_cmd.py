@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .common import add_json_flag, add_scenario_argument, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, print_json
 
 
 def register(groups: Any) -> None:
@@ -53,7 +53,7 @@ def _summary(scenario: Any) -> str:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from ..scenario_io import builtin_names, load_scenario
+    from pushr.models.scenario_io import builtin_names, load_scenario
 
     rows = []
     for name in builtin_names():
@@ -69,7 +69,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from ..scenario_io import load_scenario
+    from pushr.models.scenario_io import load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.json:
@@ -80,10 +80,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from ..scenario_io import load_scenario
+    from pushr.models.scenario_io import load_scenario
 
     scenario = load_scenario(args.scenario)
-    from ..viz import save_figure, scenario_figure  # matplotlib only once the input is known to be good
+    from pushr.viz.scene import save_figure, scenario_figure  # matplotlib only once the input is known to be good
 
     save_figure(scenario_figure(scenario), args.png)
     if args.json:
@@ -94,8 +94,8 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from ..atomic import write_text
-    from ..scenario_io import load_scenario, scenario_to_yaml
+    from pushr.models.scenario_io import load_scenario, scenario_to_yaml
+    from pushr.util.atomic import write_text
 
     scenario = load_scenario(args.scenario)
     write_text(args.output, scenario_to_yaml(scenario), field="--output")
@@ -107,8 +107,8 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_import(args: argparse.Namespace) -> int:
-    from ..atomic import write_text
-    from ..scenario_io import import_upstream
+    from pushr.models.scenario_io import import_upstream
+    from pushr.util.atomic import write_text
 
     scenario, text = import_upstream(args.upstream, name=args.name)
     write_text(args.output, text, field="--output")

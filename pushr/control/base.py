@@ -31,7 +31,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from ..car import CarParams
+from pushr.models.car import CarParams
 
 DEFAULT_RATE_HZ = 50.0
 

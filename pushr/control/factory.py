@@ -24,48 +24,48 @@ from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
-from ..errors import FieldError
-from .base import Controller, RobotPlan
+from pushr.control.base import Controller, RobotPlan
+from pushr.util.errors import FieldError
 
 
 def _sampling(plan: RobotPlan, params: Any) -> Controller:
-    from .sampling_mpc import SamplingMPC
+    from pushr.control.sampling_mpc import SamplingMPC
 
     return SamplingMPC(plan, params)
 
 
 def _gp(plan: RobotPlan, params: Any) -> Controller:
-    from .sampling_mpc import SamplingMPC
+    from pushr.control.sampling_mpc import SamplingMPC
 
     return SamplingMPC.gp(plan, params)
 
 
 def _nmpc(plan: RobotPlan, params: Any) -> Controller:
-    from .nmpc import NonlinearMPC
+    from pushr.control.nmpc import NonlinearMPC
 
     return NonlinearMPC(plan, **(params or {}))
 
 
 def _pushing_nmpc(plan: RobotPlan, params: Any) -> Controller:
-    from .pushing_nmpc import PushingNMPC
+    from pushr.control.pushing_nmpc import PushingNMPC
 
     return PushingNMPC(plan, **(params or {}))
 
 
 def _ltv(plan: RobotPlan, params: Any) -> Controller:
-    from .ltv_mpc import LTVMPC
+    from pushr.control.ltv_mpc import LTVMPC
 
     return LTVMPC(plan)
 
 
 def _ltv_cvxpy(plan: RobotPlan, params: Any) -> Controller:
-    from .ltv_mpc import CvxpyLTVMPC
+    from pushr.control.ltv_mpc import CvxpyLTVMPC
 
     return CvxpyLTVMPC(plan)
 
 
 def _nhttc(plan: RobotPlan, params: Any) -> Controller:
-    from .nhttc import NHTTCController
+    from pushr.control.nhttc import NHTTCController
 
     return NHTTCController(plan)
 
@@ -162,7 +162,7 @@ def make_controller(
     unknown = sorted(set(weights or {}) - set(SAMPLING_WEIGHTS))
     if unknown:
         raise FieldError(f"weights.{unknown[0]}", f"unknown weight; choose from {', '.join(SAMPLING_WEIGHTS)}")
-    from .sampling_mpc import SamplingMPCParams
+    from pushr.control.sampling_mpc import SamplingMPCParams
 
     base = SamplingMPCParams()
     weights = weights or {}

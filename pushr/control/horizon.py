@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..pose import wrap_angle
-from .base import Observation, RobotPlan
-from .reference import Reference
+from pushr.control.base import Observation, RobotPlan
+from pushr.control.reference import Reference
+from pushr.models.pose import wrap_angle
 
 FloatArray = NDArray[np.float64]
 FAR = 1.0e3  # m: where unused neighbour slots are parked (their constraints are also switched off)

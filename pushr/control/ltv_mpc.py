@@ -6,7 +6,7 @@ Formulation (the QP's structure is built once per controller; each call only cha
   rad; yaw *unwrapped* on the branch of the measured heading), controls ``U_k = (v, steer)`` for k = 0..N-1
   (m/s, rad), each held for ``dt`` seconds, and with collision avoidance one slack ``S_jk >= 0`` (m) per
   neighbour slot j and step k = 1..N;
-- dynamics: the *exact* discrete car (the rear axle moves on an arc, :func:`pushr.kinematics.step`),
+- dynamics: the *exact* discrete car (the rear axle moves on an arc, :func:`pushr.models.kinematics.step`),
   linearized per step about a nominal trajectory ``(xbar_k, ubar_k)``:
   ``X_{k+1} = A_k X_k + B_k U_k + c_k`` with ``A_k, B_k`` the analytic Jacobians (:func:`arc_jacobians`) and
   ``c_k = f(xbar_k, ubar_k) - A_k xbar_k - B_k ubar_k``; ``X_0`` is the measured pose;
@@ -77,11 +77,11 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from ..kinematics import rollout
-from ..pose import wrap_angle
-from .base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
-from .horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
-from .reference import Reference
+from pushr.control.base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
+from pushr.control.reference import Reference
+from pushr.models.kinematics import rollout
+from pushr.models.pose import wrap_angle
 
 FloatArray = NDArray[np.float64]
 
@@ -143,7 +143,7 @@ def arc_rollout(x0: FloatArray, controls: FloatArray, dt: float, wheelbase: floa
 def arc_jacobians(
     states: FloatArray, controls: FloatArray, dt: float, wheelbase: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """The exact discrete car ``f(x, u)`` (:func:`pushr.kinematics.step`, yaw unwrapped) and its Jacobians.
+    """The exact discrete car ``f(x, u)`` (:func:`pushr.models.kinematics.step`, yaw unwrapped) and its Jacobians.
 
     ``states`` ``(N, 3)``, ``controls`` ``(N, 2)``; returns ``f`` ``(N, 3)``, ``a02, a12`` ``(N,)`` -- the only
     non-identity entries of ``A = df/dx``, ``d x_next / d yaw`` and ``d y_next / d yaw`` -- and ``B = df/du``

@@ -35,11 +35,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..car import CarParams
-from ..curves import curve_length, curve_lengths
-from ..pose import wrap_scalar
-from .base import Command, CopyWarmUp, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
-from .nhttc_kernel import (
+from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
+from pushr.control.nhttc_kernel import (
     EFFORT_WEIGHT,
     GOAL_YAW,
     HEADING_WEIGHT,
@@ -56,7 +53,10 @@ from .nhttc_kernel import (
     WHEELBASE,
     evaluate_candidates,
 )
-from .reference import Goal, Reference
+from pushr.control.reference import Goal, Reference
+from pushr.models.car import CarParams
+from pushr.models.curves import curve_length, curve_lengths
+from pushr.models.pose import wrap_scalar
 
 # The role of a goal: Reference.goals() gives pre-contact, contact, delivery per block; a backoff goal follows a
 # delivery where the plan backs off from the block.
@@ -193,7 +193,7 @@ def arc_poses(
     """Rear-axle ``x``, ``y`` (m) and yaw (rad, unwrapped) after ``t`` s of constant ``(v, kappa)`` from ``pose``.
 
     ``pose`` ``(3,)``; ``v`` (m/s), ``kappa`` (1/m) and ``t`` (s) broadcast against each other.  The
-    exact arc of :func:`pushr.kinematics.arc_step`, inlined without wrapping or stacking (the hot loop).
+    exact arc of :func:`pushr.models.kinematics.arc_step`, inlined without wrapping or stacking (the hot loop).
     """
     s = v * t
     half = 0.5 * s * kappa
@@ -319,7 +319,7 @@ class NHTTCController(CopyWarmUp):
     Goal cost ("goal progress"), in seconds at full speed.  For the pre-contact, contact and backoff
     poses: the length of the shortest Reeds-Shepp path (Dubins where the phase forbids reversing) at
     the phase's minimum turning radius from where ``u`` puts the robot after ``goal_horizon`` to the
-    goal pose (:func:`pushr.curves.curve_length`, OMPL), divided by the speed.  This exact cost-to-go
+    goal pose (:func:`pushr.models.curves.curve_length`, OMPL), divided by the speed.  This exact cost-to-go
     stands in for the upstream carrot goal.  A carrot (a point on the goal's heading line behind the
     goal, sliding onto the goal as the robot approaches: ``carrot_goal_ratio`` times the robot's
     distance to it) with a distance cost, or with an added turning charge, failed from 3 to 4 of 9

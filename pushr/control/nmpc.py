@@ -6,7 +6,7 @@ Formulation (built once per controller, only parameters and bounds change per ca
   inside the problem), controls ``U_k = (v, steer)`` for k = 0..N-1 (m/s, rad), each held for ``dt`` seconds,
   and with collision avoidance one slack ``S_jk >= 0`` (m^2) per neighbour slot j and step k = 1..N;
 - multiple shooting: ``X_0 = measured pose`` and ``X_{k+1} = F(X_k, U_k)`` with ``F`` the *exact* rear-axle arc
-  (the same closed form as :func:`pushr.kinematics.step`, made smooth by a Taylor series of sinc, see
+  (the same closed form as :func:`pushr.models.kinematics.step`, made smooth by a Taylor series of sinc, see
   :func:`_arc_model`) or classic RK4;
 - cost: position and heading tracking of the reference poses at ``t + k dt`` (heading as ``2 (1 - cos dyaw)``,
   which is wrap-free and ~ ``dyaw^2`` near zero), speed tracking of the plan's ``ds/dt`` signed by the driving
@@ -38,10 +38,10 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from ..pose import wrap_angle, wrap_scalar
-from .base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
-from .horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
-from .reference import Reference
+from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
+from pushr.control.reference import Reference
+from pushr.models.pose import wrap_angle, wrap_scalar
 
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
 
@@ -86,7 +86,7 @@ def _arc_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -
     """Exact constant-control step: the rear axle moves on an arc of length ``v dt`` and curvature ``tan(steer)/L``.
 
     The chord of an arc of length d and heading change 2h is ``d sinc(h)`` in the direction ``yaw + h``
-    (:mod:`pushr.kinematics`); ``substeps`` equal sub-arcs (an exact composition) keep |h| in the range
+    (:mod:`pushr.models.kinematics`); ``substeps`` equal sub-arcs (an exact composition) keep |h| in the range
     where the sinc series is exact.
     """
     d = u[0] * dt / substeps

@@ -37,9 +37,8 @@ from numpy.typing import NDArray
 
 from pushing_mechanics.derivation import motion_cone_expressions
 from pushing_mechanics.geometry import pressure_c
-
-from .base import Observation, RobotPlan
-from .nmpc import NonlinearMPC
+from pushr.control.base import Observation, RobotPlan
+from pushr.control.nmpc import NonlinearMPC
 
 
 class PushingNMPC(NonlinearMPC):

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from .projection_kernel import project_points
+from pushr.control.projection_kernel import project_points
 
 
 @njit(cache=True, nogil=True)

@@ -5,7 +5,7 @@ piecewise-constant steering sequence of ``blocks`` blocks over T steps with
 ``samples`` values in [-steer_range, steer_range] (9^3 = 729 sequences), rolled
 out from the origin at constant speed; K of them chosen by max-min (Hausdorff)
 dispersion, starting from straight ahead; plus a stop sequence.  Each call
-rolls all of them out from the measured pose (vectorized, :func:`pushr.kinematics.rollout`)
+rolls all of them out from the measured pose (vectorized, :func:`pushr.models.kinematics.rollout`)
 and picks the cheapest under
 
     a_cte * J_cte + a_time * J_time + a_col * J_col          (paper: 200, 20, 15)
@@ -38,10 +38,10 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kinematics import rollout
-from .base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
-from .reference import LIMIT_LOOKAHEAD, Reference
-from .sampling_kernel import sequence_costs
+from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.reference import LIMIT_LOOKAHEAD, Reference
+from pushr.control.sampling_kernel import sequence_costs
+from pushr.models.kinematics import rollout
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..car import CarParams
-from ..kinematics import arc_step
-from .base import PhaseLimits, RobotPlan
+from pushr.control.base import PhaseLimits, RobotPlan
+from pushr.models.car import CarParams
+from pushr.models.kinematics import arc_step
 
 
 def phase_limits(car: CarParams) -> dict[str, PhaseLimits]:

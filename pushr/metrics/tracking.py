@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..control.reference import Reference
-from ..pose import wrap_angle
+from pushr.control.reference import Reference
+from pushr.models.pose import wrap_angle
 
 CONTACT_POSITION_TOL = 0.05  # m
 CONTACT_YAW_TOL = 0.1  # rad

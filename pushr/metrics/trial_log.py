@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..atomic import atomic_path
-from ..errors import FieldError
-from ..sim.executor import TrialLog
+from pushr.sim.executor import TrialLog
+from pushr.util.atomic import atomic_path
+from pushr.util.errors import FieldError
 
 LOG_SUFFIXES = (".parquet", ".csv")
 COLUMNS = ("t", "entity", "id", "x", "y", "yaw", "v_cmd", "steer_cmd", "solve_ms", "contact")

@@ -1,8 +1,8 @@
 """An independent checker for ``pushr-plan/1`` plan files (docs/plan-format.md).
 
 The checker re-derives every claim of a plan from its states alone, with the
-project's footprint primitive (:mod:`pushr.footprint`) and the exact shortest
-Dubins / Reeds-Shepp path lengths (:mod:`pushr.curves`).  It shares no
+project's footprint primitive (:mod:`pushr.models.footprint`) and the exact shortest
+Dubins / Reeds-Shepp path lengths (:mod:`pushr.models.curves`).  It shares no
 collision or search code with the planner, so a planner bug cannot vouch for
 itself.
 
@@ -29,7 +29,7 @@ Checks, in order (the :class:`Violation` kinds):
     shortest path), the robots' footprints (car, plus the pushed block while
     pushing) must not interpenetrate each other, the resting blocks or the
     scenario's static obstacles (reported as ``collision_block`` too).
-    Touching is allowed (:data:`pushr.footprint.DEFAULT_TOL`).
+    Touching is allowed (:data:`pushr.models.footprint.DEFAULT_TOL`).
 ``arena``
     every footprint stays inside the scenario's arena.
 ``contact``
@@ -69,11 +69,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..car import CarParams
-from ..curves import curve_length, curve_poses
-from ..errors import FieldError, InputError
-from ..footprint import Footprint, footprint_inside, footprints_overlap
-from ..pose import wrap_scalar
+from pushr.models.car import CarParams
+from pushr.models.curves import curve_length, curve_poses
+from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap
+from pushr.models.pose import wrap_scalar
+from pushr.util.errors import FieldError, InputError
 
 FORMAT = "pushr-plan/1"
 PHASES = ("approach", "push", "backoff", "wait")

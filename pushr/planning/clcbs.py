@@ -26,15 +26,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import PushrError
-from ..footprint import Footprint, footprints_overlap, inflate
-from ..scenario import Scenario
-from ..search.ecbs import LowLevelPlan, RootSpec, SearchLimit, conflict_based_search
-from .constraints import FOREVER, Constraint, moving, static
-from .holonomic import HolonomicHeuristic
-from .hybrid_astar import AgentPlanner, LegFailure
-from .model import AgentSpec, BlockGeometry, PlannerConfig, block_geometry, build_legs
-from .trajectory import SAMPLES_PER_STEP, Trajectory
+from pushr.models.footprint import Footprint, footprints_overlap, inflate
+from pushr.models.scenario import Scenario
+from pushr.planning.constraints import FOREVER, Constraint, moving, static
+from pushr.planning.holonomic import HolonomicHeuristic
+from pushr.planning.hybrid_astar import AgentPlanner, LegFailure
+from pushr.planning.model import AgentSpec, BlockGeometry, PlannerConfig, block_geometry, build_legs
+from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
+from pushr.search.ecbs import LowLevelPlan, RootSpec, SearchLimit, conflict_based_search
+from pushr.util.errors import PushrError
 
 STAGINGS = ("joint", "two-stage")
 

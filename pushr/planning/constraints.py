@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..footprint import footprints_overlap
+from pushr.models.footprint import footprints_overlap
 
 FOREVER = 10**9  # a sample index meaning "from then on"
 

@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from ..footprint import CX, CY
-from ..workspace import Workspace
+from pushr.models.footprint import CX, CY
+from pushr.models.workspace import Workspace
 
 OCTILE = 1.0 / math.cos(math.pi / 8)  # worst ratio of an 8-connected grid path to the straight line: 1.0824
 

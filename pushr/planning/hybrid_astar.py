@@ -4,7 +4,7 @@ State: (x, y, yaw, t, leg).  Each expansion applies the leg profile's motion
 primitives -- forward / reverse (where the profile allows) x straight / left /
 right on arcs of the profile's minimum radius, each one time step of
 ``v_max * dt`` metres -- and a wait, integrated exactly
-(:func:`pushr.kinematics.arc_step`) and checked at its quarter steps and end:
+(:func:`pushr.models.kinematics.arc_step`) and checked at its quarter steps and end:
 the footprint (the car, or car and block while pushing) inside the arena,
 clear of the leg's resting blocks and obstacles, and clear of the robot's CBS
 constraints (:mod:`.constraints`).  A leg ends only by an *analytic
@@ -38,14 +38,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..curves import curve_length, curve_poses
-from ..footprint import Footprint, footprint_inside, footprints_overlap, inflate
-from ..kinematics import arc_step
-from ..pose import wrap_angle, wrap_scalar
-from .constraints import Constraint, ConstraintSet
-from .holonomic import HolonomicHeuristic
-from .model import AgentSpec, BlockGeometry, Leg, PlannerConfig, PoseTuple, block_box
-from .trajectory import SAMPLES_PER_STEP, Trajectory
+from pushr.models.curves import curve_length, curve_poses
+from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap, inflate
+from pushr.models.kinematics import arc_step
+from pushr.models.pose import wrap_angle, wrap_scalar
+from pushr.planning.constraints import Constraint, ConstraintSet
+from pushr.planning.holonomic import HolonomicHeuristic
+from pushr.planning.model import AgentSpec, BlockGeometry, Leg, PlannerConfig, PoseTuple, block_box
+from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 
 PER = SAMPLES_PER_STEP
 CUSP_SAMPLE = 0.02  # m: sampling of a Reeds-Shepp shot to find its cusps

@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..car import CarParams
-from ..footprint import Footprint
-from ..pose import Pose
-from ..scenario import RUN_IN, Scenario
+from pushr.models.car import CarParams
+from pushr.models.footprint import Footprint
+from pushr.models.pose import Pose
+from pushr.models.scenario import RUN_IN, Scenario
 
 PoseTuple = tuple[float, float, float]
 

@@ -6,13 +6,13 @@ import time
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
-from ..car import CarParams
-from ..errors import FieldError
-from ..scenario import Scenario
-from .model import PlannerConfig
+from pushr.models.car import CarParams
+from pushr.models.scenario import Scenario
+from pushr.planning.model import PlannerConfig
+from pushr.util.errors import FieldError
 
 if TYPE_CHECKING:
-    from .clcbs import PlanResult
+    from pushr.planning.clcbs import PlanResult
 
 
 def assignment_for(
@@ -25,7 +25,7 @@ def assignment_for(
                 "--assignment", f"scenario '{scenario.name}' has no fixed assignment; use ecbs-ta or manual"
             )
         return {k: list(v) for k, v in scenario.assignment.items()}, 0.0
-    from ..assignment.solve import assign
+    from pushr.assignment.solve import assign
 
     result = assign(scenario, method=method, car=car, steer_push=steer_push)
     return result.assignment, result.runtime_s
@@ -39,7 +39,7 @@ def plan_document(
     time_limit: float = 60.0,
 ) -> dict[str, Any]:
     """Assign and plan ``scenario``; the ``pushr-plan/1`` document (task-assignment time in ``runtime_s``)."""
-    from .plan_file import plan_to_dict
+    from pushr.planning.plan_file import plan_to_dict
 
     config = config or PlannerConfig()
     assignment, ta_seconds = assignment_for(scenario, method, config.car, config.steer_push)
@@ -65,7 +65,7 @@ def plan_with_clearance(
     to fail with 10,000, 0.9 s with 3,000), and every scenario that can keep it does within 3,000.  The second
     attempt is searched with ``config.fallback_heuristic_weight`` (2.0, upstream's): at 1.5 S4.b with the manual
     assignment took 20 s (22 high-level iterations), at 2.0 1.1 s with the same 25.5 s makespan."""
-    from .clcbs import PlanningFailed, plan_scenario
+    from pushr.planning.clcbs import PlanningFailed, plan_scenario
 
     if config.clearance <= 0.0:
         return plan_scenario(scenario, assignment, config, staging, time_limit)

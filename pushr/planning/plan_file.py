@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..pose import wrap_angle
-from ..strict_yaml import dump_yaml
-from .clcbs import PlanResult
+from pushr.models.pose import wrap_angle
+from pushr.planning.clcbs import PlanResult
+from pushr.util.strict_yaml import dump_yaml
 
 FORMAT = "pushr-plan/1"
 

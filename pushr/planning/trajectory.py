@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..footprint import Footprint
-from .model import BlockGeometry, block_box
+from pushr.models.footprint import Footprint
+from pushr.planning.model import BlockGeometry, block_box
 
 SAMPLES_PER_STEP = 4  # collision samples per time step: the state and three interior points
 

@@ -38,9 +38,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from pushing_mechanics.geometry import pressure_c
 from pushing_mechanics.sliding import car_pusher_twist, quasistatic_contact
-
-from ..car import CarParams
-from ..pose import wrap_angle
+from pushr.models.car import CarParams
+from pushr.models.pose import wrap_angle
 
 FREE = -1  # contact index of a block no bumper touches
 

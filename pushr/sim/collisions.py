@@ -1,7 +1,7 @@
 """What ends a trial as a failure: robots, pushed blocks and obstacles that overlap, and footprints leaving the arena.
 
 Checked on the true state after every control period (for any plant), with the project's one footprint module
-(:mod:`pushr.footprint`): car bodies, blocks (the one on a car's bumper touches that car by design: flush contact
+(:mod:`pushr.models.footprint`): car bodies, blocks (the one on a car's bumper touches that car by design: flush contact
 is not an overlap), and the workspace's obstacles.  Shapes must interpenetrate by more than ``tol`` (default
 1 mm) to count, so flush contact and round-off never do.
 
@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..car import CarParams
-from ..footprint import HX, HY, Footprint, footprint_inside, overlap_matrix
-from ..scenario import Scenario
+from pushr.models.car import CarParams
+from pushr.models.footprint import HX, HY, Footprint, footprint_inside, overlap_matrix
+from pushr.models.scenario import Scenario
 
 COLLISION_TOL = 1e-3  # m
 _UNIT_SQUARE = Footprint.square(1.0)  # placed, then given each block's half side

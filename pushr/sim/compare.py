@@ -27,12 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from ..control.base import RobotPlan
-from ..control.factory import make_controller
-from ..control.reference import Reference
-from ..metrics.tracking import TrackingMetrics, tracking_metrics
-from .executor import TrialLog, execute
-from .plant import KinematicPlant, PlantNoise
+from pushr.control.base import RobotPlan
+from pushr.control.factory import make_controller
+from pushr.control.reference import Reference
+from pushr.metrics.tracking import TrackingMetrics, tracking_metrics
+from pushr.sim.executor import TrialLog, execute
+from pushr.sim.plant import KinematicPlant, PlantNoise
 
 SUMMARY_KEYS = (
     "controller",

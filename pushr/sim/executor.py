@@ -6,7 +6,7 @@ The plan is "published" at t = 0.  Each period: the plant is measured; every rob
 plant advances one period.  Logged per period: time, true robot poses, commands, solve times and solver
 statuses, and the blocks' poses and contact state.  An optional ``monitor`` looks at the plant after every
 period and may end the run early with a reason (a collision, or the work being done).  After every control
-call it raises a Ctrl-C or SIGTERM that arrived meanwhile (:func:`pushr.interrupt.check`), even one the
+call it raises a Ctrl-C or SIGTERM that arrived meanwhile (:func:`pushr.util.interrupt.check`), even one the
 controller's solver swallowed.
 
 Before the first period every controller is warmed up (:func:`pushr.control.base.warm_up`, on the true start
@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import interrupt
-from ..control.base import Controller, Observation, warm_up
-from .blocks import bumper_offsets
-from .plant import Plant
+from pushr.control.base import Controller, Observation, warm_up
+from pushr.sim.blocks import bumper_offsets
+from pushr.sim.plant import Plant
+from pushr.util import interrupt
 
 Monitor = Callable[[float, Plant], str | None]  # (time after the period, plant) -> reason to stop, or None
 

@@ -16,9 +16,9 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..car import CarParams
-from ..kinematics import step
-from .blocks import BlockEvent, BlockPhysics, QuasistaticBlocks
+from pushr.models.car import CarParams
+from pushr.models.kinematics import step
+from pushr.sim.blocks import BlockEvent, BlockPhysics, QuasistaticBlocks
 
 
 @dataclass(frozen=True)

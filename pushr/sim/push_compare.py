@@ -1,6 +1,6 @@
 """``pushr mpc compare-push``: the paper's clipped sampling MPC against the pushing-aware NMPC, on whole trials.
 
-Each trial is the PuSHR pipeline (ECBS-TA, CL-CBS, :func:`pushr.trial.run_trial`) with the system's controller
+Each trial is the PuSHR pipeline (ECBS-TA, CL-CBS, :func:`pushr.trial.run.run_trial`) with the system's controller
 swapped, in the kinematic plant (quasistatic blocks) or pybullet, the blocks' friction set to the *simulator's*
 ``sim_mu`` while the pushing NMPC assumes ``assumed_mu``: ``sim_mu < assumed_mu`` is the model mismatch in which
 the NMPC allows turns the real block does not follow.  The sampling MPC's model of the block is its steering clip
@@ -28,11 +28,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import FieldError
-from ..planning.model import PlannerConfig
-from ..scenario import Scenario
-from .blocks import BlockPhysics, lateral_offsets
-from .executor import TrialLog
+from pushr.models.scenario import Scenario
+from pushr.planning.model import PlannerConfig
+from pushr.sim.blocks import BlockPhysics, lateral_offsets
+from pushr.sim.executor import TrialLog
+from pushr.util.errors import FieldError
 
 PUSH_CONTROLLERS = "sampling,pushing-nmpc"
 AVOIDING = ("nmpc", "pushing-nmpc")  # controllers whose collision constraints --trust-plan switches off
@@ -145,7 +145,7 @@ def run_record(
     avoidance: bool = True,
     d_safe: float | None = None,
 ) -> PushRun:
-    """A :class:`PushRun` from a :class:`pushr.trial.TrialResult`."""
+    """A :class:`PushRun` from a :class:`pushr.trial.run.TrialResult`."""
     log = result.log
     errors = [float(v) for v in result.block_errors_m.values()]
     if log is not None and log.solve_ms.size:
@@ -278,8 +278,8 @@ def compare_push(
     so an interrupted comparison resumes.  ``on_trial(run, reused)`` after each trial.  ``avoidance=False``: the
     NMPCs without their collision constraints (they trust the plan's separation, as the sampling MPC with the
     paper's weights in effect does); ``d_safe``: their distance between body centres instead of 0.6 m."""
-    from ..systems import get_system
-    from ..trial import TrialConfig, prepare_trial, run_trial
+    from pushr.trial.run import TrialConfig, prepare_trial, run_trial
+    from pushr.trial.systems import get_system
 
     car_planner = PlannerConfig() if plan_steer is None else PlannerConfig(steer_push=plan_steer)
     steer = car_planner.push_steer

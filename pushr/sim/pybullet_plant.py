@@ -53,18 +53,17 @@ from pushing_mechanics.pybullet_validation import (
     set_contact_dynamics,
     support_points,
 )
-
-from ..atomic import atomic_path
-from ..car import CarParams
-from ..errors import FieldError
-from ..kinematics import step
-from ..pose import wrap_angle
-from .blocks import FREE, BlockEvent, BlockPhysics
-from .plant import KinematicPlant, Measurement, PlantNoise
+from pushr.models.car import CarParams
+from pushr.models.kinematics import step
+from pushr.models.pose import wrap_angle
+from pushr.sim.blocks import FREE, BlockEvent, BlockPhysics
+from pushr.sim.plant import KinematicPlant, Measurement, PlantNoise
+from pushr.util.atomic import atomic_path
+from pushr.util.errors import FieldError
 
 p = import_pybullet_quietly()
 
-DEFAULT_MU = 0.3  # bumper-block friction when none is given: see pushr.trial.SIM_DEFAULT_MU
+DEFAULT_MU = 0.3  # bumper-block friction when none is given: see pushr.trial.run.SIM_DEFAULT_MU
 CAR_MASS_KG = 1000.0  # heavy compared with a cube: the contact barely perturbs the car between pose resets
 BODY_Z = (0.1, 0.9)  # the car box's vertical extent as fractions of the block size: never touches the floor
 CONTACT_GAP = 0.005  # m: a block farther than this from the bumper face has left it
@@ -343,7 +342,7 @@ class _VideoWriter:
     def __init__(self, plant: PybulletPlant, path: Path, ffmpeg: str | None) -> None:
         assert ffmpeg is not None
         self.plant, self.path = plant, path
-        self._output = contextlib.ExitStack()  # pushr.atomic: a temporary file, renamed onto path when complete
+        self._output = contextlib.ExitStack()  # pushr.util.atomic: a temporary file, renamed onto path when complete
         self.tmp = self._output.enter_context(atomic_path(path, "--video"))
         w, h = VIDEO_SIZE
         self.proc: subprocess.Popen[bytes] | None = subprocess.Popen(

@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from .car import CarParams
+from pushr.models.car import CarParams
 
 DEFAULT_TOL = 1e-9
 

@@ -16,7 +16,7 @@ tasks than they say, the lowest-numbered ones are used (ex9 lists a fourth car
 with ``num_agent: 3``).  Robots keep their upstream names (``car1`` ...);
 blocks are ``block1`` ... (``taskN`` becomes ``blockN``; waypoint pairs are
 numbered in car order).  Only the conversion happens here; the result is
-validated like any other scenario by :func:`pushr.scenario.validate`.
+validated like any other scenario by :func:`pushr.models.scenario.validate`.
 """
 
 from __future__ import annotations
@@ -25,11 +25,11 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
-from . import strict_yaml as sy
-from .errors import ScenarioError
-from .pose import Pose
-from .scenario import Block, Robot, Scenario
-from .workspace import Rect, Workspace
+from pushr.models.pose import Pose
+from pushr.models.scenario import Block, Robot, Scenario
+from pushr.models.workspace import Rect, Workspace
+from pushr.util import strict_yaml as sy
+from pushr.util.errors import ScenarioError
 
 _CAR = re.compile(r"^car(\d+)$")
 _TASK = re.compile(r"^task(\d+)$")

@@ -1,4 +1,4 @@
-"""Pictures of a trial (:class:`pushr.trial.TrialResult`): a summary figure and a GIF animation.
+"""Pictures of a trial (:class:`pushr.trial.run.TrialResult`): a summary figure and a GIF animation.
 
 - :func:`trial_figure`: the (perturbed) scenario with its starts faded, each robot's planned path thin and
   dashed and its executed path solid in the robot's colour, its final footprint outlined; each block's trace in
@@ -25,16 +25,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .atomic import atomic_path
-from .car import CarParams
-from .errors import FieldError
-from .footprint import Footprint
-from .viz import block_colors, plt, robot_legend, scenario_figure
+from pushr.models.car import CarParams
+from pushr.models.footprint import Footprint
+from pushr.util.atomic import atomic_path
+from pushr.util.errors import FieldError
+from pushr.viz.scene import block_colors, plt, robot_legend, scenario_figure
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .trial import TrialResult
+    from pushr.trial.run import TrialResult
 
 START_ALPHA = 0.3  # the robots and blocks at their starts, faded under what happened
 GIF_DPI = 100  # dots per inch the GIF is rendered at (only the pixel size matters)

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .pose import wrap_angle
+from pushr.models.pose import wrap_angle
 
 
 def _sinc(x: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -2,9 +2,9 @@
 
 ``load_scenario("S4.a")`` loads a built-in scenario (``experiments/scenarios/``);
 ``load_scenario("path/to/file.yaml")`` loads a file in the project's own
-format or in any upstream PuSHR benchmark layout (:mod:`pushr.upstream_scenarios`).
-Every scenario is validated (:func:`pushr.scenario.validate`) before it is
-returned; every problem raises :class:`~pushr.errors.ScenarioError`.
+format or in any upstream PuSHR benchmark layout (:mod:`pushr.models.upstream_scenarios`).
+Every scenario is validated (:func:`pushr.models.scenario.validate`) before it is
+returned; every problem raises :class:`~pushr.util.errors.ScenarioError`.
 
 The project's format (``pushr-scenario/1``, documented in docs/scenarios.md)::
 
@@ -35,13 +35,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from . import strict_yaml as sy
-from .car import CarParams
-from .errors import ScenarioError
-from .pose import Pose
-from .scenario import DEFAULT_BLOCK_SIZE, Block, Robot, Scenario, validate
-from .upstream_scenarios import looks_upstream, parse_upstream
-from .workspace import Obstacle, Rect, Workspace
+from pushr.models.car import CarParams
+from pushr.models.pose import Pose
+from pushr.models.scenario import DEFAULT_BLOCK_SIZE, Block, Robot, Scenario, validate
+from pushr.models.upstream_scenarios import looks_upstream, parse_upstream
+from pushr.models.workspace import Obstacle, Rect, Workspace
+from pushr.util import strict_yaml as sy
+from pushr.util.errors import ScenarioError
 
 FORMAT = "pushr-scenario/1"
 E = ScenarioError

@@ -31,24 +31,24 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .assignment.solve import AssignmentError, AssignmentTimeout
-from .car import CarParams
-from .control.base import RobotPlan
-from .control.factory import make_controller
-from .control.reference import Reference
-from .control.synthetic import phase_limits
-from .errors import FieldError
-from .metrics.tracking import cross_track_and_timing, minimum_distance
-from .metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
-from .planning.clcbs import PlanningFailed
-from .planning.model import PlannerConfig, build_legs
-from .pose import Pose
-from .scenario import Scenario
-from .sim.blocks import BlockPhysics, initial_block_poses
-from .sim.collisions import CollisionChecker
-from .sim.executor import TrialLog, execute
-from .sim.plant import KinematicPlant, Plant, PlantNoise
-from .systems import System
+from pushr.assignment.solve import AssignmentError, AssignmentTimeout
+from pushr.control.base import RobotPlan
+from pushr.control.factory import make_controller
+from pushr.control.reference import Reference
+from pushr.control.synthetic import phase_limits
+from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
+from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
+from pushr.models.car import CarParams
+from pushr.models.pose import Pose
+from pushr.models.scenario import Scenario
+from pushr.planning.clcbs import PlanningFailed
+from pushr.planning.model import PlannerConfig, build_legs
+from pushr.sim.blocks import BlockPhysics, initial_block_poses
+from pushr.sim.collisions import CollisionChecker
+from pushr.sim.executor import TrialLog, execute
+from pushr.sim.plant import KinematicPlant, Plant, PlantNoise
+from pushr.trial.systems import System
+from pushr.util.errors import FieldError
 
 SIMS = ("kinematic", "pybullet")
 # The simulators' default bumper-block friction.  Kinematic: 0.25, for which the ellipsoid model gives the paper's
@@ -203,7 +203,7 @@ def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams
     if sim == "kinematic":
         return KinematicPlant(scenario.robot_starts(), **common)
     if sim == "pybullet":
-        from .sim.pybullet_plant import PybulletPlant
+        from pushr.sim.pybullet_plant import PybulletPlant
 
         arena = scenario.workspace.arena.as_array()
         return PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video, view=arena)
@@ -281,12 +281,12 @@ def prepare_trial(scenario: Scenario, system: System, config: TrialConfig) -> Pr
     plan_started = time.perf_counter()
     assignment: dict[str, list[str]] = {}
     try:
-        from .planning.pipeline import assignment_for
+        from pushr.planning.pipeline import assignment_for
 
         assignment, _ = assignment_for(perturbed, system.assignment, car, config.planner.steer_push)
         if system.plans:
-            from .planning.pipeline import plan_with_clearance
-            from .planning.plan_file import plan_to_dict
+            from pushr.planning.pipeline import plan_with_clearance
+            from pushr.planning.plan_file import plan_to_dict
 
             result = plan_with_clearance(perturbed, assignment, config.planner, "joint", config.planning_time_limit)
             plan_doc: dict[str, Any] | None = plan_to_dict(result)

@@ -3,8 +3,8 @@
 A scenario is the input of every layer: the robots' start poses (rear-axle
 centre, CCW yaw), the blocks' start and goal centres (orientation ignored, as
 in the paper), the workspace, and optionally a fixed assignment of blocks to
-robots.  Files are read by :mod:`pushr.scenario_io`; this module holds the
-objects and :func:`validate`, which raises :class:`~pushr.errors.ScenarioError`
+robots.  Files are read by :mod:`pushr.models.scenario_io`; this module holds the
+objects and :func:`validate`, which raises :class:`~pushr.util.errors.ScenarioError`
 naming the offending field.
 """
 
@@ -18,11 +18,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .car import CarParams
-from .errors import ScenarioError
-from .footprint import Footprint, footprint_inside, footprints_overlap, pairwise_overlap
-from .pose import Pose, wrap_scalar
-from .workspace import Workspace
+from pushr.models.car import CarParams
+from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap, pairwise_overlap
+from pushr.models.pose import Pose, wrap_scalar
+from pushr.models.workspace import Workspace
+from pushr.util.errors import ScenarioError
 
 DEFAULT_BLOCK_SIZE = 0.1  # m, the paper's wooden cubes
 RUN_IN = 0.5  # m: the straight drive from the pre-contact pose into contact (the planner's PlannerConfig.run_in)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .pose import Pose, wrap_angle
+from pushr.models.pose import Pose, wrap_angle
 
 
 @lru_cache(maxsize=64)

@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from .errors import FieldError
+from pushr.util.errors import FieldError
 
 ErrorType = type[FieldError]
 

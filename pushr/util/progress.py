@@ -19,7 +19,7 @@ import time
 from collections.abc import Iterable, Iterator
 from typing import Any, TextIO, TypeVar
 
-from .errors import FieldError
+from pushr.util.errors import FieldError
 
 T = TypeVar("T")
 INTERVAL_S = 10.0

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .footprint import Footprint
+from pushr.models.footprint import Footprint
 
 DEFAULT_ARENA_MARGIN = 0.5  # m, arena = bounds grown by this on every side
 
@@ -77,7 +77,7 @@ class Obstacle:
         return (self.center[0], self.center[1], self.yaw)
 
     def placed(self) -> NDArray[np.float64]:
-        """The obstacle as a placed footprint ``(1, 6)`` (see :mod:`pushr.footprint`)."""
+        """The obstacle as a placed footprint ``(1, 6)`` (see :mod:`pushr.models.footprint`)."""
         return self.footprint.place(self.pose)
 
 

@@ -28,7 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from multiprocessing.connection import Connection
 
-from . import interrupt
+from pushr.util import interrupt
 
 
 def _watch_coordinator(lifeline: Connection) -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from .errors import InputError
+from pushr.util.errors import InputError
 
 
 @dataclass(frozen=True, slots=True)

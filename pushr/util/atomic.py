@@ -12,7 +12,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .errors import FieldError
+from pushr.util.errors import FieldError
 
 
 def _umask() -> int:

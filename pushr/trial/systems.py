@@ -18,8 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from .control.factory import CONTROLLERS
-from .errors import FieldError
+from pushr.control.factory import CONTROLLERS
+from pushr.util.errors import FieldError
 
 
 @dataclass(frozen=True)

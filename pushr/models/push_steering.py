@@ -9,8 +9,7 @@ more steering than the car has; planning with it would give turns the car cannot
 from __future__ import annotations
 
 from pushing_mechanics import PusherGeometry, steering_limit
-
-from .car import CarParams
+from pushr.models.car import CarParams
 
 
 def usable_push_steer(mu: float, car: CarParams, block_size: float = 0.1) -> float:

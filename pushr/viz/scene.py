@@ -1,4 +1,4 @@
-"""Pictures of scenarios and plans with matplotlib (trials: :mod:`pushr.viz_trial`).
+"""Pictures of scenarios and plans with matplotlib (trials: :mod:`pushr.viz.trial`).
 
 Drawn as in the paper's scenario figure: cars as their footprints at the
 start poses with a heading arrow, blocks as squares, goals as circles of the
@@ -20,11 +20,11 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 
-from .atomic import atomic_path  # noqa: E402
-from .car import CarParams  # noqa: E402
-from .errors import FieldError  # noqa: E402
-from .footprint import Footprint, box_corners  # noqa: E402
-from .scenario import Scenario  # noqa: E402
+from pushr.models.car import CarParams  # noqa: E402
+from pushr.models.footprint import Footprint, box_corners  # noqa: E402
+from pushr.models.scenario import Scenario  # noqa: E402
+from pushr.util.atomic import atomic_path  # noqa: E402
+from pushr.util.errors import FieldError  # noqa: E402
 
 ROBOT_FACE = "#d9d9d9"
 ROBOT_EDGE = "#303030"
