@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import FancyBboxPatch  # noqa: E402
+from matplotlib.figure import Figure
+from matplotlib.patches import FancyBboxPatch
 
 # (x centre, title, detail) of the pipeline's stages, left to right, in data units (0..12 x 0..4).
 STAGES = (
@@ -23,7 +19,8 @@ WIDTH, HEIGHT, ROW = 1.7, 1.2, 2.2
 def architecture_figure() -> Figure:
     """The pipeline as boxes and arrows: offline (assignment, planning) and online (MPC, robots) groups, the
     plans handed over once, the robots' poses fed back to every MPC."""
-    fig, ax = plt.subplots(figsize=(11, 3.2), layout="constrained")
+    fig = Figure(figsize=(11, 3.2), layout="constrained")
+    ax = fig.subplots()
     ax.set_xlim(-0.1, 11.9)
     ax.set_ylim(0.0, 4.0)
     ax.axis("off")

@@ -13,20 +13,16 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-import matplotlib
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from pushr.assignment.solve import assign  # noqa: E402
-from pushr.models.scenario import Scenario  # noqa: E402
-from pushr.planning.clcbs import PlanResult  # noqa: E402
-from pushr.planning.model import PlannerConfig  # noqa: E402
-from pushr.planning.pipeline import plan_with_clearance  # noqa: E402
-from pushr.util.pool import worker_pool  # noqa: E402
-from pushr.util.progress import Progress  # noqa: E402
-from pushr.viz.scene import draw_plan, draw_scenario  # noqa: E402
+from pushr.assignment.solve import assign
+from pushr.models.scenario import Scenario
+from pushr.planning.clcbs import PlanResult
+from pushr.planning.model import PlannerConfig
+from pushr.planning.pipeline import plan_with_clearance
+from pushr.util.pool import worker_pool
+from pushr.util.progress import Progress
+from pushr.viz.scene import draw_plan, draw_scenario
 
 PLAN_TIME_LIMIT = 60.0  # s per plan, the trials' planning limit
 
@@ -113,7 +109,8 @@ def assignment_study(
 def ta_quality_figure(study: AssignmentStudy) -> Figure:
     """Planned makespan (s) against the ECBS-TA cost of every assignment; ECBS-TA's (optimal) pick and the median
     assignment marked.  Assignments without a plan are drawn at the top as crosses."""
-    fig, ax = plt.subplots(figsize=(5.2, 3.6), layout="constrained")
+    fig = Figure(figsize=(5.2, 3.6), layout="constrained")
+    ax = fig.subplots()
     found = [(p.ta_cost, p.makespan_s) for p in study.points if p.makespan_s is not None]
     top = max((m for _, m in found), default=1.0) * 1.08
     ax.scatter([c for c, _ in found], [m for _, m in found], s=22, color="0.45", label="assignment")
@@ -137,7 +134,8 @@ def ta_quality_figure(study: AssignmentStudy) -> Figure:
 
 def ta_simplify_figure(study: AssignmentStudy) -> Figure:
     """The plans of the median (manual) assignment and of ECBS-TA's assignment side by side."""
-    fig, axes = plt.subplots(1, 2, figsize=(7.2, 5.6), layout="constrained")
+    fig = Figure(figsize=(7.2, 5.6), layout="constrained")
+    axes = fig.subplots(1, 2)
     fig.suptitle(
         f"{study.scenario.name}: CL-CBS plans under two assignments (push solid, approach dashed, backoff dotted)",
         fontsize=9,

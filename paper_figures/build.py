@@ -83,17 +83,12 @@ def _records(path: str | os.PathLike[str], option: str, selection: Selection | N
 
 
 def _save(fig: Any, out: Path, name: str, dpi: int) -> list[str]:
-    import matplotlib.pyplot as plt
-
     files = []
-    try:
-        for fmt in ("png", "pdf"):
-            path = out / f"{name}.{fmt}"
-            with atomic_path(path, "--out") as tmp:
-                fig.savefig(tmp, dpi=dpi, format=fmt)
-            files.append(str(path))
-    finally:
-        plt.close(fig)
+    for fmt in ("png", "pdf"):
+        path = out / f"{name}.{fmt}"
+        with atomic_path(path, "--out") as tmp:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
+        files.append(str(path))
     return files
 
 

@@ -14,15 +14,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import matplotlib
+import pandas as pd
+import seaborn as sns
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-import seaborn as sns  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from experiments.tables import (  # noqa: E402
+from experiments.tables import (
     SCENARIOS,
     SYSTEM_NAMES,
     SYSTEMS,
@@ -161,9 +157,8 @@ def ablation_figure(records: list[dict[str, Any]]) -> Figure:
     frame = pd.DataFrame(records)
     frame["System"] = frame["system"].map(lambda s: SYSTEM_NAMES.get(s, s))
     names = [SYSTEM_NAMES.get(s, s) for s in systems]
-    fig, (left, right) = plt.subplots(
-        1, 2, figsize=(13, 3.9), layout="constrained", gridspec_kw={"width_ratios": [1.0, 1.6]}
-    )
+    fig = Figure(figsize=(13, 3.9), layout="constrained")
+    left, right = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.0, 1.6]})
     success = frame.pivot(index="System", columns="scenario", values="success_rate").reindex(
         index=names, columns=scenarios
     )
@@ -225,7 +220,8 @@ def lab_figure(records: list[dict[str, Any]], plants: list[str] | None = None) -
     _, scenarios = _ordered(records)
     names = _names(records)
     series = _series(records)
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), layout="constrained")
+    fig = Figure(figsize=(9, 3.4), layout="constrained")
+    axes = fig.subplots(1, 2)
     width = 0.8 / max(len(series), 1)
     index = {(r["system"], r.get("config_hash", ""), r["scenario"]): r for r in records}
     panels = (

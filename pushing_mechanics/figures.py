@@ -16,20 +16,16 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon, Rectangle
+from numpy.typing import NDArray
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Polygon, Rectangle  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
-
-from pushing_mechanics.contact import FACETS, contact_points, contact_wrench_edges, friction_cone_edges  # noqa: E402
-from pushing_mechanics.derivation import car_block_twist, motion_cone_margins  # noqa: E402
-from pushing_mechanics.geometry import PusherGeometry  # noqa: E402
-from pushing_mechanics.limit_surface import twist_of_wrench  # noqa: E402
-from pushing_mechanics.limits import steering_limit, steering_limits  # noqa: E402
+from pushing_mechanics.contact import FACETS, contact_points, contact_wrench_edges, friction_cone_edges
+from pushing_mechanics.derivation import car_block_twist, motion_cone_margins
+from pushing_mechanics.geometry import PusherGeometry
+from pushing_mechanics.limit_surface import twist_of_wrench
+from pushing_mechanics.limits import steering_limit, steering_limits
 
 CONE = "#5c2686"
 TWIST = "#36cdc4"
@@ -73,7 +69,7 @@ def pushing_figure(
     ellipsoid = steering_limit(mu, g)
     stable = steering_limit(mu, g, "stable")
     edges = {k: np.array(w, dtype=float) for k, w in contact_wrench_edges(mu, a).items()}
-    fig = plt.figure(figsize=(19, 4.3), layout="constrained")
+    fig = Figure(figsize=(19, 4.3), layout="constrained")
     fig.suptitle(
         f"Stable pushing, mu = {mu:g}, block {g.block_size:g} m, D = {d:.3g} m: "
         f"R_min {ellipsoid.r_min_m:.3f} m / phi_push {ellipsoid.steer_max_rad:.3f} rad (ellipsoid), "
@@ -205,7 +201,8 @@ def sweep_figure(
     g = geometry or PusherGeometry()
     ell = steering_limits(mu, g, "ellipsoid")
     stb = steering_limits(mu, g, "stable")
-    fig, (ax_r, ax_p) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax_r, ax_p = fig.subplots(1, 2)
     for data, label, color in ((ell, "ellipsoid limit surface", STABLE), (stb, "Lynch-Mason STABLE", "#2a6f97")):
         ax_r.plot(mu, data["r_min_m"], color=color, label=label)
         ax_p.plot(mu, data["steer_max_rad"], color=color, label=label)

@@ -77,7 +77,10 @@ def hausdorff(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.floa
 def dispersion_library(
     K: int, T: int, samples: int, steer_range: float, blocks: int, wheelbase: float, speed: float, dt: float
 ) -> NDArray[np.float64]:
-    """K steering sequences ``(K, T)`` chosen by greedy max-min Hausdorff dispersion of their rollouts."""
+    """K steering sequences ``(K, T)`` chosen by greedy max-min Hausdorff dispersion of their rollouts.
+
+    Cached (the greedy choice takes ~0.1 s) and shared by every controller with the same arguments, so the array
+    is read-only: a caller that wants to change it copies it."""
     if T % blocks:
         raise ValueError(f"T ({T}) must be a multiple of blocks ({blocks})")
     values = np.linspace(-steer_range, steer_range, samples)
@@ -90,7 +93,9 @@ def dispersion_library(
         best = int(np.argmax(nearest))  # farthest from the chosen set (first index on ties: deterministic)
         chosen.append(best)
         nearest = np.minimum(nearest, hausdorff(paths, paths[best : best + 1])[:, 0])
-    return candidates[chosen]
+    library = candidates[chosen]
+    library.flags.writeable = False
+    return library
 
 
 class SamplingMPC(CopyWarmUp):

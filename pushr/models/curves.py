@@ -8,7 +8,7 @@ interpolation).  Poses are rear-axle (x, y, CCW yaw).
 
 from __future__ import annotations
 
-from functools import lru_cache
+import threading
 from typing import Any
 
 import numpy as np
@@ -16,15 +16,26 @@ from numpy.typing import ArrayLike, NDArray
 
 from pushr.models.pose import Pose, wrap_angle
 
+_SCRATCH = threading.local()  # per thread: OMPL states are mutable scratch, and the lab runs threads
 
-@lru_cache(maxsize=64)
+
 def _space(reverse: bool, radius: float) -> tuple[Any, Any, Any, Any]:
-    """An OMPL state space and three reusable states.  (The Python wrapper owns and frees the states;
-    calling ``freeState`` on them double-frees and crashes.)"""
-    from ompl import base as ob  # imported lazily: OMPL is only needed where curves are
+    """This thread's OMPL state space and three reusable states for (``reverse``, ``radius``): each thread
+    its own, so two threads (the lab's robot nodes, a coordinator) never write each other's states.  (The
+    Python wrapper owns and frees the states; calling ``freeState`` on them double-frees and crashes.)"""
+    spaces: dict[tuple[bool, float], tuple[Any, Any, Any, Any]] | None = getattr(_SCRATCH, "spaces", None)
+    if spaces is None:
+        spaces = _SCRATCH.spaces = {}
+    key = (reverse, radius)
+    found = spaces.get(key)
+    if found is None:
+        from ompl import base as ob  # imported lazily: OMPL is only needed where curves are
 
-    space = ob.ReedsSheppStateSpace(radius) if reverse else ob.DubinsStateSpace(radius)
-    return space, space.allocState(), space.allocState(), space.allocState()
+        if len(spaces) >= 64:  # a few radii are in use at a time; do not grow without bound
+            spaces.clear()
+        space = ob.ReedsSheppStateSpace(radius) if reverse else ob.DubinsStateSpace(radius)
+        found = spaces[key] = (space, space.allocState(), space.allocState(), space.allocState())
+    return found
 
 
 def _set(state: Any, pose: Pose | ArrayLike) -> None:

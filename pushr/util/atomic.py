@@ -1,4 +1,4 @@
-"""Write output files atomically: a temporary file in the target directory, then a rename.
+"""Write output files atomically: a temporary file in the target directory, flushed to disk, then a rename.
 
 A command that fails half-way, or is interrupted, never leaves a truncated
 output file behind, and an existing file is replaced only by a complete one.
@@ -8,17 +8,45 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from pathlib import Path
 
 from pushr.util.errors import FieldError
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def _create_temporary(target: Path) -> Path:
+    """A new empty file beside ``target`` with a random name that keeps its suffix, created with mode 0666 less
+    the process umask, which the kernel applies (:func:`tempfile.mkstemp` makes 0600, and reading the umask means
+    setting it, process-wide, for a moment: not safe with threads)."""
+    for _ in range(100):
+        name = target.parent / f".{target.name}.{secrets.token_hex(6)}{target.suffix or '.tmp'}"
+        try:
+            fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return name
+    raise FileExistsError(f"no free temporary name beside {target}")
+
+
+def _fsync(path: Path) -> None:
+    """Flush ``path``'s data to the disk before it is renamed into place (else a power cut after the rename can
+    leave an empty file under the final name), then the directory entry of the rename itself."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_directory(directory: Path) -> None:
+    with contextlib.suppress(OSError):  # not every file system lets a directory be opened or synced
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
 
 
 def _prepare(path: str | os.PathLike[str], field: str) -> Path:
@@ -41,15 +69,14 @@ def atomic_path(path: str | os.PathLike[str], field: str = "output") -> Iterator
     """
     target = _prepare(path, field)
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=target.parent)
+        tmp = _create_temporary(target)
     except OSError as exc:
         raise FieldError(field, f"cannot write to '{target.parent}': {exc.strerror or exc}") from None
-    os.close(fd)
-    tmp = Path(tmp_name)
     try:
         yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file normal permissions
+        _fsync(tmp)
         os.replace(tmp, target)
+        _fsync_directory(target.parent)
     finally:
         if tmp.exists():
             tmp.unlink()

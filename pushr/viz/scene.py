@@ -13,18 +13,16 @@ from collections.abc import Iterable
 from typing import Any
 
 import matplotlib
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Polygon, Rectangle
 
-matplotlib.use("Agg")  # headless: pictures are written to files, never shown
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
-
-from pushr.models.car import CarParams  # noqa: E402
-from pushr.models.footprint import Footprint, box_corners  # noqa: E402
-from pushr.models.scenario import Scenario  # noqa: E402
-from pushr.util.atomic import atomic_path  # noqa: E402
-from pushr.util.errors import FieldError  # noqa: E402
+from pushr.models.car import CarParams
+from pushr.models.footprint import Footprint, box_corners
+from pushr.models.scenario import Scenario
+from pushr.util.atomic import atomic_path
+from pushr.util.errors import FieldError
 
 ROBOT_FACE = "#d9d9d9"
 ROBOT_EDGE = "#303030"
@@ -32,7 +30,7 @@ ROBOT_EDGE = "#303030"
 
 def block_colors(n: int) -> list[Any]:
     """``n`` distinct colours, one per block (tab10, then tab20)."""
-    cmap = plt.get_cmap("tab10" if n <= 10 else "tab20")
+    cmap = matplotlib.colormaps["tab10" if n <= 10 else "tab20"]
     return [cmap(i % cmap.N) for i in range(n)]
 
 
@@ -101,7 +99,9 @@ def scenario_figure(scenario: Scenario, car: CarParams | None = None, height: fl
     goes to :func:`draw_scenario`."""
     arena = scenario.workspace.arena
     width = max(2.5, min(10.0, height * arena.width / arena.height + 0.6))
-    fig, ax = plt.subplots(figsize=(width, height), layout="constrained")
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)  # its own raster canvas (the GIF blits on it): no pyplot, no global backend
+    ax = fig.subplots()
     draw_scenario(ax, scenario, car, **draw)
     ax.set_title(f"{scenario.name}: {len(scenario.robots)} robots, {len(scenario.blocks)} blocks", fontsize=9)
     ax.set_xlabel("x (m)", fontsize=7)
@@ -126,15 +126,12 @@ def robot_legend(ax: Axes, names: Iterable[str]) -> None:
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], field: str = "--png", dpi: int = 150) -> None:
-    """Write a figure atomically and close it; the format follows the suffix (PNG when none)."""
-    try:
-        fmt = os.path.splitext(os.fspath(path))[1][1:].lower() or "png"
-        if fmt not in fig.canvas.get_supported_filetypes():
-            raise FieldError(field, f"unsupported picture format '.{fmt}' (use .png, .pdf or .svg)")
-        with atomic_path(path, field) as tmp:
-            fig.savefig(tmp, dpi=dpi, format=fmt)
-    finally:
-        plt.close(fig)
+    """Write a figure atomically; the format follows the suffix (PNG when none)."""
+    fmt = os.path.splitext(os.fspath(path))[1][1:].lower() or "png"
+    if fmt not in fig.canvas.get_supported_filetypes():
+        raise FieldError(field, f"unsupported picture format '.{fmt}' (use .png, .pdf or .svg)")
+    with atomic_path(path, field) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=fmt)
 
 
 def plan_figure(scenario: Scenario, trajectories: dict[str, Any], car: CarParams | None = None) -> Figure:
@@ -151,7 +148,7 @@ def draw_plan(ax: Axes, trajectories: dict[str, Any], car: CarParams | None = No
     """Each robot's planned path (``trajectories``: robot id -> an object with ``poses`` ``(K, 3)`` and
     ``phases``) on ``ax``, over a scenario drawn by :func:`draw_scenario`: pushes solid, approaches dashed,
     backing off dotted, in one colour per robot; each robot's final pose outlined."""
-    cmap = plt.get_cmap("Dark2")
+    cmap = matplotlib.colormaps["Dark2"]
     styles = {"push": "-", "approach": "--", "backoff": ":"}
     footprint = Footprint.car(car or CarParams())
     for i, (robot, traj) in enumerate(trajectories.items()):

@@ -22,6 +22,7 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import matplotlib
 import numpy as np
 from numpy.typing import NDArray
 
@@ -29,7 +30,7 @@ from pushr.models.car import CarParams
 from pushr.models.footprint import Footprint
 from pushr.util.atomic import atomic_path
 from pushr.util.errors import FieldError
-from pushr.viz.scene import block_colors, plt, robot_legend, scenario_figure
+from pushr.viz.scene import block_colors, robot_legend, scenario_figure
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -48,7 +49,7 @@ MAX_GIF_SIZE = 4000  # px: the largest (every frame is held in memory until the 
 
 def robot_colors(n: int) -> list[Any]:
     """``n`` robot colours (Dark2, as in the plan figure)."""
-    cmap = plt.get_cmap("Dark2")
+    cmap = matplotlib.colormaps["Dark2"]
     return [cmap(i % cmap.N) for i in range(n)]
 
 
@@ -190,81 +191,76 @@ def trial_animation(
     fig = scenario_figure(
         scenario, car, height=DEFAULT_GIF_HEIGHT / GIF_DPI, labels=False, robots=False, start_alpha=START_ALPHA
     )
-    try:
-        fig.set_dpi(GIF_DPI)
-        if size is None:
-            w_in, h_in = fig.get_size_inches()
-            size = (int(round(w_in * GIF_DPI)), int(round(h_in * GIF_DPI)))
-        width_px, height_px = size
-        # Agg truncates the canvas to whole pixels: half a pixel more makes it exactly the size asked for.
-        fig.set_size_inches((width_px + 0.5) / GIF_DPI, (height_px + 0.5) / GIF_DPI)
-        fonts = {k: max(MIN_GIF_FONT, v * height_px / GIF_FONT_HEIGHT) for k, v in GIF_FONTS.items()}
-        ax = fig.axes[0]
-        ax.set_title("\n".join(_title_parts(result)), fontsize=fonts["title"])  # two lines: fits narrow arenas
-        ax.xaxis.label.set_fontsize(fonts["label"])
-        ax.yaxis.label.set_fontsize(fonts["label"])
-        ax.tick_params(labelsize=fonts["ticks"])
-        colors = robot_colors(len(scenario.robots))
-        for color, plan in zip(colors, result.robot_plans, strict=False):
-            ax.plot(plan.poses[:, 0], plan.poses[:, 1], "--", color=color, lw=0.5, alpha=0.7, zorder=5)
-        log = result.log
-        if log is not None and len(log.times):
-            times = log.all_times
-            poses = log.all_poses
-            blocks = log.all_block_poses
-            contact = log.all_block_contact
-        else:
-            times = np.zeros(1)
-            poses = scenario.robot_starts()[None]
-            blocks = np.array([[*b.start, b.task.push_heading] for b in scenario.blocks], dtype=float)
-            blocks = blocks.reshape(1, -1, 3)
-            contact = np.full(blocks.shape[:2], -1, dtype=np.int64)
-        car_corners = Footprint.car(car).corners(poses)[:, :, 0]  # (K+1, n, 4, 2)
-        squares_at = _block_squares(result)
-        block_corners = np.zeros((len(blocks), blocks.shape[1], 4, 2))  # (K+1, m, 4, 2), each at its own size
-        for j, square in enumerate(squares_at):
-            block_corners[:, j] = square.corners(blocks[:, j])[:, 0]
-        n, m = poses.shape[1], blocks.shape[1]
-        paths = [ax.plot([], [], "-", color=c, lw=1.0, animated=True)[0] for c in colors[:n]]
-        cars = [
-            Polygon(car_corners[0, i], closed=True, fc=c, ec="k", lw=0.6, alpha=0.85, animated=True)
-            for i, c in enumerate(colors[:n])
-        ]
-        squares = [
-            Polygon(block_corners[0, j], closed=True, fc=c, ec="k", lw=0.6, animated=True)
-            for j, c in enumerate(block_colors(m))
-        ]
-        for patch in (*cars, *squares):
-            ax.add_patch(patch)
-        clock = ax.text(
-            0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=fonts["clock"], animated=True
-        )
-        moving = [*paths, *cars, *squares, clock]  # drawn in this order, over the background
+    fig.set_dpi(GIF_DPI)
+    if size is None:
+        w_in, h_in = fig.get_size_inches()
+        size = (int(round(w_in * GIF_DPI)), int(round(h_in * GIF_DPI)))
+    width_px, height_px = size
+    # Agg truncates the canvas to whole pixels: half a pixel more makes it exactly the size asked for.
+    fig.set_size_inches((width_px + 0.5) / GIF_DPI, (height_px + 0.5) / GIF_DPI)
+    fonts = {k: max(MIN_GIF_FONT, v * height_px / GIF_FONT_HEIGHT) for k, v in GIF_FONTS.items()}
+    ax = fig.axes[0]
+    ax.set_title("\n".join(_title_parts(result)), fontsize=fonts["title"])  # two lines: fits narrow arenas
+    ax.xaxis.label.set_fontsize(fonts["label"])
+    ax.yaxis.label.set_fontsize(fonts["label"])
+    ax.tick_params(labelsize=fonts["ticks"])
+    colors = robot_colors(len(scenario.robots))
+    for color, plan in zip(colors, result.robot_plans, strict=False):
+        ax.plot(plan.poses[:, 0], plan.poses[:, 1], "--", color=color, lw=0.5, alpha=0.7, zorder=5)
+    log = result.log
+    if log is not None and len(log.times):
+        times = log.all_times
+        poses = log.all_poses
+        blocks = log.all_block_poses
+        contact = log.all_block_contact
+    else:
+        times = np.zeros(1)
+        poses = scenario.robot_starts()[None]
+        blocks = np.array([[*b.start, b.task.push_heading] for b in scenario.blocks], dtype=float)
+        blocks = blocks.reshape(1, -1, 3)
+        contact = np.full(blocks.shape[:2], -1, dtype=np.int64)
+    car_corners = Footprint.car(car).corners(poses)[:, :, 0]  # (K+1, n, 4, 2)
+    squares_at = _block_squares(result)
+    block_corners = np.zeros((len(blocks), blocks.shape[1], 4, 2))  # (K+1, m, 4, 2), each at its own size
+    for j, square in enumerate(squares_at):
+        block_corners[:, j] = square.corners(blocks[:, j])[:, 0]
+    n, m = poses.shape[1], blocks.shape[1]
+    paths = [ax.plot([], [], "-", color=c, lw=1.0, animated=True)[0] for c in colors[:n]]
+    cars = [
+        Polygon(car_corners[0, i], closed=True, fc=c, ec="k", lw=0.6, alpha=0.85, animated=True)
+        for i, c in enumerate(colors[:n])
+    ]
+    squares = [
+        Polygon(block_corners[0, j], closed=True, fc=c, ec="k", lw=0.6, animated=True)
+        for j, c in enumerate(block_colors(m))
+    ]
+    for patch in (*cars, *squares):
+        ax.add_patch(patch)
+    clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=fonts["clock"], animated=True)
+    moving = [*paths, *cars, *squares, clock]  # drawn in this order, over the background
 
-        def draw(k: int) -> None:
-            for i in range(n):
-                cars[i].set_xy(car_corners[k, i])
-                paths[i].set_data(poses[: k + 1, i, 0], poses[: k + 1, i, 1])
-            for j in range(m):
-                squares[j].set_xy(block_corners[k, j])
-                pusher = int(contact[k, j])
-                squares[j].set_edgecolor(colors[pusher] if pusher >= 0 else "k")
-                squares[j].set_linewidth(1.6 if pusher >= 0 else 0.6)
-            clock.set_text(f"t = {times[k]:5.1f} s")
+    def draw(k: int) -> None:
+        for i in range(n):
+            cars[i].set_xy(car_corners[k, i])
+            paths[i].set_data(poses[: k + 1, i, 0], poses[: k + 1, i, 1])
+        for j in range(m):
+            squares[j].set_xy(block_corners[k, j])
+            pusher = int(contact[k, j])
+            squares[j].set_edgecolor(colors[pusher] if pusher >= 0 else "k")
+            squares[j].set_linewidth(1.6 if pusher >= 0 else 0.6)
+        clock.set_text(f"t = {times[k]:5.1f} s")
 
-        canvas = fig.canvas
-        canvas.draw()  # everything but the animated artists, laid out once
-        fig.set_layout_engine("none")
-        background = canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
-        writer = _BlitPillowWriter(fps)
-        for k in _frame_indices(times, fps):
-            canvas.restore_region(background)  # type: ignore[attr-defined]
-            draw(int(k))
-            for artist in moving:
-                ax.draw_artist(artist)
-            writer.grab_frame(canvas)
-        with atomic_path(path, field) as tmp:
-            writer.finish(tmp)
-    finally:
-        plt.close(fig)
+    canvas = fig.canvas
+    canvas.draw()  # everything but the animated artists, laid out once
+    fig.set_layout_engine("none")
+    background = canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
+    writer = _BlitPillowWriter(fps)
+    for k in _frame_indices(times, fps):
+        canvas.restore_region(background)  # type: ignore[attr-defined]
+        draw(int(k))
+        for artist in moving:
+            ax.draw_artist(artist)
+        writer.grab_frame(canvas)
+    with atomic_path(path, field) as tmp:
+        writer.finish(tmp)
     return Path(path)
