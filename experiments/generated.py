@@ -18,11 +18,9 @@ import numpy as np
 from pushr.models.car import CarParams
 from pushr.models.footprint import Footprint, footprints_overlap
 from pushr.models.pose import Pose
-from pushr.models.scenario import Block, Robot, Scenario, validate
+from pushr.models.scenario import RUN_IN, Block, Robot, Scenario, validate
 from pushr.models.workspace import Rect, Workspace
 from pushr.util.errors import ScenarioError
-
-RUN_IN = 0.5  # m, as the planner's PlannerConfig.run_in
 
 
 def _corridor_clear(blocks: list[Block], car: CarParams) -> bool:

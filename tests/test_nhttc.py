@@ -28,7 +28,7 @@ from pushr.control.nhttc import (
 )
 from pushr.models.car import CarParams
 from pushr.models.kinematics import step
-from pushr.models.pose import transform_points, wrap_scalar
+from pushr.models.pose import compose, wrap_scalar
 
 from .control_helpers import CAR, closed_loop, cross_track, plan_from_arcs, straight_plan
 
@@ -72,7 +72,8 @@ def footprint(pose: Any, car: CarParams = CAR) -> Polygon:
             [-car.rear_overhang, car.width / 2],
         ]
     )
-    return Polygon(transform_points(np.asarray(pose, dtype=float), corners))
+    world = compose(np.asarray(pose, dtype=float), np.column_stack([corners, np.zeros(len(corners))]))
+    return Polygon(world[:, :2])
 
 
 def pose_error(pose: NDArray[np.float64], goal: tuple[float, float, float]) -> tuple[float, float]:

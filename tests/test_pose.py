@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pushr.models.pose import Pose, compose, inverse, transform_points, wrap_angle, wrap_scalar
+from pushr.models.pose import Pose, compose, inverse, wrap_angle, wrap_scalar
 
 angles = st.floats(-50.0, 50.0, allow_nan=False)
 coords = st.floats(-10.0, 10.0, allow_nan=False)
@@ -65,7 +65,7 @@ def test_forward_and_compose_closed_form() -> None:
 def test_compose_inverse_relative(a: Pose, b: Pose) -> None:
     ident = a.compose(a.inverse())
     assert ident.as_tuple() == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
-    rel = b.relative_to(a)
+    rel = a.inverse().compose(b)  # b in a's frame
     back = a.compose(rel)
     assert back.x == pytest.approx(b.x, abs=1e-9) and back.y == pytest.approx(b.y, abs=1e-9)
     assert abs(wrap_scalar(back.yaw - b.yaw)) < 1e-9
@@ -75,12 +75,3 @@ def test_compose_inverse_relative(a: Pose, b: Pose) -> None:
     assert abs(wrap_scalar(float(c[2]) - a.compose(b).yaw)) < 1e-9
     inv = inverse(a.as_array())
     assert inv[:2] == pytest.approx(a.inverse().as_array()[:2], abs=1e-9)
-
-
-def test_transform_points_broadcasts() -> None:
-    poses_ = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, math.pi / 2]])
-    pts = np.array([[1.0, 0.0], [0.0, 2.0]])
-    out = transform_points(poses_, pts)
-    assert out.shape == (2, 2, 2)
-    assert out[0] == pytest.approx(pts)
-    assert out[1] == pytest.approx(np.array([[1.0, 2.0], [-1.0, 1.0]]))

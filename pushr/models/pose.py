@@ -62,22 +62,6 @@ def inverse(a: ArrayLike) -> NDArray[np.float64]:
     return np.stack([x, y, wrap_angle(-a[..., 2])], axis=-1)
 
 
-def transform_points(poses: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
-    """Map body-frame points to the world frame.
-
-    ``poses`` is ``(..., 3)``, ``points`` is ``(..., k, 2)`` (body frame, metres);
-    the leading dimensions broadcast.  Returns ``(..., k, 2)`` world points.
-    """
-    poses = np.asarray(poses, dtype=float)
-    points = np.asarray(points, dtype=float)
-    c = np.cos(poses[..., 2])[..., None]
-    s = np.sin(poses[..., 2])[..., None]
-    px, py = points[..., 0], points[..., 1]
-    x = poses[..., 0, None] + c * px - s * py
-    y = poses[..., 1, None] + s * px + c * py
-    return np.stack([x, y], axis=-1)
-
-
 @dataclass(frozen=True, slots=True)
 class Pose:
     """A planar pose: position (m) and CCW yaw (rad), yaw wrapped to (-pi, pi]."""
@@ -122,10 +106,6 @@ class Pose:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return Pose(-c * self.x - s * self.y, s * self.x - c * self.y, -self.yaw)
 
-    def relative_to(self, frame: Pose) -> Pose:
-        """This pose expressed in ``frame``."""
-        return frame.inverse().compose(self)
-
     def forward(self, distance: float) -> Pose:
         """The pose ``distance`` metres ahead along the heading (negative: behind)."""
         return Pose(
@@ -133,7 +113,3 @@ class Pose:
             self.y + distance * math.sin(self.yaw),
             self.yaw,
         )
-
-    def distance_to(self, other: Pose) -> float:
-        """Euclidean distance between the positions (m), ignoring yaw."""
-        return math.hypot(self.x - other.x, self.y - other.y)

@@ -77,7 +77,6 @@ def focal_astar(problem: SearchProblem[S], w: float = 1.0, max_expansions: int =
     start = problem.start()
     root = _Node(start, 0.0, problem.heuristic(start), 0, None)
     best: dict[S, _Node[S]] = {start: root}
-    closed: set[S] = set()
     open_heap: list[tuple[float, int, _Node[S]]] = [(root.f, next(counter), root)]  # every live node, by f
     pending: list[tuple[float, int, _Node[S]]] = []  # live nodes not yet in FOCAL, by f
     focal_heap: list[tuple[int, float, float, int, _Node[S]]] = []  # by (focal, f, -g)
@@ -111,7 +110,6 @@ def focal_astar(problem: SearchProblem[S], w: float = 1.0, max_expansions: int =
             continue
         node = chosen
         node.alive = False
-        closed.add(node.state)
         if problem.is_goal(node.state):
             states = []
             n: _Node[S] | None = node
@@ -128,12 +126,11 @@ def focal_astar(problem: SearchProblem[S], w: float = 1.0, max_expansions: int =
             old = best.get(succ)
             if old is not None and old.g <= g:
                 continue
-            # A cheaper path: supersede the old node, and reopen the state if it was expanded.  (Expanding
+            # A cheaper path: supersede the old node; a state already expanded is reopened by its new node.  (Expanding
             # from FOCAL may close a state with a suboptimal g; without reopening, OPEN's f_min would no
             # longer be a lower bound on the optimal cost, which ECBS relies on.)
             if old is not None:
                 old.alive = False
-            closed.discard(succ)
             child = _Node(succ, g, g + problem.heuristic(succ), node.focal + problem.focal(node.state, succ), node)
             best[succ] = child
             heapq.heappush(open_heap, (child.f, next(counter), child))
