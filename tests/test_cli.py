@@ -143,3 +143,17 @@ def test_readme_shows_two_commands_and_ci_runs_the_test_one() -> None:
     ci = (ROOT / ".ci" / "run").read_text()
     assert tests in ci, "the CI script must run the README's test command verbatim"
     shlex.split(tests)  # a well-formed shell command
+
+
+def test_domain_errors_name_their_fields_and_the_command_line_names_its_flags(cli) -> None:
+    """Domain code raises errors on its own field names (``method``); the CLI reports the flag that set it, which
+    differs between commands (``pushr assign --method``, ``pushr plan --assignment``)."""
+    from pushr.assignment.solve import AssignmentError
+
+    exc = AssignmentError("method", "no such method")
+    moved = exc.with_field("--method")
+    assert type(moved) is AssignmentError and moved.exit_code == 2
+    assert (str(moved), moved.field, moved.problem) == ("--method: no such method", "--method", "no such method")
+    assert str(exc) == "method: no such method"  # the original is unchanged
+    code, _, err = cli("assign", "S2.a", "--w", "0.9")
+    assert code == 2 and err.strip() == "pushr: error: --w: suboptimality must be a number >= 1, got 0.9"

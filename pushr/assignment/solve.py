@@ -145,14 +145,14 @@ class TaskAssignmentProblem:
         steer_push: float | None = None,
     ) -> None:
         if cost_model not in COST_MODELS:
-            raise AssignmentError("--cost", f"unknown cost model {cost_model!r} (use {', '.join(COST_MODELS)})")
+            raise AssignmentError("cost", f"unknown cost model {cost_model!r} (use {', '.join(COST_MODELS)})")
         cell = scenario.cell_size if cell is None and scenario.cell_size else (cell or DEFAULT_CELL)
         if not (math.isfinite(cell) and cell > 0):
-            raise AssignmentError("--cell", f"must be a positive number of metres, got {cell}")
+            raise AssignmentError("cell", f"must be a positive number of metres, got {cell}")
         b = scenario.workspace.bounds
         cells = (math.floor(b.width / cell) + 1) * (math.floor(b.height / cell) + 1)
         if cells > MAX_CELLS:
-            raise AssignmentError("--cell", f"{cell:g} m makes {cells} grid cells (at most {MAX_CELLS})")
+            raise AssignmentError("cell", f"{cell:g} m makes {cells} grid cells (at most {MAX_CELLS})")
         self.scenario = scenario
         self.cell = cell
         self.cost_model = cost_model
@@ -296,7 +296,7 @@ def _solve_rounds(problem: TaskAssignmentProblem, method: str, w: float, deadlin
             for count, root in enumerate(problem.roots(costs, remaining), start=1):
                 if count > MAX_ENUMERATED:
                     raise AssignmentError(
-                        "--method", f"exhaustive search stops at {MAX_ENUMERATED} assignments; use --method ecbs-ta"
+                        "method", f"exhaustive search stops at {MAX_ENUMERATED} assignments; use the ecbs-ta method"
                     )
                 candidate = _search(domain, iter([root]), w, deadline - time.monotonic())
                 if candidate is not None and (result is None or candidate.cost < result.cost - 1e-9):
@@ -348,8 +348,8 @@ def enumerate_assignments(problem: TaskAssignmentProblem) -> list[tuple[float, l
     count = _count_round_assignments(n, len(problem.block_ids))
     if count > MAX_ENUMERATED:
         raise AssignmentError(
-            "--method",
-            f"{count} assignments are too many to enumerate (at most {MAX_ENUMERATED}); use --method ecbs-ta",
+            "method",
+            f"{count} assignments are too many to enumerate (at most {MAX_ENUMERATED}); use the ecbs-ta method",
         )
     out: list[tuple[float, list[dict[str, str]]]] = []
     ids = problem.robot_ids
@@ -418,9 +418,9 @@ def assign(
 ) -> AssignmentResult:
     """Assign the scenario's blocks to its robots; see the module docstring for the methods and costs."""
     if method not in METHODS:
-        raise AssignmentError("--method", f"unknown method {method!r} (use {', '.join(METHODS)})")
+        raise AssignmentError("method", f"unknown method {method!r} (use {', '.join(METHODS)})")
     if not (math.isfinite(w) and w >= 1.0):
-        raise AssignmentError("--w", f"suboptimality must be a number >= 1, got {w}")
+        raise AssignmentError("w", f"suboptimality must be a number >= 1, got {w}")
     started = time.perf_counter()
     problem = TaskAssignmentProblem(scenario, cell, cost_model, car, steer_push)
     ranking = None

@@ -33,7 +33,7 @@ from pushr.cli import (
     scenario_cmd,
 )
 from pushr.util import interrupt
-from pushr.util.errors import PushrError
+from pushr.util.errors import FieldError, PushrError
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -88,9 +88,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
+# The flag that sets each field domain code names in its errors (a command may override: set_defaults(flags=...)).
+FLAGS = {
+    "sim": "--sim",
+    "system": "--system",
+    "controller": "--controller",
+    "video": "--video",
+    "method": "--method",
+    "cost": "--cost",
+    "cell": "--cell",
+    "w": "--w",
+    "assignment": "--assignment",
+    "name": "--name",
+}
+
+
 def _run(handler: Handler, args: argparse.Namespace) -> int:
     try:
-        return handler(args)
+        try:
+            return handler(args)
+        except FieldError as exc:
+            flag = {**FLAGS, **getattr(args, "flags", {})}.get(exc.field)
+            if flag is None:
+                raise
+            raise exc.with_field(flag) from None
     except (PushrError, MechanicsInputError) as exc:
         print(f"pushr: error: {exc}", file=sys.stderr)
         return exc.exit_code

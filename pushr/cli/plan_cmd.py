@@ -48,7 +48,7 @@ def register(groups: Any) -> None:
     p.add_argument("--schedule-yaml", metavar="OUT.yaml", help="also write the upstream CL-CBS schedule format")
     p.add_argument("--png", metavar="OUT.png", help="draw the plan")
     add_json_flag(p)
-    p.set_defaults(handler=cmd_plan)
+    p.set_defaults(handler=cmd_plan, flags={"method": "--assignment"})  # the assignment method is its --assignment
 
     c = groups.add_parser("plan-check", prog="pushr plan check", description="Check a plan file independently.")
     c.add_argument("plan", metavar="PLAN.json")

@@ -266,8 +266,8 @@ def import_upstream(
     The provenance records the upstream layout, the file's name and SHA-256,
     any cars or tasks left out by ``num_agent``/``num_task``, and ``provenance``.
     """
-    if name is not None and not sy.text(name, "--name", E).strip():
-        raise E("--name", "must not be empty")
+    if name is not None and not sy.text(name, "name", E).strip():
+        raise E("name", "must not be empty")
     source = Path(path)
     scenario = parse_scenario(_read_file(source, "UPSTREAM"), default_name=source.stem)
     if not str(scenario.provenance.get("format", "")).startswith("upstream-"):

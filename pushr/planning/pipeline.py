@@ -21,9 +21,7 @@ def assignment_for(
     """(robot -> ordered block ids, runtime s) by ``method``: ``ecbs-ta``, ``manual`` or ``fixed`` (the scenario's)."""
     if method == "fixed":
         if scenario.assignment is None:
-            raise FieldError(
-                "--assignment", f"scenario '{scenario.name}' has no fixed assignment; use ecbs-ta or manual"
-            )
+            raise FieldError("assignment", f"scenario '{scenario.name}' has no fixed assignment; use ecbs-ta or manual")
         return {k: list(v) for k, v in scenario.assignment.items()}, 0.0
     from pushr.assignment.solve import assign
 

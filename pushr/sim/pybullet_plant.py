@@ -105,9 +105,9 @@ class PybulletPlant:
         self._ffmpeg = shutil.which("ffmpeg") if video is not None else None
         if video is not None:
             if self._ffmpeg is None:
-                raise FieldError("--video", "ffmpeg is not installed (apt-get install ffmpeg), so no video can be made")
+                raise FieldError("video", "ffmpeg is not installed (apt-get install ffmpeg), so no video can be made")
             if Path(video).suffix.lower() != ".mp4":
-                raise FieldError("--video", f"{str(video)!r} must end in .mp4")
+                raise FieldError("video", f"{str(video)!r} must end in .mp4")
         self.cars = KinematicPlant(starts, car, dt, delay_steps, noise, seed)
         self.car = self.cars.car
         self.dt = self.cars.dt
@@ -343,7 +343,7 @@ class _VideoWriter:
         assert ffmpeg is not None
         self.plant, self.path = plant, path
         self._output = contextlib.ExitStack()  # pushr.util.atomic: a temporary file, renamed onto path when complete
-        self.tmp = self._output.enter_context(atomic_path(path, "--video"))
+        self.tmp = self._output.enter_context(atomic_path(path, "video"))
         w, h = VIDEO_SIZE
         self.proc: subprocess.Popen[bytes] | None = subprocess.Popen(
             [ffmpeg, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{w}x{h}"]
@@ -389,7 +389,7 @@ class _VideoWriter:
             _, err = proc.communicate()  # closes ffmpeg's stdin: the end of the stream
             if proc.returncode != 0:
                 message = err.decode(errors="replace").strip().splitlines()[-1:] or ["unknown error"]
-                raise FieldError("--video", f"ffmpeg failed: {message[0]}")
+                raise FieldError("video", f"ffmpeg failed: {message[0]}")
 
 
 __all__ = ["PybulletPlant"]
