@@ -155,5 +155,6 @@ def test_domain_errors_name_their_fields_and_the_command_line_names_its_flags(cl
     assert type(moved) is AssignmentError and moved.exit_code == 2
     assert (str(moved), moved.field, moved.problem) == ("--method: no such method", "--method", "no such method")
     assert str(exc) == "method: no such method"  # the original is unchanged
-    code, _, err = cli("assign", "S2.a", "--w", "0.9")
-    assert code == 2 and err.strip() == "pushr: error: --w: suboptimality must be a number >= 1, got 0.9"
+    result = cli("assign", "S2.a", "--w", "0.9")
+    assert result.code == 2
+    assert result.err.strip() == "pushr: error: --w: suboptimality must be a number >= 1, got 0.9"
