@@ -189,7 +189,7 @@ class PushSetup:
         return self.wheelbase + self.bumper_offset + self.block_size / 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PushRun:
     """Outcome of one arc push (``push_arc``).
 

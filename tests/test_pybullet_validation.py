@@ -147,7 +147,17 @@ def test_pybullet_floor_friction_pushes_the_cube_sideways() -> None:
 def fake_push(threshold: float):
     def run(setup: PushSetup, radius: float, turn: int = 1) -> PushRun:
         slip = 0.0 if radius >= threshold else 0.1
-        return PushRun(radius, turn, slip, -turn * slip, 0.0, False, setup.distance, 1, 0.0)
+        return PushRun(
+            radius_m=radius,
+            turn=turn,
+            max_slip_m=slip,
+            final_slip_m=-turn * slip,
+            max_rotation_rad=0.0,
+            lost=False,
+            travelled_m=setup.distance,
+            steps=1,
+            wall_s=0.0,
+        )
 
     return run
 
@@ -225,7 +235,17 @@ def test_invalid_search_names_the_argument(kwargs: dict[str, float], field: str)
 
 
 def test_stable_uses_the_module_threshold() -> None:
-    base = PushRun(1.0, 1, 0.0, 0.0, 0.0, False, 2.0, 10, 0.0)
+    base = PushRun(
+        radius_m=1.0,
+        turn=1,
+        max_slip_m=0.0,
+        final_slip_m=0.0,
+        max_rotation_rad=0.0,
+        lost=False,
+        travelled_m=2.0,
+        steps=10,
+        wall_s=0.0,
+    )
     assert base.stable
     assert not dataclasses.replace(base, max_slip_m=SLIP_THRESHOLD_M).stable
     assert not dataclasses.replace(base, lost=True).stable
