@@ -10,10 +10,10 @@ the kinematic cost.  Targets (issue 4): every scenario under 100 ms; an 8-robot,
 
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import time
+
+from common import arguments, report  # benchmarks/common.py
 
 from experiments.generated import generated_scenario
 from pushr.assignment.solve import assign
@@ -30,10 +30,8 @@ def timed(scenario, repeat: int, **kwargs) -> tuple[float, object]:  # type: ign
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=5)
+    parser = arguments(__doc__, repeat=5)
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     assign(load_scenario("S2.a"))  # warm caches and imports
     rows = []
@@ -65,15 +63,16 @@ def main() -> None:
                 "low_level": grid.low_level_expanded,
             }
         )  # type: ignore[attr-defined]
-    if args.json:
-        print(json.dumps(rows, indent=2))
-        return
-    print(f"{'instance':<36} {'grid ms':>9} {'kinematic ms':>13} {'rounds':>6} {'HL':>5} {'LL':>7}")
-    for r in rows:
-        print(
+    report(
+        args.json,
+        rows,
+        [f"{'instance':<36} {'grid ms':>9} {'kinematic ms':>13} {'rounds':>6} {'HL':>5} {'LL':>7}"],
+        rows,
+        lambda r: (
             f"{r['instance']:<36} {r['grid_ms']:>9.1f} {r['kinematic_ms']:>13.1f} {r['rounds']:>6} "
             f"{r['high_level']:>5} {r['low_level']:>7}"
-        )
+        ),
+    )
 
 
 if __name__ == "__main__":

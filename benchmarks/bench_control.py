@@ -10,11 +10,10 @@ solve).  Targets (issue 6): sampling < 0.5 ms, OSQP LTV < 2 ms, CasADi NMPC (1.5
 
 from __future__ import annotations
 
-import argparse
-import json
 import platform
 
 import numpy as np
+from common import arguments, report  # benchmarks/common.py
 
 from pushr.control.bench import bench_controller
 from pushr.control.factory import CONTROLLERS
@@ -22,12 +21,14 @@ from pushr.control.factory import CONTROLLERS
 TARGETS_MS = {"sampling": 0.5, "gp": 0.5, "ltv": 2.0, "nmpc": 15.0, "pushing-nmpc": 20.0}
 
 
+def _target(ms: float | None) -> str:
+    return f"< {ms:g} ms" if ms else ""
+
+
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser = arguments(__doc__, repeat=3)
     parser.add_argument("--duration", type=float, default=4.0)
     parser.add_argument("--controllers", default=",".join(CONTROLLERS))
-    parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rows = []
     for name in args.controllers.split(","):
@@ -42,17 +43,16 @@ def main() -> None:
                 "target_ms": TARGETS_MS.get(name),
             }
         )
-    if args.json:
-        print(json.dumps({"python": platform.python_version(), "rows": rows}, indent=2))
-        return
-    print("| controller | median | p95 | max | target (median) |")
-    print("|---|---|---|---|---|")
-    for r in rows:
-        target = f"< {r['target_ms']:g} ms" if r["target_ms"] else ""
-        print(
+    report(
+        args.json,
+        {"python": platform.python_version(), "rows": rows},
+        ["| controller | median | p95 | max | target (median) |", "|---|---|---|---|---|"],
+        rows,
+        lambda r: (
             f"| {r['controller']} | {r['solve_ms_median']:.3f} ms | {r['solve_ms_p95']:.3f} ms | "
-            f"{r['solve_ms_max']:.2f} ms | {target} |"
-        )
+            f"{r['solve_ms_max']:.2f} ms | {_target(r['target_ms'])} |"
+        ),
+    )
 
 
 if __name__ == "__main__":

@@ -10,12 +10,12 @@ against the other robots' footprints; a checker tests all pairs of 8 robots.
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import timeit
 
 import numpy as np
+from common import arguments  # benchmarks/common.py
 
 from pushr.models.car import CarParams
 from pushr.models.footprint import Footprint, footprints_overlap, pairwise_overlap
@@ -44,9 +44,7 @@ def cases() -> dict[str, tuple[object, int]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=7)
-    parser.add_argument("--json", action="store_true")
+    parser = arguments(__doc__, repeat=7)
     args = parser.parse_args()
     results = {}
     for name, (fn, number) in cases().items():

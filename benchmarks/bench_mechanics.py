@@ -11,19 +11,17 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 import timeit
 
 import numpy as np
+from common import arguments  # benchmarks/common.py
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=7)
+    parser = arguments(__doc__, repeat=7)
     parser.add_argument("--pybullet", action="store_true")
-    parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
     t0 = time.perf_counter()

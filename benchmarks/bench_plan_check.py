@@ -10,10 +10,10 @@ fraction of planning so that ``pushr plan`` can always check what it writes.
 
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import time
+
+from common import arguments, report  # benchmarks/common.py
 
 from pushr.models.scenario_io import builtin_names, load_scenario
 from pushr.planning.check import check_plan
@@ -23,10 +23,7 @@ from pushr.planning.plan_file import plan_to_dict
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
+    args = arguments(__doc__, repeat=5).parse_args()
     rows = []
     for name in builtin_names():
         scenario = load_scenario(name)
@@ -51,15 +48,16 @@ def main() -> None:
                 "check_to_planning": check_s / planning_s,
             }
         )
-    if args.json:
-        print(json.dumps(rows, indent=2))
-        return
-    print(f"{'scenario':8s} {'check [s]':>10s} {'planning [s]':>13s} {'ratio':>7s} violations")
-    for r in rows:
-        print(
+    report(
+        args.json,
+        rows,
+        [f"{'scenario':8s} {'check [s]':>10s} {'planning [s]':>13s} {'ratio':>7s} violations"],
+        rows,
+        lambda r: (
             f"{r['scenario']:8s} {r['check_s']:10.3f} {r['planning_s']:13.3f} {r['check_to_planning']:7.2f} "
             f"{r['violations']}"
-        )
+        ),
+    )
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import subprocess
@@ -22,6 +21,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from common import arguments  # benchmarks/common.py
 
 from experiments.generated import generated_scenario
 from pushr.assignment.solve import assign
@@ -68,10 +69,8 @@ def run(scenario, method: str, config: PlannerConfig, staging: str, repeat: int)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser = arguments(__doc__, repeat=3)
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     run(load_scenario("S2.a"), "ecbs-ta", PlannerConfig(), "joint", 1)  # warm imports and caches
 

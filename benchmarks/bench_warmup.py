@@ -13,7 +13,6 @@ except the warm-up (wall time of :func:`warm_up`).
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import subprocess
@@ -21,6 +20,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from common import arguments, report  # benchmarks/common.py
 
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = """
@@ -59,10 +59,8 @@ def run(name: str, warm: bool) -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser = arguments(__doc__, repeat=3)
     parser.add_argument("--controllers", default="sampling,gp,nhttc,nmpc,pushing-nmpc,ltv")
-    parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rows = []
     for name in args.controllers.split(","):
@@ -77,16 +75,19 @@ def main() -> None:
                 "steady_ms": float(np.median([r["steady_ms"] for r in warm + cold])),
             }
         )
-    if args.json:
-        print(json.dumps({"python": platform.python_version(), "rows": rows}, indent=2))
-        return
-    print("| controller | warm-up | first call after it | first call without it | later calls |")
-    print("|---|---|---|---|---|")
-    for r in rows:
-        print(
+    report(
+        args.json,
+        {"python": platform.python_version(), "rows": rows},
+        [
+            "| controller | warm-up | first call after it | first call without it | later calls |",
+            "|---|---|---|---|---|",
+        ],
+        rows,
+        lambda r: (
             f"| {r['controller']} | {r['warmup_ms']:.0f} ms | {r['first_call_warm_ms']:.2f} ms | "
             f"{r['first_call_cold_ms']:.0f} ms | {r['steady_ms']:.2f} ms |"
-        )
+        ),
+    )
 
 
 if __name__ == "__main__":
