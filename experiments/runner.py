@@ -24,7 +24,6 @@ from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from contextlib import closing
 from dataclasses import dataclass, replace
-from datetime import UTC, datetime
 from functools import lru_cache
 from typing import Any
 
@@ -141,7 +140,9 @@ def _commit() -> str:
 def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
     """Run trials of one (scenario, seed, plant, overrides), planning once per :func:`pushr.trial.run.plan_key`.
 
-    Returns one store row per spec.  A top-level function: process pools and Ray pickle it by name."""
+    Returns one store row per spec (:func:`pushr.metrics.row.trial_row`, as the lab's).  A top-level function:
+    process pools and Ray pickle it by name."""
+    from pushr.metrics.row import trial_row
     from pushr.trial.run import plan_key, prepare_trial, run_trial
     from pushr.trial.systems import get_system
 
@@ -157,29 +158,23 @@ def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
         if key not in prepared:
             prepared[key] = prepare_trial(scenario, system, config)
         result = run_trial(scenario, system, config, prepared=prepared[key])
-        summary = result.summary()
         rows.append(
-            {
-                "config_hash": spec.config_hash,
-                "scenario": spec.scenario,
-                "system": spec.system,
-                "plant": spec.plant,
-                "seed": spec.seed,
-                "success": summary["success"],
-                "failure_reason": summary["failure_reason"],
-                "failure_detail": summary["failure_detail"],
-                "makespan_s": summary["makespan_s"],
-                "min_distance_m": summary["min_distance_m"],
-                "block_errors_m": summary["block_errors_m"],
-                "tracking_error_m": summary["tracking_error_m"],
-                "assignment": summary["assignment"],
-                "planning_s": summary["planning_s"],
-                "wall_s": summary["wall_s"],
-                "overrides": spec.overrides.as_dict(),
-                "versions": versions,
-                "host": host,
-                "finished_at": datetime.now(UTC).isoformat(timespec="seconds"),
-            }
+            trial_row(
+                config_hash=spec.config_hash,
+                scenario=spec.scenario,
+                system=spec.system,
+                plant=spec.plant,
+                seed=spec.seed,
+                evaluation=result.evaluation,
+                assignment=result.assignment,
+                planning_s=result.planning_s,
+                wall_s=result.wall_s,
+                overrides=spec.overrides.as_dict(),
+                versions=versions,
+                host=host,
+                controller_statuses=result.controller_statuses,
+                warmup_ms=result.warmup_ms,
+            )
         )
     return rows
 

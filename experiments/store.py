@@ -1,6 +1,6 @@
 """The results store: an SQLite database with one row per trial, written in a transaction as each trial finishes.
 
-Schema (``SCHEMA_VERSION`` 1; docs/experiments.md):
+Schema (``SCHEMA_VERSION`` 2; docs/experiments.md):
 
 ``trials``  -- primary key (config_hash, scenario, system, plant, seed)
 
@@ -13,7 +13,8 @@ system             TEXT     lc, ta-lc, gp, gp-ca, pushr
 plant              TEXT     kinematic or pybullet
 seed               INTEGER  the trial's seed (start perturbation and plant noise)
 success            INTEGER  1 or 0
-failure_reason     TEXT     NULL, collision, block_lost, block_missed, timeout, arena, planning_failed, fault (lab)
+failure_reason     TEXT     NULL, collision, block_lost, block_missed, timeout, arena, planning_failed,
+                            controller_error, fault (lab)
 failure_detail     TEXT     who and where
 makespan_s         REAL     NULL unless successful
 min_distance_m     REAL     NULL when nothing ran
@@ -26,9 +27,15 @@ overrides          TEXT     JSON of the overrides the trial ran with
 versions           TEXT     JSON {pushr, commit, python, numpy, platform}
 host               TEXT     where it ran (hostname:pid)
 finished_at        TEXT     UTC ISO 8601
+controller_statuses TEXT    JSON {robot id: {controller status: control periods}} (schema 2; lab rows: {})
 =================  =======  =================================================================================
 
 ``meta`` -- (key TEXT PRIMARY KEY, value TEXT): ``schema_version``.
+
+Rows are built by :func:`pushr.metrics.row.trial_row` (simulation and the lab alike).  Migration: a database of
+schema 1 (before ``controller_statuses``) gains the column when it is opened (``ALTER TABLE ... ADD COLUMN``,
+``{}`` in its rows) and becomes schema 2; a row without the column is stored with ``{}``.  A database of a newer
+schema than this pushr's is refused.
 
 Durability: WAL journal, one transaction per trial (``INSERT OR IGNORE`` on the primary key), so a killed
 runner loses at most the trials in flight and a re-run never stores a trial twice.
@@ -44,7 +51,7 @@ from typing import Any
 
 from pushr.util.errors import FieldError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 KEY = ("config_hash", "scenario", "system", "plant", "seed")
 COLUMNS = (
     *KEY,
@@ -62,8 +69,13 @@ COLUMNS = (
     "versions",
     "host",
     "finished_at",
+    "controller_statuses",
 )
-JSON_COLUMNS = ("block_errors_m", "tracking_error_m", "assignment", "overrides", "versions")
+JSON_COLUMNS = ("block_errors_m", "tracking_error_m", "assignment", "overrides", "versions", "controller_statuses")
+# Columns added after schema 1: their SQL (for the migration) and the value of a row without them.
+ADDED_COLUMNS: dict[str, tuple[str, Any]] = {
+    "controller_statuses": ("TEXT NOT NULL DEFAULT '{}'", {}),
+}
 
 _CREATE = """
 CREATE TABLE IF NOT EXISTS trials (
@@ -86,6 +98,7 @@ CREATE TABLE IF NOT EXISTS trials (
     versions TEXT NOT NULL,
     host TEXT NOT NULL DEFAULT '',
     finished_at TEXT NOT NULL,
+    controller_statuses TEXT NOT NULL DEFAULT '{}',
     PRIMARY KEY (config_hash, scenario, system, plant, seed)
 );
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -109,12 +122,29 @@ class ResultsStore:
             if row is None:
                 with self.conn:
                     self.conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-            elif int(row[0]) != SCHEMA_VERSION:
+            elif int(row[0]) > SCHEMA_VERSION:
                 raise FieldError(
                     field, f"'{self.path}' has schema version {row[0]}, this pushr writes {SCHEMA_VERSION}"
                 )
+            elif int(row[0]) < SCHEMA_VERSION:
+                self._migrate()
         except sqlite3.DatabaseError as exc:
             raise FieldError(field, f"'{self.path}' is not a usable SQLite database: {exc}") from None
+
+    def _migrate(self) -> None:
+        """Bring an older schema's database to this one: add the columns it lacks (module docstring)."""
+        # One transaction, taken before looking (another process may be migrating it too): wholly or not at all.
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            have = {r[1] for r in self.conn.execute("PRAGMA table_info(trials)")}
+            for column, (sql, _) in ADDED_COLUMNS.items():
+                if column not in have:
+                    self.conn.execute(f"ALTER TABLE trials ADD COLUMN {column} {sql}")
+            self.conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
+        except BaseException:
+            self.conn.rollback()
+            raise
+        self.conn.commit()
 
     def close(self) -> None:
         self.conn.close()
@@ -134,7 +164,8 @@ class ResultsStore:
 
     def add(self, row: Mapping[str, Any]) -> bool:
         """Store one trial in its own transaction; False if it was already there (never stored twice)."""
-        values = [json.dumps(row[c], sort_keys=True) if c in JSON_COLUMNS else row.get(c) for c in COLUMNS]
+        full = {c: default for c, (_, default) in ADDED_COLUMNS.items()} | dict(row)
+        values = [json.dumps(full[c], sort_keys=True) if c in JSON_COLUMNS else full.get(c) for c in COLUMNS]
         values[COLUMNS.index("success")] = int(bool(row["success"]))
         with self.conn:
             cur = self.conn.execute(

@@ -14,10 +14,10 @@ A lab trial (:meth:`LabCoordinator.run_trial`):
    blocks, tracked as rigid bodies named by their ids):
    collisions and the arena with the simulator's checker, the robots' status (a robot that stops for a fault,
    e.g. a stale pose or a lost VESC link, aborts the trial for all: ``fault``), until every robot has finished
-   its plan or the time limit (2 x the plan's makespan + 20 s);
+   its plan or the time limit (2 x the plan's makespan + 20 s, :mod:`pushr.sim.timing`);
 5. stop everyone and record the trial in the lab database (the results store's schema: ``plant`` is ``lab``
-   or ``fake-lab``), with the same metrics as simulation (success, makespan, minimum distance, block errors,
-   tracking errors).
+   or ``fake-lab``), evaluated and made a row as in simulation (:func:`pushr.metrics.evaluate.evaluate`,
+   :func:`pushr.metrics.row.trial_row`: success, makespan, minimum distance, block errors, tracking errors).
 
 The fake lab (:class:`FakeLab`): the kinematic plant with quasistatic blocks stepped in real time at 50 Hz
 (periods a late thread missed are made up: :meth:`FakeLab.advance_to`) by the commands its fake VESCs decode
@@ -38,7 +38,6 @@ import time
 import uuid
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
@@ -52,12 +51,12 @@ from hardware_io.onboard import OnboardLoop
 from hardware_io.vesc.fake import FakeVesc
 from hardware_io.vesc.link import VescDriver, VescLink
 from pushr.control.base import RobotPlan
-from pushr.control.reference import Reference
-from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
-from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
+from pushr.metrics.evaluate import TrialEvaluation, evaluate, never_ran
+from pushr.metrics.row import trial_row
 from pushr.models.car import CarParams
 from pushr.models.scenario import Scenario
 from pushr.sim.collisions import CollisionChecker
+from pushr.sim.timing import time_limit
 from pushr.trial.systems import System
 from pushr.util.errors import FieldError, PushrError
 
@@ -195,7 +194,8 @@ class LabCoordinator:
             "host": f"{socket.gethostname()}:{os.getpid()}",
         }
         if prepared.failure is not None:
-            return LabTrial(self._row(base, started, False, "planning_failed", prepared.failure, None, None, {}, {}))
+            failed = never_ran(self.scenario.blocks, "planning_failed", prepared.failure)
+            return LabTrial(self._row(base | {"warmup_ms": {}}, started, failed))
         plans = prepared.plans
         # 3. plans until every robot has loaded its own and is warm, then the start
         self.status = {}
@@ -262,8 +262,7 @@ class LabCoordinator:
         sizes = np.array([b.size for b in scenario.blocks], dtype=float)
         car = plans[0].car
         checker = CollisionChecker.for_scenario(scenario, car)
-        limit = 2.0 * max(p.duration for p in plans) + 20.0
-        goals = np.array([b.goal for b in scenario.blocks]).reshape(-1, 2)
+        limit = time_limit(max(p.duration for p in plans))
         times, poses, blocks = [], [], []
         end_reason, detail = "time limit", ""
         # Paced at RATE_HZ: a source that never waits (the fake lab's simulated motion capture gives a frame per
@@ -313,38 +312,17 @@ class LabCoordinator:
         times_a = np.array(times)
         poses_a = np.array(poses).reshape(-1, len(self.robots), 3)
         blocks_a = np.array(blocks).reshape(-1, len(self.blocks), 3)
-        final_blocks = blocks_a[-1] if len(blocks_a) else np.array([[*b.start, 0.0] for b in scenario.blocks])
-        errors = block_errors(final_blocks, goals) if len(goals) else np.zeros(0)
-        reason: str | None
-        if end_reason == "fault":
-            success, reason = False, "fault"
-        else:
-            success, reason = classify(end_reason, errors, set())
-        if reason in ("block_missed", "timeout") and not detail:
-            detail = ", ".join(
-                f"block {self.blocks[j]} {errors[j]:.2f} m from its goal"
-                for j in np.flatnonzero(errors > GOAL_TOLERANCE)
-            )
-        makespan = float(np.nanmax(arrival_times(times_a, blocks_a, goals))) if success and len(goals) else None
-        tracking = {
-            p.robot: float(cross_track_and_timing(Reference(p), times_a, poses_a[:, i])[0].mean())
-            if len(times_a)
-            else None
-            for i, p in enumerate(plans)
-        }
-        dist = minimum_distance(poses_a) if len(times_a) else math.inf
-        errors_by_id = {b: float(errors[j]) for j, b in enumerate(self.blocks)}
-        row = self._row(
-            base,
-            started,
-            success,
-            reason,
-            detail,
-            makespan,
-            dist if math.isfinite(dist) else None,
-            errors_by_id,
-            tracking,
+        evaluation = evaluate(
+            times_a,
+            poses_a,
+            blocks_a,
+            scenario.blocks,
+            plans=plans,
+            timed_plans=True,
+            end_reason=end_reason,
+            end_detail=detail,
         )
+        row = self._row(base, started, evaluation)
         return LabTrial(row, times_a, poses_a, blocks_a)
 
     def _abort(self, reason: str) -> None:
@@ -353,28 +331,10 @@ class LabCoordinator:
             time.sleep(0.01)
 
     @staticmethod
-    def _row(
-        base: dict[str, Any],
-        started: float,
-        success: bool,
-        reason: str | None,
-        detail: str,
-        makespan: float | None,
-        distance: float | None,
-        errors: dict[str, float],
-        tracking: dict[str, float | None],
-    ) -> dict[str, Any]:
-        return base | {
-            "success": success,
-            "failure_reason": reason,
-            "failure_detail": detail,
-            "makespan_s": makespan,
-            "min_distance_m": distance,
-            "block_errors_m": errors,
-            "tracking_error_m": tracking,
-            "wall_s": time.perf_counter() - started,
-            "finished_at": datetime.now(UTC).isoformat(timespec="seconds"),
-        }
+    def _row(base: dict[str, Any], started: float, evaluation: TrialEvaluation) -> dict[str, Any]:
+        """The store row (:func:`pushr.metrics.row.trial_row`, as simulation's); the robots do not report their
+        controllers' solver statuses (yet): ``controller_statuses`` is empty."""
+        return trial_row(**base, evaluation=evaluation, wall_s=time.perf_counter() - started, controller_statuses={})
 
 
 def _version() -> str:

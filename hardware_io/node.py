@@ -28,10 +28,10 @@ from hardware_io.messages import RobotBus
 from hardware_io.onboard import OnboardLoop
 from pushr.control.base import RobotPlan, start_observation, warm_up
 from pushr.control.factory import make_controller
+from pushr.sim.timing import FINISH_SETTLE_S
 from pushr.util.errors import FieldError
 
 STATUS_PERIOD = 0.2  # s
-FINISH_SETTLE_S = 2.0  # s after the plan's end, as pushr.trial.run
 
 
 class RobotNode:

@@ -12,8 +12,8 @@
    publication at t = 0 until
    a collision or arena failure, until every robot is finished (a tracker 2 s after its plan ends, NH-TTC when
    it has no goal left) and no block is on a bumper, or until the time limit (default 2x the makespan + 20 s;
-   without a plan, 2x an estimate from the straight-line distances + 20 s).
-4. Metrics (:mod:`pushr.metrics.trial`).
+   without a plan, 2x an estimate from the straight-line distances + 20 s; :mod:`pushr.sim.timing`).
+4. Metrics: :func:`pushr.metrics.evaluate.evaluate`, as in the lab (definitions: :mod:`pushr.metrics.trial`).
 
 The systems without a global plan (``lc``, ``ta-lc``) give NH-TTC a *goal plan*: per robot its start and, per
 assigned block, the contact pose, the delivery pose and a backoff pose 0.3 m behind it, tagged with the phases
@@ -34,10 +34,8 @@ from numpy.typing import NDArray
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
 from pushr.control.base import RobotPlan
 from pushr.control.factory import make_controller
-from pushr.control.reference import Reference
 from pushr.control.synthetic import phase_limits
-from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
-from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
+from pushr.metrics.evaluate import EndState, TrialEvaluation, evaluate, never_ran
 from pushr.models.car import CarParams
 from pushr.models.pose import Pose
 from pushr.models.scenario import Scenario
@@ -47,6 +45,7 @@ from pushr.sim.blocks import BlockPhysics, initial_block_poses
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.executor import TrialLog, execute
 from pushr.sim.plant import KinematicPlant, Plant, PlantNoise
+from pushr.sim.timing import FINISH_SETTLE_S, time_limit
 from pushr.trial.systems import System
 from pushr.util.errors import FieldError
 
@@ -58,7 +57,6 @@ SIMS = ("kinematic", "pybullet")
 # (measured); at 0.3 it is 1.55 m, inside the paper's turns.
 SIM_DEFAULT_MU = {"kinematic": 0.25, "pybullet": 0.3}
 STALL_S = 10.0  # s with nothing moving (and no tracker with plan left) after which a run ends as a timeout
-FINISH_SETTLE_S = 2.0  # s a tracker keeps going after its plan ends before it counts as finished
 BACKOFF_M = 0.3  # m: the goal plan's backoff after a delivery
 
 
@@ -106,6 +104,21 @@ class TrialResult:
     log: TrialLog | None = None
     block_events: list[Any] = field(default_factory=list)
     warmup_ms: dict[str, float] = field(default_factory=dict)  # each robot's controller warm-up, before t = 0
+    # each robot's controller statuses: {robot: {status: control periods}} (pushr.control.base.Diagnostics)
+    controller_statuses: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    @property
+    def evaluation(self) -> TrialEvaluation:
+        """The outcome and metrics (what :func:`pushr.metrics.evaluate.evaluate` gave)."""
+        return TrialEvaluation(
+            success=self.success,
+            failure_reason=self.failure_reason,
+            failure_detail=self.failure_detail,
+            makespan_s=self.makespan_s,
+            min_distance_m=self.min_distance_m,
+            block_errors_m=self.block_errors_m,
+            tracking_error_m=self.tracking_error_m,
+        )
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -124,6 +137,7 @@ class TrialResult:
             "planning_s": self.planning_s,
             "wall_s": self.wall_s,
             "warmup_ms": self.warmup_ms,
+            "controller_statuses": self.controller_statuses,
         }
 
 
@@ -320,13 +334,7 @@ def run_trial(
     if prepared.failure is not None:
         return TrialResult(
             **base,
-            success=False,
-            failure_reason="planning_failed",
-            failure_detail=prepared.failure,
-            makespan_s=None,
-            min_distance_m=None,
-            block_errors_m={b.id: float(np.hypot(*np.subtract(b.start, b.goal))) for b in scenario.blocks},
-            tracking_error_m={},
+            **never_ran(scenario.blocks, "planning_failed", prepared.failure).as_dict(),
             planning_s=planning_s,
             wall_s=time.perf_counter() - started,
             perturbed=perturbed,
@@ -337,8 +345,7 @@ def run_trial(
     tracks_time = system.controller != "nhttc"
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
     makespan_plan = max(p.duration for p in plans) if system.plans else _estimated_makespan(plans, car)
-    limit = config.time_limit if config.time_limit is not None else 2.0 * makespan_plan + 20.0
-    goals = np.array([b.goal for b in perturbed.blocks]).reshape(-1, 2)
+    limit = config.time_limit if config.time_limit is not None else time_limit(makespan_plan)
     blocks0 = initial_block_poses([b.start for b in perturbed.blocks], [b.task.push_heading for b in perturbed.blocks])
     checker = CollisionChecker.for_scenario(perturbed, car)
     monitor = _Monitor(checker, finish, controllers)
@@ -349,45 +356,24 @@ def run_trial(
     finally:
         plant.close()
 
-    errors = block_errors(log.final_block_poses, goals) if len(goals) else np.zeros(0)
-    lost = {e.block for e in events if e.kind == "lost"}
-    success, reason = classify(log.end_reason, errors, lost)
-    detail = monitor.failure.detail if monitor.failure is not None else ""
-    if reason == "block_lost":
-        detail = "; ".join(
-            f"block {perturbed.blocks[e.block].id} at t = {e.t:.1f} s: {e.detail}" for e in events if e.kind == "lost"
-        )
-    elif reason == "timeout" and log.end_reason == "stalled":
-        detail = f"nothing moved for {STALL_S:g} s (a deadlock) before the time limit; " + ", ".join(
-            f"block {perturbed.blocks[j].id} {errors[j]:.2f} m from its goal"
-            for j in np.flatnonzero(errors > GOAL_TOLERANCE)
-        )
-    elif reason in ("block_missed", "timeout"):
-        detail = ", ".join(
-            f"block {perturbed.blocks[j].id} {errors[j]:.2f} m from its goal"
-            for j in np.flatnonzero(errors > GOAL_TOLERANCE)
-        )
-    makespan = None
-    if success and len(goals):
-        arrivals = arrival_times(log.all_times, log.all_block_poses, goals)
-        makespan = float(np.nanmax(arrivals))
-    tracking: dict[str, float | None] = {}
-    for i, p in enumerate(plans):
-        if system.plans and len(log.times):
-            cte, _ = cross_track_and_timing(Reference(p), log.times, log.poses[:, i])
-            tracking[p.robot] = float(cte.mean())
-        else:
-            tracking[p.robot] = None
-    dist = minimum_distance(log.all_poses) if len(log.times) else float("inf")
+    end_detail = monitor.failure.detail if monitor.failure is not None else ""
+    if log.end_reason == "stalled":
+        end_detail = f"nothing moved for {STALL_S:g} s (a deadlock) before the time limit"
+    evaluation = evaluate(
+        log.times,
+        log.poses,
+        log.block_poses,
+        perturbed.blocks,
+        plans=plans,
+        timed_plans=system.plans,
+        end_reason=log.end_reason,
+        end_detail=end_detail,
+        lost=[e for e in events if e.kind == "lost"],
+        end=EndState(log.end_time, log.final_poses, log.final_block_poses),
+    )
     return TrialResult(
         **base,
-        success=success,
-        failure_reason=reason,
-        failure_detail=detail,
-        makespan_s=makespan,
-        min_distance_m=float(dist) if math.isfinite(dist) else None,
-        block_errors_m={b.id: float(errors[j]) for j, b in enumerate(perturbed.blocks)},
-        tracking_error_m=tracking,
+        **evaluation.as_dict(),
         planning_s=planning_s,
         wall_s=time.perf_counter() - started,
         perturbed=perturbed,
@@ -397,4 +383,5 @@ def run_trial(
         log=log,
         block_events=events,
         warmup_ms={r: float(ms) for r, ms in zip(perturbed.robot_ids, log.warmup_ms, strict=True)},
+        controller_statuses={r: dict(c) for r, c in zip(perturbed.robot_ids, log.statuses, strict=True)},
     )
