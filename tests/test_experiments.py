@@ -20,6 +20,7 @@ from experiments.runner import run_experiment
 from experiments.store import KEY, ResultsStore
 from experiments.tables import render, summarize
 from pushr.cli.main import main
+from pushr.util.errors import FieldError
 
 from .signal_helpers import SIGNALS, PushrProcess, session_members, wait_until_gone
 from .store_helpers import config_hash, store_cells
@@ -126,6 +127,68 @@ def test_the_store_never_stores_a_trial_twice(tmp_path: Path) -> None:
     assert back["makespan_s"] == 10.0 and back["block_errors_m"] == {"b": 0.01} and back["success"] is True
 
 
+# The trials table as schema 1 made it (before controller_statuses), for the migration.
+SCHEMA_1 = """
+CREATE TABLE trials (
+    config_hash TEXT NOT NULL, scenario TEXT NOT NULL, system TEXT NOT NULL, plant TEXT NOT NULL,
+    seed INTEGER NOT NULL, success INTEGER NOT NULL, failure_reason TEXT, failure_detail TEXT NOT NULL DEFAULT '',
+    makespan_s REAL, min_distance_m REAL, block_errors_m TEXT NOT NULL, tracking_error_m TEXT NOT NULL,
+    assignment TEXT NOT NULL, planning_s REAL NOT NULL, wall_s REAL NOT NULL, overrides TEXT NOT NULL,
+    versions TEXT NOT NULL, host TEXT NOT NULL DEFAULT '', finished_at TEXT NOT NULL,
+    PRIMARY KEY (config_hash, scenario, system, plant, seed)
+);
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+INSERT INTO meta VALUES ('schema_version', '1');
+INSERT INTO trials VALUES ('h', 'S2.a', 'pushr', 'kinematic', 0, 1, NULL, '', 21.5, 0.61, '{"block1": 0.03}',
+    '{"car1": 0.004}', '{"car1": ["block1"]}', 0.2, 3.0, '{}', '{"pushr": "x"}', 'h:1', '2026-12-13T00:00:00+00:00');
+"""
+
+
+def test_a_schema_1_database_gains_controller_statuses_and_keeps_its_rows(tmp_path: Path) -> None:
+    db = tmp_path / "old.sqlite"
+    with sqlite3.connect(db) as conn:
+        conn.executescript(SCHEMA_1)
+    with ResultsStore(db) as store:
+        (old,) = store.rows()
+        assert old["controller_statuses"] == {}  # the migrated rows: nothing was counted
+        assert (old["makespan_s"], old["min_distance_m"], old["block_errors_m"]) == (21.5, 0.61, {"block1": 0.03})
+        assert old["tracking_error_m"] == {"car1": 0.004} and old["success"] is True
+        new = dict(old, seed=1, controller_statuses={"car1": {"ok": 1000, "stop": 75}})
+        assert store.add(new)
+        del new["controller_statuses"]  # a row of an older writer
+        assert store.add(dict(new, seed=2))
+    with ResultsStore(db) as store:  # opened again: nothing more to migrate
+        statuses = {r["seed"]: r["controller_statuses"] for r in store.rows()}
+    assert statuses == {0: {}, 1: {"car1": {"ok": 1000, "stop": 75}}, 2: {}}
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() == ("2",)
+        conn.execute("UPDATE meta SET value = '3' WHERE key = 'schema_version'")
+    with pytest.raises(FieldError, match="schema version 3, this pushr writes 2"):
+        ResultsStore(db)
+
+
+def test_compare_rows_names_every_difference_and_missing_trial(tmp_path: Path) -> None:
+    cells = [("pushr", "S2.a", True, 10.0, 0.5), ("gp", "S2.a", False, None, 0.3), ("lc", "S2.a", True, 12.0, 0.4)]
+    before, after, fewer = tmp_path / "before.sqlite", tmp_path / "after.sqlite", tmp_path / "fewer.sqlite"
+    store_cells(before, cells)
+    store_cells(after, [cells[0], ("gp", "S2.a", False, None, 0.30000000000000004), cells[2]])
+    store_cells(fewer, cells[:1])
+    script = [sys.executable, str(Path(__file__).parents[1] / "benchmarks" / "compare_rows.py")]
+
+    def run(*args: Path | str) -> tuple[int, list[str]]:
+        done = subprocess.run([*script, *map(str, args)], capture_output=True, text=True)
+        return done.returncode, done.stdout.splitlines()
+
+    code, out = run(before, before)
+    assert code == 0 and out[0].startswith("3 rows compared in 10 columns") and out[-1] == "no differences"
+    code, out = run(before, after)
+    key = f"{config_hash('kinematic', Overrides())}/S2.a/gp/kinematic/1"
+    assert code == 1 and out[1:] == [f"{key}: min_distance_m: 0.3 != 0.30000000000000004", "1 differences"]
+    assert run(before, fewer, "--subset")[0] == 0  # fewer's one trial is before's
+    code, out = run(before, fewer)
+    assert code == 1 and out[0].startswith("1 rows compared") and len(out) == 4 and "not in" in out[1]
+
+
 def test_a_foreign_file_is_a_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     junk = tmp_path / "junk.sqlite"
     junk.write_bytes(b"not a database at all" * 100)
@@ -172,6 +235,10 @@ def test_same_config_and_seeds_give_identical_metrics_in_process_and_in_a_pool(t
         rows_a, rows_b = a.rows(), b.rows()
     assert len(rows_a) == 6
     assert stable(rows_a) == stable(rows_b)
+    # every robot's controller called once per control period: the same total for every robot of a trial
+    for row in rows_a:
+        totals = {sum(counts.values()) for counts in row["controller_statuses"].values()}
+        assert len(row["controller_statuses"]) == 2 and len(totals) == 1 and totals.pop() > 500
     # gp and gp-ca shared each seed's plan (same assignment and planner): the same planning time was reported
     plans = {(r["seed"], r["system"]): r["planning_s"] for r in rows_a}
     assert plans[(0, "gp")] == plans[(0, "gp-ca")] and plans[(1, "gp")] == plans[(1, "gp-ca")]

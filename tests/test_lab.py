@@ -11,8 +11,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from experiments.runner import versions
-from experiments.store import ResultsStore
+from experiments.config import load_config
+from experiments.runner import run_group, versions
+from experiments.store import COLUMNS, ResultsStore
 from hardware_io.lab import FakeLab, LabCoordinator, LabError
 from hardware_io.messages import CoordinatorBus
 from hardware_io.mocap.sources import SimulatedSource
@@ -25,6 +26,7 @@ from pushr.trial.systems import get_system
 from pushr.util.errors import FieldError
 
 SECRET = b"a test secret for the fake lab"
+ROW_KEYS = {*COLUMNS, "warmup_ms"}  # a row of pushr.metrics.row.trial_row: the store's columns and the warm-ups
 
 
 @pytest.mark.slow
@@ -45,6 +47,8 @@ def test_fake_lab_trial_end_to_end(
     assert [(r["scenario"], r["plant"], r["system"], r["success"]) for r in rows] == [
         (scenario, "fake-lab", "pushr", True)
     ]
+    # the one row builder's keys; the robots report no solver statuses
+    assert set(trial) == ROW_KEYS and set(rows[0]) == set(COLUMNS) and rows[0]["controller_statuses"] == {}
     # The git commit the results store records (docs/experiments.md), and each robot's warm-up, apart.
     assert trial["versions"]["commit"] == versions()["commit"] and trial["versions"]["numpy"] == versions()["numpy"]
     assert set(trial["warmup_ms"]) == set(robots.split(",")) and min(trial["warmup_ms"].values()) > 0.0
@@ -192,6 +196,11 @@ def test_a_robot_that_loses_its_pose_ends_the_trial_as_a_fault(monkeypatch: pyte
         assert (row["success"], row["failure_reason"]) == (False, "fault")
         assert row["failure_reason"] in FAILURE_REASONS
         assert row["failure_detail"].startswith("car1: pose stale")
+        # a failed lab row has the keys of a simulated one: both from pushr.metrics.row.trial_row
+        spec = next(
+            s for s in load_config("ablation-quick").trial_specs(1) if (s.scenario, s.system) == ("S2.a", "pushr")
+        )
+        assert set(row) == set(run_group([spec])[0]) == ROW_KEYS
         assert lab.final_commands == {"car1": pytest.approx((0.0, 0.0)), "car2": pytest.approx((0.0, 0.0))}
     finally:
         bus.close()

@@ -9,11 +9,13 @@ import pytest
 
 from pushr.control.factory import make_controller
 from pushr.control.synthetic import plan_from_arcs
-from pushr.metrics.trial import classify
+from pushr.metrics.evaluate import EndState, TrialEvaluation, evaluate, never_ran
+from pushr.metrics.trial import FAILURE_REASONS, classify
 from pushr.models.car import CarParams
 from pushr.models.kinematics import step
+from pushr.models.scenario import Block
 from pushr.models.scenario_io import load_scenario
-from pushr.sim.blocks import FREE, BlockPhysics
+from pushr.sim.blocks import FREE, BlockEvent, BlockPhysics
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant, PlantNoise
@@ -217,3 +219,92 @@ def test_the_collision_checker_names_the_first_failure() -> None:
         0.0, np.array([[1.0, 1.0, 0.0], [1.0 + CAR.front + CAR.rear_overhang, 1.0, 0.0]]), far, free
     )
     assert touching is None
+
+
+# One evaluation for simulation and the lab (pushr.metrics.evaluate), on hand-made runs: car1 drives along its
+# plan 0.1 m to the side of it, car2 on its own; the block b1 sits 0.5 m short of its goal in every sample and
+# is 5 cm from it in the simulator's state after the last step (``end``), where car1 has also come within 0.5 m
+# of car2 (0.9 m before).
+BLOCK = Block("b1", (2.5, 0.0), (3.0, 0.0))
+RUN_TIMES = np.array([0.0, 0.5, 1.0])
+RUN_ROBOTS = np.array([[[x, 0.1, 0.0], [x, 1.0, 0.0]] for x in (0.0, 0.2, 0.4)])
+RUN_BLOCKS = np.array([[[2.5, 0.0, 0.0]]] * 3)
+RUN_END = EndState(1.5, np.array([[0.6, 0.5, 0.0], [0.6, 1.0, 0.0]]), np.array([[3.0, 0.05, 0.0]]))
+RUN_PLANS = [
+    plan_from_arcs((0.0, 0.0, 0.0), [(2.0, 0.0, "approach")], robot="car1"),
+    plan_from_arcs((0.0, 1.0, 0.0), [(2.0, 0.0, "approach")], robot="car2"),
+]
+
+
+def _evaluate(
+    end_reason: str = "finished",
+    end_detail: str = "",
+    lost: tuple[BlockEvent, ...] = (),
+    end: EndState | None = None,
+    timed_plans: bool = True,
+) -> TrialEvaluation:
+    return evaluate(
+        RUN_TIMES,
+        RUN_ROBOTS,
+        RUN_BLOCKS,
+        [BLOCK],
+        plans=RUN_PLANS,
+        timed_plans=timed_plans,
+        end_reason=end_reason,
+        end_detail=end_detail,
+        lost=lost,
+        end=end,
+    )
+
+
+def test_the_end_state_counts_for_blocks_makespan_and_distance_not_for_tracking() -> None:
+    ended = _evaluate(end=RUN_END)
+    assert (ended.success, ended.failure_reason, ended.failure_detail) == (True, None, "")
+    assert ended.makespan_s == 1.5 and ended.min_distance_m == pytest.approx(0.5, abs=1e-12)
+    assert ended.block_errors_m == {"b1": pytest.approx(0.05, abs=1e-12)}
+    assert ended.tracking_error_m == {"car1": pytest.approx(0.1, abs=1e-9), "car2": pytest.approx(0.0, abs=1e-9)}
+    samples = _evaluate()  # the lab: its samples only
+    assert (samples.success, samples.failure_reason) == (False, "block_missed")
+    assert samples.failure_detail == "block b1 0.50 m from its goal"
+    assert samples.makespan_s is None and samples.min_distance_m == pytest.approx(0.9, abs=1e-12)
+    assert samples.tracking_error_m == ended.tracking_error_m
+    # goal plans: nothing to measure tracking against; no plans (never ran): no robots
+    assert _evaluate(timed_plans=False).tracking_error_m == {"car1": None, "car2": None}
+
+
+def test_each_end_reason_gives_its_failure_and_detail() -> None:
+    assert (_evaluate("time limit").failure_reason, _evaluate("time limit").failure_detail) == (
+        "timeout",
+        "block b1 0.50 m from its goal",
+    )
+    stalled = _evaluate("stalled", end_detail="nothing moved for 10 s (a deadlock) before the time limit")
+    assert (stalled.failure_reason, stalled.failure_detail) == (
+        "timeout",
+        "nothing moved for 10 s (a deadlock) before the time limit; block b1 0.50 m from its goal",
+    )
+    lost = _evaluate("finished", lost=(BlockEvent(0.74, "lost", 0, 0, "slid off the bumper"),))
+    assert (lost.failure_reason, lost.failure_detail) == ("block_lost", "block b1 at t = 0.7 s: slid off the bumper")
+    # A run stopped for a reason is failed for it, with its detail, even with every block delivered.
+    for reason, detail in [
+        ("collision", "car1 and car2"),
+        ("arena", "car1 left the arena"),
+        ("fault", "car1: pose stale"),
+        ("controller_error", "car1: TypeError: unsupported operand"),
+    ]:
+        result = _evaluate(reason, end_detail=detail, end=RUN_END)
+        assert (result.success, result.failure_reason, result.failure_detail) == (False, reason, detail)
+        assert reason in FAILURE_REASONS and result.makespan_s is None
+        assert result.min_distance_m == pytest.approx(0.5, abs=1e-12)
+    never = never_ran([BLOCK], "planning_failed", "no plan within 60 s")
+    assert never == TrialEvaluation(False, "planning_failed", "no plan within 60 s", None, None, {"b1": 0.5}, {})
+
+
+def test_a_trial_counts_each_robots_controller_statuses() -> None:
+    result = run_trial(load_scenario("S2.a"), get_system("pushr"), TrialConfig(seed=0))
+    assert result.log is not None
+    periods = len(result.log.times)
+    assert set(result.controller_statuses) == {"car1", "car2"}
+    # the sampling MPC: "ok" while driving, "stop" while it holds; every period counted once per robot
+    assert all(sum(c.values()) == periods and set(c) <= {"ok", "stop"} for c in result.controller_statuses.values())
+    assert all(c["ok"] > 0.5 * periods for c in result.controller_statuses.values())
+    assert result.summary()["controller_statuses"] == result.controller_statuses
