@@ -1,1 +1,3 @@
-"""Metrics computed from executed trials (tracking quality now; trial success and makespan with the blocks)."""
+"""Metrics of executed trials, the same for simulation and the lab: the definitions (:mod:`.trial`), tracking
+quality (:mod:`.tracking`), one trial's evaluation (:mod:`.evaluate`), its results-store row (:mod:`.row`) and
+the long-format log (:mod:`.trial_log`)."""
