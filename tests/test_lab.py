@@ -365,6 +365,8 @@ def test_the_coordinator_monitors_at_50_hz_even_from_a_source_that_never_waits(
     coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
     coordinator.status = {r: {"trial": "t", "state": "driving", "finished": True} for r in ("car1", "car2")}
     plans = [RobotPlan.from_plan(doc, r) for r in ("car1", "car2")]
-    trial = coordinator._monitor({}, clock.t, plans, "t", clock.t)  # ends once finished and past t = 0.5 s
+    base = {"config_hash": "h", "scenario": "S2.a", "system": "pushr", "plant": "x", "seed": 0, "assignment": {}}
+    base |= {"planning_s": 0.0, "overrides": {}, "versions": {}, "host": "", "warmup_ms": {}}  # run_trial's part
+    trial = coordinator._monitor(base, clock.t, plans, "t", clock.t)  # ends once finished and past t = 0.5 s
     assert np.diff(trial.times) == pytest.approx(np.full(len(trial.times) - 1, 0.02))
     assert len(trial.times) == 27  # t = 0, 0.02, ..., 0.52 (the first check past 0.5 s ends it): one per period
