@@ -27,7 +27,7 @@ overrides          TEXT     JSON of the overrides the trial ran with
 versions           TEXT     JSON {pushr, commit, python, numpy, platform}
 host               TEXT     where it ran (hostname:pid)
 finished_at        TEXT     UTC ISO 8601
-controller_statuses TEXT    JSON {robot id: {controller status: control periods}} (schema 2; lab rows: {})
+controller_statuses TEXT    JSON {robot id: {controller status: control periods}} (schema 2; lab: as reported)
 =================  =======  =================================================================================
 
 ``meta`` -- (key TEXT PRIMARY KEY, value TEXT): ``schema_version``.

@@ -195,7 +195,7 @@ class LabCoordinator:
         }
         if prepared.failure is not None:
             failed = never_ran(self.scenario.blocks, "planning_failed", prepared.failure)
-            return LabTrial(self._row(base | {"warmup_ms": {}}, started, failed))
+            return LabTrial(self._row(base | {"warmup_ms": {}}, started, failed, {}))
         plans = prepared.plans
         # 3. plans until every robot has loaded its own and is warm, then the start
         self.status = {}
@@ -312,6 +312,8 @@ class LabCoordinator:
         times_a = np.array(times)
         poses_a = np.array(poses).reshape(-1, len(self.robots), 3)
         blocks_a = np.array(blocks).reshape(-1, len(self.blocks), 3)
+        # what each robot last reported (its status comes five times a second: the last periods may be missing)
+        statuses = {r: s.get("statuses") or {} for r, s in self.status.items() if s.get("trial") == trial_id}
         evaluation = evaluate(
             times_a,
             poses_a,
@@ -322,7 +324,7 @@ class LabCoordinator:
             end_reason=end_reason,
             end_detail=detail,
         )
-        row = self._row(base, started, evaluation)
+        row = self._row(base, started, evaluation, statuses)
         return LabTrial(row, times_a, poses_a, blocks_a)
 
     def _abort(self, reason: str) -> None:
@@ -331,10 +333,16 @@ class LabCoordinator:
             time.sleep(0.01)
 
     @staticmethod
-    def _row(base: dict[str, Any], started: float, evaluation: TrialEvaluation) -> dict[str, Any]:
-        """The store row (:func:`pushr.metrics.row.trial_row`, as simulation's); the robots do not report their
-        controllers' solver statuses (yet): ``controller_statuses`` is empty."""
-        return trial_row(**base, evaluation=evaluation, wall_s=time.perf_counter() - started, controller_statuses={})
+    def _row(
+        base: dict[str, Any],
+        started: float,
+        evaluation: TrialEvaluation,
+        statuses: Mapping[str, Mapping[str, int]],
+    ) -> dict[str, Any]:
+        """The store row (:func:`pushr.metrics.row.trial_row`, as simulation's); ``statuses``: the robots'
+        controller statuses as they reported them ({robot: {status: periods}})."""
+        wall_s = time.perf_counter() - started
+        return trial_row(**base, evaluation=evaluation, wall_s=wall_s, controller_statuses=statuses)
 
 
 def _version() -> str:

@@ -10,10 +10,10 @@ late), and only then is ``loaded`` reported, with ``warmup_ms``; ``warming`` is 
 ``start`` (``{"trial", "start_at"}``: the common start, on the coordinator's wall clock, converted to this
 machine's monotonic clock; the status echoes ``start_at`` at once, so the coordinator knows every robot has
 the same start), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial", "state", "reason",
-"t", "finished", "warmup_ms", "start_at"}``) goes out five times a second:
+"t", "finished", "warmup_ms", "start_at", "statuses"}``) goes out five times a second:
 ``state`` is ``idle``, ``warming``, ``loaded`` (warm, waiting for the start), ``driving`` or ``stopped`` (with
 the reason), ``finished`` once the plan's time is over (its duration + 2 s, as in simulation) or the controller
-has no goal left.
+has no goal left; ``statuses`` counts the controller's status per period it drove ({status: periods}).
 """
 
 from __future__ import annotations
@@ -97,6 +97,7 @@ class RobotNode:
             "finished": finished,
             "warmup_ms": self.warmup_ms,
             "start_at": self.start_wall if loop.start_at is not None else None,
+            "statuses": dict(loop.statuses),
         }
 
     def step(self) -> None:

@@ -80,6 +80,7 @@ class OnboardLoop:
         self.events: list[LoopEvent] = []
         self.stale_others = 0
         self.periods = 0
+        self.statuses: dict[str, int] = {}  # the loaded controller's status per period it drove (as the executor)
         self._state = ""  # "" = driving; else the reason of the current stop
         self._plan_reason = "no plan"
 
@@ -92,6 +93,7 @@ class OnboardLoop:
     def load(self, controller: Controller, start_at: float | None = None) -> None:
         """A plan's controller; it drives from ``start_at`` (the loop's clock; None: wait for :meth:`start`)."""
         self.controller, self.start_at = controller, start_at
+        self.statuses = {}
 
     def start(self, start_at: float) -> None:
         self.start_at = start_at
@@ -156,6 +158,8 @@ class OnboardLoop:
             np.array(velocities).reshape(-1, 2),
         )
         command = self.controller(obs).clipped(self.car)
+        status = self.controller.diagnostics.status
+        self.statuses[status] = self.statuses.get(status, 0) + 1
         if self._state:
             self.events.append(LoopEvent(now, "drive", f"after: {self._state}"))
             self._state = ""

@@ -47,8 +47,12 @@ def test_fake_lab_trial_end_to_end(
     assert [(r["scenario"], r["plant"], r["system"], r["success"]) for r in rows] == [
         (scenario, "fake-lab", "pushr", True)
     ]
-    # the one row builder's keys; the robots report no solver statuses
-    assert set(trial) == ROW_KEYS and set(rows[0]) == set(COLUMNS) and rows[0]["controller_statuses"] == {}
+    # the one row builder's keys; each car's sampling MPC's statuses as the car counted them, one per period it
+    # drove (a 20 s plan at 50 Hz: about a thousand; the last report is up to 0.2 s old)
+    assert set(trial) == ROW_KEYS and set(rows[0]) == set(COLUMNS)
+    statuses = rows[0]["controller_statuses"]
+    assert set(statuses) == set(robots.split(",")) and all(set(c) <= {"ok", "stop"} for c in statuses.values())
+    assert all(sum(c.values()) > 500 for c in statuses.values()), statuses
     # The git commit the results store records (docs/experiments.md), and each robot's warm-up, apart.
     assert trial["versions"]["commit"] == versions()["commit"] and trial["versions"]["numpy"] == versions()["numpy"]
     assert set(trial["warmup_ms"]) == set(robots.split(",")) and min(trial["warmup_ms"].values()) > 0.0
