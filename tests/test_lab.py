@@ -11,8 +11,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from experiments.runner import versions
-from experiments.store import ResultsStore
+from experiments.config import load_config
+from experiments.runner import run_group, versions
+from experiments.store import COLUMNS, ResultsStore
 from hardware_io.lab import FakeLab, LabCoordinator, LabError
 from hardware_io.messages import CoordinatorBus
 from hardware_io.mocap.sources import SimulatedSource
@@ -25,6 +26,7 @@ from pushr.trial.systems import get_system
 from pushr.util.errors import FieldError
 
 SECRET = b"a test secret for the fake lab"
+ROW_KEYS = {*COLUMNS, "warmup_ms"}  # a row of pushr.metrics.row.trial_row: the store's columns and the warm-ups
 
 
 @pytest.mark.slow
@@ -45,6 +47,12 @@ def test_fake_lab_trial_end_to_end(
     assert [(r["scenario"], r["plant"], r["system"], r["success"]) for r in rows] == [
         (scenario, "fake-lab", "pushr", True)
     ]
+    # the one row builder's keys; each car's sampling MPC's statuses as the car counted them, one per period it
+    # drove (a 20 s plan at 50 Hz: about a thousand; the last report is up to 0.2 s old)
+    assert set(trial) == ROW_KEYS and set(rows[0]) == set(COLUMNS)
+    statuses = rows[0]["controller_statuses"]
+    assert set(statuses) == set(robots.split(",")) and all(set(c) <= {"ok", "stop"} for c in statuses.values())
+    assert all(sum(c.values()) > 500 for c in statuses.values()), statuses
     # The git commit the results store records (docs/experiments.md), and each robot's warm-up, apart.
     assert trial["versions"]["commit"] == versions()["commit"] and trial["versions"]["numpy"] == versions()["numpy"]
     assert set(trial["warmup_ms"]) == set(robots.split(",")) and min(trial["warmup_ms"].values()) > 0.0
@@ -192,6 +200,11 @@ def test_a_robot_that_loses_its_pose_ends_the_trial_as_a_fault(monkeypatch: pyte
         assert (row["success"], row["failure_reason"]) == (False, "fault")
         assert row["failure_reason"] in FAILURE_REASONS
         assert row["failure_detail"].startswith("car1: pose stale")
+        # a failed lab row has the keys of a simulated one: both from pushr.metrics.row.trial_row
+        spec = next(
+            s for s in load_config("ablation-quick").trial_specs(1) if (s.scenario, s.system) == ("S2.a", "pushr")
+        )
+        assert set(row) == set(run_group([spec])[0]) == ROW_KEYS
         assert lab.final_commands == {"car1": pytest.approx((0.0, 0.0)), "car2": pytest.approx((0.0, 0.0))}
     finally:
         bus.close()
@@ -356,6 +369,8 @@ def test_the_coordinator_monitors_at_50_hz_even_from_a_source_that_never_waits(
     coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
     coordinator.status = {r: {"trial": "t", "state": "driving", "finished": True} for r in ("car1", "car2")}
     plans = [RobotPlan.from_plan(doc, r) for r in ("car1", "car2")]
-    trial = coordinator._monitor({}, clock.t, plans, "t", clock.t)  # ends once finished and past t = 0.5 s
+    base = {"config_hash": "h", "scenario": "S2.a", "system": "pushr", "plant": "x", "seed": 0, "assignment": {}}
+    base |= {"planning_s": 0.0, "overrides": {}, "versions": {}, "host": "", "warmup_ms": {}}  # run_trial's part
+    trial = coordinator._monitor(base, clock.t, plans, "t", clock.t)  # ends once finished and past t = 0.5 s
     assert np.diff(trial.times) == pytest.approx(np.full(len(trial.times) - 1, 0.02))
     assert len(trial.times) == 27  # t = 0, 0.02, ..., 0.52 (the first check past 0.5 s ends it): one per period
