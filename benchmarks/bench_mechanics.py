@@ -39,7 +39,7 @@ def main() -> None:
     mus = np.linspace(0.1, 0.9, 1000)
     steering_limits(mus)  # build the 1000-wide map once
     g = PusherGeometry()
-    vp = car_pusher_twist(0.4, 0.3, g.wheelbase, g.block_offset)
+    vp = car_pusher_twist(0.4, 0.3, g.wheelbase, g.axle_to_block)
     cases = {
         "steering_limit(mu), one evaluation": (lambda: steering_limit(0.3), 200),
         "steering_limits over 1000 values of mu": (lambda: steering_limits(mus), 50),

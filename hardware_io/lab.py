@@ -51,12 +51,12 @@ from hardware_io.node import RobotNode
 from hardware_io.onboard import OnboardLoop
 from hardware_io.vesc.fake import FakeVesc
 from hardware_io.vesc.link import VescDriver, VescLink
-from pushr.control.base import RobotPlan
 from pushr.control.reference import Reference
 from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
 from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
 from pushr.models.car import CarParams
 from pushr.models.scenario import Scenario
+from pushr.planning.plan import RobotPlan
 from pushr.sim.collisions import CollisionChecker
 from pushr.trial.systems import System
 from pushr.util.errors import FieldError, PushrError
@@ -197,6 +197,7 @@ class LabCoordinator:
         if prepared.failure is not None:
             return LabTrial(self._row(base, started, False, "planning_failed", prepared.failure, None, None, {}, {}))
         plans = prepared.plans
+        document = prepared.plan.to_dict() if prepared.plan is not None else None  # what each robot's loader reads
         # 3. plans until every robot has loaded its own and is warm, then the start
         self.status = {}
         deadline = time.monotonic() + LOAD_TIMEOUT_S
@@ -215,7 +216,7 @@ class LabCoordinator:
                 raise LabError(f"no answer to the plan from {', '.join(missing)} within {LOAD_TIMEOUT_S:g} s")
             for r in self.robots:
                 if r not in mine:  # (a robot warming up has it: it is not sent again)
-                    self.bus.send("plan", self._plan_body(r, trial_id, prepared.plan_doc))
+                    self.bus.send("plan", self._plan_body(r, trial_id, document))
             end = time.monotonic() + PLAN_RESEND_S
             while time.monotonic() < end:
                 self._read()
@@ -228,13 +229,13 @@ class LabCoordinator:
             self._abort(f"coordinator stopped: {type(exc).__name__}")
             raise
 
-    def _plan_body(self, robot: str, trial_id: str, plan_doc: dict[str, Any] | None) -> dict[str, Any]:
+    def _plan_body(self, robot: str, trial_id: str, document: dict[str, Any] | None) -> dict[str, Any]:
         return {
             "robot": robot,
             "trial": trial_id,
             "controller": self.system.controller,
             "options": self.controller_options,
-            "plan": plan_doc,
+            "plan": document,
         }
 
     def _start(self, trial_id: str) -> float:

@@ -1,9 +1,11 @@
 """A robot's node: the onboard loop (:mod:`.onboard`) driven by the coordinator's messages (:mod:`.messages`).
 
 Messages handled: ``plan`` (``{"robot", "trial", "controller", "options", "plan": pushr-plan/1 document}``: the
-robot's controller, with its options (:data:`pushr.control.factory.OPTIONS`; may be absent), is built from its
-part of the plan with :func:`pushr.control.factory.make_controller`, the same object as in simulation, the
-plan's other robots become the neighbours tracked; then the controller is warmed up
+document is read with the one plan loader (:meth:`pushr.planning.plan.Plan.from_dict`: a plan whose format is
+broken is refused, ``stopped`` with the loader's one-line reason, and nothing is loaded), the robot's controller,
+with its options (:data:`pushr.control.factory.OPTIONS`; may be absent), is built from its part of the plan
+with :func:`pushr.control.factory.make_controller`, the same object as in simulation, the plan's other robots
+become the neighbours tracked; then the controller is warmed up
 (:func:`pushr.control.base.warm_up`: its kernels compiled or loaded on the plan's start, so that its first
 call after the start signal takes milliseconds, not the seconds that would leave the pose stale and the robot
 late), and only then is ``loaded`` reported, with ``warmup_ms``; ``warming`` is reported before it starts),
@@ -22,12 +24,11 @@ import threading
 import time
 from typing import Any
 
-import numpy as np
-
 from hardware_io.messages import RobotBus
 from hardware_io.onboard import OnboardLoop
-from pushr.control.base import RobotPlan, start_observation, warm_up
+from pushr.control.base import start_observation, warm_up
 from pushr.control.factory import make_controller
+from pushr.planning.plan import Plan, RobotPlan
 from pushr.util.errors import FieldError
 
 STATUS_PERIOD = 0.2  # s
@@ -53,9 +54,10 @@ class RobotNode:
                 # compile): the coordinator is told first, so that it does not resend the plan meanwhile.
                 self.bus.send_status({"trial": trial, "state": "warming", "reason": "", "t": None, "finished": False})
                 try:
-                    plan = RobotPlan.from_plan(m.body["plan"], self.loop.robot)
+                    whole = Plan.from_dict(m.body.get("plan"))  # validated here: a robot runs no unchecked plan
+                    plan = whole.robot_plan(self.loop.robot)
                     controller = make_controller(str(m.body["controller"]), plan, None, m.body.get("options") or None)
-                    others = [_start_pose(m.body["plan"], r) for r in m.body["plan"]["robots"] if r != plan.robot]
+                    others = [whole.start_pose(r) for r in whole.paths if r != plan.robot]
                 except (KeyError, TypeError, ValueError, FieldError) as exc:
                     self.bus.send_status({"trial": trial, "state": "stopped", "reason": f"bad plan: {exc}"})
                     continue
@@ -63,7 +65,7 @@ class RobotNode:
                 self.warmup_ms = warm_up(controller, start_observation(plan, others))
                 self.trial, self.plan, self.start_wall = trial, plan, None
                 # The neighbours to avoid are the plan's other robots (motion capture tracks them all).
-                self.loop.tracker.robots = list(dict.fromkeys([self.loop.robot, *m.body["plan"]["robots"]]))
+                self.loop.tracker.robots = list(dict.fromkeys([self.loop.robot, *whole.paths]))
                 self.loop.load(controller, None)
                 self._last_status = -1.0  # report at once
             elif m.kind == "start" and m.body.get("trial") == self.trial and self.loop.start_at is None:
@@ -115,9 +117,3 @@ class RobotNode:
         finally:
             self.loop.abort("node stopped")
             self.loop.step()  # sends the stop for the dropped plan
-
-
-def _start_pose(plan: dict[str, Any], robot: str) -> np.ndarray:
-    """A robot's start pose (x, y, yaw) in a pushr-plan/1 document."""
-    first = plan["robots"][robot]["states"][0]
-    return np.array([first["x"], first["y"], first["yaw"]], dtype=float)

@@ -124,14 +124,14 @@ def motion_cone_function() -> ca.Function:
 
 
 # ---- steps 6-7: the car's rotation centres and the radius limit -------------------------
-def car_block_twist(radius: Any, block_offset: Any, lateral_offset: Any, turn: int) -> Wrench:
+def car_block_twist(radius: Any, axle_to_block: Any, lateral_offset: Any, turn: int) -> Wrench:
     """Block twist (block frame, unit |omega|) when the car turns about its rear-axle line.
 
     The rotation centre is at q = (-D, turn * R - e) in the block frame (R > 0 the
     rear-axle radius, turn = +1 left / -1 right, e the block's lateral offset);
     the block centre's velocity is omega z x (0 - q) with omega = turn.
     """
-    qx, qy = -block_offset, turn * radius - lateral_offset
+    qx, qy = -axle_to_block, turn * radius - lateral_offset
     return (turn * qy, -turn * qx, turn)
 
 

@@ -69,7 +69,7 @@ def pushing_figure(
     g = geometry or PusherGeometry()
     if steer_full is None:
         steer_full = g.steer_max
-    a, c, d = g.half_side, g.c, g.block_offset
+    a, c, d = g.half_side, g.c, g.axle_to_block
     ellipsoid = steering_limit(mu, g)
     stable = steering_limit(mu, g, "stable")
     edges = {k: np.array(w, dtype=float) for k, w in contact_wrench_edges(mu, a).items()}
@@ -231,7 +231,7 @@ def sweep_figure(
     ax_r.set_ylabel("R_min (m), rear axle", fontsize=9)
     ax_p.set_ylabel("phi_push = atan(L / R_min) (rad)", fontsize=9)
     fig.suptitle(
-        f"Steering limit while pushing (L {g.wheelbase:g} m, D {g.block_offset:g} m, block {g.block_size:g} m, "
+        f"Steering limit while pushing (L {g.wheelbase:g} m, D {g.axle_to_block:g} m, block {g.block_size:g} m, "
         f"pressure {g.pressure})",
         fontsize=10,
     )

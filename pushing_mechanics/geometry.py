@@ -117,7 +117,7 @@ class PusherGeometry:
         return 0.5 * self.block_size
 
     @property
-    def block_offset(self) -> float:
+    def axle_to_block(self) -> float:
         """D: rear axle to block centre along the car's x axis (m); 0.41 m for MuSHR and a 0.1 m cube."""
         return self.wheelbase + self.bumper_offset + self.half_side
 

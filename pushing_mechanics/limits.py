@@ -93,10 +93,10 @@ def steering_limits(
     _check_mu(np.atleast_1d(mu_arr))
     out: dict[str, NDArray[Any]] = {}
     if model == "ellipsoid":
-        left, right, fl, rl, fr, rr = evaluate("ellipsoid", mu_arr, g.half_side, g.block_offset, g.lateral_offset, g.c)
+        left, right, fl, rl, fr, rr = evaluate("ellipsoid", mu_arr, g.half_side, g.axle_to_block, g.lateral_offset, g.c)
         out.update(r_left_friction_m=fl, r_left_rotation_m=rl, r_right_friction_m=fr, r_right_rotation_m=rr)
     else:
-        left, right = evaluate("stable", mu_arr, g.half_side, g.block_offset, g.lateral_offset)
+        left, right = evaluate("stable", mu_arr, g.half_side, g.axle_to_block, g.lateral_offset)
     out["r_min_left_m"] = left
     out["r_min_right_m"] = right
     out["r_min_m"] = np.maximum(left, right)
@@ -161,7 +161,7 @@ def stable_crossover_mu(geometry: PusherGeometry | None = None, c: float | None 
     a uniform 0.1 m cube).
     """
     g = geometry or PusherGeometry()
-    a, d = g.half_side, g.block_offset
+    a, d = g.half_side, g.axle_to_block
     arm = g.c if c is None else c
     return (d + a) / (d - a + arm * arm / a)
 
@@ -213,7 +213,7 @@ def limit_warnings(
         )
     high = mu_arr > STABLE_CONSERVATIVE_MU + 1e-9  # a range's float end 1.0000000001 is still 1
     if model == "stable" and high.any():
-        a, d, e = g.half_side, g.block_offset, abs(g.lateral_offset)
+        a, d, e = g.half_side, g.axle_to_block, abs(g.lateral_offset)
         crossover = stable_crossover_mu(g)
         corners = e + d + 2.0 * a  # pivot bound with c^2 / a = 2a, all the weight on the corners
         own = e + d + g.c**2 / a

@@ -184,7 +184,7 @@ class PushSetup:
             raise ValueError(f"support_grid: must be an integer >= 1, got {self.support_grid!r}")
 
     @property
-    def block_offset(self) -> float:
+    def axle_to_block(self) -> float:
         """D (m): rear-axle centre to cube centre when flush, car frame +x."""
         return self.wheelbase + self.bumper_offset + self.block_size / 2
 
@@ -336,7 +336,7 @@ def push_arc(setup: PushSetup, radius: float, turn: int = 1) -> PushRun:
     radius = float(radius)
     start = time.perf_counter()
     s = setup.block_size
-    d_block = setup.block_offset
+    d_block = setup.axle_to_block
     face = setup.wheelbase + setup.bumper_offset
     bumper_x = face - BUMPER_THICKNESS_M / 2  # bumper box centre, car frame
     z_mid = s / 2

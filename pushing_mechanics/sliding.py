@@ -66,7 +66,7 @@ class ContactResult:
 
 
 def car_pusher_twist(
-    v: float, steer: float, wheelbase: float, block_offset: float, lateral_offset: float = 0.0
+    v: float, steer: float, wheelbase: float, axle_to_block: float, lateral_offset: float = 0.0
 ) -> NDArray[np.float64]:
     """The bumper's twist in the block frame for a car driving at rear-axle speed ``v`` (m/s), steering ``steer`` (rad).
 
@@ -74,7 +74,7 @@ def car_pusher_twist(
     omega = v tan(steer) / L and the car's velocity at (D, e) is (v - omega e, omega D).
     """
     omega = v * math.tan(steer) / wheelbase
-    return np.array([v - omega * lateral_offset, omega * block_offset, omega])
+    return np.array([v - omega * lateral_offset, omega * axle_to_block, omega])
 
 
 def _relative_at(delta: NDArray[np.float64], point: tuple[float, float]) -> tuple[float, float]:

@@ -17,7 +17,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from pushr.control.base import RobotPlan
 from pushr.control.nhttc import NHTTCController
 from pushr.control.pushing_nmpc import PushingNMPC
 from pushr.control.synthetic import plan_from_arcs
@@ -26,6 +25,7 @@ from pushr.models.scenario_io import load_scenario, parse_scenario
 from pushr.planning.check import check_plan
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import plan_document
+from pushr.planning.plan import Plan
 from pushr.sim.blocks import initial_block_poses
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.plant import PlantNoise
@@ -69,11 +69,14 @@ def first_push(plan: dict[str, Any], robot: str, block: str) -> dict[str, Any]:
 
 
 def test_the_plan_lists_each_blocks_offset_and_contact_is_bumper_plus_half_its_size(mixed_plan: dict) -> None:
-    assert mixed_plan["block_offsets"] == pytest.approx({"small": FRONT + 0.05, "big": FRONT + 0.1, "mid": 0.435})
-    plan = RobotPlan.from_plan(mixed_plan, "car1")
-    assert plan.offset_for("big") == pytest.approx(0.46) and plan.offset_for("small") == pytest.approx(0.41)
+    assert mixed_plan["axle_to_block"] == pytest.approx({"small": FRONT + 0.05, "big": FRONT + 0.1, "mid": 0.435})
+    assert mixed_plan["block_offsets"] == mixed_plan["axle_to_block"]  # the old name, for one release
+    plan = Plan.from_dict(mixed_plan).robot_plan("car1")
+    assert plan.axle_to_block_for("big") == pytest.approx(0.46) and plan.axle_to_block_for("small") == pytest.approx(
+        0.41
+    )
     assert plan.size_for("big") == pytest.approx(0.2) and plan.largest_block == pytest.approx(0.2)
-    assert RobotPlan.from_plan(mixed_plan, "car2").largest_block == pytest.approx(0.15)  # car2 pushes mid only
+    assert Plan.from_dict(mixed_plan).robot_plan("car2").largest_block == pytest.approx(0.15)  # car2 pushes mid only
     # The contact state of each push: the block's start lies front + size / 2 ahead of the rear axle (1 cm).
     for robot, block, start, size in (("car1", "small", (0.5, 1.5), 0.1), ("car1", "big", (2.0, 2.0), 0.2)):
         s = first_push(mixed_plan, robot, block)
@@ -84,9 +87,11 @@ def test_the_plan_lists_each_blocks_offset_and_contact_is_bumper_plus_half_its_s
 
 def test_a_plan_file_without_block_offsets_still_loads_with_each_blocks_size(mixed_plan: dict) -> None:
     old = copy.deepcopy(mixed_plan)
-    del old["block_offsets"]  # as written before the key existed
-    plan = RobotPlan.from_plan(old, "car1")
-    assert plan.offset_for("big") == pytest.approx(0.46) and plan.offset_for("small") == pytest.approx(0.41)
+    del old["axle_to_block"], old["block_offsets"]  # as written before the table existed
+    plan = Plan.from_dict(old).robot_plan("car1")
+    assert plan.axle_to_block_for("big") == pytest.approx(0.46) and plan.axle_to_block_for("small") == pytest.approx(
+        0.41
+    )
     assert check_plan(old) == []
 
 
@@ -103,7 +108,7 @@ def test_the_checker_checks_each_block_at_its_own_size(mixed_plan: dict) -> None
     shrunk = copy.deepcopy(mixed_plan)
     block = next(b for b in shrunk["scenario"]["blocks"] if b["id"] == "big")
     block["size"] = 0.1
-    shrunk["block_offsets"]["big"] = FRONT + 0.05
+    shrunk["axle_to_block"]["big"] = shrunk["block_offsets"]["big"] = FRONT + 0.05
     contact = [v for v in check_plan(shrunk) if v.kind == "contact"]
     assert len(contact) == 1 and "push of big" in contact[0].message
     assert "0.05 m from the block" in contact[0].message
@@ -163,7 +168,7 @@ def test_the_pushing_nmpc_takes_the_pushed_blocks_distance_and_size() -> None:
     base = plan_from_arcs((0.0, 0.0, 0.0), [(1.2, 0.0, "push")], car=CarParams(steer_push=0.2))
     for size in (0.1, 0.2):
         d = FRONT + size / 2
-        plan = replace(base, blocks=("b",) * len(base.blocks), block_offsets={"b": d})
+        plan = replace(base, blocks=("b",) * len(base.blocks), axle_to_block={"b": d})
         controller = PushingNMPC(plan, mu=mu)
         controller._limits(0.0, 0.0)  # the call's horizon pushes b: its geometry is the call's
         assert (controller.half_side, controller.block_distance) == pytest.approx((size / 2, d))
@@ -180,7 +185,7 @@ def test_the_goal_plans_and_nhttc_put_each_block_at_its_own_offset() -> None:
     for block in scenario.blocks:  # where NH-TTC expects each block: its contact pose + its own offset
         assert known[block.id] == pytest.approx(block.start, abs=1e-9), block.id
     for plan, block in zip(plans, scenario.blocks, strict=True):
-        assert plan.offset_for(block.id) == pytest.approx(FRONT + block.size / 2)
+        assert plan.axle_to_block_for(block.id) == pytest.approx(FRONT + block.size / 2)
 
 
 # ---- the lab --------------------------------------------------------------------------------------------------

@@ -64,7 +64,7 @@ def test_block_flush_on_bumper_touches_but_does_not_overlap() -> None:
     car = CarParams()
     car_at = Footprint.car(car).place(np.array([1.0, 1.0, math.pi / 3]))
     block = Footprint.square(0.1)
-    d = car.block_offset(0.1)
+    d = car.axle_to_block(0.1)
     centre = np.array([1.0 + d * math.cos(math.pi / 3), 1.0 + d * math.sin(math.pi / 3), math.pi / 3])
     assert not footprints_overlap(car_at, block.place(centre), tol=1e-9)
     pressed = centre.copy()

@@ -131,7 +131,7 @@ def test_arc_samples_include_endpoints() -> None:
 def test_car_params_defaults_and_errors() -> None:
     car = CarParams()
     assert car.front == pytest.approx(0.36)
-    assert car.block_offset() == pytest.approx(0.41)
+    assert car.axle_to_block() == pytest.approx(0.41)
     assert car.turning_radius(0.17) == pytest.approx(0.29 / math.tan(0.17))
     assert car.turning_radius(0.0) == math.inf
     with pytest.raises(InputError, match=r"car\.wheelbase: must be > 0"):

@@ -89,7 +89,7 @@ def test_symbolic_matches_closed_forms(mu: float, g: PusherGeometry) -> None:
     s_left, s_right = oracle_stable(mu, g)
     assert stable.r_min_left_m == pytest.approx(s_left, rel=1e-9)
     assert stable.r_min_right_m == pytest.approx(s_right, rel=1e-9)
-    d, a = g.block_offset, g.half_side
+    d, a = g.axle_to_block, g.half_side
     expected = "friction" if d / mu >= d + g.c**2 / a else "rotation"
     assume(abs(d / mu - (d + g.c**2 / a)) > 1e-9)
     assert ell.binding_left == ell.binding_right == expected

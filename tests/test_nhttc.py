@@ -59,7 +59,7 @@ class Recorder:
 def block_point(pose: Any, plan: RobotPlan) -> NDArray[np.float64]:
     """The block centre on the bumper of a robot at ``pose`` (m, world frame)."""
     x, y, yaw = np.asarray(pose, dtype=float)
-    return np.array([x, y]) + plan.block_offset * np.array([math.cos(yaw), math.sin(yaw)])
+    return np.array([x, y]) + plan.default_axle_to_block * np.array([math.cos(yaw), math.sin(yaw)])
 
 
 def footprint(pose: Any, car: CarParams = CAR) -> Polygon:
@@ -222,7 +222,7 @@ def test_backs_off_and_avoids_its_delivered_block() -> None:
     delivered_at, pose = rec.reached[2]
     left = block_point(pose, plan)
     assert np.hypot(*(left - block_point(controller.goals[2].pose, plan))) < 0.1
-    half = 0.5 * 2.0 * (plan.block_offset - CAR.front)
+    half = 0.5 * 2.0 * (plan.default_axle_to_block - CAR.front)
     block = Polygon([left + (sx * half, sy * half) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
     after = [(t, p, cmd) for t, p, cmd, _ in rec.calls if t > delivered_at]
     assert after[0][2].v <= 0.0  # backing away, not pushing on

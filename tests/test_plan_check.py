@@ -19,7 +19,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pushr.planning.check import KINDS, MAX_PER_KIND, Violation, check_plan, load_plan, summarize
+from pushr.planning.check import KINDS, MAX_PER_KIND, Violation, check_plan, summarize
+from pushr.planning.plan import read_document
 from pushr.util.errors import FieldError
 
 DT = 0.5  # s
@@ -425,12 +426,12 @@ def test_summarize_gives_one_line_per_violation() -> None:
     assert summarize([]) == ""
 
 
-# ---- load_plan ------------------------------------------------------------------------
+# ---- read_document ------------------------------------------------------------------------
 def test_load_plan_round_trip(tmp_path: Path) -> None:
     path = tmp_path / "plan.json"
     path.write_text(json.dumps(two()))
-    assert load_plan(path) == two()
-    assert check_plan(load_plan(str(path))) == []
+    assert read_document(path) == two()
+    assert check_plan(read_document(str(path))) == []
 
 
 @pytest.mark.parametrize(
@@ -451,7 +452,7 @@ def test_load_plan_errors_are_one_line(tmp_path: Path, content: str | bytes | No
     elif content is not None:
         path.write_text(content)
     with pytest.raises(FieldError) as info:
-        load_plan(path)
+        read_document(path)
     message = str(info.value)
     assert message.startswith("PLAN: ") and expected in message and "\n" not in message
 

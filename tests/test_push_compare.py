@@ -33,8 +33,8 @@ def tight_push() -> tuple[object, CarParams, np.ndarray]:
     the block's goal)."""
     car = CarParams(steer_push=0.21)
     plan = plan_from_arcs((0.0, 0.0, 0.0), [(0.4, 0.0, "push"), (RADIUS * math.pi / 2, 1.0 / RADIUS, "push")], car=car)
-    d = car.block_offset(0.1)
-    plan = replace(plan, block_offset=d)
+    d = car.axle_to_block(0.1)
+    plan = replace(plan, default_axle_to_block=d)
     end = plan.poses[-1]
     return plan, car, end[:2] + d * np.array([math.cos(end[2]), math.sin(end[2])])
 
@@ -43,7 +43,7 @@ def push_run(name: str, options: dict[str, float]) -> tuple[float, float, list[s
     """(block error to its goal m, steepest steering rad, block events, log) of one closed-loop run at SIM_MU."""
     plan, car, goal = tight_push()
     controller = make_controller(name, plan, None, options)  # type: ignore[arg-type]
-    d = car.block_offset(0.1)
+    d = car.axle_to_block(0.1)
     plant = KinematicPlant(
         np.zeros((1, 3)), car=car, blocks=np.array([[d, 0.0, 0.0]]), block_size=0.1, block_physics=BlockPhysics(SIM_MU)
     )

@@ -19,7 +19,7 @@ from pushr.trial.systems import get_system
 from pushr.util.errors import FieldError
 
 CAR = CarParams()
-D = CAR.block_offset(0.1)
+D = CAR.axle_to_block(0.1)
 
 
 def drive(plant: PybulletPlant | KinematicPlant, v: float, steer: float, seconds: float) -> None:

@@ -37,7 +37,7 @@ def numbers_of(run: PushRun) -> dict[str, object]:
 
 def test_ellipsoid_reference_value() -> None:
     assert math.isclose(R_ELLIPSOID_MU_03, 1.367, abs_tol=1e-3)
-    assert PushSetup(mu=0.3).block_offset == pytest.approx(D)
+    assert PushSetup(mu=0.3).axle_to_block == pytest.approx(D)
 
 
 # --- acceptance checks of the project issue -------------------------------------------------------------------------

@@ -21,7 +21,7 @@ from pushr.trial.run import TrialConfig, run_trial
 from pushr.trial.systems import SYSTEMS, get_system
 
 CAR = CarParams()
-D = CAR.block_offset(0.1)  # 0.41 m: rear axle to the centre of a flush cube
+D = CAR.axle_to_block(0.1)  # 0.41 m: rear axle to the centre of a flush cube
 
 
 def drive(plant: KinematicPlant, v: float, steer: float, seconds: float) -> None:

@@ -292,7 +292,7 @@ def test_the_push_pose_check_uses_the_planners_headings() -> None:
     # The poses validation checks are the planner's leg goals and run-in end, to the micrometre.
     config = PlannerConfig()
     b2 = scenario.block("b2")
-    offset = config.car.block_offset(b2.size)
+    offset = config.car.axle_to_block(b2.size)
     approach, push = build_legs(scenario, ["b2"], config)
     assert approach.goal == pytest.approx(b2.task.pre_contact_pose(offset).as_tuple(), abs=1e-6)
     assert approach.connector[-1] == pytest.approx(b2.task.contact_pose(offset).as_tuple(), abs=1e-6)

@@ -193,7 +193,8 @@ def _limits(mu: float, geometry: Any, model: str) -> list[dict[str, Any]]:
     for name in _models(model):
         row = steering_limit(mu, geometry, name).to_dict()
         row["c_m"] = geometry.c
-        row["block_offset_m"] = geometry.block_offset
+        row["axle_to_block_m"] = geometry.axle_to_block
+        row["block_offset_m"] = geometry.axle_to_block  # the old key, kept for one release
         row["bumper_width_m"] = geometry.bumper_width
         row["warnings"] = _warnings(mu, geometry, (name,))
         rows.append(row)
@@ -214,7 +215,7 @@ def cmd_derive(args: argparse.Namespace) -> int:
         return 0
     print(
         f"mu {mu:g}, block {geometry.block_size:g} m, L {geometry.wheelbase:g} m, bumper offset "
-        f"{geometry.bumper_offset:g} m, lateral offset {geometry.lateral_offset:g} m, D {geometry.block_offset:g} m, "
+        f"{geometry.bumper_offset:g} m, lateral offset {geometry.lateral_offset:g} m, D {geometry.axle_to_block:g} m, "
         f"c {geometry.c:.4g} m ({geometry.pressure}); car: phi_max {geometry.steer_max:g} rad, "
         f"bumper {geometry.bumper_width:g} m wide"
     )
@@ -386,7 +387,7 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
     )
     found = empirical_min_radius(setup, guess=predicted, turn=turn)
     wide, tight = push_arc(setup, 1.5 * predicted, turn), push_arc(setup, 0.5 * predicted, turn)
-    dynamic = (geometry.block_offset + params["speed"] ** 2 / (params["floor_mu"] * 9.81)) / mu
+    dynamic = (geometry.axle_to_block + params["speed"] ** 2 / (params["floor_mu"] * 9.81)) / mu
     return {
         "mu": mu,
         "turn": "left" if turn == 1 else "right",

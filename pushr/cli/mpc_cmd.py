@@ -136,9 +136,10 @@ def _plan(args: argparse.Namespace) -> dict[str, Any]:
 
     scenario = load_scenario(args.scenario)
     if args.plan:
-        from pushr.planning.check import check_plan, load_plan
+        from pushr.planning.check import check_plan
+        from pushr.planning.plan import read_document
 
-        plan = load_plan(args.plan)
+        plan = read_document(args.plan)
         problems = check_plan(plan)
         if problems:
             raise FieldError("--plan", f"{args.plan} is not a valid plan: {problems[0].message}")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -81,21 +80,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if steer_push is not None and not (0 < steer_push < 1.5):
         raise FieldError("--steer-push", f"must be in (0, 1.5) rad, got {steer_push:g}")
     from pushr.planning.model import PlannerConfig
-    from pushr.planning.plan_file import plan_to_dict, schedule_yaml
+    from pushr.planning.plan_file import plan_from_result, schedule_yaml
 
     config = PlannerConfig(car=car, steer_push=steer_push, approach_reverse=not args.no_approach_reverse)
-    from pushr.planning.pipeline import assignment_for, plan_with_clearance
+    from pushr.planning.pipeline import assignment_for, plan_with_clearance, with_assignment_time
 
     assignment, ta_seconds = assignment_for(scenario, args.assignment, car, steer_push)
     result = plan_with_clearance(scenario, assignment, config, args.staging, args.time_limit)
-    document = plan_to_dict(result)
-    document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds  # task assignment included
-    document["statistics"]["assignment_method"] = args.assignment
-    from pushr.util.atomic import write_text
-
-    write_text(args.out, json.dumps(document, indent=1, allow_nan=False) + "\n", field="--out")
+    # task assignment included in the runtime
+    plan = with_assignment_time(plan_from_result(result), result.runtime_s + ta_seconds, args.assignment)
+    plan.save(args.out, field="--out")
     outputs = {"plan": str(Path(args.out))}
     if args.schedule_yaml:
+        from pushr.util.atomic import write_text
+
         write_text(args.schedule_yaml, schedule_yaml(result), field="--schedule-yaml")
         outputs["schedule_yaml"] = str(Path(args.schedule_yaml))
     if args.png:
@@ -103,7 +101,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
         save_figure(plan_figure(scenario, result.trajectories, car), args.png)
         outputs["png"] = str(Path(args.png))
-    stats = document["statistics"]
+    stats = dict(plan.statistics or {})
     if args.json:
         print_json({"scenario": scenario.name, "assignment": assignment, **stats, "outputs": outputs})
         return 0
@@ -119,9 +117,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from pushr.planning.check import check_plan, load_plan, summarize
+    from pushr.planning.check import check_plan, summarize
+    from pushr.planning.plan import read_document
 
-    plan = load_plan(args.plan)
+    plan = read_document(args.plan)  # the checker loads it (and reports a broken format as violations)
     violations = check_plan(plan)
     if args.json:
         print_json(

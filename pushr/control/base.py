@@ -1,6 +1,6 @@
 """The one controller interface: built per robot from its plan, called at a fixed rate, returns (v, steer).
 
-A controller sees only its own robot's plan (:class:`RobotPlan`), its own
+A controller sees only its own robot's plan (:class:`pushr.planning.plan.RobotPlan`), its own
 measured pose and speed, and the other robots' measured poses and velocities
 (:class:`Observation`) -- never their plans, and never whether it runs in a
 simulator or the lab.  Each call returns a :class:`Command` and leaves
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import copy
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
@@ -32,6 +32,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.car import CarParams
+from pushr.planning.plan import PhaseLimits, RobotPlan
+
+# A controller's plan is the planning layer's RobotPlan (pushr.planning.plan); re-exported here for the hand-made
+# plans of pushr.control.synthetic and the studies that still import it from here.
+__all__ = ["PhaseLimits", "RobotPlan"]
 
 DEFAULT_RATE_HZ = 50.0
 
@@ -78,94 +83,6 @@ class Diagnostics:
     status: str = "ok"
     cost_terms: dict[str, float] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class PhaseLimits:
-    steer_limit: float  # rad
-    reverse: bool
-
-
-@dataclass(frozen=True)
-class RobotPlan:
-    """One robot's part of a plan (``pushr-plan/1``): states on the plan's time grid, their phases and blocks.
-
-    ``times`` ``(K+1,)`` s; ``poses`` ``(K+1, 3)``; ``phases[k]`` governs the motion
-    from state k to k + 1 (see docs/plan-format.md); ``blocks[k]`` the block id or None.
-    ``block_offsets``: per block id, rear axle to the centre of that block flush on the bumper (m: the car's
-    front + half the block's size); ``block_offset`` is the value for a block not listed (and for plans of
-    one block size).  Use :meth:`offset_for` and :meth:`size_for`.
-    """
-
-    robot: str
-    times: NDArray[np.float64]
-    poses: NDArray[np.float64]
-    phases: tuple[str, ...]
-    blocks: tuple[str | None, ...]
-    limits: Mapping[str, PhaseLimits]
-    car: CarParams
-    block_offset: float = 0.41
-    block_offsets: Mapping[str, float] = field(default_factory=dict)
-
-    def offset_for(self, block: str | None) -> float:
-        """Rear axle to the centre of ``block`` flush on the bumper (m); :attr:`block_offset` if not listed."""
-        if block is None:
-            return self.block_offset
-        return float(self.block_offsets.get(block, self.block_offset))
-
-    def size_for(self, block: str | None) -> float:
-        """The side (m) of ``block``, from its offset: ``2 (offset - car.front)``."""
-        return 2.0 * (self.offset_for(block) - self.car.front)
-
-    @property
-    def largest_block(self) -> float:
-        """The side (m) of the largest block this robot's plan names (the default block's if it names none)."""
-        named = {b for b in self.blocks if b is not None}
-        return max(self.size_for(b) for b in named) if named else self.size_for(None)
-
-    @classmethod
-    def from_plan(cls, plan: Mapping[str, Any], robot: str) -> RobotPlan:
-        """Extract one robot's plan from a ``pushr-plan/1`` document (as loaded from JSON)."""
-        car_doc = plan["car"]
-        car = CarParams(
-            wheelbase=car_doc["wheelbase"],
-            width=car_doc["width"],
-            rear_overhang=car_doc["rear"],
-            bumper_offset=car_doc["front"] - car_doc["wheelbase"],
-            v_max=car_doc.get("v_max", CarParams().v_max),
-            steer_max=max(p["steer_limit"] for p in plan["phases"].values()),
-            steer_push=plan["phases"]["push"]["steer_limit"],
-        )
-        states = plan["robots"][robot]["states"]
-        return cls(
-            robot,
-            np.array([s["t"] for s in states], dtype=float),
-            np.array([[s["x"], s["y"], s["yaw"]] for s in states], dtype=float),
-            tuple(s["phase"] for s in states),
-            tuple(s["block"] for s in states),
-            {name: PhaseLimits(float(p["steer_limit"]), bool(p["reverse"])) for name, p in plan["phases"].items()},
-            car,
-            float(car_doc.get("block_offset", 0.41)),
-            _block_offsets(plan, car.front),
-        )
-
-    @property
-    def dt(self) -> float:
-        return float(self.times[1] - self.times[0]) if len(self.times) > 1 else 0.5
-
-    @property
-    def duration(self) -> float:
-        return float(self.times[-1])
-
-
-def _block_offsets(plan: Mapping[str, Any], front: float) -> dict[str, float]:
-    """Per block id, rear axle to the block's centre flush on the bumper (m): the plan's ``block_offsets``,
-    or, in files written before that key existed, ``front`` + half of each scenario block's ``size``."""
-    listed = plan.get("block_offsets")
-    if isinstance(listed, Mapping):
-        return {str(k): float(v) for k, v in listed.items()}
-    blocks = plan.get("scenario", {}).get("blocks") or []
-    return {str(b["id"]): front + 0.5 * float(b["size"]) for b in blocks if b.get("size") is not None}
 
 
 @runtime_checkable

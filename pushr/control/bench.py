@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from pushr.control.base import Observation, RobotPlan, start_observation, warm_up
+from pushr.control.base import Observation, start_observation, warm_up
 from pushr.control.factory import make_controller
 from pushr.control.reference import Reference
 from pushr.control.synthetic import plan_from_arcs
+from pushr.planning.plan import RobotPlan
 
 
 def four_robot_plans() -> list[RobotPlan]:

@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Observation, RobotPlan
+from pushr.control.base import Observation
 from pushr.control.reference import Reference
 from pushr.models.pose import wrap_angle
+from pushr.planning.plan import RobotPlan
 
 FloatArray = NDArray[np.float64]
 FAR = 1.0e3  # m: where unused neighbour slots are parked (their constraints are also switched off)

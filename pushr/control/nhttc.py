@@ -35,7 +35,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, PhaseLimits, RobotPlan, Stopwatch
+from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, Stopwatch
 from pushr.control.nhttc_kernel import (
     EFFORT_WEIGHT,
     GOAL_YAW,
@@ -57,6 +57,7 @@ from pushr.control.reference import Goal, Reference
 from pushr.models.car import CarParams
 from pushr.models.curves import curve_length, curve_lengths
 from pushr.models.pose import wrap_scalar
+from pushr.planning.plan import PhaseLimits, RobotPlan
 
 # The role of a goal: Reference.goals() gives pre-contact, contact, delivery per block; a backoff goal follows a
 # delivery where the plan backs off from the block.
@@ -264,7 +265,7 @@ class _Problem:
     role: int  # PRE_CONTACT, CONTACT, DELIVERY or BACKOFF
     goal: tuple[float, float, float]  # the goal pose (rear axle)
     target: NDArray[np.float64]  # (2,) delivery: the block's goal point
-    block_offset: float  # m: rear axle to the centre of the goal's block flush on the bumper
+    axle_to_block: float  # m: rear axle to the centre of the goal's block flush on the bumper
     turn_radius: float  # m, at the phase's steering limit (the cost-to-go's paths)
     reverse: bool  # the phase allows reversing (box and cost-to-go)
     heading_weight: float  # already ramped by closeness (0 for delivery and backoff goals)
@@ -310,7 +311,7 @@ class NHTTCController(CopyWarmUp):
       ``heading_tolerance`` of the pose;
     - contact: the rear axle is within ``position_tolerance``, or beyond the pose's normal line (the
       robot is past it; pushing starts either way, and the miss is recorded in ``misses``);
-    - delivery: the block point (rear axle + ``plan.offset_for(block)`` ahead) is within
+    - delivery: the block point (rear axle + ``plan.axle_to_block_for(block)`` ahead) is within
       ``delivery_precision`` of the delivery pose's block point, or that goal point is behind the
       block point (pushing is forward only, so it cannot get closer); farther than
       ``delivery_tolerance`` is recorded in ``misses``.  The block is then assumed to rest there;
@@ -431,7 +432,7 @@ class NHTTCController(CopyWarmUp):
             self._keys.append(key)
             if key not in self._blocks:
                 cx, cy, cyaw = triples[3 * j + 1].pose
-                off = plan.offset_for(block)
+                off = plan.axle_to_block_for(block)
                 self._blocks[key] = np.array([cx + off * math.cos(cyaw), cy + off * math.sin(cyaw)])
                 size = plan.size_for(block)
                 self._block_radius[key] = (size if size > 0.0 else 0.1) / math.sqrt(2.0)
@@ -533,7 +534,7 @@ class NHTTCController(CopyWarmUp):
                     continue
                 return
             heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
-            offset = self.plan.offset_for(goal.block)
+            offset = self.plan.axle_to_block_for(goal.block)
             block = pose[:2] + offset * heading
             target = np.array([gx, gy]) + offset * h
             error = float(np.hypot(*(target - block)))
@@ -583,7 +584,7 @@ class NHTTCController(CopyWarmUp):
             lim = self._limits(goal)
             direction = 0
         gx, gy, gyaw = goal.pose
-        block_offset = self.plan.offset_for(goal.block)
+        axle_to_block = self.plan.axle_to_block_for(goal.block)
         pushing = role == DELIVERY or (role == TRACK and self.reference.phase_at_s(self._s) == "push")
         dist = math.hypot(pose[0] - gx, pose[1] - gy)
         closeness = min(max(1.0 - dist / p.heading_radius, 0.0), 1.0)
@@ -620,8 +621,8 @@ class NHTTCController(CopyWarmUp):
             pose=pose,
             role=role,
             goal=(gx, gy, gyaw),
-            target=np.array([gx, gy]) + block_offset * np.array([math.cos(gyaw), math.sin(gyaw)]),
-            block_offset=block_offset,
+            target=np.array([gx, gy]) + axle_to_block * np.array([math.cos(gyaw), math.sin(gyaw)]),
+            axle_to_block=axle_to_block,
             turn_radius=self._turn_radius(lim),
             reverse=lim.reverse and not pushing,
             heading_weight=0.0 if role in (DELIVERY, BACKOFF, TRACK) else p.heading_weight * closeness,
@@ -664,7 +665,7 @@ class NHTTCController(CopyWarmUp):
         if problem.role == TRACK:  # a pure-pursuit carrot: zero cost on the exact arc through it at full speed
             goal = np.hypot(x - problem.goal[0], y - problem.goal[1]) / self._v_max
         elif problem.role == DELIVERY:
-            offset = problem.block_offset
+            offset = problem.axle_to_block
             bx, by = x + offset * np.cos(yaw), y + offset * np.sin(yaw)
             goal = np.hypot(bx - problem.target[0], by - problem.target[1]) / self._v_max
         else:

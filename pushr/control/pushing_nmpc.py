@@ -9,7 +9,7 @@ phase is ``push``:
   the *same* CasADi expressions the stable-pushing derivation builds
   (:func:`pushing_mechanics.derivation.motion_cone_expressions`, not re-typed formulas), for the assumed ``mu``,
   the pushed block's half side ``a``, the limit surface's ``c`` and the contact segment on the face (``a``, ``c``
-  and ``D`` are parameters of each call: each block at its own size, ``RobotPlan.offset_for``); ``V_k`` is the
+  and ``D`` are parameters of each call: each block at its own size, ``RobotPlan.axle_to_block_for``); ``V_k`` is the
   bumper's twist at the block for the control ``U_k = (v, steer)``:
   ``omega = v tan(steer) / L``, ``V = (v - omega e, omega D, omega)`` (block frame, ``D`` rear axle to block
   centre, ``e`` the block's lateral offset along the bumper, positive left);
@@ -37,8 +37,9 @@ from numpy.typing import NDArray
 
 from pushing_mechanics.derivation import motion_cone_expressions
 from pushing_mechanics.geometry import pressure_c
-from pushr.control.base import Observation, RobotPlan
+from pushr.control.base import Observation
 from pushr.control.nmpc import NonlinearMPC
+from pushr.planning.plan import RobotPlan
 
 
 class PushingNMPC(NonlinearMPC):
@@ -64,11 +65,13 @@ class PushingNMPC(NonlinearMPC):
         self.mu = float(mu)
         # Per block id (None: a block the plan does not list): (a half side m, c m, D rear axle to centre m).
         self.geometry: dict[str | None, tuple[float, float, float]] = {}
-        for block in (None, *plan.block_offsets):
+        for block in (None, *plan.axle_to_block):
             size = plan.size_for(block)
             if size <= 0.0:
-                raise ValueError(f"the plan's block offset {plan.offset_for(block)} m puts the block inside the car")
-            self.geometry[block] = (0.5 * size, pressure_c(pressure, size), plan.offset_for(block))
+                raise ValueError(
+                    f"the plan's block offset {plan.axle_to_block_for(block)} m puts the block inside the car"
+                )
+            self.geometry[block] = (0.5 * size, pressure_c(pressure, size), plan.axle_to_block_for(block))
         self.half_side, self.c, self.block_distance = self.geometry[None]  # the block of the latest call
         self.offset_mode = offset
         self.block_weight = float(block_weight)

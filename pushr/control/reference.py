@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pushr.control.base import RobotPlan
 from pushr.control.projection_kernel import project_points
 from pushr.models.curves import curve_poses
 from pushr.models.pose import Pose, wrap_angle
 from pushr.models.scenario import RUN_IN
+from pushr.planning.plan import RobotPlan
 
 _F = NDArray[np.float64]
 _ProjectionArrays = tuple[_F, _F, _F, _F, _F]

@@ -38,10 +38,11 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, Stopwatch
 from pushr.control.reference import LIMIT_LOOKAHEAD, Reference
 from pushr.control.sampling_kernel import sequence_costs
 from pushr.models.kinematics import rollout
+from pushr.planning.plan import RobotPlan
 
 
 @dataclass(frozen=True)

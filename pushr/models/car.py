@@ -58,12 +58,16 @@ class CarParams:
         """Rear axle to the bumper face (m): the footprint's extent ahead of the rear axle."""
         return self.wheelbase + self.bumper_offset
 
-    def block_offset(self, block_size: float = 0.1) -> float:
-        """Rear axle to the centre of a cube of side ``block_size`` flush on the bumper (m).
+    def axle_to_block(self, block_size: float = 0.1) -> float:
+        """D, rear axle to the centre of a cube of side ``block_size`` flush on the bumper (m).
 
         With the defaults this is D = 0.29 + 0.07 + 0.05 = 0.41 m.
         """
         return self.front + 0.5 * block_size
+
+    def block_offset(self, block_size: float = 0.1) -> float:
+        """The old name of :meth:`axle_to_block` (one release: experiments/generated.py still calls it)."""
+        return self.axle_to_block(block_size)
 
     def curvature(self, steer: float) -> float:
         """Path curvature (1/m) of the rear axle for steering angle ``steer`` (rad)."""

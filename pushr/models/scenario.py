@@ -52,13 +52,13 @@ class Task:
     push_heading: float
     goal_heading: float | None = None
 
-    def contact_pose(self, block_offset: float) -> Pose:
-        """Rear-axle pose with the block flush on the bumper, ``block_offset`` behind its centre."""
-        return Pose(self.start[0], self.start[1], self.push_heading).forward(-block_offset)
+    def contact_pose(self, axle_to_block: float) -> Pose:
+        """Rear-axle pose with the block flush on the bumper, ``axle_to_block`` behind its centre."""
+        return Pose(self.start[0], self.start[1], self.push_heading).forward(-axle_to_block)
 
-    def pre_contact_pose(self, block_offset: float, run_in: float = RUN_IN) -> Pose:
+    def pre_contact_pose(self, axle_to_block: float, run_in: float = RUN_IN) -> Pose:
         """The pose ``run_in`` metres further back, from which the car drives straight into contact."""
-        return self.contact_pose(block_offset).forward(-run_in)
+        return self.contact_pose(axle_to_block).forward(-run_in)
 
     @property
     def delivery_heading(self) -> float:
@@ -67,9 +67,9 @@ class Task:
             return self.goal_heading
         return math.atan2(self.goal[1] - self.start[1], self.goal[0] - self.start[0])
 
-    def delivery_pose(self, block_offset: float) -> Pose:
-        """Rear-axle pose with the block's centre on its goal, ``block_offset`` ahead on the delivery heading."""
-        return Pose(self.goal[0], self.goal[1], self.delivery_heading).forward(-block_offset)
+    def delivery_pose(self, axle_to_block: float) -> Pose:
+        """Rear-axle pose with the block's centre on its goal, ``axle_to_block`` ahead on the delivery heading."""
+        return Pose(self.goal[0], self.goal[1], self.delivery_heading).forward(-axle_to_block)
 
     @property
     def distance(self) -> float:
@@ -301,13 +301,13 @@ def _check_push_poses(block: Block, car: CarParams, ws: Workspace) -> None:
     The planner pushes a block on one heading only (its ``push_heading``, else the start-to-goal
     direction; :mod:`pushr.planning.model`) and delivers it on one (``goal_heading``, else the same
     direction), so each of these poses is a necessary condition of any plan: the car at the contact
-    pose (rear axle ``car.block_offset(size)`` behind the block's centre), at the pre-contact pose
+    pose (rear axle ``car.axle_to_block(size)`` behind the block's centre), at the pre-contact pose
     ``RUN_IN`` m further back and everywhere on the straight run-in between them, and the car with the
     block on its bumper at the delivery pose.  Other blocks are not obstacles here: whether they are in
     the way depends on who pushes them first.
     """
     task = block.task
-    offset = car.block_offset(block.size)
+    offset = car.axle_to_block(block.size)
     arena = ws.arena.as_array()
     contact = task.contact_pose(offset)
     pre = contact.forward(-RUN_IN)

@@ -4,7 +4,7 @@ The checker re-derives every claim of a plan from its states alone, with the
 project's footprint primitive (:mod:`pushr.models.footprint`) and the exact shortest
 Dubins / Reeds-Shepp path lengths (:mod:`pushr.models.curves`).  It shares no
 collision or search code with the planner, so a planner bug cannot vouch for
-itself.
+itself; it reads the plan with the one loader (:mod:`pushr.planning.plan`), which checks the format only.
 
 Units and frames: metres, seconds, radians; world frame, CCW yaw; a state is
 the rear-axle pose.  The phase of state k governs the motion k -> k+1.
@@ -12,9 +12,10 @@ the rear-axle pose.  The phase of state k governs the motion k -> k+1.
 Checks, in order (the :class:`Violation` kinds):
 
 ``format``
-    required keys, types and finite numbers; known phases, robots and blocks; where the plan lists
-    ``block_offsets``, each block's entry is car front + half the block's ``size`` (within 1e-6 m).
-    Nothing else is checked when the format is broken.
+    what the one plan loader (:meth:`pushr.planning.plan.Plan.from_dict`, not planner code) refuses: required
+    keys, types and finite numbers; known phases, robots and blocks; each block's ``axle_to_block`` entry (and
+    its old name's, ``block_offsets``) is car front + half the block's ``size`` (within 1e-6 m).  Every problem
+    the loader finds is one violation.  Nothing else is checked when the format is broken.
 ``time_grid``
     equal state counts for all robots (nothing else is checked otherwise) and
     ``t_k = k * dt``.
@@ -59,10 +60,8 @@ never pushed rests at its start oriented along its push heading.
 
 from __future__ import annotations
 
-import json
 import math
-import os
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,10 +72,8 @@ from pushr.models.car import CarParams
 from pushr.models.curves import curve_length, curve_poses
 from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap
 from pushr.models.pose import wrap_scalar
-from pushr.util.errors import FieldError, InputError
+from pushr.planning.plan import PhaseLimits, Plan, PlanFormatError, RobotPath
 
-FORMAT = "pushr-plan/1"
-PHASES = ("approach", "push", "backoff", "wait")
 KINDS = (
     "format",
     "time_grid",
@@ -120,15 +117,7 @@ class Violation:
         object.__setattr__(self, "message", self.message.replace("\r", "\\r").replace("\n", "\\n"))
 
 
-# ---- the parsed plan ------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Profile:
-    """A phase's motion limits: rear-axle turning radius (m) and whether reversing is allowed."""
-
-    radius: float
-    reverse: bool
-
-
+# ---- the plan as the checker reads it ---------------------------------------------------
 @dataclass(frozen=True)
 class _Block:
     """A scenario block: start and goal centres (m), side (m), default resting yaw (rad)."""
@@ -141,29 +130,18 @@ class _Block:
 
 
 @dataclass(frozen=True)
-class _Robot:
-    """A robot's states: times ``(n,)`` (s), rear-axle poses ``(n, 3)``, phases and blocks."""
-
-    id: str
-    times: NDArray[np.float64]
-    poses: NDArray[np.float64]
-    phases: tuple[str, ...]
-    blocks: tuple[str | None, ...]
-
-
-@dataclass(frozen=True)
 class _Plan:
-    """A plan whose format is valid, in typed form."""
+    """A plan whose format is valid (:meth:`pushr.planning.plan.Plan.from_dict`), with what the checks derive."""
 
     dt: float
     car: CarParams
-    block_offset: float
-    profiles: dict[str, _Profile]
+    limits: dict[str, PhaseLimits]
+    radius: dict[str, float]  # per phase: the rear axle's turning radius at its steering limit (m)
     arena: tuple[float, float, float, float]
     obstacles: tuple[tuple[str, NDArray[np.float64]], ...]  # id, placed footprint (1, 6)
     blocks: tuple[_Block, ...]
-    robots: tuple[_Robot, ...]
-    assignment: dict[str, tuple[str, ...]]
+    robots: tuple[RobotPath, ...]  # in the scenario's robot order
+    assignment: Mapping[str, tuple[str, ...]]
 
     def block(self, block_id: str) -> _Block:
         return next(b for b in self.blocks if b.id == block_id)
@@ -174,6 +152,44 @@ class _Plan:
     def offset(self, block_id: str) -> float:
         """Rear axle to the centre of this block flush on the bumper (m): car front + half the block's size."""
         return self.car.front + 0.5 * self.block(block_id).size
+
+
+def _checked(plan: Plan) -> _Plan:
+    """The checker's view of a loaded plan: its own car, turning radii, placed obstacles and resting headings."""
+    car = CarParams(
+        wheelbase=plan.car.wheelbase,
+        bumper_offset=plan.car.front - plan.car.wheelbase,
+        width=plan.car.width,
+        rear_overhang=plan.car.rear,
+        v_max=plan.car.v_max,
+    )
+    blocks = tuple(
+        _Block(
+            b.id,
+            b.start,
+            b.goal,
+            b.size,
+            wrap_scalar(
+                math.atan2(b.goal[1] - b.start[1], b.goal[0] - b.start[0]) if b.push_heading is None else b.push_heading
+            ),
+        )
+        for b in plan.blocks
+    )
+    obstacles = tuple(
+        (o.id, Footprint.rectangle(o.size[0], o.size[1]).place([o.center[0], o.center[1], o.yaw]))
+        for o in plan.obstacles
+    )
+    return _Plan(
+        plan.dt,
+        car,
+        dict(plan.phases),
+        {name: car.wheelbase / math.tan(p.steer_limit) for name, p in plan.phases.items()},
+        plan.arena,
+        obstacles,
+        blocks,
+        tuple(plan.paths[r] for r in plan.robot_ids),
+        plan.assignment,
+    )
 
 
 @dataclass(frozen=True)
@@ -188,405 +204,6 @@ class _Push:
     block: str
     first: int
     delivery: int | None
-
-
-# ---- format ---------------------------------------------------------------------------
-def _show(value: Any) -> str:
-    """A short repr of a JSON value for messages."""
-    try:
-        text = repr(value)
-    except ValueError:  # an integer beyond Python's digit limit
-        return "<a huge number>"
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-class _Reader:
-    """Reads JSON values into typed ones, collecting one-line ``field: problem`` descriptions."""
-
-    def __init__(self) -> None:
-        self.problems: list[str] = []
-
-    def fail(self, where: str, problem: str) -> None:
-        self.problems.append(f"{where}: {problem}")
-
-    def obj(self, value: Any, where: str) -> Mapping[str, Any] | None:
-        if isinstance(value, Mapping):
-            return value
-        self.fail(where, f"expected an object, got {_show(value)}")
-        return None
-
-    def key(self, obj: Mapping[str, Any], key: str, where: str) -> tuple[bool, Any]:
-        """``(True, obj[key])``, or ``(False, None)`` and a problem when the key is missing."""
-        if key in obj:
-            return True, obj[key]
-        self.fail(where, f"missing key '{key}'")
-        return False, None
-
-    def number(self, value: Any, where: str, low: float | None = None, strict: bool = False) -> float | None:
-        """A finite number, optionally ``>= low`` (``> low`` when ``strict``)."""
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(where, f"expected a number, got {_show(value)}")
-            return None
-        try:
-            v = float(value)
-        except OverflowError:
-            self.fail(where, f"number out of range: {_show(value)}")
-            return None
-        if not math.isfinite(v):
-            self.fail(where, f"must be finite, got {v}")
-            return None
-        if low is not None and (v <= low if strict else v < low):
-            self.fail(where, f"must be {'>' if strict else '>='} {low:g}, got {v:g}")
-            return None
-        return v
-
-    def field_number(
-        self, obj: Mapping[str, Any], key: str, where: str, low: float | None = None, strict: bool = False
-    ) -> float | None:
-        found, value = self.key(obj, key, where)
-        return self.number(value, f"{where}.{key}", low, strict) if found else None
-
-    def vector(self, value: Any, where: str, n: int) -> tuple[float, ...] | None:
-        """A list of ``n`` finite numbers."""
-        if not isinstance(value, list) or len(value) != n:
-            self.fail(where, f"expected a list of {n} numbers, got {_show(value)}")
-            return None
-        items = [self.number(v, f"{where}[{i}]") for i, v in enumerate(value)]
-        return None if any(v is None for v in items) else tuple(float(v) for v in items if v is not None)
-
-    def string(self, value: Any, where: str) -> str | None:
-        if isinstance(value, str) and value:
-            return value
-        self.fail(where, f"expected a non-empty string, got {_show(value)}")
-        return None
-
-
-def _read_car(plan: Mapping[str, Any], r: _Reader) -> tuple[CarParams, float] | None:
-    """The car's geometry and speed limit, and ``block_offset`` (m)."""
-    found, raw = r.key(plan, "car", "plan")
-    car = r.obj(raw, "car") if found else None
-    if car is None:
-        return None
-    wheelbase = r.field_number(car, "wheelbase", "car", 0.0, strict=True)
-    width = r.field_number(car, "width", "car", 0.0, strict=True)
-    front = r.field_number(car, "front", "car")
-    rear = r.field_number(car, "rear", "car", 0.0)
-    offset = r.field_number(car, "block_offset", "car", 0.0, strict=True)
-    v_max = r.field_number(car, "v_max", "car", 0.0, strict=True)
-    if wheelbase is None or width is None or front is None or rear is None or offset is None or v_max is None:
-        return None
-    if front < wheelbase:
-        r.fail(
-            "car.front",
-            f"must be >= car.wheelbase {wheelbase:g} (the bumper is ahead of the front axle), got {front:g}",
-        )
-        return None
-    try:
-        params = CarParams(
-            wheelbase=wheelbase, bumper_offset=front - wheelbase, width=width, rear_overhang=rear, v_max=v_max
-        )
-    except InputError as err:
-        r.fail("car", str(err))
-        return None
-    return params, offset
-
-
-def _read_profiles(plan: Mapping[str, Any], r: _Reader) -> dict[str, tuple[float, bool]]:
-    """Each phase's ``(steer_limit (rad), reverse)``."""
-    found, raw = r.key(plan, "phases", "plan")
-    phases = r.obj(raw, "phases") if found else None
-    if phases is None:
-        return {}
-    out: dict[str, tuple[float, bool]] = {}
-    for name, spec in phases.items():
-        where = f"phases.{name}"
-        if name not in PHASES:
-            r.fail(where, f"unknown phase (known: {', '.join(PHASES)})")
-            continue
-        entry = r.obj(spec, where)
-        if entry is None:
-            continue
-        limit = r.field_number(entry, "steer_limit", where, 0.0, strict=True)
-        if limit is not None and limit >= math.pi / 2:
-            r.fail(f"{where}.steer_limit", f"must be < pi/2 rad, got {limit:g}")
-            limit = None
-        found, reverse = r.key(entry, "reverse", where)
-        if found and not isinstance(reverse, bool):
-            r.fail(f"{where}.reverse", f"expected true or false, got {_show(reverse)}")
-            found = False
-        if limit is not None and found:
-            out[name] = (limit, reverse)
-    return out
-
-
-def _read_block(raw: Any, where: str, r: _Reader) -> _Block | None:
-    block = r.obj(raw, where)
-    if block is None:
-        return None
-    found_id, ident = r.key(block, "id", where)
-    ident = r.string(ident, f"{where}.id") if found_id else None
-    found, start = r.key(block, "start", where)
-    start = r.vector(start, f"{where}.start", 2) if found else None
-    found, goal = r.key(block, "goal", where)
-    goal = r.vector(goal, f"{where}.goal", 2) if found else None
-    size = r.field_number(block, "size", where, 0.0, strict=True)
-    heading = block.get("push_heading")
-    if heading is not None:
-        heading = r.number(heading, f"{where}.push_heading")
-    if ident is None or start is None or goal is None or size is None:
-        return None
-    if heading is None:
-        heading = math.atan2(goal[1] - start[1], goal[0] - start[0])
-    return _Block(ident, (start[0], start[1]), (goal[0], goal[1]), size, wrap_scalar(heading))
-
-
-def _read_obstacle(raw: Any, where: str, r: _Reader) -> tuple[str, NDArray[np.float64]] | None:
-    """An obstacle's id and placed rectangle ``(1, 6)``."""
-    obstacle = r.obj(raw, where)
-    if obstacle is None:
-        return None
-    found, ident = r.key(obstacle, "id", where)
-    ident = r.string(ident, f"{where}.id") if found else None
-    found, center = r.key(obstacle, "center", where)
-    center = r.vector(center, f"{where}.center", 2) if found else None
-    found, size = r.key(obstacle, "size", where)
-    size = r.vector(size, f"{where}.size", 2) if found else None
-    yaw = r.number(obstacle.get("yaw", 0.0), f"{where}.yaw")
-    if ident is None or center is None or size is None or yaw is None:
-        return None
-    if min(size) <= 0.0:
-        r.fail(f"{where}.size", f"sizes must be > 0, got {list(size)}")
-        return None
-    return ident, Footprint.rectangle(size[0], size[1]).place([center[0], center[1], yaw])
-
-
-def _read_ids(raw: Any, where: str, r: _Reader) -> tuple[str, ...] | None:
-    """A list of ids."""
-    if not isinstance(raw, list):
-        r.fail(where, f"expected a list of ids, got {_show(raw)}")
-        return None
-    ids = [r.string(v, f"{where}[{i}]") for i, v in enumerate(raw)]
-    return None if any(i is None for i in ids) else tuple(i for i in ids if i is not None)
-
-
-def _read_assignment(
-    raw: Any, where: str, robots: Sequence[str], blocks: Sequence[str], r: _Reader
-) -> dict[str, tuple[str, ...]] | None:
-    """An assignment ``{robot: [block, ...]}`` naming known robots and blocks, or None on problems."""
-    table = r.obj(raw, where)
-    if table is None:
-        return None
-    out: dict[str, tuple[str, ...]] = {}
-    for robot, ids in table.items():
-        if robot not in robots:
-            r.fail(f"{where}.{robot}", "not a robot of the scenario")
-            continue
-        listed = _read_ids(ids, f"{where}.{robot}", r)
-        for block in listed or ():
-            if block not in blocks:
-                r.fail(f"{where}.{robot}", f"unknown block '{block}'")
-        if listed is not None:
-            out[robot] = listed
-    return out
-
-
-@dataclass(frozen=True)
-class _Scene:
-    """The parts of the scenario the checker needs."""
-
-    arena: tuple[float, float, float, float]
-    obstacles: tuple[tuple[str, NDArray[np.float64]], ...]
-    blocks: tuple[_Block, ...]
-    robot_ids: tuple[str, ...]
-
-
-def _unique(ids: Sequence[str], where: str, r: _Reader) -> None:
-    seen: set[str] = set()
-    for i, ident in enumerate(ids):
-        if ident in seen:
-            r.fail(f"{where}[{i}].id", f"duplicate id '{ident}'")
-        seen.add(ident)
-
-
-def _read_scene(plan: Mapping[str, Any], r: _Reader) -> _Scene | None:
-    found, raw = r.key(plan, "scenario", "plan")
-    scenario = r.obj(raw, "scenario") if found else None
-    if scenario is None:
-        return None
-    found, arena = r.key(scenario, "arena", "scenario")
-    arena = r.vector(arena, "scenario.arena", 4) if found else None
-    if arena is not None and not (arena[2] > arena[0] and arena[3] > arena[1]):
-        r.fail(
-            "scenario.arena", f"expected [xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin, got {list(arena)}"
-        )
-        arena = None
-    found, raw_blocks = r.key(scenario, "blocks", "scenario")
-    blocks: list[_Block | None] = []
-    if found and (not isinstance(raw_blocks, list) or not raw_blocks):
-        r.fail("scenario.blocks", f"expected a non-empty list, got {_show(raw_blocks)}")
-    elif found:
-        blocks = [_read_block(b, f"scenario.blocks[{i}]", r) for i, b in enumerate(raw_blocks)]
-    found, raw_robots = r.key(scenario, "robots", "scenario")
-    robot_ids: list[str | None] = []
-    if found and (not isinstance(raw_robots, list) or not raw_robots):
-        r.fail("scenario.robots", f"expected a non-empty list, got {_show(raw_robots)}")
-    elif found:
-        for i, robot in enumerate(raw_robots):
-            entry = r.obj(robot, f"scenario.robots[{i}]")
-            has_id, ident = r.key(entry, "id", f"scenario.robots[{i}]") if entry is not None else (False, None)
-            robot_ids.append(r.string(ident, f"scenario.robots[{i}].id") if has_id else None)
-    raw_obstacles = scenario.get("obstacles") or []
-    obstacles: list[tuple[str, NDArray[np.float64]] | None] = []
-    if not isinstance(raw_obstacles, list):
-        r.fail("scenario.obstacles", f"expected a list, got {_show(raw_obstacles)}")
-    else:
-        obstacles = [_read_obstacle(o, f"scenario.obstacles[{i}]", r) for i, o in enumerate(raw_obstacles)]
-    good_blocks = tuple(b for b in blocks if b is not None)
-    good_robots = tuple(i for i in robot_ids if i is not None)
-    _unique([b.id for b in good_blocks], "scenario.blocks", r)
-    _unique(good_robots, "scenario.robots", r)
-    if arena is None or None in blocks or None in robot_ids or None in obstacles:
-        return None
-    xmin, ymin, xmax, ymax = arena
-    kept = tuple(o for o in obstacles if o is not None)
-    return _Scene((xmin, ymin, xmax, ymax), kept, good_blocks, good_robots)
-
-
-OFFSET_TOL = 1e-6  # m, a listed block offset vs. car front + size / 2
-
-
-def _read_block_offsets(plan: Mapping[str, Any], car: CarParams, blocks: Sequence[_Block], r: _Reader) -> None:
-    """The optional ``block_offsets`` table (block id -> m): every block listed, each at car front + size / 2."""
-    if "block_offsets" not in plan:
-        return  # files before the key: the offsets follow from the blocks' sizes
-    table = r.obj(plan["block_offsets"], "block_offsets")
-    if table is None:
-        return
-    sizes = {b.id: b.size for b in blocks}
-    for ident in table:
-        if ident not in sizes:
-            r.fail(f"block_offsets.{ident}", "not a block of the scenario")
-    for ident, size in sizes.items():
-        if ident not in table:
-            r.fail("block_offsets", f"missing block '{ident}'")
-            continue
-        value = r.number(table[ident], f"block_offsets.{ident}")
-        expected = car.front + 0.5 * size
-        if value is not None and abs(value - expected) > OFFSET_TOL:
-            r.fail(
-                f"block_offsets.{ident}",
-                f"{value:g} m, but a {size:g} m block flush on the bumper is at car.front + size/2 = {expected:g} m",
-            )
-
-
-def _read_state(
-    raw: Any, where: str, defined: Collection[str], blocks: Sequence[str], r: _Reader
-) -> tuple[float, float, float, float, str, str | None] | None:
-    """One state: ``(t, x, y, yaw, phase, block)``; ``defined`` are the phases the plan defines."""
-    state = r.obj(raw, where)
-    if state is None:
-        return None
-    values = [r.field_number(state, key, where) for key in ("t", "x", "y", "yaw")]
-    found, phase = r.key(state, "phase", where)
-    if found and phase not in PHASES:
-        r.fail(f"{where}.phase", f"unknown phase {_show(phase)} (known: {', '.join(PHASES)})")
-        found = False
-    elif found and phase not in defined:
-        r.fail(f"{where}.phase", f"phase '{phase}' is not defined in phases")
-        found = False
-    has_block, block = r.key(state, "block", where)
-    if has_block and block is not None and block not in blocks:
-        r.fail(f"{where}.block", f"unknown block {_show(block)}")
-        has_block = False
-    elif has_block and found and phase == "push" and block is None:
-        r.fail(f"{where}.block", "a push state must name its block")
-        has_block = False
-    t, x, y, yaw = values
-    if t is None or x is None or y is None or yaw is None or not found or not has_block:
-        return None
-    return t, x, y, yaw, phase, block
-
-
-def _read_robot(robot_id: str, raw: Any, defined: Collection[str], blocks: Sequence[str], r: _Reader) -> _Robot | None:
-    where = f"robots.{robot_id}"
-    entry = r.obj(raw, where)
-    found, states = r.key(entry, "states", where) if entry is not None else (False, None)
-    if not found:
-        return None
-    if not isinstance(states, list) or not states:
-        r.fail(f"{where}.states", f"expected a non-empty list, got {_show(states)}")
-        return None
-    read = [_read_state(s, f"{where}.states[{k}]", defined, blocks, r) for k, s in enumerate(states)]
-    if any(s is None for s in read):
-        return None
-    good = [s for s in read if s is not None]
-    times = np.array([s[0] for s in good], dtype=float)
-    poses = np.array([s[1:4] for s in good], dtype=float).reshape(-1, 3)
-    return _Robot(robot_id, times, poses, tuple(s[4] for s in good), tuple(s[5] for s in good))
-
-
-def _read_robots(
-    plan: Mapping[str, Any], scene: _Scene, defined: Collection[str], r: _Reader
-) -> tuple[_Robot, ...] | None:
-    """The robots' states, in the scenario's robot order."""
-    found, raw = r.key(plan, "robots", "plan")
-    robots = r.obj(raw, "robots") if found else None
-    if robots is None:
-        return None
-    for robot_id in robots:
-        if robot_id not in scene.robot_ids:
-            r.fail(f"robots.{robot_id}", "not a robot of the scenario")
-    block_ids = [b.id for b in scene.blocks]
-    out: list[_Robot | None] = []
-    for robot_id in scene.robot_ids:
-        if robot_id not in robots:
-            r.fail("robots", f"missing robot '{robot_id}' of the scenario")
-            out.append(None)
-        else:
-            out.append(_read_robot(robot_id, robots[robot_id], defined, block_ids, r))
-    return None if None in out else tuple(x for x in out if x is not None)
-
-
-def _read_plan(plan: Any, r: _Reader) -> _Plan | None:
-    """The plan in typed form, or None (with ``r.problems``) when its format is broken."""
-    if not isinstance(plan, Mapping):
-        r.fail("plan", f"expected a JSON object, got {_show(plan)}")
-        return None
-    found, fmt = r.key(plan, "format", "plan")
-    if found and fmt != FORMAT:
-        r.fail("format", f"expected '{FORMAT}', got {_show(fmt)}")
-    found, dt = r.key(plan, "dt", "plan")
-    dt = r.number(dt, "dt", 0.0, strict=True) if found else None
-    car = _read_car(plan, r)
-    profiles = _read_profiles(plan, r)
-    scene = _read_scene(plan, r)
-    if scene is None:
-        return None
-    # Phases that are defined but malformed were reported already; a missing "phases" too.
-    phases = plan.get("phases")
-    defined = list(phases) if isinstance(phases, Mapping) else PHASES
-    robots = _read_robots(plan, scene, defined, r)
-    found, raw = r.key(plan, "assignment", "plan")
-    assignment = (
-        _read_assignment(raw, "assignment", scene.robot_ids, [b.id for b in scene.blocks], r) if found else None
-    )
-    if car is not None:
-        _read_block_offsets(plan, car[0], scene.blocks, r)
-    if r.problems or dt is None or car is None or robots is None or assignment is None:
-        return None
-    params, offset = car
-    radius = {name: _Profile(params.wheelbase / math.tan(limit), rev) for name, (limit, rev) in profiles.items()}
-    return _Plan(
-        dt,
-        params,
-        offset,
-        radius,
-        scene.arena,
-        scene.obstacles,
-        scene.blocks,
-        robots,
-        assignment,
-    )
 
 
 # ---- helpers --------------------------------------------------------------------------
@@ -635,7 +252,7 @@ def _cap(violations: list[Violation]) -> list[Violation]:
 # ---- time grid ------------------------------------------------------------------------
 def _check_time_grid(plan: _Plan) -> tuple[list[Violation], bool]:
     """Time-grid violations, and whether the state counts agree (later checks need them to)."""
-    counts = {r.id: len(r.poses) for r in plan.robots}
+    counts = {r.robot: len(r.poses) for r in plan.robots}
     if len(set(counts.values())) > 1:
         listed = ", ".join(f"{k} {v}" for k, v in counts.items())
         return [Violation("time_grid", None, None, f"robots have different numbers of states: {listed}")], False
@@ -647,32 +264,32 @@ def _check_time_grid(plan: _Plan) -> tuple[list[Violation], bool]:
             k = int(off[0])
             more = f" ({len(off)} states off the grid)" if len(off) > 1 else ""
             msg = f"states[{k}].t = {robot.times[k]:g} s, expected k*dt = {expected[k]:g} s (dt {plan.dt:g} s){more}"
-            out.append(Violation("time_grid", robot.id, float(expected[k]), msg))
+            out.append(Violation("time_grid", robot.robot, float(expected[k]), msg))
     return out, True
 
 
 # ---- kinematics and interpolation -----------------------------------------------------
-def _check_step(plan: _Plan, robot: _Robot, k: int) -> tuple[list[Violation], NDArray[np.float64]]:
+def _check_step(plan: _Plan, robot: RobotPath, k: int) -> tuple[list[Violation], NDArray[np.float64]]:
     """Violations of step k -> k+1 and its interpolated poses ``(3, 3)`` at :data:`FRACTIONS`."""
     a, b = robot.poses[k], robot.poses[k + 1]
     if _same_pose(a, b):
         return [], np.repeat(a[None], len(FRACTIONS), axis=0)
     phase, t = robot.phases[k], k * plan.dt
-    profile = plan.profiles[phase]
-    samples = curve_poses(a, b, profile.radius, profile.reverse, FRACTIONS)
+    radius, reverse = plan.radius[phase], plan.limits[phase].reverse
+    samples = curve_poses(a, b, radius, reverse, FRACTIONS)
     distance, turn = math.hypot(b[0] - a[0], b[1] - a[1]), wrap_scalar(b[2] - a[2])
     if phase == "wait":
         msg = f"step {k}->{k + 1} in phase wait moves {distance:.4g} m and turns {turn:.4g} rad (must stay still)"
-        return [Violation("wait", robot.id, t, msg)], samples
-    length, limit = curve_length(a, b, profile.radius, profile.reverse), plan.car.v_max * plan.dt
+        return [Violation("wait", robot.robot, t, msg)], samples
+    length, limit = curve_length(a, b, radius, reverse), plan.car.v_max * plan.dt
     if length <= limit + LENGTH_TOL:
         return [], samples
-    curve = "Reeds-Shepp" if profile.reverse else "Dubins"
+    curve = "Reeds-Shepp" if reverse else "Dubins"
     msg = (
-        f"step {k}->{k + 1} ({phase}): shortest {curve} path with turning radius {profile.radius:.4g} m is "
+        f"step {k}->{k + 1} ({phase}): shortest {curve} path with turning radius {radius:.4g} m is "
         f"{length:.4g} m > v_max*dt = {limit:.4g} m (moves {distance:.4g} m, turns {turn:.4g} rad)"
     )
-    return [Violation("kinematics", robot.id, t, msg)], samples
+    return [Violation("kinematics", robot.robot, t, msg)], samples
 
 
 def _check_motion(plan: _Plan) -> tuple[list[Violation], NDArray[np.float64]]:
@@ -764,7 +381,7 @@ def _check_robot_pairs(plan: _Plan, boxes: NDArray[np.float64], samples: NDArray
     for i in range(len(plan.robots)):
         for j in range(i + 1, len(plan.robots)):
             for first, last in _runs(hits[i, j]):
-                a, b = plan.robots[i].id, plan.robots[j].id
+                a, b = plan.robots[i].robot, plan.robots[j].robot
                 msg = (
                     f"{a}{_pushing(plan, i, first)} at {_xy(samples[i, first])} overlaps "
                     f"{b}{_pushing(plan, j, first)} at {_xy(samples[j, first])} {_when(first, last, plan.dt)}"
@@ -790,17 +407,17 @@ def _check_blocks(
         for j, block in enumerate(plan.blocks):
             for first, last in _runs(hits[i, j]):
                 msg = (
-                    f"{robot.id}{_pushing(plan, i, first)} at {_xy(samples[i, first])} penetrates resting block "
+                    f"{robot.robot}{_pushing(plan, i, first)} at {_xy(samples[i, first])} penetrates resting block "
                     f"{block.id} at {_xy(rest[j, step[first]])} {_when(first, last, plan.dt)}"
                 )
-                out.append(Violation("collision_block", robot.id, _step_time(first, plan.dt), msg))
+                out.append(Violation("collision_block", robot.robot, _step_time(first, plan.dt), msg))
         for ident, obstacle in plan.obstacles:
             for first, last in _runs(footprints_overlap(boxes[i], obstacle[None])):
                 msg = (
-                    f"{robot.id}{_pushing(plan, i, first)} at {_xy(samples[i, first])} penetrates obstacle "
+                    f"{robot.robot}{_pushing(plan, i, first)} at {_xy(samples[i, first])} penetrates obstacle "
                     f"{ident} {_when(first, last, plan.dt)}"
                 )
-                out.append(Violation("collision_block", robot.id, _step_time(first, plan.dt), msg))
+                out.append(Violation("collision_block", robot.robot, _step_time(first, plan.dt), msg))
     return out
 
 
@@ -810,10 +427,10 @@ def _check_arena(plan: _Plan, boxes: NDArray[np.float64], samples: NDArray[np.fl
     for i, robot in enumerate(plan.robots):
         for first, last in _runs(~inside[i]):
             msg = (
-                f"{robot.id}{_pushing(plan, i, first)} at {_xy(samples[i, first])} leaves the arena "
+                f"{robot.robot}{_pushing(plan, i, first)} at {_xy(samples[i, first])} leaves the arena "
                 f"{list(plan.arena)} {_when(first, last, plan.dt)}"
             )
-            out.append(Violation("arena", robot.id, _step_time(first, plan.dt), msg))
+            out.append(Violation("arena", robot.robot, _step_time(first, plan.dt), msg))
     return out
 
 
@@ -831,7 +448,7 @@ def _check_contact(plan: _Plan, pushes: Sequence[_Push], rest: NDArray[np.float6
                 f"push of {p.block} starts at state {p.first} with the bumper's block point at {_xy(centre)}, "
                 f"{gap:.3g} m from the block at {_xy(lies)} (tolerance {CONTACT_TOL:g} m)"
             )
-            out.append(Violation("contact", robot.id, p.first * plan.dt, msg))
+            out.append(Violation("contact", robot.robot, p.first * plan.dt, msg))
     return out
 
 
@@ -845,7 +462,7 @@ def _check_delivery(plan: _Plan, pushes: Sequence[_Push]) -> list[Violation]:
                 f"push of {p.block} starting at t={p.first * plan.dt:g} s is still running "
                 f"at the last state (t={last * plan.dt:g} s)"
             )
-            out.append(Violation("delivery", robot.id, last * plan.dt, msg))
+            out.append(Violation("delivery", robot.robot, last * plan.dt, msg))
             continue
         centre, goal = _ahead(robot.poses[p.delivery], plan.offset(p.block)), plan.block(p.block).goal
         miss = math.hypot(centre[0] - goal[0], centre[1] - goal[1])
@@ -854,7 +471,7 @@ def _check_delivery(plan: _Plan, pushes: Sequence[_Push]) -> list[Violation]:
                 f"push of {p.block} ends at state {p.delivery} with the block at {_xy(centre)}, "
                 f"{miss:.3g} m from its goal {_xy(goal)} (tolerance {DELIVERY_TOL:g} m)"
             )
-            out.append(Violation("delivery", robot.id, p.delivery * plan.dt, msg))
+            out.append(Violation("delivery", robot.robot, p.delivery * plan.dt, msg))
     return out
 
 
@@ -877,11 +494,11 @@ def _check_assignment(plan: _Plan, pushes: Sequence[_Push]) -> list[Violation]:
     out = _check_assignment_table(plan)
     for i, robot in enumerate(plan.robots):
         done = [p.block for p in pushes if p.robot == i]
-        listed = list(plan.assignment.get(robot.id, ()))
+        listed = list(plan.assignment.get(robot.robot, ()))
         if done != listed:
-            out.append(Violation("assignment", robot.id, None, f"pushes {done} but the assignment lists {listed}"))
+            out.append(Violation("assignment", robot.robot, None, f"pushes {done} but the assignment lists {listed}"))
     for block in plan.blocks:
-        times = [f"{plan.robots[p.robot].id} at t={p.first * plan.dt:g} s" for p in pushes if p.block == block.id]
+        times = [f"{plan.robots[p.robot].robot} at t={p.first * plan.dt:g} s" for p in pushes if p.block == block.id]
         if not times:
             out.append(Violation("assignment", None, None, f"{block.id} is never pushed"))
         elif len(times) > 1:
@@ -900,10 +517,10 @@ def check_plan(plan: Any) -> list[Violation]:
     kind, followed by a count of the rest; collisions and arena exits are
     reported once per pair and contiguous run of sample times.
     """
-    reader = _Reader()
-    parsed = _read_plan(plan, reader)
-    if parsed is None:
-        return _cap([Violation("format", None, None, p) for p in reader.problems])
+    try:
+        parsed = _checked(Plan.from_dict(plan))
+    except PlanFormatError as err:
+        return _cap([Violation("format", None, None, line) for line in err.lines()])
     out, aligned = _check_time_grid(parsed)
     if not aligned:
         return out
@@ -920,34 +537,6 @@ def check_plan(plan: Any) -> list[Violation]:
         out += _check_delivery(parsed, pushes)
         out += _check_assignment(parsed, pushes)
     return _cap(out)
-
-
-def load_plan(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a plan file (JSON); raise a one-line :class:`FieldError` on ``PLAN`` when it is
-    unreadable, not JSON, not an object, or not of format ``pushr-plan/1``.
-
-    The content is not checked further: see :func:`check_plan`.
-    """
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except OSError as err:
-        raise FieldError("PLAN", f"cannot read {os.fspath(path)}: {err.strerror or err}") from None
-    except UnicodeDecodeError as err:
-        raise FieldError("PLAN", f"{os.fspath(path)} is not UTF-8 text: {err.reason}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise FieldError(
-            "PLAN", f"{os.fspath(path)} is not valid JSON: {err.msg} at line {err.lineno} column {err.colno}"
-        ) from None
-    except (ValueError, RecursionError) as err:
-        raise FieldError("PLAN", f"{os.fspath(path)} is not valid JSON: {err}") from None
-    if not isinstance(data, dict):
-        raise FieldError("PLAN", f"{os.fspath(path)}: expected a JSON object, got {type(data).__name__}")
-    if data.get("format") != FORMAT:
-        raise FieldError("PLAN", f"{os.fspath(path)}: format is {_show(data.get('format'))}, expected '{FORMAT}'")
-    return data
 
 
 def summarize(violations: Sequence[Violation]) -> str:

@@ -175,8 +175,8 @@ class AgentPlanner:
         return np.array(rows)
 
     def _delivered_pose(self, leg: Leg) -> PoseTuple:
-        """Where a push leg leaves its block: centre ``block_offset`` ahead of the delivery pose, aligned with it."""
-        d = self.config.car.block_offset(self.blocks[leg.block].size)
+        """Where a push leg leaves its block: centre ``axle_to_block`` ahead of the delivery pose, aligned with it."""
+        d = self.config.car.axle_to_block(self.blocks[leg.block].size)
         x, y, yaw = leg.goal
         return (x + d * math.cos(yaw), y + d * math.sin(yaw), yaw)
 

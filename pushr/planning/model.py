@@ -3,7 +3,7 @@
 A robot's work is a sequence of *legs* (docs/planning.md, "The task structure"):
 for each of its blocks in order, an **approach** leg to the pre-contact pose
 (``run_in`` metres behind the contact pose on the block's push heading) followed
-by a fixed straight run-in to contact (the block's centre ``block_offset`` ahead
+by a fixed straight run-in to contact (the block's centre ``axle_to_block`` ahead
 of the rear axle), then a **push** leg to the delivery pose (the block's centre
 on its goal).  After a delivery the next approach may reverse away from the
 block (the ``backoff`` profile).  Poses are rear-axle (x, y, CCW yaw), metres
@@ -22,21 +22,30 @@ from pushr.models.car import CarParams
 from pushr.models.footprint import Footprint
 from pushr.models.pose import Pose
 from pushr.models.scenario import RUN_IN, Scenario
+from pushr.planning.plan import PhaseLimits
 
 PoseTuple = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class Profile:
-    """A motion profile: steering limit (rad), whether reversing is allowed, whether a block is on the bumper,
-    and the steering the planner turns with (``planned_steer``, default the limit): below the limit, so a
-    tracking controller keeps some authority to correct its errors on the plan's sharpest turns."""
+    """A phase's motion profile: its limits (the plan's :class:`PhaseLimits`: steering limit, rad, and whether
+    reversing is allowed), whether a block is on the bumper, and the steering the planner turns with
+    (``planned_steer``, default the limit): below the limit, so a tracking controller keeps some authority to
+    correct its errors on the plan's sharpest turns."""
 
     name: str
-    steer_limit: float
-    reverse: bool
+    limits: PhaseLimits
     with_block: bool
     planned_steer: float | None = None
+
+    @property
+    def steer_limit(self) -> float:
+        return self.limits.steer_limit
+
+    @property
+    def reverse(self) -> bool:
+        return self.limits.reverse
 
     def radius(self, car: CarParams) -> float:
         """The planner's turning radius (m)."""
@@ -89,11 +98,17 @@ class PlannerConfig:
         c = self.car
         turn = c.steer_max * (1.0 - self.steer_margin)
         return {
-            "approach": Profile("approach", c.steer_max, self.approach_reverse, False, turn),
+            "approach": Profile("approach", PhaseLimits(c.steer_max, self.approach_reverse), False, turn),
             # pushing is planned at its limit: that limit is the stable-pushing bound, not the car's
-            "push": Profile("push", self.push_steer, False, True),
-            "backoff": Profile("backoff", c.steer_max, True, False, turn),
+            "push": Profile("push", PhaseLimits(self.push_steer, False), True),
+            "backoff": Profile("backoff", PhaseLimits(c.steer_max, True), False, turn),
         }
+
+    def phase_limits(self) -> dict[str, PhaseLimits]:
+        """Every phase's limits as a plan gives them: the profiles', and ``wait`` (the car's steering, forward)."""
+        limits = {name: p.limits for name, p in self.profiles().items()}
+        limits["wait"] = PhaseLimits(self.car.steer_max, False)
+        return limits
 
 
 @dataclass(frozen=True)
@@ -175,7 +190,7 @@ def build_legs(
     for k, block_id in enumerate(blocks):
         block = scenario.block(block_id)
         task = block.task
-        offset = car.block_offset(block.size)
+        offset = car.axle_to_block(block.size)
         contact = task.contact_pose(offset)
         pre = contact.forward(-config.run_in)
         n_run = max(1, math.ceil(config.run_in / config.step - 1e-9))

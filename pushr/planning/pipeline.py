@@ -1,4 +1,4 @@
-"""Scenario -> assignment -> CL-CBS plan document: the offline, centralized part of the pipeline in one call."""
+"""Scenario -> assignment -> CL-CBS plan: the offline, centralized part of the pipeline in one call."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 from pushr.models.car import CarParams
 from pushr.models.scenario import Scenario
 from pushr.planning.model import PlannerConfig
+from pushr.planning.plan import Plan
 from pushr.util.errors import FieldError
 
 if TYPE_CHECKING:
@@ -31,6 +32,29 @@ def assignment_for(
     return result.assignment, result.runtime_s
 
 
+def plan_for(
+    scenario: Scenario,
+    method: str = "ecbs-ta",
+    config: PlannerConfig | None = None,
+    staging: str = "joint",
+    time_limit: float = 60.0,
+) -> Plan:
+    """Assign and plan ``scenario``: the :class:`Plan`, its statistics with the task assignment's time in
+    ``runtime_s`` and the method as ``assignment_method``."""
+    from pushr.planning.plan_file import plan_from_result
+
+    config = config or PlannerConfig()
+    assignment, ta_seconds = assignment_for(scenario, method, config.car, config.steer_push)
+    result = plan_with_clearance(scenario, assignment, config, staging, time_limit)
+    return with_assignment_time(plan_from_result(result), result.runtime_s + ta_seconds, method)
+
+
+def with_assignment_time(plan: Plan, runtime_s: float, method: str) -> Plan:
+    """``plan`` with ``runtime_s`` (planning and task assignment, s) and the ``assignment_method`` in its
+    statistics, as ``pushr plan`` writes them."""
+    return replace(plan, statistics={**(plan.statistics or {}), "runtime_s": runtime_s, "assignment_method": method})
+
+
 def plan_document(
     scenario: Scenario,
     method: str = "ecbs-ta",
@@ -38,16 +62,8 @@ def plan_document(
     staging: str = "joint",
     time_limit: float = 60.0,
 ) -> dict[str, Any]:
-    """Assign and plan ``scenario``; the ``pushr-plan/1`` document (task-assignment time in ``runtime_s``)."""
-    from pushr.planning.plan_file import plan_to_dict
-
-    config = config or PlannerConfig()
-    assignment, ta_seconds = assignment_for(scenario, method, config.car, config.steer_push)
-    result = plan_with_clearance(scenario, assignment, config, staging, time_limit)
-    document = plan_to_dict(result)
-    document["statistics"]["runtime_s"] = result.runtime_s + ta_seconds
-    document["statistics"]["assignment_method"] = method
-    return document
+    """:func:`plan_for`'s plan as its ``pushr-plan/1`` document."""
+    return plan_for(scenario, method, config, staging, time_limit).to_dict()
 
 
 def plan_with_clearance(

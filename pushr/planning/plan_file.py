@@ -1,59 +1,52 @@
-"""The ``pushr-plan/1`` JSON plan file (docs/plan-format.md) and the upstream CL-CBS schedule YAML."""
+"""The planner's result as a :class:`~pushr.planning.plan.Plan` (``pushr-plan/1``, docs/plan-format.md) and as the
+upstream CL-CBS schedule YAML."""
 
 from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from pushr.models.pose import wrap_angle
 from pushr.planning.clcbs import PlanResult
+from pushr.planning.plan import Plan, PlanBlock, PlanCar, PlanObstacle, RobotPath
 from pushr.util.strict_yaml import dump_yaml
 
-FORMAT = "pushr-plan/1"
 
-
-def plan_to_dict(result: PlanResult) -> dict[str, Any]:
-    """The plan as a ``pushr-plan/1`` document."""
+def plan_from_result(result: PlanResult) -> Plan:
+    """The plan of a planner's result, built directly (the same values a round trip through its JSON gives)."""
     cfg = result.config
     car = cfg.car
-    blocks = result.scenario.blocks
-    first = blocks[0].size if blocks else 0.1  # car.block_offset: the first block's (files before block_offsets)
-    profiles = cfg.profiles()
-    phases = {name: {"steer_limit": p.steer_limit, "reverse": p.reverse} for name, p in profiles.items()}
-    phases["wait"] = {"steer_limit": car.steer_max, "reverse": False}
-    robots = {}
+    scenario = result.scenario
+    phases = cfg.phase_limits()
+    blocks = scenario.blocks
+    xmin, ymin, xmax, ymax = scenario.workspace.arena.as_list()
+    paths = {}
     for robot, traj in result.trajectories.items():
-        states = []
-        for k in range(traj.length):
-            x, y, yaw = (float(v) for v in traj.poses[k])
-            b = traj.blocks[k]
-            states.append(
-                {
-                    "t": round(k * cfg.dt, 9),
-                    "x": x,
-                    "y": y,
-                    "yaw": yaw,
-                    "phase": traj.phases[k],
-                    "block": blocks[b].id if b >= 0 else None,
-                }
-            )
-        robots[robot] = {"states": states}
-    return {
-        "format": FORMAT,
-        "scenario": result.scenario.to_dict(),
-        "dt": cfg.dt,
-        "assignment": result.assignment,
-        "car": {
-            "wheelbase": car.wheelbase,
-            "width": car.width,
-            "front": car.front,
-            "rear": car.rear_overhang,
-            "block_offset": car.block_offset(first),
-            "v_max": car.v_max,
-        },
-        "block_offsets": {b.id: car.block_offset(b.size) for b in blocks},
-        "phases": phases,
-        "robots": robots,
-        "statistics": {
+        paths[robot] = RobotPath(
+            robot,
+            np.array([round(k * cfg.dt, 9) for k in range(traj.length)], dtype=float),
+            np.array([[float(v) for v in traj.poses[k]] for k in range(traj.length)], dtype=float).reshape(-1, 3),
+            tuple(traj.phases[k] for k in range(traj.length)),
+            tuple(blocks[b].id if b >= 0 else None for b in (traj.blocks[k] for k in range(traj.length))),
+        )
+    return Plan(
+        scenario=scenario.to_dict(),
+        arena=(xmin, ymin, xmax, ymax),
+        obstacles=tuple(
+            PlanObstacle(o.id, (o.center[0], o.center[1]), (o.size[0], o.size[1]), o.yaw)
+            for o in scenario.workspace.obstacles
+        ),
+        blocks=tuple(
+            PlanBlock(b.id, b.start, b.goal, b.size, b.push_heading, car.axle_to_block(b.size)) for b in blocks
+        ),
+        robot_ids=tuple(scenario.robot_ids),
+        dt=cfg.dt,
+        assignment={robot: tuple(ids) for robot, ids in result.assignment.items()},
+        car=PlanCar(car.wheelbase, car.width, car.front, car.rear_overhang, car.v_max),
+        phases=phases,
+        paths=paths,
+        statistics={
             "runtime_s": result.runtime_s,
             "makespan_s": result.makespan_s,
             "cost": result.cost,
@@ -62,7 +55,12 @@ def plan_to_dict(result: PlanResult) -> dict[str, Any]:
             "staging": result.staging,
             "clearance_m": result.config.clearance,
         },
-    }
+    )
+
+
+def plan_to_dict(result: PlanResult) -> dict[str, Any]:
+    """The plan as a ``pushr-plan/1`` document."""
+    return plan_from_result(result).to_dict()
 
 
 def schedule_yaml(result: PlanResult) -> str:

@@ -32,10 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
-from pushr.control.base import RobotPlan
 from pushr.control.factory import make_controller
 from pushr.control.reference import Reference
-from pushr.control.synthetic import phase_limits
 from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
 from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
 from pushr.models.car import CarParams
@@ -43,6 +41,7 @@ from pushr.models.pose import Pose
 from pushr.models.scenario import Scenario
 from pushr.planning.clcbs import PlanningFailed
 from pushr.planning.model import PlannerConfig, build_legs
+from pushr.planning.plan import Plan, RobotPlan
 from pushr.sim.blocks import BlockPhysics, initial_block_poses
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.executor import TrialLog, execute
@@ -101,7 +100,7 @@ class TrialResult:
     wall_s: float
     perturbed: Scenario
     assignment: dict[str, list[str]]
-    plan: dict[str, Any] | None = None
+    plan: Plan | None = None  # the global plan (None: a system without one); its file: plan.to_dict()
     robot_plans: list[RobotPlan] = field(default_factory=list)
     log: TrialLog | None = None
     block_events: list[Any] = field(default_factory=list)
@@ -144,8 +143,7 @@ def perturb_starts(scenario: Scenario, radius: float, seed: int) -> Scenario:
 def goal_plans(scenario: Scenario, assignment: dict[str, list[str]], config: PlannerConfig) -> list[RobotPlan]:
     """The goal plans of the systems without a global plan (see the module docstring)."""
     car = config.car
-    limits = phase_limits(car)
-    limits["push"] = type(limits["push"])(config.push_steer, False)
+    limits = config.phase_limits()
     plans = []
     for robot in scenario.robots:
         poses: list[tuple[float, float, float]] = [robot.start.as_tuple()]
@@ -175,8 +173,8 @@ def goal_plans(scenario: Scenario, assignment: dict[str, list[str]], config: Pla
                 tuple(blocks),
                 limits,
                 car,
-                car.block_offset(scenario.blocks[0].size if scenario.blocks else 0.1),
-                {b.id: car.block_offset(b.size) for b in scenario.blocks},
+                car.axle_to_block(scenario.blocks[0].size if scenario.blocks else 0.1),
+                {b.id: car.axle_to_block(b.size) for b in scenario.blocks},
             )
         )
     return plans
@@ -263,7 +261,7 @@ class PreparedTrial:
 
     perturbed: Scenario
     assignment: dict[str, list[str]]
-    plan_doc: dict[str, Any] | None
+    plan: Plan | None  # the global plan (None: a system without one, or a failed plan)
     plans: list[RobotPlan]
     planning_s: float
     failure: str | None = None
@@ -286,17 +284,18 @@ def prepare_trial(scenario: Scenario, system: System, config: TrialConfig) -> Pr
         assignment, _ = assignment_for(perturbed, system.assignment, car, config.planner.steer_push)
         if system.plans:
             from pushr.planning.pipeline import plan_with_clearance
-            from pushr.planning.plan_file import plan_to_dict
+            from pushr.planning.plan_file import plan_from_result
 
             result = plan_with_clearance(perturbed, assignment, config.planner, "joint", config.planning_time_limit)
-            plan_doc: dict[str, Any] | None = plan_to_dict(result)
-            plans = [RobotPlan.from_plan(plan_doc, r.id) for r in perturbed.robots]  # type: ignore[arg-type]
+            built = plan_from_result(result)  # no JSON in between: the file's values, as a reader would get
+            plan: Plan | None = built
+            plans = built.robot_plans()
         else:
-            plan_doc = None
+            plan = None
             plans = goal_plans(perturbed, assignment, config.planner)
     except (PlanningFailed, AssignmentError, AssignmentTimeout) as exc:
         return PreparedTrial(perturbed, assignment, None, [], time.perf_counter() - plan_started, str(exc))
-    return PreparedTrial(perturbed, assignment, plan_doc, plans, time.perf_counter() - plan_started)
+    return PreparedTrial(perturbed, assignment, plan, plans, time.perf_counter() - plan_started)
 
 
 def run_trial(
@@ -315,7 +314,7 @@ def run_trial(
     base: dict[str, Any] = {"scenario": scenario.name, "system": system.name, "sim": config.sim, "seed": config.seed}
     if prepared is None:
         prepared = prepare_trial(scenario, system, config)
-    perturbed, assignment, plan_doc, plans = prepared.perturbed, prepared.assignment, prepared.plan_doc, prepared.plans
+    perturbed, assignment, plan, plans = prepared.perturbed, prepared.assignment, prepared.plan, prepared.plans
     planning_s = prepared.planning_s
     if prepared.failure is not None:
         return TrialResult(
@@ -392,7 +391,7 @@ def run_trial(
         wall_s=time.perf_counter() - started,
         perturbed=perturbed,
         assignment=assignment,
-        plan=plan_doc,
+        plan=plan,
         robot_plans=plans,
         log=log,
         block_events=events,
