@@ -28,13 +28,12 @@ import json, sys
 import numpy as np
 from pushr.control.base import start_observation, warm_up
 from pushr.control.factory import make_controller
-from pushr.planning.pipeline import plan_document
-from pushr.control.base import RobotPlan
+from pushr.planning.pipeline import plan_for
 from pushr.models.scenario_io import load_scenario
 
 name, warm = sys.argv[1], sys.argv[2] == "warm"
-doc = plan_document(load_scenario("S2.a"))
-plan, other = RobotPlan.from_plan(doc, "car1"), RobotPlan.from_plan(doc, "car2")
+whole = plan_for(load_scenario("S2.a"))
+plan, other = whole.robot_plan("car1"), whole.robot_plan("car2")
 controller = make_controller(name, plan)
 obs = start_observation(plan, [other.poses[0]])
 out = {"warmup_ms": warm_up(controller, obs) if warm else None}

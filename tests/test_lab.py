@@ -166,6 +166,34 @@ def test_a_node_builds_the_controller_with_the_options_sent_with_the_plan() -> N
     assert node.trial == "t1" and "options.mu" in str(bus.sent[-1]["reason"])
 
 
+def test_a_node_refuses_a_plan_the_loader_refuses() -> None:
+    """A robot validates the plan it receives (pushr.planning.plan) and executes none it cannot load: it stops
+    with the loader's one-line reason and loads nothing."""
+    from types import SimpleNamespace
+
+    from hardware_io.mocap.tracker import PoseTracker
+    from hardware_io.node import RobotNode
+    from hardware_io.onboard import OnboardLoop
+    from pushr.planning.pipeline import plan_document
+
+    sent: list[dict[str, Any]] = []
+    bus = SimpleNamespace(send_status=sent.append)
+    motor = SimpleNamespace(command=lambda v, steer: True, stop=lambda: True)
+    loop = OnboardLoop("car1", motor, SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)  # type: ignore[arg-type]
+    node = RobotNode(loop, bus)  # type: ignore[arg-type]
+    plan = plan_document(load_scenario("S2.a"))
+    plan["robots"]["car1"]["states"][3]["x"] = float("nan")
+    plan["axle_to_block"]["block1"] = 0.5
+    body = {"robot": "car1", "trial": "t1", "controller": "sampling", "options": {}, "plan": plan}
+    node.handle([SimpleNamespace(kind="plan", body=body)])
+    assert [s["state"] for s in sent] == ["warming", "stopped"]
+    assert sent[-1]["reason"] == ("bad plan: robots.car1.states[3].x: must be finite, got nan (and 1 more problem)")
+    assert node.trial is None and node.plan is None and loop.controller is None
+    # Not a plan at all: refused the same way.
+    node.handle([SimpleNamespace(kind="plan", body=dict(body, trial="t2", plan=None))])
+    assert sent[-1]["state"] == "stopped" and sent[-1]["reason"] == "bad plan: plan: expected a JSON object, got None"
+
+
 @pytest.mark.slow
 def test_a_robot_that_loses_its_pose_ends_the_trial_as_a_fault(monkeypatch: pytest.MonkeyPatch) -> None:
     # car1's own motion capture goes dark 2 s after the start: it stops ("pose stale"), and the coordinator ends
@@ -327,8 +355,8 @@ def test_the_coordinator_monitors_at_50_hz_even_from_a_source_that_never_waits(
     from types import SimpleNamespace
 
     from hardware_io import lab as lab_module
-    from pushr.control.base import RobotPlan
     from pushr.planning.pipeline import plan_document
+    from pushr.planning.plan import Plan
 
     clock = SimpleNamespace(t=1000.0)
 
@@ -355,7 +383,7 @@ def test_the_coordinator_monitors_at_50_hz_even_from_a_source_that_never_waits(
     source = SimulatedSource(frames, clock=lambda: clock.t)
     coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
     coordinator.status = {r: {"trial": "t", "state": "driving", "finished": True} for r in ("car1", "car2")}
-    plans = [RobotPlan.from_plan(doc, r) for r in ("car1", "car2")]
+    plans = [Plan.from_dict(doc).robot_plan(r) for r in ("car1", "car2")]
     trial = coordinator._monitor({}, clock.t, plans, "t", clock.t)  # ends once finished and past t = 0.5 s
     assert np.diff(trial.times) == pytest.approx(np.full(len(trial.times) - 1, 0.02))
     assert len(trial.times) == 27  # t = 0, 0.02, ..., 0.52 (the first check past 0.5 s ends it): one per period
