@@ -31,13 +31,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.car import CarParams
+from pushr.models.scenario import DEFAULT_BLOCK_SIZE
 from pushr.util.errors import FieldError, InputError
 
 FORMAT = "pushr-plan/1"
 PHASES = ("approach", "push", "backoff", "wait")
 AXLE_TO_BLOCK_TOL = 1e-6  # m: a listed axle_to_block vs. car front + size / 2
 AXLE_TO_BLOCK_KEYS = ("axle_to_block", "block_offsets")  # the table's name, then its old one (read and written)
-DEFAULT_BLOCK_SIZE = 0.1  # m: the block a plan without blocks is written for (``car.block_offset``)
 
 
 # ---- the plan's parts -------------------------------------------------------------------------------------------
