@@ -156,13 +156,7 @@ class _Plan:
 
 def _checked(plan: Plan) -> _Plan:
     """The checker's view of a loaded plan: its own car, turning radii, placed obstacles and resting headings."""
-    car = CarParams(
-        wheelbase=plan.car.wheelbase,
-        bumper_offset=plan.car.front - plan.car.wheelbase,
-        width=plan.car.width,
-        rear_overhang=plan.car.rear,
-        v_max=plan.car.v_max,
-    )
+    car = plan.car.params()  # the footprint and v_max (the steering limits are the phases')
     blocks = tuple(
         _Block(
             b.id,

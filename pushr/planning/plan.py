@@ -267,7 +267,8 @@ class RobotPlan:
 
     @classmethod
     def from_plan(cls, document: Any, robot: str) -> RobotPlan:
-        """``robot``'s part of a ``pushr-plan/1`` document, through the one loader (:meth:`Plan.from_dict`)."""
+        """``robot``'s part of a ``pushr-plan/1`` document, through the one loader (:meth:`Plan.from_dict`); for
+        callers holding a document (:mod:`pushr.sim.compare`), else use :meth:`Plan.robot_plan`."""
         return Plan.from_dict(document).robot_plan(robot)
 
     @property
