@@ -14,10 +14,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
+from pushr.control.base import Command, Controller, Diagnostics, Observation
 from pushr.control.synthetic import phase_limits, plan_from_arcs
 from pushr.models.car import CarParams
 from pushr.models.kinematics import step
+from pushr.planning.plan import RobotPlan
 
 CAR = CarParams()
 LIMITS = phase_limits(CAR)

@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from pushr.control.base import Command, Controller, Observation, RobotPlan
+from pushr.control.base import Command, Controller, Observation
 from pushr.control.factory import CONTROLLERS, make_controller, parse_controller_list
 from pushr.control.reference import Reference
+from pushr.planning.plan import RobotPlan
 from pushr.util.errors import FieldError
 from tests.control_helpers import CAR, closed_loop, plan_from_arcs
 

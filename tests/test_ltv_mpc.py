@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
+from pushr.control.base import Command, Controller, Diagnostics, Observation
 from pushr.control.ltv_mpc import LTVMPC, CvxpyLTVMPC, arc_jacobians, arc_rollout
 from pushr.models.kinematics import rollout, step
 from pushr.models.pose import wrap_angle
+from pushr.planning.plan import RobotPlan
 from tests.control_helpers import CAR, Recorder, arc_plan, closed_loop, cross_track, plan_from_arcs, straight_plan
 
 SETTLE = 2.0  # s skipped before checking the cross-track error

@@ -15,7 +15,7 @@ import pytest
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
-from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
+from pushr.control.base import Command, Controller, Diagnostics, Observation
 from pushr.control.nhttc import (
     BACKOFF,
     CONTACT,
@@ -29,6 +29,7 @@ from pushr.control.nhttc import (
 from pushr.models.car import CarParams
 from pushr.models.kinematics import step
 from pushr.models.pose import transform_points, wrap_scalar
+from pushr.planning.plan import RobotPlan
 
 from .control_helpers import CAR, closed_loop, cross_track, plan_from_arcs, straight_plan
 

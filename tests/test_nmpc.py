@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, Controller, Observation, RobotPlan
+from pushr.control.base import Command, Controller, Observation
 from pushr.control.nmpc import NMPCWeights, NonlinearMPC
 from pushr.control.reference import Reference
 from pushr.models.kinematics import step
+from pushr.planning.plan import RobotPlan
 from tests.control_helpers import (
     CAR,
     Recorder,

@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pushr.control.base import Command, Diagnostics, Observation, RobotPlan, start_observation, warm_up
+from pushr.control.base import Command, Diagnostics, Observation, start_observation, warm_up
 from pushr.control.factory import CONTROLLERS, make_controller
 from pushr.control.synthetic import plan_from_arcs
+from pushr.planning.plan import RobotPlan
 from pushr.sim.compare import run_controller
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant
