@@ -204,18 +204,14 @@ def test_the_trial_figure_draws_each_block_at_its_size() -> None:
 
     from pushr.trial.run import run_trial
     from pushr.trial.systems import get_system
-    from pushr.viz.scene import plt
     from pushr.viz.trial import trial_figure
 
     result = run_trial(two_blocks(), get_system("gp", None), TrialConfig(time_limit=0.2, start_noise=0.0))
     fig = trial_figure(result)
-    try:
-        # the blocks where the run left them: filled squares over the paths (zorder 7)
-        squares = [p for p in fig.axes[0].patches if isinstance(p, Polygon) and p.get_zorder() == 7 and p.get_fill()]
-        sides = sorted(float(np.hypot(*np.subtract(q.get_xy()[1], q.get_xy()[0]))) for q in squares)
-        assert sides == pytest.approx([0.1, 0.2], abs=1e-9)
-    finally:
-        plt.close(fig)
+    # the blocks where the run left them: filled squares over the paths (zorder 7)
+    squares = [p for p in fig.axes[0].patches if isinstance(p, Polygon) and p.get_zorder() == 7 and p.get_fill()]
+    sides = sorted(float(np.hypot(*np.subtract(q.get_xy()[1], q.get_xy()[0]))) for q in squares)
+    assert sides == pytest.approx([0.1, 0.2], abs=1e-9)
 
 
 # ---- validation ----------------------------------------------------------------------------------------------
