@@ -289,7 +289,7 @@ def test_fallback_on_solver_failure_replays_previous_solution() -> None:
     def fail(d: object, diag: Diagnostics) -> tuple[None, str]:
         return None, "forced failure"
 
-    mpc._solve = fail  # type: ignore[method-assign]
+    mpc._solve_qp = fail  # type: ignore[method-assign]
     cmd = mpc(Observation(0.2, np.array([0.08, 0.03, 0.0]), 0.4))
     assert mpc.diagnostics.status == "fallback: forced failure" and mpc.diagnostics.extra["fallback"] is True
     k = int((0.2 - 0.08) / 0.125)  # the interval of the previous solution (at t = 0.08 s) containing t = 0.2 s
@@ -303,5 +303,5 @@ def test_fallback_stops_when_nothing_usable() -> None:
     assert mpc.diagnostics.status.startswith("fallback: ") and cmd == Command(0.0, 0.0)
     mpc = LTVMPC(plan)
     cmd = mpc(Observation(0.0, np.array([np.nan, 0.0, 0.0]), 0.0))
-    assert mpc.diagnostics.status.startswith("error: ") and cmd == Command(0.0, 0.0)
+    assert mpc.diagnostics.status.startswith("fallback: non-finite pose") and cmd == Command(0.0, 0.0)
     assert mpc.diagnostics.solve_ms > 0.0

@@ -30,7 +30,7 @@ from pushr.models.car import CarParams
 from pushr.models.kinematics import step
 from pushr.models.pose import transform_points, wrap_scalar
 
-from .control_helpers import CAR, closed_loop, cross_track, plan_from_arcs, straight_plan
+from .control_helpers import CAR, closed_loop, plan_from_arcs, straight_plan
 
 DETERMINISTIC = NHTTCParams()  # the default: no wall-clock budget
 RATE = 50.0
@@ -287,36 +287,3 @@ def test_interface_and_a_plan_without_pushes() -> None:
     assert d.extra["iterations"] >= 0 and d.extra["evaluations"] > 0 and d.solve_ms > 0.0
     with pytest.raises(ValueError):
         NHTTCParams(max_ttc=0.0)
-
-
-@pytest.mark.parametrize(
-    "plan",
-    [
-        straight_plan(4.0),
-        plan_from_arcs((0.0, 0.0, 0.0), [(math.pi, 0.5, "approach")]),  # radius 2 m, a quarter turn
-        plan_from_arcs((0.0, 0.0, 0.0), [(2.5 * math.pi / 2, 0.4, "push")]),  # radius 2.5 m while pushing
-        plan_from_arcs((0.0, 0.0, 0.0), [(-2.0, 0.0, "approach")]),  # reversing
-    ],
-    ids=["straight", "arc", "push-arc", "reverse"],
-)
-def test_path_mode_tracks_lines_and_arcs(plan: RobotPlan) -> None:
-    controller = NHTTCController(plan, mode="path")
-    times, poses, commands = closed_loop(controller, (0.0, 0.05, 0.0), plan.duration + 2.0)
-    cte = cross_track(plan, poses)
-    assert cte[times > 2.0].max() < 0.02  # m after settling
-    assert controller.done and controller.diagnostics.status == "done"
-    assert np.hypot(*(poses[-1, :2] - plan.poses[-1, :2])) <= NHTTCParams().position_tolerance + 0.01
-    if plan.phases[0] == "push":
-        assert max(abs(c.steer) for c in commands) <= CAR.steer_push + 1e-12
-        assert min(c.v for c in commands) >= 0.0
-    if plan.poses[-1, 0] < 0.0:
-        assert all(c.v <= 0.0 for c in commands)
-
-
-def test_path_mode_is_only_a_mode() -> None:
-    with pytest.raises(ValueError, match="mode"):
-        NHTTCController(straight_plan(), mode="carrot")  # type: ignore[arg-type]
-    controller = NHTTCController(straight_plan(), mode="path")
-    assert controller.goals == [] and not controller.done
-    controller(Observation(0.0, np.zeros(3), 0.0))
-    assert controller.diagnostics.extra["goal_role"] == "track"

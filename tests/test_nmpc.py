@@ -296,7 +296,7 @@ def test_solver_failure_falls_back_and_never_raises() -> None:
     mpc = NonlinearMPC(plan)
     good = mpc(Observation(0.0, np.zeros(3), 0.0))
     bad = mpc(Observation(0.02, np.array([np.nan, 0.0, 0.0]), 0.0))
-    assert mpc.diagnostics.status.startswith("error")
+    assert mpc.diagnostics.status.startswith("fallback: non-finite pose")
     assert bad == good  # the previous solution's control for t = 0.02 (same interval of the horizon)
     mismatched = Observation(0.04, np.zeros(3), 0.0, np.zeros((2, 3)) + [[1.0, 0.0, 0.0]], np.zeros((1, 2)))
     assert math.isfinite(mpc(mismatched).v)  # velocities missing for some neighbours: treated as parked

@@ -74,19 +74,19 @@ def _log(offsets: list[float], contact: list[int]) -> TrialLog:
     poses = np.zeros((k, 1, 3))
     blocks = np.array([[[0.41, e, 0.0]] for e in offsets])
     return TrialLog(
-        ("car1",),
-        np.arange(k - 1) * 0.02,
-        poses[:-1],
-        np.zeros((k - 1, 1, 2)),
-        np.zeros((k - 1, 1)),
-        poses[-1],
-        [{}],
-        blocks[:-1],
-        np.array(contact[:-1])[:, None],
-        blocks[-1],
-        (k - 1) * 0.02,
-        "finished",
-        np.array(contact[-1:]),
+        robots=("car1",),
+        times=np.arange(k - 1) * 0.02,
+        poses=poses[:-1],
+        commands=np.zeros((k - 1, 1, 2)),
+        solve_ms=np.zeros((k - 1, 1)),
+        final_poses=poses[-1],
+        statuses=[{}],
+        block_poses=blocks[:-1],
+        block_contact=np.array(contact[:-1])[:, None],
+        final_block_poses=blocks[-1],
+        end_time=(k - 1) * 0.02,
+        end_reason="finished",
+        final_block_contact=np.array(contact[-1:]),
     )
 
 

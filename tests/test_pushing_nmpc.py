@@ -98,7 +98,7 @@ def test_closed_loop_predictions_stay_in_the_motion_cone_and_beyond_the_clip() -
     assert math.hypot(*(poses[-1, :2] - end[:2])) < 0.05
 
 
-def test_the_executor_tells_a_controller_its_block_offset() -> None:
+def test_the_executor_tells_a_controller_its_lateral_offset() -> None:
     from pushr.control.base import Command, Diagnostics, Observation
     from pushr.sim.blocks import bumper_offsets
     from pushr.sim.executor import execute
@@ -111,7 +111,7 @@ def test_the_executor_tells_a_controller_its_block_offset() -> None:
         diagnostics = Diagnostics()
 
         def __call__(self, obs: Observation) -> Command:
-            seen.append(obs.block_offset)
+            seen.append(obs.lateral_offset)
             return Command(0.2, 0.0)
 
     # A block 3 cm left of the bumper's middle, 2 cm ahead of it: free at first, on the bumper once reached.

@@ -43,8 +43,8 @@ class Observation:
     ``t``: seconds since the plan was published; ``pose``: own measured pose
     ``(3,)``; ``speed``: own measured signed speed (m/s); ``others``: the
     other robots' measured poses ``(n, 3)``; ``others_velocity``: their
-    measured world-frame velocities ``(n, 2)`` (m/s); ``block_offset``: the
-    lateral offset (m, positive left) of the block on this robot's bumper
+    measured world-frame velocities ``(n, 2)`` (m/s); ``lateral_offset``: the
+    lateral offset ``e`` (m, car frame +y) of the block's centre along this robot's bumper
     where the executor knows it (a simulator, from its contact state), else
     None (no block on the bumper, or unknown, as in the lab).
     """
@@ -54,7 +54,7 @@ class Observation:
     speed: float
     others: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
     others_velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
-    block_offset: float | None = None
+    lateral_offset: float | None = None
 
 
 @dataclass(frozen=True)

@@ -64,10 +64,9 @@ and, for OSQP, ``prim_res`` / ``dual_res``.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import warnings
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -77,9 +76,9 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
-from pushr.control.horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
-from pushr.control.reference import Reference
+from pushr.control.base import Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
+from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
 from pushr.models.kinematics import rollout
 from pushr.models.pose import wrap_angle
 
@@ -210,10 +209,13 @@ class QPData:
 # ---- the common controller logic -----------------------------------------------------------------------------
 
 
-class _LTVBase(ABC):
-    """Everything but the QP solve: reference, limits, neighbours, nominal, linearization, fallback, diagnostics."""
+class _LTVBase(HorizonMPC):
+    """Everything but the QP solve: reference, limits, neighbours, nominal, linearization (the shell's fallback
+    and diagnostics: :class:`~pushr.control.horizon_mpc.HorizonMPC`)."""
 
     name = "ltv-base"
+    weights_type = LTVWeights
+    weights: LTVWeights
 
     def __init__(
         self,
@@ -228,19 +230,9 @@ class _LTVBase(ABC):
         linearize: Literal["previous", "reference"] = "previous",
         osqp_settings: Mapping[str, Any] | None = None,
     ) -> None:
-        if horizon < 1 or dt <= 0.0:
-            raise ValueError(f"horizon must be >= 1 and dt > 0, got {horizon}, {dt}")
+        super().__init__(plan, horizon, dt, weights, collision, d_safe, max_neighbours=max_neighbours)
         if linearize not in ("previous", "reference"):
             raise ValueError(f"linearize must be 'previous' or 'reference', got {linearize!r}")
-        self.plan = plan
-        self.car = plan.car
-        self.reference = Reference(plan)
-        self.horizon = int(horizon)
-        self.dt = float(dt)
-        self.weights = weights if weights is not None else LTVWeights()
-        self.collision = bool(collision)
-        self.d_safe = float(d_safe)
-        self.max_neighbours = int(max_neighbours) if collision else 0
         self.linearize = linearize
         # See _problem: hold the half-planes' normals once the nominal enters a neighbour's disc.  Only about the
         # previous solution: the plan (linearize="reference") ignores the neighbours and would hold normals that
@@ -248,13 +240,9 @@ class _LTVBase(ABC):
         self._hold_normals = linearize == "previous"
         self._user_settings = dict(osqp_settings or {})
         self.osqp_settings = OSQP_SETTINGS | self._user_settings
-        # The body centre (midway between rear bumper and front bumper face) ahead of the rear axle, m.
-        self.centre_offset = 0.5 * (self.car.front - self.car.rear_overhang)
-        self._step_steer, self._step_reverse = plan_step_limits(plan)
         scale = np.ones(self.horizon)
         scale[-1] = self.weights.terminal
         self._scale = scale  # per step k = 1..N: multiplier of the pose tracking terms
-        self.diagnostics = Diagnostics()
         self.reset()
         watch = Stopwatch()
         self._build()
@@ -264,22 +252,6 @@ class _LTVBase(ABC):
     @abstractmethod
     def _build(self) -> None:
         """Set up the solver once (subclasses: OSQP directly, or cvxpy)."""
-
-    def reset(self) -> None:
-        """Forget the previous solution: the next call starts cold (nominal from the plan, two QP solves).
-
-        (:class:`LTVMPC` also restarts OSQP from zero; cvxpy keeps its cached OSQP iterate as a warm start.)
-        """
-        self._prev_t: float | None = None
-        self._prev_u: FloatArray | None = None
-        self._prev_cmd: Command | None = None
-        self._s_hint: float | None = None
-        #: The latest accepted solution: predicted states (N+1, 3) at t + k dt and controls (N, 2).
-        self.predicted_states = np.zeros((self.horizon + 1, 3))
-        self.predicted_controls = np.zeros((self.horizon, 2))
-        #: Per step k of the latest call: the steering limit (rad) and the lowest speed (m/s) imposed.
-        self.steer_limits = np.full(self.horizon, self.car.steer_max)
-        self.v_min = np.full(self.horizon, -self.car.v_max)
 
     # ---- per-call problem data ----------------------------------------------------------------------------------
     def _shift_index(self, t: float) -> NDArray[np.int64] | None:
@@ -401,7 +373,7 @@ class _LTVBase(ABC):
 
     # ---- the solve (per subclass) --------------------------------------------------------------------------------
     @abstractmethod
-    def _solve(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
+    def _solve_qp(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
         """One QP solve: (states, controls, slacks) or None, and the solver's status."""
 
     # ---- the control call -------------------------------------------------------------------------------------
@@ -409,34 +381,6 @@ class _LTVBase(ABC):
         """The first call's compile/load: the path projection's numba kernel (OSQP is set up in the constructor).
         Nothing of the controller's state changes (the projection is a pure function of the plan)."""
         self.reference.project(np.asarray(obs.pose[:2], dtype=np.float64), 0.0)
-
-    def __call__(self, obs: Observation) -> Command:
-        """The command (rear-axle speed m/s, steering rad) for observation ``obs``; never raises."""
-        watch = Stopwatch()
-        diag = Diagnostics()
-        try:
-            cmd = self._control(obs, diag)
-        except Exception as exc:  # never raise during control: replay the previous solution (or stop) and report
-            cmd = self._fallback(obs.t)
-            diag.status = f"error: {type(exc).__name__}: {exc}"
-            diag.extra["fallback"] = True
-            self._on_failure()
-        self._prev_cmd = cmd
-        diag.solve_ms = watch.ms()
-        self.diagnostics = diag
-        return cmd
-
-    def _on_failure(self) -> None:  # noqa: B027 -- an optional hook: by default nothing to forget
-        """Hook: forget solver warm starts after a failure."""
-
-    def _fallback(self, t: float) -> Command:
-        """The previous solution's control for time ``t`` (clipped to the latest limits), else stop."""
-        if self._prev_u is None or self._prev_t is None or not 0.0 <= t - self._prev_t < self.horizon * self.dt:
-            return Command(0.0, 0.0)
-        k = min(int((t - self._prev_t) / self.dt), self.horizon - 1)
-        allow_reverse = bool(self.v_min[0] < 0.0)
-        u = self._prev_u[k]
-        return Command(float(u[0]), float(u[1])).clipped(self.car, float(self.steer_limits[0]), allow_reverse)
 
     def _project(
         self, d: QPData, xs: FloatArray, us: FloatArray, ss: FloatArray
@@ -446,15 +390,9 @@ class _LTVBase(ABC):
         us = np.column_stack([np.clip(us[:, 0], d.v_min, self.car.v_max), np.clip(us[:, 1], -d.steer_lim, d.steer_lim)])
         return xs, us, np.maximum(ss, 0.0)
 
-    def _control(self, obs: Observation, diag: Diagnostics) -> Command:
-        t = float(obs.t)
-        pose = np.asarray(obs.pose, dtype=float).copy()
-        if not np.all(np.isfinite(pose)):
-            raise ValueError(f"non-finite pose {pose}")
-        ref = self.reference
-        hint = self._s_hint if self._s_hint is not None else float(ref.s_at(t))
-        s_now = float(ref.project(pose[:2], hint)[0])
-        self._s_hint = s_now
+    def _solve(
+        self, obs: Observation, t: float, pose: FloatArray, s_now: float, diag: Diagnostics
+    ) -> tuple[HorizonSolution | None, str]:
         build = Stopwatch()
         d = self._problem(obs, pose, s_now)
         self.steer_limits, self.v_min = d.steer_lim, d.v_min
@@ -466,12 +404,9 @@ class _LTVBase(ABC):
             linearize=self.linearize,
             qp_solves=1,
         )
-        sol, status = self._solve(d, diag)
+        sol, status = self._solve_qp(d, diag)
         if sol is None:
-            diag.status = f"fallback: {status}"
-            diag.extra["fallback"] = True
-            self._on_failure()
-            return self._fallback(t)
+            return None, status
         xs, us, ss = self._project(d, *sol)
         if d.shift is None and self.linearize == "previous":
             # Cold start: the nominal (the plan's controls) may be far from the solution; re-linearize about the
@@ -479,7 +414,7 @@ class _LTVBase(ABC):
             self._prev_t, self._prev_u = t, us.copy()
             d2 = self._problem(obs, pose, s_now)
             first_extra = dict(diag.extra)
-            sol2, status2 = self._solve(d2, diag)
+            sol2, status2 = self._solve_qp(d2, diag)
             if sol2 is not None:
                 d, (xs, us, ss), status = d2, self._project(d2, *sol2), status2
                 diag.extra["qp_solves"] = 2
@@ -487,15 +422,7 @@ class _LTVBase(ABC):
                     diag.extra[key] += first_extra[key]
             else:  # keep the first solution (and its diagnostics)
                 diag.extra = first_extra
-        diag.status = status
-        diag.extra["fallback"] = False
-        diag.cost_terms = self._cost_terms(d, xs, us, ss)
-        diag.extra["max_slack"] = max(float(ss.max()), 0.0) if ss.size else 0.0
-        self._prev_t, self._prev_u = t, us.copy()
-        self.predicted_states, self.predicted_controls = xs, us
-        return Command(float(us[0, 0]), float(us[0, 1])).clipped(
-            self.car, float(d.steer_lim[0]), bool(d.v_min[0] < 0.0)
-        )
+        return HorizonSolution(xs, us, ss, status, self._cost_terms(d, xs, us, ss)), status
 
 
 # ---- OSQP, directly ---------------------------------------------------------------------------------------------
@@ -615,7 +542,7 @@ class LTVMPC(_LTVBase):
         self._solver = osqp.OSQP()
         self._solver.setup(P, self._q, A, self._l, self._u, **self.osqp_settings)
 
-    def _solve(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
+    def _solve_qp(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
         watch = Stopwatch()
         n, m, w = self.horizon, self.max_neighbours, self.weights
         nx, nu = self._nx, self._nu
@@ -685,8 +612,7 @@ class LTVMPC(_LTVBase):
             self._cold_start()
 
     def _cold_start(self) -> None:
-        with contextlib.suppress(Exception):  # never raise from the fallback path
-            self._solver.warm_start(x=np.zeros(self._P.shape[0]), y=np.zeros(len(self._l)))
+        self._solver.warm_start(x=np.zeros(self._P.shape[0]), y=np.zeros(len(self._l)))
 
     def _shifted_warm_start(self, d: QPData) -> tuple[FloatArray, FloatArray]:
         """Primal and dual start: the previous solution re-sampled at the new times ``t + k dt``.
@@ -717,7 +643,7 @@ class LTVMPC(_LTVBase):
         )
         return z, y_new
 
-    def _on_failure(self) -> None:  # noqa: B027 -- an optional hook: by default nothing to forget
+    def _on_failure(self) -> None:
         # A failed iterate is not a good warm start: restart OSQP from zero.
         self._last_xy = None
         self._cold_start()
@@ -812,7 +738,7 @@ class CvxpyLTVMPC(_LTVBase):
         opts.pop("warm_starting", None)
         self._solve_opts = opts
 
-    def _solve(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
+    def _solve_qp(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
         import cvxpy as cp
 
         watch = Stopwatch()

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,16 +53,15 @@ from pushr.control.nhttc_kernel import (
     WHEELBASE,
     evaluate_candidates,
 )
-from pushr.control.reference import Goal, Reference
+from pushr.control.reference import Goal, Reference, push_runs
 from pushr.models.car import CarParams
 from pushr.models.curves import curve_length, curve_lengths
 from pushr.models.pose import wrap_scalar
 
 # The role of a goal: Reference.goals() gives pre-contact, contact, delivery per block; a backoff goal follows a
 # delivery where the plan backs off from the block.
-# ``mode="path"`` has one role throughout: follow a carrot along the plan's path.
-PRE_CONTACT, CONTACT, DELIVERY, BACKOFF, TRACK = 0, 1, 2, 3, 4
-ROLE_NAMES = ("pre-contact", "contact", "delivery", "backoff", "track")
+PRE_CONTACT, CONTACT, DELIVERY, BACKOFF = 0, 1, 2, 3
+ROLE_NAMES = ("pre-contact", "contact", "delivery", "backoff")
 COST_TERMS = ("goal", "heading", "effort", "ttc", "total")
 
 
@@ -154,12 +153,10 @@ class NHTTCParams:
     block_release: float = 0.6
     discs_per_car: int = 2
     backoff_tolerance: float = 0.1
-    path_lookahead: float = 0.4
 
     def __post_init__(self) -> None:
         positive = "speed max_ttc goal_horizon tau_floor ttc_dt position_tolerance heading_tolerance"
         positive += " delivery_tolerance delivery_precision backoff_tolerance heading_radius fd_step initial_step"
-        positive += " path_lookahead"
         for name in positive.split():
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"NHTTCParams.{name} must be > 0, got {getattr(self, name)!r}")
@@ -237,22 +234,10 @@ def time_to_collision(
 
 def _backoff_poses(plan: RobotPlan) -> list[tuple[float, float, float] | None]:
     """Per push run (in the order of :meth:`Reference.goals`), the pose ending the backoff right after it, or None."""
-    phases, blocks = plan.phases, plan.blocks
     out: list[tuple[float, float, float] | None] = []
-    k = 0
-    while k < len(phases):
-        if phases[k] != "push":
-            k += 1
-            continue
-        end = k
-        while end < len(phases) and phases[end] == "push" and blocks[end] == blocks[k]:
-            end += 1
-        stop = end
-        while stop < len(phases) and phases[stop] == "backoff":
-            stop += 1
-        pose = plan.poses[min(stop, len(plan.poses) - 1)]
-        out.append((float(pose[0]), float(pose[1]), float(pose[2])) if stop > end else None)
-        k = end
+    for run in push_runs(plan):
+        pose = plan.poses[min(run.backoff_end, len(plan.poses) - 1)]
+        out.append((float(pose[0]), float(pose[1]), float(pose[2])) if run.backoff_end > run.end else None)
     return out
 
 
@@ -363,28 +348,21 @@ class NHTTCController(CopyWarmUp):
 
     name = "nhttc"
 
-    def __init__(
-        self, plan: RobotPlan, params: NHTTCParams | None = None, mode: Literal["goals", "path"] = "goals"
-    ) -> None:
-        if mode not in ("goals", "path"):
-            raise ValueError(f"mode must be 'goals' or 'path', got {mode!r}")
+    def __init__(self, plan: RobotPlan, params: NHTTCParams | None = None) -> None:
         self.plan = plan
         self.params = params if params is not None else NHTTCParams()
         self.car = plan.car
-        self.mode = mode
         self.reference = Reference(plan)
-        self._s = 0.0  # path mode: the along-track position (m) of the last projection
-        self._path_done = False
         self.goals: list[Goal] = []
         self.roles: list[int] = []  # PRE_CONTACT, CONTACT, DELIVERY or BACKOFF per goal
         self._group: list[int] = []  # index of the push (block triple) each goal belongs to
-        triples = self.reference.goals() if mode == "goals" else []
+        triples = self.reference.goals()
         backoffs = _backoff_poses(plan)
         for j in range(len(triples) // 3):
             self.goals += triples[3 * j : 3 * j + 3]
             self.roles += [PRE_CONTACT, CONTACT, DELIVERY]
             self._group += [j] * 3
-            backoff = backoffs[j] if j < len(backoffs) else None
+            backoff = backoffs[j]
             if backoff is not None:
                 self.goals.append(Goal("backoff", backoff, triples[3 * j].block))
                 self.roles.append(BACKOFF)
@@ -402,9 +380,8 @@ class NHTTCController(CopyWarmUp):
         self._block_radius: dict[str, float] = {}  # per block key: a disc covering the cube in any orientation
         n_samples = max(2, math.ceil(p.max_ttc / p.ttc_dt - 1e-9))
         self._times = np.linspace(0.0, p.max_ttc, n_samples + 1)  # (M,) sampled collision times (s)
-        # Column 0 of every arc evaluation: where the goal cost is measured (path mode: when the carrot is reached).
-        first = p.goal_horizon if mode == "goals" else p.path_lookahead / self._v_max
-        self._arc_times = np.concatenate([[first], self._times])
+        # Column 0 of every arc evaluation: where the goal cost is measured.
+        self._arc_times = np.concatenate([[p.goal_horizon], self._times])
         self._prev = Command(0.0, 0.0)
         self._grids: dict[tuple[float, float, float], NDArray[np.float64]] = {}  # _seeds' grids per box
         self._scalars = np.zeros(N_SCALARS)  # the kernel's fixed scalars; goal yaw, heading weight, prev per call
@@ -444,10 +421,7 @@ class NHTTCController(CopyWarmUp):
     def __call__(self, obs: Observation) -> Command:
         watch = Stopwatch()
         pose = np.asarray(obs.pose, dtype=float).reshape(3)
-        if self.mode == "path":
-            self._track(pose)
-        else:
-            self._advance(pose)
+        self._advance(pose)
         if self.done:
             self._prev = Command(0.0, 0.0)
             extra = {
@@ -483,9 +457,7 @@ class NHTTCController(CopyWarmUp):
 
     @property
     def done(self) -> bool:
-        """Whether every goal has been reached (path mode: the end of the path)."""
-        if self.mode == "path":
-            return self._path_done
+        """Whether every goal has been reached."""
         return self.goal_index >= len(self.goals)
 
     # ---- goal logic ------------------------------------------------------------------------------------
@@ -543,48 +515,15 @@ class NHTTCController(CopyWarmUp):
                 continue
             return
 
-    def _track(self, pose: NDArray[np.float64]) -> None:
-        """Path mode: project the robot onto the path; at its end (within ``position_tolerance``) it is done."""
-        ref = self.reference
-        self._s = float(ref.project(pose[:2], self._s, back=0.5, ahead=1.0)[0])
-        end = ref.points[-1]
-        if (
-            self._s > ref.length - 0.1
-            and math.hypot(pose[0] - end[0], pose[1] - end[1]) < self.params.position_tolerance
-        ):
-            self._path_done = True
-
-    def _carrot(self) -> tuple[tuple[float, float, float], PhaseLimits, int]:
-        """Path mode: the carrot pose ``path_lookahead`` ahead along the path (not past the next cusp or the end),
-        the limits of the phase there and the driving direction (+1 forward, -1 reverse)."""
-        ref = self.reference
-        lim = self.plan.limits.get(ref.phase_at_s(self._s)) or PhaseLimits(self.car.steer_max, True)
-        direction = ref.direction_at_s(self._s)
-        if direction < 0 and not lim.reverse:
-            direction = 1
-        i = int(np.searchsorted(ref.s, self._s, side="right"))
-        flips = np.flatnonzero(ref.directions[i:] != ref.directions[min(i, len(ref.s) - 1)])
-        stop = float(ref.s[i + flips[0] - 1]) if len(flips) else ref.length  # the next cusp, or the end
-        x, y, yaw = (float(v) for v in ref.pose_at_s(min(self._s + self.params.path_lookahead, max(stop, self._s))))
-        return (x, y, yaw), lim, direction
-
     def _problem(self, pose: NDArray[np.float64], obs: Observation) -> _Problem:
         """The cost function's data for this call: goal, box, obstacles."""
         p = self.params
-        if self.mode == "path":
-            carrot, lim, direction = self._carrot()
-            goal = Goal(
-                "push" if lim.steer_limit < self.car.steer_max and not lim.reverse else "approach", carrot, None
-            )
-            role = TRACK
-        else:
-            goal = self.goals[self.goal_index]
-            role = self.roles[self.goal_index]
-            lim = self._limits(goal)
-            direction = 0
+        goal = self.goals[self.goal_index]
+        role = self.roles[self.goal_index]
+        lim = self._limits(goal)
         gx, gy, gyaw = goal.pose
         block_offset = self.plan.offset_for(goal.block)
-        pushing = role == DELIVERY or (role == TRACK and self.reference.phase_at_s(self._s) == "push")
+        pushing = role == DELIVERY
         dist = math.hypot(pose[0] - gx, pose[1] - gy)
         closeness = min(max(1.0 - dist / p.heading_radius, 0.0), 1.0)
         steer_limit = min(lim.steer_limit, self.car.steer_max)
@@ -606,7 +545,7 @@ class NHTTCController(CopyWarmUp):
             centres.append(moving.reshape(-1, len(self._times), 2))
             radii += [own_radius + radius + p.safety_radius] * moving.shape[0] * moving.shape[1]
             n_discs += [len(offsets)] * len(others)
-        if p.avoid_blocks and self.mode == "goals":
+        if p.avoid_blocks:
             current = self._keys[self._group[self.goal_index]]
             # The block being handled is avoided while far from its pre-contact pose and after its delivery.
             avoid_current = role == BACKOFF or (role == PRE_CONTACT and dist > p.block_release)
@@ -624,9 +563,9 @@ class NHTTCController(CopyWarmUp):
             block_offset=block_offset,
             turn_radius=self._turn_radius(lim),
             reverse=lim.reverse and not pushing,
-            heading_weight=0.0 if role in (DELIVERY, BACKOFF, TRACK) else p.heading_weight * closeness,
-            v_lo=-self._v_max if lim.reverse and not pushing and direction <= 0 else 0.0,
-            v_hi=0.0 if direction < 0 else self._v_max,
+            heading_weight=0.0 if role in (DELIVERY, BACKOFF) else p.heading_weight * closeness,
+            v_lo=-self._v_max if lim.reverse and not pushing else 0.0,
+            v_hi=self._v_max,
             steer_limit=steer_limit,
             prev=np.array([self._prev.v, self._prev.steer]),
             disc_offsets=disc_offsets,
@@ -661,9 +600,7 @@ class NHTTCController(CopyWarmUp):
             out,
         )
         x, y, yaw, heading, effort, ttc, tau_min = out
-        if problem.role == TRACK:  # a pure-pursuit carrot: zero cost on the exact arc through it at full speed
-            goal = np.hypot(x - problem.goal[0], y - problem.goal[1]) / self._v_max
-        elif problem.role == DELIVERY:
+        if problem.role == DELIVERY:
             offset = problem.block_offset
             bx, by = x + offset * np.cos(yaw), y + offset * np.sin(yaw)
             goal = np.hypot(bx - problem.target[0], by - problem.target[1]) / self._v_max
@@ -686,14 +623,6 @@ class NHTTCController(CopyWarmUp):
         prev_v = min(max(float(problem.prev[0]), problem.v_lo), problem.v_hi)
         prev_steer = min(max(float(problem.prev[1]), -problem.steer_limit), problem.steer_limit)
         seeds = [np.array([[prev_v, prev_steer]]), grid]  # the grid's first row: stop
-        if problem.role == TRACK:  # pure pursuit: the arc tangent to the heading through the carrot
-            x, y, yaw = problem.pose
-            dx, dy = problem.goal[0] - x, problem.goal[1] - y
-            lateral = -math.sin(yaw) * dx + math.cos(yaw) * dy
-            kappa = 2.0 * lateral / max(dx * dx + dy * dy, 1e-9)
-            steer = float(np.clip(math.atan(self.car.wheelbase * kappa), -problem.steer_limit, problem.steer_limit))
-            speed = problem.v_hi if problem.v_hi > 0.0 else problem.v_lo
-            seeds.append(np.array([[speed, steer]]))
         return np.vstack(seeds)
 
     def _optimize(self, problem: _Problem, watch: Stopwatch) -> tuple[NDArray[np.float64], _Costs, int, int]:

@@ -38,9 +38,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
-from pushr.control.horizon import horizon_limits, horizon_reference, plan_step_limits, predict_neighbours
-from pushr.control.reference import Reference
+from pushr.control.base import CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
+from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
 from pushr.models.pose import wrap_angle, wrap_scalar
 
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
@@ -116,7 +116,7 @@ def _rk4_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -
 # ---- the controller ------------------------------------------------------------------------------------------
 
 
-class NonlinearMPC(CopyWarmUp):
+class NonlinearMPC(CopyWarmUp, HorizonMPC):
     """Nonlinear MPC over ``horizon`` steps of ``dt`` seconds (default 12 x 0.125 s = 1.5 s, the paper's horizon).
 
     ``plan``: this robot's plan; ``weights``: cost weights (:class:`NMPCWeights`); ``collision``: add the soft
@@ -127,6 +127,8 @@ class NonlinearMPC(CopyWarmUp):
     """
 
     name = "nmpc"
+    weights_type = NMPCWeights
+    weights: NMPCWeights
 
     def __init__(
         self,
@@ -142,24 +144,9 @@ class NonlinearMPC(CopyWarmUp):
         max_iter: int = 40,
         ipopt_options: Mapping[str, Any] | None = None,
     ) -> None:
-        if horizon < 1 or dt <= 0.0:
-            raise ValueError(f"horizon must be >= 1 and dt > 0, got {horizon}, {dt}")
-        self.plan = plan
-        self.car = plan.car
-        self.reference = Reference(plan)
-        self.horizon = int(horizon)
-        self.dt = float(dt)
-        self.weights = weights if weights is not None else NMPCWeights()
-        self.collision = bool(collision)
-        self.d_safe = float(d_safe)
-        self.max_neighbours = int(max_neighbours) if collision else 0
+        super().__init__(plan, horizon, dt, weights, collision, d_safe, max_neighbours=max_neighbours)
         self.integrator = integrator
         self.max_iter = int(max_iter)
-        # The body centre (midway between rear bumper and front bumper face) ahead of the rear axle, m.
-        self.centre_offset = 0.5 * (self.car.front - self.car.rear_overhang)
-        self.diagnostics = Diagnostics()
-        # Per plan step: its phase's steering limit and whether reversing is allowed.
-        self._step_steer, self._step_reverse = plan_step_limits(plan)
         self._build(dict(ipopt_options or {}))
         self.reset()
 
@@ -189,6 +176,7 @@ class NonlinearMPC(CopyWarmUp):
         p_mask = ca.SX.sym("mask", m)
         p_extra = self._extra_parameters()
         P = ca.vertcat(p_x0, p_u, ca.vec(p_ref), ca.vec(p_obs), p_mask, p_extra)
+        self._n_par = int(P.shape[0])
 
         g = [X[:, 0] - p_x0]  # equality rows first (x0, then the dynamics per step), then the collision rows
         g_col = []
@@ -216,6 +204,7 @@ class NonlinearMPC(CopyWarmUp):
             track += extra_cost
         wvec = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S))
         gvec = ca.vertcat(*g, *g_col)
+        self._nw = int(wvec.shape[0])
         self._nx, self._nu, self._ns = 3 * (n + 1), 2 * n, m * n
         self._n_eq = 3 * (n + 1)
         self._lbg = np.concatenate([np.zeros(self._n_eq), np.zeros(len(g_col))])
@@ -259,25 +248,18 @@ class NonlinearMPC(CopyWarmUp):
         (x, y, yaw, v_ref, steer_ff)); every step must return the same number of rows.  None here."""
         return [], ca.SX(0)
 
-    def _extra_parameter_values(self, obs: Observation, t: float) -> NDArray[np.float64]:
-        """Values of :meth:`_extra_parameters` for this call."""
+    def _extra_parameter_values(self, obs: Observation, t: float, s_now: float | None = None) -> NDArray[np.float64]:
+        """Values of :meth:`_extra_parameters` for the call at time ``t`` (s), the robot ``s_now`` (m) along its
+        path (None: unknown)."""
         return np.zeros(0)
 
     # ---- state between calls ---------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the previous solution (the next call is cold-started)."""
-        self._prev_t: float | None = None
+        super().reset()
         self._prev_w: NDArray[np.float64] | None = None
         self._prev_lam_x: NDArray[np.float64] | None = None
         self._prev_lam_g: NDArray[np.float64] | None = None
-        self._prev_cmd: Command | None = None
-        self._s_hint: float | None = None
-        #: The latest accepted solution: predicted states (N+1, 3) at t + k dt and controls (N, 2).
-        self.predicted_states = np.zeros((self.horizon + 1, 3))
-        self.predicted_controls = np.zeros((self.horizon, 2))
-        #: Per step k of the latest call: the steering limit (rad) and the lowest speed (m/s) imposed.
-        self.steer_limits = np.full(self.horizon, self.car.steer_max)
-        self.v_min = np.full(self.horizon, -self.car.v_max)
 
     def _split(self, wv: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         n, m = self.horizon, self.max_neighbours
@@ -346,39 +328,12 @@ class NonlinearMPC(CopyWarmUp):
         # given its initial guess and multipliers explicitly, so nothing of the warm-up carries over.
         return (self._solver, self._solver_cold)
 
-    def __call__(self, obs: Observation) -> Command:
-        watch = Stopwatch()
-        diag = Diagnostics()
-        try:
-            cmd = self._control(obs, diag)
-        except Exception as exc:  # never raise during control: stop (or replay the plan) and report
-            cmd = self._fallback(obs.t)
-            diag.status = f"error: {type(exc).__name__}: {exc}"
-            diag.extra["fallback"] = True
-            self._prev_w = None
-        self._prev_cmd = cmd
-        diag.solve_ms = watch.ms()
-        self.diagnostics = diag
-        return cmd
+    def _on_failure(self) -> None:
+        self._prev_lam_x = self._prev_lam_g = None  # a failed warm start is not repeated: multipliers cold
 
-    def _fallback(self, t: float) -> Command:
-        """The previous solution's control for time ``t`` (clipped to the latest limits), else stop."""
-        if self._prev_w is None or self._prev_t is None or not 0.0 <= t - self._prev_t < self.horizon * self.dt:
-            return Command(0.0, 0.0)
-        k = min(int((t - self._prev_t) / self.dt), self.horizon - 1)
-        _, us, _ = self._split(self._prev_w)
-        allow_reverse = bool(self.v_min[0] < 0.0)
-        return Command(float(us[k, 0]), float(us[k, 1])).clipped(self.car, float(self.steer_limits[0]), allow_reverse)
-
-    def _control(self, obs: Observation, diag: Diagnostics) -> Command:
-        t = float(obs.t)
-        pose = np.asarray(obs.pose, dtype=float).copy()
-        if not np.all(np.isfinite(pose)):
-            raise ValueError(f"non-finite pose {pose}")
-        ref = self.reference
-        hint = self._s_hint if self._s_hint is not None else float(ref.s_at(t))
-        s_now = float(ref.project(pose[:2], hint)[0])
-        self._s_hint = s_now
+    def _solve(
+        self, obs: Observation, t: float, pose: NDArray[np.float64], s_now: float, diag: Diagnostics
+    ) -> tuple[HorizonSolution | None, str]:
         ref_poses, v_ref, steer_ff = self._reference(t, s_now)
         steer_lim, v_min = self._limits(t, s_now)
         self.steer_limits, self.v_min = steer_lim, v_min
@@ -402,7 +357,7 @@ class NonlinearMPC(CopyWarmUp):
             else np.array([float(obs.speed), 0.0])
         )
         p = np.concatenate(
-            [pose, u_prev, ref_par.T.ravel(), obs_pred.ravel(), mask, self._extra_parameter_values(obs, t)]
+            [pose, u_prev, ref_par.T.ravel(), obs_pred.ravel(), mask, self._extra_parameter_values(obs, t, s_now)]
         )
 
         n, m = self.horizon, self.max_neighbours
@@ -420,8 +375,14 @@ class NonlinearMPC(CopyWarmUp):
         if warm:
             args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
         solver = self._solver if warm else self._solver_cold
+        if p.size != self._n_par or w0.size != self._nw:  # a bug in the set-up above, not a solver failure
+            raise ValueError(f"NLP arguments of the wrong size: p {p.size} (expected {self._n_par}), x0 {w0.size}")
         solve_start = Stopwatch()
-        res = solver(**args)
+        try:
+            res = solver(**args)
+        except RuntimeError as exc:  # IPOPT's own failure inside the solve (failed solves are statuses otherwise)
+            diag.extra.update(solver_ms=solve_start.ms(), s=s_now, warm_start=warm)
+            return None, f"{type(exc).__name__}: {exc}"
         solver_ms = solve_start.ms()
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -439,19 +400,11 @@ class NonlinearMPC(CopyWarmUp):
             warm_start=warm,
         )
         if not accepted:
-            diag.status = f"fallback: {status}"
-            diag.extra["fallback"] = True
-            cmd = self._fallback(t)
-            self._prev_lam_x = self._prev_lam_g = None  # a failed warm start is not repeated: multipliers cold
-            return cmd
-        diag.status = status
-        diag.extra["fallback"] = False
+            return None, status
         terms = [float(v) for v in self._terms(wv, p)]
-        diag.cost_terms = dict(zip(("tracking", "input", "rate", "slack"), terms, strict=True))
         xs, us, ss = self._split(wv)
-        diag.extra["max_slack"] = max(float(ss.max()), 0.0) if ss.size else 0.0
-        self._prev_t, self._prev_w = t, wv
+        self._prev_w = wv
         self._prev_lam_x = np.asarray(res["lam_x"]).ravel()
         self._prev_lam_g = np.asarray(res["lam_g"]).ravel()
-        self.predicted_states, self.predicted_controls = xs, us
-        return Command(float(us[0, 0]), float(us[0, 1])).clipped(self.car, float(steer_lim[0]), bool(v_min[0] < 0.0))
+        costs = dict(zip(("tracking", "input", "rate", "slack"), terms, strict=True))
+        return HorizonSolution(xs, us, ss, status, costs), status

@@ -21,9 +21,11 @@ centred block at ``mu`` = 0.25: R_min = D / mu = 1.64 m, 0.175 rad, against the 
 ``e`` the two sides differ: R_left = D / mu + e, R_right = D / mu - e, where the friction condition binds).
 
 The offset ``e`` (m) is a parameter of each call: ``offset="observed"`` (the default) takes the observation's
-``block_offset`` where the executor provides it (the simulators, from their contact state) and else
-:attr:`PushingNMPC.block_offset` (0 unless set, e.g. by a lab that tracks the block: the lab's onboard loop
-passes None, so there the block is assumed centred); ``offset="centred"`` always assumes 0.
+``lateral_offset`` where the executor provides it (the simulators, from their contact state) and else 0 (the
+lab's onboard loop passes None: there the block is assumed centred); ``offset="centred"`` always assumes 0.
+
+Each call's push steps and pushed block follow from its time and along-track position alone
+(:meth:`PushingNMPC.push_horizon`): nothing is carried from one method or call to the next.
 """
 
 from __future__ import annotations
@@ -69,12 +71,10 @@ class PushingNMPC(NonlinearMPC):
             if size <= 0.0:
                 raise ValueError(f"the plan's block offset {plan.offset_for(block)} m puts the block inside the car")
             self.geometry[block] = (0.5 * size, pressure_c(pressure, size), plan.offset_for(block))
-        self.half_side, self.c, self.block_distance = self.geometry[None]  # the block of the latest call
+        self.half_side, self.c, self.block_distance = self.geometry[None]  # a block the plan does not list
         self.offset_mode = offset
         self.block_weight = float(block_weight)
-        self.block_offset = 0.0  # e (m), used with offset="observed"
         super().__init__(plan, **kwargs)
-        self._push_mask = np.zeros(self.horizon)  # per step of the latest call: pushing (1) or not (0)
 
     # ---- the NLP's extra parts ----
     def _extra_parameters(self) -> ca.SX:
@@ -83,7 +83,7 @@ class PushingNMPC(NonlinearMPC):
 
     def twist(self, v: Any, steer: Any, e: Any, d: Any = None) -> tuple[Any, Any, Any]:
         """The bumper's twist at the block (block frame) for the control (v m/s, steer rad), offset e (m) and
-        rear axle to block centre ``d`` (m; default that of the latest call's block)."""
+        rear axle to block centre ``d`` (m; default that of a block the plan does not list)."""
         omega = v * ca.tan(steer) / self.car.wheelbase
         return (v - omega * e, omega * (self.block_distance if d is None else d), omega)
 
@@ -100,23 +100,27 @@ class PushingNMPC(NonlinearMPC):
         rx, ry = ref[0] + d * ca.cos(ref[2]), ref[1] + d * ca.sin(ref[2])
         return rows, pushing * self.block_weight * ((bx - rx) ** 2 + (by - ry) ** 2)
 
-    def _limits(self, t: float, s_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        steer, v_min = super()._limits(t, s_now)
+    def push_horizon(
+        self, t: float, s_now: float | None = None
+    ) -> tuple[NDArray[np.bool_], tuple[float, float, float]]:
+        """Per step of the horizon at time ``t`` (s): whether it pushes (the plan's phase then, and for step 0 also
+        where the robot is, ``s_now`` m along its path); and the geometry (a, c, D in m) of the block pushed in this
+        horizon (the first push step's; an unlisted block's when none is)."""
         plan = self.plan
         times = t + self.dt * np.arange(self.horizon)
         steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
         mask = np.array([plan.phases[i] == "push" for i in steps])
         mask[0] |= self.reference.pushing(t, s_now)
-        self._push_mask = mask.astype(float)
-        # The block pushed in this horizon (the first push step's): its geometry goes into the call's parameters.
         block = plan.blocks[int(steps[np.argmax(mask)])] if mask.any() else None
-        self.half_side, self.c, self.block_distance = self.geometry.get(block, self.geometry[None])
+        return mask, self.geometry.get(block, self.geometry[None])
+
+    def _limits(self, t: float, s_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        steer, v_min = super()._limits(t, s_now)
+        mask, _ = self.push_horizon(t, s_now)
         # Where the motion cone holds the motion, the steering may go to the car's limit.
         return np.where(mask, self.car.steer_max, steer), np.where(mask, 0.0, v_min)
 
-    def _extra_parameter_values(self, obs: Observation, t: float) -> NDArray[np.float64]:
-        if self.offset_mode == "centred":
-            e = 0.0
-        else:
-            e = obs.block_offset if obs.block_offset is not None else self.block_offset
-        return np.concatenate([self._push_mask, [e, self.mu, self.half_side, self.c, self.block_distance]])
+    def _extra_parameter_values(self, obs: Observation, t: float, s_now: float | None = None) -> NDArray[np.float64]:
+        mask, (half_side, c, distance) = self.push_horizon(t, s_now)
+        e = obs.lateral_offset if self.offset_mode == "observed" and obs.lateral_offset is not None else 0.0
+        return np.concatenate([mask.astype(float), [e, self.mu, half_side, c, distance]])

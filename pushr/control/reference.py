@@ -47,6 +47,37 @@ class Goal:
     block: str | None
 
 
+@dataclass(frozen=True)
+class PushRun:
+    """One push of a plan: plan steps ``start .. end - 1`` push ``block``; the backoff right after it (if any)
+    runs to ``backoff_end`` (``== end`` without one).  Indices into ``RobotPlan.phases`` (and states)."""
+
+    start: int
+    end: int
+    backoff_end: int
+    block: str | None
+
+
+def push_runs(plan: RobotPlan) -> list[PushRun]:
+    """The plan's pushes in order: maximal runs of ``push`` steps on one block, with the backoff after each."""
+    phases, blocks = plan.phases, plan.blocks
+    out: list[PushRun] = []
+    k = 0
+    while k < len(phases):
+        if phases[k] != "push":
+            k += 1
+            continue
+        end = k
+        while end < len(phases) and phases[end] == "push" and blocks[end] == blocks[k]:
+            end += 1
+        stop = end
+        while stop < len(phases) and phases[stop] == "backoff":
+            stop += 1
+        out.append(PushRun(k, end, stop, blocks[k]))
+        k = end
+    return out
+
+
 class Reference:
     """The tracking reference built from one robot's plan."""
 
@@ -93,33 +124,11 @@ class Reference:
         """Where the plan's timing puts the robot along its path at time(s) ``t`` (m)."""
         return np.interp(np.asarray(t, dtype=float), self.plan.times, self.state_s)
 
-    def time_window_at_s(self, s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """When the plan is at along-track position(s) ``s``: (first time it gets there, last time it is there), s.
-
-        The two differ where the plan waits at ``s``; clipped to the plan's start and end.
-        """
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
-        st, times = self.state_s, self.plan.times
-
-        def at(i: NDArray[np.int64]) -> NDArray[np.float64]:
-            lo = np.clip(i - 1, 0, len(st) - 1)
-            hi = np.clip(i, 0, len(st) - 1)
-            span = st[hi] - st[lo]
-            f = np.where(span > 1e-12, (s - st[lo]) / np.where(span > 1e-12, span, 1.0), 1.0)
-            return times[lo] + np.clip(f, 0.0, 1.0) * (times[hi] - times[lo])
-
-        first = at(np.searchsorted(st, s, side="left"))
-        last = at(np.searchsorted(st, s, side="right"))
-        return first, np.maximum(first, last)
-
     def step_index(self, t: float) -> int:
         return int(min(max(math.floor(t / self.plan.dt + 1e-9), 0), len(self.plan.phases) - 1))
 
     def phase_at_time(self, t: float) -> str:
         return self.plan.phases[self.step_index(t)]
-
-    def block_at_time(self, t: float) -> str | None:
-        return self.plan.blocks[self.step_index(t)]
 
     # ---- along-track position ------------------------------------------------------------------
     def _index(self, s: ArrayLike) -> NDArray[np.int64]:
@@ -256,21 +265,13 @@ class Reference:
     def goals(self, run_in: float = RUN_IN) -> list[Goal]:
         """Per block: the pre-contact pose (``run_in`` behind contact), the contact pose, the delivery pose."""
         out: list[Goal] = []
-        phases, poses, blocks = self.plan.phases, self.plan.poses, self.plan.blocks
-        k = 0
-        while k < len(phases):
-            if phases[k] == "push":
-                contact = Pose.from_array(poses[k])
-                end = k
-                while end < len(phases) and phases[end] == "push" and blocks[end] == blocks[k]:
-                    end += 1
-                delivery = Pose.from_array(poses[min(end, len(poses) - 1)])
-                out += [
-                    Goal("approach", contact.forward(-run_in).as_tuple(), blocks[k]),
-                    Goal("approach", contact.as_tuple(), blocks[k]),
-                    Goal("push", delivery.as_tuple(), blocks[k]),
-                ]
-                k = end
-            else:
-                k += 1
+        poses = self.plan.poses
+        for run in push_runs(self.plan):
+            contact = Pose.from_array(poses[run.start])
+            delivery = Pose.from_array(poses[min(run.end, len(poses) - 1)])
+            out += [
+                Goal("approach", contact.forward(-run_in).as_tuple(), run.block),
+                Goal("approach", contact.as_tuple(), run.block),
+                Goal("push", delivery.as_tuple(), run.block),
+            ]
         return out

@@ -2,7 +2,8 @@
 
 - success: every block within ``GOAL_TOLERANCE`` (0.1 m, the paper's) of its goal at the end, and no robot-robot,
   robot-block or robot-arena collision (:mod:`pushr.sim.collisions`).  Otherwise the reason is, in this order:
-  ``planning_failed`` (no plan: nothing ran), ``collision`` or ``arena`` (the trial was stopped there),
+  ``planning_failed`` (no plan: nothing ran), ``controller_error`` (a controller raised: the run was stopped
+  there), ``collision`` or ``arena`` (the trial was stopped there),
   ``block_lost`` (a block off its goal had slid or turned off a bumper), ``timeout`` (the time limit came with
   robots still working), ``block_missed`` (the robots finished, a block is not on its goal);
 - makespan: from the plan's publication (t = 0) until the last block arrived for good: the last time it
@@ -19,7 +20,17 @@ from numpy.typing import NDArray
 
 GOAL_TOLERANCE = 0.1  # m
 # "fault": the lab only (a robot stopped for a fault, e.g. a stale pose or a lost VESC link; hardware_io.lab)
-FAILURE_REASONS = ("collision", "block_lost", "block_missed", "timeout", "arena", "planning_failed", "fault")
+# "controller_error": a controller raised (a programming error; pushr.sim.executor, and a robot's node in the lab)
+FAILURE_REASONS = (
+    "collision",
+    "block_lost",
+    "block_missed",
+    "timeout",
+    "arena",
+    "planning_failed",
+    "fault",
+    "controller_error",
+)
 
 
 def block_errors(block_poses: NDArray[np.float64], goals: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -49,10 +60,13 @@ def classify(
 ) -> tuple[bool, str | None]:
     """(success, failure reason) of an executed trial.
 
-    ``end_reason``: why the run stopped (``collision``, ``arena``, ``finished``, ``stalled``, ``time limit``);
+    ``end_reason``: why the run stopped (``controller_error``, ``collision``, ``arena``, ``finished``,
+    ``stalled``, ``time limit``);
     ``errors``: the blocks' final distances to their goals; ``lost``: indices of blocks that slid or turned off a
     bumper.
     """
+    if end_reason == "controller_error":
+        return False, "controller_error"
     if end_reason in ("collision", "arena"):
         return False, end_reason
     missed = np.flatnonzero(np.asarray(errors) > tol)

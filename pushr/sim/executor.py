@@ -9,6 +9,10 @@ period and may end the run early with a reason (a collision, or the work being d
 call it raises a Ctrl-C or SIGTERM that arrived meanwhile (:func:`pushr.util.interrupt.check`), even one the
 controller's solver swallowed.
 
+A controller that raises (a programming error: solver failures are the controller's own fallbacks, reported in
+its diagnostics) ends the run at once with ``end_reason = "controller_error"`` and ``end_detail`` naming the
+robot and the exception; Ctrl-C and SIGTERM (:class:`KeyboardInterrupt`) and ``SystemExit`` still propagate.
+
 Before the first period every controller is warmed up (:func:`pushr.control.base.warm_up`, on the true start
 poses, standing: the plant is not measured, so its noise stream is untouched): the first call's compile/load
 time is not spent inside the first control period, and it is logged apart (``warmup_ms``), never in
@@ -32,15 +36,20 @@ from pushr.util import interrupt
 Monitor = Callable[[float, Plant], str | None]  # (time after the period, plant) -> reason to stop, or None
 
 
-@dataclass
+CONTROLLER_ERROR = "controller_error"  # the end reason of a run a controller's exception stopped
+
+
+@dataclass(kw_only=True)
 class TrialLog:
     """What happened, per control period k (``times[k]`` s after the plan was published, before the step).
 
     ``poses[k]`` ``(n, 3)`` true robot poses at ``times[k]``; ``commands[k]`` ``(n, 2)`` what each controller
     returned from that period's measurement; ``solve_ms[k]`` ``(n,)``; ``block_poses[k]`` ``(m, 3)`` and
     ``block_contact[k]`` ``(m,)`` (index of the robot pushing each block, -1 = none) at ``times[k]``;
-    ``statuses[i]`` counts robot i's solver statuses.  ``final_*`` is the state after the last step, at
-    ``end_time``; ``end_reason`` is the monitor's reason, or ``time limit``.  The ``all_*`` properties append the
+    ``statuses[i]`` counts robot i's solver statuses and ``fallbacks[i]`` its calls that fell back
+    (``diagnostics.extra["fallback"]``).  ``final_*`` is the state after the last step, at ``end_time``;
+    ``end_reason`` is the monitor's reason, ``controller_error`` (``end_detail``: "<robot>: <ExcType>: <message>"),
+    or ``time limit``.  The ``all_*`` properties append the
     final state to the per-period arrays (``K + 1`` rows).
     """
 
@@ -58,6 +67,8 @@ class TrialLog:
     end_reason: str = "time limit"
     final_block_contact: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     warmup_ms: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # (n,) each controller's warm-up
+    end_detail: str = ""
+    fallbacks: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (n,)
 
     @property
     def all_poses(self) -> NDArray[np.float64]:
@@ -112,6 +123,7 @@ def execute(
     block_poses = np.empty((steps, m, 3))
     block_contact = np.empty((steps, m), dtype=np.int64)
     statuses: list[dict[str, int]] = [{} for _ in range(n)]
+    fallbacks = np.zeros(n, dtype=np.int64)
     index = np.arange(n)
     no_offsets = np.full(n, np.nan)
     hold = np.zeros(n) if hold_s is None else np.asarray(hold_s, dtype=float)
@@ -122,7 +134,7 @@ def execute(
             rest = index != i
             obs = Observation(0.0, start[i].copy(), 0.0, start[rest].copy(), np.zeros((n - 1, 2)))
             warmup_ms[i] = warm_up(controller, obs)
-    reason = "time limit"
+    reason, detail = "time limit", ""
     done = steps
     for k in range(steps):
         poses[k] = plant.true_poses
@@ -136,12 +148,20 @@ def execute(
             obs = Observation(
                 float(times[k]), meas.poses[i], float(meas.speeds[i]), meas.poses[rest], meas.velocities[rest], offset
             )
-            cmd = controller(obs)
+            try:
+                cmd = controller(obs)
+            except Exception as exc:  # a bug in the controller: the trial fails with it, it is not hidden
+                reason, detail = CONTROLLER_ERROR, f"{robots[i]}: {type(exc).__name__}: {exc}"
+                break
             interrupt.check()  # a Ctrl-C a solver swallowed (CasADi does) stops the run here, not at its end
             commands[k, i] = (cmd.v, cmd.steer)
             diag = controller.diagnostics
             solve_ms[k, i] = diag.solve_ms
             statuses[i][diag.status] = statuses[i].get(diag.status, 0) + 1
+            fallbacks[i] += bool(diag.extra.get("fallback", False))
+        if reason == CONTROLLER_ERROR:  # the period is not applied: the log ends before it
+            done = k
+            break
         plant.apply(np.where((times[k] < hold)[:, None], 0.0, commands[k]))
         if progress is not None:
             progress(k)
@@ -151,18 +171,20 @@ def execute(
                 reason, done = why, k + 1
                 break
     return TrialLog(
-        tuple(robots),
-        times[:done],
-        poses[:done],
-        commands[:done],
-        solve_ms[:done],
-        plant.true_poses,
-        statuses,
-        block_poses[:done],
-        block_contact[:done],
-        plant.block_poses,
-        done * plant.dt,
-        reason,
-        np.array(plant.block_contact, dtype=np.int64),
-        warmup_ms,
+        robots=tuple(robots),
+        times=times[:done],
+        poses=poses[:done],
+        commands=commands[:done],
+        solve_ms=solve_ms[:done],
+        final_poses=plant.true_poses,
+        statuses=statuses,
+        block_poses=block_poses[:done],
+        block_contact=block_contact[:done],
+        final_block_poses=plant.block_poses,
+        end_time=done * plant.dt,
+        end_reason=reason,
+        end_detail=detail,
+        final_block_contact=np.array(plant.block_contact, dtype=np.int64),
+        warmup_ms=warmup_ms,
+        fallbacks=fallbacks,
     )

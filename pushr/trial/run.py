@@ -106,6 +106,8 @@ class TrialResult:
     log: TrialLog | None = None
     block_events: list[Any] = field(default_factory=list)
     warmup_ms: dict[str, float] = field(default_factory=dict)  # each robot's controller warm-up, before t = 0
+    fallbacks: dict[str, int] = field(default_factory=dict)  # per robot: control calls that fell back
+    statuses: dict[str, dict[str, int]] = field(default_factory=dict)  # per robot: solver status -> calls
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -124,6 +126,8 @@ class TrialResult:
             "planning_s": self.planning_s,
             "wall_s": self.wall_s,
             "warmup_ms": self.warmup_ms,
+            "fallbacks": self.fallbacks,
+            "statuses": self.statuses,
         }
 
 
@@ -353,7 +357,9 @@ def run_trial(
     lost = {e.block for e in events if e.kind == "lost"}
     success, reason = classify(log.end_reason, errors, lost)
     detail = monitor.failure.detail if monitor.failure is not None else ""
-    if reason == "block_lost":
+    if reason == "controller_error":
+        detail = log.end_detail
+    elif reason == "block_lost":
         detail = "; ".join(
             f"block {perturbed.blocks[e.block].id} at t = {e.t:.1f} s: {e.detail}" for e in events if e.kind == "lost"
         )
@@ -397,4 +403,6 @@ def run_trial(
         log=log,
         block_events=events,
         warmup_ms={r: float(ms) for r, ms in zip(perturbed.robot_ids, log.warmup_ms, strict=True)},
+        fallbacks={r: int(c) for r, c in zip(perturbed.robot_ids, log.fallbacks, strict=True)},
+        statuses=dict(zip(perturbed.robot_ids, log.statuses, strict=True)),
     )
