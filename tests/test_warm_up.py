@@ -89,7 +89,11 @@ def test_mpc_compare_rows_report_warm_up_apart(monkeypatch: pytest.MonkeyPatch) 
     from pushr.models.scenario_io import load_scenario
     from pushr.planning.pipeline import plan_document
 
-    monkeypatch.setitem(CONTROLLERS, "slow-first", lambda plan, params: SlowFirstCall(plan))
+    from pushr.control.factory import ControllerSpec
+    from pushr.control.params import SamplingOptions
+
+    spec = ControllerSpec("slow-first", lambda plan, options, weights: SlowFirstCall(plan), SamplingOptions)
+    monkeypatch.setitem(CONTROLLERS, "slow-first", spec)
     result = run_controller(plan_document(load_scenario("S2.a")), "slow-first", seed=0, settle_s=0.0)
     row = result.row("sha")
     assert row["solve_ms_max"] == 1.0 and row["solve_ms_median"] == 1.0

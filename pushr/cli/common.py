@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 
@@ -77,3 +79,18 @@ def parse_options(items: list[str], field: str = "--option") -> dict[str, Any]:
                 value = text
         out[key] = value
     return out
+
+
+@contextmanager
+def flag_names(**flags: str) -> Iterator[None]:
+    """Within: a :class:`~pushr.util.errors.FieldError` the domain code raises on a field (``controller``,
+    ``system`` ...) is re-raised on the flag the user typed (``controller="--controller"``), same message."""
+    from pushr.util.errors import FieldError
+
+    try:
+        yield
+    except FieldError as exc:
+        flag = flags.get(exc.field)
+        if flag is None:
+            raise
+        raise FieldError(flag, exc.problem) from None

@@ -8,7 +8,7 @@ import json
 import sys
 from typing import Any
 
-from pushr.cli.common import add_json_flag, finite_float, print_json
+from pushr.cli.common import add_json_flag, finite_float, flag_names, print_json
 from pushr.util.errors import FieldError
 
 DEFAULT_DB = "lab.sqlite"
@@ -89,7 +89,8 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     from pushr.trial.systems import get_system
 
     scenario = load_scenario(args.scenario)
-    system = get_system(args.system, args.controller)
+    with flag_names(system="--system", controller="--controller"):
+        system = get_system(args.system, args.controller)
     options: dict[str, Any] = {}
     if args.assumed_mu is not None:
         if system.controller != "pushing-nmpc":

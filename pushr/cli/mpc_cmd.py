@@ -9,7 +9,7 @@ import math
 import sys
 from typing import Any
 
-from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, flag_names, print_json
 from pushr.util import interrupt
 from pushr.util.errors import FieldError
 from pushr.util.progress import Progress
@@ -182,7 +182,8 @@ def _write_csv(path: str, rows: list[dict[str, Any]], keys: tuple[str, ...]) -> 
 def cmd_compare(args: argparse.Namespace) -> int:
     from pushr.control.factory import parse_controller_list
 
-    names = parse_controller_list(args.controllers)
+    with flag_names(controllers="--controllers"):
+        names = parse_controller_list(args.controllers)
     if args.seeds < 1:
         raise FieldError("--seeds", f"must be >= 1, got {args.seeds}")
     if args.settle < 0:
@@ -287,14 +288,15 @@ def _mu_list(text: str) -> list[float]:
 def cmd_compare_push(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from pushr.control.factory import parse_controller_list
+    from pushr.control.factory import controller_spec, parse_controller_list
     from pushr.models.scenario_io import load_scenario
     from pushr.trial.run import SIMS
 
-    names = parse_controller_list(args.controllers)
+    with flag_names(controllers="--controllers"):
+        names = parse_controller_list(args.controllers)
     for name in names:
-        if name == "nhttc":
-            raise FieldError("--controllers", "nhttc tracks no plan; compare-push compares plan trackers")
+        if controller_spec(name).needs != "plan":
+            raise FieldError("--controllers", f"{name} tracks no plan; compare-push compares plan trackers")
     sim_mus = _mu_list(args.sim_mu)
     if not (math.isfinite(args.assumed_mu) and args.assumed_mu > 0.0):
         raise FieldError("--assumed-mu", f"must be > 0, got {args.assumed_mu:g}")
@@ -398,7 +400,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from pushr.control.bench import bench_controllers
     from pushr.control.factory import parse_controller_list
 
-    names = parse_controller_list(args.controllers)
+    with flag_names(controllers="--controllers"):
+        names = parse_controller_list(args.controllers)
     if args.duration <= 0:
         raise FieldError("--duration", f"must be > 0 s, got {args.duration:g}")
     rows = bench_controllers(names, args.duration)

@@ -8,7 +8,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, parse_options, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, flag_names, parse_options, print_json
 from pushr.util.errors import FieldError
 
 SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.trial.systems.SYSTEMS (not imported here: --help stays fast)
@@ -45,7 +45,8 @@ def register(groups: Any) -> None:
         default=[],
         metavar="KEY=VALUE",
         help="a controller option (repeatable), e.g. d_safe=0.4 or mu=0.3 for nmpc / pushing-nmpc, push_steer=0.17 "
-        "for sampling (pushr.control.factory.OPTIONS)",
+        "for sampling, weights.position=30 for nmpc / ltv, max_ttc=2 for nhttc (the fields of the controller's "
+        "options in pushr.control.params)",
     )
     p.add_argument(
         "--time-limit",
@@ -128,7 +129,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from pushr.trial.systems import get_system
 
     scenario = load_scenario(args.scenario)
-    system = get_system(args.system, args.controller)
+    with flag_names(system="--system", controller="--controller"):
+        system = get_system(args.system, args.controller)
     options = parse_options(args.option)
     from pushr.control.factory import check_option_names
 

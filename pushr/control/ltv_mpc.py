@@ -79,37 +79,11 @@ from numpy.typing import NDArray
 from pushr.control.base import Diagnostics, Observation, RobotPlan, Stopwatch
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
+from pushr.control.params import LTVWeights
 from pushr.models.kinematics import rollout
 from pushr.models.pose import wrap_angle
 
 FloatArray = NDArray[np.float64]
-
-
-@dataclass(frozen=True)
-class LTVWeights:
-    """Cost weights of :class:`LTVMPC` / :class:`CvxpyLTVMPC`; every term is summed over the horizon steps.
-
-    - ``position`` (1/m^2): squared distance of the predicted rear axle to the reference position at ``t + k dt``;
-    - ``heading`` (1/rad^2): squared (unwrapped) heading error;
-    - ``terminal``: multiplier of the position and heading terms at the last step (k = N);
-    - ``speed`` (s^2/m^2): squared deviation of ``v`` from the plan's signed speed ``ds/dt``;
-    - ``steer`` (1/rad^2): squared steering deviation from the plan's feed-forward steering;
-    - ``rate_v`` (s^2/m^2) and ``rate_steer`` (1/rad^2): squared change of each input from one step to the next
-      (k = 0: from the previously returned command);
-    - ``slack_linear`` (1/m) and ``slack_quadratic`` (1/m^2): penalties of the collision slacks (m); the linear
-      term makes the penalty exact (no violation while avoiding is feasible and cheaper than this price), the
-      quadratic term keeps the QP strictly convex in the slacks.
-    """
-
-    position: float = 20.0
-    heading: float = 1.0
-    terminal: float = 5.0
-    speed: float = 2.0
-    steer: float = 0.05
-    rate_v: float = 1.0
-    rate_steer: float = 1.0
-    slack_linear: float = 100.0
-    slack_quadratic: float = 1000.0
 
 
 #: OSQP settings of :class:`LTVMPC` (tuned for speed: ~1e-4 accuracy is far below what the car can execute).

@@ -53,6 +53,7 @@ from pushr.control.nhttc_kernel import (
     WHEELBASE,
     evaluate_candidates,
 )
+from pushr.control.params import NHTTCParams
 from pushr.control.reference import Goal, Reference, push_runs
 from pushr.models.car import CarParams
 from pushr.models.curves import curve_length, curve_lengths
@@ -63,110 +64,6 @@ from pushr.models.pose import wrap_scalar
 PRE_CONTACT, CONTACT, DELIVERY, BACKOFF = 0, 1, 2, 3
 ROLE_NAMES = ("pre-contact", "contact", "delivery", "backoff")
 COST_TERMS = ("goal", "heading", "effort", "ttc", "total")
-
-
-@dataclass(frozen=True)
-class NHTTCParams:
-    """Tuning of :class:`NHTTCController`.  Defaults follow the upstream ``locl_sys.yaml`` where it has a setting.
-
-    Upstream settings:
-
-    - ``speed`` = 0.4 m/s (``speed_lim``): the speed limit (also capped by the car's ``v_max``).
-    - ``max_ttc`` = 1.5 s (``max_ttc``; the NH-TTC MuSHR runs used 1.5 to 6 s): obstacles whose time
-      to collision exceeds it cost nothing; also the length of the collision prediction.
-    - ``safety_radius`` = 0.1 m (``safety_radius``): margin added to the sum of two cars' disc radii.
-    - ``delivery_tolerance`` = 0.1 m (``delivery_tolerance``): a delivery farther than this from the
-      goal is recorded in ``misses`` (the push itself goes on to ``delivery_precision``).
-    - ``time_budget_ms`` = inf: the anytime budget of one call (upstream ``solver_time`` = 30 ms of
-      C++ at 40 Hz).  By default only ``max_iterations`` ends a descent, so a trial is reproducible
-      from its seed whatever the machine's load (about 1 ms per call with 3 neighbours, see
-      BENCHMARKS.md); a finite budget (e.g. 1.5 ms) makes the call anytime: the fixed candidates are
-      always evaluated and the budget is checked between iterations.
-    - Not taken over: ``carrot_goal_ratio`` (the carrot goal is replaced by an exact cost-to-go, see
-      :class:`NHTTCController`), ``allow_reverse`` (reversing follows ``plan.limits`` per phase).
-
-    Geometry: ``discs_per_car`` 2 discs along each car's footprint (:func:`footprint_discs`; MuSHR:
-    radius 0.167 m at 0.03 and 0.25 m ahead of the rear axle, 0.184 m with the block on the bumper).
-    Upstream used one 0.2 m disc per car (0.4 m while pushing); a single disc covering the footprint
-    (``discs_per_car=1``: 0.253 m) overstates the car's width by 13 cm, two discs by 4 cm.
-
-    Goal handling:
-
-    - ``position_tolerance`` 0.05 m and ``heading_tolerance`` 0.1 rad: when a pre-contact or contact
-      pose counts as reached (the heading only for the pre-contact pose); ``backoff_tolerance`` 0.1 m
-      for the end of a backoff; ``delivery_precision`` 0.03 m: the push goes on until the block point
-      is this close to its goal point (or the point falls behind it).
-    - ``goal_horizon`` 0.3 s: the goal cost is the cost-to-go from where ``u`` puts the robot after
-      this long.  Short, because a constant control can only follow the first segment of the
-      shortest path; near a goal the robot slows down as ``v = remaining path / goal_horizon``.
-
-    Cost weights (all terms in seconds):
-
-    - ``ttc_weight`` k = 0.3 s^2 and ``tau_floor`` 0.05 s: ``tau`` is floored there, so an imminent
-      collision costs a large but finite ``k / tau_floor`` = 6 s; ``ttc_dt`` 0.1 s: spacing of the
-      sampled collision times over ``[0, max_ttc]``.
-    - ``heading_weight`` 0.1 s/rad of heading error after the goal horizon, ramped in linearly within
-      ``heading_radius`` 0.3 m of a pre-contact or contact pose.
-    - ``effort_weight`` 0.005 s per (steer / steer_max)^2 and ``smoothness_weight`` 0.01 s per squared
-      normalized change (speed / v_max, steer / steer_max) from the previous command.
-    - ``speed_weight`` 0.05 s per unit of ``1 - |v| / v_max``: a small price on standing still (the
-      preferred-speed term of TTC crowd models).  Without it two robots that have swerved around each
-      other can settle into a stand-off where every move that shortens the path to the goal predicts
-      a collision and standing still costs nothing.  It causes no overshoot at a goal (the goal cost
-      rises faster past the goal than this term falls).
-
-    Optimizer: ``max_iterations`` 8, ``initial_step`` 0.3 and ``min_step`` 1e-3 (normalized control
-    units), ``fd_step`` 0.01; ``grid_steers`` 7 steering values in the fixed candidate grid (each at
-    full and half speed, forward and, where allowed, reverse).
-
-    Blocks: with ``avoid_blocks`` the robot's own blocks are static obstacles (a disc covering the
-    cube, plus ``block_clearance`` 0.05 m), at their start (from the plan's contact pose) until
-    delivered and where the robot left them afterwards.  The block being handled is not avoided once
-    the robot is within ``block_release`` 0.6 m of its pre-contact pose (from there it lies straight
-    ahead, and the push needs it on the bumper), nor during the contact run-in and the push.
-    """
-
-    speed: float = 0.4
-    max_ttc: float = 1.5
-    safety_radius: float = 0.1
-    delivery_tolerance: float = 0.1
-    delivery_precision: float = 0.03
-    time_budget_ms: float = math.inf
-    position_tolerance: float = 0.05
-    heading_tolerance: float = 0.1
-    goal_horizon: float = 0.3
-    ttc_weight: float = 0.3
-    tau_floor: float = 0.05
-    ttc_dt: float = 0.1
-    heading_weight: float = 0.1
-    heading_radius: float = 0.3
-    effort_weight: float = 0.005
-    smoothness_weight: float = 0.01
-    speed_weight: float = 0.05
-    max_iterations: int = 8
-    initial_step: float = 0.3
-    min_step: float = 1e-3
-    fd_step: float = 0.01
-    grid_steers: int = 7
-    avoid_blocks: bool = True
-    block_clearance: float = 0.05
-    block_release: float = 0.6
-    discs_per_car: int = 2
-    backoff_tolerance: float = 0.1
-
-    def __post_init__(self) -> None:
-        positive = "speed max_ttc goal_horizon tau_floor ttc_dt position_tolerance heading_tolerance"
-        positive += " delivery_tolerance delivery_precision backoff_tolerance heading_radius fd_step initial_step"
-        for name in positive.split():
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"NHTTCParams.{name} must be > 0, got {getattr(self, name)!r}")
-        nonnegative = "safety_radius time_budget_ms ttc_weight heading_weight effort_weight smoothness_weight"
-        nonnegative += " speed_weight min_step block_clearance block_release"
-        for name in nonnegative.split():
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"NHTTCParams.{name} must be >= 0, got {getattr(self, name)!r}")
-        if self.grid_steers < 2 or self.max_iterations < 0 or self.discs_per_car < 1:
-            raise ValueError("NHTTCParams: grid_steers >= 2, max_iterations >= 0, discs_per_car >= 1 are required")
 
 
 def footprint_discs(car: CarParams, front_extension: float = 0.0, count: int = 2) -> tuple[NDArray[np.float64], float]:

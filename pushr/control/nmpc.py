@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import casadi as ca
@@ -41,36 +40,10 @@ from numpy.typing import NDArray
 from pushr.control.base import CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
+from pushr.control.params import NMPCWeights
 from pushr.models.pose import wrap_angle, wrap_scalar
 
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
-
-
-@dataclass(frozen=True)
-class NMPCWeights:
-    """Cost weights of :class:`NonlinearMPC`; every term is summed over the horizon steps.
-
-    - ``position`` (1/m^2): squared distance of the predicted rear axle to the reference position at ``t + k dt``;
-    - ``heading`` (1/rad^2): ``2 (1 - cos(yaw - yaw_ref))`` (~ squared heading error);
-    - ``terminal``: multiplier of the position and heading terms at the last step (k = N);
-    - ``speed`` (s^2/m^2): squared deviation of ``v`` from the plan's signed speed ``ds/dt``;
-    - ``steer`` (1/rad^2): input magnitude, the squared steering deviation from the plan's feed-forward steering;
-    - ``rate_v`` (s^2/m^2) and ``rate_steer`` (1/rad^2): squared change of each input from one step to the next
-      (k = 0: from the previously returned command);
-    - ``slack_linear`` (1/m^2) and ``slack_quadratic`` (1/m^4): penalties of the collision slacks (m^2); the
-      linear term makes the penalty exact (no violation while avoiding is feasible and cheaper than this
-      price), the quadratic term keeps the problem strictly convex in the slacks.
-    """
-
-    position: float = 20.0
-    heading: float = 1.0
-    terminal: float = 5.0
-    speed: float = 2.0
-    steer: float = 0.05
-    rate_v: float = 1.0
-    rate_steer: float = 1.0
-    slack_linear: float = 1000.0
-    slack_quadratic: float = 10000.0
 
 
 # ---- the discrete car model --------------------------------------------------------------------------------

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
 from pushr.control.base import RobotPlan
-from pushr.control.factory import make_controller
+from pushr.control.factory import controller_spec, make_controller
 from pushr.control.reference import Reference
 from pushr.control.synthetic import phase_limits
 from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
@@ -77,7 +77,7 @@ class TrialConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     planning_time_limit: float = 60.0
     weights: Mapping[str, float] | None = None  # the sampling MPC's cost weights (default the paper's)
-    controller_options: Mapping[str, Any] | None = None  # the controller's options (control.factory.OPTIONS)
+    controller_options: Mapping[str, Any] | None = None  # the controller's options (its spec's params fields)
     gui: bool = False  # pybullet only
     video: str | None = None  # pybullet only: an .mp4 to record
 
@@ -211,7 +211,7 @@ def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams
 
         arena = scenario.workspace.arena.as_array()
         return PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video, view=arena)
-    raise FieldError("--sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
+    raise FieldError("sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
 
 
 class _Monitor:
@@ -312,7 +312,7 @@ def run_trial(
     (then its ``planning_s`` is reported, and counted in the wall time as if the trial had planned itself)."""
     config = config or TrialConfig()
     if config.sim not in SIMS:
-        raise FieldError("--sim", f"unknown simulator {config.sim!r}; choose from {', '.join(SIMS)}")
+        raise FieldError("sim", f"unknown simulator {config.sim!r}; choose from {', '.join(SIMS)}")
     # with a shared plan, the wall time is what the trial would have taken alone: its planning counts
     started = time.perf_counter() - (prepared.planning_s if prepared is not None else 0.0)
     car = config.planner.car
@@ -338,7 +338,7 @@ def run_trial(
         )
 
     controllers = [make_controller(system.controller, p, config.weights, config.controller_options) for p in plans]
-    tracks_time = system.controller != "nhttc"
+    tracks_time = controller_spec(system.controller).tracks_time
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
     makespan_plan = max(p.duration for p in plans) if system.plans else _estimated_makespan(plans, car)
     limit = config.time_limit if config.time_limit is not None else 2.0 * makespan_plan + 20.0

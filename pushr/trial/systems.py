@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from pushr.control.factory import CONTROLLERS
+from pushr.control.factory import CONTROLLERS, controller_spec
 from pushr.util.errors import FieldError
 
 
@@ -37,10 +37,12 @@ class System:
         """The same system with another controller (``None``: unchanged)."""
         if controller is None or controller == self.controller:
             return self
-        if controller not in CONTROLLERS:
-            raise FieldError("--controller", f"unknown controller {controller!r}; choose from {', '.join(CONTROLLERS)}")
-        if not self.plans and controller != "nhttc":
-            raise FieldError("--controller", f"system {self.name!r} has no global plan to track; only nhttc works")
+        spec = controller_spec(controller)
+        if not self.plans and spec.needs == "plan":
+            goal_seekers = ", ".join(n for n, s in CONTROLLERS.items() if s.needs == "goals")
+            raise FieldError(
+                "controller", f"system {self.name!r} has no global plan to track; only {goal_seekers} works"
+            )
         return replace(self, name=f"{self.name}+{controller}", controller=controller)
 
 
@@ -57,9 +59,10 @@ SYSTEMS: dict[str, System] = {
 
 
 def get_system(name: str, controller: str | None = None) -> System:
-    """The system ``name`` (optionally with another controller); a :class:`FieldError` on ``--system`` if unknown."""
+    """The system ``name`` (optionally with another controller); a :class:`FieldError` on ``system`` if unknown
+    (on ``controller`` for a controller that is unknown or needs a plan the system does not make)."""
     try:
         system = SYSTEMS[name]
     except KeyError:
-        raise FieldError("--system", f"unknown system {name!r}; choose from {', '.join(SYSTEMS)}") from None
+        raise FieldError("system", f"unknown system {name!r}; choose from {', '.join(SYSTEMS)}") from None
     return system.with_controller(controller)
