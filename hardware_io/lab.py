@@ -296,15 +296,17 @@ class LabCoordinator:
                     end_reason, detail = failure.kind, failure.detail
                     break
             faults = [
-                f"{r}: {s.get('reason')}"
+                (s.get("failure") or "fault", f"{r}: {s.get('reason')}")
                 for r, s in self.status.items()
                 if s.get("trial") == trial_id
                 and s.get("state") == "stopped"
                 and t >= 0.0
                 and s.get("reason") not in ("", "waiting for the start signal")
             ]
-            if faults:
-                end_reason, detail = "fault", "; ".join(faults)
+            if faults:  # a controller's exception first: it is the cause, a fault beside it may be its effect
+                errors_first = sorted(faults, key=lambda f: f[0] != "controller_error")
+                end_reason = "controller_error" if errors_first[0][0] == "controller_error" else "fault"
+                detail = "; ".join(d for _, d in errors_first)
                 break
             if t > 0.5 and all(self.status.get(r, {}).get("finished") for r in self.robots):
                 end_reason = "finished"

@@ -1,8 +1,8 @@
 """A robot's node: the onboard loop (:mod:`.onboard`) driven by the coordinator's messages (:mod:`.messages`).
 
 Messages handled: ``plan`` (``{"robot", "trial", "controller", "options", "plan": pushr-plan/1 document}``: the
-robot's controller, with its options (:data:`pushr.control.factory.OPTIONS`; may be absent), is built from its
-part of the plan with :func:`pushr.control.factory.make_controller`, the same object as in simulation, the
+robot's controller, with its options (its spec's params, :mod:`pushr.control.params`; may be absent), is built
+from its part of the plan with :func:`pushr.control.factory.make_controller`, the same object as in simulation, the
 plan's other robots become the neighbours tracked; then the controller is warmed up
 (:func:`pushr.control.base.warm_up`: its kernels compiled or loaded on the plan's start, so that its first
 call after the start signal takes milliseconds, not the seconds that would leave the pose stale and the robot
@@ -12,8 +12,10 @@ machine's monotonic clock; the status echoes ``start_at`` at once, so the coordi
 the same start), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial", "state", "reason",
 "t", "finished", "warmup_ms", "start_at"}``) goes out five times a second:
 ``state`` is ``idle``, ``warming``, ``loaded`` (warm, waiting for the start), ``driving`` or ``stopped`` (with
-the reason), ``finished`` once the plan's time is over (its duration + 2 s, as in simulation) or the controller
-has no goal left.
+the reason, and ``failure``: ``"fault"`` for a stop while driving, e.g. a stale pose, or ``"controller_error"``
+when the controller raised, the reason then ``"<ExcType>: <message>"``), ``finished`` once the plan's time is
+over (its duration + 2 s, as in simulation) or the controller has no goal left.  A controller that raises ends
+the node (the onboard loop stops the car and re-raises) after that last status.
 """
 
 from __future__ import annotations
@@ -83,16 +85,23 @@ class RobotNode:
             done = loop.controller is not None and loop.controller.diagnostics.status == "done"
             finished = done or t > self.plan.duration + FINISH_SETTLE_S
         reason = loop.state_reason
-        if loop.controller is None:
+        failure: str | None = None
+        error = loop.controller_error
+        if error is not None:
+            state, failure, reason = "stopped", "controller_error", f"{type(error).__name__}: {error}"
+        elif loop.controller is None:
             state = "idle"
         elif loop.start_at is None:
             state = "loaded"
         else:
             state = "stopped" if reason else "driving"
+            if reason and reason != "waiting for the start signal":
+                failure = "fault"
         return {
             "trial": self.trial,
             "state": state,
             "reason": reason,
+            "failure": failure,
             "t": t,
             "finished": finished,
             "warmup_ms": self.warmup_ms,
@@ -112,6 +121,10 @@ class RobotNode:
         out (:meth:`OnboardLoop.run`'s safety), and the plan dropped."""
         try:
             self.loop.run(until=stop.is_set if stop is not None else None, step=self.step)
+        except Exception:
+            if self.loop.controller_error is not None:  # the coordinator is told why (the car is stopped)
+                self.bus.send_status(self.status())
+            raise
         finally:
             self.loop.abort("node stopped")
             self.loop.step()  # sends the stop for the dropped plan

@@ -81,6 +81,7 @@ class OnboardLoop:
         self.stale_others = 0
         self.periods = 0
         self._state = ""  # "" = driving; else the reason of the current stop
+        self.controller_error: Exception | None = None  # what the controller raised, if it did
         self._plan_reason = "no plan"
 
     @property
@@ -155,7 +156,11 @@ class OnboardLoop:
             np.array(poses).reshape(-1, 3),
             np.array(velocities).reshape(-1, 2),
         )
-        command = self.controller(obs).clipped(self.car)
+        try:
+            command = self.controller(obs).clipped(self.car)
+        except Exception as exc:
+            self.controller_error = exc  # the node reports it as the controller's (run stops the car, re-raises)
+            raise
         if self._state:
             self.events.append(LoopEvent(now, "drive", f"after: {self._state}"))
             self._state = ""

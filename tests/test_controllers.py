@@ -64,5 +64,5 @@ def test_unknown_names_are_field_errors() -> None:
     with pytest.raises(FieldError, match="controller"):
         make_controller("mppi", plan_from_arcs((0.0, 0.0, 0.0), [(1.0, 0.0, "approach")]))
     assert parse_controller_list("sampling, gp,sampling") == ["sampling", "gp"]
-    with pytest.raises(FieldError, match="--controllers"):
-        parse_controller_list("sampling,nope")
+    with pytest.raises(FieldError, match="^controllers: unknown controller 'nope'"):
+        parse_controller_list("sampling,nope")  # the domain's field; the CLI names its flag (test_cli_mpc)

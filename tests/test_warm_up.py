@@ -86,11 +86,10 @@ def test_the_executor_warms_up_before_the_first_period_and_keeps_it_out_of_solve
 
 
 def test_mpc_compare_rows_report_warm_up_apart(monkeypatch: pytest.MonkeyPatch) -> None:
-    from pushr.models.scenario_io import load_scenario
-    from pushr.planning.pipeline import plan_document
-
     from pushr.control.factory import ControllerSpec
     from pushr.control.params import SamplingOptions
+    from pushr.models.scenario_io import load_scenario
+    from pushr.planning.pipeline import plan_document
 
     spec = ControllerSpec("slow-first", lambda plan, options, weights: SlowFirstCall(plan), SamplingOptions)
     monkeypatch.setitem(CONTROLLERS, "slow-first", spec)
