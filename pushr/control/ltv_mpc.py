@@ -51,10 +51,11 @@ The returned command is the first control (the QP's controls are projected onto 
 only to its tolerance), clipped to the current limits as a last guard; if OSQP fails (and its iterate is not
 usable: "solved", "solved inaccurate" and "maximum iterations reached" with a primal residual < 1e-3 are
 accepted) the previous solution's control for the current time is used (or a stop), and the failure is
-reported.  A control call never raises.
+reported (``"fallback: <status>"``, the shell's rule: :mod:`pushr.control.horizon_mpc`); anything else a call
+raises is a bug and propagates.
 
 Diagnostics per call: ``solve_ms`` (the whole call, including the projection, the linearization and the matrix
-update), ``status`` (OSQP's or cvxpy's status string; ``"fallback: ..."`` or ``"error: ..."``), ``cost_terms``
+update), ``status`` (OSQP's or cvxpy's status string; ``"fallback: ..."``), ``cost_terms``
 (``tracking`` -- pose and speed --, ``input``, ``rate``, ``slack``) and ``extra``: ``iterations``, ``qp_ms``
 (the solve), ``update_ms`` (writing the new data into the solver), ``build_ms`` (reference, limits, nominal,
 Jacobians, half-planes), ``setup_ms`` (the one-off setup), ``qp_solves`` (2 on cold starts), ``s`` (m, the

@@ -24,7 +24,9 @@ Formulation (built once per controller, only parameters and bounds change per ca
 The NLP is an SX graph handed to ``nlpsol("ipopt")`` (no MX / Opti overhead per call), warm-started from the
 previous solution re-sampled at the new time (primal and both multipliers).  The returned command is the first
 control, clipped to the current limits as a last guard; if IPOPT fails the previous solution's control for
-the current time is used (or a stop), and the failure is reported in :attr:`NonlinearMPC.diagnostics`.
+the current time is used (or a stop), and the failure is reported in :attr:`NonlinearMPC.diagnostics` as a
+``"fallback: <IPOPT status>"`` (the shell's rule: :mod:`pushr.control.horizon_mpc`; a bug in the problem set-up
+is not a solver failure and propagates).
 """
 
 from __future__ import annotations
