@@ -132,9 +132,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     with flag_names(system="--system", controller="--controller"):
         system = get_system(args.system, args.controller)
     options = parse_options(args.option)
-    from pushr.control.factory import check_option_names
+    from pushr.control.factory import check_options
 
-    check_option_names(system.controller, options, "--option")  # before planning; the values when it is built
+    check_options(system.controller, options, "--option")  # before planning (bounds from the car: when built)
     _check_sim(args)
     if args.seed < 0:
         raise FieldError("--seed", f"must be >= 0, got {args.seed}")

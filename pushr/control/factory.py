@@ -199,6 +199,14 @@ def check_option_names(name: str, options: Mapping[str, Any], field: str | None 
             raise FieldError(field or f"options.{key}", f"{key!r} is not an option of controller {name!r} ({choices})")
 
 
+def check_options(name: str, options: Mapping[str, Any], field: str | None = None) -> None:
+    """Every option of controller ``name`` known (a :class:`FieldError` on ``field``, default ``options.KEY``)
+    and valid (on ``options.KEY``) as far as it can be without the plan (bounds from the car are checked when the
+    controller is built): for a config or the command line, before anything is planned."""
+    check_option_names(name, options, field)
+    parse_options(controller_spec(name).params, options, None)
+
+
 def _bound(bound: P.Bound, plan: RobotPlan | None) -> float | None:
     if bound is None or isinstance(bound, int | float):
         return bound
