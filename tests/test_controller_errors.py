@@ -111,3 +111,17 @@ def test_a_broken_controller_ends_its_lab_trial_as_controller_error(broken: str)
         assert lab.final_commands == {"car1": pytest.approx((0.0, 0.0)), "car2": pytest.approx((0.0, 0.0))}
     finally:
         bus.close()
+
+
+def test_an_ipopt_exception_inside_the_solve_is_a_fallback_with_its_message() -> None:
+    class Raises:
+        """Stands in for IPOPT failing inside the solve (CasADi raises RuntimeError from the solver call)."""
+
+        def __call__(self, **args: object) -> object:
+            raise RuntimeError("Error in Function::call for 'nmpc_cold' [IpoptInterface]")
+
+    mpc = NonlinearMPC(straight_plan(2.0))
+    mpc._solver_cold = Raises()  # type: ignore[assignment]
+    cmd = mpc(Observation(0.0, np.zeros(3), 0.0))
+    assert cmd == Command(0.0, 0.0) and mpc.diagnostics.extra["fallback"] is True
+    assert mpc.diagnostics.status == "fallback: RuntimeError: Error in Function::call for 'nmpc_cold' [IpoptInterface]"

@@ -224,6 +224,9 @@ def metrics_table(summary: dict[str, Any]) -> str:
     row("min distance", _m(summary["min_distance_m"]) + "  (between rear axles)")
     row("planning time", f"{summary['planning_s']:.3f} s")
     row("wall time", f"{summary['wall_s']:.2f} s")
+    fell_back = {robot: n for robot, n in (summary.get("fallbacks") or {}).items() if n}
+    if fell_back:
+        row("fallbacks", ", ".join(f"{robot} {n}" for robot, n in fell_back.items()) + "  (calls a solver failed)")
     if summary.get("warmup_ms"):
         row("warm-up", f"{sum(summary['warmup_ms'].values()):.0f} ms  (controllers, before t = 0; in the wall time)")
     lines.append(f"  {'block':<16} final error (goal tolerance {GOAL_TOLERANCE:g} m)")
