@@ -66,3 +66,32 @@ def test_unknown_names_are_field_errors() -> None:
     assert parse_controller_list("sampling, gp,sampling") == ["sampling", "gp"]
     with pytest.raises(FieldError, match="^controllers: unknown controller 'nope'"):
         parse_controller_list("sampling,nope")  # the domain's field; the CLI names its flag (test_cli_mpc)
+
+
+def test_options_are_read_from_each_controllers_params_dataclass() -> None:
+    from pushr.control.factory import CONTROLLERS as SPECS
+    from pushr.control.factory import check_options, option_names
+
+    plan = plan_from_arcs((0.0, 0.0, 0.0), [(1.0, 0.0, "approach")])
+    assert option_names(SPECS["sampling"].params) == ["push_steer"]
+    assert {"collision", "d_safe", "weights.position", "weights.slack_quadratic"} <= set(
+        option_names(SPECS["ltv"].params)
+    )
+    ltv = make_controller("ltv", plan, None, {"weights.position": 30, "d_safe": "0.5"})
+    assert ltv.weights.position == 30.0 and ltv.weights.heading == 1.0 and ltv.d_safe == 0.5  # type: ignore[attr-defined]
+    nhttc = make_controller("nhttc", plan, None, {"max_ttc": 2.0, "avoid_blocks": False, "max_iterations": 4.0})
+    assert (nhttc.params.max_ttc, nhttc.params.avoid_blocks, nhttc.params.max_iterations) == (2.0, False, 4)  # type: ignore[attr-defined]
+    for name, options, message in [
+        ("ltv", {"weights.position": -1.0}, "options.weights.position: must be >= 0, got -1.0"),
+        ("ltv", {"weights.nope": 1.0}, "options.weights.nope: 'weights.nope' is not an option of controller 'ltv'"),
+        ("nhttc", {"max_ttc": 0.0}, "options.max_ttc: NHTTCParams.max_ttc must be > 0, got 0.0"),
+        ("nhttc", {"grid_steers": 2.5}, "options.grid_steers: must be a whole number, got 2.5"),
+        ("nmpc", {"d_safe": float("inf")}, "options.d_safe: must be > 0 m, got inf"),
+        ("sampling", {"push_steer": 2.0}, "options.push_steer: must be in (0, 0.314] rad, got 2.0"),
+    ]:
+        with pytest.raises(FieldError) as info:
+            make_controller(name, plan, None, options)
+        assert str(info.value).startswith(message), str(info.value)
+    check_options("sampling", {"push_steer": 2.0})  # the car's bound needs the plan: checked when built
+    with pytest.raises(FieldError, match="^--option: 'mu' is not an option of controller 'sampling'"):
+        check_options("sampling", {"mu": 0.3}, "--option")
