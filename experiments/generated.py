@@ -28,7 +28,7 @@ def _corridor_clear(blocks: list[Block], car: CarParams) -> bool:
     footprint = Footprint.car(car)
     for b in blocks:
         task = b.task
-        contact = task.contact_pose(car.block_offset(b.size))
+        contact = task.contact_pose(car.axle_to_block(b.size))
         poses = np.array([contact.forward(-RUN_IN * f).as_tuple() for f in (0.0, 0.25, 0.5, 0.75, 1.0)])
         cars = footprint.place(poses)
         for other in blocks:

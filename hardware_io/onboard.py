@@ -82,6 +82,7 @@ class OnboardLoop:
         self.periods = 0
         self.statuses: dict[str, int] = {}  # the loaded controller's status per period it drove (as the executor)
         self._state = ""  # "" = driving; else the reason of the current stop
+        self.controller_error: Exception | None = None  # what the controller raised, if it did
         self._plan_reason = "no plan"
 
     @property
@@ -157,7 +158,11 @@ class OnboardLoop:
             np.array(poses).reshape(-1, 3),
             np.array(velocities).reshape(-1, 2),
         )
-        command = self.controller(obs).clipped(self.car)
+        try:
+            command = self.controller(obs).clipped(self.car)
+        except Exception as exc:
+            self.controller_error = exc  # the node reports it as the controller's (run stops the car, re-raises)
+            raise
         status = self.controller.diagnostics.status
         self.statuses[status] = self.statuses.get(status, 0) + 1
         if self._state:

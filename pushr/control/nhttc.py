@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,7 +53,8 @@ from pushr.control.nhttc_kernel import (
     WHEELBASE,
     evaluate_candidates,
 )
-from pushr.control.reference import Goal, Reference
+from pushr.control.params import NHTTCParams
+from pushr.control.reference import Goal, Reference, push_runs
 from pushr.models.car import CarParams
 from pushr.models.curves import curve_length, curve_lengths
 from pushr.models.pose import wrap_scalar
@@ -61,116 +62,9 @@ from pushr.planning.plan import PhaseLimits, RobotPlan
 
 # The role of a goal: Reference.goals() gives pre-contact, contact, delivery per block; a backoff goal follows a
 # delivery where the plan backs off from the block.
-# ``mode="path"`` has one role throughout: follow a carrot along the plan's path.
-PRE_CONTACT, CONTACT, DELIVERY, BACKOFF, TRACK = 0, 1, 2, 3, 4
-ROLE_NAMES = ("pre-contact", "contact", "delivery", "backoff", "track")
+PRE_CONTACT, CONTACT, DELIVERY, BACKOFF = 0, 1, 2, 3
+ROLE_NAMES = ("pre-contact", "contact", "delivery", "backoff")
 COST_TERMS = ("goal", "heading", "effort", "ttc", "total")
-
-
-@dataclass(frozen=True)
-class NHTTCParams:
-    """Tuning of :class:`NHTTCController`.  Defaults follow the upstream ``locl_sys.yaml`` where it has a setting.
-
-    Upstream settings:
-
-    - ``speed`` = 0.4 m/s (``speed_lim``): the speed limit (also capped by the car's ``v_max``).
-    - ``max_ttc`` = 1.5 s (``max_ttc``; the NH-TTC MuSHR runs used 1.5 to 6 s): obstacles whose time
-      to collision exceeds it cost nothing; also the length of the collision prediction.
-    - ``safety_radius`` = 0.1 m (``safety_radius``): margin added to the sum of two cars' disc radii.
-    - ``delivery_tolerance`` = 0.1 m (``delivery_tolerance``): a delivery farther than this from the
-      goal is recorded in ``misses`` (the push itself goes on to ``delivery_precision``).
-    - ``time_budget_ms`` = inf: the anytime budget of one call (upstream ``solver_time`` = 30 ms of
-      C++ at 40 Hz).  By default only ``max_iterations`` ends a descent, so a trial is reproducible
-      from its seed whatever the machine's load (about 1 ms per call with 3 neighbours, see
-      BENCHMARKS.md); a finite budget (e.g. 1.5 ms) makes the call anytime: the fixed candidates are
-      always evaluated and the budget is checked between iterations.
-    - Not taken over: ``carrot_goal_ratio`` (the carrot goal is replaced by an exact cost-to-go, see
-      :class:`NHTTCController`), ``allow_reverse`` (reversing follows ``plan.limits`` per phase).
-
-    Geometry: ``discs_per_car`` 2 discs along each car's footprint (:func:`footprint_discs`; MuSHR:
-    radius 0.167 m at 0.03 and 0.25 m ahead of the rear axle, 0.184 m with the block on the bumper).
-    Upstream used one 0.2 m disc per car (0.4 m while pushing); a single disc covering the footprint
-    (``discs_per_car=1``: 0.253 m) overstates the car's width by 13 cm, two discs by 4 cm.
-
-    Goal handling:
-
-    - ``position_tolerance`` 0.05 m and ``heading_tolerance`` 0.1 rad: when a pre-contact or contact
-      pose counts as reached (the heading only for the pre-contact pose); ``backoff_tolerance`` 0.1 m
-      for the end of a backoff; ``delivery_precision`` 0.03 m: the push goes on until the block point
-      is this close to its goal point (or the point falls behind it).
-    - ``goal_horizon`` 0.3 s: the goal cost is the cost-to-go from where ``u`` puts the robot after
-      this long.  Short, because a constant control can only follow the first segment of the
-      shortest path; near a goal the robot slows down as ``v = remaining path / goal_horizon``.
-
-    Cost weights (all terms in seconds):
-
-    - ``ttc_weight`` k = 0.3 s^2 and ``tau_floor`` 0.05 s: ``tau`` is floored there, so an imminent
-      collision costs a large but finite ``k / tau_floor`` = 6 s; ``ttc_dt`` 0.1 s: spacing of the
-      sampled collision times over ``[0, max_ttc]``.
-    - ``heading_weight`` 0.1 s/rad of heading error after the goal horizon, ramped in linearly within
-      ``heading_radius`` 0.3 m of a pre-contact or contact pose.
-    - ``effort_weight`` 0.005 s per (steer / steer_max)^2 and ``smoothness_weight`` 0.01 s per squared
-      normalized change (speed / v_max, steer / steer_max) from the previous command.
-    - ``speed_weight`` 0.05 s per unit of ``1 - |v| / v_max``: a small price on standing still (the
-      preferred-speed term of TTC crowd models).  Without it two robots that have swerved around each
-      other can settle into a stand-off where every move that shortens the path to the goal predicts
-      a collision and standing still costs nothing.  It causes no overshoot at a goal (the goal cost
-      rises faster past the goal than this term falls).
-
-    Optimizer: ``max_iterations`` 8, ``initial_step`` 0.3 and ``min_step`` 1e-3 (normalized control
-    units), ``fd_step`` 0.01; ``grid_steers`` 7 steering values in the fixed candidate grid (each at
-    full and half speed, forward and, where allowed, reverse).
-
-    Blocks: with ``avoid_blocks`` the robot's own blocks are static obstacles (a disc covering the
-    cube, plus ``block_clearance`` 0.05 m), at their start (from the plan's contact pose) until
-    delivered and where the robot left them afterwards.  The block being handled is not avoided once
-    the robot is within ``block_release`` 0.6 m of its pre-contact pose (from there it lies straight
-    ahead, and the push needs it on the bumper), nor during the contact run-in and the push.
-    """
-
-    speed: float = 0.4
-    max_ttc: float = 1.5
-    safety_radius: float = 0.1
-    delivery_tolerance: float = 0.1
-    delivery_precision: float = 0.03
-    time_budget_ms: float = math.inf
-    position_tolerance: float = 0.05
-    heading_tolerance: float = 0.1
-    goal_horizon: float = 0.3
-    ttc_weight: float = 0.3
-    tau_floor: float = 0.05
-    ttc_dt: float = 0.1
-    heading_weight: float = 0.1
-    heading_radius: float = 0.3
-    effort_weight: float = 0.005
-    smoothness_weight: float = 0.01
-    speed_weight: float = 0.05
-    max_iterations: int = 8
-    initial_step: float = 0.3
-    min_step: float = 1e-3
-    fd_step: float = 0.01
-    grid_steers: int = 7
-    avoid_blocks: bool = True
-    block_clearance: float = 0.05
-    block_release: float = 0.6
-    discs_per_car: int = 2
-    backoff_tolerance: float = 0.1
-    path_lookahead: float = 0.4
-
-    def __post_init__(self) -> None:
-        positive = "speed max_ttc goal_horizon tau_floor ttc_dt position_tolerance heading_tolerance"
-        positive += " delivery_tolerance delivery_precision backoff_tolerance heading_radius fd_step initial_step"
-        positive += " path_lookahead"
-        for name in positive.split():
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"NHTTCParams.{name} must be > 0, got {getattr(self, name)!r}")
-        nonnegative = "safety_radius time_budget_ms ttc_weight heading_weight effort_weight smoothness_weight"
-        nonnegative += " speed_weight min_step block_clearance block_release"
-        for name in nonnegative.split():
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"NHTTCParams.{name} must be >= 0, got {getattr(self, name)!r}")
-        if self.grid_steers < 2 or self.max_iterations < 0 or self.discs_per_car < 1:
-            raise ValueError("NHTTCParams: grid_steers >= 2, max_iterations >= 0, discs_per_car >= 1 are required")
 
 
 def footprint_discs(car: CarParams, front_extension: float = 0.0, count: int = 2) -> tuple[NDArray[np.float64], float]:
@@ -238,22 +132,10 @@ def time_to_collision(
 
 def _backoff_poses(plan: RobotPlan) -> list[tuple[float, float, float] | None]:
     """Per push run (in the order of :meth:`Reference.goals`), the pose ending the backoff right after it, or None."""
-    phases, blocks = plan.phases, plan.blocks
     out: list[tuple[float, float, float] | None] = []
-    k = 0
-    while k < len(phases):
-        if phases[k] != "push":
-            k += 1
-            continue
-        end = k
-        while end < len(phases) and phases[end] == "push" and blocks[end] == blocks[k]:
-            end += 1
-        stop = end
-        while stop < len(phases) and phases[stop] == "backoff":
-            stop += 1
-        pose = plan.poses[min(stop, len(plan.poses) - 1)]
-        out.append((float(pose[0]), float(pose[1]), float(pose[2])) if stop > end else None)
-        k = end
+    for run in push_runs(plan):
+        pose = plan.poses[min(run.backoff_end, len(plan.poses) - 1)]
+        out.append((float(pose[0]), float(pose[1]), float(pose[2])) if run.backoff_end > run.end else None)
     return out
 
 
@@ -364,28 +246,21 @@ class NHTTCController(CopyWarmUp):
 
     name = "nhttc"
 
-    def __init__(
-        self, plan: RobotPlan, params: NHTTCParams | None = None, mode: Literal["goals", "path"] = "goals"
-    ) -> None:
-        if mode not in ("goals", "path"):
-            raise ValueError(f"mode must be 'goals' or 'path', got {mode!r}")
+    def __init__(self, plan: RobotPlan, params: NHTTCParams | None = None) -> None:
         self.plan = plan
         self.params = params if params is not None else NHTTCParams()
         self.car = plan.car
-        self.mode = mode
         self.reference = Reference(plan)
-        self._s = 0.0  # path mode: the along-track position (m) of the last projection
-        self._path_done = False
         self.goals: list[Goal] = []
         self.roles: list[int] = []  # PRE_CONTACT, CONTACT, DELIVERY or BACKOFF per goal
         self._group: list[int] = []  # index of the push (block triple) each goal belongs to
-        triples = self.reference.goals() if mode == "goals" else []
+        triples = self.reference.goals()
         backoffs = _backoff_poses(plan)
         for j in range(len(triples) // 3):
             self.goals += triples[3 * j : 3 * j + 3]
             self.roles += [PRE_CONTACT, CONTACT, DELIVERY]
             self._group += [j] * 3
-            backoff = backoffs[j] if j < len(backoffs) else None
+            backoff = backoffs[j]
             if backoff is not None:
                 self.goals.append(Goal("backoff", backoff, triples[3 * j].block))
                 self.roles.append(BACKOFF)
@@ -403,9 +278,8 @@ class NHTTCController(CopyWarmUp):
         self._block_radius: dict[str, float] = {}  # per block key: a disc covering the cube in any orientation
         n_samples = max(2, math.ceil(p.max_ttc / p.ttc_dt - 1e-9))
         self._times = np.linspace(0.0, p.max_ttc, n_samples + 1)  # (M,) sampled collision times (s)
-        # Column 0 of every arc evaluation: where the goal cost is measured (path mode: when the carrot is reached).
-        first = p.goal_horizon if mode == "goals" else p.path_lookahead / self._v_max
-        self._arc_times = np.concatenate([[first], self._times])
+        # Column 0 of every arc evaluation: where the goal cost is measured.
+        self._arc_times = np.concatenate([[p.goal_horizon], self._times])
         self._prev = Command(0.0, 0.0)
         self._grids: dict[tuple[float, float, float], NDArray[np.float64]] = {}  # _seeds' grids per box
         self._scalars = np.zeros(N_SCALARS)  # the kernel's fixed scalars; goal yaw, heading weight, prev per call
@@ -445,10 +319,7 @@ class NHTTCController(CopyWarmUp):
     def __call__(self, obs: Observation) -> Command:
         watch = Stopwatch()
         pose = np.asarray(obs.pose, dtype=float).reshape(3)
-        if self.mode == "path":
-            self._track(pose)
-        else:
-            self._advance(pose)
+        self._advance(pose)
         if self.done:
             self._prev = Command(0.0, 0.0)
             extra = {
@@ -484,9 +355,7 @@ class NHTTCController(CopyWarmUp):
 
     @property
     def done(self) -> bool:
-        """Whether every goal has been reached (path mode: the end of the path)."""
-        if self.mode == "path":
-            return self._path_done
+        """Whether every goal has been reached."""
         return self.goal_index >= len(self.goals)
 
     # ---- goal logic ------------------------------------------------------------------------------------
@@ -544,48 +413,15 @@ class NHTTCController(CopyWarmUp):
                 continue
             return
 
-    def _track(self, pose: NDArray[np.float64]) -> None:
-        """Path mode: project the robot onto the path; at its end (within ``position_tolerance``) it is done."""
-        ref = self.reference
-        self._s = float(ref.project(pose[:2], self._s, back=0.5, ahead=1.0)[0])
-        end = ref.points[-1]
-        if (
-            self._s > ref.length - 0.1
-            and math.hypot(pose[0] - end[0], pose[1] - end[1]) < self.params.position_tolerance
-        ):
-            self._path_done = True
-
-    def _carrot(self) -> tuple[tuple[float, float, float], PhaseLimits, int]:
-        """Path mode: the carrot pose ``path_lookahead`` ahead along the path (not past the next cusp or the end),
-        the limits of the phase there and the driving direction (+1 forward, -1 reverse)."""
-        ref = self.reference
-        lim = self.plan.limits.get(ref.phase_at_s(self._s)) or PhaseLimits(self.car.steer_max, True)
-        direction = ref.direction_at_s(self._s)
-        if direction < 0 and not lim.reverse:
-            direction = 1
-        i = int(np.searchsorted(ref.s, self._s, side="right"))
-        flips = np.flatnonzero(ref.directions[i:] != ref.directions[min(i, len(ref.s) - 1)])
-        stop = float(ref.s[i + flips[0] - 1]) if len(flips) else ref.length  # the next cusp, or the end
-        x, y, yaw = (float(v) for v in ref.pose_at_s(min(self._s + self.params.path_lookahead, max(stop, self._s))))
-        return (x, y, yaw), lim, direction
-
     def _problem(self, pose: NDArray[np.float64], obs: Observation) -> _Problem:
         """The cost function's data for this call: goal, box, obstacles."""
         p = self.params
-        if self.mode == "path":
-            carrot, lim, direction = self._carrot()
-            goal = Goal(
-                "push" if lim.steer_limit < self.car.steer_max and not lim.reverse else "approach", carrot, None
-            )
-            role = TRACK
-        else:
-            goal = self.goals[self.goal_index]
-            role = self.roles[self.goal_index]
-            lim = self._limits(goal)
-            direction = 0
+        goal = self.goals[self.goal_index]
+        role = self.roles[self.goal_index]
+        lim = self._limits(goal)
         gx, gy, gyaw = goal.pose
         axle_to_block = self.plan.axle_to_block_for(goal.block)
-        pushing = role == DELIVERY or (role == TRACK and self.reference.phase_at_s(self._s) == "push")
+        pushing = role == DELIVERY
         dist = math.hypot(pose[0] - gx, pose[1] - gy)
         closeness = min(max(1.0 - dist / p.heading_radius, 0.0), 1.0)
         steer_limit = min(lim.steer_limit, self.car.steer_max)
@@ -607,7 +443,7 @@ class NHTTCController(CopyWarmUp):
             centres.append(moving.reshape(-1, len(self._times), 2))
             radii += [own_radius + radius + p.safety_radius] * moving.shape[0] * moving.shape[1]
             n_discs += [len(offsets)] * len(others)
-        if p.avoid_blocks and self.mode == "goals":
+        if p.avoid_blocks:
             current = self._keys[self._group[self.goal_index]]
             # The block being handled is avoided while far from its pre-contact pose and after its delivery.
             avoid_current = role == BACKOFF or (role == PRE_CONTACT and dist > p.block_release)
@@ -625,9 +461,9 @@ class NHTTCController(CopyWarmUp):
             axle_to_block=axle_to_block,
             turn_radius=self._turn_radius(lim),
             reverse=lim.reverse and not pushing,
-            heading_weight=0.0 if role in (DELIVERY, BACKOFF, TRACK) else p.heading_weight * closeness,
-            v_lo=-self._v_max if lim.reverse and not pushing and direction <= 0 else 0.0,
-            v_hi=0.0 if direction < 0 else self._v_max,
+            heading_weight=0.0 if role in (DELIVERY, BACKOFF) else p.heading_weight * closeness,
+            v_lo=-self._v_max if lim.reverse and not pushing else 0.0,
+            v_hi=self._v_max,
             steer_limit=steer_limit,
             prev=np.array([self._prev.v, self._prev.steer]),
             disc_offsets=disc_offsets,
@@ -662,9 +498,7 @@ class NHTTCController(CopyWarmUp):
             out,
         )
         x, y, yaw, heading, effort, ttc, tau_min = out
-        if problem.role == TRACK:  # a pure-pursuit carrot: zero cost on the exact arc through it at full speed
-            goal = np.hypot(x - problem.goal[0], y - problem.goal[1]) / self._v_max
-        elif problem.role == DELIVERY:
+        if problem.role == DELIVERY:
             offset = problem.axle_to_block
             bx, by = x + offset * np.cos(yaw), y + offset * np.sin(yaw)
             goal = np.hypot(bx - problem.target[0], by - problem.target[1]) / self._v_max
@@ -687,14 +521,6 @@ class NHTTCController(CopyWarmUp):
         prev_v = min(max(float(problem.prev[0]), problem.v_lo), problem.v_hi)
         prev_steer = min(max(float(problem.prev[1]), -problem.steer_limit), problem.steer_limit)
         seeds = [np.array([[prev_v, prev_steer]]), grid]  # the grid's first row: stop
-        if problem.role == TRACK:  # pure pursuit: the arc tangent to the heading through the carrot
-            x, y, yaw = problem.pose
-            dx, dy = problem.goal[0] - x, problem.goal[1] - y
-            lateral = -math.sin(yaw) * dx + math.cos(yaw) * dy
-            kappa = 2.0 * lateral / max(dx * dx + dy * dy, 1e-9)
-            steer = float(np.clip(math.atan(self.car.wheelbase * kappa), -problem.steer_limit, problem.steer_limit))
-            speed = problem.v_hi if problem.v_hi > 0.0 else problem.v_lo
-            seeds.append(np.array([[speed, steer]]))
         return np.vstack(seeds)
 
     def _optimize(self, problem: _Problem, watch: Stopwatch) -> tuple[NDArray[np.float64], _Costs, int, int]:

@@ -20,7 +20,8 @@ from numpy.typing import NDArray
 
 GOAL_TOLERANCE = 0.1  # m
 # "fault": the lab only (a robot stopped for a fault, e.g. a stale pose or a lost VESC link; hardware_io.lab);
-# "controller_error": a controller raised (a programming error, not a solver failure), in simulation or on a robot
+# "controller_error": a controller raised (a programming error, not a solver failure; pushr.sim.executor, and a
+# robot's node in the lab)
 FAILURE_REASONS = (
     "collision",
     "block_lost",

@@ -65,10 +65,6 @@ class CarParams:
         """
         return self.front + 0.5 * block_size
 
-    def block_offset(self, block_size: float = 0.1) -> float:
-        """The old name of :meth:`axle_to_block` (one release: experiments/generated.py still calls it)."""
-        return self.axle_to_block(block_size)
-
     def curvature(self, steer: float) -> float:
         """Path curvature (1/m) of the rear axle for steering angle ``steer`` (rad)."""
         return math.tan(steer) / self.wheelbase

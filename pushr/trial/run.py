@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
-from pushr.control.factory import make_controller
+from pushr.control.factory import controller_spec, make_controller
 from pushr.metrics.evaluate import EndState, TrialEvaluation, evaluate, never_ran
 from pushr.models.car import CarParams
 from pushr.models.pose import Pose
@@ -74,7 +74,7 @@ class TrialConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     planning_time_limit: float = 60.0
     weights: Mapping[str, float] | None = None  # the sampling MPC's cost weights (default the paper's)
-    controller_options: Mapping[str, Any] | None = None  # the controller's options (control.factory.OPTIONS)
+    controller_options: Mapping[str, Any] | None = None  # the controller's options (its spec's params fields)
     gui: bool = False  # pybullet only
     video: str | None = None  # pybullet only: an .mp4 to record
 
@@ -105,6 +105,7 @@ class TrialResult:
     warmup_ms: dict[str, float] = field(default_factory=dict)  # each robot's controller warm-up, before t = 0
     # each robot's controller statuses: {robot: {status: control periods}} (pushr.control.base.Diagnostics)
     controller_statuses: dict[str, dict[str, int]] = field(default_factory=dict)
+    fallbacks: dict[str, int] = field(default_factory=dict)  # per robot: control calls that fell back
 
     @property
     def evaluation(self) -> TrialEvaluation:
@@ -137,6 +138,7 @@ class TrialResult:
             "wall_s": self.wall_s,
             "warmup_ms": self.warmup_ms,
             "controller_statuses": self.controller_statuses,
+            "fallbacks": self.fallbacks,
         }
 
 
@@ -219,7 +221,7 @@ def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams
 
         arena = scenario.workspace.arena.as_array()
         return PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video, view=arena)
-    raise FieldError("--sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
+    raise FieldError("sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
 
 
 class _Monitor:
@@ -321,7 +323,7 @@ def run_trial(
     (then its ``planning_s`` is reported, and counted in the wall time as if the trial had planned itself)."""
     config = config or TrialConfig()
     if config.sim not in SIMS:
-        raise FieldError("--sim", f"unknown simulator {config.sim!r}; choose from {', '.join(SIMS)}")
+        raise FieldError("sim", f"unknown simulator {config.sim!r}; choose from {', '.join(SIMS)}")
     # with a shared plan, the wall time is what the trial would have taken alone: its planning counts
     started = time.perf_counter() - (prepared.planning_s if prepared is not None else 0.0)
     car = config.planner.car
@@ -341,7 +343,7 @@ def run_trial(
         )
 
     controllers = [make_controller(system.controller, p, config.weights, config.controller_options) for p in plans]
-    tracks_time = system.controller != "nhttc"
+    tracks_time = controller_spec(system.controller).tracks_time
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
     makespan_plan = max(p.duration for p in plans) if system.plans else _estimated_makespan(plans, car)
     limit = config.time_limit if config.time_limit is not None else time_limit(makespan_plan)
@@ -355,7 +357,7 @@ def run_trial(
     finally:
         plant.close()
 
-    end_detail = monitor.failure.detail if monitor.failure is not None else ""
+    end_detail = monitor.failure.detail if monitor.failure is not None else log.end_detail
     if log.end_reason == "stalled":
         end_detail = f"nothing moved for {STALL_S:g} s (a deadlock) before the time limit"
     evaluation = evaluate(
@@ -383,4 +385,5 @@ def run_trial(
         block_events=events,
         warmup_ms={r: float(ms) for r, ms in zip(perturbed.robot_ids, log.warmup_ms, strict=True)},
         controller_statuses={r: dict(c) for r, c in zip(perturbed.robot_ids, log.statuses, strict=True)},
+        fallbacks={r: int(c) for r, c in zip(perturbed.robot_ids, log.fallbacks, strict=True)},
     )
