@@ -2,7 +2,7 @@
 
     python benchmarks/bench_control.py [--repeat 3] [--duration 4] [--json]
 
-Each repeat runs :func:`pushr.control.bench.bench_controller` (4 robots, 3 neighbours each, 50 Hz, 10 warm-up
+Each repeat runs :func:`experiments.studies.bench.bench_controller` (4 robots, 3 neighbours each, 50 Hz, 10 warm-up
 calls per robot not counted); the figures are the median over repeats of each repeat's median / p95.  The
 time is the controller's own ``Diagnostics.solve_ms``: the whole call (reference and limits, problem update,
 solve).  Targets (issue 6): sampling < 0.5 ms, OSQP LTV < 2 ms, CasADi NMPC (1.5 s horizon, warm) < 15 ms.
@@ -16,7 +16,7 @@ import platform
 
 import numpy as np
 
-from pushr.control.bench import bench_controller
+from experiments.studies.bench import bench_controller
 from pushr.control.factory import CONTROLLERS
 
 TARGETS_MS = {"sampling": 0.5, "gp": 0.5, "ltv": 2.0, "nmpc": 15.0, "pushing-nmpc": 20.0}

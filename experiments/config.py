@@ -19,11 +19,23 @@
       time_limit: null        # s; default 2x the makespan + 20 s
       planning_time_limit: 60 # s
       weights: {a_cte: 200, a_time: 20, a_col: 15}   # the sampling MPC's cost weights
+      controller: pushing-nmpc  # the systems' controller swapped for this one (default: each system's own)
+      controller_options: {mu: 0.25, d_safe: 0.4}   # its options (pushr.control.factory.OPTIONS)
+      plan_steer: 0.17        # rad: the planner's pushing steering limit (default the paper's 0.17)
+      settle_s: 3.0           # s run past the makespan (study: tracking)
+      hold: {car2: 6.0}       # s each robot is held stopped at the start (study: tracking)
+
+``study`` (optional): ``trial`` (default: whole trials of the pipeline), ``push`` (the same trials, storing the
+pushing figures of ``pushr mpc compare-push`` as well) or ``tracking`` (``pushr mpc compare``: one controller
+per robot on the scenario's nominal plan, no blocks; ``systems: [tracking]``, ``overrides.controller`` needed).
+:mod:`experiments.studies` defines what each records.
 
 A trial is identified by (config hash, scenario, system, plant, seed). The config hash covers what changes a
-trial's outcome -- the plant and the overrides -- and not the lists of systems and scenarios, the number of
-trials or the name: the quick ablation's trials are the first five of the full one's, and extending a run with
-more trials or systems resumes it.
+trial's outcome -- the plant, the overrides and the study -- and not the lists of systems and scenarios, the
+number of trials or the name: the quick ablation's trials are the first five of the full one's, and extending a
+run with more trials or systems resumes it.  Overrides at their defaults that were added after the first
+release (``controller`` ... ``plan_sha``) and the ``trial`` study are left out of the hash, so the hashes of
+the stores written before are unchanged.
 """
 
 from __future__ import annotations
@@ -41,6 +53,8 @@ from pushr.util.strict_yaml import check_keys, integer, load_yaml, mapping, numb
 
 FORMAT = "pushr-experiment/1"
 PLANTS = ("kinematic", "pybullet")
+STUDIES = ("trial", "push", "tracking")  # experiments.studies: what a trial runs and records
+TRACKING = "tracking"  # the one "system" of a tracking study: the plan tracked by overrides.controller
 WEIGHT_KEYS = ("a_cte", "a_time", "a_col")  # the sampling MPC's cost weights an override may set
 CONFIG_DIR = Path(__file__).parent / "configs"
 
@@ -61,14 +75,36 @@ class Overrides:
     time_limit: float | None = None
     planning_time_limit: float = 60.0
     weights: dict[str, float] = field(default_factory=dict)
+    # Added later: left out of as_dict (so of the hash and the stored row) while at their defaults.
+    controller: str | None = None  # the systems' controller swapped for this one (pushr.control.factory name)
+    controller_options: dict[str, Any] = field(default_factory=dict)  # its options (control.factory.OPTIONS)
+    plan_steer: float | None = None  # rad: the planner's pushing steering limit (default PlannerConfig's)
+    settle_s: float = 3.0  # s: a tracking trial runs this long past the plan's makespan
+    hold: dict[str, float] = field(default_factory=dict)  # s: robots held stopped at the start (tracking)
+    plan_sha: str | None = None  # a tracking trial's given plan (None: the scenario's nominal plan)
 
     def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        out = asdict(self)
+        for name, default in LATER_DEFAULTS.items():
+            if out[name] == default:
+                del out[name]
+        return out
+
+
+LATER_DEFAULTS: dict[str, Any] = {
+    "controller": None,
+    "controller_options": {},
+    "plan_steer": None,
+    "settle_s": 3.0,
+    "hold": {},
+    "plan_sha": None,
+}
 
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One trial to run: where the results store keys it, and what it needs."""
+    """One trial to run: where the results store keys it, and what it needs (``plan``: a tracking trial's
+    plan document, ``pushr-plan/1``, when given rather than planned; not part of the key: ``plan_sha`` is)."""
 
     config_hash: str
     scenario: str
@@ -76,6 +112,8 @@ class TrialSpec:
     plant: str
     seed: int
     overrides: Overrides
+    study: str = "trial"
+    plan: Any = field(default=None, compare=False, repr=False)
 
     @property
     def key(self) -> tuple[str, str, str, str, int]:
@@ -92,11 +130,17 @@ class ExperimentConfig:
     first_seed: int = 0
     overrides: Overrides = field(default_factory=Overrides)
     description: str = ""
+    study: str = "trial"
+    plan: Any = field(default=None, compare=False, repr=False)  # a tracking study's given plan (TrialSpec.plan)
 
     @property
     def config_hash(self) -> str:
-        """sha256 (first 16 hex digits) of the canonical JSON of the plant and the overrides."""
-        blob = json.dumps({"plant": self.plant, "overrides": self.overrides.as_dict()}, sort_keys=True)
+        """sha256 (first 16 hex digits) of the canonical JSON of the plant, the overrides and the study (the
+        ``trial`` study left out: the hashes of the first release)."""
+        doc: dict[str, Any] = {"plant": self.plant, "overrides": self.overrides.as_dict()}
+        if self.study != "trial":
+            doc["study"] = self.study
+        blob = json.dumps(doc, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def subset(self, systems: Sequence[str] | None = None, scenarios: Sequence[str] | None = None) -> ExperimentConfig:
@@ -123,7 +167,7 @@ class ExperimentConfig:
         n = self.trials if trials is None else trials
         h = self.config_hash
         return [
-            TrialSpec(h, scenario, system, self.plant, seed, self.overrides)
+            TrialSpec(h, scenario, system, self.plant, seed, self.overrides, self.study, self.plan)
             for seed in range(self.first_seed, self.first_seed + n)
             for scenario in self.scenarios
             for system in self.systems
@@ -143,16 +187,21 @@ def _overrides(data: Any, where: str) -> Overrides:
         "time_limit",
         "planning_time_limit",
         "weights",
+        "controller",
+        "controller_options",
+        "plan_steer",
+        "settle_s",
+        "hold",
     )
     check_keys(m, where, optional=fields, error=ConfigError)
     out: dict[str, Any] = {}
-    for name in ("sim_mu", "planner_mu", "time_limit"):
+    for name in ("sim_mu", "planner_mu", "time_limit", "plan_steer"):
         if m.get(name) is not None:
             value = number(m[name], f"{where}.{name}", ConfigError)
             if value <= 0:
                 raise ConfigError(f"{where}.{name}", f"must be > 0, got {value:g}")
             out[name] = value
-    for name in ("start_noise", "noise_scale"):
+    for name in ("start_noise", "noise_scale", "settle_s"):
         if name in m:
             value = number(m[name], f"{where}.{name}", ConfigError)
             if value < 0:
@@ -175,6 +224,25 @@ def _overrides(data: Any, where: str) -> Overrides:
                 raise ConfigError(f"{where}.weights.{k}", f"must be a finite number >= 0, got {value:g}")
             weights[str(k)] = value
         out["weights"] = weights
+    if m.get("controller") is not None:
+        from pushr.control.factory import CONTROLLERS
+
+        name = text(m["controller"], f"{where}.controller", ConfigError)
+        if name not in CONTROLLERS:
+            raise ConfigError(f"{where}.controller", f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+        out["controller"] = name
+    if m.get("controller_options") is not None:
+        # checked where the controller is built (make_controller: a one-line error naming options.KEY)
+        options = mapping(m["controller_options"], f"{where}.controller_options", ConfigError)
+        out["controller_options"] = {str(k): v for k, v in options.items()}
+    if m.get("hold") is not None:
+        hold = {}
+        for robot, v in mapping(m["hold"], f"{where}.hold", ConfigError).items():
+            value = number(v, f"{where}.hold.{robot}", ConfigError)
+            if value < 0:
+                raise ConfigError(f"{where}.hold.{robot}", f"must be >= 0 s, got {value:g}")
+            hold[str(robot)] = value
+        out["hold"] = hold
     return Overrides(**out)
 
 
@@ -188,16 +256,20 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
         m,
         where,
         required=("format", "name", "systems", "scenarios", "plant", "trials"),
-        optional=("description", "first_seed", "overrides"),
+        optional=("description", "first_seed", "overrides", "study"),
         error=ConfigError,
     )
     if m["format"] != FORMAT:
         raise ConfigError("format", f"expected {FORMAT!r}, got {m['format']!r}")
     name = text(m["name"], "name", ConfigError)
+    study = text(m.get("study", "trial"), "study", ConfigError)
+    if study not in STUDIES:
+        raise ConfigError("study", f"unknown study {study!r}; choose from {', '.join(STUDIES)}")
+    known_systems = (TRACKING,) if study == TRACKING else tuple(SYSTEMS)
     systems = tuple(text(s, f"systems[{i}]", ConfigError) for i, s in enumerate(sequence(m["systems"], "systems")))
     for i, s in enumerate(systems):
-        if s not in SYSTEMS:
-            raise ConfigError(f"systems[{i}]", f"unknown system {s!r}; choose from {', '.join(SYSTEMS)}")
+        if s not in known_systems:
+            raise ConfigError(f"systems[{i}]", f"unknown system {s!r}; choose from {', '.join(known_systems)}")
     scenarios = tuple(
         text(s, f"scenarios[{i}]", ConfigError) for i, s in enumerate(sequence(m["scenarios"], "scenarios"))
     )
@@ -216,8 +288,11 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
     trials = integer(m["trials"], "trials", ConfigError, minimum=1)
     first_seed = integer(m.get("first_seed", 0), "first_seed", ConfigError, minimum=0)
     description = text(m.get("description", ""), "description", ConfigError, single_line=False)
+    overrides = _overrides(m.get("overrides"), "overrides")
+    if study == TRACKING and overrides.controller is None:
+        raise ConfigError("overrides.controller", "a tracking study needs the controller that tracks the plan")
     return ExperimentConfig(
-        name, systems, scenarios, plant, trials, first_seed, _overrides(m.get("overrides"), "overrides"), description
+        name, systems, scenarios, plant, trials, first_seed, overrides, description, study
     )
 
 
@@ -240,6 +315,9 @@ def load_config(path_or_name: str) -> ExperimentConfig:
 __all__ = [
     "CONFIG_DIR",
     "FORMAT",
+    "LATER_DEFAULTS",
+    "STUDIES",
+    "TRACKING",
     "ConfigError",
     "ExperimentConfig",
     "Overrides",

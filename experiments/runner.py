@@ -5,7 +5,12 @@ run resumes where it stopped, and each finished trial is stored at once in its o
 process is the only writer).  Work is sent out in *groups*: the trials of one (scenario, seed) whose systems
 share assignment and planning (``gp`` and ``gp-ca``: :func:`pushr.trial.run.plan_key`) plan once and execute
 twice -- exact, since the plan depends on nothing else.  Plans are not shared across seeds: each seed
-perturbs the starts differently.
+perturbs the starts differently.  :func:`run_experiments` runs several configs as one (a study's cells, e.g.
+``pushr mpc compare-push``'s controllers and frictions): their trials of one (scenario, seed) share the plan
+too when nothing the planner reads differs (:func:`plan_group`).
+
+What a trial runs and records is its config's *study* (:mod:`experiments.studies`): ``trial`` and ``push``
+run the pipeline (``push`` also stores the pushing figures), ``tracking`` a controller on a given plan.
 
 Backends: ``local`` -- a process pool of ``workers`` processes (default: every core; 1 runs in this process)
 that stop with the runner, on an interrupt and on a ``kill -9`` (:mod:`pushr.util.pool`);
@@ -30,8 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from experiments.config import ExperimentConfig, TrialSpec
-from experiments.store import ResultsStore
+from experiments.config import TRACKING, ExperimentConfig, TrialSpec
+from experiments.store import KEY, ResultsStore
+from experiments.studies import push_figures, tracking_trial
 from pushr.util.errors import FieldError
 from pushr.util.pool import worker_pool
 from pushr.util.progress import Progress
@@ -78,6 +84,8 @@ def trial_config(spec: TrialSpec) -> Any:
         from pushr.models.push_steering import usable_push_steer
 
         planner = replace(planner, steer_push=usable_push_steer(o.planner_mu, planner.car))
+    if o.plan_steer is not None:
+        planner = replace(planner, steer_push=o.plan_steer)
     noise = None
     if o.noise_scale != 1.0:
         base = PlantNoise()
@@ -93,6 +101,7 @@ def trial_config(spec: TrialSpec) -> Any:
         planner=planner,
         planning_time_limit=o.planning_time_limit,
         weights=o.weights or None,
+        controller_options=o.controller_options or None,
     )
 
 
@@ -139,19 +148,27 @@ def _commit() -> str:
 
 
 def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
-    """Run trials of one (scenario, seed, plant, overrides), planning once per :func:`pushr.trial.run.plan_key`.
+    """Run the trials of one :func:`plan_group`, planning once per :func:`pushr.trial.run.plan_key`.
 
     Returns one store row per spec.  A top-level function: process pools and Ray pickle it by name."""
     from pushr.trial.run import plan_key, prepare_trial, run_trial
-    from pushr.trial.systems import get_system
 
     rows = []
     prepared: dict[Any, Any] = {}
     host = f"{socket.gethostname()}:{os.getpid()}"
     versions = _versions()
     for spec in specs:
+        stamp = {
+            "overrides": spec.overrides.as_dict(),
+            "versions": versions,
+            "host": host,
+        }
+        if spec.study == TRACKING:
+            row = tracking_trial.run_spec(spec)
+            rows.append(row | stamp | {"finished_at": datetime.now(UTC).isoformat(timespec="seconds")})
+            continue
         scenario = _scenario(spec.scenario)
-        system = get_system(spec.system)
+        system = _system(spec)
         config = trial_config(spec)
         key = plan_key(system)
         if key not in prepared:
@@ -175,24 +192,40 @@ def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
                 "assignment": summary["assignment"],
                 "planning_s": summary["planning_s"],
                 "wall_s": summary["wall_s"],
-                "overrides": spec.overrides.as_dict(),
-                "versions": versions,
-                "host": host,
+                **stamp,
                 "finished_at": datetime.now(UTC).isoformat(timespec="seconds"),
+                "study_metrics": push_figures.figures(result) if spec.study == "push" else {},
             }
         )
     return rows
 
 
-def groups_of(specs: Sequence[TrialSpec]) -> list[list[TrialSpec]]:
-    """Specs grouped by what can share a plan, in the order of their first member."""
-    from pushr.trial.run import plan_key
+def _system(spec: TrialSpec) -> Any:
+    """The spec's system, its controller swapped for ``overrides.controller`` if one is set."""
     from pushr.trial.systems import get_system
 
+    return get_system(spec.system, spec.overrides.controller)
+
+
+def plan_group(spec: TrialSpec) -> tuple[Any, ...]:
+    """What a trial's plan depends on: trials that agree on it may share one plan exactly.  The scenario, the
+    seed, the system's assignment and planning (:func:`pushr.trial.run.plan_key`) and the overrides the planner
+    reads -- not the plant, the controller or the frictions in the simulator.  A tracking trial shares
+    nothing (its plan is given)."""
+    from pushr.trial.run import plan_key
+
+    if spec.study == TRACKING:
+        return (spec.config_hash, spec.scenario, spec.seed, spec.system)
+    o = spec.overrides
+    planner = (o.start_noise, o.planner_mu, o.plan_steer, o.planning_time_limit)
+    return (spec.scenario, spec.seed, plan_key(_system(spec)), planner)
+
+
+def groups_of(specs: Sequence[TrialSpec]) -> list[list[TrialSpec]]:
+    """Specs grouped by what can share a plan (:func:`plan_group`), in the order of their first member."""
     out: dict[Any, list[TrialSpec]] = {}
     for spec in specs:
-        k = (spec.config_hash, spec.scenario, spec.plant, spec.seed, plan_key(get_system(spec.system)))
-        out.setdefault(k, []).append(spec)
+        out.setdefault(plan_group(spec), []).append(spec)
     return list(out.values())
 
 
@@ -270,6 +303,28 @@ def run_experiment(
     on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> RunSummary:
     """Run every trial of ``config`` not yet in the store at ``db``; see the module docstring."""
+    return run_experiments([config], db, trials, workers, backend, ray_address, progress, on_row)
+
+
+def run_experiments(
+    configs: Sequence[ExperimentConfig],
+    db: str,
+    trials: int | None = None,
+    workers: int | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
+    progress: bool = True,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+    on_done: Callable[[dict[str, Any]], None] | None = None,
+) -> RunSummary:
+    """Run every trial of ``configs`` not yet in the store at ``db``, as one run: seed-major over all of them
+    (then in the order of the configs; a trial two configs share runs once), plans shared where exact
+    (:func:`groups_of`).
+
+    ``on_row(row)`` after each trial is stored; ``on_done(row)`` first, for each trial found in the store (in
+    the order of the trials).  The summary's ``config``/``config_hash`` are the first config's."""
+    if not configs:
+        raise ValueError("run_experiments needs at least one config")
     if backend not in BACKENDS:
         raise FieldError("--backend", f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
     if trials is not None and trials < 1:
@@ -282,10 +337,20 @@ def run_experiment(
     if backend == "ray":
         _import_ray()  # before the store is created: bad input writes nothing
     started = time.perf_counter()
-    specs = config.trial_specs(trials)
+    config = configs[0]
+    unique: dict[tuple[Any, ...], TrialSpec] = {}
+    for c in configs:
+        for s in c.trial_specs(trials):
+            unique.setdefault(s.key, s)  # a trial two configs share runs once
+    specs = sorted(unique.values(), key=lambda s: s.seed)  # stable: seed-major, then the configs' order
     with ResultsStore(db) as store:
-        done = store.done_keys(config.config_hash)
+        done = set().union(*(store.done_keys(h) for h in dict.fromkeys(c.config_hash for c in configs)))
         todo = [s for s in specs if s.key not in done]
+        if on_done is not None and len(todo) < len(specs):
+            stored = {tuple(r[k] for k in KEY): r for h in {s.config_hash for s in specs} for r in store.rows(h)}
+            for s in specs:
+                if s.key in done:
+                    on_done(stored[s.key])
         groups = groups_of(todo)
         failures = ran = 0
         stream = _local(groups, n_workers) if backend == "local" else _ray(groups, n_workers, ray_address)
@@ -316,4 +381,13 @@ def run_experiment(
     )
 
 
-__all__ = ["BACKENDS", "RunSummary", "groups_of", "run_experiment", "run_group", "trial_config"]
+__all__ = [
+    "BACKENDS",
+    "RunSummary",
+    "groups_of",
+    "plan_group",
+    "run_experiment",
+    "run_experiments",
+    "run_group",
+    "trial_config",
+]

@@ -1,6 +1,6 @@
 """The results store: an SQLite database with one row per trial, written in a transaction as each trial finishes.
 
-Schema (``SCHEMA_VERSION`` 1; docs/experiments.md):
+Schema (``SCHEMA_VERSION`` 2; docs/experiments.md):
 
 ``trials``  -- primary key (config_hash, scenario, system, plant, seed)
 
@@ -26,9 +26,11 @@ overrides          TEXT     JSON of the overrides the trial ran with
 versions           TEXT     JSON {pushr, commit, python, numpy, platform}
 host               TEXT     where it ran (hostname:pid)
 finished_at        TEXT     UTC ISO 8601
+study_metrics      TEXT     JSON: a study's own per-trial figures ({} for a plain trial; experiments.studies)
 =================  =======  =================================================================================
 
-``meta`` -- (key TEXT PRIMARY KEY, value TEXT): ``schema_version``.
+``meta`` -- (key TEXT PRIMARY KEY, value TEXT): ``schema_version``.  A version 1 store (without
+``study_metrics``) is upgraded in place when opened: the column is added, its trials read ``{}``.
 
 Durability: WAL journal, one transaction per trial (``INSERT OR IGNORE`` on the primary key), so a killed
 runner loses at most the trials in flight and a re-run never stores a trial twice.
@@ -44,7 +46,7 @@ from typing import Any
 
 from pushr.util.errors import FieldError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 KEY = ("config_hash", "scenario", "system", "plant", "seed")
 COLUMNS = (
     *KEY,
@@ -62,8 +64,10 @@ COLUMNS = (
     "versions",
     "host",
     "finished_at",
+    "study_metrics",
 )
-JSON_COLUMNS = ("block_errors_m", "tracking_error_m", "assignment", "overrides", "versions")
+JSON_COLUMNS = ("block_errors_m", "tracking_error_m", "assignment", "overrides", "versions", "study_metrics")
+OPTIONAL = {"study_metrics": {}}  # columns a row may leave out (their value when it does)
 
 _CREATE = """
 CREATE TABLE IF NOT EXISTS trials (
@@ -86,6 +90,7 @@ CREATE TABLE IF NOT EXISTS trials (
     versions TEXT NOT NULL,
     host TEXT NOT NULL DEFAULT '',
     finished_at TEXT NOT NULL,
+    study_metrics TEXT NOT NULL DEFAULT '{}',
     PRIMARY KEY (config_hash, scenario, system, plant, seed)
 );
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -109,12 +114,20 @@ class ResultsStore:
             if row is None:
                 with self.conn:
                     self.conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            elif int(row[0]) == 1:
+                self._upgrade_from_1()
             elif int(row[0]) != SCHEMA_VERSION:
                 raise FieldError(
                     field, f"'{self.path}' has schema version {row[0]}, this pushr writes {SCHEMA_VERSION}"
                 )
         except sqlite3.DatabaseError as exc:
             raise FieldError(field, f"'{self.path}' is not a usable SQLite database: {exc}") from None
+
+    def _upgrade_from_1(self) -> None:
+        """Version 1 -> 2: the ``study_metrics`` column, ``{}`` for the trials stored before."""
+        with self.conn:
+            self.conn.execute("ALTER TABLE trials ADD COLUMN study_metrics TEXT NOT NULL DEFAULT '{}'")
+            self.conn.execute("UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),))
 
     def close(self) -> None:
         self.conn.close()
@@ -134,7 +147,10 @@ class ResultsStore:
 
     def add(self, row: Mapping[str, Any]) -> bool:
         """Store one trial in its own transaction; False if it was already there (never stored twice)."""
-        values = [json.dumps(row[c], sort_keys=True) if c in JSON_COLUMNS else row.get(c) for c in COLUMNS]
+        values = [
+            json.dumps(row[c] if c in row else OPTIONAL[c], sort_keys=True) if c in JSON_COLUMNS else row.get(c)
+            for c in COLUMNS
+        ]
         values[COLUMNS.index("success")] = int(bool(row["success"]))
         with self.conn:
             cur = self.conn.execute(

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
-from pushr.control.synthetic import phase_limits, plan_from_arcs
+from experiments.studies.synthetic import phase_limits, plan_from_arcs
 from pushr.models.car import CarParams
 from pushr.models.kinematics import step
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pushr.sim.compare import RUN_KEYS, SUMMARY_KEYS
+from experiments.studies.tracking import RUN_KEYS, SUMMARY_KEYS
 
 BENCH_KEYS = {"controller", "solve_ms_median", "solve_ms_p95"}
 

@@ -112,7 +112,7 @@ class SwallowsInterrupts:
 
 def test_the_executor_stops_on_an_interrupt_its_controller_swallowed() -> None:
     from pushr.control.factory import make_controller
-    from pushr.control.synthetic import plan_from_arcs
+    from experiments.studies.synthetic import plan_from_arcs
     from pushr.models.car import CarParams
     from pushr.sim.executor import execute
     from pushr.sim.plant import KinematicPlant

@@ -319,7 +319,7 @@ def test_a_late_robot_finishes_its_push_before_backing_off(name: str) -> None:
     5 cm short of a push's end for good, its block 21 cm from the goal)."""
     from pushr.control.factory import make_controller
     from pushr.control.horizon import forward_stretch_end, horizon_reference
-    from pushr.control.synthetic import plan_from_arcs
+    from experiments.studies.synthetic import plan_from_arcs
 
     plan = plan_from_arcs((0.0, 0.0, 0.0), [(1.2, 0.0, "push"), (-0.6, 0.0, "backoff")])
     ref = Reference(plan)

@@ -16,7 +16,7 @@ from hardware_io.onboard import OnboardLoop
 from hardware_io.vesc.fake import FakeVesc
 from hardware_io.vesc.link import VescDriver, VescLink
 from pushr.control.factory import make_controller
-from pushr.control.synthetic import plan_from_arcs
+from experiments.studies.synthetic import plan_from_arcs
 from pushr.models.kinematics import step
 
 DT = 0.02

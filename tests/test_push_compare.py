@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from pushr.control.factory import make_controller
-from pushr.control.synthetic import plan_from_arcs
+from experiments.studies.synthetic import plan_from_arcs
 from pushr.metrics.trial import GOAL_TOLERANCE
 from pushr.models.car import CarParams
 from pushr.sim.blocks import BlockPhysics

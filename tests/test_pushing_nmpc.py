@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pushr.control.pushing_nmpc import PushingNMPC
-from pushr.control.synthetic import plan_from_arcs
+from experiments.studies.synthetic import plan_from_arcs
 from pushr.models.car import CarParams
 
 from .control_helpers import closed_loop

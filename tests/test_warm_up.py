@@ -13,8 +13,8 @@ import pytest
 
 from pushr.control.base import Command, Diagnostics, Observation, RobotPlan, start_observation, warm_up
 from pushr.control.factory import CONTROLLERS, make_controller
-from pushr.control.synthetic import plan_from_arcs
-from pushr.sim.compare import run_controller
+from experiments.studies.synthetic import plan_from_arcs
+from experiments.studies.tracking_trial import run_controller
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant
 

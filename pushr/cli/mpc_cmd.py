@@ -1,4 +1,6 @@
-"""``pushr mpc compare`` (controllers closed loop on a scenario's plan) and ``pushr mpc bench`` (solve times)."""
+"""``pushr mpc compare`` (controllers closed loop on a scenario's plan), ``pushr mpc compare-push`` (whole trials,
+the clip against the pushing NMPC) -- both experiments of :mod:`experiments.studies`, stored in the results store
+and resumed from it -- and ``pushr mpc bench`` (solve times)."""
 
 from __future__ import annotations
 
@@ -16,8 +18,23 @@ from pushr.util.progress import Progress
 
 DEFAULT_COMPARE = "sampling,nmpc,ltv,gp,nhttc"
 DEFAULT_BENCH = "sampling,gp,nmpc,ltv,ltv-cvxpy,nhttc"
-PUSH_COMPARE = "sampling,pushing-nmpc"  # pushr.sim.push_compare.PUSH_CONTROLLERS (not imported: --help stays fast)
+PUSH_COMPARE = "sampling,pushing-nmpc"  # experiments.studies.push_compare.PUSH_CONTROLLERS (not imported: fast --help)
 DEFAULT_D_SAFE = 0.4  # m: compare-push's NMPC distance between body centres (docs/mpc.md: 0.6 fails S4.b)
+
+
+def _add_store_flags(p: argparse.ArgumentParser) -> None:
+    """--db and the runner's --workers, --backend, --ray-address (as ``pushr experiment run``'s)."""
+    from pushr.cli.experiment_cmd import DEFAULT_DB
+
+    p.add_argument(
+        "--db",
+        default=DEFAULT_DB,
+        metavar="RESULTS.sqlite",
+        help=f"results store the runs go to and are reused from (default {DEFAULT_DB}, as pushr experiment run's)",
+    )
+    p.add_argument("--workers", type=int, default=1, metavar="N", help="processes (local) or CPUs (local Ray) (1)")
+    p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool (default) or Ray")
+    p.add_argument("--ray-address", metavar="ADDR", help="an existing Ray cluster (default: start a local one)")
 
 
 def register(groups: Any) -> None:
@@ -29,9 +46,10 @@ def register(groups: Any) -> None:
         "compare",
         help="run controllers closed loop on a scenario's plan (kinematic plant, noise, 1-step delay)",
         description="Plan SCENARIO (ECBS-TA + CL-CBS, or take --plan), then run each controller on every robot "
-        "against a seeded kinematic plant and report tracking, timing, distance and solve-time figures. Ctrl-C or "
-        "SIGTERM stops it at once, prints the controllers that finished (and writes their --csv rows) and the "
-        "--controllers that finishes the rest.",
+        "against a seeded kinematic plant and report tracking, timing, distance and solve-time figures. Each run "
+        "is stored in --db as it finishes and reused from there (an experiment: pushr experiment tables reads it; "
+        "delete the store or choose another --db to measure again). Ctrl-C, SIGTERM or a kill stops it at once; "
+        "it prints the controllers that finished (and writes their --csv rows), and the same command resumes.",
         epilog="Exit status: 0 when done, 2 for bad input, 130 after Ctrl-C, 143 after SIGTERM.",
     )
     add_scenario_argument(p)
@@ -54,6 +72,7 @@ def register(groups: Any) -> None:
         metavar="ROBOT:S",
         help="hold ROBOT stopped for S seconds at the start, unknown to its controller (repeatable): it runs late",
     )
+    _add_store_flags(p)
     p.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
     add_json_flag(p)
     p.set_defaults(handler=cmd_compare)
@@ -64,9 +83,11 @@ def register(groups: Any) -> None:
         description="Run SCENARIO with the PuSHR pipeline (ECBS-TA, CL-CBS) once per seed and controller, the "
         "blocks' friction in the simulator set to --sim-mu while the pushing NMPC assumes --assumed-mu; report per "
         "controller and simulator friction: success, block final error (mean/max), block slip along the bumper "
-        "(max), lost blocks, makespan and solve time per call. Seeds share one plan across controllers.",
+        "(max), lost blocks, makespan and solve time per call. Seeds share one plan across controllers. Each "
+        "trial is stored in --db as it finishes and reused from there (an experiment: pushr experiment tables reads "
+        "it), so the same command resumes after Ctrl-C, SIGTERM or a kill.",
         epilog="Exit status: 0 when the trials ran (failed trials are results), 2 for bad input, 130 after Ctrl-C, "
-        "143 after SIGTERM (with --runs, the same command resumes).",
+        "143 after SIGTERM (the same command resumes).",
     )
     add_scenario_argument(c)
     c.add_argument(
@@ -115,8 +136,9 @@ def register(groups: Any) -> None:
     c.add_argument(
         "--runs",
         metavar="RUNS.jsonl",
-        help="append one record per trial to this file and reuse the trials already in it (resume an interrupted run)",
+        help="also append one JSON record per trial run to this file (the trials are stored, and reused, in --db)",
     )
+    _add_store_flags(c)
     c.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
     add_json_flag(c)
     c.set_defaults(handler=cmd_compare_push)
@@ -189,8 +211,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise FieldError("--settle", f"must be >= 0 s, got {args.settle:g}")
     if args.delay_steps < 0:
         raise FieldError("--delay-steps", f"must be >= 0, got {args.delay_steps}")
-    from pushr.sim.compare import RUN_KEYS, compare_controllers, plan_sha, summarize
-    from pushr.sim.plant import PlantNoise
+    from experiments.studies.tracking import compare_controllers, summarize
+    from experiments.studies.tracking_trial import RUN_KEYS, plan_sha
 
     plan = _plan(args)
     hold = _holds(args.hold, plan)
@@ -199,33 +221,42 @@ def cmd_compare(args: argparse.Namespace) -> int:
     runs_total = len(names) * args.seeds
     bar = Progress(steps * runs_total, "step", "mpc compare", not args.no_progress, note=f"0/{runs_total} runs done")
     sha = plan_sha(plan)
-    run_rows: list[dict[str, Any]] = []
     finished: list[Any] = []
 
-    def on_run(result: Any) -> None:
-        run_rows.append({"scenario": scenario, **result.row(sha)})
+    def on_run(result: Any, reused: bool) -> None:
         finished.append(result)
-        bar.set_note(f"{len(finished)}/{runs_total} runs done, last {result.controller} seed {result.seed}")
+        again = " (reused)" if reused else ""
+        bar.set_note(f"{len(finished)}/{runs_total} runs done, last {result.controller} seed {result.seed}{again}")
+        bar.update(steps)
+
+    def run_rows(runs: list[Any]) -> list[dict[str, Any]]:
+        ordered = sorted(runs, key=lambda r: (names.index(r.controller), r.seed))
+        return [{"scenario": scenario, **r.row(sha)} for r in ordered]
 
     try:
         with bar:
-            rows, _ = compare_controllers(
+            rows, runs = compare_controllers(
+                args.scenario,
                 plan,
                 names,
                 args.seeds,
-                args.settle,
-                PlantNoise.none() if args.no_noise else None,
-                args.delay_steps,
-                on_step=lambda _k: bar.update(1),
-                on_run=on_run,
+                args.db,
+                given=bool(args.plan),
+                settle_s=args.settle,
+                noise_scale=0.0 if args.no_noise else 1.0,
+                delay_steps=args.delay_steps,
                 hold=hold,
+                on_run=on_run,
+                workers=args.workers,
+                backend=args.backend,
+                ray_address=args.ray_address,
             )
     except KeyboardInterrupt as exc:
         # keep what finished: the rows of the controllers whose every seed ran, and every finished run's CSV row
         complete = [n for n in names if sum(r.controller == n for r in finished) == args.seeds]
         rest = [n for n in names if n not in complete]
-        if args.csv and run_rows:
-            _write_csv(args.csv, run_rows, RUN_KEYS)
+        if args.csv and finished:
+            _write_csv(args.csv, run_rows(finished), RUN_KEYS)
         if complete:
             partial = [summarize([r for r in finished if r.controller == n]) | {"scenario": scenario} for n in complete]
             if args.json:
@@ -233,16 +264,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
             else:
                 _print_compare(partial, plan, scenario, args.seeds)
         kept = f"{len(finished)}/{runs_total} runs finished"
-        if args.csv and run_rows:
+        if args.csv and finished:
             kept += f" (their rows are in {args.csv})"
         print(
             f"pushr: interrupted; {kept}; to finish, run the same command with --controllers {','.join(rest)}"
-            + (" and another --csv" if args.csv and run_rows else ""),
+            + (" and another --csv" if args.csv and finished else "")
+            + f" (the finished runs are stored in {args.db}: the same command resumes)",
             file=sys.stderr,
         )
         return interrupt.exit_code(exc)
     if args.csv:
-        _write_csv(args.csv, run_rows, RUN_KEYS)
+        _write_csv(args.csv, run_rows(runs), RUN_KEYS)
     for row in rows:
         row["scenario"] = scenario
     if args.json:
@@ -287,14 +319,13 @@ def _mu_list(text: str) -> list[float]:
 def cmd_compare_push(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from experiments.studies import push_compare
     from pushr.control.factory import parse_controller_list
     from pushr.models.scenario_io import load_scenario
     from pushr.trial.run import SIMS
 
     names = parse_controller_list(args.controllers)
-    for name in names:
-        if name == "nhttc":
-            raise FieldError("--controllers", "nhttc tracks no plan; compare-push compares plan trackers")
+    push_compare.check_controllers(names)
     sim_mus = _mu_list(args.sim_mu)
     if not (math.isfinite(args.assumed_mu) and args.assumed_mu > 0.0):
         raise FieldError("--assumed-mu", f"must be > 0, got {args.assumed_mu:g}")
@@ -316,7 +347,6 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
     runs_path = Path(args.runs) if args.runs else None
     if runs_path is not None and runs_path.is_dir():
         raise FieldError("--runs", f"{runs_path} is a directory")
-    from pushr.sim.push_compare import compare_push
 
     d_safe = None if args.trust_plan else (args.d_safe if args.d_safe is not None else DEFAULT_D_SAFE)
     total = args.seeds * len(sim_mus) * len(names)
@@ -328,12 +358,13 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
 
     try:
         with bar:
-            rows, _ = compare_push(
-                scenario,
+            rows, _ = push_compare.compare_push(
+                args.scenario,
                 names,
                 sim_mus,
                 args.assumed_mu,
-                range(args.seeds),
+                args.seeds,
+                args.db,
                 args.sim,
                 args.clip,
                 args.plan_steer,
@@ -341,12 +372,13 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
                 on_trial,
                 avoidance=not args.trust_plan,
                 d_safe=d_safe,
+                workers=args.workers,
+                backend=args.backend,
+                ray_address=args.ray_address,
             )
     except KeyboardInterrupt as exc:
-        if runs_path is not None:
-            how = f"the {bar.done} finished trials are in {runs_path}: run the same command to resume"
-        else:
-            how = f"{bar.done}/{total} trials had finished and are lost: add --runs FILE to make a run resumable"
+        also = f" (and their records in {runs_path})" if runs_path is not None else ""
+        how = f"the {bar.done} finished trials are in {args.db}{also}: run the same command to resume"
         print(f"pushr: interrupted; {how}", file=sys.stderr)
         return interrupt.exit_code(exc)
     if args.json:
@@ -373,8 +405,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
         )
         if r["failures"]:
             print(f"{'':<13} failures: " + ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())))
-    if runs_path is not None:
-        print(f"trials in {runs_path}")
+    print(f"trials in {args.db}" + (f" and {runs_path}" if runs_path is not None else ""))
     return 0
 
 
@@ -395,7 +426,7 @@ def _m(value: float | None) -> str:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from pushr.control.bench import bench_controllers
+    from experiments.studies.bench import bench_controllers
     from pushr.control.factory import parse_controller_list
 
     names = parse_controller_list(args.controllers)

@@ -1,4 +1,4 @@
-"""Hand-made robot plans (straight lines, arcs, their sequences): for tests, benchmarks and demos of controllers.
+"""Hand-made robot plans (straight lines, arcs, their sequences): for ``pushr mpc bench``, tests and demos.
 
 A planner's plan is ``pushr-plan/1`` (:meth:`RobotPlan.from_plan`); these build the same :class:`RobotPlan`
 directly from a list of constant-curvature pieces driven at constant speed on the plan's 0.5 s grid.
@@ -12,18 +12,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from pushr.control.base import PhaseLimits, RobotPlan
+from pushr.control.limits import phase_limits
 from pushr.models.car import CarParams
 from pushr.models.kinematics import arc_step
-
-
-def phase_limits(car: CarParams) -> dict[str, PhaseLimits]:
-    """The planner's phase profiles for ``car``: approach and backoff may reverse, push is limited to steer_push."""
-    return {
-        "approach": PhaseLimits(car.steer_max, True),
-        "push": PhaseLimits(car.steer_push, False),
-        "backoff": PhaseLimits(car.steer_max, True),
-        "wait": PhaseLimits(car.steer_max, False),
-    }
 
 
 def plan_from_arcs(
@@ -60,3 +51,6 @@ def plan_from_arcs(
         dict(limits) if limits is not None else phase_limits(car),
         car,
     )
+
+
+__all__ = ["phase_limits", "plan_from_arcs"]

@@ -21,7 +21,7 @@ import numpy as np
 from pushr.control.base import Observation, RobotPlan, start_observation, warm_up
 from pushr.control.factory import make_controller
 from pushr.control.reference import Reference
-from pushr.control.synthetic import plan_from_arcs
+from experiments.studies.synthetic import plan_from_arcs
 
 
 def four_robot_plans() -> list[RobotPlan]:
