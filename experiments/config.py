@@ -229,7 +229,9 @@ def _overrides(data: Any, where: str) -> Overrides:
 
         name = text(m["controller"], f"{where}.controller", ConfigError)
         if name not in CONTROLLERS:
-            raise ConfigError(f"{where}.controller", f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+            raise ConfigError(
+                f"{where}.controller", f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}"
+            )
         out["controller"] = name
     if m.get("controller_options") is not None:
         # checked where the controller is built (make_controller: a one-line error naming options.KEY)
@@ -291,9 +293,7 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
     overrides = _overrides(m.get("overrides"), "overrides")
     if study == TRACKING and overrides.controller is None:
         raise ConfigError("overrides.controller", "a tracking study needs the controller that tracks the plan")
-    return ExperimentConfig(
-        name, systems, scenarios, plant, trials, first_seed, overrides, description, study
-    )
+    return ExperimentConfig(name, systems, scenarios, plant, trials, first_seed, overrides, description, study)
 
 
 def load_config(path_or_name: str) -> ExperimentConfig:

@@ -6,8 +6,9 @@ of tables per setting, ``pushr figures`` needs the trials it draws to be of one 
 
 Settings are described, compared and selected by *fields*: ``plant`` and the override names, the cost weights
 flattened (``sim_mu``, ``planner_mu``, ``start_noise``, ``noise_scale``, ``delay_steps``, ``time_limit``,
-``planning_time_limit``, ``weights.a_cte``, ``weights.a_time``, ``weights.a_col``).  An override a trial did not
-record counts as its default.
+``planning_time_limit``, the studies' ``controller``, ``plan_steer``, ``settle_s``, ``plan_sha``,
+``controller_options`` and ``hold`` (these two as canonical JSON), ``weights.a_cte``, ``weights.a_time``,
+``weights.a_col``).  An override a trial did not record counts as its default.
 
 The paper's settings are those of the built-in ``ablation`` config (and ``ablation-quick``, the same hash): the
 kinematic plant with no overrides.  Only trials with that config hash are compared with the paper's numbers.
@@ -18,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from functools import lru_cache
 from typing import Any
 
@@ -26,9 +27,10 @@ from experiments.config import WEIGHT_KEYS, Overrides, load_config
 from pushr.util.errors import FieldError
 
 PAPER_CONFIG = "ablation"
-_DEFAULTS = Overrides().as_dict()
-_SCALARS = tuple(f.name for f in fields(Overrides) if f.name != "weights")
-FIELDS = ("plant", *_SCALARS, *(f"weights.{k}" for k in WEIGHT_KEYS))
+_DEFAULTS = asdict(Overrides())
+_MAPPINGS = ("controller_options", "hold")  # fields of mappings: compared as canonical JSON (None when empty)
+_SCALARS = tuple(f.name for f in fields(Overrides) if f.name not in ("weights", *_MAPPINGS))
+FIELDS = ("plant", *_SCALARS, *_MAPPINGS, *(f"weights.{k}" for k in WEIGHT_KEYS))
 
 
 @lru_cache(maxsize=1)
@@ -48,12 +50,13 @@ def field_values(plant: str, overrides: Mapping[str, Any]) -> dict[str, Any]:
     weights = overrides.get("weights") or {}
     out: dict[str, Any] = {"plant": plant}
     out |= {name: overrides.get(name, _DEFAULTS[name]) for name in _SCALARS}
+    out |= {name: json.dumps(overrides[name], sort_keys=True) if overrides.get(name) else None for name in _MAPPINGS}
     out |= {f"weights.{k}": weights.get(k) for k in WEIGHT_KEYS}
     return out
 
 
 def _default(name: str) -> Any:
-    return None if name.startswith("weights.") or name == "plant" else _DEFAULTS[name]
+    return None if name.startswith("weights.") or name in ("plant", *_MAPPINGS) else _DEFAULTS[name]
 
 
 def format_value(value: Any) -> str:
@@ -106,11 +109,17 @@ def differing_fields(settings: Iterable[Setting]) -> dict[str, list[Any]]:
 
 
 def _parse_value(name: str, text: str) -> Any:
-    """A ``--where`` value: the plant's name; for an override a number, or ``default``."""
-    if name == "plant":
-        return text
-    if text.lower() in ("default", "none", "null"):
+    """A ``--where`` value: the plant's name, the controller's or a plan's hash; a mapping's canonical JSON; for
+    another override a number, or ``default``."""
+    if text.lower() in ("default", "none", "null") and name != "plant":
         return _default(name)
+    if name in ("plant", "controller", "plan_sha"):
+        return text
+    if name in _MAPPINGS:
+        try:
+            return json.dumps(json.loads(text), sort_keys=True)
+        except json.JSONDecodeError:
+            raise FieldError("--where", f'{name}: expected JSON, e.g. {{"mu": 0.25}}, got {text!r}') from None
     try:
         value = float(text)
     except ValueError:

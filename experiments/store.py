@@ -67,7 +67,7 @@ COLUMNS = (
     "study_metrics",
 )
 JSON_COLUMNS = ("block_errors_m", "tracking_error_m", "assignment", "overrides", "versions", "study_metrics")
-OPTIONAL = {"study_metrics": {}}  # columns a row may leave out (their value when it does)
+OPTIONAL: dict[str, Any] = {"study_metrics": {}}  # columns a row may leave out (their value when it does)
 
 _CREATE = """
 CREATE TABLE IF NOT EXISTS trials (

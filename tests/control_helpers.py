@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
 from experiments.studies.synthetic import phase_limits, plan_from_arcs
+from pushr.control.base import Command, Controller, Diagnostics, Observation, RobotPlan
 from pushr.models.car import CarParams
 from pushr.models.kinematics import step
 

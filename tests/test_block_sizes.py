@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 import pytest
 
+from experiments.studies.synthetic import plan_from_arcs
 from pushr.control.base import RobotPlan
 from pushr.control.nhttc import NHTTCController
 from pushr.control.pushing_nmpc import PushingNMPC
-from experiments.studies.synthetic import plan_from_arcs
 from pushr.models.car import CarParams
 from pushr.models.scenario_io import load_scenario, parse_scenario
 from pushr.planning.check import check_plan

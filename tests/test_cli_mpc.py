@@ -38,6 +38,8 @@ def test_compare_json_and_csv(cli, s2a_plan: Path, tmp_path: Path) -> None:
         "--csv",
         str(out),
         "--json",
+        "--db",
+        str(tmp_path / "a.sqlite"),
     )
     assert result.code == 0, result.err
     rows = json.loads(result.out)
@@ -59,15 +61,39 @@ def test_compare_json_and_csv(cli, s2a_plan: Path, tmp_path: Path) -> None:
     ]
     assert set(table[0]) == {"scenario", *RUN_KEYS}
     assert table[0]["scenario"] == "S2.a"
-    # the seeds differ (noise), but each run is reproducible
+    # the seeds differ (noise), but each run is reproducible (run again into another store)
     again = cli(
-        "mpc", "compare", "S2.a", "--plan", str(s2a_plan), "--controllers", "sampling", "--seeds", "2", "--json"
-    )
+        "mpc", "compare", "S2.a", "--plan", str(s2a_plan), "--controllers", "sampling", "--seeds", "2", "--json",
+        "--db", str(tmp_path / "b.sqlite"),
+    )  # fmt: skip
     assert json.loads(again.out)[0]["cte_max_m"] == rows[0]["cte_max_m"]
+    # the runs are stored, one tracking trial per (controller, seed), the controller in the overrides
+    from experiments.store import ResultsStore
+
+    with ResultsStore(tmp_path / "a.sqlite") as store:
+        stored = store.rows()
+    assert sorted((r["overrides"]["controller"], r["seed"]) for r in stored) == sorted(
+        (r["controller"], int(r["seed"])) for r in table
+    )
+    assert {r["system"] for r in stored} == {"tracking"} and all(r["success"] for r in stored)
+    by = {(r["overrides"]["controller"], r["seed"]): r for r in stored}
+    for r in table:
+        assert float(r["cte_max_m"]) == by[(r["controller"], int(r["seed"]))]["study_metrics"]["cte_max_m"]
+    # resumed: the same command takes every run from the store, with the same figures
+    resumed = cli(
+        "mpc", "compare", "S2.a", "--plan", str(s2a_plan), "--controllers", "sampling,gp", "--seeds", "2", "--json",
+        "--db", str(tmp_path / "a.sqlite"),
+    )  # fmt: skip
+    assert json.loads(resumed.out) == rows
+    with ResultsStore(tmp_path / "a.sqlite") as store:
+        assert store.count() == 4
 
 
-def test_compare_text_output(cli, s2a_plan: Path) -> None:
-    result = cli("mpc", "compare", "S2.a", "--plan", str(s2a_plan), "--controllers", "gp", "--seeds", "1", "--no-noise")
+def test_compare_text_output(cli, s2a_plan: Path, tmp_path: Path) -> None:
+    result = cli(
+        "mpc", "compare", "S2.a", "--plan", str(s2a_plan), "--controllers", "gp", "--seeds", "1", "--no-noise",
+        "--db", str(tmp_path / "r.sqlite"),
+    )  # fmt: skip
     assert result.code == 0, result.err
     assert "S2.a: 2 robots" in result.out and "gp" in result.out
 
@@ -87,9 +113,12 @@ def test_compare_bad_input_is_one_line_exit_2(cli, s2a_plan: Path, args: tuple[s
     assert field in result.err and len(result.err.strip().splitlines()) == 1
 
 
-def test_compare_rejects_a_plan_for_another_scenario(cli, s2a_plan: Path) -> None:
-    result = cli("mpc", "compare", "S2.b", "--plan", str(s2a_plan), "--controllers", "gp", "--seeds", "1")
-    assert result.code == 2 and "--plan" in result.err
+def test_compare_rejects_a_plan_for_another_scenario(cli, s2a_plan: Path, tmp_path: Path) -> None:
+    db = tmp_path / "r.sqlite"
+    result = cli(
+        "mpc", "compare", "S2.b", "--plan", str(s2a_plan), "--controllers", "gp", "--seeds", "1", "--db", str(db)
+    )
+    assert result.code == 2 and "--plan" in result.err and not db.exists()  # bad input writes nothing
 
 
 def test_bench_json(cli) -> None:

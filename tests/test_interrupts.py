@@ -12,6 +12,7 @@ import contextlib
 import csv
 import io
 import json
+import os
 import re
 import signal
 from pathlib import Path
@@ -111,8 +112,8 @@ class SwallowsInterrupts:
 
 
 def test_the_executor_stops_on_an_interrupt_its_controller_swallowed() -> None:
-    from pushr.control.factory import make_controller
     from experiments.studies.synthetic import plan_from_arcs
+    from pushr.control.factory import make_controller
     from pushr.models.car import CarParams
     from pushr.sim.executor import execute
     from pushr.sim.plant import KinematicPlant
@@ -158,8 +159,8 @@ def test_mpc_compare_stops_keeps_the_finished_controllers_and_names_the_rest(
 @pytest.mark.parametrize(("signum", "code"), SIGNALS, ids=["SIGINT", "SIGTERM"])
 def test_mpc_compare_push_stops_inside_casadi_and_resumes(tmp_path: Path, signum: int, code: int) -> None:
     """The signal lands while the pushing NMPC's IPOPT solves (CasADi used to swallow a Ctrl-C there and the
-    run went on storing trials): the run stops, keeps the finished trials in --runs, and the same command
-    resumes from them."""
+    run went on storing trials): the run stops, keeps the finished trials (in the store, the default
+    results.sqlite here, and their records in --runs), and the same command resumes from them."""
     runs = tmp_path / "runs.jsonl"
     args = ["mpc", "compare-push", "S2.a", "--seeds", "1", "--runs", str(runs)]
     run = PushrProcess(args, tmp_path)
@@ -177,6 +178,58 @@ def test_mpc_compare_push_stops_inside_casadi_and_resumes(tmp_path: Path, signum
     assert again.stderr.count("(reused)") == len(kept)  # the kept trials were not run again
     rows = json.loads(again.stdout)
     assert sum(r["seeds"] for r in rows) == 2 and len(runs.read_text().splitlines()) == 2
+
+
+def _stored(db: Path) -> list[dict[str, Any]]:
+    from experiments.store import ResultsStore
+
+    if not db.exists():
+        return []
+    with ResultsStore(db) as store:
+        return store.rows()
+
+
+def _outcome(row: dict[str, Any]) -> dict[str, Any]:
+    """A stored trial without what the clock or the host decide (wall, planning and solve times, versions)."""
+    volatile = ("wall_s", "planning_s", "host", "finished_at", "versions", "study_metrics")
+    study = {k: v for k, v in row["study_metrics"].items() if not k.startswith(("solve_ms", "warmup_ms"))}
+    return {k: v for k, v in row.items() if k not in volatile} | {"study_metrics": study}
+
+
+@needs_proc
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("args", "total", "stored_line"),
+    [
+        (["mpc", "compare", "S2.a", "--controllers", "gp,sampling", "--seeds", "2"], 4, "1/4 runs done"),
+        (["mpc", "compare-push", "S2.a", "--controllers", "sampling", "--sim-mu", "0.25,0.15", "--seeds", "1"], 2, "1/2 trials"),
+    ],
+    ids=["compare", "compare-push"],
+)  # fmt: skip
+def test_mpc_compare_resumes_after_kill_9_with_every_trial_once(
+    tmp_path: Path, args: list[str], total: int, stored_line: str
+) -> None:
+    """SIGKILL after the first trial is stored (no handler runs): the same command runs only the rest, every
+    trial is stored once, and the rows are those of a run never interrupted."""
+    db = tmp_path / "r.sqlite"
+    run = PushrProcess([*args, "--db", str(db)], tmp_path)
+    try:
+        run.wait_for(stored_line)
+        os.killpg(run.sid, signal.SIGKILL)
+        run.proc.wait()
+    finally:
+        run.kill_session()
+    kept = _stored(db)
+    assert 1 <= len(kept) < total  # killed mid-run: some trials stored, some not
+    again = PushrProcess([*args, "--db", str(db), "--json"], tmp_path)
+    assert again.finish() == 0, again.stderr
+    assert again.stderr.count("(reused)") == len(kept)  # the stored trials were not run again
+    rows = _stored(db)
+    assert len(rows) == total and len({(r["config_hash"], r["system"], r["seed"]) for r in rows}) == total
+    assert [_outcome(r) for r in rows if r in kept] == [_outcome(r) for r in kept]  # the kept ones untouched
+    fresh = PushrProcess([*args, "--db", str(tmp_path / "fresh.sqlite"), "--json", "--no-progress"], tmp_path)
+    assert fresh.finish() == 0, fresh.stderr
+    assert [_outcome(r) for r in rows] == [_outcome(r) for r in _stored(tmp_path / "fresh.sqlite")]
 
 
 @needs_proc

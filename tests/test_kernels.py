@@ -15,12 +15,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
+from experiments.studies.synthetic import plan_from_arcs
 from pushr.control import nhttc_kernel as nk
 from pushr.control.nhttc import arc_poses, time_to_collision
 from pushr.control.projection_kernel import project_points
 from pushr.control.reference import Reference
 from pushr.control.sampling_kernel import sequence_costs
-from experiments.studies.synthetic import plan_from_arcs
 from pushr.models.car import CarParams
 from pushr.models.footprint import Footprint, boxes_overlap, overlap_matrix
 

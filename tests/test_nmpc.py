@@ -317,9 +317,9 @@ def test_a_late_robot_finishes_its_push_before_backing_off(name: str) -> None:
     reached the backoff it is still pushing, may not reverse yet, and must not stop short of the push's end
     (the reference waits there: pushr.control.horizon.forward_stretch_end), then backs off (S3.c's car1 stopped
     5 cm short of a push's end for good, its block 21 cm from the goal)."""
+    from experiments.studies.synthetic import plan_from_arcs
     from pushr.control.factory import make_controller
     from pushr.control.horizon import forward_stretch_end, horizon_reference
-    from experiments.studies.synthetic import plan_from_arcs
 
     plan = plan_from_arcs((0.0, 0.0, 0.0), [(1.2, 0.0, "push"), (-0.6, 0.0, "backoff")])
     ref = Reference(plan)

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from experiments.studies.synthetic import plan_from_arcs
 from hardware_io.mocap.sources import SimulatedSource
 from hardware_io.mocap.tracker import PoseTracker
 from hardware_io.onboard import OnboardLoop
 from hardware_io.vesc.fake import FakeVesc
 from hardware_io.vesc.link import VescDriver, VescLink
 from pushr.control.factory import make_controller
-from experiments.studies.synthetic import plan_from_arcs
 from pushr.models.kinematics import step
 
 DT = 0.02

@@ -12,14 +12,15 @@ from typing import Any
 import numpy as np
 import pytest
 
-from pushr.control.factory import make_controller
+from experiments.studies.push_compare import PushRun, load_runs, summarize
+from experiments.studies.push_figures import bumper_slip
 from experiments.studies.synthetic import plan_from_arcs
+from pushr.control.factory import make_controller
 from pushr.metrics.trial import GOAL_TOLERANCE
 from pushr.models.car import CarParams
 from pushr.sim.blocks import BlockPhysics
 from pushr.sim.executor import TrialLog, execute
 from pushr.sim.plant import KinematicPlant
-from pushr.sim.push_compare import PushRun, bumper_slip, load_runs, summarize
 from pushr.util.errors import FieldError
 
 SIM_MU = 0.3
@@ -142,17 +143,27 @@ def test_controller_options_are_checked() -> None:
 
 
 def test_a_trial_is_keyed_by_what_its_controller_is_told() -> None:
-    from pushr.sim.push_compare import controller_options, run_key
+    """A cell's config hash (with scenario, system, plant and seed: a trial's key in the store) covers what its
+    controller is told, not the rest."""
+    from experiments.studies.push_compare import cells, controller_options
+
+    def key(
+        controller: str, sim_mu: float = 0.2, assumed_mu: float = 0.25, clip: float | None = None, **kw: Any
+    ) -> str:
+        (cell,) = cells([controller], [sim_mu], assumed_mu, clip, 0.17, **kw)
+        return cell.config("S", "kinematic", 1).config_hash
 
     # The sampling MPC is not told the assumed mu (nor the NMPC the clip): its trial is the same at any value.
-    key = run_key("S", "sampling", "kinematic", 0.2, 0.25, None, 0.17, 3)
-    assert key == run_key("S", "sampling", "kinematic", 0.2, 0.4, None, 0.17, 3, avoidance=False, d_safe=0.4)
-    assert key != run_key("S", "sampling", "kinematic", 0.2, 0.25, 0.15, 0.17, 3)
-    nmpc = run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, None, 0.17, 3)
-    assert nmpc == run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, 0.15, 0.17, 3)
-    assert nmpc != run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.3, None, 0.17, 3)
-    assert nmpc != run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, None, 0.17, 3, avoidance=False)
-    assert nmpc != run_key("S", "pushing-nmpc", "kinematic", 0.2, 0.25, None, 0.17, 3, d_safe=0.4)
+    sampling = key("sampling")
+    assert sampling == key("sampling", assumed_mu=0.4, avoidance=False, d_safe=0.4)
+    assert sampling != key("sampling", clip=0.15)
+    assert sampling != key("sampling", sim_mu=0.25)  # the simulator's friction tells every trial apart
+    nmpc = key("pushing-nmpc")
+    assert nmpc == key("pushing-nmpc", clip=0.15)
+    assert nmpc != key("pushing-nmpc", assumed_mu=0.3)
+    assert nmpc != key("pushing-nmpc", avoidance=False)
+    assert nmpc != key("pushing-nmpc", d_safe=0.4)
+    assert nmpc != sampling  # the controller is in the overrides
     assert controller_options("pushing-nmpc", 0.3, 0.15, True, 0.4) == {"mu": 0.3, "d_safe": 0.4}
     assert controller_options("nmpc", 0.3, None, False, None) == {"collision": False}
     assert controller_options("sampling", 0.3, 0.15, False, 0.4) == {"push_steer": 0.15}
@@ -175,8 +186,9 @@ def test_the_sampling_clip_binds_only_while_pushing() -> None:
 
 @pytest.mark.slow
 def test_compare_push_cli_json_and_resume(cli, tmp_path: Path) -> None:
-    runs = tmp_path / "runs.jsonl"
+    runs, db = tmp_path / "runs.jsonl", tmp_path / "r.sqlite"
     args = ("mpc", "compare-push", "S2.a", "--seeds", "1", "--sim-mu", "0.25,0.15", "--runs", str(runs), "--json")
+    args += ("--db", str(db))
     result = cli(*args)
     assert result.code == 0, result.err
     rows = json.loads(result.out)
@@ -202,11 +214,19 @@ def test_compare_push_cli_json_and_resume(cli, tmp_path: Path) -> None:
     for name in ("sampling", "pushing-nmpc"):
         assert at[(name, 0.15)]["successes"] == 0 and at[(name, 0.15)]["slip_max_m"] > 0.05
     assert len(load_runs(runs)) == 4
-    # Resumed: every trial is taken from the file, the figures are the same.
+    from experiments.store import ResultsStore
+
+    with ResultsStore(db) as store:  # the trials are in the store, each with its controller and frictions
+        stored = store.rows()
+    assert sorted((r["overrides"]["controller"], r["overrides"]["sim_mu"]) for r in stored) == sorted(at)
+    assert {r["system"] for r in stored} == {"pushr"} and len({r["config_hash"] for r in stored}) == 4
+    # Resumed: every trial is taken from the store, the figures are the same.
     with runs.open("a") as f:
         f.write('{"scenario": "S2.a", "contr')  # a torn last line (interrupted while writing) is ignored
     again = cli(*args)
     assert again.code == 0 and json.loads(again.out) == rows
+    with ResultsStore(db) as store:
+        assert store.count() == 4 and len(load_runs(runs)) == 4  # nothing ran again
 
 
 @pytest.mark.parametrize(
@@ -239,7 +259,7 @@ def test_compare_push_keeps_the_documented_d_safe_by_default(cli, monkeypatch: p
         seen.append(kwargs["d_safe"])
         raise KeyboardInterrupt  # stop before any trial: only the options matter here
 
-    monkeypatch.setattr("pushr.sim.push_compare.compare_push", fake_compare_push)
+    monkeypatch.setattr("experiments.studies.push_compare.compare_push", fake_compare_push)
     for extra in ((), ("--d-safe", "0.5"), ("--trust-plan",)):
         assert cli("mpc", "compare-push", "S2.a", "--no-progress", *extra).code == 130
     assert seen == [0.4, 0.5, None]
@@ -247,9 +267,10 @@ def test_compare_push_keeps_the_documented_d_safe_by_default(cli, monkeypatch: p
 
 
 @pytest.mark.slow
-def test_the_default_d_safe_delivers_s4b_where_the_controllers_own_fails(cli) -> None:
+def test_the_default_d_safe_delivers_s4b_where_the_controllers_own_fails(cli, tmp_path: Path) -> None:
     """docs/mpc.md: on S4.b the pushing NMPC at d_safe 0.6 m swerves off its plan (1/10); at 0.4 m 10/10."""
     base = ("mpc", "compare-push", "S4.b", "--controllers", "pushing-nmpc", "--seeds", "1", "--json", "--no-progress")
+    base += ("--db", str(tmp_path / "r.sqlite"))
     default = cli(*base)
     assert default.code == 0, default.err
     (row,) = json.loads(default.out)

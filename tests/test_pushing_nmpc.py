@@ -9,8 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pushr.control.pushing_nmpc import PushingNMPC
 from experiments.studies.synthetic import plan_from_arcs
+from pushr.control.pushing_nmpc import PushingNMPC
 from pushr.models.car import CarParams
 
 from .control_helpers import closed_loop

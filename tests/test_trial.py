@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from pushr.control.factory import make_controller
 from experiments.studies.synthetic import plan_from_arcs
+from pushr.control.factory import make_controller
 from pushr.metrics.trial import classify
 from pushr.models.car import CarParams
 from pushr.models.kinematics import step

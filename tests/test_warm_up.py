@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pushr.control.base import Command, Diagnostics, Observation, RobotPlan, start_observation, warm_up
-from pushr.control.factory import CONTROLLERS, make_controller
 from experiments.studies.synthetic import plan_from_arcs
 from experiments.studies.tracking_trial import run_controller
+from pushr.control.base import Command, Diagnostics, Observation, RobotPlan, start_observation, warm_up
+from pushr.control.factory import CONTROLLERS, make_controller
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant
 

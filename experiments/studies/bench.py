@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from experiments.studies.synthetic import plan_from_arcs
 from pushr.control.base import Observation, RobotPlan, start_observation, warm_up
 from pushr.control.factory import make_controller
 from pushr.control.reference import Reference
-from experiments.studies.synthetic import plan_from_arcs
 
 
 def four_robot_plans() -> list[RobotPlan]:

@@ -136,8 +136,11 @@ class PushRun:
     d_safe: float | None = None  # m: the NMPCs' distance between body centres (None: their default, 0.6)
 
 
-def run_record(row: Mapping[str, Any], scenario_name: str, block_ids: Sequence[str], assumed_mu: float) -> PushRun:
-    """The :class:`PushRun` of a stored trial of a cell (``block_ids``: the scenario's, in its order)."""
+def run_record(
+    row: Mapping[str, Any], scenario_name: str, block_ids: Sequence[str], assumed_mu: float, clip: float | None
+) -> PushRun:
+    """The :class:`PushRun` of a stored trial of a cell (``block_ids``: the scenario's, in its order) in a
+    comparison with ``assumed_mu`` and ``clip`` (recorded whether or not its controller was told them)."""
     o = row["overrides"]
     options = o.get("controller_options", {})
     m = row["study_metrics"]
@@ -149,7 +152,7 @@ def run_record(row: Mapping[str, Any], scenario_name: str, block_ids: Sequence[s
         sim=row["plant"],
         sim_mu=float(o["sim_mu"]),
         assumed_mu=assumed_mu,
-        clip=options.get("push_steer"),
+        clip=clip,
         plan_steer=(PlannerConfig() if steer is None else PlannerConfig(steer_push=steer)).push_steer,
         seed=int(row["seed"]),
         success=bool(row["success"]),
@@ -268,7 +271,7 @@ def compare_push(
     block_ids = [b.id for b in loaded.blocks]
     todo = cells(controllers, sim_mus, assumed_mu, clip, plan_steer, avoidance, d_safe)
     configs = [c.config(scenario, sim, seeds) for c in todo]
-    record = lambda row: run_record(row, loaded.name, block_ids, assumed_mu)  # noqa: E731
+    record = lambda row: run_record(row, loaded.name, block_ids, assumed_mu, clip)  # noqa: E731
     out = _open_runs(runs_path) if runs_path is not None else None
 
     def stored(row: dict[str, Any]) -> None:

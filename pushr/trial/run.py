@@ -34,8 +34,8 @@ from numpy.typing import NDArray
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
 from pushr.control.base import RobotPlan
 from pushr.control.factory import make_controller
-from pushr.control.reference import Reference
 from pushr.control.limits import phase_limits
+from pushr.control.reference import Reference
 from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
 from pushr.metrics.trial import GOAL_TOLERANCE, arrival_times, block_errors, classify
 from pushr.models.car import CarParams
