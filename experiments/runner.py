@@ -151,9 +151,13 @@ def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
     """Run the trials of one :func:`plan_group`, planning once per :func:`pushr.trial.run.plan_key`.
 
     Returns one store row per spec.  A top-level function: process pools and Ray pickle it by name."""
+    return list(group_rows(specs))
+
+
+def group_rows(specs: Sequence[TrialSpec]) -> Generator[dict[str, Any], None, None]:
+    """:func:`run_group`'s rows, each as soon as its trial has run (in this process: stored one by one)."""
     from pushr.trial.run import plan_key, prepare_trial, run_trial
 
-    rows = []
     prepared: dict[Any, Any] = {}
     host = f"{socket.gethostname()}:{os.getpid()}"
     versions = _versions()
@@ -165,7 +169,7 @@ def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
         }
         if spec.study == TRACKING:
             row = tracking_trial.run_spec(spec)
-            rows.append(row | stamp | {"finished_at": datetime.now(UTC).isoformat(timespec="seconds")})
+            yield row | stamp | {"finished_at": datetime.now(UTC).isoformat(timespec="seconds")}
             continue
         scenario = _scenario(spec.scenario)
         system = _system(spec)
@@ -175,7 +179,7 @@ def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
             prepared[key] = prepare_trial(scenario, system, config)
         result = run_trial(scenario, system, config, prepared=prepared[key])
         summary = result.summary()
-        rows.append(
+        yield (
             {
                 "config_hash": spec.config_hash,
                 "scenario": spec.scenario,
@@ -197,7 +201,6 @@ def run_group(specs: Sequence[TrialSpec]) -> list[dict[str, Any]]:
                 "study_metrics": push_figures.figures(result) if spec.study == "push" else {},
             }
         )
-    return rows
 
 
 def _system(spec: TrialSpec) -> Any:
@@ -230,9 +233,10 @@ def groups_of(specs: Sequence[TrialSpec]) -> list[list[TrialSpec]]:
 
 
 def _local(groups: list[list[TrialSpec]], workers: int) -> Generator[list[dict[str, Any]], None, None]:
-    if workers == 1:
+    if workers == 1:  # in this process: each trial stored as it finishes, even within a group
         for g in groups:
-            yield run_group(g)
+            for row in group_rows(g):
+                yield [row]
         return
     # workers die with this process, and stop at once when it is interrupted (pushr.util.pool)
     with worker_pool(workers) as pool:
