@@ -19,18 +19,20 @@ from pushr.util.progress import Progress
 DEFAULT_COMPARE = "sampling,nmpc,ltv,gp,nhttc"
 DEFAULT_BENCH = "sampling,gp,nmpc,ltv,ltv-cvxpy,nhttc"
 PUSH_COMPARE = "sampling,pushing-nmpc"  # experiments.studies.push_compare.PUSH_CONTROLLERS (not imported: fast --help)
+# The compare commands' store: apart from pushr experiment run's results.sqlite, so a comparison does not add
+# settings to the ablation's figures; the same format (experiments/store.py).
+STUDY_DB = "studies.sqlite"
 DEFAULT_D_SAFE = 0.4  # m: compare-push's NMPC distance between body centres (docs/mpc.md: 0.6 fails S4.b)
 
 
 def _add_store_flags(p: argparse.ArgumentParser) -> None:
     """--db and the runner's --workers, --backend, --ray-address (as ``pushr experiment run``'s)."""
-    from pushr.cli.experiment_cmd import DEFAULT_DB
-
     p.add_argument(
         "--db",
-        default=DEFAULT_DB,
+        default=STUDY_DB,
         metavar="RESULTS.sqlite",
-        help=f"results store the runs go to and are reused from (default {DEFAULT_DB}, as pushr experiment run's)",
+        help=f"results store the runs go to and are reused from (default {STUDY_DB}; pushr experiment tables "
+        "reads it)",
     )
     p.add_argument("--workers", type=int, default=1, metavar="N", help="processes (local) or CPUs (local Ray) (1)")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool (default) or Ray")
