@@ -31,8 +31,7 @@ def _add_store_flags(p: argparse.ArgumentParser) -> None:
         "--db",
         default=STUDY_DB,
         metavar="RESULTS.sqlite",
-        help=f"results store the runs go to and are reused from (default {STUDY_DB}; pushr experiment tables "
-        "reads it)",
+        help=f"results store the runs go to and are reused from (default {STUDY_DB}; pushr experiment tables reads it)",
     )
     p.add_argument("--workers", type=int, default=1, metavar="N", help="processes (local) or CPUs (local Ray) (1)")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="local process pool (default) or Ray")
