@@ -96,6 +96,58 @@ def test_the_overrides_change_the_hash_and_reach_the_trial(tmp_path: Path) -> No
     assert config.block_physics.mu == 0.1 and config.weights == {"a_col": 0.0}
 
 
+def test_the_studies_keep_the_first_releases_hashes_and_tell_their_own_apart() -> None:
+    """Overrides added for the studies, at their defaults, and the ``trial`` study stay out of the hash: a store
+    written before keeps resuming (the ablation's hash as it was, 42ee2155...)."""
+    ablation = load_config("ablation")
+    assert ablation.config_hash == "42ee215548a9e0dc" and "controller" not in ablation.overrides.as_dict()
+    doc: dict[str, Any] = {
+        "format": "pushr-experiment/1", "name": "x", "systems": ["pushr"], "scenarios": ["S2.a"],
+        "plant": "kinematic", "trials": 1,
+    }  # fmt: skip
+    push = parse_config(doc | {"study": "push"})
+    nmpc = parse_config(doc | {"overrides": {"controller": "pushing-nmpc", "controller_options": {"mu": 0.2}}})
+    tracking = parse_config(doc | {"study": "tracking", "systems": ["tracking"], "overrides": {"controller": "gp"}})
+    hashes = {ablation.config_hash, push.config_hash, nmpc.config_hash, tracking.config_hash}
+    assert len(hashes) == 4
+    from experiments.runner import trial_config
+
+    config = trial_config(nmpc.trial_specs()[0])
+    assert config.controller_options == {"mu": 0.2}
+    steer = parse_config(doc | {"overrides": {"plan_steer": 0.2}})
+    assert trial_config(steer.trial_specs()[0]).planner.steer_push == 0.2
+    for change, field in [
+        ({"study": "sweep"}, "study"),
+        ({"study": "tracking", "systems": ["tracking"]}, "overrides.controller"),
+        ({"study": "tracking", "overrides": {"controller": "gp"}}, "systems[0]"),
+        ({"overrides": {"controller": "mppi"}}, "overrides.controller"),
+        ({"overrides": {"hold": {"car1": -1}}}, "overrides.hold.car1"),
+    ]:
+        with pytest.raises(ConfigError) as info:
+            parse_config(doc | change)
+        assert info.value.field == field
+
+
+def test_a_version_1_store_is_upgraded_in_place(tmp_path: Path) -> None:
+    from experiments.store import COLUMNS
+
+    db = tmp_path / "v1.sqlite"
+    old = [c for c in COLUMNS if c != "study_metrics"]
+    with sqlite3.connect(db) as conn:
+        conn.execute(f"CREATE TABLE trials ({', '.join(old)}, PRIMARY KEY ({', '.join(KEY)}))")
+        conn.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+        conn.execute("INSERT INTO meta VALUES ('schema_version', '1')")
+        values = ["h", "S2.a", "pushr", "kinematic", 0, 1, None, "", 10.0, 0.5, "{}", "{}", "{}", 0.1, 1.0, "{}"]
+        conn.execute(f"INSERT INTO trials VALUES ({', '.join('?' * len(old))})", [*values, "{}", "h:1", "t"])
+    conn.close()
+    with ResultsStore(db) as store:
+        (row,) = store.rows()
+    assert row["study_metrics"] == {} and row["makespan_s"] == 10.0
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == "2"
+    conn.close()
+
+
 def test_the_store_never_stores_a_trial_twice(tmp_path: Path) -> None:
     row = {
         "config_hash": "h",
