@@ -86,10 +86,7 @@ def trial_config(spec: TrialSpec) -> Any:
         planner = replace(planner, steer_push=usable_push_steer(o.planner_mu, planner.car))
     if o.plan_steer is not None:
         planner = replace(planner, steer_push=o.plan_steer)
-    noise = None
-    if o.noise_scale != 1.0:
-        base = PlantNoise()
-        noise = PlantNoise(*(o.noise_scale * getattr(base, f) for f in base.__dataclass_fields__))
+    noise = None if o.noise_scale == 1.0 else PlantNoise.scaled(o.noise_scale)
     return TrialConfig(
         sim=spec.plant,
         seed=spec.seed,

@@ -161,13 +161,12 @@ def run_spec(spec: TrialSpec) -> dict[str, Any]:
     if o.controller is None:
         raise ValueError("a tracking trial needs overrides.controller")  # parse_config and the CLI ensure it
     plan = spec.plan if spec.plan is not None else nominal_plan(spec.scenario)
-    noise = PlantNoise(*(o.noise_scale * getattr(PlantNoise(), f) for f in PlantNoise.__dataclass_fields__))
     result = run_controller(
         plan,
         o.controller,
         spec.seed,
         o.settle_s,
-        None if o.noise_scale == 1.0 else noise,
+        None if o.noise_scale == 1.0 else PlantNoise.scaled(o.noise_scale),
         o.delay_steps,
         hold=o.hold,
     )

@@ -76,6 +76,12 @@ class PlantNoise:
     def none(cls) -> PlantNoise:
         return cls(0.0, 0.0, 0.0, 0.0, 0.0)
 
+    @classmethod
+    def scaled(cls, scale: float) -> PlantNoise:
+        """Every default standard deviation times ``scale`` (0: a perfect plant)."""
+        base = cls()
+        return cls(*(scale * getattr(base, f) for f in base.__dataclass_fields__))
+
 
 class KinematicPlant:
     """Rear-axle simple cars integrated exactly (constant control per step), with actuation delay and noise,
