@@ -28,9 +28,11 @@ versions           TEXT     JSON {pushr, commit, python, numpy, platform}
 host               TEXT     where it ran (hostname:pid)
 finished_at        TEXT     UTC ISO 8601
 controller_statuses TEXT    JSON {robot id: {controller status: control periods}} (schema 2; lab: as reported)
+study_metrics      TEXT     JSON: a study's own per-trial figures ({} for a plain trial; experiments.studies)
 =================  =======  =================================================================================
 
-``meta`` -- (key TEXT PRIMARY KEY, value TEXT): ``schema_version``.
+``meta`` -- (key TEXT PRIMARY KEY, value TEXT): ``schema_version``.  A version 1 store (without
+``study_metrics``) is upgraded in place when opened: the column is added, its trials read ``{}``.
 
 Rows are built by :func:`pushr.metrics.row.trial_row` (simulation and the lab alike).  Migration: a database of
 schema 1 (before ``controller_statuses``) gains the column when it is opened (``ALTER TABLE ... ADD COLUMN``,
@@ -70,11 +72,21 @@ COLUMNS = (
     "host",
     "finished_at",
     "controller_statuses",
+    "study_metrics",
 )
-JSON_COLUMNS = ("block_errors_m", "tracking_error_m", "assignment", "overrides", "versions", "controller_statuses")
+JSON_COLUMNS = (
+    "block_errors_m",
+    "tracking_error_m",
+    "assignment",
+    "overrides",
+    "versions",
+    "controller_statuses",
+    "study_metrics",
+)
 # Columns added after schema 1: their SQL (for the migration) and the value of a row without them.
 ADDED_COLUMNS: dict[str, tuple[str, Any]] = {
     "controller_statuses": ("TEXT NOT NULL DEFAULT '{}'", {}),
+    "study_metrics": ("TEXT NOT NULL DEFAULT '{}'", {}),
 }
 
 _CREATE = """
@@ -99,6 +111,7 @@ CREATE TABLE IF NOT EXISTS trials (
     host TEXT NOT NULL DEFAULT '',
     finished_at TEXT NOT NULL,
     controller_statuses TEXT NOT NULL DEFAULT '{}',
+    study_metrics TEXT NOT NULL DEFAULT '{}',
     PRIMARY KEY (config_hash, scenario, system, plant, seed)
 );
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);

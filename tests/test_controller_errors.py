@@ -8,12 +8,13 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from pushr.control.base import Command, Diagnostics, Observation, RobotPlan
+from pushr.control.base import Command, Diagnostics, Observation
 from pushr.control.factory import CONTROLLERS, ControllerSpec, make_controller, register, unregister
 from pushr.control.nmpc import NonlinearMPC
 from pushr.control.params import SamplingOptions
 from pushr.metrics.trial import FAILURE_REASONS
 from pushr.models.scenario_io import load_scenario
+from pushr.planning.plan import RobotPlan
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant, PlantNoise
 from pushr.trial.run import TrialConfig, run_trial

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from experiments.studies.synthetic import plan_from_arcs
 from pushr.control.factory import make_controller
-from pushr.control.synthetic import plan_from_arcs
 from pushr.metrics.evaluate import EndState, TrialEvaluation, evaluate, never_ran
 from pushr.metrics.trial import FAILURE_REASONS, classify
 from pushr.models.car import CarParams

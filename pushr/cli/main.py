@@ -93,6 +93,7 @@ FLAGS = {
     "sim": "--sim",
     "system": "--system",
     "controller": "--controller",
+    "controllers": "--controllers",
     "video": "--video",
     "method": "--method",
     "cost": "--cost",

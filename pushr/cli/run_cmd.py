@@ -8,7 +8,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, flag_names, parse_options, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, parse_options, print_json
 from pushr.util.errors import FieldError
 
 SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.trial.systems.SYSTEMS (not imported here: --help stays fast)
@@ -129,8 +129,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from pushr.trial.systems import get_system
 
     scenario = load_scenario(args.scenario)
-    with flag_names(system="--system", controller="--controller"):
-        system = get_system(args.system, args.controller)
+    system = get_system(args.system, args.controller)
     options = parse_options(args.option)
     from pushr.control.factory import check_options
 

@@ -32,11 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.car import CarParams
-from pushr.planning.plan import PhaseLimits, RobotPlan
-
-# A controller's plan is the planning layer's RobotPlan (pushr.planning.plan); re-exported here for the hand-made
-# plans of pushr.control.synthetic and the studies that still import it from here.
-__all__ = ["PhaseLimits", "RobotPlan"]
+from pushr.planning.plan import RobotPlan
 
 DEFAULT_RATE_HZ = 50.0
 

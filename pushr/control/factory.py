@@ -34,7 +34,8 @@ from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 from pushr.control import params as P
-from pushr.control.base import Controller, RobotPlan
+from pushr.control.base import Controller
+from pushr.planning.plan import RobotPlan
 from pushr.util.errors import FieldError
 
 # (plan, the checked options -- an instance of the spec's params --, the sampling MPC's cost weights) -> controller

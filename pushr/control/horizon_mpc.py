@@ -25,9 +25,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Command, Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.base import Command, Diagnostics, Observation, Stopwatch
 from pushr.control.horizon import plan_step_limits
 from pushr.control.reference import Reference
+from pushr.planning.plan import RobotPlan
 
 FloatArray = NDArray[np.float64]
 FALLBACK = "fallback"  # the prefix of every fallback status ("fallback: <why>")

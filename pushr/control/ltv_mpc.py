@@ -77,12 +77,13 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from pushr.control.base import Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.base import Diagnostics, Observation, Stopwatch
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
 from pushr.control.params import LTVWeights
 from pushr.models.kinematics import rollout
 from pushr.models.pose import wrap_angle
+from pushr.planning.plan import RobotPlan
 
 FloatArray = NDArray[np.float64]
 

@@ -39,11 +39,12 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import CopyWarmUp, Diagnostics, Observation, RobotPlan, Stopwatch
+from pushr.control.base import CopyWarmUp, Diagnostics, Observation, Stopwatch
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
 from pushr.control.params import NMPCWeights
 from pushr.models.pose import wrap_angle, wrap_scalar
+from pushr.planning.plan import RobotPlan
 
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
 

@@ -28,11 +28,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import RobotPlan
 from pushr.control.reference import Reference
 from pushr.metrics.tracking import cross_track_and_timing, minimum_distance
-from pushr.metrics.trial import GOAL_TOLERANCE, STOPPED, arrival_times, block_errors, classify
+from pushr.metrics.trial import GOAL_TOLERANCE, STOPPED, arrival_times, block_errors, classify, finite_or_none
 from pushr.models.scenario import Block
+from pushr.planning.plan import RobotPlan
 from pushr.sim.blocks import BlockEvent
 
 
@@ -119,7 +119,7 @@ def evaluate(
         failure_reason=reason,
         failure_detail=detail,
         makespan_s=makespan,
-        min_distance_m=float(distance) if math.isfinite(distance) else None,
+        min_distance_m=finite_or_none(distance),
         block_errors_m={b: float(errors[j]) for j, b in enumerate(ids)},
         tracking_error_m=tracking,
     )

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Collection
 
 import numpy as np
@@ -79,3 +80,9 @@ def classify(
     if end_reason in ("time limit", "stalled"):  # stalled: nothing could move any more before the limit
         return False, "timeout"
     return False, "block_missed"
+
+
+def finite_or_none(value: float) -> float | None:
+    """``value`` as a float, or None where it is infinite or NaN: JSON (the store, ``--json``) has neither, and a
+    metric without a value (one robot's minimum distance, an empty run's solve time) is reported as null."""
+    return float(value) if math.isfinite(value) else None

@@ -265,12 +265,6 @@ class RobotPlan:
         named = {b for b in self.blocks if b is not None}
         return max(self.size_for(b) for b in named) if named else self.size_for(None)
 
-    @classmethod
-    def from_plan(cls, document: Any, robot: str) -> RobotPlan:
-        """``robot``'s part of a ``pushr-plan/1`` document, through the one loader (:meth:`Plan.from_dict`); for
-        callers holding a document (:mod:`pushr.sim.compare`), else use :meth:`Plan.robot_plan`."""
-        return Plan.from_dict(document).robot_plan(robot)
-
     @property
     def dt(self) -> float:
         return float(self.times[1] - self.times[0]) if len(self.times) > 1 else 0.5

@@ -1,6 +1,6 @@
-"""Hand-made robot plans (straight lines, arcs, their sequences): for tests, benchmarks and demos of controllers.
+"""Hand-made robot plans (straight lines, arcs, their sequences): for ``pushr mpc bench``, tests and demos.
 
-A planner's plan is ``pushr-plan/1`` (:meth:`RobotPlan.from_plan`); these build the same :class:`RobotPlan`
+A planner's plan is a :class:`~pushr.planning.plan.Plan` (``Plan.robot_plan``); these build the same :class:`RobotPlan`
 directly from a list of constant-curvature pieces driven at constant speed on the plan's 0.5 s grid.
 """
 
@@ -11,19 +11,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from pushr.control.base import PhaseLimits, RobotPlan
 from pushr.models.car import CarParams
 from pushr.models.kinematics import arc_step
-
-
-def phase_limits(car: CarParams) -> dict[str, PhaseLimits]:
-    """The planner's phase profiles for ``car``: approach and backoff may reverse, push is limited to steer_push."""
-    return {
-        "approach": PhaseLimits(car.steer_max, True),
-        "push": PhaseLimits(car.steer_push, False),
-        "backoff": PhaseLimits(car.steer_max, True),
-        "wait": PhaseLimits(car.steer_max, False),
-    }
+from pushr.planning.model import PlannerConfig
+from pushr.planning.plan import PhaseLimits, RobotPlan
 
 
 def plan_from_arcs(
@@ -60,3 +51,11 @@ def plan_from_arcs(
         dict(limits) if limits is not None else phase_limits(car),
         car,
     )
+
+
+def phase_limits(car: CarParams) -> dict[str, PhaseLimits]:
+    """The planner's phase limits for ``car`` at its defaults (:meth:`PlannerConfig.phase_limits`)."""
+    return PlannerConfig(car=car).phase_limits()
+
+
+__all__ = ["phase_limits", "plan_from_arcs"]
