@@ -14,7 +14,7 @@ A lab trial (:meth:`LabCoordinator.run_trial`):
    blocks, tracked as rigid bodies named by their ids):
    collisions and the arena with the simulator's checker, the robots' status (a robot that stops for a fault,
    e.g. a stale pose or a lost VESC link, aborts the trial for all: ``fault``), until every robot has finished
-   its plan or the time limit (2 x the plan's makespan + 20 s, :mod:`pushr.sim.timing`);
+   its plan or the time limit (2 x the plan's makespan + 20 s, :mod:`pushr.planning.timing`);
 5. stop everyone and record the trial in the lab database (the results store's schema: ``plant`` is ``lab``
    or ``fake-lab``), evaluated and made a row as in simulation (:func:`pushr.metrics.evaluate.evaluate`,
    :func:`pushr.metrics.row.trial_row`: success, makespan, minimum distance, block errors, tracking errors).
@@ -55,8 +55,8 @@ from pushr.metrics.row import trial_row
 from pushr.models.car import CarParams
 from pushr.models.scenario import Scenario
 from pushr.planning.plan import RobotPlan
+from pushr.planning.timing import time_limit
 from pushr.sim.collisions import CollisionChecker
-from pushr.sim.timing import time_limit
 from pushr.trial.systems import System
 from pushr.util.errors import FieldError, PushrError
 

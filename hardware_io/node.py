@@ -32,7 +32,7 @@ from hardware_io.onboard import OnboardLoop
 from pushr.control.base import start_observation, warm_up
 from pushr.control.factory import make_controller
 from pushr.planning.plan import Plan, RobotPlan
-from pushr.sim.timing import FINISH_SETTLE_S
+from pushr.planning.timing import FINISH_SETTLE_S
 from pushr.util.errors import FieldError
 
 STATUS_PERIOD = 0.2  # s

@@ -12,7 +12,7 @@
    publication at t = 0 until
    a collision or arena failure, until every robot is finished (a tracker 2 s after its plan ends, NH-TTC when
    it has no goal left) and no block is on a bumper, or until the time limit (default 2x the makespan + 20 s;
-   without a plan, 2x an estimate from the straight-line distances + 20 s; :mod:`pushr.sim.timing`).
+   without a plan, 2x an estimate from the straight-line distances + 20 s; :mod:`pushr.planning.timing`).
 4. Metrics: :func:`pushr.metrics.evaluate.evaluate`, as in the lab (definitions: :mod:`pushr.metrics.trial`).
 
 The systems without a global plan (``lc``, ``ta-lc``) give NH-TTC a *goal plan*: per robot its start and, per
@@ -40,11 +40,11 @@ from pushr.models.scenario import Scenario
 from pushr.planning.clcbs import PlanningFailed
 from pushr.planning.model import PlannerConfig, build_legs
 from pushr.planning.plan import Plan, RobotPlan
+from pushr.planning.timing import FINISH_SETTLE_S, time_limit
 from pushr.sim.blocks import BlockPhysics, initial_block_poses
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.executor import TrialLog, execute
 from pushr.sim.plant import KinematicPlant, Plant, PlantNoise
-from pushr.sim.timing import FINISH_SETTLE_S, time_limit
 from pushr.trial.systems import System
 from pushr.util.errors import FieldError
 

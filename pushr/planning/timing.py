@@ -2,7 +2,7 @@
 
 One definition for the three places that end runs: the simulated trial (:mod:`pushr.trial.run`), the lab
 coordinator (:mod:`hardware_io.lab`) and each robot's node (:mod:`hardware_io.node`, which reports a robot
-``finished``).  Here, at the simulator's layer, so that the nodes beside it may import it too.
+``finished``).  A property of executing a plan, so in the planning layer, below the simulator and the robots.
 """
 
 from __future__ import annotations
