@@ -170,9 +170,9 @@ def test_the_pushing_nmpc_takes_the_pushed_blocks_distance_and_size() -> None:
         d = FRONT + size / 2
         plan = replace(base, blocks=("b",) * len(base.blocks), axle_to_block={"b": d})
         controller = PushingNMPC(plan, mu=mu)
-        controller._limits(0.0, 0.0)  # the call's horizon pushes b: its geometry is the call's
-        assert (controller.half_side, controller.block_distance) == pytest.approx((size / 2, d))
-        assert max_steer(controller, 0.0, +1) == pytest.approx(math.atan(L * mu / d), abs=1e-6)
+        pushing, geometry = controller.push_horizon(0.0, 0.0)  # the horizon at t = 0 pushes b: b's geometry
+        assert pushing.all() and (geometry[0], geometry[2]) == pytest.approx((size / 2, d))
+        assert max_steer(controller, 0.0, +1, geometry) == pytest.approx(math.atan(L * mu / d), abs=1e-6)
 
 
 def test_the_goal_plans_and_nhttc_put_each_block_at_its_own_offset() -> None:

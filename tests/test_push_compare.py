@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from experiments.studies.push_compare import PushRun, load_runs, summarize
+from experiments.studies.push_compare import PushTrialRecord, load_runs, summarize
 from experiments.studies.push_figures import bumper_slip
 from experiments.studies.synthetic import plan_from_arcs
 from pushr.control.factory import make_controller
@@ -101,8 +101,10 @@ def test_bumper_slip_is_the_largest_offset_change_within_one_contact() -> None:
     assert bumper_slip(turned) == 0.0
 
 
-def _run(controller: str, seed: int, success: bool, errors: list[float], slip: float, ms: list[float]) -> PushRun:
-    return PushRun(
+def _run(
+    controller: str, seed: int, success: bool, errors: list[float], slip: float, ms: list[float]
+) -> PushTrialRecord:
+    return PushTrialRecord(
         "S", controller, "kinematic", 0.2, 0.25, None, 0.17, seed, success, None if success else "block_missed",
         errors, slip, 0, 20.0 + seed if success else None, float(np.median(ms)), max(ms), None, ms,
     )  # fmt: skip

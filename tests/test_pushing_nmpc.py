@@ -28,21 +28,27 @@ def push_plan(radius: float = 1.7) -> object:
     return plan_from_arcs((0.0, 0.0, 0.0), [(0.4, 0.0, "push"), (1.2, 1.0 / radius, "push")], car=car)
 
 
-def feasible(controller: PushingNMPC, v: float, steer: float, e: float) -> bool:
-    """Whether the controller's push constraints hold for one control (its own CasADi rows, evaluated)."""
+def feasible(
+    controller: PushingNMPC, v: float, steer: float, e: float, geometry: tuple[float, float, float] | None = None
+) -> bool:
+    """Whether the controller's push constraints hold for one control (its own CasADi rows, evaluated), for the
+    pushed block's ``geometry`` (a, c, D in m; default: a block the plan does not list)."""
     u = ca.SX.sym("u", 2)
-    geometry = (controller.half_side, controller.c, controller.block_distance)  # the pushed block's a, c, D
+    if geometry is None:
+        geometry = (controller.half_side, controller.c, controller.block_distance)
     params = ca.vertcat(ca.DM.ones(controller.horizon), e, controller.mu, *geometry)
     rows, _ = controller._extra_terms(0, ca.SX.zeros(3), u, ca.SX.zeros(5), params)
     values = np.asarray(ca.Function("rows", [u], [ca.vertcat(*rows)])([v, steer])).ravel()
     return bool(np.all(values >= -1e-12))
 
 
-def max_steer(controller: PushingNMPC, e: float, side: int) -> float:
+def max_steer(
+    controller: PushingNMPC, e: float, side: int, geometry: tuple[float, float, float] | None = None
+) -> float:
     lo, hi = 0.0, controller.car.steer_max
     for _ in range(50):  # bisection on the feasible steering magnitude
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if feasible(controller, 0.3, side * mid, e) else (lo, mid)
+        lo, hi = (mid, hi) if feasible(controller, 0.3, side * mid, e, geometry) else (lo, mid)
     return lo
 
 

@@ -114,9 +114,9 @@ def cells(
     ]
 
 
-@dataclass(frozen=True)
-class PushRun:
-    """One trial's figures (a ``--runs`` JSON line)."""
+@dataclass(frozen=True, kw_only=True)
+class PushTrialRecord:
+    """One compare-push trial's figures (a ``--runs`` JSON line)."""
 
     scenario: str
     controller: str
@@ -142,15 +142,15 @@ class PushRun:
 
 def run_record(
     row: Mapping[str, Any], scenario_name: str, block_ids: Sequence[str], assumed_mu: float, clip: float | None
-) -> PushRun:
-    """The :class:`PushRun` of a stored trial of a cell (``block_ids``: the scenario's, in its order) in a
+) -> PushTrialRecord:
+    """The :class:`PushTrialRecord` of a stored trial of a cell (``block_ids``: the scenario's, in its order) in a
     comparison with ``assumed_mu`` and ``clip`` (recorded whether or not its controller was told them)."""
     o = row["overrides"]
     options = o.get("controller_options", {})
     m = row["study_metrics"]
     nan = lambda x: math.nan if x is None else float(x)  # noqa: E731
     steer = o.get("plan_steer")
-    return PushRun(
+    return PushTrialRecord(
         scenario=scenario_name,
         controller=o["controller"],
         sim=row["plant"],
@@ -174,7 +174,7 @@ def run_record(
     )
 
 
-def summarize(runs: Sequence[PushRun]) -> dict[str, Any]:
+def summarize(runs: Sequence[PushTrialRecord]) -> dict[str, Any]:
     """One row of the comparison: the runs of one cell (controller, sim_mu)."""
     first = runs[0]
     errors = np.array([e for r in runs for e in r.block_errors_m])
@@ -210,9 +210,9 @@ def summarize(runs: Sequence[PushRun]) -> dict[str, Any]:
     }
 
 
-def load_runs(path: Path) -> list[PushRun]:
+def load_runs(path: Path) -> list[PushTrialRecord]:
     """The records of a ``--runs`` file; a torn last line (killed while writing) is ignored."""
-    out: list[PushRun] = []
+    out: list[PushTrialRecord] = []
     if not path.exists():
         return out
     lines = path.read_text().splitlines()
@@ -220,7 +220,7 @@ def load_runs(path: Path) -> list[PushRun]:
         if not line.strip():
             continue
         try:
-            out.append(PushRun(**json.loads(line)))
+            out.append(PushTrialRecord(**json.loads(line)))
         except (json.JSONDecodeError, TypeError) as exc:
             if n == len(lines):
                 break
@@ -250,18 +250,18 @@ def compare_push(
     clip: float | None = None,
     plan_steer: float | None = None,
     runs_path: Path | None = None,
-    on_trial: Callable[[PushRun, bool], None] | None = None,
+    on_trial: Callable[[PushTrialRecord, bool], None] | None = None,
     avoidance: bool = True,
     d_safe: float | None = None,
     workers: int = 1,
     backend: str = "local",
     ray_address: str | None = None,
-) -> tuple[list[dict[str, Any]], list[PushRun]]:
+) -> tuple[list[dict[str, Any]], list[PushTrialRecord]]:
     """Run every (seed, sim_mu, controller) trial of ``scenario`` (a built-in name or a scenario file) not yet in
     the store at ``db``; returns (one summary row per cell, friction-major; every run, seed-major).
 
     ``on_trial(run, reused)`` for each trial: first for those found in the store, then as trials finish.
-    ``runs_path``: also append each trial run now to this JSON-lines file (:class:`PushRun` records).
+    ``runs_path``: also append each trial run now to this JSON-lines file (:class:`PushTrialRecord` records).
     ``avoidance=False``: the NMPCs without their collision constraints (they trust the plan's separation, as the
     sampling MPC with the paper's weights in effect does); ``d_safe``: their distance between body centres
     instead of 0.6 m."""
@@ -309,7 +309,7 @@ def compare_push(
 __all__ = [
     "PUSH_CONTROLLERS",
     "Cell",
-    "PushRun",
+    "PushTrialRecord",
     "cells",
     "check_controllers",
     "compare_push",

@@ -48,7 +48,7 @@ class Goal:
 
 
 @dataclass(frozen=True)
-class PushRun:
+class PushSegment:
     """One push of a plan: plan steps ``start .. end - 1`` push ``block``; the backoff right after it (if any)
     runs to ``backoff_end`` (``== end`` without one).  Indices into ``RobotPlan.phases`` (and states)."""
 
@@ -58,10 +58,10 @@ class PushRun:
     block: str | None
 
 
-def push_runs(plan: RobotPlan) -> list[PushRun]:
+def push_runs(plan: RobotPlan) -> list[PushSegment]:
     """The plan's pushes in order: maximal runs of ``push`` steps on one block, with the backoff after each."""
     phases, blocks = plan.phases, plan.blocks
-    out: list[PushRun] = []
+    out: list[PushSegment] = []
     k = 0
     while k < len(phases):
         if phases[k] != "push":
@@ -73,7 +73,7 @@ def push_runs(plan: RobotPlan) -> list[PushRun]:
         stop = end
         while stop < len(phases) and phases[stop] == "backoff":
             stop += 1
-        out.append(PushRun(k, end, stop, blocks[k]))
+        out.append(PushSegment(k, end, stop, blocks[k]))
         k = end
     return out
 
