@@ -282,18 +282,10 @@ def _ray(
             ray.shutdown()
 
 
-def run_experiment(
-    config: ExperimentConfig,
-    db: str,
-    trials: int | None = None,
-    workers: int | None = None,
-    backend: str = "local",
-    ray_address: str | None = None,
-    progress: bool = True,
-    on_row: Callable[[dict[str, Any]], None] | None = None,
-) -> RunSummary:
-    """Run every trial of ``config`` not yet in the store at ``db``; see the module docstring."""
-    return run_experiments([config], db, trials, workers, backend, ray_address, progress, on_row)
+def run_experiment(config: ExperimentConfig, db: str, **options: Any) -> RunSummary:
+    """Run every trial of ``config`` not yet in the store at ``db`` (``options``: :func:`run_experiments`'s);
+    see the module docstring."""
+    return run_experiments([config], db, **options)
 
 
 def run_experiments(

@@ -144,14 +144,12 @@ def test_bad_input_exit_2_before_the_trial(
 
 
 def test_pictures_of_a_trial_that_never_ran(tmp_path: Path) -> None:
-    from pushr.models.scenario_io import load_scenario
     from pushr.viz.scene import save_figure
     from pushr.viz.trial import trial_animation, trial_figure
 
-    scenario = load_scenario("S2.a")
-    failed = TrialResult(
-        "S2.a", "pushr", "kinematic", 0, False, "planning_failed", "no plan", None, None, {}, {}, 0.1, 0.1, scenario, {}
-    )
+    from .test_trial_gif import never_ran
+
+    failed = never_ran("S2.a")
     save_figure(trial_figure(failed), tmp_path / "f.png")
     trial_animation(failed, tmp_path / "f.gif")
     assert (tmp_path / "f.png").stat().st_size > 0 and (tmp_path / "f.gif").read_bytes().startswith(GIF_MAGIC)

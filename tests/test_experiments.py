@@ -133,7 +133,7 @@ def test_a_version_1_store_is_upgraded_in_place(tmp_path: Path) -> None:
     from experiments.store import COLUMNS
 
     db = tmp_path / "v1.sqlite"
-    old = [c for c in COLUMNS if c != "study_metrics"]
+    old = [c for c in COLUMNS if c not in ("controller_statuses", "study_metrics")]  # schema 1's
     with sqlite3.connect(db) as conn:
         conn.execute(f"CREATE TABLE trials ({', '.join(old)}, PRIMARY KEY ({', '.join(KEY)}))")
         conn.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
@@ -143,7 +143,7 @@ def test_a_version_1_store_is_upgraded_in_place(tmp_path: Path) -> None:
     conn.close()
     with ResultsStore(db) as store:
         (row,) = store.rows()
-    assert row["study_metrics"] == {} and row["makespan_s"] == 10.0
+    assert row["study_metrics"] == {} and row["controller_statuses"] == {} and row["makespan_s"] == 10.0
     with sqlite3.connect(db) as conn:
         assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == "2"
     conn.close()
@@ -232,7 +232,7 @@ def test_compare_rows_names_every_difference_and_missing_trial(tmp_path: Path) -
         return done.returncode, done.stdout.splitlines()
 
     code, out = run(before, before)
-    assert code == 0 and out[0].startswith("3 rows compared in 10 columns") and out[-1] == "no differences"
+    assert code == 0 and out[0].startswith("3 rows compared in 11 columns") and out[-1] == "no differences"
     code, out = run(before, after)
     key = f"{config_hash('kinematic', Overrides())}/S2.a/gp/kinematic/1"
     assert code == 1 and out[1:] == [f"{key}: min_distance_m: 0.3 != 0.30000000000000004", "1 differences"]

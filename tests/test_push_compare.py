@@ -105,9 +105,25 @@ def _run(
     controller: str, seed: int, success: bool, errors: list[float], slip: float, ms: list[float]
 ) -> PushTrialRecord:
     return PushTrialRecord(
-        "S", controller, "kinematic", 0.2, 0.25, None, 0.17, seed, success, None if success else "block_missed",
-        errors, slip, 0, 20.0 + seed if success else None, float(np.median(ms)), max(ms), None, ms,
-    )  # fmt: skip
+        scenario="S",
+        controller=controller,
+        sim="kinematic",
+        sim_mu=0.2,
+        assumed_mu=0.25,
+        clip=None,
+        plan_steer=0.17,
+        seed=seed,
+        success=success,
+        failure_reason=None if success else "block_missed",
+        block_errors_m=errors,
+        slip_max_m=slip,
+        blocks_lost=0,
+        makespan_s=20.0 + seed if success else None,
+        solve_ms_median=float(np.median(ms)),
+        solve_ms_p95=max(ms),
+        solve_ms_push_median=None,
+        solve_ms=ms,
+    )
 
 
 def test_summary_pools_seeds() -> None:

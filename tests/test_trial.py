@@ -155,14 +155,8 @@ def test_the_starts_are_perturbed_within_the_disc() -> None:
 @pytest.mark.parametrize("name", sorted(SYSTEMS))
 def test_every_system_runs_a_trial(name: str) -> None:
     result = run_trial(load_scenario("S2.b"), get_system(name), TrialConfig(seed=0))
-    assert result.success or result.failure_reason in (
-        "collision",
-        "block_lost",
-        "block_missed",
-        "timeout",
-        "arena",
-        "planning_failed",
-    )
+    simulated = set(FAILURE_REASONS) - {"fault", "controller_error"}  # the lab's, and a controller's bug
+    assert result.success or result.failure_reason in simulated
     summary = result.summary()
     for key in ("scenario", "system", "sim", "seed", "success", "failure_reason", "makespan_s", "min_distance_m"):
         assert key in summary

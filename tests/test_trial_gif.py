@@ -18,7 +18,21 @@ def never_ran(name: str = "S2.a") -> TrialResult:
     """A trial that never ran (planning failed): one frame of the scenario."""
     scenario = load_scenario(name)
     return TrialResult(
-        name, "pushr", "kinematic", 0, False, "planning_failed", "no plan", None, None, {}, {}, 0.1, 0.1, scenario, {}
+        scenario=name,
+        system="pushr",
+        sim="kinematic",
+        seed=0,
+        success=False,
+        failure_reason="planning_failed",
+        failure_detail="no plan",
+        makespan_s=None,
+        min_distance_m=None,
+        block_errors_m={},
+        tracking_error_m={},
+        planning_s=0.1,
+        wall_s=0.1,
+        perturbed=scenario,
+        assignment={},
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import sys
@@ -84,7 +85,7 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     from hardware_io.lab import FakeLab, LabCoordinator
     from hardware_io.messages import CoordinatorBus, lab_secret
     from hardware_io.mocap.calibration import load_mocap_calibration
-    from hardware_io.mocap.sources import open_source
+    from hardware_io.mocap.sources import MocapSource, open_source
     from pushr.models.scenario_io import load_scenario
     from pushr.trial.systems import get_system
 
@@ -116,37 +117,25 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
             done = {k[4] for k in store.done_keys(config_hash) if k[1] == scenario.name and k[2] == system.name}
             seeds = [s for s in range(args.trials) if s not in done]
             for seed in seeds:
-                if args.fake:
-                    with FakeLab(scenario, secret, bus, seed) as lab:
-                        coordinator = LabCoordinator(
-                            scenario,
-                            system,
-                            robots,
-                            lab.mocap(),
-                            bus,
-                            plant,
-                            calibration,
-                            controller_options=options,
-                            versions=versions(),
-                        )
-                        trial = coordinator.run_trial(seed, config_hash)
-                else:
-                    source = open_source(args.mocap)
-                    try:
-                        coordinator = LabCoordinator(
-                            scenario,
-                            system,
-                            robots,
-                            source,
-                            bus,
-                            plant,
-                            calibration,
-                            controller_options=options,
-                            versions=versions(),
-                        )
-                        trial = coordinator.run_trial(seed, config_hash)
-                    finally:
-                        source.close()
+                with contextlib.ExitStack() as stack:
+                    source: MocapSource
+                    if args.fake:  # the whole lab on this machine: its simulated motion capture
+                        source = stack.enter_context(FakeLab(scenario, secret, bus, seed)).mocap()
+                    else:
+                        source = open_source(args.mocap)
+                        stack.callback(source.close)
+                    coordinator = LabCoordinator(
+                        scenario,
+                        system,
+                        robots,
+                        source,
+                        bus,
+                        plant,
+                        calibration,
+                        controller_options=options,
+                        versions=versions(),
+                    )
+                    trial = coordinator.run_trial(seed, config_hash)
                 store.add(trial.row)
                 rows.append(trial.row)
                 if not args.json:

@@ -25,6 +25,13 @@ STUDY_DB = "studies.sqlite"
 DEFAULT_D_SAFE = 0.4  # m: compare-push's NMPC distance between body centres (docs/mpc.md: 0.6 fails S4.b)
 
 
+def _add_run_flags(parser: argparse.ArgumentParser) -> None:
+    """What the two comparisons share at the end of their flags: the store, progress and ``--json``."""
+    _add_store_flags(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
+    add_json_flag(parser)
+
+
 def _add_store_flags(p: argparse.ArgumentParser) -> None:
     """--db and the runner's --workers, --backend, --ray-address (as ``pushr experiment run``'s)."""
     p.add_argument(
@@ -73,9 +80,7 @@ def register(groups: Any) -> None:
         metavar="ROBOT:S",
         help="hold ROBOT stopped for S seconds at the start, unknown to its controller (repeatable): it runs late",
     )
-    _add_store_flags(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
-    add_json_flag(p)
+    _add_run_flags(p)
     p.set_defaults(handler=cmd_compare)
 
     c = commands.add_parser(
@@ -139,9 +144,7 @@ def register(groups: Any) -> None:
         metavar="RUNS.jsonl",
         help="also append one JSON record per trial run to this file (the trials are stored, and reused, in --db)",
     )
-    _add_store_flags(c)
-    c.add_argument("--no-progress", action="store_true", help="no progress on stderr (bar or lines)")
-    add_json_flag(c)
+    _add_run_flags(c)
     c.set_defaults(handler=cmd_compare_push)
 
     b = commands.add_parser(

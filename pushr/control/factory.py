@@ -122,37 +122,34 @@ def _gp(plan: RobotPlan, options: P.SamplingOptions, weights: Mapping[str, float
     return SamplingMPC.gp(plan, _sampling_params(options, weights))
 
 
+def _keywords(options: Any) -> dict[str, Any]:
+    """An options dataclass as the controller's keyword arguments (its fields are the constructor's names; nested
+    dataclasses such as ``weights`` stay objects)."""
+    return {f.name: getattr(options, f.name) for f in dataclasses.fields(options)}
+
+
 def _nmpc(plan: RobotPlan, options: P.NMPCOptions, weights: Mapping[str, float]) -> Controller:
     from pushr.control.nmpc import NonlinearMPC
 
-    return NonlinearMPC(plan, weights=options.weights, collision=options.collision, d_safe=options.d_safe)
+    return NonlinearMPC(plan, **_keywords(options))
 
 
 def _pushing_nmpc(plan: RobotPlan, options: P.PushingNMPCOptions, weights: Mapping[str, float]) -> Controller:
     from pushr.control.pushing_nmpc import PushingNMPC
 
-    return PushingNMPC(
-        plan,
-        mu=options.mu,
-        pressure=options.pressure,
-        offset=options.offset,
-        block_weight=options.block_weight,
-        weights=options.weights,
-        collision=options.collision,
-        d_safe=options.d_safe,
-    )
+    return PushingNMPC(plan, **_keywords(options))
 
 
 def _ltv(plan: RobotPlan, options: P.LTVOptions, weights: Mapping[str, float]) -> Controller:
     from pushr.control.ltv_mpc import LTVMPC
 
-    return LTVMPC(plan, weights=options.weights, collision=options.collision, d_safe=options.d_safe)
+    return LTVMPC(plan, **_keywords(options))
 
 
 def _ltv_cvxpy(plan: RobotPlan, options: P.LTVOptions, weights: Mapping[str, float]) -> Controller:
     from pushr.control.ltv_mpc import CvxpyLTVMPC
 
-    return CvxpyLTVMPC(plan, weights=options.weights, collision=options.collision, d_safe=options.d_safe)
+    return CvxpyLTVMPC(plan, **_keywords(options))
 
 
 def _nhttc(plan: RobotPlan, options: P.NHTTCParams, weights: Mapping[str, float]) -> Controller:

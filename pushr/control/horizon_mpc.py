@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,19 @@ from pushr.control.base import Command, Diagnostics, Observation, Stopwatch
 from pushr.control.horizon import plan_step_limits
 from pushr.control.reference import Reference
 from pushr.planning.plan import RobotPlan
+
+
+class HorizonSettings(TypedDict, total=False):
+    """The shell's settings a subclass takes as ``**shell: Unpack[HorizonSettings]`` and passes on
+    (:class:`HorizonMPC`'s parameters; ``typing_extensions.Unpack``: ``typing.Unpack`` for ``**kwargs`` is 3.12)."""
+
+    horizon: int
+    dt: float
+    weights: Any
+    collision: bool
+    d_safe: float
+    max_neighbours: int
+
 
 FloatArray = NDArray[np.float64]
 FALLBACK = "fallback"  # the prefix of every fallback status ("fallback: <why>")

@@ -70,7 +70,7 @@ import warnings
 from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import osqp
@@ -79,11 +79,14 @@ from numpy.typing import NDArray
 
 from pushr.control.base import Diagnostics, Observation, Stopwatch
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
-from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
+from pushr.control.horizon_mpc import HorizonMPC, HorizonSettings, HorizonSolution
 from pushr.control.params import LTVWeights
 from pushr.models.kinematics import rollout
 from pushr.models.pose import wrap_angle
 from pushr.planning.plan import RobotPlan
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
 
 FloatArray = NDArray[np.float64]
 
@@ -196,17 +199,12 @@ class _LTVBase(HorizonMPC):
     def __init__(
         self,
         plan: RobotPlan,
-        horizon: int = 12,
-        dt: float = 0.125,
-        weights: LTVWeights | None = None,
-        collision: bool = True,
-        d_safe: float = 0.6,
         *,
-        max_neighbours: int = 4,
         linearize: Literal["previous", "reference"] = "previous",
         osqp_settings: Mapping[str, Any] | None = None,
+        **shell: Unpack[HorizonSettings],
     ) -> None:
-        super().__init__(plan, horizon, dt, weights, collision, d_safe, max_neighbours=max_neighbours)
+        super().__init__(plan, **shell)
         if linearize not in ("previous", "reference"):
             raise ValueError(f"linearize must be 'previous' or 'reference', got {linearize!r}")
         self.linearize = linearize

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import casadi as ca
 import numpy as np
@@ -41,10 +41,13 @@ from numpy.typing import NDArray
 
 from pushr.control.base import CopyWarmUp, Diagnostics, Observation, Stopwatch
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
-from pushr.control.horizon_mpc import HorizonMPC, HorizonSolution
+from pushr.control.horizon_mpc import HorizonMPC, HorizonSettings, HorizonSolution
 from pushr.control.params import NMPCWeights
 from pushr.models.pose import wrap_angle, wrap_scalar
 from pushr.planning.plan import RobotPlan
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
 
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
 
@@ -109,18 +112,13 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
     def __init__(
         self,
         plan: RobotPlan,
-        horizon: int = 12,
-        dt: float = 0.125,
-        weights: NMPCWeights | None = None,
-        collision: bool = True,
-        d_safe: float = 0.6,
         *,
-        max_neighbours: int = 4,
         integrator: Literal["arc", "rk4"] = "arc",
         max_iter: int = 40,
         ipopt_options: Mapping[str, Any] | None = None,
+        **shell: Unpack[HorizonSettings],
     ) -> None:
-        super().__init__(plan, horizon, dt, weights, collision, d_safe, max_neighbours=max_neighbours)
+        super().__init__(plan, **shell)
         self.integrator = integrator
         self.max_iter = int(max_iter)
         self._build(dict(ipopt_options or {}))

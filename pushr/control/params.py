@@ -28,7 +28,24 @@ def weight(default: float) -> Any:
 
 
 @dataclass(frozen=True)
-class NMPCWeights:
+class TrackingWeights:
+    """The cost terms the formal MPCs share, each summed over the horizon steps (their units as the subclasses
+    say): ``position``, ``heading``, ``terminal``, ``speed``, ``steer``, ``rate_v``, ``rate_steer``,
+    ``slack_linear`` and ``slack_quadratic``.  The defaults are the NMPC's."""
+
+    position: float = weight(20.0)
+    heading: float = weight(1.0)
+    terminal: float = weight(5.0)
+    speed: float = weight(2.0)
+    steer: float = weight(0.05)
+    rate_v: float = weight(1.0)
+    rate_steer: float = weight(1.0)
+    slack_linear: float = weight(1000.0)
+    slack_quadratic: float = weight(10000.0)
+
+
+@dataclass(frozen=True)
+class NMPCWeights(TrackingWeights):
     """Cost weights of :class:`~pushr.control.nmpc.NonlinearMPC`; every term is summed over the horizon steps.
 
     - ``position`` (1/m^2): squared distance of the predicted rear axle to the reference position at ``t + k dt``;
@@ -43,19 +60,9 @@ class NMPCWeights:
       price), the quadratic term keeps the problem strictly convex in the slacks.
     """
 
-    position: float = weight(20.0)
-    heading: float = weight(1.0)
-    terminal: float = weight(5.0)
-    speed: float = weight(2.0)
-    steer: float = weight(0.05)
-    rate_v: float = weight(1.0)
-    rate_steer: float = weight(1.0)
-    slack_linear: float = weight(1000.0)
-    slack_quadratic: float = weight(10000.0)
-
 
 @dataclass(frozen=True)
-class LTVWeights:
+class LTVWeights(TrackingWeights):
     """Cost weights of the LTV MPCs (:mod:`pushr.control.ltv_mpc`); every term is summed over the horizon steps.
 
     - ``position`` (1/m^2): squared distance of the predicted rear axle to the reference position at ``t + k dt``;
@@ -67,16 +74,10 @@ class LTVWeights:
       (k = 0: from the previously returned command);
     - ``slack_linear`` (1/m) and ``slack_quadratic`` (1/m^2): penalties of the collision slacks (m); the linear
       term makes the penalty exact (no violation while avoiding is feasible and cheaper than this price), the
-      quadratic term keeps the QP strictly convex in the slacks.
+      quadratic term keeps the QP strictly convex in the slacks (their slacks are distances, not squares: hence
+      ten times smaller than the NMPC's).
     """
 
-    position: float = weight(20.0)
-    heading: float = weight(1.0)
-    terminal: float = weight(5.0)
-    speed: float = weight(2.0)
-    steer: float = weight(0.05)
-    rate_v: float = weight(1.0)
-    rate_steer: float = weight(1.0)
     slack_linear: float = weight(100.0)
     slack_quadratic: float = weight(1000.0)
 

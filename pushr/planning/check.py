@@ -72,7 +72,7 @@ from pushr.models.car import CarParams
 from pushr.models.curves import curve_length, curve_poses
 from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap
 from pushr.models.pose import wrap_scalar
-from pushr.planning.plan import PhaseLimits, Plan, PlanFormatError, RobotPath
+from pushr.planning.plan import PhaseLimits, Plan, PlanBlock, PlanFormatError, RobotPath
 
 KINDS = (
     "format",
@@ -119,17 +119,6 @@ class Violation:
 
 # ---- the plan as the checker reads it ---------------------------------------------------
 @dataclass(frozen=True)
-class _Block:
-    """A scenario block: start and goal centres (m), side (m), default resting yaw (rad)."""
-
-    id: str
-    start: tuple[float, float]
-    goal: tuple[float, float]
-    size: float
-    heading: float
-
-
-@dataclass(frozen=True)
 class _Plan:
     """A plan whose format is valid (:meth:`pushr.planning.plan.Plan.from_dict`), with what the checks derive."""
 
@@ -139,11 +128,12 @@ class _Plan:
     radius: dict[str, float]  # per phase: the rear axle's turning radius at its steering limit (m)
     arena: tuple[float, float, float, float]
     obstacles: tuple[tuple[str, NDArray[np.float64]], ...]  # id, placed footprint (1, 6)
-    blocks: tuple[_Block, ...]
+    blocks: tuple[PlanBlock, ...]
+    headings: Mapping[str, float]  # per block id: its resting yaw before a push (rad; the push heading)
     robots: tuple[RobotPath, ...]  # in the scenario's robot order
     assignment: Mapping[str, tuple[str, ...]]
 
-    def block(self, block_id: str) -> _Block:
+    def block(self, block_id: str) -> PlanBlock:
         return next(b for b in self.blocks if b.id == block_id)
 
     def block_index(self, block_id: str) -> int:
@@ -157,18 +147,12 @@ class _Plan:
 def _checked(plan: Plan) -> _Plan:
     """The checker's view of a loaded plan: its own car, turning radii, placed obstacles and resting headings."""
     car = plan.car.params()  # the footprint and v_max (the steering limits are the phases')
-    blocks = tuple(
-        _Block(
-            b.id,
-            b.start,
-            b.goal,
-            b.size,
-            wrap_scalar(
-                math.atan2(b.goal[1] - b.start[1], b.goal[0] - b.start[0]) if b.push_heading is None else b.push_heading
-            ),
+    headings = {
+        b.id: wrap_scalar(
+            math.atan2(b.goal[1] - b.start[1], b.goal[0] - b.start[0]) if b.push_heading is None else b.push_heading
         )
         for b in plan.blocks
-    )
+    }
     obstacles = tuple(
         (o.id, Footprint.rectangle(o.size[0], o.size[1]).place([o.center[0], o.center[1], o.yaw]))
         for o in plan.obstacles
@@ -180,7 +164,8 @@ def _checked(plan: Plan) -> _Plan:
         {name: car.wheelbase / math.tan(p.steer_limit) for name, p in plan.phases.items()},
         plan.arena,
         obstacles,
-        blocks,
+        plan.blocks,
+        headings,
         tuple(plan.paths[r] for r in plan.robot_ids),
         plan.assignment,
     )
@@ -332,7 +317,7 @@ def _block_states(plan: _Plan, pushes: Sequence[_Push]) -> tuple[NDArray[np.floa
     pushed = np.zeros((len(plan.blocks), n_states), dtype=bool)
     for i, block in enumerate(plan.blocks):
         runs = sorted((p for p in pushes if p.block == block.id), key=lambda p: p.first)
-        yaw = plan.robots[runs[0].robot].poses[runs[0].first, 2] if runs else block.heading
+        yaw = plan.robots[runs[0].robot].poses[runs[0].first, 2] if runs else plan.headings[block.id]
         rest[i] = (block.start[0], block.start[1], yaw)
         for delivery, robot in sorted((p.delivery, p.robot) for p in runs if p.delivery is not None):
             rest[i, delivery:] = _ahead(plan.robots[robot].poses[delivery], plan.offset(block.id))
@@ -436,14 +421,28 @@ def _check_contact(plan: _Plan, pushes: Sequence[_Push], rest: NDArray[np.float6
         robot = plan.robots[p.robot]
         centre = _ahead(robot.poses[p.first], plan.offset(p.block))
         lies = rest[plan.block_index(p.block), p.first]
-        gap = math.hypot(centre[0] - lies[0], centre[1] - lies[1])
-        if gap > CONTACT_TOL + POSE_EPS:
-            msg = (
-                f"push of {p.block} starts at state {p.first} with the bumper's block point at {_xy(centre)}, "
-                f"{gap:.3g} m from the block at {_xy(lies)} (tolerance {CONTACT_TOL:g} m)"
-            )
-            out.append(Violation("contact", robot.robot, p.first * plan.dt, msg))
+        where = f"push of {p.block} starts at state {p.first} with the bumper's block point"
+        out += _misplaced("contact", robot.robot, p.first * plan.dt, where, centre, "the block at", lies, CONTACT_TOL)
     return out
+
+
+def _misplaced(
+    kind: str,
+    robot: str,
+    t: float,
+    where: str,
+    point: Sequence[float] | NDArray[np.float64],
+    target_name: str,
+    target: Sequence[float] | NDArray[np.float64],
+    tol: float,
+) -> list[Violation]:
+    """The violation (or none) of ``point`` farther than ``tol`` (m) from ``target``; ``where`` and
+    ``target_name`` word the message."""
+    gap = math.hypot(point[0] - target[0], point[1] - target[1])
+    if gap <= tol + POSE_EPS:
+        return []
+    msg = f"{where} at {_xy(point)}, {gap:.3g} m from {target_name} {_xy(target)} (tolerance {tol:g} m)"
+    return [Violation(kind, robot, t, msg)]
 
 
 def _check_delivery(plan: _Plan, pushes: Sequence[_Push]) -> list[Violation]:
@@ -459,13 +458,8 @@ def _check_delivery(plan: _Plan, pushes: Sequence[_Push]) -> list[Violation]:
             out.append(Violation("delivery", robot.robot, last * plan.dt, msg))
             continue
         centre, goal = _ahead(robot.poses[p.delivery], plan.offset(p.block)), plan.block(p.block).goal
-        miss = math.hypot(centre[0] - goal[0], centre[1] - goal[1])
-        if miss > DELIVERY_TOL + POSE_EPS:
-            msg = (
-                f"push of {p.block} ends at state {p.delivery} with the block at {_xy(centre)}, "
-                f"{miss:.3g} m from its goal {_xy(goal)} (tolerance {DELIVERY_TOL:g} m)"
-            )
-            out.append(Violation("delivery", robot.robot, p.delivery * plan.dt, msg))
+        where = f"push of {p.block} ends at state {p.delivery} with the block"
+        out += _misplaced("delivery", robot.robot, p.delivery * plan.dt, where, centre, "its goal", goal, DELIVERY_TOL)
     return out
 
 

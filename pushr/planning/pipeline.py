@@ -53,15 +53,9 @@ def with_assignment_time(plan: Plan, runtime_s: float, method: str) -> Plan:
     return replace(plan, statistics={**(plan.statistics or {}), "runtime_s": runtime_s, "assignment_method": method})
 
 
-def plan_document(
-    scenario: Scenario,
-    method: str = "ecbs-ta",
-    config: PlannerConfig | None = None,
-    staging: str = "joint",
-    time_limit: float = 60.0,
-) -> dict[str, Any]:
-    """:func:`plan_for`'s plan as its ``pushr-plan/1`` document."""
-    return plan_for(scenario, method, config, staging, time_limit).to_dict()
+def plan_document(scenario: Scenario, **plan_options: Any) -> dict[str, Any]:
+    """:func:`plan_for`'s plan (same options) as its ``pushr-plan/1`` document."""
+    return plan_for(scenario, **plan_options).to_dict()
 
 
 def plan_with_clearance(

@@ -377,6 +377,22 @@ class _Reader:
         found, value = self.key(obj, key, where)
         return self.number(value, f"{where}.{key}", low, strict) if found else None
 
+    def field_vector(self, obj: Mapping[str, Any], key: str, where: str, n: int) -> tuple[float, ...] | None:
+        """``obj[key]`` as :meth:`vector` (a problem when missing)."""
+        found, value = self.key(obj, key, where)
+        return self.vector(value, f"{where}.{key}", n) if found else None
+
+    def field_string(self, obj: Mapping[str, Any], key: str, where: str) -> str | None:
+        """``obj[key]`` as :meth:`string` (a problem when missing)."""
+        found, value = self.key(obj, key, where)
+        return self.string(value, f"{where}.{key}") if found else None
+
+    def field_object(self, obj: Mapping[str, Any], key: str, where: str) -> Mapping[str, Any] | None:
+        """``obj[key]`` as :meth:`obj` (a problem when missing); the problems are named by ``key`` alone (the
+        plan's top-level parts: ``car``, ``phases``, ``scenario``)."""
+        found, value = self.key(obj, key, where)
+        return self.obj(value, key) if found else None
+
     def vector(self, value: Any, where: str, n: int) -> tuple[float, ...] | None:
         """A list of ``n`` finite numbers."""
         if not isinstance(value, list) or len(value) != n:
@@ -395,8 +411,7 @@ class _Reader:
 def _read_car(plan: Mapping[str, Any], r: _Reader) -> PlanCar | None:
     """The car's geometry and speed limit (``car.block_offset``, the old name of the first block's
     ``axle_to_block``, is read only to check that it is a distance)."""
-    found, raw = r.key(plan, "car", "plan")
-    car = r.obj(raw, "car") if found else None
+    car = r.field_object(plan, "car", "plan")
     if car is None:
         return None
     wheelbase = r.field_number(car, "wheelbase", "car", 0.0, strict=True)
@@ -425,8 +440,7 @@ def _read_car(plan: Mapping[str, Any], r: _Reader) -> PlanCar | None:
 
 def _read_phases(plan: Mapping[str, Any], r: _Reader) -> dict[str, PhaseLimits]:
     """Each phase's limits."""
-    found, raw = r.key(plan, "phases", "plan")
-    phases = r.obj(raw, "phases") if found else None
+    phases = r.field_object(plan, "phases", "plan")
     if phases is None:
         return {}
     out: dict[str, PhaseLimits] = {}
@@ -459,15 +473,11 @@ _BlockFields = tuple[str, tuple[float, float], tuple[float, float], float, "floa
 
 def _read_block(raw: Any, where: str, r: _Reader) -> _BlockFields | None:
     """A scenario block's ``(id, start, goal, size, push_heading)``."""
-    block = r.obj(raw, where)
-    if block is None:
+    if (block := r.obj(raw, where)) is None:
         return None
-    found_id, ident = r.key(block, "id", where)
-    ident = r.string(ident, f"{where}.id") if found_id else None
-    found, start = r.key(block, "start", where)
-    start = r.vector(start, f"{where}.start", 2) if found else None
-    found, goal = r.key(block, "goal", where)
-    goal = r.vector(goal, f"{where}.goal", 2) if found else None
+    ident = r.field_string(block, "id", where)
+    start = r.field_vector(block, "start", where, 2)
+    goal = r.field_vector(block, "goal", where, 2)
     size = r.field_number(block, "size", where, 0.0, strict=True)
     heading = block.get("push_heading")
     if heading is not None:
@@ -478,15 +488,11 @@ def _read_block(raw: Any, where: str, r: _Reader) -> _BlockFields | None:
 
 
 def _read_obstacle(raw: Any, where: str, r: _Reader) -> PlanObstacle | None:
-    obstacle = r.obj(raw, where)
-    if obstacle is None:
+    if (obstacle := r.obj(raw, where)) is None:
         return None
-    found, ident = r.key(obstacle, "id", where)
-    ident = r.string(ident, f"{where}.id") if found else None
-    found, center = r.key(obstacle, "center", where)
-    center = r.vector(center, f"{where}.center", 2) if found else None
-    found, size = r.key(obstacle, "size", where)
-    size = r.vector(size, f"{where}.size", 2) if found else None
+    ident = r.field_string(obstacle, "id", where)
+    center = r.field_vector(obstacle, "center", where, 2)
+    size = r.field_vector(obstacle, "size", where, 2)
     yaw = r.number(obstacle.get("yaw", 0.0), f"{where}.yaw")
     if ident is None or center is None or size is None or yaw is None:
         return None
@@ -545,12 +551,10 @@ def _unique(ids: Sequence[str], where: str, r: _Reader) -> None:
 
 
 def _read_scene(plan: Mapping[str, Any], r: _Reader) -> _Scene | None:
-    found, raw = r.key(plan, "scenario", "plan")
-    scenario = r.obj(raw, "scenario") if found else None
+    scenario = r.field_object(plan, "scenario", "plan")
     if scenario is None:
         return None
-    found, arena = r.key(scenario, "arena", "scenario")
-    arena = r.vector(arena, "scenario.arena", 4) if found else None
+    arena = r.field_vector(scenario, "arena", "scenario", 4)
     if arena is not None and not (arena[2] > arena[0] and arena[3] > arena[1]):
         r.fail(
             "scenario.arena", f"expected [xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin, got {list(arena)}"

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -79,21 +79,16 @@ class TrialConfig:
     video: str | None = None  # pybullet only: an .mp4 to record
 
 
-@dataclass
-class TrialResult:
-    """Everything a trial produced; :meth:`summary` is the ``pushr run --json`` record."""
+@dataclass(frozen=True, kw_only=True)
+class TrialResult(TrialEvaluation):
+    """Everything a trial produced: its evaluation (the fields of :class:`TrialEvaluation`: success, failure
+    reason and detail, makespan, minimum distance, block and tracking errors) and what it ran on and made;
+    :meth:`summary` is the ``pushr run --json`` record."""
 
     scenario: str
     system: str
     sim: str
     seed: int
-    success: bool
-    failure_reason: str | None
-    failure_detail: str
-    makespan_s: float | None
-    min_distance_m: float | None
-    block_errors_m: dict[str, float]
-    tracking_error_m: dict[str, float | None]
     planning_s: float
     wall_s: float
     perturbed: Scenario
@@ -109,16 +104,8 @@ class TrialResult:
 
     @property
     def evaluation(self) -> TrialEvaluation:
-        """The outcome and metrics (what :func:`pushr.metrics.evaluate.evaluate` gave)."""
-        return TrialEvaluation(
-            success=self.success,
-            failure_reason=self.failure_reason,
-            failure_detail=self.failure_detail,
-            makespan_s=self.makespan_s,
-            min_distance_m=self.min_distance_m,
-            block_errors_m=self.block_errors_m,
-            tracking_error_m=self.tracking_error_m,
-        )
+        """The outcome and metrics alone (what :func:`pushr.metrics.evaluate.evaluate` gave)."""
+        return TrialEvaluation(**{f.name: getattr(self, f.name) for f in fields(TrialEvaluation)})
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -126,13 +113,7 @@ class TrialResult:
             "system": self.system,
             "sim": self.sim,
             "seed": self.seed,
-            "success": self.success,
-            "failure_reason": self.failure_reason,
-            "failure_detail": self.failure_detail,
-            "makespan_s": self.makespan_s,
-            "min_distance_m": self.min_distance_m,
-            "block_errors_m": self.block_errors_m,
-            "tracking_error_m": self.tracking_error_m,
+            **self.evaluation.as_dict(),
             "assignment": self.assignment,
             "planning_s": self.planning_s,
             "wall_s": self.wall_s,
