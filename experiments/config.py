@@ -20,7 +20,7 @@
       planning_time_limit: 60 # s
       weights: {a_cte: 200, a_time: 20, a_col: 15}   # the sampling MPC's cost weights
       controller: pushing-nmpc  # the systems' controller swapped for this one (default: each system's own)
-      controller_options: {mu: 0.25, d_safe: 0.4}   # its options (pushr.control.factory.OPTIONS)
+      controller_options: {mu: 0.25, d_safe: 0.4}   # its options (its params dataclass, pushr.control.params)
       plan_steer: 0.17        # rad: the planner's pushing steering limit (default the paper's 0.17)
       settle_s: 3.0           # s run past the makespan (study: tracking)
       hold: {car2: 6.0}       # s each robot is held stopped at the start (study: tracking)
@@ -77,7 +77,7 @@ class Overrides:
     weights: dict[str, float] = field(default_factory=dict)
     # Added later: left out of as_dict (so of the hash and the stored row) while at their defaults.
     controller: str | None = None  # the systems' controller swapped for this one (pushr.control.factory name)
-    controller_options: dict[str, Any] = field(default_factory=dict)  # its options (control.factory.OPTIONS)
+    controller_options: dict[str, Any] = field(default_factory=dict)  # its options (pushr.control.params)
     plan_steer: float | None = None  # rad: the planner's pushing steering limit (default PlannerConfig's)
     settle_s: float = 3.0  # s: a tracking trial runs this long past the plan's makespan
     hold: dict[str, float] = field(default_factory=dict)  # s: robots held stopped at the start (tracking)

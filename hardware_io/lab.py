@@ -132,7 +132,7 @@ class LabCoordinator:
         self.start_tolerance = start_tolerance
         self.log = log or (lambda text: None)
         self.status: dict[str, dict[str, Any]] = {}
-        # sent with the plan to every robot's node (pushr.control.factory.OPTIONS), e.g. pushing-nmpc's mu
+        # sent with the plan to every robot's node (its params dataclass, pushr.control.params), e.g. pushing-nmpc's mu
         self.controller_options = dict(controller_options or {})
         # recorded in every row (``versions``), e.g. the git commit; the CLI gives the results store's
         self.versions = dict(versions or {})

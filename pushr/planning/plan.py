@@ -234,7 +234,7 @@ class RobotPlan:
     block id, rear axle to the centre of that block flush on the bumper (m: the car's front + half the block's
     size); ``default_axle_to_block`` is the value for a block not listed (and for plans of one block size).  A
     plan from :meth:`Plan.robot_plan` lists every block of its scenario and takes the first block's value as the
-    default; the defaults here are for hand-made plans (:mod:`pushr.control.synthetic`: the MuSHR car and the
+    default; the defaults here are for hand-made plans (:mod:`experiments.studies.synthetic`: the MuSHR car and the
     paper's 0.1 m cube).  Use :meth:`axle_to_block_for` and :meth:`size_for`.
     """
 
