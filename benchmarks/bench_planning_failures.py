@@ -42,22 +42,8 @@ EDGE_DOC = {
     "robots": [{"id": "car1", "start": [1.0, 1.0, math.pi / 2]}],
     "blocks": [{"id": "block1", "start": [3.0, 0.2], "goal": [3.0, 3.0]}],
 }
-BLOCKED_RUN_IN = {
-    "workspace": {"bounds": [0, 0, 4, 6]},
-    "robots": [{"id": "car1", "start": [1.0, 0.5, math.pi / 2]}, {"id": "car2", "start": [3.0, 0.5, math.pi / 2]}],
-    "blocks": [
-        {"id": "b1", "start": [2.0, 3.0], "goal": [2.0, 5.0], "push_heading": math.pi / 2},
-        {"id": "b2", "start": [2.0, 2.65], "goal": [3.5, 2.65], "push_heading": 0.0},
-    ],
-}
-BACKOFF_ONTO_DELIVERED = {
-    "workspace": {"bounds": [0, 0, 4, 6]},
-    "robots": [{"id": "car1", "start": [3.5, 0.5, math.pi / 2]}],
-    "blocks": [
-        {"id": "b1", "start": [1.0, 1.5], "goal": [2.0, 2.3]},
-        {"id": "b2", "start": [2.0, 3.0], "goal": [2.0, 5.0], "push_heading": math.pi / 2},
-    ],
-}
+BLOCKED_RUN_IN = Path(__file__).resolve().parents[1] / "tests" / "data" / "planning_failures" / "blocked_run_in.yaml"
+BACKOFF_ONTO_DELIVERED = BLOCKED_RUN_IN.with_name("backoff_onto_delivered.yaml")
 OUTWARD_DELIVERY = {
     "workspace": {"bounds": [0, 0, 4, 6], "arena": [-0.1, -0.1, 4.1, 6.1]},
     "robots": [{"id": "car1", "start": [2.0, 1.0, math.pi / 2]}],
@@ -106,8 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         edge_file = Path(tmp) / "edge.yaml"
         edge_file.write_text(yaml.safe_dump(EDGE_DOC))
         config = PlannerConfig()
-        blocked = parse_scenario(yaml.safe_dump(BLOCKED_RUN_IN))
-        backoff = parse_scenario(yaml.safe_dump(BACKOFF_ONTO_DELIVERED))
+        blocked = load_scenario(BLOCKED_RUN_IN)
+        backoff = load_scenario(BACKOFF_ONTO_DELIVERED)
         outward = parse_scenario(yaml.safe_dump(OUTWARD_DELIVERY))
         cases: list[tuple[str, Callable[[], object], type[BaseException] | None]] = [
             ("validate: block by the edge (refused)", lambda: load_scenario(edge_file), ScenarioError),

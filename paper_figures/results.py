@@ -97,13 +97,19 @@ def _caption(records: list[dict[str, Any]]) -> str | None:
     return caption(records) if records and "setting" in records[0] else None
 
 
+def _layout(
+    records: list[dict[str, Any]],
+) -> tuple[list[str], list[str], dict[str, str], dict[tuple[str, str], dict[str, Any]], str | None]:
+    """What both table formats lay out: the systems (rows) and scenarios (columns) in order, the columns' names,
+    each cell's record by (system, scenario), and the setting's caption."""
+    systems, scenarios = _ordered(records)
+    return systems, scenarios, _names(records), {(r["system"], r["scenario"]): r for r in records}, _caption(records)
+
+
 def tables_markdown(records: list[dict[str, Any]]) -> str:
     """The three tables (records of one setting) in Markdown, the best value of each scenario column in bold,
     n per cell, the setting in each caption."""
-    systems, scenarios = _ordered(records)
-    names = _names(records)
-    index = {(r["system"], r["scenario"]): r for r in records}
-    about = _caption(records)
+    systems, scenarios, names, index, about = _layout(records)
     parts = []
     for key, (title, *_rest) in TABLES.items():
         best = best_cells(records, key)
@@ -122,10 +128,7 @@ def tables_markdown(records: list[dict[str, Any]]) -> str:
 def tables_latex(records: list[dict[str, Any]]) -> str:
     """The three tables (records of one setting) as LaTeX (booktabs) tabulars, the best value of each scenario
     column in bold, n per cell, the setting in a line under each."""
-    systems, scenarios = _ordered(records)
-    names = _names(records)
-    index = {(r["system"], r["scenario"]): r for r in records}
-    about = _caption(records)
+    systems, scenarios, names, index, about = _layout(records)
     parts = []
     for key, (title, *_rest) in TABLES.items():
         best = best_cells(records, key)

@@ -214,21 +214,12 @@ def test_an_unreachable_pre_contact_pose_fails_before_searching() -> None:
     assert info.value.failure == planner.failure
 
 
-# Valid scenarios the planner's model cannot push: other robots' blocks stay at their starts for the whole plan.
-BLOCKED_RUN_IN = {
-    "workspace": {"bounds": [0, 0, 4, 6]},
-    "robots": [{"id": "car1", "start": [1.0, 0.5, math.pi / 2]}, {"id": "car2", "start": [3.0, 0.5, math.pi / 2]}],
-    "blocks": [
-        {"id": "b1", "start": [2.0, 3.0], "goal": [2.0, 5.0], "push_heading": math.pi / 2},
-        # on b1's run-in: the car spans y 2.01..2.45 at b1's pre-contact pose and 2.51..2.95 at contact
-        {"id": "b2", "start": [2.0, 2.65], "goal": [3.5, 2.65], "push_heading": 0.0},
-    ],
-    "assignment": {"car1": ["b1"], "car2": ["b2"]},
-}
+# A valid scenario the planner's model cannot push: other robots' blocks stay at their starts for the whole plan.
+BLOCKED_RUN_IN = Path(__file__).parent / "data" / "planning_failures" / "blocked_run_in.yaml"
 
 
 def test_a_blocked_run_in_fails_before_searching_naming_robot_leg_and_block(cli, tmp_path: Path) -> None:
-    s = parse_scenario(dump(BLOCKED_RUN_IN))  # valid: whether b2 is in the way depends on who pushes it first
+    s = load_scenario(BLOCKED_RUN_IN)  # valid: whether b2 is in the way depends on who pushes it first
     with pytest.raises(PlanningFailed) as info:
         plan_with_clearance(s, {"car1": ["b1"], "car2": ["b2"]}, PlannerConfig())
     failure = info.value.failure
@@ -237,9 +228,8 @@ def test_a_blocked_run_in_fails_before_searching_naming_robot_leg_and_block(cli,
     assert "its run-in to contact overlaps block 'b2' resting at its start" in str(info.value)
     # One robot pushing b2 out of the way first can do it.
     assert plan_scenario(s, {"car1": ["b2", "b1"], "car2": []}).trajectories["car1"].deliveries
-    path, out = tmp_path / "blocked.yaml", tmp_path / "p.json"
-    path.write_text(dump(BLOCKED_RUN_IN))
-    result = cli("plan", str(path), "--assignment", "fixed", "--out", str(out))
+    out = tmp_path / "p.json"
+    result = cli("plan", str(BLOCKED_RUN_IN), "--assignment", "fixed", "--out", str(out))
     assert result.code == 3 and not out.exists()
     lines = result.err.strip().splitlines()
     assert len(lines) == 1 and "robot 'car1', approach leg to block 'b1'" in lines[0], result.err
@@ -247,15 +237,7 @@ def test_a_blocked_run_in_fails_before_searching_naming_robot_leg_and_block(cli,
 
 def test_a_backoff_leg_onto_a_delivered_block_fails_before_searching() -> None:
     """car1 delivers b1 where b2's pre-contact pose is: the backoff-and-approach leg to b2 can never end."""
-    doc = {
-        "workspace": {"bounds": [0, 0, 4, 6]},
-        "robots": [{"id": "car1", "start": [3.5, 0.5, math.pi / 2]}],
-        "blocks": [
-            {"id": "b1", "start": [1.0, 1.5], "goal": [2.0, 2.3]},
-            {"id": "b2", "start": [2.0, 3.0], "goal": [2.0, 5.0], "push_heading": math.pi / 2},
-        ],
-    }
-    s = parse_scenario(dump(doc))
+    s = load_scenario(BLOCKED_RUN_IN.with_name("backoff_onto_delivered.yaml"))
     with pytest.raises(PlanningFailed) as info:
         plan_with_clearance(s, {"car1": ["b1", "b2"]}, PlannerConfig())
     failure = info.value.failure

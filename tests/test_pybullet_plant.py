@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -65,32 +67,34 @@ def test_a_straight_push_carries_the_block_flush_and_straight() -> None:
         plant.close()
 
 
-def test_a_turn_much_tighter_than_r_min_loses_the_block() -> None:
-    """mu = 0.3: R_min 1.37 m (quasistatic), about 1.55 m at 0.4 m/s; at R = 0.7 m the block slides off."""
+@contextlib.contextmanager
+def pushed_into_a_turn(radius: float) -> Iterator[PybulletPlant]:
+    """A block (mu = 0.3) met on the bumper, then 5 s of a turn of ``radius`` (m) at 0.4 m/s: the plant after."""
     plant = make([D + 0.001, 0.0, 0.0], block_physics=BlockPhysics(mu=0.3))
     try:
         drive(plant, 0.4, 0.0, 0.2)
-        drive(plant, 0.4, math.atan(CAR.wheelbase / 0.7), 5.0)
-        kinds = [e.kind for e in plant.block_events]
-        assert kinds[0] == "contact" and "lost" in kinds, kinds
-        lost = next(e for e in plant.block_events if e.kind == "lost")
-        assert "slid off" in lost.detail or "turned" in lost.detail
+        drive(plant, 0.4, math.atan(CAR.wheelbase / radius), 5.0)
+        yield plant
     finally:
         plant.close()
 
 
+def test_a_turn_much_tighter_than_r_min_loses_the_block() -> None:
+    """mu = 0.3: R_min 1.37 m (quasistatic), about 1.55 m at 0.4 m/s; at R = 0.7 m the block slides off."""
+    with pushed_into_a_turn(0.7) as plant:
+        kinds = [e.kind for e in plant.block_events]
+        assert kinds[0] == "contact" and "lost" in kinds, kinds
+        lost = next(e for e in plant.block_events if e.kind == "lost")
+        assert "slid off" in lost.detail or "turned" in lost.detail
+
+
 def test_a_gentle_turn_keeps_the_block() -> None:
-    plant = make([D + 0.001, 0.0, 0.0], block_physics=BlockPhysics(mu=0.3))
-    try:
-        drive(plant, 0.4, 0.0, 0.2)
-        drive(plant, 0.4, math.atan(CAR.wheelbase / 3.0), 5.0)
+    with pushed_into_a_turn(3.0) as plant:
         assert [e.kind for e in plant.block_events] == ["contact"]
         car, block = plant.true_poses[0], plant.block_poses[0]
         c, s = math.cos(car[2]), math.sin(car[2])
         lateral = -s * (block[0] - car[0]) + c * (block[1] - car[1])
         assert abs(lateral) < 0.01  # slid less than a centimetre along the bumper over 2 m
-    finally:
-        plant.close()
 
 
 def test_a_video_needs_ffmpeg(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:

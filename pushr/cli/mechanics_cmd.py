@@ -48,39 +48,30 @@ def parse_mu_values(text: str) -> list[float]:
     return values
 
 
-def _add_geometry(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--block-size", type=finite_float, default=0.1, metavar="M", help="cube side (default 0.1 m)")
-    p.add_argument(
-        "--wheelbase", type=finite_float, default=CAR.wheelbase, metavar="M", help="wheelbase L (default %(default)g m)"
-    )
-    p.add_argument(
-        "--bumper-offset",
-        type=finite_float,
-        default=CAR.bumper_offset,
-        metavar="M",
-        help="front axle to bumper face (default %(default)g m)",
-    )
-    p.add_argument(
+# The geometry flags of every mechanics command: (flag, default, metavar, help); numbers are finite floats.
+GEOMETRY_FLAGS: tuple[tuple[str, float, str, str], ...] = (
+    ("--block-size", 0.1, "M", "cube side (default 0.1 m)"),
+    ("--wheelbase", CAR.wheelbase, "M", "wheelbase L (default %(default)g m)"),
+    ("--bumper-offset", CAR.bumper_offset, "M", "front axle to bumper face (default %(default)g m)"),
+    (
         "--bumper-width",
-        type=finite_float,
-        default=CAR.width,
-        metavar="M",
-        help="bumper width; a block whose face does not fit on it is refused (default %(default)g m, the car's width)",
-    )
-    p.add_argument(
+        CAR.width,
+        "M",
+        "bumper width; a block whose face does not fit on it is refused (default %(default)g m, the car's width)",
+    ),
+    (
         "--steer-max",
-        type=finite_float,
-        default=CAR.steer_max,
-        metavar="RAD",
-        help="the car's steering limit phi_max; the usable limit is min(phi_push, phi_max) (default %(default)g rad)",
-    )
-    p.add_argument(
-        "--offset",
-        type=finite_float,
-        default=0.0,
-        metavar="M",
-        help="block centre along the bumper, + left (default 0; at most half the block)",
-    )
+        CAR.steer_max,
+        "RAD",
+        "the car's steering limit phi_max; the usable limit is min(phi_push, phi_max) (default %(default)g rad)",
+    ),
+    ("--offset", 0.0, "M", "block centre along the bumper, + left (default 0; at most half the block)"),
+)
+
+
+def _add_geometry(p: argparse.ArgumentParser) -> None:
+    for flag, default, metavar, text in GEOMETRY_FLAGS:
+        p.add_argument(flag, type=finite_float, default=default, metavar=metavar, help=text)
     p.add_argument(
         "--pressure",
         default="uniform-square",

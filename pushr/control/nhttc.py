@@ -60,6 +60,8 @@ from pushr.models.curves import curve_length, curve_lengths
 from pushr.models.pose import wrap_scalar
 from pushr.planning.plan import PhaseLimits, RobotPlan
 
+Floats = NDArray[np.float64]  # arrays of float64 (m, s, rad as the docstrings say)
+
 # The role of a goal: Reference.goals() gives pre-contact, contact, delivery per block; a backoff goal follows a
 # delivery where the plan backs off from the block.
 PRE_CONTACT, CONTACT, DELIVERY, BACKOFF = 0, 1, 2, 3
@@ -96,13 +98,7 @@ def arc_poses(
     return pose[0] + chord * np.cos(pose[2] + half), pose[1] + chord * np.sin(pose[2] + half), pose[2] + 2.0 * half
 
 
-def time_to_collision(
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    obstacles: NDArray[np.float64],
-    radius_sum: NDArray[np.float64],
-    times: NDArray[np.float64],
-) -> NDArray[np.float64]:
+def time_to_collision(x: Floats, y: Floats, obstacles: Floats, radius_sum: Floats, times: Floats) -> Floats:
     """Time to collision ``(N, D)`` (s; inf = none within ``times[-1]``) of N candidate motions with D obstacle discs.
 
     ``x``, ``y`` ``(N, K, M)``: the centres (m) of this robot's K discs at the sampled ``times`` ``(M,)``

@@ -113,8 +113,8 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         self,
         plan: RobotPlan,
         *,
-        integrator: Literal["arc", "rk4"] = "arc",
         max_iter: int = 40,
+        integrator: Literal["arc", "rk4"] = "arc",
         ipopt_options: Mapping[str, Any] | None = None,
         **shell: Unpack[HorizonSettings],
     ) -> None:

@@ -491,9 +491,8 @@ def _read_obstacle(raw: Any, where: str, r: _Reader) -> PlanObstacle | None:
     if (obstacle := r.obj(raw, where)) is None:
         return None
     ident = r.field_string(obstacle, "id", where)
-    center = r.field_vector(obstacle, "center", where, 2)
-    size = r.field_vector(obstacle, "size", where, 2)
-    yaw = r.number(obstacle.get("yaw", 0.0), f"{where}.yaw")
+    center, size = (r.field_vector(obstacle, key, where, 2) for key in ("center", "size"))
+    yaw = r.number(obstacle.get("yaw", 0.0), f"{where}.yaw")  # optional: an unturned rectangle
     if ident is None or center is None or size is None or yaw is None:
         return None
     if min(size) <= 0.0:

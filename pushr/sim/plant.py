@@ -11,7 +11,7 @@ loop is not closed on block positions); the true state is for logs and metrics.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -81,6 +81,16 @@ class PlantNoise:
         """Every default standard deviation times ``scale`` (0: a perfect plant)."""
         base = cls()
         return cls(*(scale * getattr(base, f) for f in base.__dataclass_fields__))
+
+
+class CarSettings(TypedDict, total=False):
+    """The cars' part of :class:`KinematicPlant`'s arguments, which the pybullet plant passes on as ``**cars``."""
+
+    car: CarParams | None
+    dt: float
+    delay_steps: int
+    noise: PlantNoise | None
+    seed: int
 
 
 class KinematicPlant:

@@ -40,7 +40,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,13 +53,15 @@ from pushing_mechanics.pybullet_validation import (
     set_contact_dynamics,
     support_points,
 )
-from pushr.models.car import CarParams
 from pushr.models.kinematics import step
 from pushr.models.pose import wrap_angle
 from pushr.sim.blocks import FREE, BlockEvent, BlockPhysics
-from pushr.sim.plant import KinematicPlant, Measurement, PlantNoise
+from pushr.sim.plant import CarSettings, KinematicPlant, Measurement
 from pushr.util.atomic import atomic_path
 from pushr.util.errors import FieldError
+
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
 
 p = import_pybullet_quietly()
 
@@ -76,19 +78,16 @@ VIDEO_SIZE = (640, 480)
 class PybulletPlant:
     """Cars driven kinematically, blocks simulated by pybullet (see the module docstring).
 
-    Arguments as :class:`~pushr.sim.plant.KinematicPlant`, plus ``floor_mu`` (block-floor friction),
-    ``block_mass`` (kg), ``substep`` (s), ``gui``, ``video`` (an .mp4 path) and ``view`` (the arena
-    ``[x_min, y_min, x_max, y_max]`` the camera shows; default: around the starts and blocks).
+    Arguments as :class:`~pushr.sim.plant.KinematicPlant` (the cars' as ``**cars``:
+    :class:`~pushr.sim.plant.CarSettings`), plus ``floor_mu`` (block-floor friction), ``block_mass`` (kg),
+    ``substep`` (s), ``gui``, ``video`` (an .mp4 path) and ``view`` (the arena ``[x_min, y_min, x_max, y_max]``
+    the camera shows; default: around the starts and blocks).
     """
 
     def __init__(
         self,
         starts: ArrayLike,
-        car: CarParams | None = None,
-        dt: float = 1.0 / 50.0,
-        delay_steps: int = 1,
-        noise: PlantNoise | None = None,
-        seed: int = 0,
+        *,
         blocks: ArrayLike | None = None,
         block_size: float | ArrayLike = 0.1,
         block_physics: BlockPhysics | None = None,
@@ -98,6 +97,7 @@ class PybulletPlant:
         block_mass: float = 0.6,
         substep: float = 1.0 / 240.0,
         view: ArrayLike | None = None,
+        **cars: Unpack[CarSettings],
     ) -> None:
         self.physics = block_physics or BlockPhysics(mu=DEFAULT_MU)
         if self.physics.pressure != "uniform-square":
@@ -108,7 +108,7 @@ class PybulletPlant:
                 raise FieldError("video", "ffmpeg is not installed (apt-get install ffmpeg), so no video can be made")
             if Path(video).suffix.lower() != ".mp4":
                 raise FieldError("video", f"{str(video)!r} must end in .mp4")
-        self.cars = KinematicPlant(starts, car, dt, delay_steps, noise, seed)
+        self.cars = KinematicPlant(starts, **cars)  # the cars: the kinematic plant's, without its blocks
         self.car = self.cars.car
         self.dt = self.cars.dt
         self.t = 0.0
