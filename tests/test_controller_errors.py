@@ -3,6 +3,7 @@ simulation and in the fake lab); a solver's failure is a counted fallback, never
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 
 import numpy as np
@@ -107,8 +108,9 @@ def test_a_broken_controller_ends_its_lab_trial_as_controller_error(broken: str)
             coordinator = LabCoordinator(scenario, system, ["car1", "car2"], lab.mocap(), bus, "fake-lab")
             row = coordinator.run_trial(0, "h").row
         assert (row["success"], row["failure_reason"]) == (False, "controller_error")
-        # both robots' controllers raise; each robot's node reports its own
-        assert "car1: TypeError: broken on purpose" in row["failure_detail"]
+        # both robots' controllers raise and each node reports its own: the trial ends on the first report(s) in
+        parts = row["failure_detail"].split("; ")
+        assert parts and all(re.fullmatch(r"car[12]: TypeError: broken on purpose", part) for part in parts), parts
         assert lab.final_commands == {"car1": pytest.approx((0.0, 0.0)), "car2": pytest.approx((0.0, 0.0))}
     finally:
         bus.close()
