@@ -91,6 +91,22 @@ class Controller(Protocol):
     def __call__(self, obs: Observation) -> Command: ...
 
 
+@runtime_checkable
+class PlanSupervisor(Protocol):
+    """What the executor (simulator or lab) asks, once per control period, before the controllers run: given the
+    time since the first plan's publication (s), the robots' measured poses ``(n, 3)`` and the blocks' observed
+    poses ``(m, 3)``, the controllers to switch to now by robot index (a repaired plan's; empty: none).
+    ``time_limit`` (s) is the run's limit, which repairs may extend; ``repairs`` their records
+    (:class:`pushr.control.supervisor.Supervisor` is the one implementation)."""
+
+    time_limit: float
+    repairs: list[Any]
+
+    def __call__(
+        self, t: float, robot_poses: NDArray[np.float64], block_poses: NDArray[np.float64]
+    ) -> dict[int, Controller]: ...
+
+
 class CopyWarmUp:
     """Mixin giving a controller ``warm_up(obs)``: two calls (``obs`` and one period later) of a deep copy.
 

@@ -61,8 +61,15 @@ class _Occupancy:
 class BodyConflictDomain:
     """The CBS domain: robots' trajectories, body conflicts, body constraints."""
 
-    def __init__(self, planners: list[AgentPlanner], config: PlannerConfig, blocks: list[BlockGeometry]) -> None:
+    def __init__(
+        self,
+        planners: list[AgentPlanner],
+        config: PlannerConfig,
+        blocks: list[BlockGeometry],
+        fixed: tuple[Constraint, ...] = (),
+    ) -> None:
         self.planners = planners
+        self.fixed = frozenset(fixed)  # kept by every robot at every node, beside the node's own constraints
         self.config = config
         self.blocks = blocks
         self.car = Footprint.car(config.car)
@@ -82,7 +89,7 @@ class BodyConflictDomain:
         paths: Sequence[Trajectory | None],
         w: float,
     ) -> LowLevelPlan[Trajectory] | None:
-        trajectory, expanded = self.planners[agent].plan(sorted(constraints))
+        trajectory, expanded = self.planners[agent].plan(sorted(constraints | self.fixed))
         if trajectory is None:
             failure = self.planners[agent].failure
             if constraints:
@@ -197,12 +204,19 @@ def _specs(scenario: Scenario, assignment: dict[str, list[str]], config: Planner
     ]
 
 
-def _search(planners: list[AgentPlanner], config: PlannerConfig, blocks: list[BlockGeometry], deadline: float):
-    """CBS over ``planners``; :class:`PlanningFailed` naming the robot, leg and block that failed."""
+def _search(
+    planners: list[AgentPlanner],
+    config: PlannerConfig,
+    blocks: list[BlockGeometry],
+    deadline: float,
+    fixed: tuple[Constraint, ...] = (),
+):
+    """CBS over ``planners`` (each also keeping the ``fixed`` constraints); :class:`PlanningFailed` naming the
+    robot, leg and block that failed."""
     for p in planners:  # a leg whose fixed end is blocked fails now, before any search
         if p.unreachable is not None:
             raise PlanningFailed(f"no plan: {p.unreachable}", p.unreachable)
-    domain = BodyConflictDomain(planners, config, blocks)
+    domain = BodyConflictDomain(planners, config, blocks, fixed)
     left = deadline - time.monotonic()
     if left <= 0:
         raise PlanningFailed("time limit reached")
@@ -229,8 +243,14 @@ def plan_scenario(
     config: PlannerConfig | None = None,
     staging: str = "joint",
     time_limit: float = 60.0,
+    specs: Sequence[AgentSpec] | None = None,
+    fixed: Sequence[Constraint] = (),
 ) -> PlanResult:
-    """Plan every robot's pushes for ``assignment`` (robot id -> block ids in order)."""
+    """Plan every robot's pushes for ``assignment`` (robot id -> block ids in order).
+
+    ``specs``: the robots' work given directly instead of built from the assignment (a repair's legs from the
+    current state, :mod:`pushr.planning.repair`); ``fixed``: constraints every robot keeps at every node of the
+    search (the occupancy of robots that are not planned here and keep their plans)."""
     if staging not in STAGINGS:
         raise ValueError(f"staging must be one of {STAGINGS}, got {staging!r}")
     config = config or PlannerConfig()
@@ -242,13 +262,13 @@ def plan_scenario(
     obstacle_ids = [o.id for o in ws.obstacles]
     arena = ws.arena.as_array()
     holonomic = HolonomicHeuristic(ws, config.xy_resolution) if ws.obstacles else None
-    specs = _specs(scenario, assignment, config)
+    specs = list(specs) if specs is not None else _specs(scenario, assignment, config)
 
     def planner(spec: AgentSpec, prefix: Trajectory | None = None) -> AgentPlanner:
         return AgentPlanner(spec, config, blocks, obstacles, arena, holonomic, prefix, obstacle_ids)
 
     if staging == "joint":
-        result = _search([planner(s) for s in specs], config, blocks, deadline)
+        result = _search([planner(s) for s in specs], config, blocks, deadline, tuple(fixed))
         trajectories = list(result.paths)
         high, low, cost = result.high_level_expanded, result.low_level_expanded, result.cost
     else:

@@ -13,6 +13,11 @@ A controller that raises (a programming error: solver failures are the controlle
 its diagnostics) ends the run at once with ``end_reason = "controller_error"`` and ``end_detail`` naming the
 robot and the exception; Ctrl-C and SIGTERM (:class:`KeyboardInterrupt`) and ``SystemExit`` still propagate.
 
+An optional ``supervisor`` (:class:`~pushr.control.base.PlanSupervisor`) is asked every period, after the
+measurement and before the controllers, whether a plan must change: it is given the measured robot poses and the
+blocks' observed poses (the measurement's, else the plant's), and the controllers it returns replace those robots'
+controllers from this period on; the run lasts until its (possibly extended) ``time_limit``.
+
 Before the first period every controller is warmed up (:func:`pushr.control.base.warm_up`, on the true start
 poses, standing: the plant is not measured, so its noise stream is untouched): the first call's compile/load
 time is not spent inside the first control period, and it is logged apart (``warmup_ms``), never in
@@ -24,11 +29,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Controller, Observation, warm_up
+from pushr.control.base import Controller, Observation, PlanSupervisor, warm_up
 from pushr.sim.blocks import bumper_offsets
 from pushr.sim.plant import Plant
 from pushr.util import interrupt
@@ -69,6 +75,7 @@ class TrialLog:
     warmup_ms: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # (n,) each controller's warm-up
     end_detail: str = ""
     fallbacks: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (n,)
+    repairs: list[Any] = field(default_factory=list)  # the supervisor's records (pushr.control.supervisor.Repair)
 
     @property
     def all_poses(self) -> NDArray[np.float64]:
@@ -102,6 +109,7 @@ def execute(
     hold_s: Sequence[float] | None = None,
     monitor: Monitor | None = None,
     warm: bool = True,
+    supervisor: PlanSupervisor | None = None,
 ) -> TrialLog:
     """Run ``controllers`` (one per robot, in the plant's robot order) for up to ``duration`` seconds.
 
@@ -110,9 +118,12 @@ def execute(
     about (a robot that starts late): it is still called, its commands are logged, but stops are applied.
     ``monitor(t, plant)`` after each period may return a reason to stop early.  ``warm``: warm every controller
     up before the first period (module docstring); False leaves the compile/load to the first call.
+    ``supervisor``: repairs the plans as the run goes (module docstring); ``duration`` then grows with its
+    ``time_limit``.
     """
     if len(robots) != len(controllers):
         raise ValueError(f"{len(robots)} robots but {len(controllers)} controllers")
+    controllers = list(controllers)  # a supervisor's repairs replace entries
     steps = int(round(duration / plant.dt))
     n = len(controllers)
     m = len(plant.block_poses)
@@ -135,12 +146,24 @@ def execute(
             obs = Observation(0.0, start[i].copy(), 0.0, start[rest].copy(), np.zeros((n - 1, 2)))
             warmup_ms[i] = warm_up(controller, obs)
     reason, detail = "time limit", ""
-    done = steps
-    for k in range(steps):
+    k = 0
+    while k < steps:
         poses[k] = plant.true_poses
         block_poses[k] = plant.block_poses
         block_contact[k] = plant.block_contact
         meas = plant.measure()
+        if supervisor is not None:
+            seen = getattr(meas, "block_poses", None)
+            switched = supervisor(float(times[k]), meas.poses, block_poses[k] if seen is None else seen)
+            for i, controller in switched.items():
+                controllers[i] = controller
+            more = int(round(supervisor.time_limit / plant.dt)) - steps
+            if more > 0:  # a repair extended the run: room for it
+                steps += more
+                times = np.arange(steps, dtype=float) * plant.dt
+                poses, commands, solve_ms, block_poses, block_contact = (
+                    _grown(a, more) for a in (poses, commands, solve_ms, block_poses, block_contact)
+                )
         offsets = bumper_offsets(poses[k], block_poses[k], block_contact[k]) if m else no_offsets
         for i, controller in enumerate(controllers):
             rest = index != i
@@ -160,7 +183,6 @@ def execute(
             statuses[i][diag.status] = statuses[i].get(diag.status, 0) + 1
             fallbacks[i] += bool(diag.extra.get("fallback", False))
         if reason == CONTROLLER_ERROR:  # the period is not applied: the log ends before it
-            done = k
             break
         plant.apply(np.where((times[k] < hold)[:, None], 0.0, commands[k]))
         if progress is not None:
@@ -168,8 +190,11 @@ def execute(
         if monitor is not None:
             why = monitor(float(times[k]) + plant.dt, plant)
             if why is not None:
-                reason, done = why, k + 1
+                reason = why
+                k += 1
                 break
+        k += 1
+    done = k
     return TrialLog(
         robots=tuple(robots),
         times=times[:done],
@@ -187,4 +212,10 @@ def execute(
         final_block_contact=np.array(plant.block_contact, dtype=np.int64),
         warmup_ms=warmup_ms,
         fallbacks=fallbacks,
+        repairs=list(supervisor.repairs) if supervisor is not None else [],
     )
+
+
+def _grown(array: NDArray[Any], more: int) -> NDArray[Any]:
+    """``array`` with ``more`` uninitialized rows appended."""
+    return np.concatenate([array, np.empty((more, *array.shape[1:]), dtype=array.dtype)])

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
 from pushr.control.factory import controller_spec, make_controller
+from pushr.control.supervisor import RecoverySettings, Repair, Supervisor
 from pushr.metrics.evaluate import EndState, TrialEvaluation, evaluate, never_ran
 from pushr.models.car import CarParams
 from pushr.models.pose import Pose
@@ -77,6 +78,8 @@ class TrialConfig:
     controller_options: Mapping[str, Any] | None = None  # the controller's options (its spec's params fields)
     gui: bool = False  # pybullet only
     video: str | None = None  # pybullet only: an .mp4 to record
+    recovery: bool = True  # the supervisor repairs the plan when pushing goes wrong (systems that plan)
+    recovery_settings: RecoverySettings | None = None  # its thresholds (default RecoverySettings())
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,6 +104,8 @@ class TrialResult(TrialEvaluation):
     # each robot's controller statuses: {robot: {status: control periods}} (pushr.control.base.Diagnostics)
     controller_statuses: dict[str, dict[str, int]] = field(default_factory=dict)
     fallbacks: dict[str, int] = field(default_factory=dict)  # per robot: control calls that fell back
+    repairs: list[Repair] = field(default_factory=list)  # the supervisor's repairs, in time order
+    plan_history: list[tuple[float, str, RobotPlan]] = field(default_factory=list)  # (start s, robot, plan) each
 
     @property
     def evaluation(self) -> TrialEvaluation:
@@ -120,6 +125,7 @@ class TrialResult(TrialEvaluation):
             "warmup_ms": self.warmup_ms,
             "controller_statuses": self.controller_statuses,
             "fallbacks": self.fallbacks,
+            "repairs": [r.as_dict() for r in self.repairs],
         }
 
 
@@ -206,11 +212,19 @@ def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams
 
 
 class _Monitor:
-    """Ends the run on a collision or arena failure, or when the work is done (see the module docstring)."""
+    """Ends the run on a collision or arena failure, or when the work is done (see the module docstring).
 
-    def __init__(self, checker: CollisionChecker, finish_times: list[float], controllers: list[Any]) -> None:
+    ``finish_times``: when each robot's plan is over (s), or a function giving them now (a supervisor's, whose
+    repairs move them)."""
+
+    def __init__(
+        self,
+        checker: CollisionChecker,
+        finish_times: Sequence[float] | Callable[[], Sequence[float]],
+        controllers: list[Any],
+    ) -> None:
         self.checker = checker
-        self.finish = np.array(finish_times)
+        self.finish_times = finish_times if callable(finish_times) else (lambda fixed=list(finish_times): fixed)
         self.controllers = controllers
         self.failure: Any = None
         self._still: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None  # since when, where
@@ -224,6 +238,7 @@ class _Monitor:
         if (contact >= 0).any():
             self._still = None
             return None
+        self.finish = np.array(self.finish_times())
         finished = all(
             t >= f or c.diagnostics.status == "done" for f, c in zip(self.finish, self.controllers, strict=True)
         )
@@ -330,10 +345,17 @@ def run_trial(
     limit = config.time_limit if config.time_limit is not None else time_limit(makespan_plan)
     blocks0 = initial_block_poses([b.start for b in perturbed.blocks], [b.task.push_heading for b in perturbed.blocks])
     checker = CollisionChecker.for_scenario(perturbed, car)
-    monitor = _Monitor(checker, finish, controllers)
+    supervisor = None
+    if config.recovery and system.plans and tracks_time:
+
+        def make(plan: RobotPlan) -> Any:
+            return make_controller(system.controller, plan, config.weights, config.controller_options)
+
+        supervisor = Supervisor(perturbed, plans, config.planner, make, limit, config.recovery_settings)
+    monitor = _Monitor(checker, supervisor.finish_times if supervisor is not None else finish, controllers)
     plant = make_plant(config.sim, perturbed, config, car, blocks0)
     try:
-        log = execute(perturbed.robot_ids, controllers, plant, limit, monitor=monitor)
+        log = execute(perturbed.robot_ids, controllers, plant, limit, monitor=monitor, supervisor=supervisor)
         events = plant.block_events
     finally:
         plant.close()
@@ -367,4 +389,6 @@ def run_trial(
         warmup_ms={r: float(ms) for r, ms in zip(perturbed.robot_ids, log.warmup_ms, strict=True)},
         controller_statuses={r: dict(c) for r, c in zip(perturbed.robot_ids, log.statuses, strict=True)},
         fallbacks={r: int(c) for r, c in zip(perturbed.robot_ids, log.fallbacks, strict=True)},
+        repairs=list(supervisor.repairs) if supervisor is not None else [],
+        plan_history=supervisor.plan_history() if supervisor is not None else [],
     )

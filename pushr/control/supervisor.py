@@ -1,0 +1,460 @@
+"""The supervisor: closes the loop on the blocks, between the plan and the controllers (docs/recovery.md).
+
+The plan is made once; the controllers track it.  The supervisor watches, at every control period, what the
+plan assumed against what motion capture (or the simulator) observes, and repairs the plan when it no longer
+holds.  The same object runs in simulation (:func:`pushr.sim.executor.execute`) and in the lab
+(:mod:`hardware_io.lab`): it is given the time since the plan's publication, the robots' measured poses and the
+blocks' observed poses, and it answers with the robots whose plan changes now.
+
+What it watches (:class:`RecoverySettings` holds the thresholds):
+
+- each push, while the plan's clock says the robot pushes: the block on the bumper (in the car frame: at
+  ``axle_to_block`` ahead, within the bumper's width).  A block off the bumper for ``lost_after_s`` is *lost*;
+  a block on it but ``off_path_m`` to the side of the bumper's centre is *off its path* (with at least
+  ``min_correction_m`` of the push left to correct it in);
+- each push's end: when the robot has reached the push's last pose (or ``arrival_grace_s`` after the plan said
+  so), the block must be within ``deliver_tol_m`` of its goal -- a push ends when the observed block reaches its
+  goal, not when the plan's clock says so -- else it is *missed*;
+- each delivered block: one moved ``knocked_m`` from where it was delivered and off its goal was *knocked away*;
+- each robot's progress: one farther than ``behind_m`` from where its plan says it should be, for
+  ``behind_s``, is *behind schedule*.
+
+A repair (:func:`pushr.planning.repair.repair`) re-plans from the current state: the robot whose block is in
+trouble re-approaches it where it now lies (or, its block still on the bumper, continues the push to the pose
+that puts the block on its goal); the others keep their plans where no conflict arises; where no such plan
+exists, every robot's remaining work is re-planned jointly.  The new plans start now (their ``t = 0`` is the
+repair's time), and each new controller is made by the same factory as the first ones and told the time since
+its own plan's start (:class:`Rebased`): controllers never know a repair happened, and the cars are not stopped.
+Each repair is recorded (:class:`Repair`): its time, cause, robots and blocks, scope, planning time, outcome.
+
+Frames and units: world frame, metres, seconds, radians; poses rear-axle ``(x, y, yaw)``, blocks' centres.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pushr.control.base import Controller, Diagnostics, Observation
+from pushr.control.reference import PushSegment, push_runs
+from pushr.models.scenario import Scenario
+from pushr.planning.clcbs import PlanningFailed
+from pushr.planning.model import PlannerConfig
+from pushr.planning.plan import RobotPlan
+from pushr.planning.repair import KeptPlan, RobotWork, WorkState, repair
+from pushr.planning.timing import FINISH_SETTLE_S, time_limit
+
+CAUSES = ("block_lost", "block_off_path", "block_missed", "block_knocked", "behind_schedule")
+
+
+@dataclass(frozen=True)
+class RecoverySettings:
+    """The supervisor's thresholds (m, s) and limits."""
+
+    lost_after_s: float = 0.5  # s a block is off the bumper during a planned push before it counts as lost
+    off_path_m: float = 0.04  # m: a block on the bumper this far from its centre is off the plan's block path
+    min_correction_m: float = 0.8  # m of push left, at least, to re-plan a push for a block off its path
+    deliver_tol_m: float = 0.045  # m: a block farther than this from its goal after its push is pushed again
+    arrival_grace_s: float = 1.5  # s after a push's planned end at which it is judged even if the car is late
+    arrival_m: float = 0.08  # m: a car this close to its push's last pose has arrived
+    knocked_m: float = 0.05  # m a delivered block may move before it counts as knocked away
+    behind_m: float = 0.4  # m from its plan's pose ...
+    behind_s: float = 1.0  # ... for this long: behind schedule
+    cooldown_s: float = 1.0  # s after a repair of a robot before another (doubling while the same cause repeats)
+    max_repairs: int = 20  # per trial
+    max_per_block: int = 4  # repairs per block
+    planning_time_limit: float = 2.0  # s per repair
+    run_in_m: float = 0.3  # m: a re-approach's straight run-in to contact (the first plan's 0.5 m needs more room)
+    max_expansions: int = 1500  # per low-level search of a repair: where there is a plan, it is found well within
+    push_steer_factor: float = 1.25  # x the planner's pushing limit a repaired push may turn at (module docstring)
+    short_run_in_m: float = 0.1  # m: the run-in where the longer one's pre-contact pose is outside the arena
+
+    def planner(self, config: PlannerConfig) -> PlannerConfig:
+        """The trial's planner settings as a repair uses them."""
+        return replace(
+            config,
+            steer_push=self.push_steer_factor * config.push_steer,
+            run_in=self.run_in_m,
+            max_expansions=self.max_expansions,
+            clearance_expansions=min(config.clearance_expansions, self.max_expansions),
+        )
+
+
+@dataclass(frozen=True)
+class Repair:
+    """One repair: ``time`` (s since the first plan's publication), ``cause`` (:data:`CAUSES`), the robots and
+    blocks it was for, ``replanned`` (the robots that got a new plan), ``scope`` (``robots``: only those;
+    ``joint``: every robot with work left), ``planning_s``, ``ok`` (False: no plan was found, ``detail`` why;
+    the old plans stay), and the new plans (not in :meth:`as_dict`)."""
+
+    time: float
+    cause: str
+    robots: tuple[str, ...]
+    blocks: tuple[str, ...]
+    replanned: tuple[str, ...]
+    scope: str
+    planning_s: float
+    ok: bool
+    detail: str = ""
+    plans: Mapping[str, RobotPlan] = field(default_factory=dict, compare=False, repr=False)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON record (``pushr run --json``'s ``repairs``, the store's ``repairs`` column)."""
+        return {
+            "time_s": round(self.time, 3),
+            "cause": self.cause,
+            "robots": list(self.robots),
+            "blocks": list(self.blocks),
+            "replanned": list(self.replanned),
+            "scope": self.scope,
+            "planning_s": round(self.planning_s, 4),
+            "ok": self.ok,
+            "detail": self.detail,
+        }
+
+
+class Rebased:
+    """A controller of a plan that starts ``t0`` s after the first plan's publication: it is told the time since
+    its own plan's start, and is otherwise the wrapped controller."""
+
+    def __init__(self, controller: Controller, t0: float) -> None:
+        self.controller = controller
+        self.t0 = float(t0)
+        self.name = controller.name
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        return self.controller.diagnostics
+
+    def __call__(self, obs: Observation) -> Any:
+        return self.controller(replace(obs, t=obs.t - self.t0))
+
+
+@dataclass
+class _Robot:
+    plan: RobotPlan
+    t0: float
+    pushes: list[PushSegment]
+    behind_since: float | None = None
+    next_repair: float = 0.0
+    last_cause: str = ""
+    cooldown: float = 0.0
+    judged: set[int] = field(default_factory=set)  # pushes (indices into ``pushes``) judged at their end
+    repush: list[str] = field(default_factory=list)  # blocks to re-approach before the rest of the plan
+
+
+class Supervisor:
+    """Watches a trial and repairs its plan (module docstring).
+
+    ``scenario``: the trial's scenario (its robots' starts as planned from; blocks' goals and sizes);
+    ``plans``: the first plan's robot plans, in the scenario's robot order; ``make``: the controller factory,
+    a plan -> its controller (the trial's own); ``limit``: the trial's time limit (s), extended by repairs
+    (:attr:`time_limit`)."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        plans: Sequence[RobotPlan],
+        config: PlannerConfig,
+        make: Callable[[RobotPlan], Controller],
+        limit: float,
+        settings: RecoverySettings | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.config = config
+        self.settings = settings or RecoverySettings()
+        self.repair_config = self.settings.planner(config)
+        self.make = make
+        self.time_limit = float(limit)
+        self.robots = [_Robot(p, 0.0, push_runs(p)) for p in plans]
+        self.first_plans = list(plans)
+        self.ids = [p.robot for p in plans]
+        self.block_ids = [b.id for b in scenario.blocks]
+        self.goals = np.array([b.goal for b in scenario.blocks], dtype=float).reshape(-1, 2)
+        self.sizes = {b.id: b.size for b in scenario.blocks}
+        self.delivered: dict[str, NDArray[np.float64]] = {}  # block -> where it was delivered
+        self.off_bumper_since: dict[str, float] = {}
+        self.attempts: dict[str, int] = {}
+        self.owner = {seg.block: i for i, r in enumerate(self.robots) for seg in r.pushes if seg.block is not None}
+        self.repairs: list[Repair] = []
+
+    # ---- what the executor reads ----------------------------------------------------------------
+    def finish_times(self) -> list[float]:
+        """Per robot: when its current plan is over (its end + the settling time), s since the first plan."""
+        return [r.t0 + r.plan.duration + FINISH_SETTLE_S for r in self.robots]
+
+    def plan_history(self) -> list[tuple[float, str, RobotPlan]]:
+        """(start time s, robot, plan) of every plan a robot was given, the first ones at t = 0."""
+        first = [(0.0, robot, plan) for robot, plan in zip(self.ids, self.first_plans, strict=True)]
+        later = [(rep.time, robot, plan) for rep in self.repairs if rep.ok for robot, plan in rep.plans.items()]
+        return first + later
+
+    # ---- the check ------------------------------------------------------------------------------
+    def __call__(
+        self, t: float, robot_poses: NDArray[np.float64], block_poses: NDArray[np.float64]
+    ) -> dict[int, Controller]:
+        """Check the trial at ``t`` (s) from the measured robot poses ``(n, 3)`` and block poses ``(m, 3)``;
+        the controllers to switch to now, by robot index (empty: the plans hold)."""
+        if len(self.repairs) >= self.settings.max_repairs:
+            return {}
+        trouble = self._trouble(t, robot_poses, block_poses)
+        if trouble is None:
+            return {}
+        cause, robot, block = trouble
+        return self._repair(t, cause, robot, block, robot_poses, block_poses)
+
+    def _on_bumper(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> tuple[bool, float]:
+        """Whether the block at ``xy`` is on the bumper of the car at ``pose``, and its lateral offset (m, +y)."""
+        car = self.config.car
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        reach = car.axle_to_block(self.sizes[block])
+        half = 0.5 * (car.width + self.sizes[block])
+        return (reach - 0.12 <= along <= reach + 0.06) and abs(lateral) < half - 0.01, lateral
+
+    def _trouble(
+        self, t: float, robot_poses: NDArray[np.float64], block_poses: NDArray[np.float64]
+    ) -> tuple[str, int, str | None] | None:
+        st = self.settings
+        index = {b: j for j, b in enumerate(self.block_ids)}
+        for b, where in self.delivered.items():
+            j = index[b]
+            moved = float(np.hypot(*(block_poses[j, :2] - where[:2])))
+            if moved > st.knocked_m and self._error(j, block_poses) > st.deliver_tol_m:
+                owner = self.owner.get(b, 0)
+                del self.delivered[b]
+                return ("block_knocked", owner, b)
+        for i, r in enumerate(self.robots):
+            if t < r.next_repair:
+                continue
+            tau = t - r.t0
+            pose = robot_poses[i]
+            for k, seg in enumerate(r.pushes):
+                if seg.block is None or k in r.judged:
+                    continue
+                t_start, t_end = float(r.plan.times[seg.start]), float(r.plan.times[seg.end])
+                j = index[seg.block]
+                on, lateral = self._on_bumper(pose, seg.block, block_poses[j, :2])
+                if t_start + 0.5 <= tau < t_end:  # pushing by the plan's clock (past the contact)
+                    if not on:
+                        since = self.off_bumper_since.setdefault(seg.block, t)
+                        if t - since >= st.lost_after_s:
+                            return ("block_lost", i, seg.block)
+                    else:
+                        self.off_bumper_since.pop(seg.block, None)
+                        left = self._push_left(r, seg, tau)
+                        if abs(lateral) > st.off_path_m and left > st.min_correction_m:
+                            return ("block_off_path", i, seg.block)
+                    break
+                if tau >= t_end:
+                    end_pose = r.plan.poses[seg.end]
+                    arrived = float(np.hypot(*(pose[:2] - end_pose[:2]))) < st.arrival_m
+                    if not (arrived or tau >= t_end + st.arrival_grace_s):
+                        break
+                    r.judged.add(k)
+                    self.off_bumper_since.pop(seg.block, None)
+                    if self._error(j, block_poses) > st.deliver_tol_m:
+                        return ("block_missed", i, seg.block)
+                    self.delivered[seg.block] = block_poses[j].copy()
+                    continue
+                break
+            if self._behind(t, i, r, pose):
+                return ("behind_schedule", i, None)
+        return None
+
+    def _behind(self, t: float, i: int, r: _Robot, pose: NDArray[np.float64]) -> bool:
+        st = self.settings
+        tau = min(t - r.t0, r.plan.duration)
+        planned = np.array([np.interp(tau, r.plan.times, r.plan.poses[:, a]) for a in (0, 1)])
+        if float(np.hypot(*(pose[:2] - planned))) <= st.behind_m:
+            r.behind_since = None
+            return False
+        if r.behind_since is None:
+            r.behind_since = t
+        return t - r.behind_since >= st.behind_s
+
+    def _push_left(self, r: _Robot, seg: PushSegment, tau: float) -> float:
+        """Metres of the push ``seg`` the plan has left after ``tau``."""
+        k = int(np.searchsorted(r.plan.times, tau, side="right"))
+        poses = r.plan.poses[max(k, seg.start) : seg.end + 1, :2]
+        return float(np.hypot(*np.diff(poses, axis=0).T).sum()) if len(poses) > 1 else 0.0
+
+    def _error(self, j: int, block_poses: NDArray[np.float64]) -> float:
+        return float(np.hypot(*(block_poses[j, :2] - self.goals[j])))
+
+    # ---- the repair -----------------------------------------------------------------------------
+    def _remaining(self, i: int, tau: float) -> list[str]:
+        """Robot i's blocks still to deliver at its plan time ``tau``, in order (re-pushes first)."""
+        r = self.robots[i]
+        out = list(r.repush)
+        for k, seg in enumerate(r.pushes):
+            if seg.block is not None and k not in r.judged and seg.block not in out:
+                if seg.block not in self.delivered:
+                    out.append(seg.block)
+        return out
+
+    def _work(self, t: float, robot_poses: NDArray[np.float64], block_poses: NDArray[np.float64]) -> WorkState:
+        works = []
+        index = {b: j for j, b in enumerate(self.block_ids)}
+        for i, r in enumerate(self.robots):
+            tau = t - r.t0
+            pose = robot_poses[i]
+            blocks = self._remaining(i, tau)
+            pushing, lateral, heading, leaving = False, 0.0, None, False
+            if blocks and blocks[0] not in r.repush:
+                on, lateral = self._on_bumper(pose, blocks[0], block_poses[index[blocks[0]], :2])
+                seg = next(s for s in r.pushes if s.block == blocks[0])
+                if on and tau >= float(r.plan.times[seg.start]):
+                    pushing = True
+                    heading = float(r.plan.poses[seg.end, 2])
+            for b in self.block_ids:  # flush against a block it is not about to push: it backs away first
+                if not (pushing and blocks and b == blocks[0]):
+                    on, _ = self._on_bumper(pose, b, block_poses[index[b], :2])
+                    leaving |= on
+            works.append(
+                RobotWork(
+                    self.ids[i],
+                    (float(pose[0]), float(pose[1]), float(pose[2])),
+                    tuple(blocks),
+                    pushing,
+                    lateral if pushing else 0.0,
+                    heading,
+                    leaving,
+                )
+            )
+        poses = {b: (float(p[0]), float(p[1]), float(p[2])) for b, p in zip(self.block_ids, block_poses, strict=True)}
+        return WorkState(tuple(works), poses)
+
+    def _repair(
+        self,
+        t: float,
+        cause: str,
+        i: int,
+        block: str | None,
+        robot_poses: NDArray[np.float64],
+        block_poses: NDArray[np.float64],
+    ) -> dict[int, Controller]:
+        st = self.settings
+        r = self.robots[i]
+        if block is not None:
+            self.attempts[block] = self.attempts.get(block, 0) + 1
+            if self.attempts[block] > st.max_per_block:
+                self._hold_off(t, i, cause)
+                return {}
+            if cause in ("block_lost", "block_missed", "block_knocked"):
+                if block not in r.repush:
+                    r.repush.insert(0, block)
+                for k, seg in enumerate(r.pushes):
+                    if seg.block == block:
+                        r.judged.add(k)  # its planned push is over: the re-push replaces it
+        state = self._work(t, robot_poses, block_poses)
+        if cause == "block_missed" and block is not None:
+            work = state.work(self.ids[i])
+            xy = block_poses[self.block_ids.index(block), :2]
+            on, lateral = self._on_bumper(robot_poses[i], block, xy)
+            if on and self._goal_ahead(robot_poses[i], block, xy):  # short of its goal on the bumper: push on
+                heading = float(robot_poses[i][2])
+                work = replace(work, pushing=True, lateral_offset=lateral, delivery_heading=heading, leaving=False)
+                state = _with_work(state, work)
+        # a joint repair re-plans every robot with work left but those pushing a block now, which keep their push
+        with_work = [w.robot for w in state.robots if w.blocks and (not w.pushing or w.robot == self.ids[i])]
+        targets = [self.ids[i]] if state.work(self.ids[i]).blocks else []
+        if not targets:  # behind schedule with nothing left to push: nothing a repair can do
+            self._hold_off(t, i, cause)
+            return {}
+        attempts = [("robots", targets, self.repair_config)]
+        if set(with_work) != set(targets):
+            attempts.append(("joint", with_work, self.repair_config))
+        started = time.perf_counter()
+        detail = ""
+        while attempts:
+            scope, robots, config = attempts.pop(0)
+            kept = {
+                self.ids[k]: KeptPlan(q.plan, t - q.t0) for k, q in enumerate(self.robots) if self.ids[k] not in robots
+            }
+            left = st.planning_time_limit - (time.perf_counter() - started)
+            if left <= 0.0:
+                break
+            try:
+                done = repair(self.scenario, state, config, robots, kept, left)
+            except PlanningFailed as exc:  # the expected failure: no plan from here; recorded
+                detail = str(exc)
+                failure = exc.failure
+                if failure is not None and failure.before_search:  # a leg's fixed end: no other plan changes it
+                    attempts = []
+                    if "arena" in failure.reason and config.run_in > st.short_run_in_m:  # room for a shorter run-in
+                        attempts = [(scope, robots, replace(config, run_in=st.short_run_in_m))]
+                continue
+            return self._switch(t, cause, i, block, scope, done.plans, time.perf_counter() - started)
+        self._hold_off(t, i, cause)
+        spent = time.perf_counter() - started
+        self.repairs.append(
+            Repair(t, cause, (self.ids[i],), (block,) if block else (), (), "joint", spent, False, detail)
+        )
+        return {}
+
+    def _goal_ahead(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
+        """Whether a straight push on from ``pose`` brings the block at ``xy`` onto its goal: the goal ahead of
+        the block along the car's heading, less than half the delivery tolerance to the side."""
+        goal = self.goals[self.block_ids.index(block)]
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        dx, dy = goal[0] - xy[0], goal[1] - xy[1]
+        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        return along > 0.0 and abs(lateral) < 0.5 * self.settings.deliver_tol_m
+
+    def _hold_off(self, t: float, i: int, cause: str) -> None:
+        """No new repair of robot i for its cooldown, doubled while the same cause repeats."""
+        r = self.robots[i]
+        r.cooldown = r.cooldown * 2.0 if cause == r.last_cause and r.cooldown else self.settings.cooldown_s
+        r.last_cause = cause
+        r.behind_since = None
+        r.next_repair = t + r.cooldown
+
+    def _switch(
+        self,
+        t: float,
+        cause: str,
+        i: int,
+        block: str | None,
+        scope: str,
+        plans: Mapping[str, RobotPlan],
+        planning_s: float,
+    ) -> dict[int, Controller]:
+        out: dict[int, Controller] = {}
+        for robot, plan in plans.items():
+            k = self.ids.index(robot)
+            old = self.robots[k]
+            fresh = _Robot(plan, t, push_runs(plan), cooldown=old.cooldown, last_cause=old.last_cause)
+            self.robots[k] = fresh
+            out[k] = Rebased(self.make(plan), t)
+            for seg in fresh.pushes:
+                if seg.block is not None:
+                    self.owner[seg.block] = k
+        self._hold_off(t, i, cause)
+        longest = max(p.duration for p in plans.values())
+        self.time_limit = max(self.time_limit, t + time_limit(longest))
+        self.repairs.append(
+            Repair(
+                t,
+                cause,
+                (self.ids[i],),
+                (block,) if block else (),
+                tuple(plans),
+                scope,
+                planning_s,
+                True,
+                plans=dict(plans),
+            )
+        )
+        return out
+
+
+def _with_work(state: WorkState, work: RobotWork) -> WorkState:
+    return replace(state, robots=tuple(work if w.robot == work.robot else w for w in state.robots))
