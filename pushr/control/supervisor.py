@@ -58,8 +58,8 @@ class RecoverySettings:
     """The supervisor's thresholds (m, s) and limits."""
 
     lost_after_s: float = 0.5  # s a block is off the bumper during a planned push before it counts as lost
-    off_path_m: float = 0.04  # m: a block on the bumper this far from its centre is off the plan's block path
-    min_correction_m: float = 0.8  # m of push left, at least, to re-plan a push for a block off its path
+    off_path_m: float = 0.025  # m: a block on the bumper this far from its centre is off the plan's block path
+    min_correction_m: float = 0.5  # m of push left, at least, to re-plan a push for a block off its path
     deliver_tol_m: float = 0.045  # m: a block farther than this from its goal after its push is pushed again
     arrival_grace_s: float = 1.5  # s after a push's planned end at which it is judged even if the car is late
     arrival_m: float = 0.08  # m: a car this close to its push's last pose has arrived
