@@ -125,6 +125,8 @@ def test_the_same_seed_gives_the_same_metrics() -> None:
     other = run_trial(scenario, system, TrialConfig(seed=4)).summary()
     for s in (one, two, other):
         s.pop("wall_s"), s.pop("planning_s"), s.pop("warmup_ms")
+        for repair in s["repairs"]:  # its planning time is wall time; what it did is the seed's
+            repair.pop("planning_s")
     assert one == two
     assert one != other  # the seed matters (perturbed starts, plant noise)
     assert one["success"] and one["failure_reason"] is None

@@ -26,6 +26,11 @@ def register(groups: Any) -> None:
         "print the trial's metrics and write the scenario, the trial's picture and its animation into DIR.",
     )
     p.add_argument("--out", default="pushr-demo", metavar="DIR", help="folder for the outputs (default: ./pushr-demo)")
+    p.add_argument(
+        "--no-recovery",
+        action="store_true",
+        help="run the plan open-loop (no supervisor repairing it; default: recovery on, docs/recovery.md)",
+    )
     add_json_flag(p)
     p.set_defaults(handler=cmd_demo)
 
@@ -47,7 +52,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     }
     for path in files.values():
         check_writable(path, "--out")
-    result = run_trial(scenario, get_system(DEMO_SYSTEM), TrialConfig(sim="kinematic", seed=DEMO_SEED))
+    result = run_trial(
+        scenario, get_system(DEMO_SYSTEM), TrialConfig(sim="kinematic", seed=DEMO_SEED, recovery=not args.no_recovery)
+    )
     save_figure(scenario_figure(scenario), files["scenario_png"], field="--out")
     written = write_outputs(result, png=str(files["trial_png"]), gif=str(files["trial_gif"]))
     outputs = {

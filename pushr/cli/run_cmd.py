@@ -61,6 +61,12 @@ def register(groups: Any) -> None:
         help="the simulator's bumper-block friction (default 0.25 kinematic, 0.3 pybullet; the planner keeps its own "
         "steering limit)",
     )
+    p.add_argument(
+        "--no-recovery",
+        action="store_true",
+        help="run the plan open-loop, as the paper's system did: no supervisor repairing it when a block slips, is "
+        "lost or missed, or a robot falls behind (default: recovery on for the systems that plan; docs/recovery.md)",
+    )
     p.add_argument("--log", metavar="OUT.parquet|OUT.csv", help="write the trial log, one row per time and entity")
     p.add_argument("--png", metavar="OUT.png", help="draw the trial: planned and executed paths, block traces")
     p.add_argument("--gif", metavar="OUT.gif", help="write the trial as an animation (real time, 10 frames/s)")
@@ -155,6 +161,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         controller_options=options or None,
         gui=args.gui,
         video=args.video,  # the pybullet plant writes it atomically
+        recovery=not args.no_recovery,
     )
     result = run_trial(scenario, system, config)
     outputs: dict[str, str] = {}
@@ -232,6 +239,15 @@ def metrics_table(summary: dict[str, Any]) -> str:
     for block, error in summary["block_errors_m"].items():
         mark = "" if error <= GOAL_TOLERANCE else "  off its goal"
         lines.append(f"    {block:<14} {_m(error)}{mark}")
+    repairs = summary.get("repairs") or []
+    if repairs:
+        ok = [r for r in repairs if r["ok"]]
+        causes = sorted({r["cause"] for r in ok})
+        row(
+            "repairs",
+            f"{len(ok)} ({', '.join(causes)})"
+            + (f", {len(repairs) - len(ok)} found no plan" if len(ok) < len(repairs) else ""),
+        )
     tracking = summary.get("tracking_error_m") or {}
     if tracking:
         lines.append(f"  {'robot':<16} tracking error (mean cross-track from the plan)")

@@ -12,8 +12,8 @@ What it watches (:class:`RecoverySettings` holds the thresholds):
   ``axle_to_block`` ahead, within the bumper's width).  A block off the bumper for ``lost_after_s`` is *lost*;
   a block on it but ``off_path_m`` to the side of the bumper's centre is *off its path* (with at least
   ``min_correction_m`` of the push left to correct it in);
-- each push's end: when the robot has reached the push's last pose (or ``arrival_grace_s`` after the plan said
-  so), the block must be within ``deliver_tol_m`` of its goal -- a push ends when the observed block reaches its
+- each push's end: when the robot has stopped at the push's last pose (or ``arrival_grace_s`` after the plan
+  said so), the block must be within ``deliver_tol_m`` of its goal -- a push ends when the observed block reaches its
   goal, not when the plan's clock says so -- else it is *missed*;
 - each delivered block: one moved ``knocked_m`` from where it was delivered and off its goal was *knocked away*;
 - each robot's progress: one farther than ``behind_m`` from where its plan says it should be, for
@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Controller, Diagnostics, Observation
+from pushr.control.base import Command, Controller, Diagnostics, Observation
 from pushr.control.reference import PushSegment, push_runs
 from pushr.models.scenario import Scenario
 from pushr.planning.clcbs import PlanningFailed
@@ -62,7 +62,9 @@ class RecoverySettings:
     min_correction_m: float = 0.5  # m of push left, at least, to re-plan a push for a block off its path
     deliver_tol_m: float = 0.045  # m: a block farther than this from its goal after its push is pushed again
     arrival_grace_s: float = 1.5  # s after a push's planned end at which it is judged even if the car is late
-    arrival_m: float = 0.08  # m: a car this close to its push's last pose has arrived
+    arrival_m: float = 0.08  # m: a car this close to its push's last pose ...
+    still_m: float = 0.01  # ... that moved less than this in the last ``still_s`` has arrived
+    still_s: float = 0.3
     knocked_m: float = 0.05  # m a delivered block may move before it counts as knocked away
     behind_m: float = 0.4  # m from its plan's pose ...
     behind_s: float = 1.0  # ... for this long: behind schedule
@@ -128,12 +130,12 @@ class Rebased:
         self.t0 = float(t0)
         self.name = controller.name
 
-    @property
-    def diagnostics(self) -> Diagnostics:
-        return self.controller.diagnostics
+        self.diagnostics: Diagnostics = controller.diagnostics
 
-    def __call__(self, obs: Observation) -> Any:
-        return self.controller(replace(obs, t=obs.t - self.t0))
+    def __call__(self, obs: Observation) -> Command:
+        command = self.controller(replace(obs, t=obs.t - self.t0))
+        self.diagnostics = self.controller.diagnostics  # a controller may make a new one per call
+        return command
 
 
 @dataclass
@@ -183,6 +185,7 @@ class Supervisor:
         self.attempts: dict[str, int] = {}
         self.owner = {seg.block: i for i, r in enumerate(self.robots) for seg in r.pushes if seg.block is not None}
         self.repairs: list[Repair] = []
+        self._history: list[tuple[float, NDArray[np.float64]]] = []  # (t, robot poses) over the last still_s
 
     # ---- what the executor reads ----------------------------------------------------------------
     def finish_times(self) -> list[float]:
@@ -203,6 +206,9 @@ class Supervisor:
         the controllers to switch to now, by robot index (empty: the plans hold)."""
         if len(self.repairs) >= self.settings.max_repairs:
             return {}
+        self._history.append((t, robot_poses.copy()))
+        while len(self._history) > 1 and self._history[1][0] <= t - self.settings.still_s:
+            self._history.pop(0)
         trouble = self._trouble(t, robot_poses, block_poses)
         if trouble is None:
             return {}
@@ -255,8 +261,8 @@ class Supervisor:
                     break
                 if tau >= t_end:
                     end_pose = r.plan.poses[seg.end]
-                    arrived = float(np.hypot(*(pose[:2] - end_pose[:2]))) < st.arrival_m
-                    if not (arrived or tau >= t_end + st.arrival_grace_s):
+                    near = float(np.hypot(*(pose[:2] - end_pose[:2]))) < st.arrival_m
+                    if not ((near and self._still(i, pose)) or tau >= t_end + st.arrival_grace_s):
                         break
                     r.judged.add(k)
                     self.off_bumper_since.pop(seg.block, None)
@@ -268,6 +274,13 @@ class Supervisor:
             if self._behind(t, i, r, pose):
                 return ("behind_schedule", i, None)
         return None
+
+    def _still(self, i: int, pose: NDArray[np.float64]) -> bool:
+        """Whether robot i moved less than ``still_m`` over the last ``still_s`` (it has stopped)."""
+        t0, then = self._history[0]
+        if self._history[-1][0] - t0 < self.settings.still_s - 1e-9:
+            return False
+        return float(np.hypot(*(pose[:2] - then[i, :2]))) < self.settings.still_m
 
     def _behind(self, t: float, i: int, r: _Robot, pose: NDArray[np.float64]) -> bool:
         st = self.settings
@@ -290,14 +303,14 @@ class Supervisor:
         return float(np.hypot(*(block_poses[j, :2] - self.goals[j])))
 
     # ---- the repair -----------------------------------------------------------------------------
-    def _remaining(self, i: int, tau: float) -> list[str]:
-        """Robot i's blocks still to deliver at its plan time ``tau``, in order (re-pushes first)."""
+    def _remaining(self, i: int) -> list[str]:
+        """Robot i's blocks still to deliver, in order (re-pushes first)."""
         r = self.robots[i]
         out = list(r.repush)
         for k, seg in enumerate(r.pushes):
-            if seg.block is not None and k not in r.judged and seg.block not in out:
-                if seg.block not in self.delivered:
-                    out.append(seg.block)
+            block = seg.block
+            if block is not None and block not in out and block not in self.delivered and k not in r.judged:
+                out.append(block)
         return out
 
     def _work(self, t: float, robot_poses: NDArray[np.float64], block_poses: NDArray[np.float64]) -> WorkState:
@@ -306,7 +319,7 @@ class Supervisor:
         for i, r in enumerate(self.robots):
             tau = t - r.t0
             pose = robot_poses[i]
-            blocks = self._remaining(i, tau)
+            blocks = self._remaining(i)
             pushing, lateral, heading, leaving = False, 0.0, None, False
             if blocks and blocks[0] not in r.repush:
                 on, lateral = self._on_bumper(pose, blocks[0], block_poses[index[blocks[0]], :2])

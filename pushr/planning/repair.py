@@ -6,9 +6,9 @@ stands -- every robot's measured pose and the blocks it still has to deliver, ev
 :class:`WorkState`, and this module plans what is left, with the same CL-CBS as the trial's first plan:
 
 - :func:`state_scenario`: the scenario as it stands.  Robots at their poses; blocks at their observed centres,
-  each still to be approached turned to be pushed straight at its goal (the face towards the goal flush on the
-  bumper; a block within ``SHORT_PUSH_M`` of its goal also delivered on that heading, not the scenario's: a
-  short push has no room to turn); delivered blocks stay where they are, resting obstacles for everyone else.
+  each still to be approached pushed on its face nearest the line to its goal (within ``SHORT_PUSH_M`` of its
+  goal straight on that heading: a short push has no room to turn); delivered blocks stay where they are,
+  resting obstacles for everyone else.
 - :func:`work_specs`: each robot's legs from there.  A robot whose block is on its bumper and fine *continues*
   its push from where it is (a push leg only, to the delivery pose that puts the block's centre, at its
   measured lateral offset along the bumper, on the goal); a robot whose block is not on the bumper re-approaches
@@ -34,14 +34,13 @@ from numpy.typing import NDArray
 
 from pushr.models.curves import curve_length
 from pushr.models.footprint import Footprint, inflate
-from pushr.models.pose import Pose
+from pushr.models.pose import Pose, wrap_scalar
 from pushr.models.scenario import Block, Robot, Scenario
 from pushr.planning.clcbs import PlanningFailed, plan_scenario
 from pushr.planning.constraints import FOREVER, Constraint, moving, static
 from pushr.planning.model import AgentSpec, Leg, PlannerConfig, build_legs
 from pushr.planning.plan import RobotPlan
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
-
 
 LOOP_FREE = 1.2  # a push path at most this much longer than the straight line makes no loop
 SHORT_PUSH_M = 1.0  # m: a block closer than this to its goal is pushed straight at it (no delivery heading)
@@ -99,16 +98,37 @@ def straight_heading(block: tuple[float, float] | Sequence[float], goal: tuple[f
     return math.atan2(goal[1] - block[1], goal[0] - block[0])
 
 
+def face_heading(block_yaw: float, direction: float) -> float:
+    """Of the four push headings that put a face of a square block (yaw ``block_yaw``) flush on a bumper, the one
+    nearest ``direction`` (rad)."""
+    quarter = 0.5 * math.pi
+    k = round(wrap_scalar(direction - block_yaw) / quarter)
+    return wrap_scalar(block_yaw + k * quarter)
+
+
 def state_scenario(scenario: Scenario, state: WorkState) -> Scenario:
-    """``scenario`` as it stands in ``state`` (module docstring); its fixed assignment is the work left."""
+    """``scenario`` as it stands in ``state`` (module docstring); its fixed assignment is the work left.
+
+    A block to be approached is pushed on the face nearest the straight line to its goal (a flat bumper pushes a
+    face, not a corner); within ``SHORT_PUSH_M`` of its goal it is delivered on that heading too -- a short push
+    has no room to turn -- to the point of that line nearest its goal (the block's goal here; the trial's stays).
+    A block on a bumper that continues its push keeps its goal."""
     robots = tuple(Robot(w.robot, Pose(*w.pose)) for w in state.robots)
+    carried = {w.blocks[0] for w in state.robots if w.pushing and w.blocks}
     blocks = []
     for b in scenario.blocks:
-        x, y, _ = state.block_poses[b.id]
-        # a delivery heading of the scenario's needs room to turn to; a short push goes straight at the goal
-        far = math.hypot(b.goal[0] - x, b.goal[1] - y) > SHORT_PUSH_M
-        goal_heading = b.goal_heading if far else None
-        blocks.append(Block(b.id, (x, y), b.goal, straight_heading((x, y), b.goal), goal_heading, b.size))
+        x, y, yaw = state.block_poses[b.id]
+        if b.id in carried:
+            blocks.append(replace(b, start=(x, y)))
+            continue
+        face = face_heading(yaw, straight_heading((x, y), b.goal))
+        if math.hypot(b.goal[0] - x, b.goal[1] - y) > SHORT_PUSH_M:
+            blocks.append(Block(b.id, (x, y), b.goal, face, b.goal_heading, b.size))
+            continue
+        c, s = math.cos(face), math.sin(face)
+        ahead = max(0.0, (b.goal[0] - x) * c + (b.goal[1] - y) * s)
+        aim = (x + ahead * c, y + ahead * s)
+        blocks.append(Block(b.id, (x, y), aim, face, face, b.size))
     return replace(
         scenario,
         robots=robots,
@@ -189,7 +209,11 @@ def _interpolate(plan: RobotPlan, t: NDArray[np.float64]) -> NDArray[np.float64]
     """The plan's poses at times ``t`` (s): linear in x, y and the unwrapped yaw between its states."""
     yaw = np.unwrap(plan.poses[:, 2])
     return np.column_stack(
-        [np.interp(t, plan.times, plan.poses[:, 0]), np.interp(t, plan.times, plan.poses[:, 1]), np.interp(t, plan.times, yaw)]
+        [
+            np.interp(t, plan.times, plan.poses[:, 0]),
+            np.interp(t, plan.times, plan.poses[:, 1]),
+            np.interp(t, plan.times, yaw),
+        ]
     )
 
 
