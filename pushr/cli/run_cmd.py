@@ -61,6 +61,15 @@ def register(groups: Any) -> None:
         help="the simulator's bumper-block friction (default 0.25 kinematic, 0.3 pybullet; the planner keeps its own "
         "steering limit)",
     )
+    p.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND[:KEY=VALUE,...]",
+        help="inject a fault (repeatable; docs/simulation.md, Faults): friction[:mu=0.2], "
+        "nudge[:distance=D,block=ID,after=S], stop[:robot=ID,at=S,duration=S], dropout[:at=S,duration=0.3], "
+        "delay[:steps=3]; unset values are drawn from the seed",
+    )
     p.add_argument("--log", metavar="OUT.parquet|OUT.csv", help="write the trial log, one row per time and entity")
     p.add_argument("--png", metavar="OUT.png", help="draw the trial: planned and executed paths, block traces")
     p.add_argument("--gif", metavar="OUT.gif", help="write the trial as an animation (real time, 10 frames/s)")
@@ -141,6 +150,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
     if args.mu is not None and args.mu <= 0:
         raise FieldError("--mu", f"must be > 0, got {args.mu:g}")
+    from pushr.sim.faults import check_faults, parse_fault
+
+    faults = tuple(parse_fault(text, "--fault") for text in args.fault)
+    check_faults(faults, scenario.robot_ids, scenario.block_ids, "--fault")
     _check_outputs(args)
 
     from pushr.sim.blocks import BlockPhysics
@@ -155,6 +168,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         controller_options=options or None,
         gui=args.gui,
         video=args.video,  # the pybullet plant writes it atomically
+        faults=faults,
     )
     result = run_trial(scenario, system, config)
     outputs: dict[str, str] = {}
@@ -224,6 +238,9 @@ def metrics_table(summary: dict[str, Any]) -> str:
     row("planning time", f"{summary['planning_s']:.3f} s")
     row("wall time", f"{summary['wall_s']:.2f} s")
     fell_back = {robot: n for robot, n in (summary.get("fallbacks") or {}).items() if n}
+    for fault in summary.get("faults") or []:
+        who = ", ".join(x for x in (fault.get("robot"), fault.get("block")) if x)
+        row("fault", f"{fault['kind']} at {fault['t']:.2f} s" + (f" ({who})" if who else "") + f": {fault['detail']}")
     if fell_back:
         row("fallbacks", ", ".join(f"{robot} {n}" for robot, n in fell_back.items()) + "  (calls a solver failed)")
     if summary.get("warmup_ms"):

@@ -164,6 +164,18 @@ class QuasistaticBlocks:
         self.modes[j] = "lost"
         self.events.append(BlockEvent(t, "lost", j, i, why))
 
+    def move(self, t: float, j: int, pose: NDArray[np.float64], detail: str) -> None:
+        """Block ``j`` put at ``pose`` ``(3,)`` by a disturbance at ``t`` s; the bumper pushing it, if any, loses
+        it (a ``lost`` event with ``detail``).  It may be picked up again from the next period on."""
+        self.poses[j] = np.asarray(pose, dtype=float).reshape(3)
+        i = int(self.contact[j])
+        if i != FREE:
+            self.contact[j] = FREE
+            self.offset[j] = 0.0
+            self.tilt[j] = 0.0
+            self.modes[j] = "lost"
+            self.events.append(BlockEvent(t, "lost", j, i, detail))
+
     def _touch(self, t: float, j: int, car_poses: NDArray[np.float64], driving: NDArray[np.bool_]) -> None:
         """Start a contact if a forward-driving car's bumper has reached free block ``j`` (the nearest wins)."""
         bx, by, byaw = self.poses[j]

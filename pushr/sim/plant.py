@@ -4,13 +4,14 @@ The executor (:mod:`pushr.sim.executor`) only uses the :class:`Plant` protocol, 
 kinematic model with quasistatic blocks (:class:`KinematicPlant`), a physics engine
 (:mod:`pushr.sim.pybullet_plant`), or (in ``hardware_io``) the lab.  Frames and units: world frame, metres,
 seconds, radians; a robot's pose is its rear-axle centre ``(x, y, yaw)``, a block's its centre; a command is
-``(v, steer)``.  Controllers see only :meth:`Plant.measure` (the robots, never the blocks: as in the paper, the
-loop is not closed on block positions); the true state is for logs and metrics.
+``(v, steer)``.  Controllers see only :meth:`Plant.measure`: the robots (as in the paper, the trackers do not
+close the loop on block positions) and the blocks as motion capture sees them (``Measurement.block_poses``, for a
+supervisor that watches the pushes); the true state is for logs and metrics.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol, TypedDict
 
 import numpy as np
@@ -26,12 +27,15 @@ class Measurement:
     """What the robots' sensors (or motion capture) report at one instant.
 
     ``poses`` ``(n, 3)``; ``speeds`` ``(n,)`` signed rear-axle speeds (m/s); ``velocities`` ``(n, 2)``
-    world-frame rear-axle velocities (m/s).
+    world-frame rear-axle velocities (m/s); ``block_poses`` ``(m, 3)`` the blocks' centres and yaws as motion
+    capture reports them (the simulated plants: the true poses, without noise, so no random draw; empty when the
+    source reports no blocks).
     """
 
     poses: NDArray[np.float64]
     speeds: NDArray[np.float64]
     velocities: NDArray[np.float64]
+    block_poses: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 class Plant(Protocol):
@@ -158,6 +162,11 @@ class KinematicPlant:
     def close(self) -> None:
         """Nothing to release."""
 
+    def move_block(self, index: int, pose: ArrayLike, detail: str = "nudged") -> None:
+        """Put block ``index`` at ``pose`` ``(3,)`` (a disturbance: :mod:`pushr.sim.faults`); a bumper pushing it
+        loses it (a ``lost`` event with ``detail``)."""
+        self.blocks.move(self.t, index, np.asarray(pose, dtype=float), detail)
+
     def measure(self) -> Measurement:
         n, nz = len(self._poses), self.noise
         poses = self._poses.copy()
@@ -168,7 +177,7 @@ class KinematicPlant:
         velocities = self._speeds[:, None] * np.stack([np.cos(yaw), np.sin(yaw)], axis=-1)
         if nz.velocity:
             velocities = velocities + self.rng.normal(0.0, nz.velocity, (n, 2))
-        return Measurement(poses, self._speeds.copy(), velocities)
+        return Measurement(poses, self._speeds.copy(), velocities, self.blocks.poses.copy())
 
     def apply(self, commands: ArrayLike) -> None:
         commands = np.asarray(commands, dtype=float).reshape(-1, 2)

@@ -39,6 +39,7 @@ import shutil
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -220,7 +221,21 @@ class PybulletPlant:
         return list(self.events)
 
     def measure(self) -> Measurement:
-        return self.cars.measure()
+        return replace(self.cars.measure(), block_poses=self._block_poses.copy())
+
+    def move_block(self, index: int, pose: ArrayLike, detail: str = "nudged") -> None:
+        """Put block ``index`` at ``pose`` ``(3,)``, at rest (a disturbance: :mod:`pushr.sim.faults`); the bumper
+        pushing it, if any, loses it (a ``lost`` event with ``detail``); pybullet's contacts may pick it up again
+        from the next period on."""
+        x, y, yaw = np.asarray(pose, dtype=float).reshape(3)
+        cube, cid = self.block_ids[index], self.cid
+        orn = p.getQuaternionFromEuler([0.0, 0.0, yaw])
+        p.resetBasePositionAndOrientation(cube, [x, y, 0.5 * float(self.sizes[index])], orn, physicsClientId=cid)
+        p.resetBaseVelocity(cube, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=cid)
+        self._block_poses[index] = (x, y, yaw)
+        i = int(self._contact[index])
+        if i != FREE:
+            self._leave(index, i, "lost", detail)
 
     def apply(self, commands: ArrayLike) -> None:
         if self._closed:

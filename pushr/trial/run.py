@@ -44,6 +44,7 @@ from pushr.planning.timing import FINISH_SETTLE_S, time_limit
 from pushr.sim.blocks import BlockPhysics, initial_block_poses
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.executor import TrialLog, execute
+from pushr.sim.faults import Fault, FaultyPlant, check_faults, delay_steps, with_friction
 from pushr.sim.plant import KinematicPlant, Plant, PlantNoise
 from pushr.trial.systems import System
 from pushr.util.errors import FieldError
@@ -77,6 +78,8 @@ class TrialConfig:
     controller_options: Mapping[str, Any] | None = None  # the controller's options (its spec's params fields)
     gui: bool = False  # pybullet only
     video: str | None = None  # pybullet only: an .mp4 to record
+    faults: tuple[Fault, ...] = ()  # injected into the plant (pushr.sim.faults; make_plant); none: the nominal plant
+    recovery: bool = True  # the supervisor repairs the plan when pushing goes wrong (issue 19)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -101,6 +104,7 @@ class TrialResult(TrialEvaluation):
     # each robot's controller statuses: {robot: {status: control periods}} (pushr.control.base.Diagnostics)
     controller_statuses: dict[str, dict[str, int]] = field(default_factory=dict)
     fallbacks: dict[str, int] = field(default_factory=dict)  # per robot: control calls that fell back
+    faults_injected: list[dict[str, Any]] = field(default_factory=list)  # pushr.sim.faults.fault_records(plant)
 
     @property
     def evaluation(self) -> TrialEvaluation:
@@ -120,6 +124,7 @@ class TrialResult(TrialEvaluation):
             "warmup_ms": self.warmup_ms,
             "controller_statuses": self.controller_statuses,
             "fallbacks": self.fallbacks,
+            "faults": self.faults_injected,
         }
 
 
@@ -183,26 +188,50 @@ def _estimated_makespan(plans: list[RobotPlan], car: CarParams) -> float:
     return 1.5 * longest / car.v_max
 
 
-def make_plant(sim: str, scenario: Scenario, config: TrialConfig, car: CarParams, blocks: NDArray[np.float64]) -> Plant:
-    """The plant ``sim`` with the scenario's robots at their (perturbed) starts and its blocks, each at its size."""
+def make_plant(
+    sim: str,
+    scenario: Scenario,
+    config: TrialConfig,
+    car: CarParams,
+    blocks: NDArray[np.float64],
+    makespan: float | None = None,
+) -> Plant:
+    """The plant ``sim`` with the scenario's robots at their (perturbed) starts and its blocks, each at its size.
+
+    With ``config.faults`` (:mod:`pushr.sim.faults`): ``friction`` and ``delay`` set the plant's block friction
+    and actuation delay, and the plant is wrapped in a :class:`~pushr.sim.faults.FaultyPlant` for the others;
+    ``makespan`` (s, the plan's) scales the default times of ``stop`` and ``dropout``.  Without faults the plant
+    is the nominal one, unwrapped."""
+    physics = config.block_physics or BlockPhysics(mu=SIM_DEFAULT_MU[sim])
     common: dict[str, Any] = {
         "car": car,
         "dt": 1.0 / config.rate_hz,
-        "delay_steps": config.delay_steps,
+        "delay_steps": delay_steps(config.delay_steps, config.faults),
         "noise": config.plant_noise,
         "seed": config.seed,
         "blocks": blocks,
         "block_size": np.array([b.size for b in scenario.blocks], dtype=float),
-        "block_physics": config.block_physics or BlockPhysics(mu=SIM_DEFAULT_MU[sim]),
+        "block_physics": with_friction(physics, config.faults),
     }
+    if config.faults:  # bad ids before a (pybullet) plant is built
+        check_faults(config.faults, scenario.robot_ids, scenario.block_ids)
+    plant: Plant
     if sim == "kinematic":
-        return KinematicPlant(scenario.robot_starts(), **common)
-    if sim == "pybullet":
+        plant = KinematicPlant(scenario.robot_starts(), **common)
+    elif sim == "pybullet":
         from pushr.sim.pybullet_plant import PybulletPlant
 
         arena = scenario.workspace.arena.as_array()
-        return PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video, view=arena)
-    raise FieldError("sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
+        plant = PybulletPlant(scenario.robot_starts(), **common, gui=config.gui, video=config.video, view=arena)
+    else:
+        raise FieldError("sim", f"unknown simulator {sim!r}; choose from {', '.join(SIMS)}")
+    if not config.faults:
+        return plant
+    try:
+        return FaultyPlant(plant, config.faults, scenario.robot_ids, scenario.block_ids, config.seed, makespan)
+    except BaseException:
+        plant.close()
+        raise
 
 
 class _Monitor:
