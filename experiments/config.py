@@ -24,6 +24,11 @@
       plan_steer: 0.17        # rad: the planner's pushing steering limit (default the paper's 0.17)
       settle_s: 3.0           # s run past the makespan (study: tracking)
       hold: {car2: 6.0}       # s each robot is held stopped at the start (study: tracking)
+      faults: ["stop:duration=5"]  # faults injected into every trial (pushr.sim.faults: KIND[:KEY=VALUE,...])
+      recovery: true          # the supervisor repairs the plan when pushing goes wrong (default true)
+    cases:                    # optional: the config runs once per case, its overrides patched over overrides
+      - {name: stop, overrides: {faults: ["stop"]}}
+      - {name: stop-no-recovery, overrides: {faults: ["stop"], recovery: false}}
 
 ``study`` (optional): ``trial`` (default: whole trials of the pipeline), ``push`` (the same trials, storing the
 pushing figures of ``pushr mpc compare-push`` as well) or ``tracking`` (``pushr mpc compare``: one controller
@@ -34,8 +39,17 @@ A trial is identified by (config hash, scenario, system, plant, seed). The confi
 trial's outcome -- the plant, the overrides and the study -- and not the lists of systems and scenarios, the
 number of trials or the name: the quick ablation's trials are the first five of the full one's, and extending a
 run with more trials or systems resumes it.  Overrides at their defaults that were added after the first
-release (``controller`` ... ``plan_sha``) and the ``trial`` study are left out of the hash, so the hashes of
-the stores written before are unchanged.
+release (``controller`` ... ``plan_sha``, ``faults``) and the ``trial`` study are left out of the hash, so the
+hashes of the stores written before are unchanged.  ``recovery`` is left out when false: every trial stored
+before it existed ran without recovery (the paper configs ``ablation`` and ``ablation-quick`` set it false, so
+their hash is the first release's); at its default (true) it is in the hash.
+
+``cases`` (optional): a list of ``{name, overrides}``; each case's overrides are its patch merged over the
+config's ``overrides`` (key by key: a key the patch sets replaces the config's), and each case is a config of
+its own (:meth:`ExperimentConfig.expand`): its own config hash, so its own trials in the store, and its name on
+its trial specs (``TrialSpec.case``) and on the tables of ``pushr experiment tables --config`` (by config hash:
+the store's rows are keyed by it).  Case names are unique; two cases of the same settings are an error.  A
+config without ``cases`` is one config, as before.
 """
 
 from __future__ import annotations
@@ -82,12 +96,18 @@ class Overrides:
     settle_s: float = 3.0  # s: a tracking trial runs this long past the plan's makespan
     hold: dict[str, float] = field(default_factory=dict)  # s: robots held stopped at the start (tracking)
     plan_sha: str | None = None  # a tracking trial's given plan (None: the scenario's nominal plan)
+    faults: tuple[str, ...] = ()  # faults injected into every trial (pushr.sim.faults syntax, KIND[:KEY=VALUE,...])
+    recovery: bool = True  # the supervisor repairs the plan (False: open loop, as every store before it recorded)
 
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)
         for name, default in LATER_DEFAULTS.items():
             if out[name] == default:
                 del out[name]
+        if not self.recovery:  # what every trial stored before the field existed ran with
+            del out["recovery"]
+        if "faults" in out:
+            out["faults"] = list(out["faults"])  # as JSON has it: a stored row's overrides compare equal
         return out
 
 
@@ -98,6 +118,7 @@ LATER_DEFAULTS: dict[str, Any] = {
     "settle_s": 3.0,
     "hold": {},
     "plan_sha": None,
+    "faults": (),
 }
 
 
@@ -114,10 +135,19 @@ class TrialSpec:
     overrides: Overrides
     study: str = "trial"
     plan: Any = field(default=None, compare=False, repr=False)
+    case: str = field(default="", compare=False)  # the config's case it belongs to ("": a config without cases)
 
     @property
     def key(self) -> tuple[str, str, str, str, int]:
         return (self.config_hash, self.scenario, self.system, self.plant, self.seed)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of a config (module docstring): its name and its overrides (the patch merged over the config's)."""
+
+    name: str
+    overrides: Overrides
 
 
 @dataclass(frozen=True)
@@ -132,11 +162,31 @@ class ExperimentConfig:
     description: str = ""
     study: str = "trial"
     plan: Any = field(default=None, compare=False, repr=False)  # a tracking study's given plan (TrialSpec.plan)
+    cases: tuple[Case, ...] = ()  # none: one config; else one config per case (expand)
+    case: str = ""  # the case this config is (expand), "" for a config without cases
+
+    def expand(self) -> list[ExperimentConfig]:
+        """The configs this one runs as: itself without cases, else one per case (its name ``NAME/CASE``, its
+        overrides the case's, ``case`` its name)."""
+        if not self.cases:
+            return [self]
+        return [
+            replace(self, name=f"{self.name}/{c.name}", overrides=c.overrides, cases=(), case=c.name)
+            for c in self.cases
+        ]
+
+    @property
+    def config_hashes(self) -> tuple[str, ...]:
+        """The config hash of each config it runs as (:meth:`expand`)."""
+        return tuple(c.config_hash for c in self.expand())
 
     @property
     def config_hash(self) -> str:
         """sha256 (first 16 hex digits) of the canonical JSON of the plant, the overrides and the study (the
-        ``trial`` study left out: the hashes of the first release)."""
+        ``trial`` study left out: the hashes of the first release).  A config with cases has one per case
+        (:attr:`config_hashes`)."""
+        if self.cases:
+            raise ValueError(f"config {self.name!r} has cases: one config hash per case (config_hashes)")
         doc: dict[str, Any] = {"plant": self.plant, "overrides": self.overrides.as_dict()}
         if self.study != "trial":
             doc["study"] = self.study
@@ -163,12 +213,14 @@ class ExperimentConfig:
         return replace(self, systems=picked["--systems"], scenarios=picked["--scenarios"])
 
     def trial_specs(self, trials: int | None = None) -> list[TrialSpec]:
-        """Every trial, seed-major (so an interrupted run has covered every cell a little), then scenario, system."""
+        """Every trial, seed-major (so an interrupted run has covered every cell a little), then case, scenario,
+        system."""
         n = self.trials if trials is None else trials
-        h = self.config_hash
+        cases = [(c.config_hash, c) for c in self.expand()]
         return [
-            TrialSpec(h, scenario, system, self.plant, seed, self.overrides, self.study, self.plan)
+            TrialSpec(h, scenario, system, self.plant, seed, c.overrides, self.study, self.plan, c.case)
             for seed in range(self.first_seed, self.first_seed + n)
+            for h, c in cases
             for scenario in self.scenarios
             for system in self.systems
         ]
@@ -192,6 +244,8 @@ def _overrides(data: Any, where: str) -> Overrides:
         "plan_steer",
         "settle_s",
         "hold",
+        "faults",
+        "recovery",
     )
     check_keys(m, where, optional=fields, error=ConfigError)
     out: dict[str, Any] = {}
@@ -245,7 +299,52 @@ def _overrides(data: Any, where: str) -> Overrides:
                 raise ConfigError(f"{where}.hold.{robot}", f"must be >= 0 s, got {value:g}")
             hold[str(robot)] = value
         out["hold"] = hold
+    if m.get("faults") is not None:
+        from pushr.sim.faults import parse_fault
+
+        faults = []
+        for i, f in enumerate(sequence(m["faults"], f"{where}.faults", ConfigError)):
+            try:  # checked now (ids: when the trial's scenario is known); kept in the canonical text the hash covers
+                faults.append(str(parse_fault(text(f, f"{where}.faults[{i}]", ConfigError), f"{where}.faults[{i}]")))
+            except ConfigError:
+                raise
+            except FieldError as exc:
+                raise ConfigError(exc.field, exc.problem) from None
+        out["faults"] = tuple(faults)
+    if "recovery" in m:
+        if not isinstance(m["recovery"], bool):
+            raise ConfigError(f"{where}.recovery", f"expected true or false, got {m['recovery']!r}")
+        out["recovery"] = m["recovery"]
     return Overrides(**out)
+
+
+def _cases(data: Any, base: Any) -> tuple[Case, ...]:
+    """The ``cases`` list: each case's overrides are its patch merged over the config's (``base``)."""
+    if data is None:
+        return ()
+    items = sequence(data, "cases", ConfigError)
+    if not items:
+        raise ConfigError("cases", "must not be empty (leave it out for one case)")
+    base_map = {} if base is None else dict(mapping(base, "overrides", ConfigError))
+    cases: list[Case] = []
+    seen: dict[str, str] = {}
+    for i, item in enumerate(items):
+        where = f"cases[{i}]"
+        m = mapping(item, where, ConfigError)
+        check_keys(m, where, required=("name",), optional=("overrides",), error=ConfigError)
+        name = text(m["name"], f"{where}.name", ConfigError)
+        if not name or "/" in name or name != name.strip():
+            raise ConfigError(f"{where}.name", f"expected a name without '/' or surrounding spaces, got {name!r}")
+        if any(c.name == name for c in cases):
+            raise ConfigError(f"{where}.name", f"{name!r} is the name of another case")
+        patch = {} if m.get("overrides") is None else dict(mapping(m["overrides"], f"{where}.overrides", ConfigError))
+        overrides = _overrides(base_map | patch, f"{where}.overrides")
+        key = json.dumps(overrides.as_dict(), sort_keys=True)  # what the config hash covers
+        if key in seen:
+            raise ConfigError(f"{where}.overrides", f"the same settings as case {seen[key]!r}")
+        seen[key] = name
+        cases.append(Case(name, overrides))
+    return tuple(cases)
 
 
 def parse_config(data: Any, where: str = "") -> ExperimentConfig:
@@ -258,7 +357,7 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
         m,
         where,
         required=("format", "name", "systems", "scenarios", "plant", "trials"),
-        optional=("description", "first_seed", "overrides", "study"),
+        optional=("description", "first_seed", "overrides", "study", "cases"),
         error=ConfigError,
     )
     if m["format"] != FORMAT:
@@ -291,9 +390,13 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
     first_seed = integer(m.get("first_seed", 0), "first_seed", ConfigError, minimum=0)
     description = text(m.get("description", ""), "description", ConfigError, single_line=False)
     overrides = _overrides(m.get("overrides"), "overrides")
-    if study == TRACKING and overrides.controller is None:
-        raise ConfigError("overrides.controller", "a tracking study needs the controller that tracks the plan")
-    return ExperimentConfig(name, systems, scenarios, plant, trials, first_seed, overrides, description, study)
+    cases = _cases(m.get("cases"), m.get("overrides"))
+    for label, o in [("overrides", overrides)] + [(f"cases[{i}].overrides", c.overrides) for i, c in enumerate(cases)]:
+        if study == TRACKING and o.controller is None:
+            raise ConfigError(f"{label}.controller", "a tracking study needs the controller that tracks the plan")
+    return ExperimentConfig(
+        name, systems, scenarios, plant, trials, first_seed, overrides, description, study, cases=cases
+    )
 
 
 def load_config(path_or_name: str) -> ExperimentConfig:
@@ -315,6 +418,7 @@ def load_config(path_or_name: str) -> ExperimentConfig:
 __all__ = [
     "CONFIG_DIR",
     "FORMAT",
+    "Case",
     "LATER_DEFAULTS",
     "STUDIES",
     "TRACKING",

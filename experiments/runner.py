@@ -74,6 +74,7 @@ def trial_config(spec: TrialSpec) -> Any:
     """The :class:`pushr.trial.run.TrialConfig` of a spec (its plant, seed and overrides)."""
     from pushr.planning.model import PlannerConfig
     from pushr.sim.blocks import BlockPhysics
+    from pushr.sim.faults import parse_fault
     from pushr.sim.plant import PlantNoise
     from pushr.trial.run import TrialConfig
 
@@ -98,6 +99,8 @@ def trial_config(spec: TrialSpec) -> Any:
         planning_time_limit=o.planning_time_limit,
         weights=o.weights or None,
         controller_options=o.controller_options or None,
+        faults=tuple(parse_fault(f, "overrides.faults") for f in o.faults),
+        recovery=o.recovery,
     )
 
 
@@ -301,10 +304,11 @@ def run_experiments(
 ) -> RunSummary:
     """Run every trial of ``configs`` not yet in the store at ``db``, as one run: seed-major over all of them
     (then in the order of the configs; a trial two configs share runs once), plans shared where exact
-    (:func:`groups_of`).
+    (:func:`groups_of`).  A config with cases runs as its cases (:meth:`ExperimentConfig.expand`).
 
     ``on_row(row)`` after each trial is stored; ``on_done(row)`` first, for each trial found in the store (in
-    the order of the trials).  The summary's ``config``/``config_hash`` are the first config's."""
+    the order of the trials).  The summary's ``config``/``config_hash`` are the first config's (of a config
+    with cases: its first case's)."""
     if not configs:
         raise ValueError("run_experiments needs at least one config")
     if backend not in BACKENDS:
@@ -319,6 +323,7 @@ def run_experiments(
     if backend == "ray":
         _import_ray()  # before the store is created: bad input writes nothing
     started = time.perf_counter()
+    configs = [e for c in configs for e in c.expand()]  # a config with cases runs as one config per case
     config = configs[0]
     unique: dict[tuple[Any, ...], TrialSpec] = {}
     for c in configs:

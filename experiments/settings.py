@@ -7,8 +7,9 @@ of tables per setting, ``pushr figures`` needs the trials it draws to be of one 
 Settings are described, compared and selected by *fields*: ``plant`` and the override names, the cost weights
 flattened (``sim_mu``, ``planner_mu``, ``start_noise``, ``noise_scale``, ``delay_steps``, ``time_limit``,
 ``planning_time_limit``, the studies' ``controller``, ``plan_steer``, ``settle_s``, ``plan_sha``,
-``controller_options`` and ``hold`` (these two as canonical JSON), ``weights.a_cte``, ``weights.a_time``,
-``weights.a_col``).  An override a trial did not record counts as its default.
+``recovery``, ``controller_options``, ``hold`` and ``faults`` (these three as canonical JSON), ``weights.a_cte``,
+``weights.a_time``, ``weights.a_col``).  An override a trial did not record counts as its default, except
+``recovery``: a trial that did not record it ran without (false).
 
 The paper's settings are those of the built-in ``ablation`` config (and ``ablation-quick``, the same hash): the
 kinematic plant with no overrides.  Only trials with that config hash are compared with the paper's numbers.
@@ -27,8 +28,10 @@ from experiments.config import WEIGHT_KEYS, Overrides, load_config
 from pushr.util.errors import FieldError
 
 PAPER_CONFIG = "ablation"
-_DEFAULTS = asdict(Overrides())
-_MAPPINGS = ("controller_options", "hold")  # fields of mappings: compared as canonical JSON (None when empty)
+# A trial that did not record an override ran with its default -- but recovery did not exist before it was
+# recorded: a row without it ran without recovery (experiments.config: left out of the hash when false).
+_DEFAULTS = asdict(Overrides()) | {"recovery": False}
+_MAPPINGS = ("controller_options", "hold", "faults")  # mappings and lists: compared as canonical JSON (None: empty)
 _SCALARS = tuple(f.name for f in fields(Overrides) if f.name not in ("weights", *_MAPPINGS))
 FIELDS = ("plant", *_SCALARS, *_MAPPINGS, *(f"weights.{k}" for k in WEIGHT_KEYS))
 
@@ -115,6 +118,10 @@ def _parse_value(name: str, text: str) -> Any:
         return _default(name)
     if name in ("plant", "controller", "plan_sha"):
         return text
+    if name == "recovery":
+        if text.lower() not in ("true", "false"):
+            raise FieldError("--where", f"recovery: expected true or false, got {text!r}")
+        return text.lower() == "true"
     if name in _MAPPINGS:
         try:
             return json.dumps(json.loads(text), sort_keys=True)

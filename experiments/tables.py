@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -77,10 +78,12 @@ def _scenario_names(sources: set[str]) -> dict[str, str]:
     return {s: (name if taken[name] == 1 else s) for s, name in names.items()}
 
 
-def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def summarize(rows: list[dict[str, Any]], cases: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
     """One record per cell -- (setting, config hash, system, scenario) -- with the JSON keys of
     ``pushr experiment tables --json``.  Trials of different settings or config hashes are never pooled
     (:mod:`experiments.settings`); the paper's values are given only for cells of the paper's settings.
+    ``cases`` (config hash -> case name, a config's :attr:`~experiments.config.TrialSpec.case`): records of those
+    hashes carry ``case`` (else ``""``) and their tables' captions name it.
 
     Records come block by block: the paper's settings first, then the others by description; within a block by
     the paper's system and scenario order."""
@@ -147,6 +150,7 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "setting": setting.describe(),
                 "changes": setting.changes(),
                 "paper_settings": paper,
+                "case": (cases or {}).get(config_hash, ""),
             }
         )
     return out
@@ -207,7 +211,9 @@ def caption(block: list[dict[str, Any]]) -> str:
     """What a block's trials ran with: the setting and the config hash(es)."""
     hashes = sorted({r["config_hash"] for r in block})
     paper = " (the paper's settings)" if all(r["paper_settings"] for r in block) else ""
-    return f"{block[0]['setting']}{paper}; config {', '.join(hashes)}"
+    names = sorted({r.get("case", "") for r in block} - {""})
+    case = f"case {', '.join(names)}: " if names else ""
+    return f"{case}{block[0]['setting']}{paper}; config {', '.join(hashes)}"
 
 
 def _cells(block: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:

@@ -14,9 +14,11 @@ def config_hash(plant: str, overrides: Overrides) -> str:
     return ExperimentConfig("synthetic", ("pushr",), ("S2.a",), plant, 1, overrides=overrides).config_hash
 
 
+PAPER = Overrides(recovery=False)  # the paper's settings: the ablation's overrides (no recovery, the default else)
+
 # Everything a stored trial needs besides its key, outcome and metrics (the setting: set by store_cells).
 BASE_ROW: dict[str, Any] = {
-    "config_hash": config_hash("kinematic", Overrides()),
+    "config_hash": config_hash("kinematic", PAPER),
     "plant": "kinematic",
     "failure_detail": "",
     "block_errors_m": {},
@@ -24,7 +26,7 @@ BASE_ROW: dict[str, Any] = {
     "assignment": {},
     "planning_s": 0.0,
     "wall_s": 0.0,
-    "overrides": Overrides().as_dict(),
+    "overrides": PAPER.as_dict(),
     "versions": {},
     "host": "",
     "finished_at": "",
@@ -39,7 +41,7 @@ def store_cells(
     """One trial per cell (seeds first_seed, first_seed + 1, ...), run in ``plant`` under ``overrides`` (default
     none: with the kinematic plant, the paper's settings) and stored under their config hash, as the runner
     does; a failed one fails by collision."""
-    overrides = overrides or Overrides()
+    overrides = overrides or PAPER
     with ResultsStore(db) as store:
         for seed, (system, scenario, ok, makespan, distance) in enumerate(cells, start=first_seed):
             store.add(

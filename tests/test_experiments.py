@@ -23,7 +23,7 @@ from pushr.cli.main import main
 from pushr.util.errors import FieldError
 
 from .signal_helpers import SIGNALS, PushrProcess, session_members, wait_until_gone
-from .store_helpers import config_hash, store_cells
+from .store_helpers import PAPER, config_hash, store_cells
 
 TINY = """format: pushr-experiment/1
 name: tiny
@@ -234,7 +234,7 @@ def test_compare_rows_names_every_difference_and_missing_trial(tmp_path: Path) -
     code, out = run(before, before)
     assert code == 0 and out[0].startswith("3 rows compared in 11 columns") and out[-1] == "no differences"
     code, out = run(before, after)
-    key = f"{config_hash('kinematic', Overrides())}/S2.a/gp/kinematic/1"
+    key = f"{config_hash('kinematic', PAPER)}/S2.a/gp/kinematic/1"
     assert code == 1 and out[1:] == [f"{key}: min_distance_m: 0.3 != 0.30000000000000004", "1 differences"]
     assert run(before, fewer, "--subset")[0] == 0  # fewer's one trial is before's
     code, out = run(before, fewer)
@@ -349,7 +349,7 @@ def test_tables_match_hand_computed_values(tmp_path: Path, capsys: pytest.Captur
     assert capsys.readouterr().out.count("\n") == 3  # header + two cells
 
 
-MU_02, MU_01 = Overrides(sim_mu=0.2), Overrides(sim_mu=0.1)
+MU_02, MU_01 = Overrides(sim_mu=0.2, recovery=False), Overrides(sim_mu=0.1, recovery=False)
 
 
 def mixed_settings(db: Path) -> None:

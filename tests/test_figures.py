@@ -170,7 +170,7 @@ def test_figures_refuse_a_database_of_several_settings_until_one_is_chosen(
     db, out = tmp_path / "mixed.sqlite", tmp_path / "figs"
     _store(db, "kinematic", ABLATION)
     slippery: list[Cell] = [("pushr", "S2.a", False, None, 0.3), ("pushr", "S2.a", True, 30.0, 0.5)]
-    store_cells(db, slippery, overrides=Overrides(sim_mu=0.1))
+    store_cells(db, slippery, overrides=Overrides(sim_mu=0.1, recovery=False))
     for only in ("tables", "ablation"):
         assert main(["figures", "--db", str(db), "--only", only, "--out", str(out)]) == 2
         (line,) = capsys.readouterr().err.strip().splitlines()
@@ -187,7 +187,7 @@ def test_figures_refuse_a_database_of_several_settings_until_one_is_chosen(
     assert "GP" not in md and "S4.b" not in md  # only the chosen setting's trials
     assert r"\footnotesize kinematic plant, overrides sim\_mu=0.1" in (out / "tables.tex").read_text()
     assert _is_png(out / "ablation.png")
-    assert main([*args, "--config-hash", config_hash("kinematic", Overrides())]) == 0
+    assert main([*args, "--config-hash", config_hash("kinematic", Overrides(recovery=False))]) == 0
     capsys.readouterr()
     md = (out / "tables.md").read_text()
     assert "no overrides (the paper's settings)" in md and "| PuSHR | **1.00** n=2 | **1.00** n=1 |" in md

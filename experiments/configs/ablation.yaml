@@ -8,4 +8,4 @@ scenarios: [S2.a, S2.b, S3.a, S3.b, S3.c, S4.a, S4.b, S4.c]
 plant: kinematic
 trials: 100
 first_seed: 0
-overrides: {}
+overrides: {recovery: false}  # the paper's systems: open loop at the task level (no repairs)

@@ -103,16 +103,18 @@ def cmd_tables(args: argparse.Namespace) -> int:
     selection = Selection.from_flags(args.config_hash, args.where)
     if not Path(args.db).is_file():
         raise FieldError("--db", f"no such database {args.db!r} (pushr experiment run writes one)")
+    cases: dict[str, str] = {}  # config hash -> case name (a config with cases)
     with ResultsStore(args.db) as store:
-        if args.config:  # exactly the config's trials (its systems, scenarios and seeds)
+        if args.config:  # exactly the config's trials (its systems, scenarios and seeds; each case's)
             from experiments.config import load_config
 
             config = load_config(args.config)
             wanted = {spec.key for spec in config.trial_specs()}
-            rows = [r for r in store.rows(config.config_hash) if tuple(r[k] for k in KEY) in wanted]
+            cases = {c.config_hash: c.case for c in config.expand() if c.case}
+            rows = [r for h in config.config_hashes for r in store.rows(h) if tuple(r[k] for k in KEY) in wanted]
         else:
             rows = store.rows()
-    records = summarize(selection.apply(rows, args.db))
+    records = summarize(selection.apply(rows, args.db), cases)
     if args.json:
         keys = (
             "system",
