@@ -308,7 +308,7 @@ def run_experiments(
 
     ``on_row(row)`` after each trial is stored; ``on_done(row)`` first, for each trial found in the store (in
     the order of the trials).  The summary's ``config``/``config_hash`` are the first config's (of a config
-    with cases: its first case's)."""
+    with cases: its name and its first case's hash)."""
     if not configs:
         raise ValueError("run_experiments needs at least one config")
     if backend not in BACKENDS:
@@ -323,6 +323,7 @@ def run_experiments(
     if backend == "ray":
         _import_ray()  # before the store is created: bad input writes nothing
     started = time.perf_counter()
+    name = configs[0].name
     configs = [e for c in configs for e in c.expand()]  # a config with cases runs as one config per case
     config = configs[0]
     unique: dict[tuple[Any, ...], TrialSpec] = {}
@@ -342,7 +343,7 @@ def run_experiments(
         failures = ran = 0
         stream = _local(groups, n_workers) if backend == "local" else _ray(groups, n_workers, ray_address)
         note = f"{len(specs) - len(todo)} already in {os.path.basename(str(db))}" if len(todo) < len(specs) else ""
-        bar = Progress(len(todo), "trial", f"experiment {config.name}", progress, count_failures=True, note=note)
+        bar = Progress(len(todo), "trial", f"experiment {name}", progress, count_failures=True, note=note)
         with bar, closing(stream):  # closing: an interrupt here, not inside the stream, still stops its workers now
             for rows in stream:
                 failed = 0
@@ -355,7 +356,7 @@ def run_experiments(
                 failures += failed
                 bar.update(len(rows), failed)
     return RunSummary(
-        config.name,
+        name,
         config.config_hash,
         str(db),
         backend,

@@ -140,7 +140,7 @@ def test_a_config_with_cases_stores_each_case_under_its_hash_and_tables_name_the
     config = load_config(str(path))
     db = tmp_path / "r.sqlite"
     summary = run_experiments([config], str(db), workers=1, progress=False)
-    assert (summary.total, summary.ran, summary.config) == (2, 2, "x/nominal")
+    assert (summary.total, summary.ran, summary.config) == (2, 2, "x")
     with ResultsStore(db) as store:
         rows = store.rows()
     assert sorted(r["config_hash"] for r in rows) == sorted(config.config_hashes)

@@ -291,3 +291,38 @@ def test_run_passes_its_faults_to_the_trial(cli, monkeypatch: pytest.MonkeyPatch
     assert result.code == 0, result.err
     assert seen[0].faults == (Fault("friction", (("mu", 0.2),)), Fault("stop", (("robot", "car2"), ("at", 2.0))))
     assert '"faults": [' in result.out
+
+
+def test_the_pybullet_plant_moves_a_block_at_rest_and_its_bumper_loses_it() -> None:
+    pytest.importorskip("pybullet")
+    from pushr.sim.pybullet_plant import PybulletPlant
+
+    block = [[CAR.front + 0.06, 0.0, 0.0]]
+    plant = PybulletPlant([[0.0, 0.0, 0.0]], blocks=block, car=CAR, noise=PlantNoise.none())
+    try:
+        for _ in range(30):
+            plant.apply([[0.3, 0.0]])
+        assert plant.block_contact[0] == 0
+        np.testing.assert_array_equal(plant.measure().block_poses, plant.block_poses)  # motion capture: the truth
+        target = plant.block_poses[0] + [0.0, 0.2, 0.0]  # 0.2 m left of the car heading along x
+        plant.move_block(0, target, "nudged 0.200 m")
+        np.testing.assert_allclose(plant.block_poses[0], target)
+        assert plant.block_contact[0] == -1
+        assert (plant.block_events[-1].kind, plant.block_events[-1].detail) == ("lost", "nudged 0.200 m")
+        for _ in range(10):
+            plant.apply([[0.3, 0.0]])
+        np.testing.assert_allclose(plant.block_poses[0, :2], target[:2], atol=1e-3)  # at rest, clear of the bumper
+        assert plant.block_contact[0] == -1
+    finally:
+        plant.close()
+
+
+def test_the_metrics_table_lists_the_injected_faults() -> None:
+    from pushr.cli.run_cmd import metrics_table
+
+    summary: dict[str, Any] = {
+        "scenario": "S2.a", "system": "pushr", "sim": "kinematic", "seed": 0, "success": True, "makespan_s": 20.0,
+        "min_distance_m": 1.0, "planning_s": 0.1, "wall_s": 2.0, "block_errors_m": {"b1": 0.02},
+        "faults": [{"t": 4.5, "kind": "stop", "robot": "car2", "block": None, "detail": "zero commands for 6.2 s"}],
+    }  # fmt: skip
+    assert "  fault            stop at 4.50 s (car2): zero commands for 6.2 s" in metrics_table(summary).splitlines()
