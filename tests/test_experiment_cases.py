@@ -155,3 +155,12 @@ def test_a_config_with_cases_stores_each_case_under_its_hash_and_tables_name_the
     assert "case nominal: kinematic plant, no overrides" in text
     assert 'case slippery: kinematic plant, overrides faults=["friction:mu=0.15"]' in text
     assert run_experiments([config], str(db), workers=1, progress=False).already_done == 2  # resumes
+
+
+def test_the_studies_keep_their_hashes_with_recovery_off() -> None:
+    """``pushr mpc compare-push`` and ``compare`` run as before (no supervisor): their stores keep resuming."""
+    from experiments.studies import push_compare, tracking
+
+    push = push_compare.Cell("sampling", 0.2, {}, None).config("S3.c", "kinematic", 2)
+    assert push.config_hash == "09d9ff3244280ffd" and trial_config(push.trial_specs()[0]).recovery is False
+    assert tracking.config("S2.a", "gp", 2, {"x": 1}).config_hash == "9f0a37facefb51d7"

@@ -92,6 +92,7 @@ class Cell:
             controller=self.controller,
             controller_options=dict(self.options),
             plan_steer=self.plan_steer,
+            recovery=False,  # the controllers compared as the paper ran them (and the hashes of the stores before)
         )
         name = f"compare-push {self.controller} sim_mu {self.sim_mu:g}"
         return ExperimentConfig(name, (SYSTEM,), (scenario,), sim, seeds, 0, overrides, study="push")

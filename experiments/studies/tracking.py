@@ -85,6 +85,7 @@ def config(
         settle_s=settle_s,
         hold=dict(hold or {}),
         plan_sha=plan_sha(plan) if given else None,
+        recovery=False,  # a tracking trial has no supervisor (and so keeps the hash of the stores before)
     )
     name = f"compare {controller}"
     return ExperimentConfig(name, (TRACKING,), (scenario,), "kinematic", seeds, 0, overrides, study=TRACKING, plan=plan)

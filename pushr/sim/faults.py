@@ -293,7 +293,7 @@ class FaultyPlant:
             if f.kind == "dropout" and _within(t, f["at"], f["duration"]):
                 if not self._fired[n]:
                     self._stale = self._last if self._last is not None else fresh
-                    self._record(n, t, None, None, f"motion capture dropout for {f['duration']:g} s: stale poses")
+                    self._record(n, t, None, None, f"motion capture dropout for {f['duration']:.2f} s: stale poses")
                 assert self._stale is not None
                 return self._stale
         self._last = fresh
@@ -307,7 +307,7 @@ class FaultyPlant:
                 i = int(f["robot"])
                 cmds[i] = 0.0
                 if not self._fired[n]:
-                    self._record(n, t, self.robot_ids[i], None, f"zero commands for {f['duration']:g} s")
+                    self._record(n, t, self.robot_ids[i], None, f"zero commands for {f['duration']:.2f} s")
         self.inner.apply(cmds)
         self.k += 1
         self._nudge()
