@@ -74,6 +74,7 @@ def trial_config(spec: TrialSpec) -> Any:
     """The :class:`pushr.trial.run.TrialConfig` of a spec (its plant, seed and overrides)."""
     from pushr.planning.model import PlannerConfig
     from pushr.sim.blocks import BlockPhysics
+    from pushr.sim.faults import parse_fault
     from pushr.sim.plant import PlantNoise
     from pushr.trial.run import TrialConfig
 
@@ -98,6 +99,8 @@ def trial_config(spec: TrialSpec) -> Any:
         planning_time_limit=o.planning_time_limit,
         weights=o.weights or None,
         controller_options=o.controller_options or None,
+        faults=tuple(parse_fault(f, "overrides.faults") for f in o.faults),
+        recovery=o.recovery,
     )
 
 
@@ -301,10 +304,11 @@ def run_experiments(
 ) -> RunSummary:
     """Run every trial of ``configs`` not yet in the store at ``db``, as one run: seed-major over all of them
     (then in the order of the configs; a trial two configs share runs once), plans shared where exact
-    (:func:`groups_of`).
+    (:func:`groups_of`).  A config with cases runs as its cases (:meth:`ExperimentConfig.expand`).
 
     ``on_row(row)`` after each trial is stored; ``on_done(row)`` first, for each trial found in the store (in
-    the order of the trials).  The summary's ``config``/``config_hash`` are the first config's."""
+    the order of the trials).  The summary's ``config``/``config_hash`` are the first config's (of a config
+    with cases: its name and its first case's hash)."""
     if not configs:
         raise ValueError("run_experiments needs at least one config")
     if backend not in BACKENDS:
@@ -319,6 +323,8 @@ def run_experiments(
     if backend == "ray":
         _import_ray()  # before the store is created: bad input writes nothing
     started = time.perf_counter()
+    name = configs[0].name
+    configs = [e for c in configs for e in c.expand()]  # a config with cases runs as one config per case
     config = configs[0]
     unique: dict[tuple[Any, ...], TrialSpec] = {}
     for c in configs:
@@ -337,7 +343,7 @@ def run_experiments(
         failures = ran = 0
         stream = _local(groups, n_workers) if backend == "local" else _ray(groups, n_workers, ray_address)
         note = f"{len(specs) - len(todo)} already in {os.path.basename(str(db))}" if len(todo) < len(specs) else ""
-        bar = Progress(len(todo), "trial", f"experiment {config.name}", progress, count_failures=True, note=note)
+        bar = Progress(len(todo), "trial", f"experiment {name}", progress, count_failures=True, note=note)
         with bar, closing(stream):  # closing: an interrupt here, not inside the stream, still stops its workers now
             for rows in stream:
                 failed = 0
@@ -350,7 +356,7 @@ def run_experiments(
                 failures += failed
                 bar.update(len(rows), failed)
     return RunSummary(
-        config.name,
+        name,
         config.config_hash,
         str(db),
         backend,
