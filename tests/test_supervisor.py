@@ -1,0 +1,204 @@
+"""The supervisor (pushr.control.supervisor): what it takes for trouble, what a repair gives the controllers, and
+whole trials in which it finishes the rearrangement when a fault would have ended it."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from pushr.control.base import Command, Diagnostics, Observation
+from pushr.control.supervisor import Rebased, Supervisor
+from pushr.models.car import CarParams
+from pushr.models.pose import Pose
+from pushr.models.scenario import Block, Robot, Scenario
+from pushr.models.scenario_io import load_scenario
+from pushr.models.workspace import Rect, Workspace
+from pushr.planning.model import PlannerConfig
+from pushr.planning.pipeline import plan_with_clearance
+from pushr.planning.plan import RobotPlan
+from pushr.planning.plan_file import plan_from_result
+from pushr.sim.executor import execute
+from pushr.sim.faults import parse_fault
+from pushr.sim.plant import KinematicPlant, PlantNoise
+from pushr.trial.run import TrialConfig, run_trial
+from pushr.trial.systems import get_system
+
+CAR = CarParams()
+CONFIG = PlannerConfig()
+D = CAR.axle_to_block(0.1)
+
+
+class _Recorder:
+    """A controller that stands still and remembers what it was told."""
+
+    name = "recorder"
+
+    def __init__(self, plan: RobotPlan | None = None) -> None:
+        self.plan = plan
+        self.diagnostics = Diagnostics()
+        self.seen: list[float] = []
+
+    def __call__(self, obs: Observation) -> Command:
+        self.seen.append(obs.t)
+        return Command(0.0, 0.0)
+
+
+def test_a_repaired_plans_controller_is_told_the_time_since_that_plan_started() -> None:
+    inner = _Recorder()
+    rebased = Rebased(inner, 12.5)
+    rebased(Observation(13.0, np.zeros(3), 0.0))
+    rebased(Observation(14.25, np.zeros(3), 0.0))
+    assert inner.seen == [0.5, 1.75]
+    assert rebased.name == "recorder" and rebased.diagnostics is inner.diagnostics
+
+
+@pytest.fixture(scope="module")
+def one_push() -> tuple[Scenario, RobotPlan]:
+    """One robot pushing one block 2 m straight along +x (planned by CL-CBS)."""
+    scenario = Scenario(
+        "one-push",
+        Workspace.from_bounds(Rect(0.0, 0.0, 5.0, 3.0)),
+        (Robot("r", Pose(0.3, 1.5, 0.0)),),
+        (Block("b", (1.5, 1.5), (3.5, 1.5)),),
+        {"r": ("b",)},
+    )
+    result = plan_with_clearance(scenario, {"r": ["b"]}, CONFIG, "joint", 30.0)
+    return scenario, plan_from_result(result).robot_plan("r")
+
+
+def _at(plan: RobotPlan, t: float) -> np.ndarray:
+    return np.array([np.interp(t, plan.times, plan.poses[:, a]) for a in range(3)])
+
+
+def _on_bumper(pose: np.ndarray, lateral: float = 0.0) -> np.ndarray:
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.array([[pose[0] + D * c - lateral * s, pose[1] + D * s + lateral * c, pose[2]]])
+
+
+def _push_times(plan: RobotPlan) -> tuple[float, float]:
+    k = [i for i, p in enumerate(plan.phases) if p == "push"]
+    return float(plan.times[k[0]]), float(plan.times[k[-1] + 1])
+
+
+def test_a_push_that_goes_as_planned_needs_no_repair(one_push: tuple[Scenario, RobotPlan]) -> None:
+    scenario, plan = one_push
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+    start, end = _push_times(plan)
+    for t in np.arange(0.0, plan.duration + 2.0, 0.02):
+        pose = _at(plan, t)
+        block = _on_bumper(pose) if t >= start else np.array([[1.5, 1.5, 0.0]])
+        assert supervisor(float(t), pose[None], block) == {}
+    assert supervisor.repairs == []
+    assert "b" in supervisor.delivered  # judged at its end: on its goal
+
+
+def test_a_block_off_the_bumper_mid_push_is_re_approached_from_where_it_lies(
+    one_push: tuple[Scenario, RobotPlan],
+) -> None:
+    scenario, plan = one_push
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+    start, end = _push_times(plan)
+    t_mid = 0.5 * (start + end)
+    switched: dict[int, Any] = {}
+    t = 0.0
+    while t < t_mid + 0.6 and not switched:
+        pose = _at(plan, min(t, t_mid))  # the car stops mid-push ...
+        block = _on_bumper(pose) if t < t_mid else _on_bumper(pose, lateral=0.3)  # ... the block 0.3 m aside
+        block = block if t >= start else np.array([[1.5, 1.5, 0.0]])
+        switched = supervisor(t, pose[None], block)
+        t = round(t + 0.02, 10)
+    repair = supervisor.repairs[-1]
+    assert (repair.cause, repair.ok, repair.scope, repair.replanned) == ("block_lost", True, "robots", ("r",))
+    assert t - 0.02 == pytest.approx(t_mid + 0.5, abs=0.021)  # lost after lost_after_s = 0.5 s off the bumper
+    new = repair.plans["r"]
+    assert new.poses[0] == pytest.approx(_at(plan, t_mid))  # the new plan starts where the car is
+    assert isinstance(switched[0], Rebased) and switched[0].t0 == pytest.approx(t - 0.02)
+    assert switched[0].controller.plan is new
+    # it pushes the block from where it lies now: contact 0.3 m to the side of the old path, on its face
+    contact = new.poses[new.phases.index("push")]
+    assert contact[:2] + D * np.array([math.cos(contact[2]), math.sin(contact[2])]) == pytest.approx(
+        block[0, :2], abs=0.02
+    )
+    assert supervisor.time_limit >= repair.time + new.duration
+    assert supervisor.finish_times()[0] == pytest.approx(repair.time + new.duration + 2.0)
+
+
+def test_a_push_that_ends_short_of_the_goal_is_pushed_on(one_push: tuple[Scenario, RobotPlan]) -> None:
+    scenario, plan = one_push
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+    start, end = _push_times(plan)
+    shortfall = 0.09  # the car stops 9 cm short, its block with it: beyond deliver_tol_m, inside the 0.1 m
+    short = _at(plan, end) - shortfall * np.array([math.cos(plan.poses[-1, 2]), math.sin(plan.poses[-1, 2]), 0.0])
+    for t in np.arange(0.0, end + 1.6, 0.02):
+        pose = _at(plan, t) if t < end - 0.3 else short
+        block = _on_bumper(pose) if t >= start else np.array([[1.5, 1.5, 0.0]])
+        supervisor(float(t), pose[None], block)
+    repair = supervisor.repairs[-1]
+    assert (repair.cause, repair.blocks, repair.ok) == ("block_missed", ("b",), True)
+    # not at the car's pose's arrival (it never got within arrival_m): arrival_grace_s after the plan's end
+    assert repair.time == pytest.approx(end + 1.5, abs=0.03)
+    new = repair.plans["r"]
+    assert new.poses[0] == pytest.approx(short)
+    assert set(new.phases[:-1]) == {"push"}  # the block still on the bumper, the goal ahead: it pushes on
+    x, y, heading = new.poses[-1]
+    assert (x + D * math.cos(heading), y + D * math.sin(heading)) == pytest.approx((3.5, 1.5), abs=0.01)
+
+
+def test_a_robot_that_stays_behind_its_plan_gets_a_new_one(one_push: tuple[Scenario, RobotPlan]) -> None:
+    scenario, plan = one_push
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+    here = plan.poses[0]
+    lag_from = next(t for t in np.arange(0.0, 10.0, 0.02) if np.hypot(*(_at(plan, t)[:2] - here[:2])) > 0.4)
+    for t in np.arange(0.0, lag_from + 1.2, 0.02):
+        supervisor(float(t), here[None], np.array([[1.5, 1.5, 0.0]]))
+    repair = supervisor.repairs[-1]
+    assert repair.cause == "behind_schedule" and repair.ok
+    assert repair.time == pytest.approx(lag_from + 1.0, abs=0.03)  # behind_m for behind_s
+    assert repair.plans["r"].poses[0] == pytest.approx(here)
+
+
+class _Extends:
+    """A supervisor that asks for 1 s more at the start."""
+
+    def __init__(self) -> None:
+        self.time_limit = 1.0
+        self.repairs: list[Any] = []
+
+    def __call__(self, t: float, robot_poses: np.ndarray, block_poses: np.ndarray) -> dict[int, Any]:
+        self.time_limit = 2.0
+        return {}
+
+
+def test_a_repair_that_extends_the_time_limit_lengthens_the_run() -> None:
+    plant = KinematicPlant(np.zeros((1, 3)), noise=PlantNoise.none())
+    log = execute(["r"], [_Recorder()], plant, 1.0, supervisor=_Extends())
+    assert len(log.times) == 100 and log.end_time == pytest.approx(2.0)  # 50 Hz for 2 s, not 1
+    assert np.allclose(log.times, np.arange(100) * 0.02)
+
+
+def _log_arrays(result: Any) -> list[np.ndarray]:
+    log = result.log
+    return [log.times, log.poses, log.commands, log.block_poses, log.block_contact, log.final_poses]
+
+
+def test_recovery_that_finds_nothing_wrong_changes_nothing() -> None:
+    scenario, system = load_scenario("S2.b"), get_system("pushr")
+    on = run_trial(scenario, system, TrialConfig(seed=3))
+    off = run_trial(scenario, system, TrialConfig(seed=3, recovery=False))
+    assert on.repairs == [] and on.success
+    for a, b in zip(_log_arrays(on), _log_arrays(off), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_block_nudged_off_the_bumper_is_recovered() -> None:
+    scenario, system = load_scenario("S2.b"), get_system("pushr")
+    nudge = (parse_fault("nudge:distance=0.15"),)
+    off = run_trial(scenario, system, TrialConfig(seed=0, faults=nudge, recovery=False))
+    on = run_trial(scenario, system, TrialConfig(seed=0, faults=nudge))
+    assert not off.success and off.failure_reason == "block_lost"  # open loop: the nudged block stays off
+    assert on.success and max(on.block_errors_m.values()) <= 0.05
+    assert "block_lost" in [r.cause for r in on.repairs if r.ok]
+    assert on.summary()["repairs"] == [r.as_dict() for r in on.repairs]
