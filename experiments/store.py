@@ -1,6 +1,6 @@
 """The results store: an SQLite database with one row per trial, written in a transaction as each trial finishes.
 
-Schema (``SCHEMA_VERSION`` 2; docs/experiments.md):
+Schema (``SCHEMA_VERSION`` 3; docs/experiments.md):
 
 ``trials``  -- primary key (config_hash, scenario, system, plant, seed)
 
@@ -29,6 +29,9 @@ host               TEXT     where it ran (hostname:pid)
 finished_at        TEXT     UTC ISO 8601
 controller_statuses TEXT    JSON {robot id: {controller status: control periods}} (schema 2; lab: as reported)
 study_metrics      TEXT     JSON: a study's own per-trial figures ({} for a plain trial; experiments.studies)
+repairs            TEXT     JSON list: the supervisor's repairs, in time order, each
+                            :meth:`pushr.control.supervisor.Repair.as_dict` ({time_s, cause, robots, blocks,
+                            replanned, scope, planning_s, ok, detail}); ``[]`` without recovery (schema 3)
 =================  =======  =================================================================================
 
 ``meta`` -- (key TEXT PRIMARY KEY, value TEXT): ``schema_version``.  A version 1 store (without
@@ -36,7 +39,8 @@ study_metrics      TEXT     JSON: a study's own per-trial figures ({} for a plai
 
 Rows are built by :func:`pushr.metrics.row.trial_row` (simulation and the lab alike).  Migration: a database of
 schema 1 (before ``controller_statuses``) gains the column when it is opened (``ALTER TABLE ... ADD COLUMN``,
-``{}`` in its rows) and becomes schema 2; a row without the column is stored with ``{}``.  A database of a newer
+``{}`` in its rows) and becomes schema 2; a row without the column is stored with ``{}``.  Likewise a database
+of schema 1 or 2 gains ``repairs`` (``[]`` in its rows) and becomes schema 3.  A database of a newer
 schema than this pushr's is refused.
 
 Durability: WAL journal, one transaction per trial (``INSERT OR IGNORE`` on the primary key), so a killed
@@ -53,7 +57,7 @@ from typing import Any
 
 from pushr.util.errors import FieldError
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 KEY = ("config_hash", "scenario", "system", "plant", "seed")
 COLUMNS = (
     *KEY,
@@ -73,6 +77,7 @@ COLUMNS = (
     "finished_at",
     "controller_statuses",
     "study_metrics",
+    "repairs",
 )
 JSON_COLUMNS = (
     "block_errors_m",
@@ -82,11 +87,13 @@ JSON_COLUMNS = (
     "versions",
     "controller_statuses",
     "study_metrics",
+    "repairs",
 )
 # Columns added after schema 1: their SQL (for the migration) and the value of a row without them.
 ADDED_COLUMNS: dict[str, tuple[str, Any]] = {
     "controller_statuses": ("TEXT NOT NULL DEFAULT '{}'", {}),
     "study_metrics": ("TEXT NOT NULL DEFAULT '{}'", {}),
+    "repairs": ("TEXT NOT NULL DEFAULT '[]'", []),
 }
 
 _CREATE = """
@@ -112,6 +119,7 @@ CREATE TABLE IF NOT EXISTS trials (
     finished_at TEXT NOT NULL,
     controller_statuses TEXT NOT NULL DEFAULT '{}',
     study_metrics TEXT NOT NULL DEFAULT '{}',
+    repairs TEXT NOT NULL DEFAULT '[]',
     PRIMARY KEY (config_hash, scenario, system, plant, seed)
 );
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);

@@ -6,7 +6,11 @@ are never pooled (:mod:`experiments.settings`) -- over the stored trials:
 - success rate: successful / trials;
 - makespan: mean and standard deviation over the *successful* trials (s);
 - minimum distance between robots: mean and standard deviation over the successful trials (m);
-- and, beyond the paper, the failed trials by failure reason (``failures``: reason -> count).
+- and, beyond the paper, the failed trials by failure reason (``failures``: reason -> count) and the
+  supervisor's repairs (``repairs_mean``: repairs per trial over every trial, ``repaired_trials``: trials with at
+  least one, ``repair_causes``: cause -> repairs; the store's ``repairs`` column).  The repairs table (markdown,
+  LaTeX) and the repair columns (CSV) appear only where some trial was repaired: the tables of trials without
+  repairs are as they were before recovery.
 
 Standard deviations are the sample standard deviation (ddof = 1; 0 for a single trial); every cell gives its n
 (trials for the success rate, successful trials for the means).  The paper's values (its success rates for every
@@ -141,6 +145,7 @@ def summarize(rows: list[dict[str, Any]], cases: Mapping[str, str] | None = None
                 "paper_makespan_s": paper_values["makespan"],
                 "paper_min_distance_m": paper_values["min_distance"],
                 "failures": _failures(cell),
+                **_repairs(cells[key]),
                 "n": int(len(cell)),
                 "n_successful": int(len(ok)),
                 "scenario_name": names[scenario],
@@ -154,6 +159,27 @@ def summarize(rows: list[dict[str, Any]], cases: Mapping[str, str] | None = None
             }
         )
     return out
+
+
+def _repairs(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """A cell's repair figures (module docstring) from its rows' ``repairs`` lists (absent: none)."""
+    counts = [len(r.get("repairs") or []) for r in rows]
+    causes: dict[str, int] = {}
+    for r in rows:
+        for rep in r.get("repairs") or []:
+            causes[str(rep["cause"])] = causes.get(str(rep["cause"]), 0) + 1
+    return {
+        "repairs_mean": float(sum(counts) / len(counts)),
+        "repaired_trials": sum(1 for c in counts if c),
+        "repair_causes": {k: causes[k] for k in sorted(causes, key=lambda k: (-causes[k], k))},
+    }
+
+
+REPAIR_KEYS = ("repairs_mean", "repaired_trials", "repair_causes")
+
+
+def _any_repairs(records: list[dict[str, Any]]) -> bool:
+    return any(r.get("repaired_trials") for r in records)
 
 
 def _failures(cell: pd.DataFrame) -> dict[str, int]:
@@ -221,6 +247,9 @@ def _cells(block: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
     labels = row_labels(block)
     scenarios = list(dict.fromkeys(r["scenario_name"] for r in sorted(block, key=_scenario_order)))
     tables: dict[str, dict[str, dict[str, str]]] = {"success": {}, "makespan": {}, "min_distance": {}, "failures": {}}
+    repaired = _any_repairs(block)  # the repairs table only where some trial was repaired
+    if repaired:
+        tables["repairs"] = {}
     for r in block:
         name, column = labels[(r["system"], r["config_hash"])], r["scenario_name"]
         paper_s = r["paper_success_rate"]
@@ -231,6 +260,10 @@ def _cells(block: list[dict[str, Any]]) -> dict[str, pd.DataFrame]:
         tables["min_distance"].setdefault(name, {})[column] = _mean_std(r, "min_distance", "_m")
         failures = r.get("failures") or {}
         tables["failures"].setdefault(name, {})[column] = ", ".join(f"{k} {n}" for k, n in failures.items())
+        if repaired:
+            tables["repairs"].setdefault(name, {})[column] = (
+                f"{_fmt(r['repairs_mean'], 2)} ({r['repaired_trials']}/{r['n']})"
+            )
     names = list(dict.fromkeys(labels.values()))
     return {
         k: pd.DataFrame.from_dict(v, orient="index")
@@ -251,31 +284,36 @@ TITLES = {
     "makespan": "Makespan (s), mean ± std over successful trials (n: successful trials)",
     "min_distance": "Minimum distance between robots (m), mean ± std over successful trials (n: successful trials)",
     "failures": "Failed trials by reason",
+    "repairs": "Repairs per trial, mean over every trial (trials with a repair / trials)",
 }
 PAPER_NOTE = {
     "success": "ours (paper)",
     "makespan": "ours (paper, PuSHR)",
     "min_distance": "ours (paper, PuSHR)",
     "failures": "ours (not in the paper)",
+    "repairs": "ours (not in the paper)",
 }
 NOT_PAPER_NOTE = "ours (not the paper's settings: no paper values)"
-JSON_COLUMNS = ("failures", "overrides", "changes")
+JSON_COLUMNS = ("failures", "overrides", "changes", "repair_causes")
 
 
 def title(key: str, block: list[dict[str, Any]]) -> str:
     """A table's caption: what it shows, whose values, and the setting its trials ran with."""
     paper = all(r["paper_settings"] for r in block)
-    note = PAPER_NOTE[key] if paper or key == "failures" else NOT_PAPER_NOTE
+    note = PAPER_NOTE[key] if paper or key in ("failures", "repairs") else NOT_PAPER_NOTE
     return f"{TITLES[key]} — {note} — {caption(block)}"
 
 
 def render(records: list[dict[str, Any]], fmt: str) -> str:
     """The three tables (and the failure reasons) of each setting as markdown, LaTeX (booktabs) or CSV (long
-    format: one line per cell, ``failures``, ``overrides`` and ``changes`` as JSON)."""
+    format: one line per cell, ``failures``, ``overrides``, ``changes`` and ``repair_causes`` as JSON; the repair
+    columns only when some trial was repaired)."""
     if fmt not in FORMATS:
         raise FieldError("--format", f"unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
     if fmt == "csv":
         frame = pd.DataFrame(records)
+        if not _any_repairs(records):  # as before recovery: no repair columns
+            frame = frame.drop(columns=[c for c in REPAIR_KEYS if c in frame])
         for column in JSON_COLUMNS:
             if column in frame:
                 frame[column] = frame[column].map(lambda f: json.dumps(f, separators=(",", ":"), sort_keys=True))

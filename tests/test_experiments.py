@@ -133,7 +133,7 @@ def test_a_version_1_store_is_upgraded_in_place(tmp_path: Path) -> None:
     from experiments.store import COLUMNS
 
     db = tmp_path / "v1.sqlite"
-    old = [c for c in COLUMNS if c not in ("controller_statuses", "study_metrics")]  # schema 1's
+    old = [c for c in COLUMNS if c not in ("controller_statuses", "study_metrics", "repairs")]  # schema 1's
     with sqlite3.connect(db) as conn:
         conn.execute(f"CREATE TABLE trials ({', '.join(old)}, PRIMARY KEY ({', '.join(KEY)}))")
         conn.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
@@ -144,8 +144,9 @@ def test_a_version_1_store_is_upgraded_in_place(tmp_path: Path) -> None:
     with ResultsStore(db) as store:
         (row,) = store.rows()
     assert row["study_metrics"] == {} and row["controller_statuses"] == {} and row["makespan_s"] == 10.0
+    assert row["repairs"] == []
     with sqlite3.connect(db) as conn:
-        assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == "2"
+        assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0] == "3"
     conn.close()
 
 
@@ -213,9 +214,9 @@ def test_a_schema_1_database_gains_controller_statuses_and_keeps_its_rows(tmp_pa
         statuses = {r["seed"]: r["controller_statuses"] for r in store.rows()}
     assert statuses == {0: {}, 1: {"car1": {"ok": 1000, "stop": 75}}, 2: {}}
     with sqlite3.connect(db) as conn:
-        assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() == ("2",)
-        conn.execute("UPDATE meta SET value = '3' WHERE key = 'schema_version'")
-    with pytest.raises(FieldError, match="schema version 3, this pushr writes 2"):
+        assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() == ("3",)
+        conn.execute("UPDATE meta SET value = '4' WHERE key = 'schema_version'")
+    with pytest.raises(FieldError, match="schema version 4, this pushr writes 3"):
         ResultsStore(db)
 
 

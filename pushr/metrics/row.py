@@ -32,12 +32,14 @@ def trial_row(
     controller_statuses: Mapping[str, Mapping[str, int]],
     warmup_ms: Mapping[str, float | None],
     study_metrics: Mapping[str, Any] | None = None,
+    repairs: Sequence[Mapping[str, Any]] = (),
     finished_at: str | None = None,
 ) -> dict[str, Any]:
     """The store row of one trial: its key (config hash, scenario, system, plant, seed), its evaluation, and
     what ran it; ``controller_statuses`` {robot: {solver status: control periods}}; ``study_metrics`` a study's
-    own figures (``{}`` for a plain trial, :mod:`experiments.studies`); ``finished_at`` (UTC, ISO
-    8601) defaults to now."""
+    own figures (``{}`` for a plain trial, :mod:`experiments.studies`); ``repairs`` the supervisor's repairs
+    as JSON records (:meth:`pushr.control.supervisor.Repair.as_dict`, in time order; none without recovery);
+    ``finished_at`` (UTC, ISO 8601) defaults to now."""
     return {
         "config_hash": config_hash,
         "scenario": scenario,
@@ -54,6 +56,7 @@ def trial_row(
         "finished_at": finished_at or datetime.now(UTC).isoformat(timespec="seconds"),
         "controller_statuses": {robot: dict(counts) for robot, counts in controller_statuses.items()},
         "study_metrics": dict(study_metrics or {}),
+        "repairs": [dict(r) for r in repairs],
         "warmup_ms": dict(warmup_ms),
     }
 

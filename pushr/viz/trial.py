@@ -3,13 +3,21 @@
 - :func:`trial_figure`: the (perturbed) scenario with its starts faded, each robot's planned path thin and
   dashed and its executed path solid in the robot's colour, its final footprint outlined; each block's trace in
   the block's colour and its final position as a square, its goal a circle of the same colour.  The title names
-  the system, scenario, seed and plant, and the outcome (success and makespan, or the failure reason).
+  the system, scenario, seed and plant, and the outcome (success and makespan, or the failure reason).  A trial
+  with repairs (:mod:`pushr.control.supervisor`) also shows each plan a repair gave a robot, dash-dotted in a
+  darker shade of the robot's colour from the repair's time until the robot's next repair replaced it, and each
+  repair's moment: a marker at the robot's position then (a circle; a cross where no plan was found) labelled
+  ``R1 block_lost`` (:mod:`pushr.viz.repairs`).
 - :func:`trial_animation`: the trial replayed as a GIF (matplotlib, blitted; Pillow writes the GIF): the cars as their
   footprints (``[-rear_overhang, front] x [-width/2, width/2]`` in the rear-axle frame), the blocks as squares
   (outlined in the robot's colour while a bumper pushes them), the executed paths growing, the sim time.  One
   frame per ``1/fps`` s of sim time, so the GIF plays in real time.  Its size in pixels is ``size`` (width,
   height; default :data:`DEFAULT_GIF_HEIGHT` px tall, as wide as the arena's aspect needs); the fonts scale with
-  the height so the title, ticks and clock stay legible.
+  the height so the title, ticks and clock stay legible.  A repaired plan appears from its repair's time
+  (dash-dotted, whole while in force, then the part that was), and each repair's marker and label from its time
+  on, flashing (a larger marker, bold label) for :data:`REPAIR_FLASH_S`.
+
+Trials without repairs are drawn exactly as before recovery.
 
 Every block is drawn at its own size.
 
@@ -24,12 +32,14 @@ from typing import TYPE_CHECKING, Any
 
 import matplotlib
 import numpy as np
+from matplotlib.colors import to_rgb
 from numpy.typing import NDArray
 
 from pushr.models.car import CarParams
 from pushr.models.footprint import Footprint
 from pushr.util.atomic import atomic_path
 from pushr.util.errors import FieldError
+from pushr.viz.repairs import repair_marks, repaired_legs
 from pushr.viz.scene import block_colors, robot_legend, scenario_figure
 
 if TYPE_CHECKING:
@@ -45,6 +55,9 @@ GIF_FONTS = {"title": 11.0, "label": 10.0, "ticks": 9.0, "clock": 11.0}  # pt at
 MIN_GIF_FONT = 6.0  # pt: no GIF text is smaller
 MIN_GIF_SIZE = 100  # px: the smallest width or height a GIF may have
 MAX_GIF_SIZE = 4000  # px: the largest (every frame is held in memory until the GIF is written)
+REPAIR_STYLE = "-."  # a repaired plan's line (the first plan's is dashed)
+REPAIR_SHADE = 0.55  # a repaired plan's colour: the robot's, darkened to this fraction (visible over its path)
+REPAIR_FLASH_S = 1.0  # s of sim time a repair's marker is enlarged in the GIF after it happens
 
 
 def robot_colors(n: int) -> list[Any]:
@@ -114,11 +127,73 @@ def trial_figure(result: TrialResult, car: CarParams | None = None) -> Figure:
                 corners = square.corners(blocks[-1, j])[0]
                 ax.add_patch(Polygon(corners, closed=True, fc=color, ec="k", lw=1.0, zorder=7))
         robot_legend(ax, log.robots)
+    repaired = _draw_repairs(ax, result, colors)
     ax.set_title(
-        trial_title(result) + "\nplanned: dashed, executed: solid; blocks at the end: squares, goals: circles",
+        trial_title(result)
+        + "\nplanned: dashed, executed: solid; blocks at the end: squares, goals: circles"
+        + ("\nrepaired plans: dash-dot; repairs: o R<n> cause at the robot (x: no plan found)" if repaired else ""),
         fontsize=8,
     )
     return fig
+
+
+def _shade(color: Any, factor: float = REPAIR_SHADE) -> tuple[float, float, float]:
+    """``color`` darkened towards black (``factor`` of its RGB kept): a repaired plan against the executed path."""
+    r, g, b = to_rgb(color)
+    return (r * factor, g * factor, b * factor)
+
+
+def _draw_repairs(ax: Any, result: TrialResult, colors: list[Any]) -> bool:
+    """The repaired legs (the parts in force) and each repair's marker and label on the summary figure; whether
+    there were any."""
+    legs, marks = repaired_legs(result), repair_marks(result)
+    for leg in legs:
+        poses = leg.in_force
+        ax.plot(poses[:, 0], poses[:, 1], REPAIR_STYLE, color=_shade(colors[leg.robot]), lw=1.0, alpha=0.95, zorder=8)
+    for mark in marks:
+        x, y = mark.xy
+        marker = "o" if mark.ok else "X"
+        ax.plot([x], [y], marker, ms=5, mfc=colors[mark.robot], mec="k", mew=0.6, zorder=9)
+        ax.annotate(mark.label, (x, y), xytext=(4, 3), textcoords="offset points", fontsize=5, zorder=9)
+    return bool(legs or marks)
+
+
+class _RepairArtists:
+    """The GIF's repair artists (none for a trial without repairs): each repaired plan, whole while in force and
+    then the part that was, from its repair's time; each repair's marker and label from its time on, flashing
+    for :data:`REPAIR_FLASH_S`."""
+
+    def __init__(self, ax: Any, result: TrialResult, colors: list[Any], fontsize: float) -> None:
+        self.repaired = repaired_legs(result)
+        self.marked = repair_marks(result)
+        self.legs = [
+            ax.plot([], [], REPAIR_STYLE, color=_shade(colors[leg.robot]), lw=1.0, alpha=0.9, animated=True)[0]
+            for leg in self.repaired
+        ]
+        self.points = [
+            ax.plot([m.xy[0]], [m.xy[1]], "o" if m.ok else "X", mfc=colors[m.robot], mec="k", mew=0.6, animated=True)[0]
+            for m in self.marked
+        ]
+        self.labels = [
+            ax.annotate(
+                m.label, m.xy, xytext=(4, 3), textcoords="offset points", fontsize=0.7 * fontsize, animated=True
+            )
+            for m in self.marked
+        ]
+        self.marks: list[Any] = [*self.points, *self.labels]
+
+    def show(self, t: float) -> None:
+        """The artists as at sim time ``t`` (s)."""
+        for line, leg in zip(self.legs, self.repaired, strict=True):
+            line.set_visible(t >= leg.start)
+            poses = leg.poses if t < leg.end else leg.in_force
+            line.set_data(poses[:, 0], poses[:, 1])
+        for point, label, mark in zip(self.points, self.labels, self.marked, strict=True):
+            shown, flash = t >= mark.time, mark.time <= t < mark.time + REPAIR_FLASH_S
+            point.set_visible(shown)
+            label.set_visible(shown)
+            point.set_markersize(9.0 if flash else 5.0)
+            label.set_fontweight("bold" if flash else "normal")
 
 
 def _frame_indices(times: NDArray[np.float64], fps: float) -> NDArray[np.int64]:
@@ -237,9 +312,11 @@ def trial_animation(
     for patch in (*cars, *squares):
         ax.add_patch(patch)
     clock = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top", fontsize=fonts["clock"], animated=True)
-    moving = [*paths, *cars, *squares, clock]  # drawn in this order, over the background
+    marks = _RepairArtists(ax, result, colors, fonts["clock"])
+    moving = [*marks.legs, *paths, *cars, *squares, *marks.marks, clock]  # drawn in this order, over the background
 
     def draw(k: int) -> None:
+        marks.show(float(times[k]))
         for i in range(n):
             cars[i].set_xy(car_corners[k, i])
             paths[i].set_data(poses[: k + 1, i, 0], poses[: k + 1, i, 1])
