@@ -4,7 +4,8 @@
 
 For every trial key (config hash, scenario, system, plant, seed) the columns both databases store are compared,
 except what differs from run to run by nature: ``wall_s``, ``planning_s`` (wall times), ``host``,
-``finished_at`` and ``versions`` (the commit).  Numbers must be equal exactly (NaN equals NaN), JSON columns
+``finished_at`` and ``versions`` (the commit), and each repair's ``planning_s`` in ``repairs`` (a wall time
+too; the rest of every repair record is compared).  Numbers must be equal exactly (NaN equals NaN), JSON columns
 equal once decoded.  A column only one database has (a newer schema's) is named and not compared.  Prints the
 number of rows compared and every difference, and exits 1 on a difference or on a trial missing from either
 database (``--subset``: AFTER holds some of BEFORE's trials: only AFTER's are compared, each must be in
@@ -27,6 +28,7 @@ from typing import Any
 from experiments.store import JSON_COLUMNS, KEY
 
 NOT_COMPARED = ("wall_s", "planning_s", "host", "finished_at", "versions")
+NOT_COMPARED_IN_REPAIRS = ("planning_s",)  # keys of a repairs record (pushr.control.supervisor.Repair.as_dict)
 
 
 def read_trials(path: Path) -> tuple[list[str], dict[tuple[Any, ...], dict[str, Any]]]:
@@ -44,6 +46,10 @@ def read_trials(path: Path) -> tuple[list[str], dict[tuple[Any, ...], dict[str, 
             for c in JSON_COLUMNS:
                 if c in row and row[c] is not None:
                     row[c] = json.loads(row[c])
+            if isinstance(row.get("repairs"), list):
+                row["repairs"] = [
+                    {k: v for k, v in rep.items() if k not in NOT_COMPARED_IN_REPAIRS} for rep in row["repairs"]
+                ]
             rows[tuple(row[k] for k in KEY)] = row
     finally:
         conn.close()

@@ -42,7 +42,12 @@ def tiny(tmp_path: Path, trials: int = 3, systems: str = "[pushr]") -> Path:
 
 
 def stable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in rows]
+    """The rows without what the clock or the host decide (a repair's planning time too)."""
+    return [
+        {k: v for k, v in r.items() if k not in VOLATILE}
+        | {"repairs": [{k: v for k, v in rep.items() if k != "planning_s"} for rep in r["repairs"]]}
+        for r in rows
+    ]
 
 
 def test_built_in_configs() -> None:
@@ -233,7 +238,7 @@ def test_compare_rows_names_every_difference_and_missing_trial(tmp_path: Path) -
         return done.returncode, done.stdout.splitlines()
 
     code, out = run(before, before)
-    assert code == 0 and out[0].startswith("3 rows compared in 11 columns") and out[-1] == "no differences"
+    assert code == 0 and out[0].startswith("3 rows compared in 12 columns") and out[-1] == "no differences"
     code, out = run(before, after)
     key = f"{config_hash('kinematic', PAPER)}/S2.a/gp/kinematic/1"
     assert code == 1 and out[1:] == [f"{key}: min_distance_m: 0.3 != 0.30000000000000004", "1 differences"]

@@ -193,7 +193,8 @@ def _outcome(row: dict[str, Any]) -> dict[str, Any]:
     """A stored trial without what the clock or the host decide (wall, planning and solve times, versions)."""
     volatile = ("wall_s", "planning_s", "host", "finished_at", "versions", "study_metrics")
     study = {k: v for k, v in row["study_metrics"].items() if not k.startswith(("solve_ms", "warmup_ms"))}
-    return {k: v for k, v in row.items() if k not in volatile} | {"study_metrics": study}
+    repairs = [{k: v for k, v in rep.items() if k != "planning_s"} for rep in row["repairs"]]  # a wall time too
+    return {k: v for k, v in row.items() if k not in volatile} | {"study_metrics": study, "repairs": repairs}
 
 
 @needs_proc

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import sqlite3
+import subprocess
+import sys
 from dataclasses import replace
 from functools import cache
 from pathlib import Path
@@ -206,3 +208,26 @@ def test_a_schema_2_store_gains_the_repairs_column(tmp_path: Path) -> None:
         assert conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() == ("3",)
         assert json.loads(conn.execute("SELECT repairs FROM trials").fetchone()[0]) == []
     conn.close()
+
+
+def test_compare_rows_compares_the_repairs_but_not_their_planning_times(tmp_path: Path) -> None:
+    records = [r.as_dict() for r in repaired().repairs]
+    row = BASE_ROW | {"scenario": "S2.a", "system": "pushr", "seed": 0, "success": True, "failure_reason": None}
+    row |= {"makespan_s": 9.0, "min_distance_m": 0.5, "repairs": records}
+    dbs = {name: tmp_path / f"{name}.sqlite" for name in ("a", "slower", "other")}
+    for name, repairs in (
+        ("a", records),
+        ("slower", [dict(records[0], planning_s=1.5)]),
+        ("other", [dict(records[0], cause="block_missed")]),
+    ):
+        with ResultsStore(dbs[name]) as store:
+            store.add(row | {"repairs": repairs})
+    script = [sys.executable, str(Path(__file__).parents[1] / "benchmarks" / "compare_rows.py")]
+
+    def run(other: str) -> tuple[int, list[str]]:
+        done = subprocess.run([*script, str(dbs["a"]), str(dbs[other])], capture_output=True, text=True)
+        return done.returncode, done.stdout.splitlines()
+
+    assert run("slower")[0] == 0 and run("slower")[1][-1] == "no differences"
+    code, out = run("other")
+    assert code == 1 and out[-1] == "1 differences" and "repairs" in out[1] and "block_missed" in out[1]
