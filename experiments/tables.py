@@ -7,10 +7,10 @@ are never pooled (:mod:`experiments.settings`) -- over the stored trials:
 - makespan: mean and standard deviation over the *successful* trials (s);
 - minimum distance between robots: mean and standard deviation over the successful trials (m);
 - and, beyond the paper, the failed trials by failure reason (``failures``: reason -> count) and the
-  supervisor's repairs (``repairs_mean``: repairs per trial over every trial, ``repaired_trials``: trials with at
-  least one, ``repair_causes``: cause -> repairs; the store's ``repairs`` column).  The repairs table (markdown,
-  LaTeX) and the repair columns (CSV) appear only where some trial was repaired: the tables of trials without
-  repairs are as they were before recovery.
+  supervisor's repairs (the store's ``repairs`` column; every record counts, one that found no plan too):
+  ``repairs_mean`` (repairs per trial, over every trial), ``repaired_trials`` (trials with at least one) and
+  ``repair_causes`` (cause -> repairs).  The repairs table (markdown, LaTeX) and the repair columns (CSV) appear
+  only where some trial was repaired: the tables of trials without repairs are as they were before recovery.
 
 Standard deviations are the sample standard deviation (ddof = 1; 0 for a single trial); every cell gives its n
 (trials for the success rate, successful trials for the means).  The paper's values (its success rates for every
