@@ -70,11 +70,14 @@ class RecoverySettings:
     behind_s: float = 1.0  # ... for this long: behind schedule
     cooldown_s: float = 1.0  # s after a repair of a robot before another (doubling while the same cause repeats)
     max_repairs: int = 20  # per trial
-    max_per_block: int = 4  # repairs per block
+    max_per_block: int = 4  # re-pushes (a block lost, missed or knocked away) per block ...
+    max_corrections: int = 8  # ... and pushes re-planned for a block off its path
     planning_time_limit: float = 2.0  # s per repair
     run_in_m: float = 0.3  # m: a re-approach's straight run-in to contact (the first plan's 0.5 m needs more room)
-    max_expansions: int = 1500  # per low-level search of a repair: where there is a plan, it is found well within
-    push_steer_factor: float = 1.25  # x the planner's pushing limit a repaired push may turn at (module docstring)
+    max_expansions: int = 800  # per low-level search of a repair: where there is a plan, it is found well within
+    push_steer_factor: float = 1.25  # x the planner's pushing limit a repaired push may turn at ...
+    slip_factor: float = 0.85  # ... times this for every time its block slid off its path (the friction is lower
+    loss_factor: float = 0.6  # than planned for) and this for every time it was lost: pushes that turn less
     short_run_in_m: float = 0.1  # m: the run-in where the longer one's pre-contact pose is outside the arena
 
     def planner(self, config: PlannerConfig) -> PlannerConfig:
@@ -182,7 +185,9 @@ class Supervisor:
         self.sizes = {b.id: b.size for b in scenario.blocks}
         self.delivered: dict[str, NDArray[np.float64]] = {}  # block -> where it was delivered
         self.off_bumper_since: dict[str, float] = {}
-        self.attempts: dict[str, int] = {}
+        self.attempts: dict[str, int] = {}  # re-pushes per block
+        self.corrections: dict[str, int] = {}  # pushes re-planned per block for being off its path
+        self.losses: dict[str, int] = {}  # times each block was lost from a bumper
         self.owner = {seg.block: i for i, r in enumerate(self.robots) for seg in r.pushes if seg.block is not None}
         self.repairs: list[Repair] = []
         self._history: list[tuple[float, NDArray[np.float64]]] = []  # (t, robot poses) over the last still_s
@@ -357,16 +362,16 @@ class Supervisor:
         st = self.settings
         r = self.robots[i]
         if block is not None:
-            self.attempts[block] = self.attempts.get(block, 0) + 1
-            if self.attempts[block] > st.max_per_block:
+            if cause == "block_off_path":
+                self.corrections[block] = self.corrections.get(block, 0) + 1
+            else:
+                self.losses[block] = self.losses.get(block, 0) + (cause == "block_lost")
+                self.attempts[block] = self.attempts.get(block, 0) + 1
+            if self.attempts.get(block, 0) > st.max_per_block or self.corrections.get(block, 0) > st.max_corrections:
                 self._hold_off(t, i, cause)
                 return {}
             if cause in ("block_lost", "block_missed", "block_knocked"):
-                if block not in r.repush:
-                    r.repush.insert(0, block)
-                for k, seg in enumerate(r.pushes):
-                    if seg.block == block:
-                        r.judged.add(k)  # its planned push is over: the re-push replaces it
+                self._re_approach(r, block)
         state = self._work(t, robot_poses, block_poses)
         if cause == "block_missed" and block is not None:
             work = state.work(self.ids[i])
@@ -382,9 +387,13 @@ class Supervisor:
         if not targets:  # behind schedule with nothing left to push: nothing a repair can do
             self._hold_off(t, i, cause)
             return {}
-        attempts = [("robots", targets, self.repair_config)]
+        config = self.repair_config
+        if block is not None:  # a block that slid or was lost: friction is lower than planned for, turn less
+            gentler = st.slip_factor ** self.corrections.get(block, 0) * st.loss_factor ** self.losses.get(block, 0)
+            config = replace(config, steer_push=config.push_steer * gentler)
+        attempts = [("robots", targets, config)]
         if set(with_work) != set(targets):
-            attempts.append(("joint", with_work, self.repair_config))
+            attempts.append(("joint", with_work, config))
         started = time.perf_counter()
         detail = ""
         while attempts:
@@ -404,6 +413,11 @@ class Supervisor:
                     attempts = []
                     if "arena" in failure.reason and config.run_in > st.short_run_in_m:  # room for a shorter run-in
                         attempts = [(scope, robots, replace(config, run_in=st.short_run_in_m))]
+                    elif failure.leg == "push" and block is not None and block not in r.repush:
+                        # no push from here reaches the goal: back off and push it again, on a face towards it
+                        self._re_approach(r, block)
+                        state = self._work(t, robot_poses, block_poses)
+                        attempts = [(scope, robots, config)]
                 continue
             return self._switch(t, cause, i, block, scope, done.plans, time.perf_counter() - started)
         self._hold_off(t, i, cause)
@@ -412,6 +426,14 @@ class Supervisor:
             Repair(t, cause, (self.ids[i],), (block,) if block else (), (), "joint", spent, False, detail)
         )
         return {}
+
+    def _re_approach(self, r: _Robot, block: str) -> None:
+        """Robot r pushes ``block`` again, from where it lies, before the rest of its work."""
+        if block not in r.repush:
+            r.repush.insert(0, block)
+        for k, seg in enumerate(r.pushes):
+            if seg.block == block:
+                r.judged.add(k)  # its planned push is over: the re-push replaces it
 
     def _goal_ahead(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
         """Whether a straight push on from ``pose`` brings the block at ``xy`` onto its goal: the goal ahead of

@@ -38,6 +38,7 @@ from pushr.models.pose import Pose, wrap_scalar
 from pushr.models.scenario import Block, Robot, Scenario
 from pushr.planning.clcbs import PlanningFailed, plan_scenario
 from pushr.planning.constraints import FOREVER, Constraint, moving, static
+from pushr.planning.hybrid_astar import LegFailure
 from pushr.planning.model import AgentSpec, Leg, PlannerConfig, build_legs
 from pushr.planning.plan import RobotPlan
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
@@ -110,8 +111,9 @@ def state_scenario(scenario: Scenario, state: WorkState) -> Scenario:
     """``scenario`` as it stands in ``state`` (module docstring); its fixed assignment is the work left.
 
     A block to be approached is pushed on the face nearest the straight line to its goal (a flat bumper pushes a
-    face, not a corner); within ``SHORT_PUSH_M`` of its goal it is delivered on that heading too -- a short push
-    has no room to turn -- to the point of that line nearest its goal (the block's goal here; the trial's stays).
+    face, not a corner) and delivered heading along that line (only the block's position counts: no turn to the
+    scenario's delivery heading); within ``SHORT_PUSH_M`` of its goal it is delivered on the face's heading -- a
+    short push has no room to turn -- to the point of that line nearest its goal (its goal here; the trial's stays).
     A block on a bumper that continues its push keeps its goal."""
     robots = tuple(Robot(w.robot, Pose(*w.pose)) for w in state.robots)
     carried = {w.blocks[0] for w in state.robots if w.pushing and w.blocks}
@@ -122,8 +124,8 @@ def state_scenario(scenario: Scenario, state: WorkState) -> Scenario:
             blocks.append(replace(b, start=(x, y)))
             continue
         face = face_heading(yaw, straight_heading((x, y), b.goal))
-        if math.hypot(b.goal[0] - x, b.goal[1] - y) > SHORT_PUSH_M:
-            blocks.append(Block(b.id, (x, y), b.goal, face, b.goal_heading, b.size))
+        if math.hypot(b.goal[0] - x, b.goal[1] - y) > SHORT_PUSH_M:  # turning onto the line to the goal
+            blocks.append(Block(b.id, (x, y), b.goal, face, None, b.size))
             continue
         c, s = math.cos(face), math.sin(face)
         ahead = max(0.0, (b.goal[0] - x) * c + (b.goal[1] - y) * s)
@@ -156,15 +158,14 @@ def continue_push_leg(now: Scenario, work: RobotWork, config: PlannerConfig) -> 
         e = work.lateral_offset
         return (block.goal[0] - reach * c + e * s, block.goal[1] - reach * s - e * c, heading)
 
-    goal = delivery(preferred)
     for k in sorted(range(-18, 19), key=abs):
-        candidate = delivery(preferred + math.radians(5.0 * k))
-        straight = math.hypot(candidate[0] - work.pose[0], candidate[1] - work.pose[1])
-        if curve_length(work.pose, candidate, radius, False) <= LOOP_FREE * straight + 0.05:
-            goal = candidate
-            break
-    index = next(i for i, b in enumerate(now.blocks) if b.id == block.id)
-    return Leg("push", index, goal, profile)
+        goal = delivery(preferred + math.radians(5.0 * k))
+        straight = math.hypot(goal[0] - work.pose[0], goal[1] - work.pose[1])
+        if curve_length(work.pose, goal, radius, False) <= LOOP_FREE * straight + 0.05:
+            index = next(i for i, b in enumerate(now.blocks) if b.id == block.id)
+            return Leg("push", index, goal, profile)
+    failure = LegFailure(work.robot, "push", block.id, "no push from here reaches the goal without a loop", True)
+    raise PlanningFailed(f"no plan: {failure}", failure)
 
 
 def work_specs(now: Scenario, state: WorkState, config: PlannerConfig) -> list[AgentSpec]:
