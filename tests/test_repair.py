@@ -4,6 +4,7 @@ repaired plans checked by their own end states and by an overlap test that share
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from pushr.planning.repair import (
     continue_push_leg,
     face_heading,
     kept_occupancy,
+    reassigned,
     repair,
     state_scenario,
 )
@@ -163,3 +165,19 @@ def test_a_kept_robot_is_an_obstacle_for_good_where_its_plan_ends() -> None:
     # 1 s of the 2 s plan left: samples 0 .. 8 at a quarter step (0.125 s), the last one held for good
     assert [q for q, _ in constraints[0][1]] == list(range(8))
     assert constraints[1][1] == 8 and constraints[1][2] >= 10**9
+
+
+def test_a_joint_repair_can_assign_the_remaining_blocks_anew() -> None:
+    blocks = (Block("near_a", (1.0, 3.0), (4.0, 3.0)), Block("near_b", (1.0, 1.0), (4.0, 1.0)))
+    robots = (Robot("a", Pose(0.2, 3.0, 0.0)), Robot("b", Pose(0.2, 1.0, 0.0)))
+    scenario = _scenario(blocks, robots)
+    crossed = WorkState(
+        (RobotWork("a", (0.2, 3.0, 0.0), ("near_b",)), RobotWork("b", (0.2, 1.0, 0.0), ("near_a",))),
+        {"near_a": (1.0, 3.0, 0.0), "near_b": (1.0, 1.0, 0.0)},
+    )
+    fresh = reassigned(scenario, crossed, ["a", "b"])
+    assert fresh.work("a").blocks == ("near_a",) and fresh.work("b").blocks == ("near_b",)
+    # a robot pushing a block keeps its work: nothing is left to assign anew
+    pushing = replace(crossed.robots[0], pushing=True)
+    kept = reassigned(scenario, replace(crossed, robots=(pushing, crossed.robots[1])), ["a", "b"])
+    assert kept.work("a").blocks == ("near_b",) and kept.work("b").blocks == ("near_a",)

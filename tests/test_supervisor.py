@@ -11,6 +11,7 @@ import pytest
 
 from pushr.control.base import Command, Diagnostics, Observation
 from pushr.control.supervisor import Rebased, Supervisor
+from pushr.metrics.trial_log import trial_log_frame
 from pushr.models.car import CarParams
 from pushr.models.pose import Pose
 from pushr.models.scenario import Block, Robot, Scenario
@@ -202,3 +203,8 @@ def test_a_block_nudged_off_the_bumper_is_recovered() -> None:
     assert on.success and max(on.block_errors_m.values()) <= 0.05
     assert "block_lost" in [r.cause for r in on.repairs if r.ok]
     assert on.summary()["repairs"] == [r.as_dict() for r in on.repairs]
+    frame = trial_log_frame(on.log, on.perturbed.block_ids)  # the trial log's file has a row per repair
+    rows = frame[frame.entity == "repair"]
+    assert list(rows.t) == [r.time for r in on.repairs]
+    assert [c.split()[0] for c in rows.contact] == [r.cause for r in on.repairs]
+    assert len(frame) - len(rows) == len(on.log.all_times) * (len(on.log.robots) + len(on.perturbed.blocks))

@@ -41,13 +41,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pushr.assignment.solve import AssignmentError, AssignmentTimeout
 from pushr.control.base import Command, Controller, Diagnostics, Observation
 from pushr.control.reference import PushSegment, push_runs
 from pushr.models.scenario import Scenario
 from pushr.planning.clcbs import PlanningFailed
 from pushr.planning.model import PlannerConfig
 from pushr.planning.plan import RobotPlan
-from pushr.planning.repair import KeptPlan, RobotWork, WorkState, repair
+from pushr.planning.repair import KeptPlan, RobotWork, WorkState, reassigned, repair
 from pushr.planning.timing import FINISH_SETTLE_S, time_limit
 
 CAUSES = ("block_lost", "block_off_path", "block_missed", "block_knocked", "behind_schedule")
@@ -72,8 +73,9 @@ class RecoverySettings:
     max_repairs: int = 20  # per trial
     max_per_block: int = 4  # re-pushes (a block lost, missed or knocked away) per block ...
     max_corrections: int = 8  # ... and pushes re-planned for a block off its path
-    planning_time_limit: float = 2.0  # s per repair
+    planning_time_limit: float = 1.5  # s per repair (all its attempts): a plan found later comes too late
     run_in_m: float = 0.3  # m: a re-approach's straight run-in to contact (the first plan's 0.5 m needs more room)
+    reassign: bool = True  # where a joint repair finds no plan, assign the remaining blocks anew (ECBS-TA)
     max_expansions: int = 800  # per low-level search of a repair: where there is a plan, it is found well within
     push_steer_factor: float = 1.25  # x the planner's pushing limit a repaired push may turn at ...
     slip_factor: float = 0.85  # ... times this for every time its block slid off its path (the friction is lower
@@ -394,6 +396,8 @@ class Supervisor:
         attempts = [("robots", targets, config)]
         if set(with_work) != set(targets):
             attempts.append(("joint", with_work, config))
+        if st.reassign and len(with_work) > 1:
+            attempts.append(("reassigned", with_work, config))  # where the assignment has no plan: a new one
         started = time.perf_counter()
         detail = ""
         while attempts:
@@ -405,7 +409,12 @@ class Supervisor:
             if left <= 0.0:
                 break
             try:
+                if scope == "reassigned":
+                    state = reassigned(self.scenario, state, robots, left)
                 done = repair(self.scenario, state, config, robots, kept, left)
+            except (AssignmentError, AssignmentTimeout) as exc:  # no new assignment either
+                detail = str(exc)
+                continue
             except PlanningFailed as exc:  # the expected failure: no plan from here; recorded
                 detail = str(exc)
                 failure = exc.failure

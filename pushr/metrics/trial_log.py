@@ -19,7 +19,11 @@ column         type      meaning
 
 Rows are ordered by time, then robots (scenario order), then blocks (scenario order): a trial with ``K`` control
 periods, ``n`` robots and ``m`` blocks has ``(K + 1) * (n + m)`` rows, the last ``n + m`` being the state after
-the last period (at ``TrialLog.end_time``).  The format follows the file's suffix: ``.csv`` (pandas) or
+the last period (at ``TrialLog.end_time``).  A trial the supervisor repaired (docs/recovery.md) has one more row
+per repair after those, in time order: ``entity`` ``repair``, ``id`` the robot it was for, ``x``, ``y``, ``yaw``
+that robot's pose at the repair's period, ``solve_ms`` its planning time, and ``contact`` what it did:
+``"<cause> <scope> <replanned robots, comma-separated, or 'no-plan'> <blocks, comma-separated>"``.
+The format follows the file's suffix: ``.csv`` (pandas) or
 ``.parquet`` (pyarrow).  Files are written atomically.
 """
 
@@ -96,7 +100,37 @@ def trial_log_frame(log: TrialLog, block_ids: Sequence[str]) -> pd.DataFrame:
             "contact": contact.reshape(-1),
         }
     )
+    if log.repairs:
+        frame = pd.concat([frame, _repair_rows(log)], ignore_index=True)
     return _normalized(frame)
+
+
+def _repair_rows(log: TrialLog) -> pd.DataFrame:
+    """One row per repair (module docstring)."""
+    rows = []
+    times = log.all_times
+    poses = log.all_poses
+    for rep in log.repairs:
+        record = rep.as_dict()
+        robot = record["robots"][0]
+        k = min(int(np.searchsorted(times, record["time_s"] - 1e-9)), len(times) - 1)
+        x, y, yaw = poses[k, log.robots.index(robot)]
+        what = ",".join(record["replanned"]) or "no-plan"
+        rows.append(
+            {
+                "t": record["time_s"],
+                "entity": "repair",
+                "id": robot,
+                "x": x,
+                "y": y,
+                "yaw": yaw,
+                "v_cmd": np.nan,
+                "steer_cmd": np.nan,
+                "solve_ms": 1e3 * record["planning_s"],
+                "contact": f"{record['cause']} {record['scope']} {what} {','.join(record['blocks']) or '-'}",
+            }
+        )
+    return pd.DataFrame(rows)
 
 
 def empty_trial_log_frame() -> pd.DataFrame:

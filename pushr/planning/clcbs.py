@@ -245,12 +245,14 @@ def plan_scenario(
     time_limit: float = 60.0,
     specs: Sequence[AgentSpec] | None = None,
     fixed: Sequence[Constraint] = (),
+    strict_deadline: bool = False,
 ) -> PlanResult:
     """Plan every robot's pushes for ``assignment`` (robot id -> block ids in order).
 
     ``specs``: the robots' work given directly instead of built from the assignment (a repair's legs from the
     current state, :mod:`pushr.planning.repair`); ``fixed``: constraints every robot keeps at every node of the
-    search (the occupancy of robots that are not planned here and keep their plans)."""
+    search (the occupancy of robots that are not planned here and keep their plans); ``strict_deadline``: the
+    low-level searches stop at the time limit too, not only the high level between them (a repair's budget)."""
     if staging not in STAGINGS:
         raise ValueError(f"staging must be one of {STAGINGS}, got {staging!r}")
     config = config or PlannerConfig()
@@ -265,7 +267,9 @@ def plan_scenario(
     specs = list(specs) if specs is not None else _specs(scenario, assignment, config)
 
     def planner(spec: AgentSpec, prefix: Trajectory | None = None) -> AgentPlanner:
-        return AgentPlanner(spec, config, blocks, obstacles, arena, holonomic, prefix, obstacle_ids)
+        made = AgentPlanner(spec, config, blocks, obstacles, arena, holonomic, prefix, obstacle_ids)
+        made.deadline = deadline if strict_deadline else None
+        return made
 
     if staging == "joint":
         result = _search([planner(s) for s in specs], config, blocks, deadline, tuple(fixed))

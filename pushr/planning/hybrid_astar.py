@@ -32,6 +32,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -164,6 +165,7 @@ class AgentPlanner:
         self.contexts = self._contexts(scenario_obstacles.reshape(-1, 6), tuple(f"obstacle '{i}'" for i in ids))
         self.unreachable = self._unreachable_leg()  # a leg whose fixed end is blocked, or None
         self.failure: LegFailure | None = None  # why the last call of plan() found nothing
+        self.deadline: float | None = None  # time.monotonic() after which plan() gives up (None: only its limits)
 
     # ---- precomputation ---------------------------------------------------------------------
     def _primitives(self, radius: float, reverse: bool) -> NDArray[np.float64]:
@@ -544,6 +546,9 @@ class AgentPlanner:
                     furthest,
                     f"the search gave up after {cfg.max_expansions} expansions under {len(constraints)} constraint(s)",
                 )
+                return None, stats.expanded
+            if self.deadline is not None and stats.expanded % 32 == 0 and time.monotonic() > self.deadline:
+                self.failure = self._leg_failure(furthest, f"the time limit ran out after {stats.expanded} expansions")
                 return None, stats.expanded
             if node.t >= t_limit:
                 continue

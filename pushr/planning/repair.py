@@ -182,6 +182,33 @@ def work_specs(now: Scenario, state: WorkState, config: PlannerConfig) -> list[A
     return specs
 
 
+def reassigned(scenario: Scenario, state: WorkState, robots: Sequence[str], time_limit: float = 1.0) -> WorkState:
+    """``state`` with the blocks of those of ``robots`` that are not pushing one now assigned anew among them by
+    ECBS-TA from where the robots and blocks are now (a robot pushing keeps its work).  Raises
+    :class:`~pushr.assignment.solve.AssignmentError` / ``AssignmentTimeout`` where there is none."""
+    from pushr.assignment.solve import assign
+
+    chosen = [w for w in state.robots if w.robot in robots and not w.pushing]
+    free = [b for w in chosen for b in w.blocks]
+    robots = [w.robot for w in chosen]
+    if not free or len(robots) < 2:
+        return state
+    now = state_scenario(scenario, state)
+    sub = replace(
+        now,
+        robots=tuple(r for r in now.robots if r.id in set(robots)),
+        blocks=tuple(b for b in now.blocks if b.id in set(free)),
+        assignment=None,
+    )
+    result = assign(sub, "ecbs-ta", time_limit=time_limit)
+    works = []
+    for w in state.robots:
+        if w.robot in robots:
+            w = replace(w, blocks=tuple(result.assignment.get(w.robot, ())))
+        works.append(w)
+    return replace(state, robots=tuple(works))
+
+
 def kept_occupancy(kept: KeptPlan, config: PlannerConfig, block_sizes: Mapping[str, float]) -> list[Constraint]:
     """Constraints keeping a planned robot out of a kept robot's occupancy along the rest of its plan: its car
     (and the block on its bumper while it pushes), grown by ``config.clearance``, at every planner sample from
@@ -280,7 +307,9 @@ def repair(
         specs = work_specs(now, state, attempt)
         left = max(deadline - time.perf_counter(), 1e-3)
         try:
-            result = plan_scenario(now, assignment, attempt, "joint", left, specs=specs, fixed=fixed)
+            result = plan_scenario(
+                now, assignment, attempt, "joint", left, specs=specs, fixed=fixed, strict_deadline=True
+            )
             break
         except PlanningFailed as exc:
             outside = exc.failure is not None and exc.failure.before_search and "arena" in exc.failure.reason
