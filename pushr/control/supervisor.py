@@ -22,7 +22,8 @@ What it watches (:class:`RecoverySettings` holds the thresholds):
 A repair (:func:`pushr.planning.repair.repair`) re-plans from the current state: the robot whose block is in
 trouble re-approaches it where it now lies (or, its block still on the bumper, continues the push to the pose
 that puts the block on its goal); the others keep their plans where no conflict arises; where no such plan
-exists, every robot's remaining work is re-planned jointly.  The new plans start now (their ``t = 0`` is the
+exists, every robot's remaining work is re-planned jointly, and where that fails too, with the remaining blocks
+assigned anew (ECBS-TA).  The new plans start now (their ``t = 0`` is the
 repair's time), and each new controller is made by the same factory as the first ones and told the time since
 its own plan's start (:class:`Rebased`): controllers never know a repair happened, and the cars are not stopped.
 Each repair is recorded (:class:`Repair`): its time, cause, robots and blocks, scope, planning time, outcome.
@@ -97,7 +98,8 @@ class RecoverySettings:
 class Repair:
     """One repair: ``time`` (s since the first plan's publication), ``cause`` (:data:`CAUSES`), the robots and
     blocks it was for, ``replanned`` (the robots that got a new plan), ``scope`` (``robots``: only those;
-    ``joint``: every robot with work left), ``planning_s``, ``ok`` (False: no plan was found, ``detail`` why;
+    ``joint``: every robot with work left but those pushing; ``reassigned``: those, their blocks assigned anew by
+    ECBS-TA), ``planning_s``, ``ok`` (False: no plan was found, ``detail`` why;
     the old plans stay), and the new plans (not in :meth:`as_dict`)."""
 
     time: float
