@@ -24,10 +24,22 @@ from pushr.util.progress import Progress
 if TYPE_CHECKING:
     from experiments.settings import Selection
 
-FIGURES = ("architecture", "scenarios", "pushing", "ta_quality", "ta_simplify", "tables", "lab", "ablation")
+FIGURES = (
+    "architecture",
+    "scenarios",
+    "pushing",
+    "ta_quality",
+    "ta_simplify",
+    "tables",
+    "lab",
+    "ablation",
+    "recovery",
+)
 NEEDS = {"tables": "db", "ablation": "db", "lab": "lab_db"}
 OPTION = {"db": "--db", "lab_db": "--lab-db"}
 TA_SCENARIO = "S4.b"  # the paper's assignment-quality scenario (4! = 24 assignments)
+# The recovery figure's trial: a block nudged off a bumper mid-push, recovered (docs/recovery.md).
+RECOVERY_TRIAL = {"scenario": "S2.b", "seed": 0, "fault": "nudge:distance=0.15"}
 
 
 @dataclass
@@ -181,6 +193,8 @@ def build(
 
             assert records is not None
             result.files = _save(ablation_figure(records), out, name, dpi)
+        elif name == "recovery":
+            result.files, result.data = _recovery(out, dpi)
         elif name == "lab":
             from experiments.tables import summarize
             from paper_figures.results import lab_figure
@@ -192,6 +206,22 @@ def build(
         if on_figure is not None:
             on_figure(result)
     return outputs
+
+
+def _recovery(out: Path, dpi: int) -> tuple[list[str], dict[str, Any]]:
+    """The trial of :data:`RECOVERY_TRIAL` with recovery on, drawn with its repairs; its summary as the data."""
+    from pushr.models.scenario_io import load_scenario
+    from pushr.sim.faults import parse_fault
+    from pushr.trial.run import TrialConfig, run_trial
+    from pushr.trial.systems import get_system
+    from pushr.viz.trial import trial_figure
+
+    spec = RECOVERY_TRIAL
+    config = TrialConfig(seed=int(spec["seed"]), faults=(parse_fault(str(spec["fault"])),))
+    result = run_trial(load_scenario(str(spec["scenario"])), get_system("pushr"), config)
+    summary = result.summary()
+    data = {k: summary[k] for k in ("scenario", "seed", "success", "block_errors_m", "repairs", "faults")}
+    return _save(trial_figure(result), out, "recovery", dpi), data
 
 
 def _ta_csv(points: Sequence[Any]) -> str:

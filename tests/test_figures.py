@@ -215,3 +215,13 @@ def test_lab_figure_draws_each_plant_as_its_own_series(tmp_path: Path) -> None:
     assert heights == [14.5, 25.0, 30.0]  # lab S2.b 14.5 (of 14, 15), lab S4.a 25, fake-lab S2.b 30
     labels = sorted(t.get_text() for t in makespan.texts)
     assert labels == ["n=1", "n=1", "n=2"]
+
+
+def test_the_recovery_figure_draws_a_trial_with_its_repairs(tmp_path: Path) -> None:
+    (output,) = build(tmp_path, ["recovery"], dpi=60)
+    assert [Path(f).name for f in output.files] == ["recovery.png", "recovery.pdf"]
+    assert _is_png(tmp_path / "recovery.png") and _is_pdf(tmp_path / "recovery.pdf")
+    data = output.data
+    assert data["success"] and max(data["block_errors_m"].values()) <= 0.05
+    assert "block_lost" in [r["cause"] for r in data["repairs"] if r["ok"]]  # the nudged block, recovered
+    assert [f["kind"] for f in data["faults"]] == ["nudge"]

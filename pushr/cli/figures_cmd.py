@@ -12,7 +12,7 @@ from pushr.util import interrupt
 from pushr.util.errors import FieldError
 
 DEFAULT_OUT = "figures"
-NAMES = "architecture, scenarios, pushing, ta_quality, ta_simplify, tables, lab, ablation"
+NAMES = "architecture, scenarios, pushing, ta_quality, ta_simplify, tables, lab, ablation, recovery"
 
 
 def register(groups: Any) -> None:
