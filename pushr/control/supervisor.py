@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.control.base import Controller, Diagnostics, Observation
+from pushr.control.base import Command, Controller, Diagnostics, Observation
 from pushr.control.reference import PushSegment, push_runs
 from pushr.models.scenario import Scenario
 from pushr.planning.clcbs import PlanningFailed
@@ -132,7 +132,11 @@ class Rebased:
     def diagnostics(self) -> Diagnostics:
         return self.controller.diagnostics
 
-    def __call__(self, obs: Observation) -> Any:
+    @diagnostics.setter
+    def diagnostics(self, value: Diagnostics) -> None:  # (settable, as the Controller protocol's attribute)
+        self.controller.diagnostics = value
+
+    def __call__(self, obs: Observation) -> Command:
         return self.controller(replace(obs, t=obs.t - self.t0))
 
 
@@ -295,9 +299,8 @@ class Supervisor:
         r = self.robots[i]
         out = list(r.repush)
         for k, seg in enumerate(r.pushes):
-            if seg.block is not None and k not in r.judged and seg.block not in out:
-                if seg.block not in self.delivered:
-                    out.append(seg.block)
+            if seg.block is not None and k not in r.judged and seg.block not in out and seg.block not in self.delivered:
+                out.append(seg.block)
         return out
 
     def _work(self, t: float, robot_poses: NDArray[np.float64], block_poses: NDArray[np.float64]) -> WorkState:

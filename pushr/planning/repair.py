@@ -42,7 +42,6 @@ from pushr.planning.model import AgentSpec, Leg, PlannerConfig, build_legs
 from pushr.planning.plan import RobotPlan
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 
-
 LOOP_FREE = 1.2  # a push path at most this much longer than the straight line makes no loop
 SHORT_PUSH_M = 1.0  # m: a block closer than this to its goal is pushed straight at it (no delivery heading)
 
@@ -189,7 +188,11 @@ def _interpolate(plan: RobotPlan, t: NDArray[np.float64]) -> NDArray[np.float64]
     """The plan's poses at times ``t`` (s): linear in x, y and the unwrapped yaw between its states."""
     yaw = np.unwrap(plan.poses[:, 2])
     return np.column_stack(
-        [np.interp(t, plan.times, plan.poses[:, 0]), np.interp(t, plan.times, plan.poses[:, 1]), np.interp(t, plan.times, yaw)]
+        [
+            np.interp(t, plan.times, plan.poses[:, 0]),
+            np.interp(t, plan.times, plan.poses[:, 1]),
+            np.interp(t, plan.times, yaw),
+        ]
     )
 
 
