@@ -37,7 +37,7 @@ import threading
 import time
 import uuid
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -50,11 +50,14 @@ from hardware_io.node import RobotNode
 from hardware_io.onboard import OnboardLoop
 from hardware_io.vesc.fake import FakeVesc
 from hardware_io.vesc.link import VescDriver, VescLink
+from pushr.control.base import Command, Diagnostics, Observation
+from pushr.control.factory import controller_spec
+from pushr.control.supervisor import RecoverySettings, Supervisor
 from pushr.metrics.evaluate import TrialEvaluation, evaluate, never_ran
 from pushr.metrics.row import trial_row
 from pushr.models.car import CarParams
 from pushr.models.scenario import Scenario
-from pushr.planning.plan import RobotPlan
+from pushr.planning.plan import Plan, RobotPath, RobotPlan
 from pushr.planning.timing import time_limit
 from pushr.sim.collisions import CollisionChecker
 from pushr.trial.systems import System
@@ -64,6 +67,8 @@ RATE_HZ = 50.0
 START_DELAY_S = 1.0  # s: the common start this far ahead of the robots' acknowledgement of the plan
 PLAN_RESEND_S = 0.5  # s: the plan again to a robot that has not answered (a message lost while connecting)
 LOAD_TIMEOUT_S = 60.0  # s: for every robot to load the plan and warm its controller up (compiles, when cold)
+REPAIR_RESEND_S = 0.2  # s: a repaired plan again to a robot whose status does not report it yet
+REPAIR_ACK_S = 1.5  # s: a robot that has not reported its repaired plan by then stops the trial (``fault``)
 
 
 class LabError(PushrError):
@@ -116,6 +121,8 @@ class LabCoordinator:
         log: Callable[[str], None] | None = None,
         controller_options: Mapping[str, Any] | None = None,
         versions: Mapping[str, str] | None = None,
+        recovery: bool = True,
+        recovery_settings: RecoverySettings | None = None,
     ) -> None:
         if not system.plans:
             raise FieldError(
@@ -136,6 +143,9 @@ class LabCoordinator:
         self.controller_options = dict(controller_options or {})
         # recorded in every row (``versions``), e.g. the git commit; the CLI gives the results store's
         self.versions = dict(versions or {})
+        # the supervisor repairs the plan from motion capture (a controller that tracks the plan's time only)
+        self.recovery = recovery and controller_spec(system.controller).tracks_time
+        self.recovery_settings = recovery_settings
 
     def _read(self, timeout: float = 0.02) -> float:
         """Take in the newest frame (waiting up to ``timeout`` s for one) and the robots' messages; the time
@@ -179,7 +189,8 @@ class LabCoordinator:
                     f"place it within {self.start_tolerance[0]:g} m and {self.start_tolerance[1]:g} rad"
                 )
         measured = self.scenario.with_robot_starts(starts)
-        prepared = prepare_trial(measured, self.system, TrialConfig(seed=seed, start_noise=0.0))
+        config = TrialConfig(seed=seed, start_noise=0.0)
+        prepared = prepare_trial(measured, self.system, config)
         trial_id = uuid.uuid4().hex[:12]
         base = {
             "config_hash": config_hash,
@@ -195,7 +206,7 @@ class LabCoordinator:
         }
         if prepared.failure is not None:
             failed = never_ran(self.scenario.blocks, "planning_failed", prepared.failure)
-            return LabTrial(self._row(base | {"warmup_ms": {}}, started, failed, {}))
+            return LabTrial(self._row(base | {"warmup_ms": {}}, started, failed, {}, []))
         plans = prepared.plans
         document = prepared.plan.to_dict() if prepared.plan is not None else None  # what each robot's loader reads
         # 3. plans until every robot has loaded its own and is warm, then the start
@@ -224,19 +235,36 @@ class LabCoordinator:
         start_mono = self._start(trial_id)
         self.log(f"{self.scenario.name}: trial {trial_id} starts")
         try:
-            return self._monitor(base, started, plans, trial_id, start_mono)
+            supervisor = None
+            if self.recovery and prepared.plan is not None:
+                supervisor = Supervisor(
+                    measured,
+                    plans,
+                    config.planner,
+                    lambda plan: OnRobot(self.system.controller),
+                    time_limit(max(p.duration for p in plans)),
+                    self.recovery_settings,
+                )
+            return self._monitor(base, started, plans, trial_id, start_mono, supervisor, prepared.plan)
         except BaseException as exc:  # Ctrl-C or a bug here: every robot stops before the coordinator goes
             self._abort(f"coordinator stopped: {type(exc).__name__}")
             raise
 
-    def _plan_body(self, robot: str, trial_id: str, document: dict[str, Any] | None) -> dict[str, Any]:
-        return {
+    def _plan_body(
+        self, robot: str, trial_id: str, document: dict[str, Any] | None, revision: int = 0, plan_start: float = 0.0
+    ) -> dict[str, Any]:
+        """A ``plan`` message's body; a repair's (``revision`` >= 1) adds its revision and its start (s on the
+        trial clock)."""
+        body: dict[str, Any] = {
             "robot": robot,
             "trial": trial_id,
             "controller": self.system.controller,
             "options": self.controller_options,
             "plan": document,
         }
+        if revision:
+            body |= {"revision": revision, "plan_start": plan_start}
+        return body
 
     def _start(self, trial_id: str) -> float:
         """Send the common start time (``START_DELAY_S`` ahead, this machine's wall clock) until every robot has
@@ -257,13 +285,24 @@ class LabCoordinator:
                 raise LabError(f"{', '.join(pending)} did not acknowledge the start within {START_DELAY_S:g} s")
 
     def _monitor(
-        self, base: dict[str, Any], started: float, plans: list[RobotPlan], trial_id: str, t0: float
+        self,
+        base: dict[str, Any],
+        started: float,
+        plans: list[RobotPlan],
+        trial_id: str,
+        t0: float,
+        supervisor: Supervisor | None = None,
+        plan: Plan | None = None,
     ) -> LabTrial:
+        """Monitor the trial from its start (``t0``, monotonic s); with a ``supervisor``, repair its plan: each
+        repaired plan goes to its robot as a ``plan`` message of this trial (:class:`RepairLink`), and the time
+        limit and the robots' finish follow the repaired plans."""
         scenario = self.scenario
         sizes = np.array([b.size for b in scenario.blocks], dtype=float)
         car = plans[0].car
         checker = CollisionChecker.for_scenario(scenario, car)
         limit = time_limit(max(p.duration for p in plans))
+        link = RepairLink(self, trial_id, plan) if supervisor is not None and plan is not None else None
         times, poses, blocks = [], [], []
         end_reason, detail = "time limit", ""
         # Paced at RATE_HZ: a source that never waits (the fake lab's simulated motion capture gives a frame per
@@ -279,7 +318,7 @@ class LabCoordinator:
             next_tick += period
             now = self._read(0.0)  # the newest frame (a real capture system's is at most one of its periods old)
             t = now - t0
-            if t > limit:
+            if t > (supervisor.time_limit if supervisor is not None else limit):
                 break
             try:
                 robot_poses = np.array([self.tracker.latest(r, now).pose for r in self.robots])
@@ -295,6 +334,15 @@ class LabCoordinator:
                 if failure is not None:
                     end_reason, detail = failure.kind, failure.detail
                     break
+                if supervisor is not None and link is not None:
+                    if supervisor(t, robot_poses, block_poses):  # a repair: its plans to their robots
+                        repair = supervisor.repairs[-1]
+                        link.send(repair.time, repair.plans)
+                        self.log(f"{t:.2f} s: repair ({repair.cause}) of {', '.join(repair.replanned)}")
+                    late = link.resend(self.status)
+                    if late:
+                        end_reason, detail = "fault", late
+                        break
             faults = [
                 (s.get("failure") or "fault", f"{r}: {s.get('reason')}")
                 for r, s in self.status.items()
@@ -308,7 +356,11 @@ class LabCoordinator:
                 end_reason = "controller_error" if errors_first[0][0] == "controller_error" else "fault"
                 detail = "; ".join(d for _, d in errors_first)
                 break
-            if t > 0.5 and all(self.status.get(r, {}).get("finished") for r in self.robots):
+            # every robot at the end of its current plan (a repaired one's once it has reported it)
+            if t > 0.5 and all(
+                self.status.get(r, {}).get("finished") and (link is None or link.acknowledged(r, self.status))
+                for r in self.robots
+            ):
                 end_reason = "finished"
                 break
         self._abort("trial over" if end_reason == "finished" else end_reason)
@@ -327,7 +379,8 @@ class LabCoordinator:
             end_reason=end_reason,
             end_detail=detail,
         )
-        row = self._row(base, started, evaluation, statuses)
+        repairs = [r.as_dict() for r in supervisor.repairs] if supervisor is not None else []
+        row = self._row(base, started, evaluation, statuses, repairs)
         return LabTrial(row, times_a, poses_a, blocks_a)
 
     def _abort(self, reason: str) -> None:
@@ -341,11 +394,71 @@ class LabCoordinator:
         started: float,
         evaluation: TrialEvaluation,
         statuses: Mapping[str, Mapping[str, int]],
+        repairs: list[dict[str, Any]],
     ) -> dict[str, Any]:
         """The store row (:func:`pushr.metrics.row.trial_row`, as simulation's); ``statuses``: the robots'
-        controller statuses as they reported them ({robot: {status: periods}})."""
+        controller statuses as they reported them ({robot: {status: periods}}); ``repairs``: the supervisor's
+        records (:meth:`pushr.control.supervisor.Repair.as_dict`, as ``pushr run --json``'s), beside the row."""
         wall_s = time.perf_counter() - started
-        return trial_row(**base, evaluation=evaluation, wall_s=wall_s, controller_statuses=statuses)
+        row = trial_row(**base, evaluation=evaluation, wall_s=wall_s, controller_statuses=statuses)
+        return row | {"repairs": repairs}
+
+
+class OnRobot:
+    """A lab robot's controller as the coordinator's supervisor makes it: the controller itself runs on the robot
+    (:mod:`.node`, made there by the same factory from the plan message), so this one is never called."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.diagnostics = Diagnostics()
+
+    def __call__(self, obs: Observation) -> Command:
+        raise RuntimeError(f"the {self.name} controller of a lab robot runs on the robot, not on the coordinator")
+
+
+class RepairLink:
+    """The supervisor's repaired plans on their way to the robots (module docstring): each a ``plan`` message of
+    the running trial, the robot's next ``revision`` with its ``plan_start`` (s on the trial clock), whose
+    document is the trial's plan with the robots' current paths (and the repaired plan's phase limits: a repair
+    may turn harder while pushing); sent again every ``REPAIR_RESEND_S`` until the robot's status reports it."""
+
+    def __init__(self, coordinator: LabCoordinator, trial_id: str, plan: Plan) -> None:
+        self.coordinator, self.trial_id, self.plan = coordinator, trial_id, plan
+        self.paths = dict(plan.paths)
+        self.revision = {r: 0 for r in plan.robot_ids}
+        self.pending: dict[str, tuple[dict[str, Any], float, float]] = {}  # robot -> (body, first, last sent)
+
+    def document(self, plan: RobotPlan) -> dict[str, Any]:
+        """The ``pushr-plan/1`` document that gives ``plan``'s robot that plan (:meth:`Plan.robot_plan`)."""
+        self.paths[plan.robot] = RobotPath(plan.robot, plan.times, plan.poses, plan.phases, plan.blocks)
+        return replace(self.plan, phases=dict(plan.limits), paths=dict(self.paths), statistics=None).to_dict()
+
+    def send(self, start: float, plans: Mapping[str, RobotPlan]) -> None:
+        """Send each robot its repaired plan, starting at ``start`` (s on the trial clock)."""
+        now = time.monotonic()
+        for robot, plan in plans.items():
+            self.revision[robot] += 1
+            body = self.coordinator._plan_body(robot, self.trial_id, self.document(plan), self.revision[robot], start)
+            self.coordinator.bus.send("plan", body)
+            self.pending[robot] = (body, now, now)
+
+    def acknowledged(self, robot: str, status: Mapping[str, Mapping[str, Any]]) -> bool:
+        """Whether the robot's status reports its latest plan."""
+        return int(status.get(robot, {}).get("revision") or 0) >= self.revision[robot]
+
+    def resend(self, status: Mapping[str, Mapping[str, Any]]) -> str:
+        """Send again what a robot has not reported; the fault detail of one that has not for ``REPAIR_ACK_S``
+        ("": none)."""
+        now = time.monotonic()
+        for robot, (body, first, last) in list(self.pending.items()):
+            if self.acknowledged(robot, status):
+                del self.pending[robot]
+            elif now - first > REPAIR_ACK_S:
+                return f"{robot}: no answer to its repaired plan (revision {body['revision']}) in {REPAIR_ACK_S:g} s"
+            elif now - last >= REPAIR_RESEND_S:
+                self.coordinator.bus.send("plan", body)
+                self.pending[robot] = (body, first, now)
+        return ""
 
 
 def _version() -> str:
@@ -357,7 +470,17 @@ def _version() -> str:
 class FakeLab:
     """The whole lab on this machine (module docstring); a context manager that stops everything on exit."""
 
-    def __init__(self, scenario: Scenario, secret: bytes, bus: CoordinatorBus, seed: int = 0) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        secret: bytes,
+        bus: CoordinatorBus,
+        seed: int = 0,
+        nudge: tuple[str, float, float] | None = None,
+    ) -> None:
+        """``nudge``: ``(block id, after_s, distance_m)``, a disturbance of the simulated world: once that block has
+        been on a bumper for ``after_s`` s, it is moved ``distance_m`` sideways (to the pushing car's left; negative:
+        its right) and off the bumper (:meth:`advance_to`), once per fake lab."""
         from pushr.sim.blocks import BlockPhysics, initial_block_poses
         from pushr.sim.plant import KinematicPlant
         from pushr.trial.run import SIM_DEFAULT_MU
@@ -377,6 +500,12 @@ class FakeLab:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.world_steps = 0  # periods the plant has been stepped
+        if nudge is not None and nudge[0] not in scenario.block_ids:
+            known = ", ".join(scenario.block_ids)
+            raise FieldError("nudge", f"no block {nudge[0]!r} in {scenario.name} (it has {known})")
+        self.nudge = nudge
+        self._pushed_since: float | None = None  # world time (s) the nudged block's current contact began
+        self.nudged_at: float | None = None  # world time (s) of the nudge, once done
         self._dir = tempfile.TemporaryDirectory(prefix="pushr-fake-lab-")
         self.vescs = {r: FakeVesc(link_path=os.path.join(self._dir.name, f"vesc-{r}")) for r in scenario.robot_ids}
         self.nodes: list[RobotNode] = []
@@ -423,8 +552,38 @@ class FakeLab:
             commands = np.array([self.vescs[r].command for r in self.scenario.robot_ids])
             with self._lock:
                 self.plant.apply(commands)
-            self.world_steps += 1
+                self.world_steps += 1
+                if self.nudge is not None and self.nudged_at is None:
+                    self._maybe_nudge(self.world_steps / RATE_HZ)
         return max(due, 0)
+
+    def _maybe_nudge(self, now: float) -> None:
+        """The nudge (:meth:`__init__`) when it is due at world time ``now`` (s): the block moved sideways in the
+        pushing car's frame and taken off its bumper -- the plant's block model (``plant.blocks``, the quasistatic
+        blocks) set directly, as :meth:`pushr.sim.blocks.QuasistaticBlocks.update` would lose a block, with a
+        ``lost`` event; the bumper may pick it up again from the next period on."""
+        from pushr.sim.blocks import FREE, BlockEvent
+
+        assert self.nudge is not None
+        block, after_s, distance = self.nudge
+        blocks = self.plant.blocks
+        j = self.scenario.block_ids.index(block)
+        i = int(blocks.contact[j])
+        if i == FREE:
+            self._pushed_since = None
+            return
+        if self._pushed_since is None:
+            self._pushed_since = now
+        if now - self._pushed_since < after_s:
+            return
+        yaw = float(self.plant.true_poses[i, 2])
+        blocks.poses[j, :2] += distance * np.array([-math.sin(yaw), math.cos(yaw)])
+        blocks.contact[j] = FREE
+        blocks.offset[j] = 0.0
+        blocks.tilt[j] = 0.0
+        blocks.modes[j] = "lost"
+        blocks.events.append(BlockEvent(self.plant.t, "lost", j, i, f"nudged {distance:g} m sideways"))
+        self.nudged_at = now
 
     def __enter__(self) -> FakeLab:
         for thread in self._threads:

@@ -8,17 +8,23 @@ plan with :func:`pushr.control.factory.make_controller`, the same object as in s
 robots become the neighbours tracked; then the controller is warmed up
 (:func:`pushr.control.base.warm_up`: its kernels compiled or loaded on the plan's start, so that its first
 call after the start signal takes milliseconds, not the seconds that would leave the pose stale and the robot
-late), and only then is ``loaded`` reported, with ``warmup_ms``; ``warming`` is reported before it starts),
+late), and only then is ``loaded`` reported, with ``warmup_ms``; ``warming`` is reported before it starts;
+a ``plan`` of the running trial with a ``revision`` above the loaded one, and ``plan_start`` (s on the trial
+clock), is a repair (:mod:`pushr.control.supervisor`): its controller is made by the same factory, told the time
+since ``plan_start`` (:class:`~pushr.control.supervisor.Rebased`), and driven from the next period on without
+stopping the car or warming up (the first plan warmed the kernels); a broken one stops the car, ``stopped``
+with ``failure`` ``"fault"``),
 ``start`` (``{"trial", "start_at"}``: the common start, on the coordinator's wall clock, converted to this
 machine's monotonic clock; the status echoes ``start_at`` at once, so the coordinator knows every robot has
 the same start), ``abort`` (``{"reason"}``: stop and drop the plan).  Status (``{"trial", "state", "reason",
-"t", "finished", "warmup_ms", "start_at", "statuses"}``) goes out five times a second:
+"t", "finished", "warmup_ms", "start_at", "statuses", "revision"}``) goes out five times a second (at once
+after a plan, a start or a repair):
 ``state`` is ``idle``, ``warming``, ``loaded`` (warm, waiting for the start), ``driving`` or ``stopped`` (with
 the reason, and ``failure``: ``"fault"`` for a stop while driving, e.g. a stale pose, or ``"controller_error"``
 when the controller raised, the reason then ``"<ExcType>: <message>"``), ``finished`` once the plan's time is
-over (its duration + 2 s, as in simulation) or the controller has no goal left; ``statuses`` counts the
-controller's status per period it drove ({status: periods}).  A controller that raises ends the node (the
-onboard loop stops the car and re-raises) after that last status.
+over (its current plan's start + duration + 2 s, as in simulation) or the controller has no goal left;
+``statuses`` counts the controller's status per period it drove ({status: periods}).  A controller that raises
+ends the node (the onboard loop stops the car and re-raises) after that last status.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from hardware_io.messages import RobotBus
 from hardware_io.onboard import OnboardLoop
 from pushr.control.base import start_observation, warm_up
 from pushr.control.factory import make_controller
+from pushr.control.supervisor import Rebased
 from pushr.planning.plan import Plan, RobotPlan
 from pushr.planning.timing import FINISH_SETTLE_S
 from pushr.util.errors import FieldError
@@ -48,6 +55,9 @@ class RobotNode:
         self.warmup_ms: float | None = None
         self.start_wall: float | None = None  # the coordinator's start time (its wall clock, s)
         self._last_status = -1.0
+        self.revision = 0  # the plan's revision: 0 the trial's first plan, then one per repair of this robot's
+        self.plan_start = 0.0  # s on the trial clock (since the start signal) at which the current plan starts
+        self.refused = ""  # why a repaired plan of this trial was refused (the car stopped; reported as a fault)
 
     def handle(self, messages: list[Any]) -> None:
         for m in messages:
@@ -67,10 +77,14 @@ class RobotNode:
                 self.loop.hold("warming up")  # the car stands still while it warms up
                 self.warmup_ms = warm_up(controller, start_observation(plan, others))
                 self.trial, self.plan, self.start_wall = trial, plan, None
+                self.revision, self.plan_start, self.refused = 0, 0.0, ""
                 # The neighbours to avoid are the plan's other robots (motion capture tracks them all).
                 self.loop.tracker.robots = list(dict.fromkeys([self.loop.robot, *whole.paths]))
                 self.loop.load(controller, None)
                 self._last_status = -1.0  # report at once
+            elif m.kind == "plan" and self.plan is not None and _revision(m.body) > self.revision:  # a repair
+                # (only of this trial: a message of another trial took the branch above)
+                self._repair(m.body)
             elif m.kind == "start" and m.body.get("trial") == self.trial and self.loop.start_at is None:
                 self.start_wall = float(m.body["start_at"])
                 self.loop.start(self.loop.clock() + (self.start_wall - time.time()))
@@ -79,6 +93,25 @@ class RobotNode:
                 self.loop.abort(str(m.body.get("reason", "aborted")))
                 self.plan = None
 
+    def _repair(self, body: dict[str, Any]) -> None:
+        """Switch to a repaired plan of this trial without stopping: its controller made by the same factory,
+        told the time since the new plan's start (``plan_start``, s on the trial clock; :class:`Rebased`), not
+        warmed up (its kind's kernels are: the first plan's warm-up), so the car drives on."""
+        try:
+            whole = Plan.from_dict(body.get("plan"))
+            plan = whole.robot_plan(self.loop.robot)
+            start = float(body["plan_start"])
+            controller = make_controller(str(body["controller"]), plan, None, body.get("options") or None)
+        except (KeyError, TypeError, ValueError, FieldError) as exc:  # the car stops: the others' plans assume it
+            self.refused = f"bad repaired plan: {exc}"
+            self.loop.abort(self.refused)
+            self.plan = None
+            self._last_status = -1.0
+            return
+        self.plan, self.revision, self.plan_start = plan, _revision(body), start
+        self.loop.switch(Rebased(controller, start))
+        self._last_status = -1.0  # acknowledge the revision at once
+
     def status(self) -> dict[str, Any]:
         loop = self.loop
         now = loop.clock()
@@ -86,12 +119,14 @@ class RobotNode:
         finished = False
         if self.plan is not None and t is not None:
             done = loop.controller is not None and loop.controller.diagnostics.status == "done"
-            finished = done or t > self.plan.duration + FINISH_SETTLE_S
+            finished = done or t > self.plan_start + self.plan.duration + FINISH_SETTLE_S
         reason = loop.state_reason
         failure: str | None = None
         error = loop.controller_error
         if error is not None:
             state, failure, reason = "stopped", "controller_error", f"{type(error).__name__}: {error}"
+        elif self.refused:
+            state, failure, reason = "stopped", "fault", self.refused
         elif loop.controller is None:
             state = "idle"
         elif loop.start_at is None:
@@ -110,6 +145,7 @@ class RobotNode:
             "warmup_ms": self.warmup_ms,
             "start_at": self.start_wall if loop.start_at is not None else None,
             "statuses": dict(loop.statuses),
+            "revision": self.revision,
         }
 
     def step(self) -> None:
@@ -132,3 +168,11 @@ class RobotNode:
         finally:
             self.loop.abort("node stopped")
             self.loop.step()  # sends the stop for the dropped plan
+
+
+def _revision(body: dict[str, Any]) -> int:
+    """A plan message's revision (0: a trial's first plan; a repair's count up from 1)."""
+    try:
+        return int(body.get("revision", 0))
+    except (TypeError, ValueError):
+        return 0

@@ -99,6 +99,11 @@ class OnboardLoop:
     def start(self, start_at: float) -> None:
         self.start_at = start_at
 
+    def switch(self, controller: Controller) -> None:
+        """Drive a repaired plan's controller from the next period on, without stopping: the start and the
+        statuses counted so far stay (the trial goes on; only its plan changed)."""
+        self.controller = controller
+
     def abort(self, reason: str = "no plan") -> None:
         """Withdraw the plan: the car stops and stays stopped."""
         self.controller, self.start_at, self._plan_reason = None, None, reason

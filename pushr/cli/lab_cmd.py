@@ -51,6 +51,13 @@ def register(groups: Any) -> None:
     p.add_argument("--trials", type=int, default=1, help="trials to have in the database (default 1)")
     p.add_argument("--fake", action="store_true", help="run the fake lab on this machine")
     p.add_argument("--bind", default="tcp://127.0.0.1", help="interface for the robots (default loopback)")
+    p.add_argument(
+        "--no-recovery",
+        dest="recovery",
+        action="store_false",
+        help="do not repair the plan when pushing goes wrong (default: the supervisor repairs it from motion "
+        "capture and sends the robots their new plans; docs/lab.md, Recovery)",
+    )
     add_json_flag(p)
     p.set_defaults(handler=cmd_lab_run)
 
@@ -86,6 +93,7 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     from hardware_io.messages import CoordinatorBus, lab_secret
     from hardware_io.mocap.calibration import load_mocap_calibration
     from hardware_io.mocap.sources import MocapSource, open_source
+    from pushr.control.factory import controller_spec
     from pushr.models.scenario_io import load_scenario
     from pushr.trial.systems import get_system
 
@@ -108,6 +116,9 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     identity: dict[str, Any] = {"plant": plant, "system": system.name}
     if options:
         identity["options"] = options  # (kept out when empty: the hashes of earlier lab databases stay valid)
+    recovery = args.recovery and controller_spec(system.controller).tracks_time
+    if recovery:  # (kept out when off: earlier lab databases' trials ran without it, and keep their hash)
+        identity["recovery"] = True
     config_hash = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
     secret = lab_secret(generate=args.fake)
     bus = CoordinatorBus(secret, args.bind, None if args.fake else DEFAULT_PORTS)
@@ -134,6 +145,7 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
                         calibration,
                         controller_options=options,
                         versions=versions(),
+                        recovery=recovery,
                     )
                     trial = coordinator.run_trial(seed, config_hash)
                 store.add(trial.row)
@@ -168,6 +180,12 @@ def trial_line(scenario: str, seed: int, row: dict[str, Any]) -> str:
     warm = {r: ms for r, ms in (row.get("warmup_ms") or {}).items() if ms is not None}
     if warm:
         parts.append("warm-up " + ", ".join(f"{r} {ms:.0f} ms" for r, ms in warm.items()))
+    repairs = row.get("repairs") or []
+    if repairs:
+        parts.append(
+            "repairs "
+            + ", ".join(f"{r['cause']} at {r['time_s']:.2f} s{'' if r['ok'] else ' (failed)'}" for r in repairs)
+        )
     return f"{scenario} trial {seed}: {outcome}; " + "; ".join(parts)
 
 
