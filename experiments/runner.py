@@ -186,6 +186,7 @@ def group_rows(specs: Sequence[TrialSpec]) -> Generator[dict[str, Any], None, No
             controller_statuses=result.controller_statuses,
             warmup_ms=result.warmup_ms,
             study_metrics=push_figures.figures(result) if spec.study == "push" else {},
+            repairs=[r.as_dict() for r in result.repairs],
         )
 
 

@@ -398,10 +398,9 @@ class LabCoordinator:
     ) -> dict[str, Any]:
         """The store row (:func:`pushr.metrics.row.trial_row`, as simulation's); ``statuses``: the robots'
         controller statuses as they reported them ({robot: {status: periods}}); ``repairs``: the supervisor's
-        records (:meth:`pushr.control.supervisor.Repair.as_dict`, as ``pushr run --json``'s), beside the row."""
+        records (:meth:`pushr.control.supervisor.Repair.as_dict`, as ``pushr run --json``'s)."""
         wall_s = time.perf_counter() - started
-        row = trial_row(**base, evaluation=evaluation, wall_s=wall_s, controller_statuses=statuses)
-        return row | {"repairs": repairs}
+        return trial_row(**base, evaluation=evaluation, wall_s=wall_s, controller_statuses=statuses, repairs=repairs)
 
 
 class OnRobot:

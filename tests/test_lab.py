@@ -26,7 +26,8 @@ from pushr.trial.systems import get_system
 from pushr.util.errors import FieldError
 
 SECRET = b"a test secret for the fake lab"
-ROW_KEYS = {*COLUMNS, "warmup_ms"}  # a row of pushr.metrics.row.trial_row: the store's columns and the warm-ups
+# a row of pushr.metrics.row.trial_row: the store's columns, the warm-ups and the repairs
+ROW_KEYS = {*COLUMNS, "warmup_ms", "repairs"}
 
 
 @pytest.mark.slow
@@ -402,3 +403,169 @@ def test_the_coordinator_monitors_at_50_hz_even_from_a_source_that_never_waits(
     trial = coordinator._monitor(base, clock.t, plans, "t", clock.t)  # ends once finished and past t = 0.5 s
     assert np.diff(trial.times) == pytest.approx(np.full(len(trial.times) - 1, 0.02))
     assert len(trial.times) == 27  # t = 0, 0.02, ..., 0.52 (the first check past 0.5 s ends it): one per period
+
+
+@pytest.mark.slow
+def test_fake_lab_recovers_a_block_nudged_mid_push() -> None:
+    """block1 is knocked 0.15 m sideways off car1's bumper 2 s into its push, in the simulated world: the
+    coordinator's supervisor sees it from motion capture, repairs car1's plan, car1's node switches to the new
+    plan without stopping, and the rearrangement is finished (without recovery the trial fails: block_missed,
+    block1 3.3 m from its goal)."""
+    scenario = load_scenario("S2.a")
+    bus = CoordinatorBus(SECRET)
+    try:
+        with FakeLab(scenario, SECRET, bus, nudge=("block1", 2.0, 0.15)) as lab:
+            coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], lab.mocap(), bus, "fake-lab")
+            row = coordinator.run_trial(0, "h").row
+            events = [(e.kind, e.detail) for e in lab.plant.blocks.events if e.block == 0]
+            car1 = lab.nodes[0]
+    finally:
+        bus.close()
+    assert lab.nudged_at is not None and ("lost", "nudged 0.15 m sideways") in events
+    assert row["success"], row
+    assert set(row) == ROW_KEYS and row["block_errors_m"]["block1"] < 0.1
+    ok = [r for r in row["repairs"] if r["ok"]]
+    assert ok, row["repairs"]
+    first = ok[0]
+    assert (first["robots"], first["blocks"], first["replanned"]) == (["car1"], ["block1"], ["car1"])
+    assert first["cause"] in ("block_off_path", "block_lost") and first["planning_s"] < 2.0
+    # car1 drove every repaired plan of its own, and its car was never stopped from the start to the trial's end
+    assert car1.revision == sum("car1" in r["replanned"] for r in ok)
+    stops = [e.reason for e in car1.loop.events if e.kind == "stop"]
+    assert stops[stops.index("waiting for the start signal") + 1] == "trial over", car1.loop.events
+
+
+def test_a_node_switches_to_a_repaired_plan_without_stopping(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A ``plan`` of the running trial with a higher revision: the node makes its controller by the same factory
+    and drives it from the next period, told the time since the plan's start; the start, the statuses and the
+    car's motion go on; an old revision is ignored, a broken one stops the car as a fault."""
+    from types import SimpleNamespace
+
+    from hardware_io import node as node_module
+    from hardware_io.mocap.tracker import PoseTracker
+    from hardware_io.onboard import OnboardLoop
+    from pushr.control.base import Command, Diagnostics, Observation
+    from pushr.planning.pipeline import plan_document
+
+    seen: list[tuple[str, float]] = []
+    made: list[str] = []
+
+    class Recorder:
+        diagnostics = Diagnostics()
+
+        def __init__(self, plan: Any) -> None:
+            self.name = f"plan of {len(plan.times)} states"
+            made.append(self.name)
+
+        def warm_up(self, obs: Observation) -> None:
+            pass
+
+        def __call__(self, obs: Observation) -> Command:
+            seen.append((self.name, obs.t))
+            return Command(0.5, 0.0)
+
+    monkeypatch.setattr(node_module, "make_controller", lambda kind, plan, *rest: Recorder(plan))
+    scenario = load_scenario("S2.a")
+    doc = plan_document(scenario)
+    clock = SimpleNamespace(t=100.0)
+    poses = {r: (s[0], s[1], s[2]) for r, s in zip(scenario.robot_ids, scenario.robot_starts(), strict=True)}
+    sent: list[dict[str, Any]] = []
+    motor = SimpleNamespace(command=lambda v, steer: True, stop=lambda: True)
+    source = SimulatedSource(lambda: poses, clock=lambda: clock.t)
+    loop = OnboardLoop("car1", motor, source, PoseTracker(["car1", "car2"]), clock=lambda: clock.t)  # type: ignore[arg-type]
+    node = RobotNode(loop, SimpleNamespace(send_status=sent.append, receive=lambda timeout: []))  # type: ignore[arg-type]
+    body = {"robot": "car1", "trial": "t1", "controller": "sampling", "plan": doc}
+    node.handle([SimpleNamespace(kind="plan", body=body)])
+    loop.start(clock.t)
+    for _ in range(3):
+        loop.step()
+        clock.t += 0.02
+    # the repair: car1's plan cut to its first 40 states, starting 5.5 s into the trial
+    short = json.loads(json.dumps(doc))
+    short["robots"]["car1"]["states"] = short["robots"]["car1"]["states"][:40]
+    repair = dict(body, plan=short, revision=1, plan_start=5.5)
+    clock.t = 106.0  # 6 s into the trial
+    node.handle([SimpleNamespace(kind="plan", body=repair)])
+    loop.step()
+    assert made == [made[0], "plan of 40 states"] and seen[-1] == ("plan of 40 states", pytest.approx(0.5))
+    assert [(e.kind, e.reason) for e in loop.events] == [("stop", "warming up"), ("drive", "after: warming up")]
+    assert sum(loop.statuses.values()) == 4 and loop.start_at == 100.0
+    status = node.status()
+    assert (status["state"], status["revision"], status["finished"]) == ("driving", 1, False)
+    duration = float(short["robots"]["car1"]["states"][-1]["t"])
+    clock.t = 100.0 + 5.5 + duration + 2.01  # the repaired plan's end + the settle time: finished
+    assert node.status()["finished"]
+    node.handle([SimpleNamespace(kind="plan", body=dict(repair, plan=None))])  # an old revision: ignored
+    assert node.revision == 1 and loop.controller is not None
+    node.handle([SimpleNamespace(kind="plan", body=dict(repair, plan=None, revision=2))])  # broken: the car stops
+    status = node.status()
+    assert (status["state"], status["failure"]) == ("stopped", "fault") and loop.controller is None
+    assert status["reason"] == "bad repaired plan: plan: expected a JSON object, got None"
+
+
+def test_the_coordinator_sends_each_repaired_plan_until_its_robot_reports_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    """In virtual time, robots that never move: the supervisor finds them behind schedule and repairs their
+    plans; each new plan goes to its robot as a ``plan`` of the trial (revision, start on the trial clock, the
+    repaired plan itself in the document), sent again until the robot reports it: car1 does, car2 never does,
+    and the trial ends as a fault naming it."""
+    from types import SimpleNamespace
+
+    from hardware_io import lab as lab_module
+    from pushr.control.supervisor import Supervisor
+    from pushr.planning.plan import Plan
+    from pushr.trial.run import TrialConfig, prepare_trial
+
+    clock = SimpleNamespace(t=1000.0)
+
+    def sleep(seconds: float) -> None:
+        clock.t += seconds
+
+    virtual = SimpleNamespace(
+        monotonic=lambda: clock.t, sleep=sleep, time=lambda: clock.t, perf_counter=lambda: clock.t
+    )
+    monkeypatch.setattr(lab_module, "time", virtual)
+    scenario = load_scenario("S2.a")
+    prepared = prepare_trial(scenario, get_system("pushr"), TrialConfig(start_noise=0.0))
+    assert prepared.plan is not None
+    poses = {r: (s[0], s[1], s[2]) for r, s in zip(scenario.robot_ids, scenario.robot_starts(), strict=True)}
+    poses |= {b.id: (b.start[0], b.start[1], 0.0) for b in scenario.blocks}
+    status = {r: {"trial": "t", "state": "driving", "finished": False, "revision": 0} for r in scenario.robot_ids}
+    sent: list[tuple[float, dict[str, Any]]] = []
+
+    def send(kind: str, body: dict[str, Any]) -> None:
+        if kind == "plan":
+            sent.append((clock.t, body))
+            if body["robot"] == "car1":  # car1 loads it; car2's node never answers
+                status["car1"] = dict(status["car1"], revision=body["revision"])
+
+    bus = SimpleNamespace(receive=lambda timeout=0.0: [], send=send)
+    source = SimulatedSource(lambda: poses, clock=lambda: clock.t)
+    coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
+    coordinator.status = status
+    plans = prepared.plans
+    supervisor = Supervisor(scenario, plans, TrialConfig().planner, lambda p: lab_module.OnRobot("sampling"), 60.0)
+    base = {"config_hash": "h", "scenario": "S2.a", "system": "pushr", "plant": "x", "seed": 0, "assignment": {}}
+    base |= {"planning_s": 0.0, "overrides": {}, "versions": {}, "host": "", "warmup_ms": {}}
+    row = coordinator._monitor(base, clock.t, plans, "t", clock.t, supervisor, prepared.plan).row
+    repairs = {r.robots[0]: r for r in supervisor.repairs if r.ok}
+    assert [r["cause"] for r in row["repairs"]] == ["behind_schedule", "behind_schedule"]
+    assert row["repairs"] == [r.as_dict() for r in supervisor.repairs] and set(repairs) == {"car1", "car2"}
+    assert (row["failure_reason"], row["failure_detail"]) == (
+        "fault",
+        "car2: no answer to its repaired plan (revision 1) in 1.5 s",
+    )
+    car1 = [b for _, b in sent if b["robot"] == "car1"]
+    car2 = [(t, b) for t, b in sent if b["robot"] == "car2"]
+    assert len(car1) == 1  # reported at once: not sent again
+    # sent again every 0.2 s (the first 50 Hz period from then) for 1.5 s, the same message
+    gaps = np.diff([t for t, _ in car2])
+    assert len(car2) >= 7 and all(b == car2[0][1] for _, b in car2)
+    assert gaps.min() >= 0.2 - 1e-9 and gaps.max() <= 0.22 + 1e-9 and gaps.sum() <= 1.5
+    for robot, body in (("car1", car1[0]), ("car2", car2[0][1])):
+        assert (body["trial"], body["revision"], body["controller"]) == ("t", 1, "sampling")
+        assert body["plan_start"] == repairs[robot].time
+        # the document gives the robot its repaired plan, with its phases' limits, as the plan loader reads it
+        got, want = Plan.from_dict(body["plan"]).robot_plan(robot), repairs[robot].plans[robot]
+        np.testing.assert_array_equal(got.times, want.times)
+        np.testing.assert_array_equal(got.poses, want.poses)
+        assert (got.phases, got.blocks, dict(got.limits)) == (want.phases, want.blocks, dict(want.limits))

@@ -3,7 +3,8 @@
 The one builder of both: :func:`experiments.runner.run_group` (a simulated trial's) and
 :class:`hardware_io.lab.LabCoordinator` (a lab trial's).  Here, below both, so that the lab coordinator (a
 layer under experiments) needs nothing from above it.  A row holds every column of the store and, beside
-them, ``warmup_ms`` ({robot: ms}, each controller's warm-up before t = 0: reported, not stored).
+them, ``warmup_ms`` ({robot: ms}, each controller's warm-up before t = 0) and ``repairs`` (the supervisor's
+repairs, :meth:`pushr.control.supervisor.Repair.as_dict` each, in time order): reported, not stored.
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ def trial_row(
     warmup_ms: Mapping[str, float | None],
     study_metrics: Mapping[str, Any] | None = None,
     finished_at: str | None = None,
+    repairs: Sequence[Mapping[str, Any]] = (),
 ) -> dict[str, Any]:
     """The store row of one trial: its key (config hash, scenario, system, plant, seed), its evaluation, and
     what ran it; ``controller_statuses`` {robot: {solver status: control periods}}; ``study_metrics`` a study's
     own figures (``{}`` for a plain trial, :mod:`experiments.studies`); ``finished_at`` (UTC, ISO
-    8601) defaults to now."""
+    8601) defaults to now; ``repairs`` the supervisor's records (none: a trial without recovery)."""
     return {
         "config_hash": config_hash,
         "scenario": scenario,
@@ -55,6 +57,7 @@ def trial_row(
         "controller_statuses": {robot: dict(counts) for robot, counts in controller_statuses.items()},
         "study_metrics": dict(study_metrics or {}),
         "warmup_ms": dict(warmup_ms),
+        "repairs": [dict(r) for r in repairs],
     }
 
 
