@@ -13,16 +13,22 @@ A lab trial (:meth:`LabCoordinator.run_trial`):
 4. monitor at 50 Hz (paced: a source that never waits must not make it spin) from motion capture (robots and
    blocks, tracked as rigid bodies named by their ids):
    collisions and the arena with the simulator's checker, the robots' status (a robot that stops for a fault,
-   e.g. a stale pose or a lost VESC link, aborts the trial for all: ``fault``), until every robot has finished
-   its plan or the time limit (2 x the plan's makespan + 20 s, :mod:`pushr.planning.timing`);
+   e.g. a stale pose or a lost VESC link, aborts the trial for all: ``fault``), and -- with recovery, the default
+   for a controller that tracks the plan's time -- the simulator's supervisor (:mod:`pushr.control.supervisor`)
+   on those poses: each repaired plan goes to its robot as a ``plan`` of the running trial with its
+   ``revision`` and ``plan_start`` (the repair's time, s on the trial clock; :class:`RepairLink`), which the
+   robot's node switches to without stopping (:mod:`.node`); until every robot has finished its current plan
+   or the time limit (2 x the plan's makespan + 20 s, :mod:`pushr.planning.timing`, extended by repairs);
 5. stop everyone and record the trial in the lab database (the results store's schema: ``plant`` is ``lab``
    or ``fake-lab``), evaluated and made a row as in simulation (:func:`pushr.metrics.evaluate.evaluate`,
-   :func:`pushr.metrics.row.trial_row`: success, makespan, minimum distance, block errors, tracking errors).
+   :func:`pushr.metrics.row.trial_row`: success, makespan, minimum distance, block errors, tracking errors;
+   ``repairs``, the supervisor's records, beside them).
 
 The fake lab (:class:`FakeLab`): the kinematic plant with quasistatic blocks stepped in real time at 50 Hz
 (periods a late thread missed are made up: :meth:`FakeLab.advance_to`) by the commands its fake VESCs decode
 from the real byte stream (one pseudo-terminal per robot), a simulated
-motion capture of that plant, one real :class:`~.node.RobotNode` per robot (threads) and the real coordinator.
+motion capture of that plant, one real :class:`~.node.RobotNode` per robot (threads) and the real coordinator;
+optionally a block nudged off its bumper mid-push (``nudge``), a disturbance for the supervisor to repair.
 """
 
 from __future__ import annotations

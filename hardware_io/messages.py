@@ -11,7 +11,8 @@ environment variable (or is generated for a fake lab); it never travels on the w
 Sockets (:class:`CoordinatorBus`, :class:`RobotBus`): the coordinator binds a PUB socket for commands and a
 PULL socket for the robots' status; robots connect a SUB and a PUSH socket.  The coordinator binds to the
 loopback interface unless told otherwise (``tcp://127.0.0.1:*``: ephemeral ports, see ``endpoints``).
-Kinds: ``plan`` (to one robot: its plan and controller), ``start`` (the common start time), ``abort`` (stop
+Kinds: ``plan`` (to one robot: its plan and controller; with a ``revision`` >= 1 and ``plan_start``, a repaired
+plan of the running trial), ``start`` (the common start time), ``abort`` (stop
 now), and from robots ``status`` (loaded, waiting, driving, stopped with a reason, finished).
 """
 
