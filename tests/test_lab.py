@@ -342,6 +342,23 @@ def test_a_node_reports_loaded_only_once_its_controller_is_warm(monkeypatch: pyt
     assert node.status()["start_at"] == node.start_wall and node._last_status < 0
 
 
+def test_lab_run_recovers_by_default_and_no_recovery_keeps_the_earlier_hash() -> None:
+    import hashlib
+
+    from pushr.cli.lab_cmd import lab_config_hash
+    from pushr.cli.main import build_parser
+
+    parse = build_parser().parse_args
+    assert parse(["lab", "run", "S2.a", "--fake"]).recovery is True
+    args = parse(["lab", "run", "S2.a", "--fake", "--no-recovery", "--trials", "2", "--system", "gp"])
+    assert (args.recovery, args.trials, args.system) == (False, 2, "gp")
+    # without recovery, the hash lab databases had before it (their trials ran without it); with it, its own
+    before = hashlib.sha256(json.dumps({"plant": "fake-lab", "system": "pushr"}, sort_keys=True).encode())
+    assert lab_config_hash("fake-lab", "pushr", {}, False) == before.hexdigest()[:16]
+    assert lab_config_hash("fake-lab", "pushr", {}, True) != before.hexdigest()[:16]
+    assert lab_config_hash("fake-lab", "pushr", {"mu": 0.3}, True) != lab_config_hash("fake-lab", "pushr", {}, True)
+
+
 def test_lab_text_output_gives_units() -> None:
     row = {
         "success": True,
@@ -357,6 +374,9 @@ def test_lab_text_output_gives_units() -> None:
         "S2.a trial 0: success; makespan 22.30 s; min distance 0.512 m; block errors block1 0.031 m, "
         "block2 0.045 m; tracking error car1 0.005 m, car2 -; warm-up car1 812 ms, car2 790 ms"
     )
+    repaired = dict(row, repairs=[{"cause": "block_lost", "time_s": 15.14, "ok": True}])
+    repaired["repairs"].append({"cause": "block_missed", "time_s": 20.02, "ok": False})
+    assert trial_line("S2.a", 0, repaired).endswith("; repairs block_lost at 15.14 s, block_missed at 20.02 s (failed)")
     failed = dict(row, success=False, failure_reason="fault", failure_detail="car1: pose stale", makespan_s=None)
     assert trial_line("S2.a", 1, failed).startswith("S2.a trial 1: failed: fault (car1: pose stale); makespan -;")
 

@@ -113,13 +113,8 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
         raise FieldError("--mocap", "required without --fake")
     calibration = load_mocap_calibration(args.mocap_calibration) if args.mocap_calibration else None
     plant = "fake-lab" if args.fake else "lab"
-    identity: dict[str, Any] = {"plant": plant, "system": system.name}
-    if options:
-        identity["options"] = options  # (kept out when empty: the hashes of earlier lab databases stay valid)
     recovery = args.recovery and controller_spec(system.controller).tracks_time
-    if recovery:  # (kept out when off: earlier lab databases' trials ran without it, and keep their hash)
-        identity["recovery"] = True
-    config_hash = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
+    config_hash = lab_config_hash(plant, system.name, options, recovery)
     secret = lab_secret(generate=args.fake)
     bus = CoordinatorBus(secret, args.bind, None if args.fake else DEFAULT_PORTS)
     rows = []
@@ -157,6 +152,17 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"db": args.db, "plant": plant, "ran": len(rows), "trials": rows})
     return 0
+
+
+def lab_config_hash(plant: str, system: str, options: dict[str, Any], recovery: bool) -> str:
+    """The lab trials' config hash (16 hex digits) from what sets them apart: the plant (``lab``, ``fake-lab``),
+    the system, its controller options and whether the supervisor repairs the plan."""
+    identity: dict[str, Any] = {"plant": plant, "system": system}
+    if options:
+        identity["options"] = options  # (kept out when empty: the hashes of earlier lab databases stay valid)
+    if recovery:  # (kept out when off: earlier lab databases' trials ran without it, and keep their hash)
+        identity["recovery"] = True
+    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def trial_line(scenario: str, seed: int, row: dict[str, Any]) -> str:
