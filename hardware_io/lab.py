@@ -564,16 +564,14 @@ class FakeLab:
 
     def _maybe_nudge(self, now: float) -> None:
         """The nudge (:meth:`__init__`) when it is due at world time ``now`` (s): the block moved sideways in the
-        pushing car's frame and taken off its bumper -- the plant's block model (``plant.blocks``, the quasistatic
-        blocks) set directly, as :meth:`pushr.sim.blocks.QuasistaticBlocks.update` would lose a block, with a
-        ``lost`` event; the bumper may pick it up again from the next period on."""
-        from pushr.sim.blocks import FREE, BlockEvent
+        pushing car's frame and off its bumper (:meth:`pushr.sim.plant.KinematicPlant.move_block`: a ``lost``
+        event); the bumper may pick it up again from the next period on."""
+        from pushr.sim.blocks import FREE
 
         assert self.nudge is not None
         block, after_s, distance = self.nudge
-        blocks = self.plant.blocks
         j = self.scenario.block_ids.index(block)
-        i = int(blocks.contact[j])
+        i = int(self.plant.block_contact[j])
         if i == FREE:
             self._pushed_since = None
             return
@@ -582,12 +580,9 @@ class FakeLab:
         if now - self._pushed_since < after_s:
             return
         yaw = float(self.plant.true_poses[i, 2])
-        blocks.poses[j, :2] += distance * np.array([-math.sin(yaw), math.cos(yaw)])
-        blocks.contact[j] = FREE
-        blocks.offset[j] = 0.0
-        blocks.tilt[j] = 0.0
-        blocks.modes[j] = "lost"
-        blocks.events.append(BlockEvent(self.plant.t, "lost", j, i, f"nudged {distance:g} m sideways"))
+        pose = self.plant.block_poses[j]
+        pose[:2] += distance * np.array([-math.sin(yaw), math.cos(yaw)])
+        self.plant.move_block(j, pose, f"nudged {distance:g} m sideways")
         self.nudged_at = now
 
     def __enter__(self) -> FakeLab:
