@@ -26,8 +26,7 @@ from pushr.trial.systems import get_system
 from pushr.util.errors import FieldError
 
 SECRET = b"a test secret for the fake lab"
-# a row of pushr.metrics.row.trial_row: the store's columns, the warm-ups and the repairs
-ROW_KEYS = {*COLUMNS, "warmup_ms", "repairs"}
+ROW_KEYS = {*COLUMNS, "warmup_ms"}  # a row of pushr.metrics.row.trial_row: the store's columns and the warm-ups
 
 
 @pytest.mark.slow
