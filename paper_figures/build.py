@@ -39,7 +39,7 @@ NEEDS = {"tables": "db", "ablation": "db", "lab": "lab_db"}
 OPTION = {"db": "--db", "lab_db": "--lab-db"}
 TA_SCENARIO = "S4.b"  # the paper's assignment-quality scenario (4! = 24 assignments)
 # The recovery figure's trial: a block nudged off a bumper mid-push, recovered (docs/recovery.md).
-RECOVERY_TRIAL = {"scenario": "S2.b", "seed": 0, "fault": "nudge:distance=0.15"}
+RECOVERY_SCENARIO, RECOVERY_SEED, RECOVERY_FAULT = "S2.b", 0, "nudge:distance=0.15"
 
 
 @dataclass
@@ -209,16 +209,16 @@ def build(
 
 
 def _recovery(out: Path, dpi: int) -> tuple[list[str], dict[str, Any]]:
-    """The trial of :data:`RECOVERY_TRIAL` with recovery on, drawn with its repairs; its summary as the data."""
+    """The trial of :data:`RECOVERY_SCENARIO` (seed, fault) with recovery on, drawn with its repairs; its summary
+    as the data."""
     from pushr.models.scenario_io import load_scenario
     from pushr.sim.faults import parse_fault
     from pushr.trial.run import TrialConfig, run_trial
     from pushr.trial.systems import get_system
     from pushr.viz.trial import trial_figure
 
-    spec = RECOVERY_TRIAL
-    config = TrialConfig(seed=int(spec["seed"]), faults=(parse_fault(str(spec["fault"])),))
-    result = run_trial(load_scenario(str(spec["scenario"])), get_system("pushr"), config)
+    config = TrialConfig(seed=RECOVERY_SEED, faults=(parse_fault(RECOVERY_FAULT),))
+    result = run_trial(load_scenario(RECOVERY_SCENARIO), get_system("pushr"), config)
     summary = result.summary()
     data = {k: summary[k] for k in ("scenario", "seed", "success", "block_errors_m", "repairs", "faults")}
     return _save(trial_figure(result), out, "recovery", dpi), data
