@@ -64,7 +64,12 @@ def test_run_json_log_and_pictures(cli, tmp_path: Path, trials: list[TrialResult
     (trial,) = trials
     assert trial.log is not None
     k, n, m = len(trial.log.times), len(trial.log.robots), trial.log.block_poses.shape[1]
-    table = read_trial_log(log)
+    full = read_trial_log(log)
+    repairs = full[full["entity"] == "repair"]  # one row per repair, after the states
+    assert len(repairs) == len(trial.repairs) and list(repairs.index) == list(
+        range(len(full) - len(repairs), len(full))
+    )
+    table = full[full["entity"] != "repair"]
     assert len(table) == (k + 1) * (n + m)
     assert (table["entity"] == "robot").sum() == (k + 1) * n and (table["entity"] == "block").sum() == (k + 1) * m
     assert table["t"].nunique() == k + 1 and math.isclose(table["t"].iloc[-1], trial.log.end_time)

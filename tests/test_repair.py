@@ -20,7 +20,6 @@ from pushr.planning.repair import (
     RobotWork,
     WorkState,
     continue_push_leg,
-    face_heading,
     kept_occupancy,
     reassigned,
     repair,
@@ -55,33 +54,16 @@ def _separated(a: np.ndarray, b: np.ndarray) -> bool:
     return False
 
 
-@pytest.mark.parametrize(
-    ("yaw", "direction", "expected"),
-    [
-        (0.0, 0.1, 0.0),
-        (0.0, 1.0, math.pi / 2),
-        (0.44, 0.0, 0.44),
-        (0.44, 2.1, 0.44 + math.pi / 2),
-        (0.0, -2.5, math.pi),
-    ],
-)
-def test_the_face_pushed_is_the_one_nearest_the_line_to_the_goal(yaw: float, direction: float, expected: float) -> None:
-    got = face_heading(yaw, direction)
-    assert math.isclose(math.cos(got), math.cos(expected), abs_tol=1e-12)
-    assert math.isclose(math.sin(got), math.sin(expected), abs_tol=1e-12)
-    assert abs(math.remainder(got - yaw, math.pi / 2)) < 1e-12  # a face of the block, whatever its yaw
-
-
-def test_a_short_re_push_aims_at_the_point_of_its_line_nearest_the_goal() -> None:
-    block = Block("b", (1.0, 1.0), (1.3, 1.0))
+def test_a_re_push_goes_straight_at_the_goal_from_where_the_block_lies() -> None:
+    block = Block("b", (1.0, 1.0), (1.3, 1.0), goal_heading=0.5)
     scenario = _scenario((block,), (Robot("r", Pose(0.2, 1.0, 0.0)),))
-    # the block slid to (1.2, 1.05), turned 0.1 rad: pushed on its face at 0.1 rad, it can only move along it
-    state = WorkState((RobotWork("r", (0.2, 1.0, 0.0), ("b",)),), {"b": (1.2, 1.05, 0.1)})
+    # the block slid to (1.2, 1.05) and turned by 0.4 rad: it is pushed at its goal all the same (the bumper turns
+    # it flush), and delivered on that heading, not the scenario's 0.5 rad (a 0.11 m push has no room to turn)
+    state = WorkState((RobotWork("r", (0.2, 1.0, 0.0), ("b",)),), {"b": (1.2, 1.05, 0.4)})
     now = state_scenario(scenario, state).block("b")
-    assert now.start == (1.2, 1.05)
-    assert math.isclose(now.task.push_heading, 0.1) and math.isclose(now.goal_heading or 0.0, 0.1)
-    ahead = 0.1 * math.cos(0.1) - 0.05 * math.sin(0.1)  # (goal - block) along the face's normal
-    assert now.goal == pytest.approx((1.2 + ahead * math.cos(0.1), 1.05 + ahead * math.sin(0.1)), abs=1e-12)
+    heading = math.atan2(-0.05, 0.1)
+    assert now.start == (1.2, 1.05) and now.goal == (1.3, 1.0)
+    assert math.isclose(now.task.push_heading, heading) and math.isclose(now.goal_heading or 0.0, heading)
 
 
 def test_a_continued_push_puts_the_block_at_its_lateral_offset_on_the_goal() -> None:
@@ -124,16 +106,12 @@ def test_a_re_approach_delivers_the_block_where_it_lies_now() -> None:
     plan = done.plans["r"]
     assert plan.poses[0] == pytest.approx((1.2, 2.0, 0.0))  # from where the robot is now
     assert plan.blocks[-2] == "b" and "push" in plan.phases
-    face = face_heading(0.2, math.atan2(2.0 - 2.15, 3.0 - 2.3))
-    assert math.isclose(face, 0.2)
-    x, y, heading = plan.poses[-1]
-    assert math.isclose(math.cos(heading - face), 1.0, abs_tol=1e-6)  # pushed straight on that face
-    first_push = plan.phases.index("push")
-    contact = plan.poses[first_push]
-    assert contact[:2] + D * np.array([math.cos(face), math.sin(face)]) == pytest.approx((2.3, 2.15), abs=0.02)
-    centre = np.array([x + D * math.cos(heading), y + D * math.sin(heading)])
-    ahead = np.dot([3.0 - 2.3, 2.0 - 2.15], [math.cos(face), math.sin(face)])
-    assert centre == pytest.approx(np.array([2.3, 2.15]) + ahead * np.array([math.cos(face), math.sin(face)]), abs=0.02)
+    heading = math.atan2(2.0 - 2.15, 3.0 - 2.3)
+    contact = plan.poses[plan.phases.index("push")]
+    assert math.isclose(math.cos(contact[2] - heading), 1.0, abs_tol=1e-6)  # pushed straight at the goal
+    assert contact[:2] + D * np.array([math.cos(heading), math.sin(heading)]) == pytest.approx((2.3, 2.15), abs=0.02)
+    x, y, yaw = plan.poses[-1]
+    assert (x + D * math.cos(yaw), y + D * math.sin(yaw)) == pytest.approx((3.0, 2.0), abs=0.02)  # on its goal
 
 
 def test_the_re_planned_robot_keeps_out_of_a_kept_robots_path() -> None:

@@ -156,6 +156,7 @@ class _Robot:
     cooldown: float = 0.0
     judged: set[int] = field(default_factory=set)  # pushes (indices into ``pushes``) judged at their end
     repush: list[str] = field(default_factory=list)  # blocks to re-approach before the rest of the plan
+    retry_cause: str = "block_missed"  # why the first of them is re-pushed
 
 
 class Supervisor:
@@ -198,8 +199,17 @@ class Supervisor:
 
     # ---- what the executor reads ----------------------------------------------------------------
     def finish_times(self) -> list[float]:
-        """Per robot: when its current plan is over (its end + the settling time), s since the first plan."""
-        return [r.t0 + r.plan.duration + FINISH_SETTLE_S for r in self.robots]
+        """Per robot: when its current plan is over (its end + the settling time), s since the first plan -- and
+        not before its cooldown is over while one of its pushes is still to be judged (a push ends when the
+        observed block reaches its goal, not when the plan's clock says so)."""
+        out = []
+        for r in self.robots:
+            end = r.t0 + r.plan.duration + FINISH_SETTLE_S
+            pending = bool(r.repush) or any(
+                seg.block is not None and k not in r.judged for k, seg in enumerate(r.pushes)
+            )
+            out.append(max(end, r.next_repair + 0.5) if pending else end)
+        return out
 
     def plan_history(self) -> list[tuple[float, str, RobotPlan]]:
         """(start time s, robot, plan) of every plan a robot was given, the first ones at t = 0."""
@@ -249,6 +259,8 @@ class Supervisor:
         for i, r in enumerate(self.robots):
             if t < r.next_repair:
                 continue
+            if r.repush:  # a re-push whose repair found no plan: try again (max_per_block bounds it)
+                return (r.retry_cause, i, r.repush[0])
             tau = t - r.t0
             pose = robot_poses[i]
             for k, seg in enumerate(r.pushes):
@@ -375,7 +387,7 @@ class Supervisor:
                 self._hold_off(t, i, cause)
                 return {}
             if cause in ("block_lost", "block_missed", "block_knocked"):
-                self._re_approach(r, block)
+                self._re_approach(r, block, cause)
         state = self._work(t, robot_poses, block_poses)
         if cause == "block_missed" and block is not None:
             work = state.work(self.ids[i])
@@ -426,7 +438,7 @@ class Supervisor:
                         attempts = [(scope, robots, replace(config, run_in=st.short_run_in_m))]
                     elif failure.leg == "push" and block is not None and block not in r.repush:
                         # no push from here reaches the goal: back off and push it again, on a face towards it
-                        self._re_approach(r, block)
+                        self._re_approach(r, block, cause)
                         state = self._work(t, robot_poses, block_poses)
                         attempts = [(scope, robots, config)]
                 continue
@@ -438,10 +450,11 @@ class Supervisor:
         )
         return {}
 
-    def _re_approach(self, r: _Robot, block: str) -> None:
-        """Robot r pushes ``block`` again, from where it lies, before the rest of its work."""
+    def _re_approach(self, r: _Robot, block: str, cause: str) -> None:
+        """Robot r pushes ``block`` again, from where it lies, before the rest of its work (for ``cause``)."""
         if block not in r.repush:
             r.repush.insert(0, block)
+            r.retry_cause = cause
         for k, seg in enumerate(r.pushes):
             if seg.block == block:
                 r.judged.add(k)  # its planned push is over: the re-push replaces it

@@ -6,9 +6,8 @@ stands -- every robot's measured pose and the blocks it still has to deliver, ev
 :class:`WorkState`, and this module plans what is left, with the same CL-CBS as the trial's first plan:
 
 - :func:`state_scenario`: the scenario as it stands.  Robots at their poses; blocks at their observed centres,
-  each still to be approached pushed on its face nearest the line to its goal (within ``SHORT_PUSH_M`` of its
-  goal straight on that heading: a short push has no room to turn); delivered blocks stay where they are,
-  resting obstacles for everyone else.
+  each still to be approached pushed straight at its goal; delivered blocks stay where they are, resting
+  obstacles for everyone else.
 - :func:`work_specs`: each robot's legs from there.  A robot whose block is on its bumper and fine *continues*
   its push from where it is (a push leg only, to the delivery pose that puts the block's centre, at its
   measured lateral offset along the bumper, on the goal); a robot whose block is not on the bumper re-approaches
@@ -34,7 +33,7 @@ from numpy.typing import NDArray
 
 from pushr.models.curves import curve_length
 from pushr.models.footprint import Footprint, inflate
-from pushr.models.pose import Pose, wrap_scalar
+from pushr.models.pose import Pose
 from pushr.models.scenario import Block, Robot, Scenario
 from pushr.planning.clcbs import PlanningFailed, plan_scenario
 from pushr.planning.constraints import FOREVER, Constraint, moving, static
@@ -43,8 +42,9 @@ from pushr.planning.model import AgentSpec, Leg, PlannerConfig, build_legs
 from pushr.planning.plan import RobotPlan
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 
+MAX_TURN_STEPS = 6  # 5-degree steps a continued push's delivery heading may differ from the planned one: beyond,
+# the push swings the block wide of its path (measured: 0.3 m past a corner goal); a re-approach does better
 LOOP_FREE = 1.2  # a push path at most this much longer than the straight line makes no loop
-SHORT_PUSH_M = 1.0  # m: a block closer than this to its goal is pushed straight at it (no delivery heading)
 
 
 @dataclass(frozen=True)
@@ -99,38 +99,23 @@ def straight_heading(block: tuple[float, float] | Sequence[float], goal: tuple[f
     return math.atan2(goal[1] - block[1], goal[0] - block[0])
 
 
-def face_heading(block_yaw: float, direction: float) -> float:
-    """Of the four push headings that put a face of a square block (yaw ``block_yaw``) flush on a bumper, the one
-    nearest ``direction`` (rad)."""
-    quarter = 0.5 * math.pi
-    k = round(wrap_scalar(direction - block_yaw) / quarter)
-    return wrap_scalar(block_yaw + k * quarter)
-
-
 def state_scenario(scenario: Scenario, state: WorkState) -> Scenario:
     """``scenario`` as it stands in ``state`` (module docstring); its fixed assignment is the work left.
 
-    A block to be approached is pushed on the face nearest the straight line to its goal (a flat bumper pushes a
-    face, not a corner) and delivered heading along that line (only the block's position counts: no turn to the
-    scenario's delivery heading); within ``SHORT_PUSH_M`` of its goal it is delivered on the face's heading -- a
-    short push has no room to turn -- to the point of that line nearest its goal (its goal here; the trial's stays).
-    A block on a bumper that continues its push keeps its goal."""
+    A block to be approached is pushed straight at its goal, whatever its yaw (a bumper meeting a turned block
+    turns it flush), and delivered heading that way (only the block's position counts: no turn to the scenario's
+    delivery heading, for which a short push has no room).  A block on a bumper that continues its push keeps
+    its goal."""
     robots = tuple(Robot(w.robot, Pose(*w.pose)) for w in state.robots)
     carried = {w.blocks[0] for w in state.robots if w.pushing and w.blocks}
     blocks = []
     for b in scenario.blocks:
-        x, y, yaw = state.block_poses[b.id]
+        x, y, _ = state.block_poses[b.id]
         if b.id in carried:
             blocks.append(replace(b, start=(x, y)))
             continue
-        face = face_heading(yaw, straight_heading((x, y), b.goal))
-        if math.hypot(b.goal[0] - x, b.goal[1] - y) > SHORT_PUSH_M:  # turning onto the line to the goal
-            blocks.append(Block(b.id, (x, y), b.goal, face, None, b.size))
-            continue
-        c, s = math.cos(face), math.sin(face)
-        ahead = max(0.0, (b.goal[0] - x) * c + (b.goal[1] - y) * s)
-        aim = (x + ahead * c, y + ahead * s)
-        blocks.append(Block(b.id, (x, y), aim, face, face, b.size))
+        heading = straight_heading((x, y), b.goal)
+        blocks.append(Block(b.id, (x, y), b.goal, heading, heading, b.size))
     return replace(
         scenario,
         robots=robots,
@@ -142,7 +127,7 @@ def state_scenario(scenario: Scenario, state: WorkState) -> Scenario:
 def continue_push_leg(now: Scenario, work: RobotWork, config: PlannerConfig) -> Leg:
     """The push leg of a robot whose block is on its bumper: to the delivery pose that puts the block's centre,
     ``work.lateral_offset`` to the left of the bumper's centre, on its goal, with the car heading
-    ``work.delivery_heading`` -- or the heading nearest it (in 5 degree steps, up to 90 degrees off) that a push
+    ``work.delivery_heading`` -- or the heading nearest it (in 5 degree steps, up to 30 degrees off) that a push
     at the planner's pushing radius reaches without a loop: the first plan pushes at its limit, so from a car a
     few centimetres off its path the planned heading can be out of reach, and only the block's position counts."""
     block = now.block(work.blocks[0])
@@ -158,7 +143,7 @@ def continue_push_leg(now: Scenario, work: RobotWork, config: PlannerConfig) -> 
         e = work.lateral_offset
         return (block.goal[0] - reach * c + e * s, block.goal[1] - reach * s - e * c, heading)
 
-    for k in sorted(range(-18, 19), key=abs):
+    for k in sorted(range(-MAX_TURN_STEPS, MAX_TURN_STEPS + 1), key=abs):
         goal = delivery(preferred + math.radians(5.0 * k))
         straight = math.hypot(goal[0] - work.pose[0], goal[1] - work.pose[1])
         if curve_length(work.pose, goal, radius, False) <= LOOP_FREE * straight + 0.05:
