@@ -29,6 +29,22 @@ SECRET = b"a test secret for the fake lab"
 ROW_KEYS = {*COLUMNS, "warmup_ms"}  # a row of pushr.metrics.row.trial_row: the store's columns and the warm-ups
 
 
+def _virtual_clock(monkeypatch: pytest.MonkeyPatch, module: Any) -> Any:
+    """Replace ``module.time`` by a clock that only sleeping advances (from 1000 s); the clock (``.t``)."""
+    from types import SimpleNamespace
+
+    clock = SimpleNamespace(t=1000.0)
+
+    def sleep(seconds: float) -> None:
+        clock.t += seconds
+
+    virtual = SimpleNamespace(
+        monotonic=lambda: clock.t, sleep=sleep, time=lambda: clock.t, perf_counter=lambda: clock.t
+    )
+    monkeypatch.setattr(module, "time", virtual)
+    return clock
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(("scenario", "robots"), [("S2.a", "car1,car2"), ("S4.a", "car1,car2,car3,car4")])
 def test_fake_lab_trial_end_to_end(
@@ -391,15 +407,7 @@ def test_the_coordinator_monitors_at_50_hz_even_from_a_source_that_never_waits(
     from pushr.planning.pipeline import plan_document
     from pushr.planning.plan import Plan
 
-    clock = SimpleNamespace(t=1000.0)
-
-    def sleep(seconds: float) -> None:
-        clock.t += seconds
-
-    virtual = SimpleNamespace(
-        monotonic=lambda: clock.t, sleep=sleep, time=lambda: clock.t, perf_counter=lambda: clock.t
-    )
-    monkeypatch.setattr(lab_module, "time", virtual)
+    clock = _virtual_clock(monkeypatch, lab_module)
     scenario = load_scenario("S2.a")
     doc = plan_document(scenario)
     poses = {r: (s[0], s[1], s[2]) for r, s in zip(scenario.robot_ids, scenario.robot_starts(), strict=True)}
@@ -534,15 +542,7 @@ def test_the_coordinator_sends_each_repaired_plan_until_its_robot_reports_it(mon
     from pushr.planning.plan import Plan
     from pushr.trial.run import TrialConfig, prepare_trial
 
-    clock = SimpleNamespace(t=1000.0)
-
-    def sleep(seconds: float) -> None:
-        clock.t += seconds
-
-    virtual = SimpleNamespace(
-        monotonic=lambda: clock.t, sleep=sleep, time=lambda: clock.t, perf_counter=lambda: clock.t
-    )
-    monkeypatch.setattr(lab_module, "time", virtual)
+    clock = _virtual_clock(monkeypatch, lab_module)
     scenario = load_scenario("S2.a")
     prepared = prepare_trial(scenario, get_system("pushr"), TrialConfig(start_noise=0.0))
     assert prepared.plan is not None
