@@ -223,5 +223,6 @@ def test_the_recovery_figure_draws_a_trial_with_its_repairs(tmp_path: Path) -> N
     assert _is_png(tmp_path / "recovery.png") and _is_pdf(tmp_path / "recovery.pdf")
     data = output.data
     assert data["success"] and max(data["block_errors_m"].values()) <= 0.05
-    assert "block_lost" in [r["cause"] for r in data["repairs"] if r["ok"]]  # the nudged block, recovered
+    nudged = data["faults"][0]["block"]
+    assert any(r["ok"] and r["blocks"] == [nudged] for r in data["repairs"])  # the nudged block, recovered
     assert [f["kind"] for f in data["faults"]] == ["nudge"]

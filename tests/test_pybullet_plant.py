@@ -119,10 +119,23 @@ def test_a_video_is_written_whole(tmp_path: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["S2.a", "S3.a", "S4.a"])
 def test_pushr_succeeds_in_pybullet(name: str) -> None:
-    result = run_trial(load_scenario(name), get_system("pushr"), TrialConfig(sim="pybullet", seed=0))
+    """The paper's system (open loop) in the physics plant."""
+    result = run_trial(load_scenario(name), get_system("pushr"), TrialConfig(sim="pybullet", seed=0, recovery=False))
     assert result.success, (result.failure_reason, result.failure_detail)
     assert result.sim == "pybullet"
     assert all(e <= 0.1 for e in result.block_errors_m.values())
+
+
+@pytest.mark.slow
+def test_recovery_finishes_a_rearrangement_the_open_loop_system_misses_in_pybullet() -> None:
+    """S4.b: the blocks slide along the bumpers on the long curved pushes; open loop, one ends off its goal; the
+    supervisor re-plans the pushes from where the blocks are and every block ends within 5 cm (docs/recovery.md)."""
+    scenario, system = load_scenario("S4.b"), get_system("pushr")
+    off = run_trial(scenario, system, TrialConfig(sim="pybullet", seed=0, recovery=False))
+    on = run_trial(scenario, system, TrialConfig(sim="pybullet", seed=0))
+    assert not off.success and off.failure_reason == "block_missed"
+    assert on.success and max(on.block_errors_m.values()) <= 0.05, (on.failure_reason, on.block_errors_m)
+    assert sum(r.ok for r in on.repairs) >= 1
 
 
 @pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg is not installed")

@@ -201,7 +201,9 @@ def test_a_block_nudged_off_the_bumper_is_recovered() -> None:
     on = run_trial(scenario, system, TrialConfig(seed=0, faults=nudge))
     assert not off.success and off.failure_reason == "block_lost"  # open loop: the nudged block stays off
     assert on.success and max(on.block_errors_m.values()) <= 0.05
-    assert "block_lost" in [r.cause for r in on.repairs if r.ok]
+    nudged = on.faults_injected[0]["block"]  # re-approached where it lies (off the bumper, or at its very end)
+    assert any(r.ok and r.blocks == (nudged,) and r.cause in ("block_lost", "block_off_path") for r in on.repairs)
+    assert any(p.phases[0] != "push" for rep in on.repairs for p in rep.plans.values())  # a re-approach, not a push on
     assert on.summary()["repairs"] == [r.as_dict() for r in on.repairs]
     frame = trial_log_frame(on.log, on.perturbed.block_ids)  # the trial log's file has a row per repair
     rows = frame[frame.entity == "repair"]

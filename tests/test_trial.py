@@ -79,8 +79,9 @@ def test_arcs_tighter_than_r_min_lose_the_block(radius: float, stable: bool) -> 
 
 
 def test_a_push_tighter_than_r_min_fails_the_trial() -> None:
-    """The planner's 0.17 rad pushing turns (R = 1.69 m) with a simulator mu of 0.1 (R_min = 4.1 m)."""
-    result = run_trial(load_scenario("S2.a"), get_system("pushr"), TrialConfig(block_physics=BlockPhysics(mu=0.1)))
+    """The planner's 0.17 rad pushing turns (R = 1.69 m) with a simulator mu of 0.1 (R_min = 4.1 m), open loop."""
+    config = TrialConfig(block_physics=BlockPhysics(mu=0.1), recovery=False)
+    result = run_trial(load_scenario("S2.a"), get_system("pushr"), config)
     assert not result.success
     assert result.failure_reason in ("block_lost", "block_missed")
     assert any(e.kind == "lost" for e in result.block_events) or max(result.block_errors_m.values()) > 0.1

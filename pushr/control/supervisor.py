@@ -52,6 +52,7 @@ from pushr.planning.plan import RobotPlan
 from pushr.planning.repair import KeptPlan, RobotWork, WorkState, reassigned, repair
 from pushr.planning.timing import FINISH_SETTLE_S, time_limit
 
+LAG_WINDOW_S = 6.0  # s behind its plan's clock a kept robot is looked for on its plan
 CAUSES = ("block_lost", "block_off_path", "block_missed", "block_knocked", "behind_schedule")
 
 
@@ -61,8 +62,10 @@ class RecoverySettings:
 
     lost_after_s: float = 0.5  # s a block is off the bumper during a planned push before it counts as lost
     off_path_m: float = 0.025  # m: a block on the bumper this far from its centre is off the plan's block path
+    edge_m: float = 0.1  # m: a block this far from the bumper's centre is near its end: re-approached, not pushed
+    # on (a turn would swing it off the corner into the car's side)
     min_correction_m: float = 0.5  # m of push left, at least, to re-plan a push for a block off its path
-    deliver_tol_m: float = 0.045  # m: a block farther than this from its goal after its push is pushed again
+    deliver_tol_m: float = 0.049  # m: a block farther than this from its goal after its push is pushed again
     arrival_grace_s: float = 1.5  # s after a push's planned end at which it is judged even if the car is late
     arrival_m: float = 0.08  # m: a car this close to its push's last pose ...
     still_m: float = 0.01  # ... that moved less than this in the last ``still_s`` has arrived
@@ -151,7 +154,8 @@ class _Robot:
     t0: float
     pushes: list[PushSegment]
     behind_since: float | None = None
-    next_repair: float = 0.0
+    next_repair: float = 0.0  # s: no repair for ``last_cause`` before (the doubled cooldown)
+    last_repair: float = -math.inf  # s: the last repair (or failed one) of this robot
     last_cause: str = ""
     cooldown: float = 0.0
     judged: set[int] = field(default_factory=set)  # pushes (indices into ``pushes``) judged at their end
@@ -257,9 +261,12 @@ class Supervisor:
                 del self.delivered[b]
                 return ("block_knocked", owner, b)
         for i, r in enumerate(self.robots):
-            if t < r.next_repair:
-                continue
-            if r.repush:  # a re-push whose repair found no plan: try again (max_per_block bounds it)
+
+            def ready(cause: str, r: _Robot = r) -> bool:
+                """Past the cooldown: the base one after any repair, the doubled one after one of this cause."""
+                return t >= r.last_repair + st.cooldown_s and (cause != r.last_cause or t >= r.next_repair)
+
+            if r.repush and ready(r.retry_cause):  # a re-push whose repair found no plan: try again
                 return (r.retry_cause, i, r.repush[0])
             tau = t - r.t0
             pose = robot_poses[i]
@@ -272,18 +279,20 @@ class Supervisor:
                 if t_start + 0.5 <= tau < t_end:  # pushing by the plan's clock (past the contact)
                     if not on:
                         since = self.off_bumper_since.setdefault(seg.block, t)
-                        if t - since >= st.lost_after_s:
+                        if t - since >= st.lost_after_s and ready("block_lost"):
                             return ("block_lost", i, seg.block)
                     else:
                         self.off_bumper_since.pop(seg.block, None)
                         left = self._push_left(r, seg, tau)
-                        if abs(lateral) > st.off_path_m and left > st.min_correction_m:
+                        off = abs(lateral) > st.off_path_m and left > st.min_correction_m
+                        if off and ready("block_off_path"):
                             return ("block_off_path", i, seg.block)
                     break
                 if tau >= t_end:
                     end_pose = r.plan.poses[seg.end]
                     near = float(np.hypot(*(pose[:2] - end_pose[:2]))) < st.arrival_m
-                    if not ((near and self._still(i, pose)) or tau >= t_end + st.arrival_grace_s):
+                    arrived = (near and self._still(i, pose)) or tau >= t_end + st.arrival_grace_s
+                    if not arrived or not ready("block_missed"):
                         break
                     r.judged.add(k)
                     self.off_bumper_since.pop(seg.block, None)
@@ -292,7 +301,7 @@ class Supervisor:
                     self.delivered[seg.block] = block_poses[j].copy()
                     continue
                 break
-            if self._behind(t, i, r, pose):
+            if self._behind(t, i, r, pose) and ready("behind_schedule"):
                 return ("behind_schedule", i, None)
         return None
 
@@ -388,6 +397,10 @@ class Supervisor:
                 return {}
             if cause in ("block_lost", "block_missed", "block_knocked"):
                 self._re_approach(r, block, cause)
+            elif cause == "block_off_path":
+                _, lateral = self._on_bumper(robot_poses[i], block, block_poses[self.block_ids.index(block), :2])
+                if abs(lateral) > st.edge_m:
+                    self._re_approach(r, block, cause)
         state = self._work(t, robot_poses, block_poses)
         if cause == "block_missed" and block is not None:
             work = state.work(self.ids[i])
@@ -414,10 +427,14 @@ class Supervisor:
             attempts.append(("reassigned", with_work, config))  # where the assignment has no plan: a new one
         started = time.perf_counter()
         detail = ""
+        gave_up = False
         while attempts:
             scope, robots, config = attempts.pop(0)
+            gave_up = False
             kept = {
-                self.ids[k]: KeptPlan(q.plan, t - q.t0) for k, q in enumerate(self.robots) if self.ids[k] not in robots
+                self.ids[k]: KeptPlan(q.plan, self._progress(q, robot_poses[k], t - q.t0))
+                for k, q in enumerate(self.robots)
+                if self.ids[k] not in robots
             }
             left = st.planning_time_limit - (time.perf_counter() - started)
             if left <= 0.0:
@@ -434,6 +451,8 @@ class Supervisor:
                 failure = exc.failure
                 if failure is not None and failure.before_search:  # a leg's fixed end: no other plan changes it
                     attempts = []
+                    if block is not None and block in r.repush and "arena" in failure.reason:
+                        gave_up = True  # no room to push it from: retrying cannot help while it lies there
                     if "arena" in failure.reason and config.run_in > st.short_run_in_m:  # room for a shorter run-in
                         attempts = [(scope, robots, replace(config, run_in=st.short_run_in_m))]
                     elif failure.leg == "push" and block is not None and block not in r.repush:
@@ -444,11 +463,26 @@ class Supervisor:
                 continue
             return self._switch(t, cause, i, block, scope, done.plans, time.perf_counter() - started)
         self._hold_off(t, i, cause)
+        if gave_up and block is not None and config.run_in <= st.short_run_in_m:
+            r.repush.remove(block)  # left where it is (a delivered block knocked away again is tried anew)
+            self.delivered[block] = block_poses[self.block_ids.index(block)].copy()
         spent = time.perf_counter() - started
         self.repairs.append(
             Repair(t, cause, (self.ids[i],), (block,) if block else (), (), "joint", spent, False, detail)
         )
         return {}
+
+    @staticmethod
+    def _progress(r: _Robot, pose: NDArray[np.float64], tau: float) -> float:
+        """How far (s) into its plan robot r really is: the time of the plan's state nearest its pose, among those
+        of the last ``LAG_WINDOW_S`` of the plan's clock ``tau`` (a robot that fell behind is where it is, not
+        where its clock says; a kept robot's occupancy is taken from there)."""
+        times = r.plan.times
+        window = np.flatnonzero((times <= tau + 1e-9) & (times >= tau - LAG_WINDOW_S))
+        if not len(window):
+            return min(tau, float(times[-1]))
+        gaps = np.hypot(*(r.plan.poses[window, :2] - pose[:2]).T)
+        return float(times[window[int(np.argmin(gaps))]])
 
     def _re_approach(self, r: _Robot, block: str, cause: str) -> None:
         """Robot r pushes ``block`` again, from where it lies, before the rest of its work (for ``cause``)."""
@@ -469,11 +503,13 @@ class Supervisor:
         return along > 0.0 and abs(lateral) < 0.5 * self.settings.deliver_tol_m
 
     def _hold_off(self, t: float, i: int, cause: str) -> None:
-        """No new repair of robot i for its cooldown, doubled while the same cause repeats."""
+        """No new repair of robot i for ``cooldown_s``, and none for the same cause for its cooldown, doubled while
+        that cause repeats (a lost block is not kept waiting by a run of corrections)."""
         r = self.robots[i]
         r.cooldown = r.cooldown * 2.0 if cause == r.last_cause and r.cooldown else self.settings.cooldown_s
         r.last_cause = cause
         r.behind_since = None
+        r.last_repair = t
         r.next_repair = t + r.cooldown
 
     def _switch(
@@ -491,6 +527,7 @@ class Supervisor:
             k = self.ids.index(robot)
             old = self.robots[k]
             fresh = _Robot(plan, t, push_runs(plan), cooldown=old.cooldown, last_cause=old.last_cause)
+            fresh.last_repair, fresh.next_repair = old.last_repair, old.next_repair
             self.robots[k] = fresh
             out[k] = Rebased(self.make(plan), t)
             for seg in fresh.pushes:
