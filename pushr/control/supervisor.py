@@ -360,7 +360,7 @@ class Supervisor:
             for b in self.block_ids:  # flush against a block it is not about to push: it backs away first
                 if not (pushing and blocks and b == blocks[0]):
                     on, _ = self._on_bumper(pose, b, block_poses[index[b], :2])
-                    leaving |= on
+                    leaving = leaving or bool(on)
             works.append(
                 RobotWork(
                     self.ids[i],
