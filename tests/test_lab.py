@@ -485,7 +485,7 @@ def test_a_node_switches_to_a_repaired_plan_without_stopping(monkeypatch: pytest
             made.append(self.name)
 
         def warm_up(self, obs: Observation) -> None:
-            pass
+            """Nothing to compile: the node's warm-up path is exercised, the plans are what is checked."""
 
         def __call__(self, obs: Observation) -> Command:
             seen.append((self.name, obs.t))
