@@ -159,3 +159,18 @@ def test_a_joint_repair_can_assign_the_remaining_blocks_anew() -> None:
     pushing = replace(crossed.robots[0], pushing=True)
     kept = reassigned(scenario, replace(crossed, robots=(pushing, crossed.robots[1])), ["a", "b"])
     assert kept.work("a").blocks == ("near_b",) and kept.work("b").blocks == ("near_a",)
+
+
+def test_a_lone_robot_flush_against_a_block_backs_straight_away_before_its_re_approach() -> None:
+    block = Block("b", (2.0, 2.0), (3.0, 2.0))
+    scenario = _scenario((block,), (Robot("r", Pose(0.8, 2.0, 0.0)),))
+    # the block lies beside the car's front, 0.2 m to its left: a turn from here would swing the car into it
+    here = (1.7, 1.8, 0.0)
+    state = WorkState((RobotWork("r", here, ("b",), leaving=True),), {"b": (2.0, 2.0, 0.0)})
+    plan = repair(scenario, state, CONFIG, ["r"], time_limit=10.0).plans["r"]
+    assert plan.phases[:2] == ("backoff", "backoff")
+    np.testing.assert_allclose(plan.times[:3], [0.0, 0.5, 1.0])
+    np.testing.assert_allclose(plan.poses[:3], [here, (1.55, 1.8, 0.0), (1.4, 1.8, 0.0)], atol=1e-12)
+    assert np.all(np.diff(plan.times) > 0) and "push" in plan.phases
+    x, y, yaw = plan.poses[-1]
+    assert (x + D * math.cos(yaw), y + D * math.sin(yaw)) == pytest.approx((3.0, 2.0), abs=0.02)

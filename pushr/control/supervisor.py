@@ -62,6 +62,7 @@ class RecoverySettings:
 
     lost_after_s: float = 0.5  # s a block is off the bumper during a planned push before it counts as lost
     off_path_m: float = 0.025  # m: a block on the bumper this far from its centre is off the plan's block path
+    near_m: float = 0.1  # m: a block this close to a car's body makes its re-approach start by backing straight away
     edge_m: float = 0.1  # m: a block this far from the bumper's centre is near its end: re-approached, not pushed
     # on (a turn would swing it off the corner into the car's side)
     min_correction_m: float = 0.5  # m of push left, at least, to re-plan a push for a block off its path
@@ -248,6 +249,14 @@ class Supervisor:
         half = 0.5 * (car.width + self.sizes[block])
         return (reach - 0.12 <= along <= reach + 0.06) and abs(lateral) < half - 0.01, lateral
 
+    def _close(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
+        """Whether the block at ``xy`` is within ``near_m`` of the car at ``pose`` (on its bumper or beside it)."""
+        car, half = self.config.car, 0.5 * self.sizes[block] + self.settings.near_m
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        return -car.rear_overhang - half <= along <= car.front + half and abs(lateral) <= 0.5 * car.width + half
+
     def _trouble(
         self, t: float, robot_poses: NDArray[np.float64], block_poses: NDArray[np.float64]
     ) -> tuple[str, int, str | None] | None:
@@ -357,10 +366,9 @@ class Supervisor:
                 if on and tau >= float(r.plan.times[seg.start]):
                     pushing = True
                     heading = float(r.plan.poses[seg.end, 2])
-            for b in self.block_ids:  # flush against a block it is not about to push: it backs away first
+            for b in self.block_ids:  # close to a block it is not pushing on: it backs away from it first
                 if not (pushing and blocks and b == blocks[0]):
-                    on, _ = self._on_bumper(pose, b, block_poses[index[b], :2])
-                    leaving = leaving or bool(on)
+                    leaving = leaving or self._close(pose, b, block_poses[index[b], :2])
             works.append(
                 RobotWork(
                     self.ids[i],

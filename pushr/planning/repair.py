@@ -44,6 +44,8 @@ from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 
 MAX_TURN_STEPS = 6  # 5-degree steps a continued push's delivery heading may differ from the planned one: beyond,
 # the push swings the block wide of its path (measured: 0.3 m past a corner goal); a re-approach does better
+CLEAR_BACK_M = 0.3  # m a lone re-approaching robot flush against a block backs straight away first ...
+CLEAR_STEPS = 2  # ... over this many planner steps (1 s at the planner's 0.5 s: 0.3 m/s)
 LOOP_FREE = 1.2  # a push path at most this much longer than the straight line makes no loop
 
 
@@ -279,6 +281,10 @@ def repair(
         blocks=tuple(b for b in now.blocks if b.id not in carried),
     )
     state = replace(state, robots=tuple(w for w in state.robots if w.robot in chosen))
+    clearing = _clearing(state, now, config)
+    if clearing is not None:  # it backs straight away first; the others are where they will be by then
+        state = _with_pose(state, clearing[0].robot, tuple(clearing[-1].poses[-1]))
+        kept = {r: replace(k, elapsed=k.elapsed + clearing[0].duration) for r, k in kept.items()}
     assignment = {w.robot: list(w.blocks) for w in state.robots}
     # As the first plan (pushr.planning.pipeline.plan_with_clearance): with the clearance, from the kept robots
     # too; where there is no such plan, touching allowed, searched greedier.
@@ -301,4 +307,74 @@ def repair(
             if k == len(attempts) - 1 or outside:  # no clearance brings a pose back into the arena
                 raise
     plans = {robot: robot_plan_of(traj, now, config) for robot, traj in result.trajectories.items()}
+    if clearing is not None:
+        robot = clearing[0].robot
+        plans[robot] = _after(clearing[0], plans[robot])
     return Repaired(plans, time.perf_counter() - started, attempt.clearance)
+
+
+def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[RobotPlan, ...] | None:
+    """A lone robot to re-approach a block from flush against one (``leaving``) first backs ``CLEAR_BACK_M``
+    straight away, over ``CLEAR_STEPS`` planner steps, where its arena leaves room: a turn from there swings the
+    car's front into the block.  That back-off as a plan (one element), or None."""
+    if len(state.robots) != 1:
+        return None
+    work = state.robots[0]
+    if not (work.leaving and not work.pushing and work.blocks):
+        return None
+    x, y, yaw = work.pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    fractions = np.arange(CLEAR_STEPS + 1) / CLEAR_STEPS
+    poses = np.column_stack(
+        [x - CLEAR_BACK_M * fractions * c, y - CLEAR_BACK_M * fractions * s, np.full(len(fractions), yaw)]
+    )
+    car = config.car
+    corners = np.array(
+        [
+            [car.front, 0.5 * car.width],
+            [car.front, -0.5 * car.width],
+            [-car.rear_overhang, 0.5 * car.width],
+            [-car.rear_overhang, -0.5 * car.width],
+        ]
+    )
+    end = poses[-1]
+    world = end[:2] + corners @ np.array([[c, s], [-s, c]])
+    arena = now.workspace.arena
+    if not (
+        (world[:, 0] > arena.xmin).all()
+        and (world[:, 0] < arena.xmax).all()
+        and (world[:, 1] > arena.ymin).all()
+        and (world[:, 1] < arena.ymax).all()
+    ):
+        return None
+    times = np.arange(CLEAR_STEPS + 1) * config.dt
+    plan = RobotPlan(
+        work.robot,
+        times,
+        poses,
+        ("backoff",) * CLEAR_STEPS + ("wait",),
+        (None,) * (CLEAR_STEPS + 1),
+        config.phase_limits(),
+        car,
+    )
+    return (plan,)
+
+
+def _after(first: RobotPlan, then: RobotPlan) -> RobotPlan:
+    """``first`` followed by ``then`` (which starts where ``first`` ends), one plan on one clock."""
+    k = len(first.times) - 1
+    return replace(
+        then,
+        times=np.concatenate([first.times[:k], then.times + first.times[k]]),
+        poses=np.vstack([first.poses[:k], then.poses]),
+        phases=first.phases[:k] + then.phases,
+        blocks=first.blocks[:k] + then.blocks,
+    )
+
+
+def _with_pose(state: WorkState, robot: str, pose: tuple[float, ...]) -> WorkState:
+    works = tuple(
+        replace(w, pose=(float(pose[0]), float(pose[1]), float(pose[2])), leaving=False) if w.robot == robot else w
+        for w in state.robots
+    )
+    return replace(state, robots=works)
