@@ -327,7 +327,7 @@ def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[R
     fractions = np.arange(CLEAR_STEPS + 1) / CLEAR_STEPS
     poses = np.column_stack(
         [x - CLEAR_BACK_M * fractions * c, y - CLEAR_BACK_M * fractions * s, np.full(len(fractions), yaw)]
-    )
+    ).astype(np.float64)
     car = config.car
     corners = np.array(
         [
@@ -347,7 +347,7 @@ def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[R
         and (world[:, 1] < arena.ymax).all()
     ):
         return None
-    times = np.arange(CLEAR_STEPS + 1) * config.dt
+    times = np.arange(CLEAR_STEPS + 1, dtype=np.float64) * config.dt
     plan = RobotPlan(
         work.robot,
         times,
