@@ -268,6 +268,8 @@ class LabCoordinator:
             "options": self.controller_options,
             "plan": document,
         }
+        if self.recovery:  # repairs re-time the robots: each car's controller is guarded against the others
+            body["guard"] = True
         if revision:
             body |= {"revision": revision, "plan_start": plan_start}
         return body

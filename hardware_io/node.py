@@ -31,12 +31,14 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Mapping
 from typing import Any
 
 from hardware_io.messages import RobotBus
 from hardware_io.onboard import OnboardLoop
-from pushr.control.base import start_observation, warm_up
+from pushr.control.base import Controller, start_observation, warm_up
 from pushr.control.factory import make_controller
+from pushr.control.guard import CollisionGuard
 from pushr.control.supervisor import Rebased
 from pushr.planning.plan import Plan, RobotPlan
 from pushr.planning.timing import FINISH_SETTLE_S
@@ -69,7 +71,7 @@ class RobotNode:
                 try:
                     whole = Plan.from_dict(m.body.get("plan"))  # validated here: a robot runs no unchecked plan
                     plan = whole.robot_plan(self.loop.robot)
-                    controller = make_controller(str(m.body["controller"]), plan, None, m.body.get("options") or None)
+                    controller = _controller(m.body, plan)
                     others = [whole.start_pose(r) for r in whole.paths if r != plan.robot]
                 except (KeyError, TypeError, ValueError, FieldError) as exc:
                     self.bus.send_status({"trial": trial, "state": "stopped", "reason": f"bad plan: {exc}"})
@@ -101,7 +103,7 @@ class RobotNode:
             whole = Plan.from_dict(body.get("plan"))
             plan = whole.robot_plan(self.loop.robot)
             start = float(body["plan_start"])
-            controller = make_controller(str(body["controller"]), plan, None, body.get("options") or None)
+            controller = _controller(body, plan)
         except (KeyError, TypeError, ValueError, FieldError) as exc:  # the car stops: the others' plans assume it
             self.refused = f"bad repaired plan: {exc}"
             self.loop.abort(self.refused)
@@ -176,3 +178,10 @@ def _revision(body: dict[str, Any]) -> int:
         return int(body.get("revision", 0))
     except (TypeError, ValueError):
         return 0
+
+
+def _controller(body: Mapping[str, Any], plan: RobotPlan) -> Controller:
+    """The controller a ``plan`` message asks for, on ``plan``: its kind and options, guarded against the other
+    robots (:class:`~pushr.control.guard.CollisionGuard`) where the message says so (a trial with recovery)."""
+    controller = make_controller(str(body["controller"]), plan, None, body.get("options") or None)
+    return CollisionGuard(controller, plan) if body.get("guard") else controller

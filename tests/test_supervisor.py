@@ -4,6 +4,7 @@ whole trials in which it finishes the rearrangement when a fault would have ende
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -146,6 +147,52 @@ def test_a_push_that_ends_short_of_the_goal_is_pushed_on(one_push: tuple[Scenari
     assert set(new.phases[:-1]) == {"push"}  # the block still on the bumper, the goal ahead: it pushes on
     x, y, heading = new.poses[-1]
     assert (x + D * math.cos(heading), y + D * math.sin(heading)) == pytest.approx((3.5, 1.5), abs=0.01)
+
+
+def _goal_moved(scenario: Scenario, goal: tuple[float, float]) -> Scenario:
+    """The scenario with its block's goal elsewhere than the plan took it (the plan pushes it on past)."""
+    block = scenario.blocks[0]
+    return Scenario(scenario.name, scenario.workspace, scenario.robots, (replace(block, goal=goal),), scenario.assignment)
+
+
+def _follow(supervisor: Supervisor, plan: RobotPlan, until: float) -> tuple[float, np.ndarray] | None:
+    """Drive the plan exactly, the block flush on the bumper; (time, block pose) of the first repair, if any."""
+    start, _ = _push_times(plan)
+    for t in np.arange(0.0, until, 0.02):
+        pose = _at(plan, t)
+        block = _on_bumper(pose) if t >= start else np.array([[1.5, 1.5, 0.0]])
+        if supervisor(float(t), pose[None], block):
+            return float(t), block[0]
+    return None
+
+
+def test_a_block_that_reaches_its_goal_before_its_plan_ends_is_delivered_there(
+    one_push: tuple[Scenario, RobotPlan],
+) -> None:
+    scenario, plan = one_push  # the plan pushes the block to x = 3.5; its goal is at 3.3
+    supervisor = Supervisor(_goal_moved(scenario, (3.3, 1.5)), [plan], CONFIG, _Recorder, 100.0)
+    t, block = _follow(supervisor, plan, plan.duration + 2.0) or pytest.fail("no repair")
+    repair = supervisor.repairs[-1]
+    assert (repair.cause, repair.scope, repair.replanned, repair.ok) == ("block_delivered", "robots", ("r",), True)
+    # at the first period the block is within reached_m = 0.02 m of its goal (0.4 m/s: 8 mm per period)
+    assert 3.3 - 0.02 <= block[0] <= 3.3 - 0.02 + 0.009
+    hold = repair.plans["r"]
+    assert set(hold.phases) == {"wait"} and np.allclose(hold.poses, _at(plan, t))  # it stops where it is
+    assert "b" in supervisor.delivered
+    for later in np.arange(t + 0.02, plan.duration + 2.0, 0.02):  # standing there, the block on its goal
+        assert supervisor(float(later), hold.poses[:1], block[None]) == {}
+
+
+def test_a_block_pushed_past_its_goal_is_judged_at_once_not_pushed_on(one_push: tuple[Scenario, RobotPlan]) -> None:
+    scenario, plan = one_push  # the block passes 6 cm beside its goal (beyond deliver_tol_m), 0.2 m before the end
+    supervisor = Supervisor(_goal_moved(scenario, (3.3, 1.56)), [plan], CONFIG, _Recorder, 100.0)
+    t, block = _follow(supervisor, plan, plan.duration + 2.0) or pytest.fail("no repair")
+    assert supervisor.repairs[-1].cause == "block_missed"
+    # judged where its distance to the goal grew overshoot_m = 0.03 m past its closest (0.06 m): 0.09 m, i.e.
+    # sqrt(0.09^2 - 0.06^2) = 0.067 m past the goal's side, within one period
+    assert 3.3 + 0.067 <= block[0] <= 3.3 + 0.067 + 0.009
+    _, end = _push_times(plan)
+    assert t < end - 0.2  # before its plan's end
 
 
 def test_a_robot_that_stays_behind_its_plan_gets_a_new_one(one_push: tuple[Scenario, RobotPlan]) -> None:

@@ -53,7 +53,7 @@ from pushr.planning.repair import KeptPlan, RobotWork, WorkState, reassigned, re
 from pushr.planning.timing import FINISH_SETTLE_S, time_limit
 
 LAG_WINDOW_S = 6.0  # s behind its plan's clock a kept robot is looked for on its plan
-CAUSES = ("block_lost", "block_off_path", "block_missed", "block_knocked", "behind_schedule")
+CAUSES = ("block_lost", "block_off_path", "block_missed", "block_knocked", "behind_schedule", "block_delivered")
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,12 @@ class RecoverySettings:
     # on (a turn would swing it off the corner into the car's side)
     min_correction_m: float = 0.5  # m of push left, at least, to re-plan a push for a block off its path
     deliver_tol_m: float = 0.049  # m: a block farther than this from its goal after its push is pushed again
+    reached_m: float = 0.02  # m: a block this close to its goal mid-push is delivered there ...
+    receding_m: float = 0.005  # ... as is one within ``deliver_tol_m`` that has moved this much away from its goal
+    overshoot_m: float = 0.03  # m: a block on the bumper near its push's end this much farther from its goal than
+    # it came has been pushed past it: the push is judged (missed) at once, not pushed on out of reach
+    early_m: float = 0.05  # m more of its push a plan has left than the block's distance to its goal: the plan
+    # would push it past its goal, so it is delivered (or judged) early
     arrival_grace_s: float = 1.5  # s after a push's planned end at which it is judged even if the car is late
     arrival_m: float = 0.08  # m: a car this close to its push's last pose ...
     still_m: float = 0.01  # ... that moved less than this in the last ``still_s`` has arrived
@@ -160,6 +166,7 @@ class _Robot:
     last_cause: str = ""
     cooldown: float = 0.0
     judged: set[int] = field(default_factory=set)  # pushes (indices into ``pushes``) judged at their end
+    closest: dict[int, float] = field(default_factory=dict)  # per push: the block's closest approach to its goal (m)
     repush: list[str] = field(default_factory=list)  # blocks to re-approach before the rest of the plan
     retry_cause: str = "block_missed"  # why the first of them is re-pushed
 
@@ -285,6 +292,10 @@ class Supervisor:
                 t_start, t_end = float(r.plan.times[seg.start]), float(r.plan.times[seg.end])
                 j = index[seg.block]
                 on, lateral = self._on_bumper(pose, seg.block, block_poses[j, :2])
+                error = self._error(j, block_poses)
+                early = self._early(r, k, seg, tau, pose, error, on) if tau >= t_start + 0.5 else ""
+                if early == "block_delivered" or (early and ready(early)):
+                    return (early, i, seg.block)
                 if t_start + 0.5 <= tau < t_end:  # pushing by the plan's clock (past the contact)
                     if not on:
                         since = self.off_bumper_since.setdefault(seg.block, t)
@@ -313,6 +324,29 @@ class Supervisor:
             if self._behind(t, i, r, pose) and ready("behind_schedule"):
                 return ("behind_schedule", i, None)
         return None
+
+    def _early(
+        self, r: _Robot, k: int, seg: PushSegment, tau: float, pose: NDArray[np.float64], error: float, on: bool
+    ) -> str:
+        """Whether push ``k`` of robot r ends before its plan does (its block ``error`` m from its goal):
+        ``block_delivered`` when the block reached its goal while the plan would push it on past (a push ends
+        when the observed block reaches its goal), ``block_missed`` when the block on the bumper has passed its
+        goal's side near the push's end and is being pushed away from it; else "".  Updates the push's closest
+        approach."""
+        st = self.settings
+        closest = min(r.closest.get(k, math.inf), error)
+        r.closest[k] = closest
+        t_end = float(r.plan.times[seg.end])
+        ahead = (
+            self._push_left(r, seg, tau) if tau < t_end else float(np.hypot(*(pose[:2] - r.plan.poses[seg.end, :2])))
+        )
+        past = ahead > error + st.early_m  # the plan would push the block on past its goal
+        if past and (error <= st.reached_m or (error <= st.deliver_tol_m and error >= closest + st.receding_m)):
+            return "block_delivered"
+        near_end = tau >= t_end or ahead < st.min_correction_m
+        if on and near_end and error >= closest + st.overshoot_m:
+            return "block_missed"
+        return ""
 
     def _still(self, i: int, pose: NDArray[np.float64]) -> bool:
         """Whether robot i moved less than ``still_m`` over the last ``still_s`` (it has stopped)."""
@@ -394,7 +428,16 @@ class Supervisor:
     ) -> dict[int, Controller]:
         st = self.settings
         r = self.robots[i]
-        if block is not None:
+        if cause in ("block_delivered", "block_missed") and block is not None:
+            for k, seg in enumerate(r.pushes):  # judged now (a miss at a push's end is judged already)
+                if seg.block == block:
+                    r.judged.add(k)
+            self.off_bumper_since.pop(block, None)
+        if cause == "block_delivered" and block is not None:
+            self.delivered[block] = block_poses[self.block_ids.index(block)].copy()
+            if not self._remaining(i):  # nothing else to do: it stops where it is
+                return self._switch(t, cause, i, block, "robots", {self.ids[i]: self._hold(i, robot_poses[i])}, 0.0)
+        if block is not None and cause != "block_delivered":
             if cause == "block_off_path":
                 self.corrections[block] = self.corrections.get(block, 0) + 1
             else:
@@ -425,7 +468,8 @@ class Supervisor:
             self._hold_off(t, i, cause)
             return {}
         config = self.repair_config
-        if block is not None:  # a block that slid or was lost: friction is lower than planned for, turn less
+        if block is not None and cause != "block_delivered":  # a block that slid or was lost: friction is lower
+            # than planned for, turn less
             gentler = st.slip_factor ** self.corrections.get(block, 0) * st.loss_factor ** self.losses.get(block, 0)
             config = replace(config, steer_push=config.push_steer * gentler)
         attempts = [("robots", targets, config)]
@@ -479,6 +523,18 @@ class Supervisor:
             Repair(t, cause, (self.ids[i],), (block,) if block else (), (), "joint", spent, False, detail)
         )
         return {}
+
+    def _hold(self, i: int, pose: NDArray[np.float64]) -> RobotPlan:
+        """A plan for robot i to stand still at ``pose`` (its work done)."""
+        old = self.robots[i].plan
+        dt = self.config.dt
+        return replace(
+            old,
+            times=np.array([0.0, dt]),
+            poses=np.array([pose, pose], dtype=np.float64),
+            phases=("wait", "wait"),
+            blocks=(None, None),
+        )
 
     @staticmethod
     def _progress(r: _Robot, pose: NDArray[np.float64], tau: float) -> float:

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
 from pushr.control.factory import controller_spec, make_controller
+from pushr.control.guard import CollisionGuard
 from pushr.control.supervisor import RecoverySettings, Repair, Supervisor
 from pushr.metrics.evaluate import EndState, TrialEvaluation, evaluate, never_ran
 from pushr.models.car import CarParams
@@ -366,19 +367,22 @@ def run_trial(
             assignment=assignment,
         )
 
-    controllers = [make_controller(system.controller, p, config.weights, config.controller_options) for p in plans]
     tracks_time = controller_spec(system.controller).tracks_time
+    recovering = config.recovery and system.plans and tracks_time
+
+    def make(plan: RobotPlan) -> Any:
+        controller = make_controller(system.controller, plan, config.weights, config.controller_options)
+        # with recovery, repairs re-time the robots: the guard keeps a car from driving into a re-timed one
+        return CollisionGuard(controller, plan) if recovering else controller
+
+    controllers = [make(p) for p in plans]
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
     makespan_plan = max(p.duration for p in plans) if system.plans else _estimated_makespan(plans, car)
     limit = config.time_limit if config.time_limit is not None else time_limit(makespan_plan)
     blocks0 = initial_block_poses([b.start for b in perturbed.blocks], [b.task.push_heading for b in perturbed.blocks])
     checker = CollisionChecker.for_scenario(perturbed, car)
     supervisor = None
-    if config.recovery and system.plans and tracks_time:
-
-        def make(plan: RobotPlan) -> Any:
-            return make_controller(system.controller, plan, config.weights, config.controller_options)
-
+    if recovering:
         supervisor = Supervisor(perturbed, plans, config.planner, make, limit, config.recovery_settings)
     monitor = _Monitor(checker, supervisor.finish_times if supervisor is not None else finish, controllers)
     plant = make_plant(config.sim, perturbed, config, car, blocks0, makespan=makespan_plan)

@@ -1,0 +1,110 @@
+"""The collision guard: a controller wrapper that brakes a car about to drive into another.
+
+A plan keeps the cars apart only while each follows its own clock.  Once a repair has re-timed one robot (or a
+robot has yielded, stalled or slipped) the others' plans assume it elsewhere, and a car that tracks its plan
+faithfully -- a pushing car above all, whose tracking cost dwarfs the sampling MPC's collision term -- drives
+into it.  The guard is the last line: every call it rolls the wrapped controller's command out over
+``horizon_s`` (the command held, the car's kinematics) and the other robots at their measured velocity, and if
+its footprint (with the block on its bumper while its plan pushes) would come within ``margin_m`` of another's
+footprint (theirs with a block-sized allowance in front: a neighbour's block is not observed) *and* the gap is
+closing, it commands a stop instead.  Motion that opens the gap is never stopped, so a guarded car can always
+back out.  Two cars that stop for each other stand until the supervisor, seeing them behind schedule, re-plans
+them from where they are (:mod:`pushr.control.supervisor`).
+
+It sees only the :class:`~pushr.control.base.Observation` (own pose, the others' poses and velocities), so it
+runs the same in simulation and on a robot.  Frames and units: world frame, metres, seconds, radians; poses
+rear-axle ``(x, y, yaw)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pushr.control.base import Command, Controller, Diagnostics, Observation, warm_up
+from pushr.models.footprint import Footprint, footprints_overlap, inflate
+from pushr.models.kinematics import rollout
+from pushr.planning.plan import RobotPlan
+
+
+@dataclass(frozen=True)
+class GuardSettings:
+    """``horizon_s`` (s) looked ahead in steps of ``step_s``; ``margin_m`` (m) kept between footprints."""
+
+    horizon_s: float = 0.8
+    step_s: float = 0.1
+    margin_m: float = 0.03
+
+
+class CollisionGuard:
+    """``controller``, but stopped when its command would close on another robot (module docstring).
+
+    ``plan``: the wrapped controller's plan (its phases say when a block rides on the bumper; its times are the
+    controller's clock).  ``stops`` counts the calls the guard stopped."""
+
+    def __init__(self, controller: Controller, plan: RobotPlan, settings: GuardSettings | None = None) -> None:
+        self.controller = controller
+        self.plan = plan
+        self.settings = settings or GuardSettings()
+        self.name = controller.name
+        self.diagnostics: Diagnostics = controller.diagnostics
+        self.stops = 0
+        car = plan.car
+        self._bare = Footprint.car(car)
+        self._pushing = Footprint.car_pushing(car, plan.largest_block)
+        # A neighbour is drawn as if it pushed a block: whether it does is not observed.
+        self._neighbour = self._pushing
+        steps = max(1, int(round(self.settings.horizon_s / self.settings.step_s)))
+        self._steps = np.arange(0, steps + 1) * self.settings.step_s  # (K+1,) s, from now
+
+    def warm_up(self, obs: Observation) -> None:
+        """Warm the wrapped controller (the executor's warm-up reaches it through this)."""
+        warm_up(self.controller, obs)
+
+    def __call__(self, obs: Observation) -> Command:
+        command = self.controller(obs)
+        self.diagnostics = self.controller.diagnostics  # a controller may make a new one per call
+        if command.v == 0.0 or len(obs.others) == 0:
+            return command
+        if self._closing(obs, command):
+            self.stops += 1
+            self.diagnostics = Diagnostics(
+                solve_ms=self.diagnostics.solve_ms,
+                status="guard",
+                cost_terms=self.diagnostics.cost_terms,
+                extra={**self.diagnostics.extra, "guard": True},
+            )
+            return Command(0.0, command.steer)
+        return command
+
+    def _pushes(self, t: float) -> bool:
+        k = int(np.searchsorted(self.plan.times, t, side="right")) - 1
+        k = min(max(k, 0), len(self.plan.phases) - 1) if self.plan.phases else 0
+        return bool(self.plan.phases) and self.plan.phases[k] == "push"
+
+    def _closing(self, obs: Observation, command: Command) -> bool:
+        """Whether holding ``command`` brings this car within the margin of a neighbour, the gap closing."""
+        s = self.settings
+        n = len(self._steps) - 1
+        controls = np.tile([command.v, command.steer], (n, 1))
+        own = rollout(obs.pose, controls, s.step_s, self.plan.car.wheelbase)  # (K+1, 3)
+        footprint = self._pushing if command.v > 0 and self._pushes(obs.t) else self._bare
+        mine = inflate(footprint.place(own), s.margin_m)  # (K+1, nb, 6)
+        others = np.repeat(np.asarray(obs.others, dtype=np.float64)[None], len(self._steps), axis=0)  # (K+1, m, 3)
+        others[..., :2] += self._steps[:, None, None] * np.asarray(obs.others_velocity, dtype=np.float64)[None]
+        theirs = self._neighbour.place(others)  # (K+1, m, nb, 6)
+        hits = footprints_overlap(mine[:, None], theirs)  # (K+1, m)
+        if not hits[1:].any():
+            return False
+        gaps = _centre_distances(own, others)  # (K+1, m)
+        ahead = hits[1:] & (gaps[1:] < gaps[0][None] - 1e-9)
+        return bool(ahead.any())
+
+
+def _centre_distances(own: NDArray[np.float64], others: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.hypot(others[..., 0] - own[:, None, 0], others[..., 1] - own[:, None, 1])
+
+
+__all__ = ["CollisionGuard", "GuardSettings"]

@@ -1,0 +1,83 @@
+"""The collision guard (pushr.control.guard): when it stops a car, by the footprints' closed-form gaps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pushr.control.base import Command, Diagnostics, Observation
+from pushr.control.guard import CollisionGuard, GuardSettings
+from pushr.models.car import CarParams
+from pushr.planning.model import PlannerConfig
+from pushr.planning.plan import RobotPlan
+
+CAR = CarParams()
+SETTINGS = GuardSettings()
+TRAVEL = CAR.v_max * SETTINGS.horizon_s  # m the car covers over the horizon at full speed
+
+
+class _Constant:
+    """A controller that always commands the same."""
+
+    name = "constant"
+
+    def __init__(self, command: Command) -> None:
+        self.command = command
+        self.diagnostics = Diagnostics(status="ok")
+
+    def __call__(self, obs: Observation) -> Command:
+        return self.command
+
+
+def _plan(phase: str) -> RobotPlan:
+    """A straight plan along +x in one phase (the guard reads only its phases, car and block size)."""
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    block = "b" if phase == "push" else None
+    return RobotPlan(
+        "r", np.array([0.0, 2.5]), poses, (phase, phase), (block, block), PlannerConfig().phase_limits(), CAR
+    )
+
+
+def _guarded(v: float, phase: str = "approach") -> CollisionGuard:
+    return CollisionGuard(_Constant(Command(v, 0.0)), _plan(phase), SETTINGS)
+
+
+def _obs(other_x: float, other_yaw: float = 0.0, other_vx: float = 0.0) -> Observation:
+    return Observation(0.5, np.zeros(3), 0.0, np.array([[other_x, 0.0, other_yaw]]), np.array([[other_vx, 0.0]]))
+
+
+# A car standing ahead facing away shows its rear (rear_overhang behind its axle); the guarded car's front
+# reaches ``front + TRAVEL`` (+ the block while it pushes): it stops where that comes within the margin.
+BARE_REACH = CAR.front + TRAVEL + SETTINGS.margin_m + CAR.rear_overhang
+
+
+@pytest.mark.parametrize(
+    ("phase", "reach"), [("approach", BARE_REACH), ("push", BARE_REACH + 0.1)], ids=["bare", "pushing"]
+)
+def test_a_car_stops_exactly_where_its_horizon_would_bring_it_within_the_margin(phase: str, reach: float) -> None:
+    near, far = _guarded(CAR.v_max, phase), _guarded(CAR.v_max, phase)
+    assert near(_obs(reach - 0.01)) == Command(0.0, 0.0)
+    assert far(_obs(reach + 0.01)) == Command(CAR.v_max, 0.0)
+    assert (near.stops, far.stops) == (1, 0)
+    assert near.diagnostics.status == "guard" and far.diagnostics.status == "ok"
+
+
+def test_a_car_coming_the_other_way_counts_at_its_predicted_pose() -> None:
+    # Head-on, the other's front and its (unobserved) block face us; both cover TRAVEL over the horizon.
+    reach = CAR.front + TRAVEL + SETTINGS.margin_m + CAR.front + 0.1 + TRAVEL
+    assert _guarded(CAR.v_max)(_obs(reach - 0.01, np.pi, -CAR.v_max)).v == 0.0
+    assert _guarded(CAR.v_max)(_obs(reach + 0.01, np.pi, -CAR.v_max)).v == CAR.v_max
+    # the same car standing: only our own travel closes the gap
+    assert _guarded(CAR.v_max)(_obs(reach - 0.01, np.pi, 0.0)).v == CAR.v_max
+
+
+def test_motion_that_opens_the_gap_is_never_stopped() -> None:
+    close = _obs(CAR.front + CAR.rear_overhang)  # touching the car ahead
+    assert _guarded(-CAR.v_max)(close).v == -CAR.v_max  # backing away
+    assert _guarded(CAR.v_max)(close).v == 0.0
+
+
+def test_a_lone_car_and_a_stopped_one_pass_through_untouched() -> None:
+    guard = _guarded(0.25)
+    assert guard(Observation(0.0, np.zeros(3), 0.0)) == Command(0.25, 0.0)
+    assert _guarded(0.0)(_obs(0.5)) == Command(0.0, 0.0)
