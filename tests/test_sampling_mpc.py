@@ -99,6 +99,16 @@ def test_reverse_segments_are_driven_in_reverse() -> None:
     np.testing.assert_allclose(poses[:, 2], 0.0, atol=0.02)  # backed straight, not turned around
 
 
+def test_a_car_that_overshoots_the_start_of_a_reverse_plan_backs_up() -> None:
+    # A repaired plan that starts by backing off, taken over while the car still rolls forward: the car comes
+    # to rest a few centimetres past the path's start (along-track s < 0), where the path still runs in reverse.
+    plan = plan_from_arcs((0.0, 0.0, 0.0), [(-0.6, 0.0, "backoff"), (1.0, 0.0, "approach")])
+    controller = SamplingMPC(plan)
+    assert controller.reference.direction_at_s(-0.05) == -1 == controller.reference.direction_at_s(0.0)
+    overshot = Observation(0.5, np.array([0.05, 0.0, 0.0]), 0.0)
+    assert controller(overshot).v < 0.0  # before the fix: 0 (every forward rollout worse), for ever
+
+
 def test_push_phase_never_exceeds_the_pushing_limit() -> None:
     # An approach, then a push along a curve, started 10 cm off so the tracker wants to steer hard.
     plan = plan_from_arcs((0.0, 0.0, 0.0), [(1.0, 0.0, "approach"), (3.0, 1.0 / 2.0, "push")])

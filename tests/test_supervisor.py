@@ -152,7 +152,9 @@ def test_a_push_that_ends_short_of_the_goal_is_pushed_on(one_push: tuple[Scenari
 def _goal_moved(scenario: Scenario, goal: tuple[float, float]) -> Scenario:
     """The scenario with its block's goal elsewhere than the plan took it (the plan pushes it on past)."""
     block = scenario.blocks[0]
-    return Scenario(scenario.name, scenario.workspace, scenario.robots, (replace(block, goal=goal),), scenario.assignment)
+    return Scenario(
+        scenario.name, scenario.workspace, scenario.robots, (replace(block, goal=goal),), scenario.assignment
+    )
 
 
 def _follow(supervisor: Supervisor, plan: RobotPlan, until: float) -> tuple[float, np.ndarray] | None:

@@ -105,6 +105,11 @@ class Reference:
                     dirs.append(-1 if forward[j] < -1e-12 else 1)
                     ph.append(phases[k])
             state_s.append(s)
+        if len(dirs) > 1:
+            # The start point drives the way the path leaves it: a car that overshoots the start of a path that
+            # begins in reverse (moving forward when a repaired plan takes over) projects before s = 0, and a
+            # forward direction there would leave it only forward rollouts, all worse than standing still.
+            dirs[0] = dirs[1]
         self.points = np.vstack(pts)  # (M, 2)
         self.s = np.array(s_vals)  # (M,)
         self.headings = np.array(heads)

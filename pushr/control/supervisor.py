@@ -110,7 +110,8 @@ class Repair:
     blocks it was for, ``replanned`` (the robots that got a new plan), ``scope`` (``robots``: only those;
     ``joint``: every robot with work left but those pushing; ``reassigned``: those, their blocks assigned anew by
     ECBS-TA), ``planning_s``, ``ok`` (False: no plan was found, ``detail`` why;
-    the old plans stay), and the new plans (not in :meth:`as_dict`)."""
+    the old plans stay -- but a robot whose missed block its plan would push on stands still: ``replanned`` names
+    it, its new plan a wait), and the new plans (not in :meth:`as_dict`)."""
 
     time: float
     cause: str
@@ -226,7 +227,7 @@ class Supervisor:
     def plan_history(self) -> list[tuple[float, str, RobotPlan]]:
         """(start time s, robot, plan) of every plan a robot was given, the first ones at t = 0."""
         first = [(0.0, robot, plan) for robot, plan in zip(self.ids, self.first_plans, strict=True)]
-        later = [(rep.time, robot, plan) for rep in self.repairs if rep.ok for robot, plan in rep.plans.items()]
+        later = [(rep.time, robot, plan) for rep in self.repairs for robot, plan in rep.plans.items()]
         return first + later
 
     # ---- the check ------------------------------------------------------------------------------
@@ -235,7 +236,7 @@ class Supervisor:
     ) -> dict[int, Controller]:
         """Check the trial at ``t`` (s) from the measured robot poses ``(n, 3)`` and block poses ``(m, 3)``;
         the controllers to switch to now, by robot index (empty: the plans hold)."""
-        if len(self.repairs) >= self.settings.max_repairs:
+        if sum(rep.cause != "block_delivered" for rep in self.repairs) >= self.settings.max_repairs:
             return {}
         self._history.append((t, robot_poses.copy()))
         while len(self._history) > 1 and self._history[1][0] <= t - self.settings.still_s:
@@ -519,10 +520,36 @@ class Supervisor:
             r.repush.remove(block)  # left where it is (a delivered block knocked away again is tried anew)
             self.delivered[block] = block_poses[self.block_ids.index(block)].copy()
         spent = time.perf_counter() - started
+        stand: dict[int, Controller] = {}
+        if cause == "block_missed" and block is not None and self._remaining(i) == [block]:
+            xy = block_poses[self.block_ids.index(block), :2]
+            if self._on_bumper(robot_poses[i], block, xy)[0] or self._close(robot_poses[i], block, xy):
+                # its plan would push the missed block on, away from its goal: it stands still until a retry
+                # finds a plan (or there is none: the block stays where it came closest)
+                stand = self._stand(t, i, robot_poses[i])
+                detail += "; it stands still meanwhile"
         self.repairs.append(
-            Repair(t, cause, (self.ids[i],), (block,) if block else (), (), "joint", spent, False, detail)
+            Repair(
+                t,
+                cause,
+                (self.ids[i],),
+                (block,) if block else (),
+                (self.ids[i],) if stand else (),
+                "joint",
+                spent,
+                False,
+                detail,
+                plans={self.ids[i]: self.robots[i].plan} if stand else {},
+            )
         )
-        return {}
+        return stand
+
+    def _stand(self, t: float, i: int, pose: NDArray[np.float64]) -> dict[int, Controller]:
+        """Robot i's plan from ``t`` on: standing still at ``pose``; its work left (the re-pushes) is kept."""
+        r = self.robots[i]
+        r.plan, r.t0 = self._hold(i, pose), t
+        r.pushes, r.judged, r.closest = [], set(), {}
+        return {i: Rebased(self.make(r.plan), t)}
 
     def _hold(self, i: int, pose: NDArray[np.float64]) -> RobotPlan:
         """A plan for robot i to stand still at ``pose`` (its work done)."""
