@@ -190,6 +190,38 @@ def test_a_node_builds_the_controller_with_the_options_sent_with_the_plan() -> N
     assert node.trial == "t1" and "options.mu" in str(bus.sent[-1]["reason"])
 
 
+def test_a_plan_message_with_guard_gets_its_controller_guarded_first_plan_and_repairs_alike() -> None:
+    from types import SimpleNamespace
+
+    from hardware_io.mocap.tracker import PoseTracker
+    from hardware_io.node import RobotNode
+    from hardware_io.onboard import OnboardLoop
+    from pushr.control.guard import CollisionGuard
+    from pushr.planning.pipeline import plan_document
+
+    plan = plan_document(load_scenario("S2.a"))
+    motor = SimpleNamespace(command=lambda v, steer: True, stop=lambda: True)
+    loop = OnboardLoop("car1", motor, SimpleNamespace(), PoseTracker(["car1"]), clock=lambda: 0.0)  # type: ignore[arg-type]
+    node = RobotNode(loop, SimpleNamespace(send_status=lambda body: None))  # type: ignore[arg-type]
+    body = {"robot": "car1", "trial": "t1", "controller": "sampling", "plan": plan}
+    node.handle([SimpleNamespace(kind="plan", body=body)])
+    assert not isinstance(loop.controller, CollisionGuard)  # a trial without recovery: the controller alone
+    node.handle([SimpleNamespace(kind="plan", body=dict(body, trial="t2", guard=True))])
+    assert isinstance(loop.controller, CollisionGuard) and loop.controller.name == "sampling"
+    node.handle([SimpleNamespace(kind="plan", body=dict(body, trial="t2", guard=True, revision=1, plan_start=2.0))])
+    assert node.revision == 1 and isinstance(loop.controller.controller, CollisionGuard)  # type: ignore[union-attr]
+
+
+def test_the_coordinator_asks_for_guarded_controllers_exactly_when_it_recovers() -> None:
+    bodies = []
+    for recovery in (True, False):
+        coordinator = LabCoordinator.__new__(LabCoordinator)  # only what _plan_body reads
+        coordinator.recovery, coordinator.controller_options = recovery, {}
+        coordinator.system = get_system("pushr")
+        bodies.append(coordinator._plan_body("car1", "t1", None))
+    assert bodies[0]["guard"] is True and "guard" not in bodies[1]
+
+
 def test_a_node_refuses_a_plan_the_loader_refuses() -> None:
     """A robot validates the plan it receives (pushr.planning.plan) and executes none it cannot load: it stops
     with the loader's one-line reason and loads nothing."""

@@ -33,7 +33,7 @@ from pushr.planning.plan import RobotPlan
 class GuardSettings:
     """``horizon_s`` (s) looked ahead in steps of ``step_s``; ``margin_m`` (m) kept between footprints."""
 
-    horizon_s: float = 0.8
+    horizon_s: float = 0.4
     step_s: float = 0.1
     margin_m: float = 0.03
 
