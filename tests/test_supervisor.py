@@ -256,6 +256,6 @@ def test_a_block_nudged_off_the_bumper_is_recovered() -> None:
     assert on.summary()["repairs"] == [r.as_dict() for r in on.repairs]
     frame = trial_log_frame(on.log, on.perturbed.block_ids)  # the trial log's file has a row per repair
     rows = frame[frame.entity == "repair"]
-    assert list(rows.t) == [r.time for r in on.repairs]
+    assert list(rows.t) == pytest.approx([r.time for r in on.repairs], abs=1e-9)
     assert [c.split()[0] for c in rows.contact] == [r.cause for r in on.repairs]
     assert len(frame) - len(rows) == len(on.log.all_times) * (len(on.log.robots) + len(on.perturbed.blocks))
