@@ -290,7 +290,11 @@ def repair(
     # too; where there is no such plan, touching allowed, searched greedier.
     attempts = [config]
     if config.clearance > 0.0:
+        # Between the full clearance and none, half of it: the clearance also keeps the legs off the resting
+        # blocks, and a re-approach that grazes the block it lost, tracked with a few centimetres' error in the
+        # physics plant, drives into it.
         greedy = max(config.heuristic_weight, config.fallback_heuristic_weight)
+        attempts.append(replace(config, clearance=0.5 * config.clearance, heuristic_weight=greedy))
         attempts.append(replace(config, clearance=0.0, heuristic_weight=greedy))
     deadline = started + time_limit
     for k, attempt in enumerate(attempts):
