@@ -508,8 +508,16 @@ class Supervisor:
                         gave_up = True  # no room to push it from: retrying cannot help while it lies there
                     if "arena" in failure.reason and config.run_in > st.short_run_in_m:  # room for a shorter run-in
                         attempts = [(scope, robots, replace(config, run_in=st.short_run_in_m))]
-                    elif failure.leg == "push" and block is not None and block not in r.repush:
-                        # no push from here reaches the goal: back off and push it again, on a face towards it
+                    elif (
+                        failure.leg == "push"
+                        and block is not None
+                        and block not in r.repush
+                        and cause != "block_off_path"
+                    ):
+                        # No push from here reaches the goal: back off and push it again, on a face towards it.
+                        # (Not for a block a little off its path, still on the bumper: its plan delivers it a few
+                        # centimetres off, judged at the push's end, where a re-push has room; backing off mid-push
+                        # brings a stopped car into the others' way.)
                         self._re_approach(r, block, cause)
                         state = self._work(t, robot_poses, block_poses)
                         attempts = [(scope, robots, config)]
