@@ -98,7 +98,8 @@ def test_a_trial_without_repairs_draws_what_it_drew_before() -> None:
     assert len(after) == len(before) + 2  # the leg and the marker, after everything else
     for (s0, xy0), (s1, xy1) in zip(before, after, strict=False):
         assert s0 == s1 and np.array_equal(xy0, xy1)
-    assert plain_fig.axes[0].get_title().count("\n") == 1 and len(plain_fig.axes[0].texts) == len(fig.axes[0].texts) - 1
+    assert "repaired plans" not in plain_fig.axes[0].get_title()  # no repair, no line about them
+    assert len(plain_fig.axes[0].texts) == len(fig.axes[0].texts) - 1
 
 
 def test_a_replaced_leg_is_drawn_up_to_the_next_repair() -> None:

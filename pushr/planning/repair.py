@@ -287,7 +287,7 @@ def repair(
         kept = {r: replace(k, elapsed=k.elapsed + clearing[0].duration) for r, k in kept.items()}
     assignment = {w.robot: list(w.blocks) for w in state.robots}
     # As the first plan (pushr.planning.pipeline.plan_with_clearance): with the clearance, from the kept robots
-    # too; where there is no such plan, touching allowed, searched greedier.
+    # too; where there is no such plan, half of it, then touching allowed, searched greedier.
     attempts = [config]
     if config.clearance > 0.0:
         # Between the full clearance and none, half of it: the clearance also keeps the legs off the resting

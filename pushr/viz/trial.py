@@ -27,6 +27,7 @@ Import this module only where a picture is made: it loads matplotlib (Agg).
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -128,12 +129,12 @@ def trial_figure(result: TrialResult, car: CarParams | None = None) -> Figure:
                 ax.add_patch(Polygon(corners, closed=True, fc=color, ec="k", lw=1.0, zorder=7))
         robot_legend(ax, log.robots)
     repaired = _draw_repairs(ax, result, colors)
-    ax.set_title(
-        trial_title(result)
-        + "\nplanned: dashed, executed: solid; blocks at the end: squares, goals: circles"
-        + ("\nrepaired plans: dash-dot; repairs: o R<n> cause at the robot (x: no plan found)" if repaired else ""),
-        fontsize=8,
-    )
+    lines = [trial_title(result), "planned: dashed, executed: solid; blocks at the end: squares, goals: circles"]
+    if repaired:
+        lines.append("repaired plans: dash-dot; repairs: o R<n> cause at the robot (x: no plan found)")
+    # wrapped to the figure's width (a narrow arena's figure would cut the lines off at its edges)
+    chars = max(30, int(fig.get_figwidth() * 72.0 / (8.0 * 0.62)))  # 8 pt characters, ~0.62 em wide
+    ax.set_title("\n".join(textwrap.fill(line, chars) for line in lines), fontsize=8)
     return fig
 
 
