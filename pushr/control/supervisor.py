@@ -66,6 +66,8 @@ class RecoverySettings:
     edge_m: float = 0.1  # m: a block this far from the bumper's centre is near its end: re-approached, not pushed
     # on (a turn would swing it off the corner into the car's side)
     min_correction_m: float = 0.5  # m of push left, at least, to re-plan a push for a block off its path
+    crowded_m: float = 0.8  # m: a robot this close to another (centres) whose push-on is out of reach stays on its
+    # plan rather than back off mid-push into the other's way
     deliver_tol_m: float = 0.049  # m: a block farther than this from its goal after its push is pushed again
     reached_m: float = 0.02  # m: a block this close to its goal mid-push is delivered there ...
     receding_m: float = 0.005  # ... as is one within ``deliver_tol_m`` that has moved this much away from its goal
@@ -512,12 +514,12 @@ class Supervisor:
                         failure.leg == "push"
                         and block is not None
                         and block not in r.repush
-                        and cause != "block_off_path"
+                        and not (cause == "block_off_path" and self._crowded(i, robot_poses))
                     ):
                         # No push from here reaches the goal: back off and push it again, on a face towards it.
-                        # (Not for a block a little off its path, still on the bumper: its plan delivers it a few
-                        # centimetres off, judged at the push's end, where a re-push has room; backing off mid-push
-                        # brings a stopped car into the others' way.)
+                        # (Not for a block a little off its path, still on the bumper, with another robot close:
+                        # backing off mid-push would stop the car in that one's way.  It stays on its plan, which
+                        # delivers the block a few centimetres off, judged at the push's end.)
                         self._re_approach(r, block, cause)
                         state = self._work(t, robot_poses, block_poses)
                         attempts = [(scope, robots, config)]
@@ -591,6 +593,11 @@ class Supervisor:
         for k, seg in enumerate(r.pushes):
             if seg.block == block:
                 r.judged.add(k)  # its planned push is over: the re-push replaces it
+
+    def _crowded(self, i: int, robot_poses: NDArray[np.float64]) -> bool:
+        """Whether another robot is within ``crowded_m`` of robot i (centre to centre)."""
+        gaps = np.hypot(*(np.delete(robot_poses, i, axis=0)[:, :2] - robot_poses[i, :2]).T)
+        return bool(len(gaps)) and float(gaps.min()) < self.settings.crowded_m
 
     def _goal_ahead(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
         """Whether a straight push on from ``pose`` brings the block at ``xy`` onto its goal: the goal ahead of
