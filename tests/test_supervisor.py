@@ -197,47 +197,36 @@ def test_a_block_pushed_past_its_goal_is_judged_at_once_not_pushed_on(one_push: 
     assert t < end - 0.2  # before its plan's end
 
 
-def _turned_off_its_path(scenario: Scenario, plans: list[RobotPlan], others: np.ndarray) -> Supervisor:
-    """A supervisor that saw robot 0 push as planned until 0.9 m before the goal, then turned 0.4 rad off its
-    path with its block 3 cm off centre: no push from there reaches the goal (the heading is out of reach)."""
-    plan = plans[0]
-    supervisor = Supervisor(scenario, plans, CONFIG, _Recorder, 100.0)
+def _turned_off_its_path(scenario: Scenario, plan: RobotPlan) -> Supervisor:
+    """A supervisor that saw the robot push as planned until 1.8 m before the goal, then stand turned 0.8 rad
+    off its path for 3 s with its block 3 cm off centre: no push from there reaches the goal (out of reach)."""
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
     start, end = _push_times(plan)
-    t_turned = end - 0.9 / CAR.v_max
+    t_turned = end - 1.8 / CAR.v_max
     for t in np.arange(0.0, t_turned, 0.02):
         pose = _at(plan, t)
         block = _on_bumper(pose) if t >= start else np.array([[1.5, 1.5, 0.0]])
-        supervisor(float(t), np.vstack([pose[None], others]), block)
-    pose = _at(plan, t_turned) + np.array([0.0, 0.0, 0.4])
-    supervisor(float(t_turned), np.vstack([pose[None], others]), _on_bumper(pose, lateral=0.03))
+        supervisor(float(t), pose[None], block)
+    pose = _at(plan, t_turned) + np.array([0.0, 0.0, 0.8])
+    for t in np.arange(t_turned, t_turned + 3.0, 0.02):
+        if supervisor(float(t), pose[None], _on_bumper(pose, lateral=0.03)):
+            break
     return supervisor
 
 
-def test_a_push_on_out_of_reach_backs_off_unless_another_robot_is_close(
-    one_push: tuple[Scenario, RobotPlan],
-) -> None:
+def test_a_push_on_out_of_reach_stays_on_its_plan_once_then_backs_off(one_push: tuple[Scenario, RobotPlan]) -> None:
     scenario, plan = one_push
-    alone = _turned_off_its_path(scenario, [plan], np.zeros((0, 3)))
-    repair = alone.repairs[-1]
-    assert (repair.cause, repair.ok) == ("block_off_path", True)
-    assert repair.plans["r"].phases[:2] == ("backoff", "backoff")  # it backs off and pushes the block again
-    # the same with a second robot standing 0.6 m to its side (within crowded_m = 0.8 m): it stays on its plan
-    x, y, _ = _at(plan, _push_times(plan)[1] - 0.9 / CAR.v_max)
-    here = np.array([[x, y + 0.6, 0.0]])
-    two = Scenario(
-        scenario.name,
-        scenario.workspace,
-        (*scenario.robots, Robot("q", Pose(*here[0]))),
-        scenario.blocks,
-        scenario.assignment,
-    )
-    standing = replace(plan, robot="q", times=np.array([0.0, 0.5]), poses=np.repeat(here, 2, axis=0))
-    standing = replace(standing, phases=("wait", "wait"), blocks=(None, None))
-    crowded = _turned_off_its_path(two, [plan, standing], here)
-    repair = crowded.repairs[-1]
-    assert (repair.cause, repair.ok, repair.plans) == ("block_off_path", False, {})
-    assert "no push from here reaches the goal" in repair.detail
-    assert crowded.robots[0].repush == []  # its block is still its planned push's, judged at that push's end
+    supervisor = _turned_off_its_path(scenario, plan)
+    first, second = supervisor.repairs
+    # the first time it keeps its plan (which delivers the block a few centimetres off, judged at its end: a
+    # car backing off mid-push stops in the others' way) ...
+    assert (first.cause, first.ok, first.plans) == ("block_off_path", False, {})
+    assert "no push from here reaches the goal" in first.detail
+    # ... the second time the block is still off (it keeps sliding: the friction is lower than planned), it backs
+    # off and pushes the block again, one cooldown (1 s) later
+    assert (second.cause, second.ok) == ("block_off_path", True)
+    assert second.plans["r"].phases[:2] == ("backoff", "backoff")
+    assert second.time - first.time == pytest.approx(1.0, abs=0.021)
 
 
 def test_a_robot_that_stays_behind_its_plan_gets_a_new_one(one_push: tuple[Scenario, RobotPlan]) -> None:

@@ -66,8 +66,6 @@ class RecoverySettings:
     edge_m: float = 0.1  # m: a block this far from the bumper's centre is near its end: re-approached, not pushed
     # on (a turn would swing it off the corner into the car's side)
     min_correction_m: float = 0.5  # m of push left, at least, to re-plan a push for a block off its path
-    crowded_m: float = 0.8  # m: a robot this close to another (centres) whose push-on is out of reach stays on its
-    # plan rather than back off mid-push into the other's way
     deliver_tol_m: float = 0.049  # m: a block farther than this from its goal after its push is pushed again
     reached_m: float = 0.02  # m: a block this close to its goal mid-push is delivered there ...
     receding_m: float = 0.005  # ... as is one within ``deliver_tol_m`` that has moved this much away from its goal
@@ -208,6 +206,7 @@ class Supervisor:
         self.attempts: dict[str, int] = {}  # re-pushes per block
         self.corrections: dict[str, int] = {}  # pushes re-planned per block for being off its path
         self.losses: dict[str, int] = {}  # times each block was lost from a bumper
+        self.out_of_reach: dict[str, int] = {}  # times a push-on of each block off its path was out of reach
         self.owner = {seg.block: i for i, r in enumerate(self.robots) for seg in r.pushes if seg.block is not None}
         self.repairs: list[Repair] = []
         self._history: list[tuple[float, NDArray[np.float64]]] = []  # (t, robot poses) over the last still_s
@@ -514,7 +513,7 @@ class Supervisor:
                         failure.leg == "push"
                         and block is not None
                         and block not in r.repush
-                        and not (cause == "block_off_path" and self._crowded(i, robot_poses))
+                        and not (cause == "block_off_path" and self._first_out_of_reach(block))
                     ):
                         # No push from here reaches the goal: back off and push it again, on a face towards it.
                         # (Not for a block a little off its path, still on the bumper, with another robot close:
@@ -594,10 +593,10 @@ class Supervisor:
             if seg.block == block:
                 r.judged.add(k)  # its planned push is over: the re-push replaces it
 
-    def _crowded(self, i: int, robot_poses: NDArray[np.float64]) -> bool:
-        """Whether another robot is within ``crowded_m`` of robot i (centre to centre)."""
-        gaps = np.hypot(*(np.delete(robot_poses, i, axis=0)[:, :2] - robot_poses[i, :2]).T)
-        return bool(len(gaps)) and float(gaps.min()) < self.settings.crowded_m
+    def _first_out_of_reach(self, block: str) -> bool:
+        """Whether this is the first time a push-on of ``block`` is out of reach (counted)."""
+        self.out_of_reach[block] = self.out_of_reach.get(block, 0) + 1
+        return self.out_of_reach[block] == 1
 
     def _goal_ahead(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
         """Whether a straight push on from ``pose`` brings the block at ``xy`` onto its goal: the goal ahead of
