@@ -128,6 +128,28 @@ def test_a_block_off_the_bumper_mid_push_is_re_approached_from_where_it_lies(
     assert supervisor.finish_times()[0] == pytest.approx(repair.time + new.duration + 2.0)
 
 
+def test_a_block_beside_the_bumpers_corner_is_lost_at_once(one_push: tuple[Scenario, RobotPlan]) -> None:
+    # Nudged sideways past the bumper's corner (0.19 m off centre: the bumper's half-width and the block's half
+    # size are 0.175 m), the block lies by the car's side, where a turn sweeps into it: it is lost at once, not
+    # after the lost_after_s = 0.5 s a block ahead of the bumper gets to re-seat.
+    scenario, plan = one_push
+    start, end = _push_times(plan)
+    t_mid = 0.5 * (start + end)
+    for lateral, expected in ((0.19, 0.0), (0.0, 0.5)):
+        supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+        t = 0.0
+        while not supervisor.repairs and t < t_mid + 1.0:
+            pose = _at(plan, min(t, t_mid))
+            if t < t_mid:
+                block = _on_bumper(pose) if t >= start else np.array([[1.5, 1.5, 0.0]])
+            else:  # beside the corner, or 0.1 m ahead of the bumper (the car stopped, the block slid on)
+                block = _on_bumper(pose, lateral) + (0.0 if lateral else 0.1) * np.array([[1.0, 0.0, 0.0]])
+            supervisor(t, pose[None], block)
+            t = round(t + 0.02, 10)
+        assert supervisor.repairs[0].cause == "block_lost"
+        assert supervisor.repairs[0].time - t_mid == pytest.approx(expected, abs=0.021)
+
+
 def test_a_push_that_ends_short_of_the_goal_is_pushed_on(one_push: tuple[Scenario, RobotPlan]) -> None:
     scenario, plan = one_push
     supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)

@@ -258,6 +258,16 @@ class Supervisor:
         half = 0.5 * (car.width + self.sizes[block])
         return (reach - 0.12 <= along <= reach + 0.06) and abs(lateral) < half - 0.01, lateral
 
+    def _beside(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
+        """Whether the block at ``xy`` lies beside the front of the car at ``pose``: past the bumper's corner
+        (not on it), within ``near_m`` of the car's side."""
+        car, size = self.config.car, self.sizes[block]
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        half = 0.5 * (car.width + size)
+        return 0.0 <= along <= car.front + size and half - 0.01 <= abs(lateral) <= half + self.settings.near_m
+
     def _close(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
         """Whether the block at ``xy`` is within ``near_m`` of the car at ``pose`` (on its bumper or beside it)."""
         car, half = self.config.car, 0.5 * self.sizes[block] + self.settings.near_m
@@ -301,7 +311,10 @@ class Supervisor:
                 if t_start + 0.5 <= tau < t_end:  # pushing by the plan's clock (past the contact)
                     if not on:
                         since = self.off_bumper_since.setdefault(seg.block, t)
-                        if t - since >= st.lost_after_s and ready("block_lost"):
+                        # beside the bumper's corner, by the car's side: lost at once (a turn sweeps the side
+                        # into it well within lost_after_s), not after the wait for a block that may re-seat
+                        beside = self._beside(pose, seg.block, block_poses[j, :2])
+                        if (beside or t - since >= st.lost_after_s) and ready("block_lost"):
                             return ("block_lost", i, seg.block)
                     else:
                         self.off_bumper_since.pop(seg.block, None)
