@@ -251,9 +251,7 @@ class Supervisor:
     def _on_bumper(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> tuple[bool, float]:
         """Whether the block at ``xy`` is on the bumper of the car at ``pose``, and its lateral offset (m, +y)."""
         car = self.config.car
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
-        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        along, lateral = _in_car_frame(pose, xy)
         reach = car.axle_to_block(self.sizes[block])
         half = 0.5 * (car.width + self.sizes[block])
         return (reach - 0.12 <= along <= reach + 0.06) and abs(lateral) < half - 0.01, lateral
@@ -262,18 +260,14 @@ class Supervisor:
         """Whether the block at ``xy`` lies beside the front of the car at ``pose``: past the bumper's corner
         (not on it), within ``near_m`` of the car's side."""
         car, size = self.config.car, self.sizes[block]
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
-        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        along, lateral = _in_car_frame(pose, xy)
         half = 0.5 * (car.width + size)
         return 0.0 <= along <= car.front + size and half - 0.01 <= abs(lateral) <= half + self.settings.near_m
 
     def _close(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
         """Whether the block at ``xy`` is within ``near_m`` of the car at ``pose`` (on its bumper or beside it)."""
         car, half = self.config.car, 0.5 * self.sizes[block] + self.settings.near_m
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        dx, dy = xy[0] - pose[0], xy[1] - pose[1]
-        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        along, lateral = _in_car_frame(pose, xy)
         return -car.rear_overhang - half <= along <= car.front + half and abs(lateral) <= 0.5 * car.width + half
 
     def _trouble(
@@ -615,9 +609,7 @@ class Supervisor:
         """Whether a straight push on from ``pose`` brings the block at ``xy`` onto its goal: the goal ahead of
         the block along the car's heading, less than half the delivery tolerance to the side."""
         goal = self.goals[self.block_ids.index(block)]
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        dx, dy = goal[0] - xy[0], goal[1] - xy[1]
-        along, lateral = c * dx + s * dy, -s * dx + c * dy
+        along, lateral = _in_car_frame((xy[0], xy[1], pose[2]), goal)
         return along > 0.0 and abs(lateral) < 0.5 * self.settings.deliver_tol_m
 
     def _hold_off(self, t: float, i: int, cause: str) -> None:
@@ -668,6 +660,15 @@ class Supervisor:
             )
         )
         return out
+
+
+def _in_car_frame(
+    pose: Sequence[float] | NDArray[np.float64], xy: Sequence[float] | NDArray[np.float64]
+) -> tuple[float, float]:
+    """The point ``xy`` (world, m) in the frame of ``pose`` (x, y, yaw): (ahead along its heading, to its left)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+    return c * dx + s * dy, -s * dx + c * dy
 
 
 def _with_work(state: WorkState, work: RobotWork) -> WorkState:
