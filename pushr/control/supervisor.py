@@ -92,6 +92,10 @@ class RecoverySettings:
     slip_factor: float = 0.85  # ... times this for every time its block slid off its path (the friction is lower
     loss_factor: float = 0.6  # than planned for) and this for every time it was lost: pushes that turn less
     short_run_in_m: float = 0.1  # m: the run-in where the longer one's pre-contact pose is outside the arena
+    off_axis_deg: tuple[float, ...] = (10.0, 20.0, 30.0)  # degrees off the straight push a re-push may turn where
+    # the straight one has no room even with the short run-in (the car would stand outside the arena) ...
+    off_axis_residual_m: float = 0.03  # ... as long as it brings the block this close to its goal (the nearest
+    # point of its line), and closer than it is
 
     def planner(self, config: PlannerConfig) -> PlannerConfig:
         """The trial's planner settings as a repair uses them."""
@@ -207,6 +211,8 @@ class Supervisor:
         self.corrections: dict[str, int] = {}  # pushes re-planned per block for being off its path
         self.losses: dict[str, int] = {}  # times each block was lost from a bumper
         self.out_of_reach: dict[str, int] = {}  # times a push-on of each block off its path was out of reach
+        self.push_headings: dict[str, float] = {}  # block -> the off-axis heading (rad) of its re-push
+        self.off_axis_tried: dict[str, int] = {}  # block -> off-axis headings tried for its re-push now
         self.owner = {seg.block: i for i, r in enumerate(self.robots) for seg in r.pushes if seg.block is not None}
         self.repairs: list[Repair] = []
         self._history: list[tuple[float, NDArray[np.float64]]] = []  # (t, robot poses) over the last still_s
@@ -424,7 +430,7 @@ class Supervisor:
                 )
             )
         poses = {b: (float(p[0]), float(p[1]), float(p[2])) for b, p in zip(self.block_ids, block_poses, strict=True)}
-        return WorkState(tuple(works), poses)
+        return WorkState(tuple(works), poses, dict(self.push_headings))
 
     def _repair(
         self,
@@ -456,6 +462,9 @@ class Supervisor:
                 self._hold_off(t, i, cause)
                 return {}
             if cause in ("block_lost", "block_missed", "block_knocked"):
+                if block not in r.repush:  # judged anew where it lies now (not a retry): straight at its goal first
+                    self.push_headings.pop(block, None)
+                    self.off_axis_tried.pop(block, None)
                 self._re_approach(r, block, cause)
             elif cause == "block_off_path":
                 _, lateral = self._on_bumper(robot_poses[i], block, block_poses[self.block_ids.index(block), :2])
@@ -516,6 +525,18 @@ class Supervisor:
                         gave_up = True  # no room to push it from: retrying cannot help while it lies there
                     if "arena" in failure.reason and config.run_in > st.short_run_in_m:  # room for a shorter run-in
                         attempts = [(scope, robots, replace(config, run_in=st.short_run_in_m))]
+                    elif gave_up and block is not None and self._off_axis(block, block_poses):  # or a turned push
+                        gave_up = False
+                        state = self._work(t, robot_poses, block_poses)
+                        attempts = [(scope, robots, config)]
+                    elif (
+                        failure.leg == "push"
+                        and block is not None
+                        and block not in r.repush
+                        and config.steer_push < self.repair_config.steer_push
+                    ):
+                        # Out of reach at the gentler turns of a block that slid: a sharper push on beats none
+                        attempts = [(scope, robots, replace(config, steer_push=self.repair_config.steer_push))]
                     elif (
                         failure.leg == "push"
                         and block is not None
@@ -599,6 +620,25 @@ class Supervisor:
         for k, seg in enumerate(r.pushes):
             if seg.block == block:
                 r.judged.add(k)  # its planned push is over: the re-push replaces it
+
+    def _off_axis(self, block: str, block_poses: NDArray[np.float64]) -> bool:
+        """Set the next off-axis heading for ``block``'s re-push (``off_axis_deg``, nearest the straight push
+        first, each side): one whose line passes within ``off_axis_residual_m`` of the goal, closer than the
+        block is now.  False when none is left."""
+        st = self.settings
+        j = self.block_ids.index(block)
+        xy, goal = block_poses[j, :2], self.goals[j]
+        error = float(np.hypot(*(goal - xy)))
+        straight = math.atan2(goal[1] - xy[1], goal[0] - xy[0])
+        offsets = [sign * math.radians(d) for d in st.off_axis_deg for sign in (1.0, -1.0)]
+        while (k := self.off_axis_tried.get(block, 0)) < len(offsets):
+            self.off_axis_tried[block] = k + 1
+            residual = error * abs(math.sin(offsets[k]))
+            if residual <= min(st.off_axis_residual_m, 0.9 * error):
+                self.push_headings[block] = straight + offsets[k]
+                return True
+        self.push_headings.pop(block, None)
+        return False
 
     def _first_out_of_reach(self, block: str) -> bool:
         """Whether this is the first time a push-on of ``block`` is out of reach (counted)."""

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -70,10 +70,15 @@ class RobotWork:
 
 @dataclass(frozen=True)
 class WorkState:
-    """The rearrangement at one instant: every robot's work and every block's observed pose ``(x, y, yaw)``."""
+    """The rearrangement at one instant: every robot's work and every block's observed pose ``(x, y, yaw)``.
+
+    ``push_headings``: for a block to be approached, the heading (rad, world frame) to push it at where that is
+    not straight at its goal (a straight push has no room: by a wall, the car would stand outside the arena);
+    it is then pushed to the point of that line nearest its goal (:func:`push_aim`)."""
 
     robots: tuple[RobotWork, ...]
     block_poses: Mapping[str, tuple[float, float, float]]
+    push_headings: Mapping[str, float] = field(default_factory=dict)
 
     def work(self, robot: str) -> RobotWork:
         return next(w for w in self.robots if w.robot == robot)
@@ -101,13 +106,22 @@ def straight_heading(block: tuple[float, float] | Sequence[float], goal: tuple[f
     return math.atan2(goal[1] - block[1], goal[0] - block[0])
 
 
+def push_aim(block: Sequence[float], goal: Sequence[float], heading: float) -> tuple[float, float]:
+    """Where a straight push of the block at ``block`` (x, y; m) at ``heading`` (rad) comes nearest ``goal``: the
+    goal's projection on that line, ahead of the block (the block itself when the goal is behind it)."""
+    c, s = math.cos(heading), math.sin(heading)
+    ahead = max(0.0, (goal[0] - block[0]) * c + (goal[1] - block[1]) * s)
+    return (block[0] + ahead * c, block[1] + ahead * s)
+
+
 def state_scenario(scenario: Scenario, state: WorkState) -> Scenario:
     """``scenario`` as it stands in ``state`` (module docstring); its fixed assignment is the work left.
 
     A block to be approached is pushed straight at its goal, whatever its yaw (a bumper meeting a turned block
     turns it flush), and delivered heading that way (only the block's position counts: no turn to the scenario's
-    delivery heading, for which a short push has no room).  A block on a bumper that continues its push keeps
-    its goal."""
+    delivery heading, for which a short push has no room) -- or, where ``state.push_headings`` gives it another
+    heading, pushed at that heading to the point nearest its goal, which becomes its goal here.  A block on a
+    bumper that continues its push keeps its goal."""
     robots = tuple(Robot(w.robot, Pose(*w.pose)) for w in state.robots)
     carried = {w.blocks[0] for w in state.robots if w.pushing and w.blocks}
     blocks = []
@@ -115,6 +129,10 @@ def state_scenario(scenario: Scenario, state: WorkState) -> Scenario:
         x, y, _ = state.block_poses[b.id]
         if b.id in carried:
             blocks.append(replace(b, start=(x, y)))
+            continue
+        if b.id in state.push_headings:
+            heading = state.push_headings[b.id]
+            blocks.append(Block(b.id, (x, y), push_aim((x, y), b.goal, heading), heading, heading, b.size))
             continue
         heading = straight_heading((x, y), b.goal)
         blocks.append(Block(b.id, (x, y), b.goal, heading, heading, b.size))
@@ -298,23 +316,36 @@ def repair(
         attempts.append(replace(config, clearance=0.0, heuristic_weight=greedy))
     deadline = started + time_limit
     for k, attempt in enumerate(attempts):
+        # The clearance is kept from the arena's edge too: a repair's legs run by walls (a block pushed on
+        # along one, a re-approach from its side), and a car tracked a few centimetres off a leg that grazes
+        # the edge leaves the arena.
+        inner = within_margin(now, attempt.clearance)
         fixed = [c for plan in kept.values() for c in kept_occupancy(plan, attempt, sizes)]
-        specs = work_specs(now, state, attempt)
+        specs = work_specs(inner, state, attempt)
         left = max(deadline - time.perf_counter(), 1e-3)
         try:
             result = plan_scenario(
-                now, assignment, attempt, "joint", left, specs=specs, fixed=fixed, strict_deadline=True
+                inner, assignment, attempt, "joint", left, specs=specs, fixed=fixed, strict_deadline=True
             )
             break
         except PlanningFailed as exc:
             outside = exc.failure is not None and exc.failure.before_search and "arena" in exc.failure.reason
-            if k == len(attempts) - 1 or outside:  # no clearance brings a pose back into the arena
+            if k == len(attempts) - 1 or (outside and attempt.clearance == 0.0):  # no smaller margin is left
                 raise
     plans = {robot: robot_plan_of(traj, now, config) for robot, traj in result.trajectories.items()}
     if clearing is not None:
         robot = clearing[0].robot
         plans[robot] = _after(clearing[0], plans[robot])
     return Repaired(plans, time.perf_counter() - started, attempt.clearance)
+
+
+def within_margin(scenario: Scenario, margin: float) -> Scenario:
+    """``scenario`` with its arena shrunk by ``margin`` (m) on every side (itself for a margin of 0)."""
+    if margin <= 0.0:
+        return scenario
+    a = scenario.workspace.arena
+    arena = replace(a, xmin=a.xmin + margin, ymin=a.ymin + margin, xmax=a.xmax - margin, ymax=a.ymax - margin)
+    return replace(scenario, workspace=replace(scenario.workspace, arena=arena))
 
 
 def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[RobotPlan, ...] | None:
