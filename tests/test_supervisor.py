@@ -18,12 +18,10 @@ from pushr.models.pose import Pose
 from pushr.models.scenario import Block, Robot, Scenario
 from pushr.models.scenario_io import load_scenario
 from pushr.models.workspace import Rect, Workspace
-from pushr.planning.clcbs import PlanningFailed
 from pushr.planning.model import PlannerConfig
 from pushr.planning.pipeline import plan_with_clearance
 from pushr.planning.plan import RobotPlan
 from pushr.planning.plan_file import plan_from_result
-from pushr.planning.repair import RobotWork, WorkState, repair
 from pushr.sim.executor import execute
 from pushr.sim.faults import parse_fault
 from pushr.sim.plant import KinematicPlant, PlantNoise
@@ -221,10 +219,9 @@ def test_a_block_pushed_past_its_goal_is_judged_at_once_not_pushed_on(one_push: 
     assert t < end - 0.2  # before its plan's end
 
 
-def _turned_off_its_path(scenario: Scenario, plan: RobotPlan, turn: float = 1.2) -> Supervisor:
-    """A supervisor that saw the robot push as planned until 1.8 m before the goal, then stand turned ``turn``
-    rad off its path for 3 s with its block 3 cm off centre: at 1.2 rad no push from there reaches the goal (out
-    of reach)."""
+def _turned_off_its_path(scenario: Scenario, plan: RobotPlan) -> Supervisor:
+    """A supervisor that saw the robot push as planned until 1.8 m before the goal, then stand turned 0.8 rad
+    off its path for 3 s with its block 3 cm off centre: no push from there reaches the goal (out of reach)."""
     supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
     start, end = _push_times(plan)
     t_turned = end - 1.8 / CAR.v_max
@@ -232,7 +229,7 @@ def _turned_off_its_path(scenario: Scenario, plan: RobotPlan, turn: float = 1.2)
         pose = _at(plan, t)
         block = _on_bumper(pose) if t >= start else np.array([[1.5, 1.5, 0.0]])
         supervisor(float(t), pose[None], block)
-    pose = _at(plan, t_turned) + np.array([0.0, 0.0, turn])
+    pose = _at(plan, t_turned) + np.array([0.0, 0.0, 0.8])
     for t in np.arange(t_turned, t_turned + 3.0, 0.02):
         if supervisor(float(t), pose[None], _on_bumper(pose, lateral=0.03)):
             break
@@ -252,28 +249,6 @@ def test_a_push_on_out_of_reach_stays_on_its_plan_once_then_backs_off(one_push: 
     assert (second.cause, second.ok) == ("block_off_path", True)
     assert second.plans["r"].phases[:2] == ("backoff", "backoff")
     assert second.time - first.time == pytest.approx(1.0, abs=0.021)
-
-
-def test_a_push_on_out_of_reach_at_the_gentler_turns_is_planned_at_the_sharper(
-    one_push: tuple[Scenario, RobotPlan],
-) -> None:
-    # 0.8 rad off its path, out of reach at the turns a repair of a block that slid keeps to (0.85 x its limit),
-    # within reach at the repair's full pushing limit: that push on beats backing off mid-push
-    scenario, plan = one_push
-    supervisor = _turned_off_its_path(scenario, plan, turn=0.8)
-    first = supervisor.repairs[0]
-    assert (first.cause, first.ok) == ("block_off_path", True)
-    assert first.plans["r"].phases[0] == "push"
-    _, end = _push_times(plan)
-    pose = _at(plan, end - 1.8 / CAR.v_max) + np.array([0.0, 0.0, 0.8])
-    block = _on_bumper(pose, lateral=0.03)[0]
-    work = RobotWork("r", (pose[0], pose[1], pose[2]), ("b",), True, 0.03, float(plan.poses[-1, 2]))
-    state = WorkState((work,), {"b": (block[0], block[1], block[2])})
-    full = supervisor.repair_config
-    gentler = replace(full, steer_push=0.85 * full.push_steer)
-    with pytest.raises(PlanningFailed, match="no push from here reaches the goal"):
-        repair(scenario, state, gentler, ["r"])
-    assert repair(scenario, state, full, ["r"]).plans["r"].phases[0] == "push"
 
 
 def test_a_robot_that_stays_behind_its_plan_gets_a_new_one(one_push: tuple[Scenario, RobotPlan]) -> None:

@@ -533,14 +533,6 @@ class Supervisor:
                         failure.leg == "push"
                         and block is not None
                         and block not in r.repush
-                        and config.steer_push < self.repair_config.steer_push
-                    ):
-                        # Out of reach at the gentler turns of a block that slid: a sharper push on beats none
-                        attempts = [(scope, robots, replace(config, steer_push=self.repair_config.steer_push))]
-                    elif (
-                        failure.leg == "push"
-                        and block is not None
-                        and block not in r.repush
                         and not (cause == "block_off_path" and self._first_out_of_reach(block))
                     ):
                         # No push from here reaches the goal: back off and push it again, on a face towards it.
