@@ -43,6 +43,7 @@ import threading
 import time
 import uuid
 from collections.abc import Callable, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -58,7 +59,7 @@ from hardware_io.vesc.fake import FakeVesc
 from hardware_io.vesc.link import VescDriver, VescLink
 from pushr.control.base import Command, Diagnostics, Observation
 from pushr.control.factory import controller_spec
-from pushr.control.supervisor import RecoverySettings, Supervisor
+from pushr.control.supervisor import RecoverySettings, Repair, Supervisor
 from pushr.metrics.evaluate import TrialEvaluation, evaluate, never_ran
 from pushr.metrics.row import trial_row
 from pushr.models.car import CarParams
@@ -152,6 +153,8 @@ class LabCoordinator:
         # the supervisor repairs the plan from motion capture (a controller that tracks the plan's time only)
         self.recovery = recovery and controller_spec(system.controller).tracks_time
         self.recovery_settings = recovery_settings
+        # the supervisor's checks in the monitor's thread (a monitor on a virtual clock) instead of beside it
+        self.inline_supervisor = False
 
     def _read(self, timeout: float = 0.02) -> float:
         """Take in the newest frame (waiting up to ``timeout`` s for one) and the robots' messages; the time
@@ -306,12 +309,52 @@ class LabCoordinator:
         repaired plan goes to its robot as a ``plan`` message of this trial (:class:`RepairLink`), and the time
         limit and the robots' finish follow the repaired plans."""
         scenario = self.scenario
-        sizes = np.array([b.size for b in scenario.blocks], dtype=float)
         car = plans[0].car
         checker = CollisionChecker.for_scenario(scenario, car)
         limit = time_limit(max(p.duration for p in plans))
         link = RepairLink(self, trial_id, plan) if supervisor is not None and plan is not None else None
-        times, poses, blocks = [], [], []
+        beside = None
+        if supervisor is not None and link is not None:
+            beside = BesideMonitor(supervisor, inline=self.inline_supervisor)
+        with beside or contextlib.nullcontext():  # a check under way is waited for after the robots are stopped
+            times, poses, blocks, end_reason, detail = self._follow(trial_id, t0, limit, checker, car, beside, link)
+            self._abort("trial over" if end_reason == "finished" else end_reason)
+        times_a = np.array(times)
+        poses_a = np.array(poses).reshape(-1, len(self.robots), 3)
+        blocks_a = np.array(blocks).reshape(-1, len(self.blocks), 3)
+        # what each robot last reported (its status comes five times a second: the last periods may be missing)
+        statuses = {r: s.get("statuses") or {} for r, s in self.status.items() if s.get("trial") == trial_id}
+        evaluation = evaluate(
+            times_a,
+            poses_a,
+            blocks_a,
+            scenario.blocks,
+            plans=plans,
+            timed_plans=True,
+            end_reason=end_reason,
+            end_detail=detail,
+        )
+        repairs = [r.as_dict() for r in supervisor.repairs] if supervisor is not None else []
+        row = self._row(base, started, evaluation, statuses, repairs)
+        return LabTrial(row, times_a, poses_a, blocks_a)
+
+    def _follow(
+        self,
+        trial_id: str,
+        t0: float,
+        limit: float,
+        checker: CollisionChecker,
+        car: CarParams,
+        beside: BesideMonitor | None,
+        link: RepairLink | None,
+    ) -> tuple[list[float], list[np.ndarray], list[np.ndarray], str, str]:
+        """The monitor's loop (:meth:`_monitor`): the times, robot and block poses it saw, and why it ended (the
+        end reason and its detail)."""
+        supervisor = beside.supervisor if beside is not None else None
+        sizes = np.array([b.size for b in self.scenario.blocks], dtype=float)
+        times: list[float] = []
+        poses: list[np.ndarray] = []
+        blocks: list[np.ndarray] = []
         end_reason, detail = "time limit", ""
         # Paced at RATE_HZ: a source that never waits (the fake lab's simulated motion capture gives a frame per
         # call) would otherwise spin this loop at hundreds of hertz, taking the CPU and the interpreter lock from
@@ -342,9 +385,9 @@ class LabCoordinator:
                 if failure is not None:
                     end_reason, detail = failure.kind, failure.detail
                     break
-                if supervisor is not None and link is not None:
-                    if supervisor(t, robot_poses, block_poses):  # a repair: its plans to their robots
-                        repair = supervisor.repairs[-1]
+                if beside is not None and link is not None:
+                    repair = beside.check(t, robot_poses, block_poses)
+                    if repair is not None:  # a repair: its plans to their robots
                         link.send(repair.time, repair.plans)
                         self.log(f"{t:.2f} s: repair ({repair.cause}) of {', '.join(repair.replanned)}")
                     late = link.resend(self.status)
@@ -371,25 +414,7 @@ class LabCoordinator:
             ):
                 end_reason = "finished"
                 break
-        self._abort("trial over" if end_reason == "finished" else end_reason)
-        times_a = np.array(times)
-        poses_a = np.array(poses).reshape(-1, len(self.robots), 3)
-        blocks_a = np.array(blocks).reshape(-1, len(self.blocks), 3)
-        # what each robot last reported (its status comes five times a second: the last periods may be missing)
-        statuses = {r: s.get("statuses") or {} for r, s in self.status.items() if s.get("trial") == trial_id}
-        evaluation = evaluate(
-            times_a,
-            poses_a,
-            blocks_a,
-            scenario.blocks,
-            plans=plans,
-            timed_plans=True,
-            end_reason=end_reason,
-            end_detail=detail,
-        )
-        repairs = [r.as_dict() for r in supervisor.repairs] if supervisor is not None else []
-        row = self._row(base, started, evaluation, statuses, repairs)
-        return LabTrial(row, times_a, poses_a, blocks_a)
+        return times, poses, blocks, end_reason, detail
 
     def _abort(self, reason: str) -> None:
         for _ in range(5):
@@ -421,6 +446,45 @@ class OnRobot:
 
     def __call__(self, obs: Observation) -> Command:
         raise RuntimeError(f"the {self.name} controller of a lab robot runs on the robot, not on the coordinator")
+
+
+class BesideMonitor:
+    """The supervisor checked beside the monitor, in a thread of its own: a check that plans a repair (up to the
+    supervisor's ``planning_time_limit``) leaves the monitor's collision checks, status and time limit at 50 Hz
+    meanwhile, as the robots keep driving their plans.  One check at a time, each on the poses of the period it
+    was handed; its repair is handed back at the first period after it is done.  An exception in a check is
+    raised in the monitor.  ``inline``: every check in the monitor's own thread, its repair handed back at once
+    (for a monitor on a virtual clock, on which planning takes no time)."""
+
+    def __init__(self, supervisor: Supervisor, inline: bool = False) -> None:
+        self.supervisor = supervisor
+        self.inline = inline
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pushr-supervisor")
+        self._running: Future[bool] | None = None
+
+    def _check(self, t: float, robot_poses: np.ndarray, block_poses: np.ndarray) -> bool:
+        return bool(self.supervisor(t, robot_poses, block_poses))
+
+    def check(self, t: float, robot_poses: np.ndarray, block_poses: np.ndarray) -> Repair | None:
+        """The repair a finished check made (None: none, or the check is still running); the supervisor is
+        handed these poses (``t`` s on the trial clock; robots ``(n, 3)``, blocks ``(m, 3)``) when it is free."""
+        if self.inline:
+            return self.supervisor.repairs[-1] if self._check(t, robot_poses, block_poses) else None
+        repair = None
+        if self._running is not None and self._running.done():
+            if self._running.result():
+                repair = self.supervisor.repairs[-1]
+            self._running = None
+        if self._running is None:
+            self._running = self._pool.submit(self._check, t, robot_poses.copy(), block_poses.copy())
+        return repair
+
+    def __enter__(self) -> BesideMonitor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Wait for the check under way (a repair it makes comes too late: the trial is over) and stop."""
+        self._pool.shutdown(wait=True)
 
 
 class RepairLink:

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from hardware_io.messages import RobotBus
@@ -71,7 +71,7 @@ class RobotNode:
                 try:
                     whole = Plan.from_dict(m.body.get("plan"))  # validated here: a robot runs no unchecked plan
                     plan = whole.robot_plan(self.loop.robot)
-                    controller = _controller(m.body, plan)
+                    controller = _controller(m.body, plan, whole.arena)
                     others = [whole.start_pose(r) for r in whole.paths if r != plan.robot]
                 except (KeyError, TypeError, ValueError, FieldError) as exc:
                     self.bus.send_status({"trial": trial, "state": "stopped", "reason": f"bad plan: {exc}"})
@@ -103,7 +103,7 @@ class RobotNode:
             whole = Plan.from_dict(body.get("plan"))
             plan = whole.robot_plan(self.loop.robot)
             start = float(body["plan_start"])
-            controller = _controller(body, plan)
+            controller = _controller(body, plan, whole.arena)
         except (KeyError, TypeError, ValueError, FieldError) as exc:  # the car stops: the others' plans assume it
             self.refused = f"bad repaired plan: {exc}"
             self.loop.abort(self.refused)
@@ -180,8 +180,9 @@ def _revision(body: dict[str, Any]) -> int:
         return 0
 
 
-def _controller(body: Mapping[str, Any], plan: RobotPlan) -> Controller:
+def _controller(body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float]) -> Controller:
     """The controller a ``plan`` message asks for, on ``plan``: its kind and options, guarded against the other
-    robots (:class:`~pushr.control.guard.CollisionGuard`) where the message says so (a trial with recovery)."""
+    robots and the ``arena``'s edge (the plan's; :class:`~pushr.control.guard.CollisionGuard`) where the message
+    says so (a trial with recovery)."""
     controller = make_controller(str(body["controller"]), plan, None, body.get("options") or None)
-    return CollisionGuard(controller, plan) if body.get("guard") else controller
+    return CollisionGuard(controller, plan, arena=arena) if body.get("guard") else controller

@@ -139,3 +139,16 @@ def test_offset_boxes_match_corner_geometry(p: tuple[float, ...], q: tuple[float
     expected = np.stack([q[0] + c * body[:, 0] - s * body[:, 1], q[1] + s * body[:, 0] + c * body[:, 1]], -1)
     assert corners == pytest.approx(expected, abs=1e-12)
     assert placed[:2] == pytest.approx(expected.mean(axis=0), abs=1e-12)
+
+
+def test_arena_clearance_is_the_least_corner_distance_to_an_edge() -> None:
+    from pushr.models.footprint import arena_clearance
+
+    rect = (0.0, 0.0, 4.0, 2.0)
+    square = Footprint.square(0.2)
+    assert arena_clearance(square.place(np.array([1.0, 1.0, 0.0])), rect) == pytest.approx(0.9)
+    assert arena_clearance(square.place(np.array([3.95, 1.0, 0.0])), rect) == pytest.approx(-0.05)  # 5 cm out
+    # turned 45 degrees, its corner reaches 0.1 * sqrt(2) from its centre
+    turned = square.place(np.array([[1.0, 1.8, np.pi / 4], [1.0, 1.0, np.pi / 4]]))
+    assert arena_clearance(turned, rect) == pytest.approx([0.2 - 0.1 * np.sqrt(2), 1.0 - 0.1 * np.sqrt(2)])
+    assert (footprint_inside(turned, rect) == (arena_clearance(turned, rect) >= 0.0)).all()

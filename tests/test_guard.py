@@ -81,3 +81,48 @@ def test_a_lone_car_and_a_stopped_one_pass_through_untouched() -> None:
     guard = _guarded(0.25)
     assert guard(Observation(0.0, np.zeros(3), 0.0)) == Command(0.25, 0.0)
     assert _guarded(0.0)(_obs(0.5)) == Command(0.0, 0.0)
+
+
+def _walled(v: float, phase: str = "approach", steer: float = 0.0) -> CollisionGuard:
+    """Guarded against an arena whose edge is at x = 2 (and far away elsewhere)."""
+    return CollisionGuard(_Constant(Command(v, steer)), _plan(phase), SETTINGS, arena=(-5.0, -5.0, 2.0, 5.0))
+
+
+def _alone(x: float, yaw: float = 0.0) -> Observation:
+    return Observation(0.5, np.array([x, 0.0, yaw]), 0.0)
+
+
+# Heading at the edge x = 2, the car's front reaches ``front + TRAVEL`` (+ the block while it pushes) over the
+# horizon: it stops where that comes within the arena margin of the edge.
+WALL_REACH = CAR.front + TRAVEL + SETTINGS.arena_margin_m
+
+
+@pytest.mark.parametrize(
+    ("phase", "reach"), [("approach", WALL_REACH), ("push", WALL_REACH + 0.1)], ids=["bare", "pushing"]
+)
+def test_a_car_stops_where_its_horizon_would_bring_it_within_the_margin_of_the_arenas_edge(
+    phase: str, reach: float
+) -> None:
+    near, far = _walled(CAR.v_max, phase), _walled(CAR.v_max, phase)
+    assert near(_alone(2.0 - reach + 0.01)) == Command(0.0, 0.0)
+    assert far(_alone(2.0 - reach - 0.01)) == Command(CAR.v_max, 0.0)
+    assert (near.stops, far.stops) == (1, 0) and near.diagnostics.status == "guard"
+    # backing towards the edge: the rear overhang leads
+    back = 2.0 - (CAR.rear_overhang + TRAVEL + SETTINGS.arena_margin_m)
+    assert _walled(-CAR.v_max)(_alone(back + 0.01, np.pi)).v == 0.0
+    assert _walled(-CAR.v_max)(_alone(back - 0.01, np.pi)).v == -CAR.v_max
+
+
+def test_motion_away_from_the_arenas_edge_or_along_it_is_never_stopped() -> None:
+    flush = 2.0 - CAR.front  # the front on the edge
+    assert _walled(-CAR.v_max)(_alone(flush)).v == -CAR.v_max  # backing away
+    assert _walled(CAR.v_max)(_alone(flush)).v == 0.0
+    # along the edge, its side 5 mm from it (within the margin), not closing: driven on
+    along = Observation(0.5, np.array([0.0, 0.0, np.pi / 2]), 0.0)
+    side = CollisionGuard(
+        _Constant(Command(CAR.v_max, 0.0)),
+        _plan("approach"),
+        SETTINGS,
+        arena=(-5.0, -5.0, 0.5 * CAR.width + 0.005, 5.0),
+    )
+    assert side(along).v == CAR.v_max

@@ -4,6 +4,7 @@ pseudo-terminals, simulated motion capture, the real coordinator; the lab databa
 from __future__ import annotations
 
 import json
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,7 @@ import pytest
 from experiments.config import load_config
 from experiments.runner import run_group, versions
 from experiments.store import COLUMNS, ResultsStore
-from hardware_io.lab import FakeLab, LabCoordinator, LabError
+from hardware_io.lab import BesideMonitor, FakeLab, LabCoordinator, LabError
 from hardware_io.messages import CoordinatorBus
 from hardware_io.mocap.sources import SimulatedSource
 from hardware_io.node import RobotNode
@@ -593,6 +594,7 @@ def test_the_coordinator_sends_each_repaired_plan_until_its_robot_reports_it(mon
     source = SimulatedSource(lambda: poses, clock=lambda: clock.t)
     coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
     coordinator.status = status
+    coordinator.inline_supervisor = True  # on the virtual clock planning takes no time
     plans = prepared.plans
     supervisor = Supervisor(scenario, plans, TrialConfig().planner, lambda p: lab_module.OnRobot("sampling"), 60.0)
     base = {"config_hash": "h", "scenario": "S2.a", "system": "pushr", "plant": "x", "seed": 0, "assignment": {}}
@@ -620,3 +622,52 @@ def test_the_coordinator_sends_each_repaired_plan_until_its_robot_reports_it(mon
         np.testing.assert_array_equal(got.times, want.times)
         np.testing.assert_array_equal(got.poses, want.poses)
         assert (got.phases, got.blocks, dict(got.limits)) == (want.phases, want.blocks, dict(want.limits))
+
+
+class _SlowSupervisor:
+    """A supervisor whose second check plans a repair until it is let go (a repair's planning, up to 1.5 s)."""
+
+    def __init__(self) -> None:
+        self.go = threading.Event()
+        self.seen: list[float] = []
+        self.repairs: list[str] = []
+        self.threads: set[str] = set()
+
+    def __call__(self, t: float, robot_poses: np.ndarray, block_poses: np.ndarray) -> dict[int, Any]:
+        self.seen.append(t)
+        self.threads.add(threading.current_thread().name)
+        if len(self.seen) == 2:
+            self.go.wait(10.0)
+            self.repairs.append(f"repair at {t}")
+            return {0: "its controller"}
+        if t < 0.0:
+            raise ValueError("a programming error in a check")
+        return {}
+
+
+def test_the_supervisor_plans_beside_the_monitor_which_goes_on_meanwhile() -> None:
+    supervisor = _SlowSupervisor()
+    poses, blocks = np.zeros((1, 3)), np.zeros((1, 3))
+    with BesideMonitor(supervisor) as beside:  # type: ignore[arg-type]
+        assert beside.check(0.00, poses, blocks) is None  # handed the first period's poses
+        while len(supervisor.seen) < 1 or not beside._running or not beside._running.done():
+            time.sleep(0.001)
+        assert beside.check(0.02, poses, blocks) is None  # the first check found nothing; the second starts
+        while len(supervisor.seen) < 2:
+            time.sleep(0.001)
+        for k in range(3, 10):  # the monitor's periods go on while the second check plans: none is handed over
+            assert beside.check(0.02 * k, poses, blocks) is None
+        assert supervisor.seen == [0.0, 0.02]
+        supervisor.go.set()
+        while not beside._running.done():
+            time.sleep(0.001)
+        assert beside.check(0.2, poses, blocks) == "repair at 0.02"  # handed back at the next period ...
+        while len(supervisor.seen) < 3:
+            time.sleep(0.001)
+        assert supervisor.seen == [0.0, 0.02, 0.2]  # ... which hands its poses to the next check
+    assert all(name.startswith("pushr-supervisor") for name in supervisor.threads)
+    with BesideMonitor(supervisor) as beside, pytest.raises(ValueError, match="programming error"):  # type: ignore[arg-type]
+        beside.check(-1.0, poses, blocks)
+        while not beside._running.done():
+            time.sleep(0.001)
+        beside.check(0.0, poses, blocks)  # raised here, in the monitor

@@ -25,7 +25,6 @@ from pushr.planning.repair import (
     reassigned,
     repair,
     state_scenario,
-    within_margin,
 )
 
 CAR = CarParams()
@@ -81,29 +80,6 @@ def test_an_off_axis_re_push_aims_at_the_point_of_its_line_nearest_the_goal() ->
     now = state_scenario(scenario, state).block("b")
     assert now.task.push_heading == -0.5 and now.goal_heading == -0.5
     assert now.goal == pytest.approx(push_aim((1.25, 1.05), (1.3, 1.0), -0.5), abs=1e-12)
-
-
-def test_a_repair_keeps_its_clearance_from_the_arenas_edge_where_it_can() -> None:
-    shrunk = within_margin(_scenario((), ()), 0.05).workspace.arena
-    assert shrunk.as_list() == pytest.approx([-0.45, -0.45, 6.45, 4.45])  # the default arena: 0.5 m round bounds
-    assert within_margin(_scenario((), ()), 0.0).workspace.arena.as_list() == pytest.approx([-0.5, -0.5, 6.5, 4.5])
-
-    # A push along the wall: where the car's footprint fits inside the arena with the clearance to spare, the
-    # repair keeps it (tracking errors by a wall put a car outside the arena); where it fits only without it,
-    # the repair still plans, touching allowed.
-    def along_the_wall(y: float) -> tuple[float, float]:
-        block = Block("b", (2.0, y), (3.5, y))
-        scenario = _scenario((block,), (Robot("r", Pose(0.4, y, 0.0)),))
-        state = WorkState((RobotWork("r", (0.4, y, 0.0), ("b",)),), {"b": (2.0, y, 0.0)})
-        done = repair(scenario, state, CONFIG, ["r"], time_limit=10.0)
-        half = 0.5 * CAR.width
-        top = max(_corners(pose, CAR.front, CAR.rear_overhang, half)[:, 1].max() for pose in done.plans["r"].poses)
-        return done.clearance_m, top
-
-    clearance, top = along_the_wall(4.2)
-    assert clearance == CONFIG.clearance and top <= 4.5 - CONFIG.clearance
-    clearance, top = along_the_wall(4.36)  # the car's side at 4.36 + 0.125 = 4.485: within 0.05 m of the edge
-    assert clearance == 0.0 and 4.5 - CONFIG.clearance < top <= 4.5 + 1e-9
 
 
 def test_a_continued_push_puts_the_block_at_its_lateral_offset_on_the_goal() -> None:

@@ -1,4 +1,4 @@
-"""The collision guard: a controller wrapper that brakes a car about to drive into another.
+"""The collision guard: a controller wrapper that brakes a car about to drive into another, or out of the arena.
 
 A plan keeps the cars apart only while each follows its own clock.  Once a repair has re-timed one robot (or a
 robot has yielded, stalled or slipped) the others' plans assume it elsewhere, and a car that tracks its plan
@@ -11,20 +11,26 @@ closing, it commands a stop instead.  Motion that opens the gap is never stopped
 back out.  Two cars that stop for each other stand until the supervisor, seeing them behind schedule, re-plans
 them from where they are (:mod:`pushr.control.supervisor`).
 
-It sees only the :class:`~pushr.control.base.Observation` (own pose, the others' poses and velocities), so it
-runs the same in simulation and on a robot.  Frames and units: world frame, metres, seconds, radians; poses
-rear-axle ``(x, y, yaw)``.
+Given the arena, it also stops a command whose rollout would bring the car's footprint (with its block while
+pushing) within ``arena_margin_m`` of the arena's edge while the gap to the edge narrows: a plan may run along a
+wall at no clearance, and a car tracked a few centimetres off it by a wall -- reversing at full steer, above all
+-- leaves the arena, which ends the trial.  Motion away from the edge is never stopped.
+
+It sees only the :class:`~pushr.control.base.Observation` (own pose, the others' poses and velocities) and the
+arena it is given (the plan's), so it runs the same in simulation and on a robot.  Frames and units: world frame,
+metres, seconds, radians; poses rear-axle ``(x, y, yaw)``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pushr.control.base import Command, Controller, Diagnostics, Observation, warm_up
-from pushr.models.footprint import Footprint, footprints_overlap, inflate
+from pushr.models.footprint import Footprint, arena_clearance, footprints_overlap, inflate
 from pushr.models.kinematics import rollout
 from pushr.planning.plan import RobotPlan
 
@@ -36,18 +42,27 @@ class GuardSettings:
     horizon_s: float = 0.4
     step_s: float = 0.1
     margin_m: float = 0.03
+    arena_margin_m: float = 0.01  # m kept from the arena's edge (a plan may touch it: a smaller margin)
 
 
 class CollisionGuard:
     """``controller``, but stopped when its command would close on another robot (module docstring).
 
     ``plan``: the wrapped controller's plan (its phases say when a block rides on the bumper; its times are the
-    controller's clock).  ``stops`` counts the calls the guard stopped."""
+    controller's clock); ``arena``: ``[x_min, y_min, x_max, y_max]`` (m) to keep the car inside (None: not
+    guarded).  ``stops`` counts the calls the guard stopped."""
 
-    def __init__(self, controller: Controller, plan: RobotPlan, settings: GuardSettings | None = None) -> None:
+    def __init__(
+        self,
+        controller: Controller,
+        plan: RobotPlan,
+        settings: GuardSettings | None = None,
+        arena: Sequence[float] | None = None,
+    ) -> None:
         self.controller = controller
         self.plan = plan
         self.settings = settings or GuardSettings()
+        self.arena = None if arena is None else np.asarray(arena, dtype=np.float64).reshape(4)
         self.name = controller.name
         self.diagnostics: Diagnostics = controller.diagnostics
         self.stops = 0
@@ -66,7 +81,7 @@ class CollisionGuard:
     def __call__(self, obs: Observation) -> Command:
         command = self.controller(obs)
         self.diagnostics = self.controller.diagnostics  # a controller may make a new one per call
-        if command.v == 0.0 or len(obs.others) == 0:
+        if command.v == 0.0 or (len(obs.others) == 0 and self.arena is None):
             return command
         if self._closing(obs, command):
             self.stops += 1
@@ -85,13 +100,21 @@ class CollisionGuard:
         return bool(self.plan.phases) and self.plan.phases[k] == "push"
 
     def _closing(self, obs: Observation, command: Command) -> bool:
-        """Whether holding ``command`` brings this car within the margin of a neighbour, the gap closing."""
+        """Whether holding ``command`` brings this car within the margin of a neighbour, or of the arena's edge,
+        the gap closing."""
         s = self.settings
         n = len(self._steps) - 1
         controls = np.tile([command.v, command.steer], (n, 1))
         own = rollout(obs.pose, controls, s.step_s, self.plan.car.wheelbase)  # (K+1, 3)
         footprint = self._pushing if command.v > 0 and self._pushes(obs.t) else self._bare
-        mine = inflate(footprint.place(own), s.margin_m)  # (K+1, nb, 6)
+        placed = footprint.place(own)  # (K+1, nb, 6)
+        if self.arena is not None:
+            inside = arena_clearance(placed, self.arena)  # (K+1,)
+            if bool(((inside[1:] < s.arena_margin_m) & (inside[1:] < inside[0] - 1e-9)).any()):
+                return True
+        if len(obs.others) == 0:
+            return False
+        mine = inflate(placed, s.margin_m)  # (K+1, nb, 6)
         others = np.repeat(np.asarray(obs.others, dtype=np.float64)[None], len(self._steps), axis=0)  # (K+1, m, 3)
         others[..., :2] += self._steps[:, None, None] * np.asarray(obs.others_velocity, dtype=np.float64)[None]
         theirs = self._neighbour.place(others)  # (K+1, m, nb, 6)

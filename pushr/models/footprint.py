@@ -226,11 +226,27 @@ def footprint_inside(placed: ArrayLike, rect: ArrayLike, tol: float = DEFAULT_TO
     ``rect`` is ``[x_min, y_min, x_max, y_max]``; corners up to ``tol`` outside
     the boundary count as inside.
     """
-    p = np.asarray(placed, dtype=float)
+    cx, cy, ex, ey = _world_extents(placed)
     x0, y0, x1, y1 = (float(v) for v in np.asarray(rect, dtype=float).reshape(4))
-    ac, as_ = np.abs(p[..., COS]), np.abs(p[..., SIN])
-    ex = ac * p[..., HX] + as_ * p[..., HY]  # half-extent of the box's world bounding box
-    ey = as_ * p[..., HX] + ac * p[..., HY]
-    cx, cy = p[..., CX], p[..., CY]
     ok = (cx - ex >= x0 - tol) & (cx + ex <= x1 + tol) & (cy - ey >= y0 - tol) & (cy + ey <= y1 + tol)
     return np.all(ok, axis=-1)
+
+
+def arena_clearance(placed: ArrayLike, rect: ArrayLike) -> NDArray[np.float64]:
+    """How far placed footprints ``(..., nb, 6)`` are inside the axis-aligned ``rect`` ``[x_min, y_min, x_max,
+    y_max]`` (m): the least distance of any of their boxes' corners to an edge, ``(...)``; negative outside."""
+    cx, cy, ex, ey = _world_extents(placed)
+    x0, y0, x1, y1 = (float(v) for v in np.asarray(rect, dtype=float).reshape(4))
+    sides = np.stack([cx - ex - x0, x1 - (cx + ex), cy - ey - y0, y1 - (cy + ey)], axis=-1)
+    return np.asarray(sides.min(axis=(-2, -1)), dtype=np.float64)
+
+
+def _world_extents(
+    placed: ArrayLike,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Placed boxes' centres and the half-extents of their world-axis bounding boxes: ``cx, cy, ex, ey``."""
+    p = np.asarray(placed, dtype=float)
+    ac, as_ = np.abs(p[..., COS]), np.abs(p[..., SIN])
+    ex = ac * p[..., HX] + as_ * p[..., HY]
+    ey = as_ * p[..., HX] + ac * p[..., HY]
+    return p[..., CX], p[..., CY], ex, ey

@@ -316,36 +316,23 @@ def repair(
         attempts.append(replace(config, clearance=0.0, heuristic_weight=greedy))
     deadline = started + time_limit
     for k, attempt in enumerate(attempts):
-        # The clearance is kept from the arena's edge too: a repair's legs run by walls (a block pushed on
-        # along one, a re-approach from its side), and a car tracked a few centimetres off a leg that grazes
-        # the edge leaves the arena.
-        inner = within_margin(now, attempt.clearance)
         fixed = [c for plan in kept.values() for c in kept_occupancy(plan, attempt, sizes)]
-        specs = work_specs(inner, state, attempt)
+        specs = work_specs(now, state, attempt)
         left = max(deadline - time.perf_counter(), 1e-3)
         try:
             result = plan_scenario(
-                inner, assignment, attempt, "joint", left, specs=specs, fixed=fixed, strict_deadline=True
+                now, assignment, attempt, "joint", left, specs=specs, fixed=fixed, strict_deadline=True
             )
             break
         except PlanningFailed as exc:
             outside = exc.failure is not None and exc.failure.before_search and "arena" in exc.failure.reason
-            if k == len(attempts) - 1 or (outside and attempt.clearance == 0.0):  # no smaller margin is left
+            if k == len(attempts) - 1 or outside:  # no clearance brings a pose back into the arena
                 raise
     plans = {robot: robot_plan_of(traj, now, config) for robot, traj in result.trajectories.items()}
     if clearing is not None:
         robot = clearing[0].robot
         plans[robot] = _after(clearing[0], plans[robot])
     return Repaired(plans, time.perf_counter() - started, attempt.clearance)
-
-
-def within_margin(scenario: Scenario, margin: float) -> Scenario:
-    """``scenario`` with its arena shrunk by ``margin`` (m) on every side (itself for a margin of 0)."""
-    if margin <= 0.0:
-        return scenario
-    a = scenario.workspace.arena
-    arena = replace(a, xmin=a.xmin + margin, ymin=a.ymin + margin, xmax=a.xmax - margin, ymax=a.ymax - margin)
-    return replace(scenario, workspace=replace(scenario.workspace, arena=arena))
 
 
 def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[RobotPlan, ...] | None:

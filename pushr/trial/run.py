@@ -370,10 +370,13 @@ def run_trial(
     tracks_time = controller_spec(system.controller).tracks_time
     recovering = config.recovery and system.plans and tracks_time
 
+    arena = scenario.workspace.arena.as_list()
+
     def make(plan: RobotPlan) -> Any:
         controller = make_controller(system.controller, plan, config.weights, config.controller_options)
         # with recovery, repairs re-time the robots: the guard keeps a car from driving into a re-timed one
-        return CollisionGuard(controller, plan) if recovering else controller
+        # and off the arena's edge, which a plan may touch
+        return CollisionGuard(controller, plan, arena=arena) if recovering else controller
 
     controllers = [make(p) for p in plans]
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
