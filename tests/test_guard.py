@@ -29,9 +29,10 @@ class _Constant:
         return self.command
 
 
-def _plan(phase: str) -> RobotPlan:
-    """A straight plan along +x in one phase (the guard reads only its phases, car and block size)."""
-    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+def _plan(phase: str, at: float = 0.0) -> RobotPlan:
+    """A straight plan along +x in one phase, at x = ``at`` at t = 0.5 s (the guard reads only its phases, car,
+    block size, and where it puts the car)."""
+    poses = np.array([[at - 0.2, 0.0, 0.0], [at + 0.8, 0.0, 0.0]])
     block = "b" if phase == "push" else None
     return RobotPlan(
         "r", np.array([0.0, 2.5]), poses, (phase, phase), (block, block), PlannerConfig().phase_limits(), CAR
@@ -83,18 +84,19 @@ def test_a_lone_car_and_a_stopped_one_pass_through_untouched() -> None:
     assert _guarded(0.0)(_obs(0.5)) == Command(0.0, 0.0)
 
 
-def _walled(v: float, phase: str = "approach", steer: float = 0.0) -> CollisionGuard:
-    """Guarded against an arena whose edge is at x = 2 (and far away elsewhere)."""
-    return CollisionGuard(_Constant(Command(v, steer)), _plan(phase), SETTINGS, arena=(-5.0, -5.0, 2.0, 5.0))
+def _walled(v: float, phase: str = "approach", at: float = 0.0) -> CollisionGuard:
+    """Guarded against an arena whose edge is at x = 2 (and far away elsewhere), its plan at x = ``at`` now."""
+    return CollisionGuard(_Constant(Command(v, 0.0)), _plan(phase, at), SETTINGS, arena=(-5.0, -5.0, 2.0, 5.0))
 
 
 def _alone(x: float, yaw: float = 0.0) -> Observation:
     return Observation(0.5, np.array([x, 0.0, yaw]), 0.0)
 
 
-# Heading at the edge x = 2, the car's front reaches ``front + TRAVEL`` (+ the block while it pushes) over the
-# horizon: it stops where that comes within the arena margin of the edge.
-WALL_REACH = CAR.front + TRAVEL + SETTINGS.arena_margin_m
+# Heading at the edge x = 2, the car's front reaches ``front + WALL_TRAVEL`` (+ the block while it pushes) over
+# the arena's horizon: it stops where that would leave the arena.
+WALL_TRAVEL = CAR.v_max * SETTINGS.arena_horizon_s
+WALL_REACH = CAR.front + WALL_TRAVEL + SETTINGS.arena_margin_m
 
 
 @pytest.mark.parametrize(
@@ -103,21 +105,29 @@ WALL_REACH = CAR.front + TRAVEL + SETTINGS.arena_margin_m
 def test_a_car_stops_where_its_horizon_would_bring_it_within_the_margin_of_the_arenas_edge(
     phase: str, reach: float
 ) -> None:
-    near, far = _walled(CAR.v_max, phase), _walled(CAR.v_max, phase)
-    assert near(_alone(2.0 - reach + 0.01)) == Command(0.0, 0.0)
-    assert far(_alone(2.0 - reach - 0.01)) == Command(CAR.v_max, 0.0)
+    x = 2.0 - reach
+    near, far = _walled(CAR.v_max, phase, at=x + 0.01), _walled(CAR.v_max, phase, at=x - 0.01)
+    assert near(_alone(x + 0.01)) == Command(0.0, 0.0)
+    assert far(_alone(x - 0.01)) == Command(CAR.v_max, 0.0)
     assert (near.stops, far.stops) == (1, 0) and near.diagnostics.status == "guard"
     # backing towards the edge: the rear overhang leads
-    back = 2.0 - (CAR.rear_overhang + TRAVEL + SETTINGS.arena_margin_m)
+    back = 2.0 - (CAR.rear_overhang + WALL_TRAVEL + SETTINGS.arena_margin_m)
     assert _walled(-CAR.v_max)(_alone(back + 0.01, np.pi)).v == 0.0
     assert _walled(-CAR.v_max)(_alone(back - 0.01, np.pi)).v == -CAR.v_max
+
+
+def test_a_car_late_on_its_push_is_guarded_without_the_block_it_has_yet_to_reach() -> None:
+    # 0.05 m further out than a pushing car may come, its plan (pushing by the clock) 0.3 m ahead of it
+    x = 2.0 - WALL_REACH - 0.05
+    assert _walled(CAR.v_max, "push", at=x)(_alone(x)).v == 0.0  # where the plan has it: its block rides along
+    assert _walled(CAR.v_max, "push", at=x + 0.3)(_alone(x)).v == CAR.v_max  # late: no block on its bumper yet
 
 
 def test_motion_away_from_the_arenas_edge_or_along_it_is_never_stopped() -> None:
     flush = 2.0 - CAR.front  # the front on the edge
     assert _walled(-CAR.v_max)(_alone(flush)).v == -CAR.v_max  # backing away
     assert _walled(CAR.v_max)(_alone(flush)).v == 0.0
-    # along the edge, its side 5 mm from it (within the margin), not closing: driven on
+    # along the edge, its side 5 mm from it, not closing: driven on
     along = Observation(0.5, np.array([0.0, 0.0, np.pi / 2]), 0.0)
     side = CollisionGuard(
         _Constant(Command(CAR.v_max, 0.0)),

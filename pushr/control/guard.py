@@ -11,10 +11,10 @@ closing, it commands a stop instead.  Motion that opens the gap is never stopped
 back out.  Two cars that stop for each other stand until the supervisor, seeing them behind schedule, re-plans
 them from where they are (:mod:`pushr.control.supervisor`).
 
-Given the arena, it also stops a command whose rollout would bring the car's footprint (with its block while
-pushing) within ``arena_margin_m`` of the arena's edge while the gap to the edge narrows: a plan may run along a
-wall at no clearance, and a car tracked a few centimetres off it by a wall -- reversing at full steer, above all
--- leaves the arena, which ends the trial.  Motion away from the edge is never stopped.
+Given the arena, it also stops a command whose rollout over ``arena_horizon_s`` would take the car's footprint
+(with its block while pushing) out of the arena (``arena_margin_m``) while the gap to the edge narrows: a plan may
+run along a wall at no clearance, and a car tracked a few centimetres off it by a wall -- reversing at full
+steer, above all -- leaves the arena, which ends the trial.  Motion away from the edge is never stopped.
 
 It sees only the :class:`~pushr.control.base.Observation` (own pose, the others' poses and velocities) and the
 arena it is given (the plan's), so it runs the same in simulation and on a robot.  Frames and units: world frame,
@@ -42,7 +42,10 @@ class GuardSettings:
     horizon_s: float = 0.4
     step_s: float = 0.1
     margin_m: float = 0.03
-    arena_margin_m: float = 0.01  # m kept from the arena's edge (a plan may touch it: a smaller margin)
+    on_plan_m: float = 0.2  # m: a car this close to its plan's pose pushes its block when the plan does
+    arena_margin_m: float = 0.0  # m kept from the arena's edge (a plan may touch it) ...
+    arena_horizon_s: float = 0.1  # ... over this much of the horizon: about the distance to stop in (a plan may
+    # drive at the edge up to a cusp, and the command held for the whole horizon would run past it)
 
 
 class CollisionGuard:
@@ -94,10 +97,19 @@ class CollisionGuard:
             return Command(0.0, command.steer)
         return command
 
-    def _pushes(self, t: float) -> bool:
-        k = int(np.searchsorted(self.plan.times, t, side="right")) - 1
-        k = min(max(k, 0), len(self.plan.phases) - 1) if self.plan.phases else 0
-        return bool(self.plan.phases) and self.plan.phases[k] == "push"
+    def _pushes(self, obs: Observation) -> bool:
+        """Whether a block rides on the bumper: the plan pushes now, and the car is where the plan has it (within
+        ``on_plan_m``; a car late on its plan is still on its way to the block)."""
+        plan = self.plan
+        if not plan.phases:
+            return False
+        k = int(np.searchsorted(plan.times, obs.t, side="right")) - 1
+        k = min(max(k, 0), len(plan.phases) - 1)
+        if plan.phases[k] != "push":
+            return False
+        t = min(max(obs.t, float(plan.times[0])), float(plan.times[-1]))
+        planned = (np.interp(t, plan.times, plan.poses[:, 0]), np.interp(t, plan.times, plan.poses[:, 1]))
+        return bool(np.hypot(obs.pose[0] - planned[0], obs.pose[1] - planned[1]) <= self.settings.on_plan_m)
 
     def _closing(self, obs: Observation, command: Command) -> bool:
         """Whether holding ``command`` brings this car within the margin of a neighbour, or of the arena's edge,
@@ -106,10 +118,11 @@ class CollisionGuard:
         n = len(self._steps) - 1
         controls = np.tile([command.v, command.steer], (n, 1))
         own = rollout(obs.pose, controls, s.step_s, self.plan.car.wheelbase)  # (K+1, 3)
-        footprint = self._pushing if command.v > 0 and self._pushes(obs.t) else self._bare
+        footprint = self._pushing if command.v > 0 and self._pushes(obs) else self._bare
         placed = footprint.place(own)  # (K+1, nb, 6)
         if self.arena is not None:
-            inside = arena_clearance(placed, self.arena)  # (K+1,)
+            k = int(np.searchsorted(self._steps, s.arena_horizon_s + 1e-9))
+            inside = arena_clearance(placed[:k], self.arena)  # (k,)
             if bool(((inside[1:] < s.arena_margin_m) & (inside[1:] < inside[0] - 1e-9)).any()):
                 return True
         if len(obs.others) == 0:
