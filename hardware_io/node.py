@@ -37,6 +37,7 @@ from typing import Any
 from hardware_io.messages import RobotBus
 from hardware_io.onboard import OnboardLoop
 from pushr.control.base import Controller, start_observation, warm_up
+from pushr.control.block_path import BlockPathTracking
 from pushr.control.factory import make_controller
 from pushr.control.guard import CollisionGuard
 from pushr.control.supervisor import Rebased
@@ -185,4 +186,8 @@ def _controller(body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float]
     robots and the ``arena``'s edge (the plan's; :class:`~pushr.control.guard.CollisionGuard`) where the message
     says so (a trial with recovery)."""
     controller = make_controller(str(body["controller"]), plan, None, body.get("options") or None)
-    return CollisionGuard(controller, plan, arena=arena) if body.get("guard") else controller
+    if not body.get("guard"):
+        return controller
+    # the stack the simulator's trials with recovery run (pushr.trial.run): the block's path tracked (inactive
+    # until the loop observes its block's offset on the bumper), guarded
+    return CollisionGuard(BlockPathTracking(controller, plan), plan, arena=arena)

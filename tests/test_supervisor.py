@@ -288,7 +288,13 @@ def _log_arrays(result: Any) -> list[np.ndarray]:
     return [log.times, log.poses, log.commands, log.block_poses, log.block_contact, log.final_poses]
 
 
-def test_recovery_that_finds_nothing_wrong_changes_nothing() -> None:
+def test_recovery_that_finds_nothing_wrong_changes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The supervisor and the guard change nothing where nothing goes wrong: the same log as open loop, exactly.
+    # (The block-path tracking recovery brings, which steers a block that slid back onto its path, is taken
+    # out: it changes the paths by design; tests/test_block_path.py.)
+    from pushr.trial import run as trial_run
+
+    monkeypatch.setattr(trial_run, "BlockPathTracking", lambda controller, plan: controller)
     scenario, system = load_scenario("S2.b"), get_system("pushr")
     on = run_trial(scenario, system, TrialConfig(seed=3))
     off = run_trial(scenario, system, TrialConfig(seed=3, recovery=False))

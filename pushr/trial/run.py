@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
+from pushr.control.block_path import BlockPathTracking
 from pushr.control.factory import controller_spec, make_controller
 from pushr.control.guard import CollisionGuard
 from pushr.control.supervisor import RecoverySettings, Repair, Supervisor
@@ -374,9 +375,12 @@ def run_trial(
 
     def make(plan: RobotPlan) -> Any:
         controller = make_controller(system.controller, plan, config.weights, config.controller_options)
-        # with recovery, repairs re-time the robots: the guard keeps a car from driving into a re-timed one
-        # and off the arena's edge, which a plan may touch
-        return CollisionGuard(controller, plan, arena=arena) if recovering else controller
+        if not recovering:
+            return controller
+        # closed on the blocks: the car tracks its block's path (a block that slid along the bumper is steered
+        # back onto it); repairs re-time the robots: the guard keeps a car from driving into a re-timed one and
+        # off the arena's edge, which a plan may touch
+        return CollisionGuard(BlockPathTracking(controller, plan), plan, arena=arena)
 
     controllers = [make(p) for p in plans]
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
