@@ -83,6 +83,7 @@ class RobotNode:
                 self.revision, self.plan_start, self.refused = 0, 0.0, ""
                 # The neighbours to avoid are the plan's other robots (motion capture tracks them all).
                 self.loop.tracker.robots = list(dict.fromkeys([self.loop.robot, *whole.paths]))
+                self.loop.track_blocks(_block_sizes(plan))  # its blocks' offset on the bumper, observed
                 self.loop.load(controller, None)
                 self._last_status = -1.0  # report at once
             elif m.kind == "plan" and self.plan is not None and _revision(m.body) > self.revision:  # a repair
@@ -112,6 +113,7 @@ class RobotNode:
             self._last_status = -1.0
             return
         self.plan, self.revision, self.plan_start = plan, _revision(body), start
+        self.loop.track_blocks(_block_sizes(plan))  # a repair may give it other blocks
         self.loop.switch(Rebased(controller, start))
         self._last_status = -1.0  # acknowledge the revision at once
 
@@ -181,6 +183,11 @@ def _revision(body: dict[str, Any]) -> int:
         return 0
 
 
+def _block_sizes(plan: RobotPlan) -> dict[str, float]:
+    """The sizes (m) of the blocks ``plan`` pushes, by id."""
+    return {b: plan.size_for(b) for b in dict.fromkeys(plan.blocks) if b is not None}
+
+
 def _controller(body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float]) -> Controller:
     """The controller a ``plan`` message asks for, on ``plan``: its kind and options, guarded against the other
     robots and the ``arena``'s edge (the plan's; :class:`~pushr.control.guard.CollisionGuard`) where the message
@@ -188,6 +195,6 @@ def _controller(body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float]
     controller = make_controller(str(body["controller"]), plan, None, body.get("options") or None)
     if not body.get("guard"):
         return controller
-    # the stack the simulator's trials with recovery run (pushr.trial.run): the block's path tracked (inactive
-    # until the loop observes its block's offset on the bumper), guarded
+    # the stack the simulator's trials with recovery run (pushr.trial.run): the block's path tracked (from the
+    # offset on the bumper the loop observes by motion capture), guarded
     return CollisionGuard(BlockPathTracking(controller, plan), plan, arena=arena)

@@ -17,13 +17,16 @@ instead, and the reason is logged once when it begins (``events``):
   sent, the reason logged, and the loop ends (the exception is re-raised).
 
 Neighbours whose poses are missing or stale are left out of the observation (and counted in ``stale_others``).
+The blocks of the loop's plan (:meth:`OnboardLoop.track_blocks`) are tracked too: the observation's
+``lateral_offset`` is the offset along the bumper of the one on it (:func:`pushr.models.car.bumper_offset`), as
+a simulator gives it from its contact state, or None.
 Commands are always clamped to the car's limits before the VESC calibration's own clamps.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -32,7 +35,7 @@ import numpy as np
 from hardware_io.mocap.sources import MocapSource
 from hardware_io.mocap.tracker import PoseTracker, PoseUnavailable
 from pushr.control.base import Command, Controller, Observation
-from pushr.models.car import CarParams
+from pushr.models.car import CarParams, bumper_offset
 
 RATE_HZ = 50.0
 
@@ -84,6 +87,33 @@ class OnboardLoop:
         self._state = ""  # "" = driving; else the reason of the current stop
         self.controller_error: Exception | None = None  # what the controller raised, if it did
         self._plan_reason = "no plan"
+        self.block_sizes: dict[str, float] = {}  # the tracked blocks' sizes (m), by id
+        self._blocks: PoseTracker | None = None
+
+    def track_blocks(self, sizes: Mapping[str, float]) -> None:
+        """Track these blocks (id -> size, m) from motion capture, with the robots' calibration, to tell the
+        controller the offset of the one on the bumper (module docstring)."""
+        if dict(sizes) == self.block_sizes:
+            return
+        self.block_sizes = dict(sizes)
+        calibration, max_age = self.tracker.calibration, self.tracker.max_age
+        self._blocks = PoseTracker(list(sizes), calibration, max_age) if sizes else None
+
+    def _bumper_offset(self, pose: tuple[float, float, float], now: float) -> float | None:
+        """The lateral offset (m) of the tracked block on the bumper of the car at ``pose`` (the one nearest the
+        bumper's centre), or None."""
+        if self._blocks is None:
+            return None
+        offset = None
+        for block, size in self.block_sizes.items():
+            try:
+                xy = self._blocks.latest(block, now).pose[:2]
+            except PoseUnavailable:
+                continue
+            e = bumper_offset(self.car, pose, xy, size)
+            if e is not None and (offset is None or abs(e) < abs(offset)):
+                offset = e
+        return offset
 
     @property
     def state_reason(self) -> str:
@@ -137,6 +167,8 @@ class OnboardLoop:
         frame = self.source.next_frame(0.0)
         if frame is not None:
             self.tracker.update(frame)
+            if self._blocks is not None:
+                self._blocks.update(frame)
         if self.controller is None:
             return self._stop(now, self._plan_reason)
         if self.start_at is None or now < self.start_at:
@@ -162,6 +194,7 @@ class OnboardLoop:
             own.speed,
             np.array(poses).reshape(-1, 3),
             np.array(velocities).reshape(-1, 2),
+            self._bumper_offset(own.pose, now),
         )
         try:
             command = self.controller(obs).clipped(self.car)

@@ -181,3 +181,46 @@ def test_a_loop_delayed_between_reading_motion_capture_and_deciding_drives_on_th
     run_steps(world, loop, 0.4)
     assert [e.reason for e in loop.events if e.kind == "stop"] == []
     assert all(v > 0.0 for _, v, _ in world.sent)
+
+
+class _Told:
+    """A controller that drives slowly ahead and remembers the lateral offsets it was told."""
+
+    name = "told"
+
+    def __init__(self) -> None:
+        from pushr.control.base import Diagnostics
+
+        self.diagnostics = Diagnostics(status="ok")
+        self.offsets: list[float | None] = []
+
+    def __call__(self, obs: object) -> object:
+        from pushr.control.base import Command
+
+        self.offsets.append(obs.lateral_offset)  # type: ignore[attr-defined]
+        return Command(0.1, 0.0)
+
+
+def test_the_loop_tells_the_controller_its_blocks_offset_on_the_bumper_from_motion_capture() -> None:
+    from pushr.models.car import CarParams
+
+    car = CarParams()
+    reach = car.axle_to_block(0.1)
+    world = World()
+    block = {"block1": (reach, 0.03, 0.0)}  # flush on the bumper, 3 cm left of its centre
+
+    def poses() -> dict[str, tuple[float, float, float]]:
+        return world.poses() | block
+
+    source = SimulatedSource(poses, clock=lambda: world.t)
+    loop = OnboardLoop("car1", world, source, PoseTracker(["car1"]), clock=lambda: world.t)
+    told = _Told()
+    loop.load(told, start_at=0.0)  # type: ignore[arg-type]
+    run_steps(world, loop, 0.06)
+    assert told.offsets == [None, None, None]  # blocks not tracked: not observed
+    loop.track_blocks({"block1": 0.1})
+    run_steps(world, loop, 0.04)
+    assert told.offsets[-1] == pytest.approx(0.03, abs=1e-9)  # driving straight along x: 3 cm to its left
+    block["block1"] = (reach + 0.5, 0.03, 0.0)  # half a metre ahead: off the bumper
+    run_steps(world, loop, 0.02)
+    assert told.offsets[-1] is None

@@ -46,8 +46,8 @@ class Observation:
     other robots' measured poses ``(n, 3)``; ``others_velocity``: their
     measured world-frame velocities ``(n, 2)`` (m/s); ``lateral_offset``: the
     lateral offset ``e`` (m, car frame +y) of the block's centre along this robot's bumper
-    where the executor knows it (a simulator, from its contact state), else
-    None (no block on the bumper, or unknown, as in the lab).
+    (a simulator, from its contact state; the lab's onboard loop, from motion
+    capture), else None (no block on the bumper).
     """
 
     t: float

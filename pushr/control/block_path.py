@@ -15,8 +15,9 @@ sits, so ``e0`` is the offset the repair planned for.  A block that jumped rathe
 more than ``MAX_SHIFT_M`` off) or sits near the bumper's end (beyond ``MAX_OFFSET_M``) is the supervisor's: the
 observation is passed on unchanged.
 
-It needs the observation's ``lateral_offset``, which the simulators give from their contact state; where it is
-None (no block on the bumper; the lab, which does not observe it yet) the observation is passed on unchanged.
+It needs the observation's ``lateral_offset``, which the simulators give from their contact state and the lab's
+onboard loop from motion capture (:mod:`hardware_io.onboard`); where it is None (no block on the bumper) the
+observation is passed on unchanged.
 Frames and units: world frame, metres, seconds, radians; poses rear-axle ``(x, y, yaw)``.
 """
 

@@ -21,8 +21,9 @@ centred block at ``mu`` = 0.25: R_min = D / mu = 1.64 m, 0.175 rad, against the 
 ``e`` the two sides differ: R_left = D / mu + e, R_right = D / mu - e, where the friction condition binds).
 
 The offset ``e`` (m) is a parameter of each call: ``offset="observed"`` (the default) takes the observation's
-``lateral_offset`` where the executor provides it (the simulators, from their contact state) and else 0 (the
-lab's onboard loop passes None: there the block is assumed centred); ``offset="centred"`` always assumes 0.
+``lateral_offset`` where the executor provides it (the simulators, from their contact state; the lab's onboard
+loop, from motion capture of the plan's blocks) and else 0 (no block on the bumper); ``offset="centred"`` always
+assumes 0.
 
 Each call's push steps and pushed block follow from its time and along-track position alone
 (:meth:`PushingNMPC.push_horizon`): nothing is carried from one method or call to the next.

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from pushr.assignment.solve import AssignmentError, AssignmentTimeout
 from pushr.control.base import Command, Controller, Diagnostics, Observation
 from pushr.control.reference import PushSegment, push_runs
+from pushr.models.car import bumper_offset
 from pushr.models.scenario import Scenario
 from pushr.planning.clcbs import PlanningFailed
 from pushr.planning.model import PlannerConfig
@@ -256,11 +257,8 @@ class Supervisor:
 
     def _on_bumper(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> tuple[bool, float]:
         """Whether the block at ``xy`` is on the bumper of the car at ``pose``, and its lateral offset (m, +y)."""
-        car = self.config.car
-        along, lateral = _in_car_frame(pose, xy)
-        reach = car.axle_to_block(self.sizes[block])
-        half = 0.5 * (car.width + self.sizes[block])
-        return (reach - 0.12 <= along <= reach + 0.06) and abs(lateral) < half - 0.01, lateral
+        lateral = bumper_offset(self.config.car, pose, xy, self.sizes[block])
+        return (True, lateral) if lateral is not None else (False, _in_car_frame(pose, xy)[1])
 
     def _beside(self, pose: NDArray[np.float64], block: str, xy: NDArray[np.float64]) -> bool:
         """Whether the block at ``xy`` lies beside the front of the car at ``pose``: past the bumper's corner

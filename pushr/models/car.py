@@ -9,7 +9,11 @@ bumper face, ``wheelbase + bumper_offset`` ahead of the rear axle.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import NDArray
 
 from pushr.util.errors import InputError
 
@@ -73,3 +77,26 @@ class CarParams:
         """Rear-axle turning radius (m) for steering angle ``steer`` (rad); inf when straight."""
         t = math.tan(abs(steer))
         return math.inf if t == 0.0 else self.wheelbase / t
+
+
+BUMPER_BEHIND_M = 0.12  # m a block's centre may be short of flush on the bumper and count as on it ...
+BUMPER_AHEAD_M = 0.06  # ... and ahead of it (motion capture's noise, a block pushed a little crooked)
+
+
+def bumper_offset(
+    car: CarParams,
+    pose: Sequence[float] | NDArray[np.float64],
+    xy: Sequence[float] | NDArray[np.float64],
+    block_size: float,
+) -> float | None:
+    """The lateral offset (m, car frame +y left) of the block whose centre is at ``xy`` (world, m) along the bumper
+    of the car at rear-axle ``pose`` ``(x, y, yaw)``, or None when it is not on the bumper: its centre within
+    ``BUMPER_BEHIND_M`` behind and ``BUMPER_AHEAD_M`` ahead of flush (``axle_to_block``), and over the bumper (its
+    centre within half the car's and the block's widths, less 1 cm, of the bumper's centre)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    dx, dy = xy[0] - pose[0], xy[1] - pose[1]
+    along, lateral = float(c * dx + s * dy), float(-s * dx + c * dy)
+    reach = car.axle_to_block(block_size)
+    half = 0.5 * (car.width + block_size)
+    on = (reach - BUMPER_BEHIND_M <= along <= reach + BUMPER_AHEAD_M) and abs(lateral) < half - 0.01
+    return lateral if on else None
