@@ -171,6 +171,36 @@ def test_a_push_that_ends_short_of_the_goal_is_pushed_on(one_push: tuple[Scenari
     assert (x + D * math.cos(heading), y + D * math.sin(heading)) == pytest.approx((3.5, 1.5), abs=0.01)
 
 
+@pytest.mark.parametrize(("shortfall", "left"), [(0.07, True), (0.2, False)], ids=["near", "far"])
+def test_a_missed_block_whose_re_push_finds_no_plan_three_times_is_left_where_it_lies_if_near_its_goal(
+    one_push: tuple[Scenario, RobotPlan], monkeypatch: pytest.MonkeyPatch, shortfall: float, left: bool
+) -> None:
+    # Every repair finds no plan (as by a wall, with no room to push from): a block 7 cm short of its goal is
+    # left where it lies after max_unplanned = 3 tries (its robot goes on with its other blocks); one 0.2 m short,
+    # beyond leave_within_m, is tried again (1, 2, 4 s apart) for as long as the trial lasts.
+    import pushr.control.supervisor as supervisor_module
+    from pushr.planning.clcbs import PlanningFailed
+
+    def no_plan(*args: Any, **kwargs: Any) -> Any:
+        raise PlanningFailed("no plan: found by the test")
+
+    monkeypatch.setattr(supervisor_module, "repair", no_plan)
+    scenario, plan = one_push
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+    start, end = _push_times(plan)
+    u = np.array([math.cos(plan.poses[-1, 2]), math.sin(plan.poses[-1, 2]), 0.0])
+    short = _at(plan, end) - shortfall * u
+    for t in np.arange(0.0, end + 12.0, 0.02):
+        pose = _at(plan, t) if t < end - 0.3 else short - 0.3 * u  # it backed away from the block
+        block = _on_bumper(pose) if t < end - 0.3 else _on_bumper(short)
+        supervisor(float(t), pose[None], block if t >= start else np.array([[1.5, 1.5, 0.0]]))
+    tries = [r for r in supervisor.repairs if r.blocks == ("b",) and not r.ok]
+    if left:
+        assert len(tries) == 3 and "b" in supervisor.delivered and supervisor._remaining(0) == []
+    else:
+        assert len(tries) >= 4 and "b" not in supervisor.delivered and supervisor._remaining(0) == ["b"]
+
+
 def _goal_moved(scenario: Scenario, goal: tuple[float, float]) -> Scenario:
     """The scenario with its block's goal elsewhere than the plan took it (the plan pushes it on past)."""
     block = scenario.blocks[0]

@@ -84,6 +84,9 @@ class RecoverySettings:
     cooldown_s: float = 1.0  # s after a repair of a robot before another (doubling while the same cause repeats)
     max_repairs: int = 20  # per trial
     max_per_block: int = 4  # re-pushes (a block lost, missed or knocked away) per block ...
+    max_unplanned: int = 3  # ... and repairs of one of them that found no plan: then, if within ``leave_within_m``
+    leave_within_m: float = 0.1  # of its goal, it is left where it lies and its robot goes on with its other
+    # blocks (a block by a wall whose re-push has no room to turn in would otherwise hold them up for good)
     max_corrections: int = 8  # ... and pushes re-planned for a block off its path
     planning_time_limit: float = 1.5  # s per repair (all its attempts): a plan found later comes too late
     run_in_m: float = 0.3  # m: a re-approach's straight run-in to contact (the first plan's 0.5 m needs more room)
@@ -214,6 +217,7 @@ class Supervisor:
         self.out_of_reach: dict[str, int] = {}  # times a push-on of each block off its path was out of reach
         self.push_headings: dict[str, float] = {}  # block -> the off-axis heading (rad) of its re-push
         self.off_axis_tried: dict[str, int] = {}  # block -> off-axis headings tried for its re-push now
+        self.unplanned: dict[str, int] = {}  # block -> repairs of its re-push now that found no plan
         self.owner = {seg.block: i for i, r in enumerate(self.robots) for seg in r.pushes if seg.block is not None}
         self.repairs: list[Repair] = []
         self._history: list[tuple[float, NDArray[np.float64]]] = []  # (t, robot poses) over the last still_s
@@ -463,6 +467,7 @@ class Supervisor:
                 if block not in r.repush:  # judged anew where it lies now (not a retry): straight at its goal first
                     self.push_headings.pop(block, None)
                     self.off_axis_tried.pop(block, None)
+                    self.unplanned.pop(block, None)
                 self._re_approach(r, block, cause)
             elif cause == "block_off_path":
                 _, lateral = self._on_bumper(robot_poses[i], block, block_poses[self.block_ids.index(block), :2])
@@ -543,9 +548,13 @@ class Supervisor:
                 continue
             return self._switch(t, cause, i, block, scope, done.plans, time.perf_counter() - started)
         self._hold_off(t, i, cause)
-        if gave_up and block is not None and config.run_in <= st.short_run_in_m:
-            r.repush.remove(block)  # left where it is (a delivered block knocked away again is tried anew)
-            self.delivered[block] = block_poses[self.block_ids.index(block)].copy()
+        if block is not None and block in r.repush:
+            self.unplanned[block] = self.unplanned.get(block, 0) + 1
+            no_room = gave_up and config.run_in <= st.short_run_in_m
+            near = self._error(self.block_ids.index(block), block_poses) <= st.leave_within_m
+            if no_room or (near and self.unplanned[block] >= st.max_unplanned):
+                r.repush.remove(block)  # left where it is (a delivered block knocked away again is tried anew)
+                self.delivered[block] = block_poses[self.block_ids.index(block)].copy()
         spent = time.perf_counter() - started
         stand: dict[int, Controller] = {}
         if cause == "block_missed" and block is not None and self._remaining(i) == [block]:
