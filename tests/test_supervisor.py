@@ -201,6 +201,27 @@ def test_a_missed_block_whose_re_push_finds_no_plan_three_times_is_left_where_it
         assert len(tries) >= 4 and "b" not in supervisor.delivered and supervisor._remaining(0) == ["b"]
 
 
+def test_off_axis_re_pushes_are_tried_nearest_the_straight_one_first_within_the_residual(
+    one_push: tuple[Scenario, RobotPlan],
+) -> None:
+    # the block 5 cm beyond its goal (3.5, 1.5) along +y: the straight push heads -y; off-axis ones 10, 20, 30
+    # degrees either side miss the goal by 0.05 sin(angle) <= 0.025 m, within 0.03 m
+    scenario, plan = one_push
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+    blocks = np.array([[3.5, 1.55, 0.0]])
+    tried = []
+    while supervisor._off_axis("b", blocks):
+        tried.append(math.degrees(supervisor.push_headings["b"] + math.pi / 2))
+    assert tried == pytest.approx([10.0, -10.0, 20.0, -20.0, 30.0, -30.0])
+    assert "b" not in supervisor.push_headings  # none left: the straight push is back
+    # 10 cm beyond: 30 degrees off misses by 0.05 m, beyond the residual
+    supervisor = Supervisor(scenario, [plan], CONFIG, _Recorder, 100.0)
+    tried = []
+    while supervisor._off_axis("b", np.array([[3.5, 1.6, 0.0]])):
+        tried.append(math.degrees(supervisor.push_headings["b"] + math.pi / 2))
+    assert tried == pytest.approx([10.0, -10.0])  # 0.1 sin 20 = 0.034 m is beyond 0.03 too
+
+
 def _goal_moved(scenario: Scenario, goal: tuple[float, float]) -> Scenario:
     """The scenario with its block's goal elsewhere than the plan took it (the plan pushes it on past)."""
     block = scenario.blocks[0]

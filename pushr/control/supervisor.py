@@ -99,7 +99,7 @@ class RecoverySettings:
     off_axis_deg: tuple[float, ...] = (10.0, 20.0, 30.0)  # degrees off the straight push a re-push may turn where
     # the straight one has no room even with the short run-in (the car would stand outside the arena) ...
     off_axis_residual_m: float = 0.03  # ... as long as it brings the block this close to its goal (the nearest
-    # point of its line), and closer than it is
+    # point of its line)
 
     def planner(self, config: PlannerConfig) -> PlannerConfig:
         """The trial's planner settings as a repair uses them."""
@@ -622,8 +622,8 @@ class Supervisor:
 
     def _off_axis(self, block: str, block_poses: NDArray[np.float64]) -> bool:
         """Set the next off-axis heading for ``block``'s re-push (``off_axis_deg``, nearest the straight push
-        first, each side): one whose line passes within ``off_axis_residual_m`` of the goal, closer than the
-        block is now.  False when none is left."""
+        first, each side): one whose line passes within ``off_axis_residual_m`` of the goal (at most 30 degrees
+        off, always closer than the block is now).  False when none is left."""
         st = self.settings
         j = self.block_ids.index(block)
         xy, goal = block_poses[j, :2], self.goals[j]
@@ -633,7 +633,7 @@ class Supervisor:
         while (k := self.off_axis_tried.get(block, 0)) < len(offsets):
             self.off_axis_tried[block] = k + 1
             residual = error * abs(math.sin(offsets[k]))
-            if residual <= min(st.off_axis_residual_m, 0.9 * error):
+            if residual <= st.off_axis_residual_m:
                 self.push_headings[block] = straight + offsets[k]
                 return True
         self.push_headings.pop(block, None)
