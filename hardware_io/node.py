@@ -83,7 +83,7 @@ class RobotNode:
                 self.revision, self.plan_start, self.refused = 0, 0.0, ""
                 # The neighbours to avoid are the plan's other robots (motion capture tracks them all).
                 self.loop.tracker.robots = list(dict.fromkeys([self.loop.robot, *whole.paths]))
-                self.loop.track_blocks(_block_sizes(plan))  # its blocks' offset on the bumper, observed
+                self.loop.track_blocks(_block_sizes(plan))  # the blocks observed (and the bumper's offset)
                 self.loop.load(controller, None)
                 self._last_status = -1.0  # report at once
             elif m.kind == "plan" and self.plan is not None and _revision(m.body) > self.revision:  # a repair
@@ -184,8 +184,10 @@ def _revision(body: dict[str, Any]) -> int:
 
 
 def _block_sizes(plan: RobotPlan) -> dict[str, float]:
-    """The sizes (m) of the blocks ``plan`` pushes, by id."""
-    return {b: plan.size_for(b) for b in dict.fromkeys(plan.blocks) if b is not None}
+    """The sizes (m) of the blocks of ``plan``'s world (every one it lists, and those it pushes), by id: the loop
+    tracks them all (the guard keeps the car off the others' blocks too)."""
+    ids = dict.fromkeys([*plan.axle_to_block, *(b for b in plan.blocks if b is not None)])
+    return {b: plan.size_for(b) for b in ids}
 
 
 def _controller(body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float]) -> Controller:

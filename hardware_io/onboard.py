@@ -17,9 +17,10 @@ instead, and the reason is logged once when it begins (``events``):
   sent, the reason logged, and the loop ends (the exception is re-raised).
 
 Neighbours whose poses are missing or stale are left out of the observation (and counted in ``stale_others``).
-The blocks of the loop's plan (:meth:`OnboardLoop.track_blocks`) are tracked too: the observation's
-``lateral_offset`` is the offset along the bumper of the one on it (:func:`pushr.models.car.bumper_offset`), as
-a simulator gives it from its contact state, or None.
+The blocks given to :meth:`OnboardLoop.track_blocks` (a node gives its plan's world's) are tracked too: the
+observation's ``lateral_offset`` is the offset along the bumper of the one on it
+(:func:`pushr.models.car.bumper_offset`), as a simulator gives it from its contact state, or None; its ``blocks``
+and ``block_ids`` are those with a fresh pose (a block whose pose is missing or stale is left out).
 Commands are always clamped to the car's limits before the VESC calibration's own clamps.
 """
 
@@ -38,6 +39,7 @@ from pushr.control.base import Command, Controller, Observation
 from pushr.models.car import CarParams, bumper_offset
 
 RATE_HZ = 50.0
+Pose = tuple[float, float, float]  # (x, y, yaw): world frame, m, rad
 
 
 class Motor(Protocol):
@@ -92,25 +94,33 @@ class OnboardLoop:
 
     def track_blocks(self, sizes: Mapping[str, float]) -> None:
         """Track these blocks (id -> size, m) from motion capture, with the robots' calibration, to tell the
-        controller the offset of the one on the bumper (module docstring)."""
+        controller where they are and the offset of the one on the bumper (module docstring)."""
         if dict(sizes) == self.block_sizes:
             return
         self.block_sizes = dict(sizes)
         calibration, max_age = self.tracker.calibration, self.tracker.max_age
         self._blocks = PoseTracker(list(sizes), calibration, max_age) if sizes else None
 
-    def _bumper_offset(self, pose: tuple[float, float, float], now: float) -> float | None:
-        """The lateral offset (m) of the tracked block on the bumper of the car at ``pose`` (the one nearest the
-        bumper's centre), or None."""
+    def _observed_blocks(self, now: float) -> dict[str, Pose]:
+        """The tracked blocks' fresh poses, by id (in the order they were given)."""
+        seen: dict[str, Pose] = {}
         if self._blocks is None:
-            return None
-        offset = None
-        for block, size in self.block_sizes.items():
+            return seen
+        for block in self.block_sizes:
             try:
-                xy = self._blocks.latest(block, now).pose[:2]
+                seen[block] = self._blocks.latest(block, now).pose
             except PoseUnavailable:
                 continue
-            e = bumper_offset(self.car, pose, xy, size)
+        return seen
+
+    def _bumper_offset(
+        self, pose: tuple[float, float, float], seen: Mapping[str, tuple[float, float, float]]
+    ) -> float | None:
+        """The lateral offset (m) of the observed block on the bumper of the car at ``pose`` (the one nearest the
+        bumper's centre), or None."""
+        offset = None
+        for block, where in seen.items():
+            e = bumper_offset(self.car, pose, where[:2], self.block_sizes[block])
             if e is not None and (offset is None or abs(e) < abs(offset)):
                 offset = e
         return offset
@@ -188,13 +198,16 @@ class OnboardLoop:
                 continue
             poses.append(p.pose)
             velocities.append(p.velocity)
+        blocks = self._observed_blocks(now)
         obs = Observation(
             now - self.start_at,
             np.array(own.pose),
             own.speed,
             np.array(poses).reshape(-1, 3),
             np.array(velocities).reshape(-1, 2),
-            self._bumper_offset(own.pose, now),
+            self._bumper_offset(own.pose, blocks),
+            np.array(list(blocks.values()), dtype=np.float64).reshape(-1, 3),
+            tuple(blocks),
         )
         try:
             command = self.controller(obs).clipped(self.car)

@@ -15,8 +15,10 @@ from pushr.models.car import CarParams
 from pushr.models.footprint import (
     Footprint,
     box_corners,
+    boxes_gap,
     boxes_overlap,
     footprint_inside,
+    footprints_gap,
     footprints_overlap,
     pairwise_overlap,
 )
@@ -115,6 +117,32 @@ def test_overlap_agrees_with_shapely(p: tuple[float, ...], q: tuple[float, ...])
     assume(area > 1e-6 or pa.distance(pb) > 1e-6)
     assert bool(boxes_overlap(a, b)) is (area > 1e-6)
     assert bool(boxes_overlap(b, a)) is (area > 1e-6)
+
+
+@given(rect_params, rect_params)
+def test_gap_bounds_the_distance_and_signs_the_overlap(p: tuple[float, ...], q: tuple[float, ...]) -> None:
+    """The separating-axis gap is a lower bound on shapely's distance (within 1e-9 m) where the boxes are apart,
+    negative where they interpenetrate, and overlap at tol is a gap below -tol."""
+    a = Footprint.rectangle(p[3], p[4]).place(np.array(p[:3]))[0]
+    b = Footprint.rectangle(q[3], q[4]).place(np.array(q[:3]))[0]
+    pa, pb = _polygon(a), _polygon(b)
+    gap = float(boxes_gap(a, b))
+    assert gap == pytest.approx(float(boxes_gap(b, a)), abs=1e-12)
+    assert gap <= pa.distance(pb) + 1e-9
+    area = pa.intersection(pb).area
+    assume(area > 1e-6 or pa.distance(pb) > 1e-6)
+    assert (gap < 0.0) is (area > 1e-6)
+    for tol in (0.0, 0.01):
+        assert bool(boxes_overlap(a, b, tol)) is (gap < -tol)
+
+
+def test_gap_of_facing_boxes_is_their_distance() -> None:
+    """Parallel faces: the gap is the distance between them (1 m squares 0.3 m apart, and 0.2 m deep into each
+    other); a footprint's gap is its nearest box's."""
+    assert float(boxes_gap(rect(0, 0)[0], rect(1.3, 0.4)[0])) == pytest.approx(0.3, abs=1e-12)
+    assert float(boxes_gap(rect(0, 0)[0], rect(0.8, 0.0)[0])) == pytest.approx(-0.2, abs=1e-12)
+    two = Footprint(((-0.5, 0.5, -0.5, 0.5), (2.0, 3.0, -0.5, 0.5)))
+    assert float(footprints_gap(two.place(np.zeros(3)), rect(4.5, 0.0))) == pytest.approx(1.0, abs=1e-12)
 
 
 @given(rect_params)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -72,6 +74,14 @@ def test_a_car_coming_the_other_way_counts_at_its_predicted_pose() -> None:
     assert _guarded(CAR.v_max)(_obs(reach - 0.01, np.pi, 0.0)).v == CAR.v_max
 
 
+def test_a_car_driving_away_ahead_is_also_taken_as_standing_over_the_distance_to_stop_in() -> None:
+    # It drives away as fast as we follow (the gap holds), but it may stop at once: within our stopping
+    # distance of its rear (``standing_horizon_s`` at full speed), plus the margin, we stop.
+    reach = CAR.front + CAR.v_max * SETTINGS.standing_horizon_s + SETTINGS.margin_m + CAR.rear_overhang
+    assert _guarded(CAR.v_max)(_obs(reach - 0.005, 0.0, CAR.v_max)).v == 0.0
+    assert _guarded(CAR.v_max)(_obs(reach + 0.005, 0.0, CAR.v_max)).v == CAR.v_max
+
+
 def test_motion_that_opens_the_gap_is_never_stopped() -> None:
     close = _obs(CAR.front + CAR.rear_overhang)  # touching the car ahead
     assert _guarded(-CAR.v_max)(close).v == -CAR.v_max  # backing away
@@ -136,3 +146,66 @@ def test_motion_away_from_the_arenas_edge_or_along_it_is_never_stopped() -> None
         arena=(-5.0, -5.0, 0.5 * CAR.width + 0.005, 5.0),
     )
     assert side(along).v == CAR.v_max
+
+
+# ---- blocks ------------------------------------------------------------------------------------------------------
+BLOCK = 0.1  # m: the plans' block (RobotPlan's default)
+BLOCK_REACH = CAR.front + TRAVEL + SETTINGS.block_margin_m + 0.5 * BLOCK  # to a block's centre, straight ahead
+
+
+def _blocks(*where: tuple[str, float, float]) -> Observation:
+    """The car at the origin facing +x, alone, the blocks ``(id, x, y)`` observed (yaw 0)."""
+    poses = np.array([[x, y, 0.0] for _, x, y in where]).reshape(-1, 3)
+    return Observation(0.5, np.zeros(3), 0.0, blocks=poses, block_ids=tuple(b for b, _, _ in where))
+
+
+def test_a_car_stops_exactly_where_its_horizon_would_bring_it_within_the_margin_of_a_block() -> None:
+    near, far = _guarded(CAR.v_max), _guarded(CAR.v_max)
+    assert near(_blocks(("other", BLOCK_REACH - 0.005, 0.0))) == Command(0.0, 0.0)
+    assert far(_blocks(("other", BLOCK_REACH + 0.005, 0.0))) == Command(CAR.v_max, 0.0)
+    assert (near.stops, far.stops) == (1, 0) and near.diagnostics.status == "guard"
+    # a block beside the path, 5 mm beyond the margin from the car's side: passed
+    beside = 0.5 * CAR.width + SETTINGS.block_margin_m + 0.5 * BLOCK + 0.005
+    assert _guarded(CAR.v_max)(_blocks(("other", CAR.front, beside))).v == CAR.v_max
+    # backing away from a block touching the bumper: never stopped
+    assert _guarded(-CAR.v_max)(_blocks(("other", CAR.front + 0.5 * BLOCK, 0.0))).v == -CAR.v_max
+
+
+def test_its_own_plans_block_in_front_of_the_bumper_is_met_but_not_from_behind() -> None:
+    # "b" is the block its plan pushes: met with the bumper (approached, then pushed), it is not an obstacle ...
+    assert _guarded(CAR.v_max, "push")(_blocks(("b", CAR.front + 0.5 * BLOCK, 0.0))).v == CAR.v_max
+    ahead = CAR.front + 0.5 * BLOCK + 0.03  # 3 cm ahead of the bumper: the approach's last centimetres
+    assert _guarded(CAR.v_max, "push")(_blocks(("b", ahead, 0.0))).v == CAR.v_max
+    assert _guarded(CAR.v_max, "push")(_blocks(("other", ahead, 0.0))).v == 0.0
+    # ... near the bumper's centre; 0.12 m along it, it is met only if it is the one riding there
+    side = SETTINGS.meet_within_m + 0.02
+    flush = CAR.front + 0.5 * BLOCK
+    assert _guarded(CAR.v_max, "push")(_blocks(("b", ahead, side))).v == 0.0
+    riding = replace(_blocks(("b", flush, side)), lateral_offset=side)
+    assert _guarded(CAR.v_max, "push")(riding).v == CAR.v_max
+    assert _guarded(CAR.v_max, "push")(replace(riding, lateral_offset=side - 0.05)).v == 0.0  # another rides there
+    # ... but backing into it is a collision like any other
+    behind = -(CAR.rear_overhang + TRAVEL + SETTINGS.block_margin_m + 0.5 * BLOCK)
+    assert _guarded(-CAR.v_max)(_blocks(("b", behind + 0.005, 0.0))).v == 0.0
+    assert _guarded(-CAR.v_max)(_blocks(("b", behind - 0.005, 0.0))).v == -CAR.v_max
+
+
+def test_a_block_observed_near_the_bumpers_end_sweeps_where_a_centred_one_would_not() -> None:
+    """A block 0.15 m left along the bumper (observed: ``lateral_offset``) reaches a car standing ahead and to
+    the left, facing away; without it on the bumper the guarded car passes that car 6.5 cm clear."""
+    offset = 0.15
+    left = offset + 0.5 * BLOCK - 0.01 + 0.5 * CAR.width  # the other's right side 1 cm inside the block's reach
+    x = CAR.front + BLOCK + TRAVEL + SETTINGS.margin_m + CAR.rear_overhang - 0.01
+    other = (np.array([[x, left, 0.0]]), np.zeros((1, 2)))
+    assert _guarded(CAR.v_max)(Observation(0.5, np.zeros(3), 0.0, *other, lateral_offset=offset)).v == 0.0
+    assert _guarded(CAR.v_max)(Observation(0.5, np.zeros(3), 0.0, *other)).v == CAR.v_max
+
+
+def test_where_blocks_are_observed_a_neighbour_is_drawn_without_a_block_allowance() -> None:
+    # head-on as above, both covering TRAVEL; the other's block (if any) is among the observed ones
+    reach = CAR.front + TRAVEL + SETTINGS.margin_m + CAR.front + TRAVEL
+    far_block = (np.array([[-3.0, 3.0, 0.0]]), ("b",))
+    for x, v in ((reach - 0.01, 0.0), (reach + 0.01, CAR.v_max)):
+        obs = Observation(0.5, np.zeros(3), 0.0, np.array([[x, 0.0, np.pi]]), np.array([[-CAR.v_max, 0.0]]))
+        assert _guarded(CAR.v_max)(obs).v == 0.0  # blocks unobserved: the allowance stops it 0.1 m further out
+        assert _guarded(CAR.v_max)(replace(obs, blocks=far_block[0], block_ids=far_block[1])).v == v

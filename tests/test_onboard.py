@@ -198,6 +198,7 @@ class _Told:
         from pushr.control.base import Command
 
         self.offsets.append(obs.lateral_offset)  # type: ignore[attr-defined]
+        self.blocks = (obs.block_ids, obs.blocks)  # type: ignore[attr-defined]
         return Command(0.1, 0.0)
 
 
@@ -218,9 +219,12 @@ def test_the_loop_tells_the_controller_its_blocks_offset_on_the_bumper_from_moti
     loop.load(told, start_at=0.0)  # type: ignore[arg-type]
     run_steps(world, loop, 0.06)
     assert told.offsets == [None, None, None]  # blocks not tracked: not observed
+    assert told.blocks[0] == () and told.blocks[1].shape == (0, 3)
     loop.track_blocks({"block1": 0.1})
     run_steps(world, loop, 0.04)
     assert told.offsets[-1] == pytest.approx(0.03, abs=1e-9)  # driving straight along x: 3 cm to its left
+    ids, poses = told.blocks
+    assert ids == ("block1",) and np.allclose(poses, [block["block1"]], atol=1e-9)  # and where it is
     block["block1"] = (reach + 0.5, 0.03, 0.0)  # half a metre ahead: off the bumper
     run_steps(world, loop, 0.02)
     assert told.offsets[-1] is None

@@ -81,6 +81,19 @@ def test_executor_tells_each_robot_only_the_others() -> None:
     assert log.statuses[0] == {"ok": 50}
 
 
+def test_executor_tells_the_robots_where_the_blocks_are_when_it_knows_their_ids() -> None:
+    blocks = [[1.0, 0.5, 0.0], [-1.0, 2.0, 0.3]]
+    plant = KinematicPlant([[0.0, 0.0, 0.0]], CAR, delay_steps=0, noise=PlantNoise.none(), blocks=blocks)
+    told, untold = Replay(Command(0.0, 0.0)), Replay(Command(0.0, 0.0))
+    execute(["a"], [told], plant, 0.1, block_ids=["b1", "b2"])
+    assert told.seen[-1].block_ids == ("b1", "b2")
+    np.testing.assert_allclose(told.seen[-1].blocks, blocks)
+    execute(["a"], [untold], plant, 0.1)  # ids not given: blocks not observed
+    assert untold.seen[-1].block_ids == () and untold.seen[-1].blocks.shape == (0, 3)
+    with pytest.raises(ValueError, match="1 block ids but the plant has 2 blocks"):
+        execute(["a"], [told], plant, 0.1, block_ids=["b1"])
+
+
 def test_metrics_on_a_known_run() -> None:
     plan = straight_plan(4.0)  # 10 s at 0.4 m/s along +x, then waits
     ref = Reference(plan)

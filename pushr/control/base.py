@@ -47,7 +47,9 @@ class Observation:
     measured world-frame velocities ``(n, 2)`` (m/s); ``lateral_offset``: the
     lateral offset ``e`` (m, car frame +y) of the block's centre along this robot's bumper
     (a simulator, from its contact state; the lab's onboard loop, from motion
-    capture), else None (no block on the bumper).
+    capture), else None (no block on the bumper); ``blocks``: the blocks' observed poses ``(m, 3)`` (centres
+    and yaws) and ``block_ids`` their ids, in the same order (empty where blocks are not observed; their sizes are
+    in the plan, :meth:`~pushr.planning.plan.RobotPlan.size_for`).
     """
 
     t: float
@@ -56,6 +58,8 @@ class Observation:
     others: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
     others_velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
     lateral_offset: float | None = None
+    blocks: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    block_ids: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

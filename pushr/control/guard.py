@@ -4,25 +4,35 @@ A plan keeps the cars apart only while each follows its own clock.  Once a repai
 robot has yielded, stalled or slipped) the others' plans assume it elsewhere, and a car that tracks its plan
 faithfully -- a pushing car above all, whose tracking cost dwarfs the sampling MPC's collision term -- drives
 into it.  The guard is the last line: every call it rolls the wrapped controller's command out over
-``horizon_s`` (the command held, the car's kinematics) and the other robots at their measured velocity, and if
-its footprint (with the block on its bumper while its plan pushes) would come within ``margin_m`` of another's
-footprint (theirs with a block-sized allowance in front: a neighbour's block is not observed) *and* the gap is
-closing, it commands a stop instead.  Motion that opens the gap is never stopped, so a guarded car can always
-back out.  Two cars that stop for each other stand until the supervisor, seeing them behind schedule, re-plans
-them from where they are (:mod:`pushr.control.supervisor`).
+``horizon_s`` (the command held, the car's kinematics) and the other robots at their measured velocity (and,
+over ``standing_horizon_s``, standing: a neighbour may be braked by its own guard at any moment), and if
+its footprint (with the block on its bumper: where motion capture sees it, or, unobserved, centred while its
+plan pushes) would come within ``margin_m`` of another's footprint (where blocks are not observed, theirs with
+a block-sized allowance in front) *and* the gap is closing (the separating-axis gap,
+:func:`pushr.models.footprint.footprints_gap`), it commands a stop instead.  Motion that opens the gap is never
+stopped, so a guarded car can always back out.  Two cars that stop for each other stand until the supervisor,
+seeing them behind schedule, re-plans them from where they are (:mod:`pushr.control.supervisor`).
+
+Given the blocks (:attr:`~pushr.control.base.Observation.blocks`), it also stops a command whose rollout brings
+the car's footprint (with its block while pushing) within ``block_margin_m`` of a block, the gap closing: a
+block nudged or lost into a car's path, or a delivered one another robot's re-timed plan passes.  Exempt is a
+block of this car's own plan in front of its bumper (its centre ahead of the bumper's plane now): the one riding
+on the bumper (at the observed ``lateral_offset``), or one yet to be met within ``meet_within_m`` of the bumper's
+centre.  Those are meant to be met, and pushed.
 
 Given the arena, it also stops a command whose rollout over ``arena_horizon_s`` would take the car's footprint
 (with its block while pushing) out of the arena (``arena_margin_m``) while the gap to the edge narrows: a plan may
 run along a wall at no clearance, and a car tracked a few centimetres off it by a wall -- reversing at full
 steer, above all -- leaves the arena, which ends the trial.  Motion away from the edge is never stopped.
 
-It sees only the :class:`~pushr.control.base.Observation` (own pose, the others' poses and velocities) and the
-arena it is given (the plan's), so it runs the same in simulation and on a robot.  Frames and units: world frame,
-metres, seconds, radians; poses rear-axle ``(x, y, yaw)``.
+It sees only the :class:`~pushr.control.base.Observation` (own pose, the others' poses and velocities, the
+blocks' poses) and the arena it is given (the plan's), so it runs the same in simulation and on a robot.
+Frames and units: world frame, metres, seconds, radians; poses rear-axle ``(x, y, yaw)``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,9 +40,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.control.base import Command, Controller, Diagnostics, Observation, warm_up
-from pushr.models.footprint import Footprint, arena_clearance, footprints_overlap, inflate
+from pushr.models.footprint import COS, CX, CY, HX, HY, SIN, Footprint, arena_clearance, footprints_gap
 from pushr.models.kinematics import rollout
 from pushr.planning.plan import RobotPlan
+
+RIDING_TOL_M = 0.01  # m: a block this close to the observed offset on the bumper is the one riding there
 
 
 @dataclass(frozen=True)
@@ -42,8 +54,13 @@ class GuardSettings:
     horizon_s: float = 0.4
     step_s: float = 0.1
     margin_m: float = 0.03
+    block_margin_m: float = 0.01  # m kept from a block: a plan passes blocks at no clearance where it cannot keep
+    # the planner's (the tracking error is what this margin covers, not the plan's own closeness)
+    meet_within_m: float = 0.1  # m: its own block, not on the bumper yet, is met only this close to the bumper's
+    # centre (the supervisor's ``edge_m``)
     on_plan_m: float = 0.2  # m: a car this close to its plan's pose pushes its block when the plan does
     arena_margin_m: float = 0.0  # m kept from the arena's edge (a plan may touch it) ...
+    standing_horizon_s: float = 0.1  # s looked ahead against a neighbour that stops now (the distance to stop in)
     arena_horizon_s: float = 0.1  # ... over this much of the horizon: about the distance to stop in (a plan may
     # drive at the edge up to a cusp, and the command held for the whole horizon would run past it)
 
@@ -74,8 +91,14 @@ class CollisionGuard:
         self._pushing = Footprint.car_pushing(car, plan.largest_block)
         # A neighbour is drawn as if it pushed a block: whether it does is not observed.
         self._neighbour = self._pushing
+        self._own_blocks = frozenset(b for b in plan.blocks if b is not None)
+        self._block_ids: tuple[str, ...] = ()
+        self._block_shapes = np.zeros((0, 6))  # placed at the origin: each block's square at its own size
+        self._block_reach = np.zeros(0)  # (m,) m: half the car's and each block's widths (the bumper's reach)
+        self._own_mask = np.zeros(0, dtype=bool)
         steps = max(1, int(round(self.settings.horizon_s / self.settings.step_s)))
         self._steps = np.arange(0, steps + 1) * self.settings.step_s  # (K+1,) s, from now
+        self._stop_steps = max(1, int(round(self.settings.standing_horizon_s / self.settings.step_s)))
 
     def warm_up(self, obs: Observation) -> None:
         """Warm the wrapped controller (the executor's warm-up reaches it through this)."""
@@ -84,7 +107,7 @@ class CollisionGuard:
     def __call__(self, obs: Observation) -> Command:
         command = self.controller(obs)
         self.diagnostics = self.controller.diagnostics  # a controller may make a new one per call
-        if command.v == 0.0 or (len(obs.others) == 0 and self.arena is None):
+        if command.v == 0.0 or (len(obs.others) == 0 and self.arena is None and len(obs.block_ids) == 0):
             return command
         if self._closing(obs, command):
             self.stops += 1
@@ -118,29 +141,77 @@ class CollisionGuard:
         n = len(self._steps) - 1
         controls = np.tile([command.v, command.steer], (n, 1))
         own = rollout(obs.pose, controls, s.step_s, self.plan.car.wheelbase)  # (K+1, 3)
-        footprint = self._pushing if command.v > 0 and self._pushes(obs) else self._bare
+        # With the block on the bumper: one observed there (where it is along the bumper: a block nudged or slid
+        # to the bumper's end sweeps past the car's side), else the plan's while it pushes.
+        footprint = self._bare
+        if command.v > 0 and obs.lateral_offset is not None:
+            footprint = Footprint.car_pushing(self.plan.car, self.plan.largest_block, obs.lateral_offset)
+        elif command.v > 0 and self._pushes(obs):
+            footprint = self._pushing
         placed = footprint.place(own)  # (K+1, nb, 6)
         if self.arena is not None:
             k = int(np.searchsorted(self._steps, s.arena_horizon_s + 1e-9))
             inside = arena_clearance(placed[:k], self.arena)  # (k,)
             if bool(((inside[1:] < s.arena_margin_m) & (inside[1:] < inside[0] - 1e-9)).any()):
                 return True
+        if len(obs.block_ids) and self._closing_on_block(obs, own, placed):
+            return True
         if len(obs.others) == 0:
             return False
-        mine = inflate(placed, s.margin_m)  # (K+1, nb, 6)
         others = np.repeat(np.asarray(obs.others, dtype=np.float64)[None], len(self._steps), axis=0)  # (K+1, m, 3)
+        standing = others[: self._stop_steps + 1].copy()
         others[..., :2] += self._steps[:, None, None] * np.asarray(obs.others_velocity, dtype=np.float64)[None]
-        theirs = self._neighbour.place(others)  # (K+1, m, nb, 6)
-        hits = footprints_overlap(mine[:, None], theirs)  # (K+1, m)
-        if not hits[1:].any():
-            return False
-        gaps = _centre_distances(own, others)  # (K+1, m)
-        ahead = hits[1:] & (gaps[1:] < gaps[0][None] - 1e-9)
-        return bool(ahead.any())
+        # Neighbours' blocks, where blocks are observed, are among them (where they are, the check above); else a
+        # neighbour is drawn as if it pushed one.
+        neighbour = self._bare if len(obs.block_ids) else self._neighbour
+        if _entering(footprints_gap(placed[:, None], neighbour.place(others)), s.margin_m):  # (K+1, m)
+            return True
+        # ... and standing, over the distance to stop in: it may stop at any moment (its own guard brakes it for
+        # somebody else), and a car that counts on it driving on would run into it.
+        near = placed[: self._stop_steps + 1, None]
+        return _entering(footprints_gap(near, neighbour.place(standing)), s.margin_m)
+
+    def _closing_on_block(self, obs: Observation, own: NDArray[np.float64], placed: NDArray[np.float64]) -> bool:
+        """Whether the rollout ``own`` ``(K+1, 3)`` (footprint ``placed`` ``(K+1, nb, 6)``) comes within the
+        block margin of a block, the gap closing -- but for a block of its own plan's in front of its bumper."""
+        if obs.block_ids != self._block_ids:
+            self._blocks_seen(obs.block_ids)
+        blocks = np.asarray(obs.blocks, dtype=np.float64)  # (m, 3)
+        shapes = self._block_shapes.copy()
+        c, si = np.cos(blocks[:, 2]), np.sin(blocks[:, 2])
+        shapes[:, CX], shapes[:, CY], shapes[:, COS], shapes[:, SIN] = blocks[:, 0], blocks[:, 1], c, si
+        gaps = footprints_gap(placed[:, None], shapes[None, :, None])  # (K+1, m)
+        # Where it is now decides (the rollout does not push a block: it would drive through it).  Its own block
+        # ahead of the bumper's plane is met if it is the one riding on the bumper (the observed offset), or one
+        # it has yet to meet near the bumper's centre; met farther out, a block swings off the corner into the
+        # car's side (the supervisor re-approaches such a block instead).
+        x, y, yaw = obs.pose
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        dx, dy = blocks[:, 0] - x, blocks[:, 1] - y
+        along, lateral = cy * dx + sy * dy, -sy * dx + cy * dy
+        met = np.abs(lateral) <= self.settings.meet_within_m
+        if obs.lateral_offset is not None:
+            met |= (np.abs(lateral - obs.lateral_offset) < RIDING_TOL_M) & (np.abs(lateral) < self._block_reach)
+        exempt = self._own_mask & (along >= self.plan.car.front) & met
+        return _entering(gaps[:, ~exempt], self.settings.block_margin_m)
+
+    def _blocks_seen(self, ids: tuple[str, ...]) -> None:
+        """The blocks' shapes, reaches and which are this plan's, for the ids observed (their sizes: the
+        plan's)."""
+        sides = np.array([self.plan.size_for(b) for b in ids], dtype=np.float64).reshape(-1)
+        shapes = np.zeros((len(ids), 6))
+        shapes[:, HX] = shapes[:, HY] = 0.5 * sides
+        self._block_ids = ids
+        self._block_shapes = shapes
+        self._block_reach = 0.5 * (self.plan.car.width + sides)
+        self._own_mask = np.array([b in self._own_blocks for b in ids], dtype=bool).reshape(-1)
 
 
-def _centre_distances(own: NDArray[np.float64], others: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.hypot(others[..., 0] - own[:, None, 0], others[..., 1] - own[:, None, 1])
+def _entering(gaps: NDArray[np.float64], margin: float) -> bool:
+    """Whether a gap ``(K+1, m)`` (m, now first) comes within ``margin`` at a later step, smaller than now: the
+    footprints close in (a gap that opens, or holds, never stops a car, so a guarded car can always back out)."""
+    later = gaps[1:]
+    return bool(((later < margin) & (later < gaps[0][None] - 1e-9)).any())
 
 
 __all__ = ["CollisionGuard", "GuardSettings"]

@@ -167,6 +167,27 @@ def boxes_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArr
     return ok
 
 
+def boxes_gap(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """The separating-axis gap (m) between placed boxes ``a`` and ``b`` (``(..., 6)``, broadcasting): over the
+    four edge normals (as :func:`boxes_overlap`), the largest distance between the boxes' projections.
+
+    Positive: the boxes are apart, by at least this much (exactly this where the nearest features are faces or
+    parallel edges); negative: they interpenetrate, minus the depth along the axis of least penetration.  So
+    ``boxes_overlap(a, b, tol)`` is ``boxes_gap(a, b) < -tol``: a gap that shrinks is a pair closing in.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    dx, dy = b[..., CX] - a[..., CX], b[..., CY] - a[..., CY]
+    ca, sa, cb, sb = a[..., COS], a[..., SIN], b[..., COS], b[..., SIN]
+    cos_d = np.abs(ca * cb + sa * sb)
+    sin_d = np.abs(ca * sb - sa * cb)
+    hxa, hya, hxb, hyb = a[..., HX], a[..., HY], b[..., HX], b[..., HY]
+    gap = np.abs(dx * ca + dy * sa) - (hxa + hxb * cos_d + hyb * sin_d)
+    gap = np.maximum(gap, np.abs(-dx * sa + dy * ca) - (hya + hxb * sin_d + hyb * cos_d))
+    gap = np.maximum(gap, np.abs(dx * cb + dy * sb) - (hxb + hxa * cos_d + hya * sin_d))
+    return np.maximum(gap, np.abs(-dx * sb + dy * cb) - (hyb + hxa * sin_d + hya * cos_d))
+
+
 @njit(cache=True, nogil=True)
 def _overlap_matrix(boxes: NDArray[np.float64], tol: float, out: NDArray[np.bool_]) -> None:
     n = boxes.shape[0]
@@ -210,6 +231,14 @@ def footprints_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> 
     b = np.asarray(b, dtype=float)
     pairs = boxes_overlap(a[..., :, None, :], b[..., None, :, :], tol)
     return np.any(pairs, axis=(-2, -1))
+
+
+def footprints_gap(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """The separating-axis gap (m, :func:`boxes_gap`) between placed footprints: the smallest over their boxes'
+    pairs.  ``a`` ``(..., na, 6)``, ``b`` ``(..., nb, 6)``; returns the broadcast leading shape."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return np.min(boxes_gap(a[..., :, None, :], b[..., None, :, :]), axis=(-2, -1))
 
 
 def pairwise_overlap(placed: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:

@@ -110,6 +110,7 @@ def execute(
     monitor: Monitor | None = None,
     warm: bool = True,
     supervisor: PlanSupervisor | None = None,
+    block_ids: Sequence[str] = (),
 ) -> TrialLog:
     """Run ``controllers`` (one per robot, in the plant's robot order) for up to ``duration`` seconds.
 
@@ -119,11 +120,16 @@ def execute(
     ``monitor(t, plant)`` after each period may return a reason to stop early.  ``warm``: warm every controller
     up before the first period (module docstring); False leaves the compile/load to the first call.
     ``supervisor``: repairs the plans as the run goes (module docstring); ``duration`` then grows with its
-    ``time_limit``.
+    ``time_limit``.  ``block_ids``: the plant's blocks' ids, in its order; given, every observation carries the
+    blocks as measured (``Observation.blocks``, what the supervisor is given; the collision guard keeps cars off
+    them).
     """
     if len(robots) != len(controllers):
         raise ValueError(f"{len(robots)} robots but {len(controllers)} controllers")
     controllers = list(controllers)  # a supervisor's repairs replace entries
+    block_ids = tuple(block_ids)
+    if block_ids and len(block_ids) != len(plant.block_poses):
+        raise ValueError(f"{len(block_ids)} block ids but the plant has {len(plant.block_poses)} blocks")
     steps = int(round(duration / plant.dt))
     n = len(controllers)
     m = len(plant.block_poses)
@@ -152,9 +158,11 @@ def execute(
         block_poses[k] = plant.block_poses
         block_contact[k] = plant.block_contact
         meas = plant.measure()
+        seen = getattr(meas, "block_poses", None)
+        if seen is None or len(seen) != m:
+            seen = block_poses[k]
         if supervisor is not None:
-            seen = getattr(meas, "block_poses", None)
-            switched = supervisor(float(times[k]), meas.poses, block_poses[k] if seen is None else seen)
+            switched = supervisor(float(times[k]), meas.poses, seen)
             for i, controller in switched.items():
                 controllers[i] = controller
             more = int(round(supervisor.time_limit / plant.dt)) - steps
@@ -169,7 +177,14 @@ def execute(
             rest = index != i
             offset = None if math.isnan(offsets[i]) else float(offsets[i])
             obs = Observation(
-                float(times[k]), meas.poses[i], float(meas.speeds[i]), meas.poses[rest], meas.velocities[rest], offset
+                float(times[k]),
+                meas.poses[i],
+                float(meas.speeds[i]),
+                meas.poses[rest],
+                meas.velocities[rest],
+                offset,
+                seen if block_ids else _NO_BLOCKS,
+                block_ids,
             )
             try:
                 cmd = controller(obs)
@@ -214,6 +229,9 @@ def execute(
         fallbacks=fallbacks,
         repairs=list(supervisor.repairs) if supervisor is not None else [],
     )
+
+
+_NO_BLOCKS = np.zeros((0, 3))
 
 
 def _grown(array: NDArray[Any], more: int) -> NDArray[Any]:

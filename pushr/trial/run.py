@@ -394,7 +394,15 @@ def run_trial(
     monitor = _Monitor(checker, supervisor.finish_times if supervisor is not None else finish, controllers)
     plant = make_plant(config.sim, perturbed, config, car, blocks0, makespan=makespan_plan)
     try:
-        log = execute(perturbed.robot_ids, controllers, plant, limit, monitor=monitor, supervisor=supervisor)
+        log = execute(
+            perturbed.robot_ids,
+            controllers,
+            plant,
+            limit,
+            monitor=monitor,
+            supervisor=supervisor,
+            block_ids=perturbed.block_ids,
+        )
         events = plant.block_events
     finally:
         plant.close()
