@@ -190,6 +190,25 @@ def test_its_own_plans_block_in_front_of_the_bumper_is_met_but_not_from_behind()
     assert _guarded(-CAR.v_max)(_blocks(("b", behind - 0.005, 0.0))).v == -CAR.v_max
 
 
+def test_its_own_block_is_judged_where_the_rollout_meets_it_not_where_the_car_is_now() -> None:
+    """Turning left at full steer, the car meets the block centred on its bumper 0.3 s on, though the block is
+    well to the left of its heading now: met, not an obstacle (another robot's block there is one)."""
+    from pushr.models.kinematics import rollout
+
+    turn = Command(CAR.v_max, CAR.steer_max)
+    poses = rollout(np.zeros(3), np.tile([turn.v, turn.steer], (3, 1)), SETTINGS.step_s, CAR.wheelbase)
+    x, y, yaw = poses[3]
+    reach = CAR.front + 0.5 * BLOCK + 0.005  # 5 mm ahead of the bumper there: within the margin first at step 3
+    block = (x + reach * np.cos(yaw), y + reach * np.sin(yaw))
+    settings = replace(SETTINGS, meet_within_m=0.05)  # a 5 cm allowance: the turn's 0.3 s put it 6.4 cm off now
+    assert block[1] > settings.meet_within_m + 0.01  # now, it is to the left of the car's heading
+    plan_pushing = _plan("push")
+    for name, v in (("b", CAR.v_max), ("other", 0.0)):
+        guard = CollisionGuard(_Constant(turn), plan_pushing, settings)
+        obs = Observation(0.5, np.zeros(3), 0.0, blocks=np.array([[*block, yaw]]), block_ids=(name,))
+        assert guard(obs).v == v
+
+
 def test_a_block_observed_near_the_bumpers_end_sweeps_where_a_centred_one_would_not() -> None:
     """A block 0.15 m left along the bumper (observed: ``lateral_offset``) reaches a car standing ahead and to
     the left, facing away; without it on the bumper the guarded car passes that car 6.5 cm clear."""

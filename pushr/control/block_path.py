@@ -69,7 +69,7 @@ class BlockPathTracking:
 
     def _push_at(self, t: float) -> int | None:
         """The index of the push the plan's clock is in at ``t`` (s), or None."""
-        k = int(np.searchsorted(self.plan.times, t, side="right")) - 1
+        k = self.plan.step_at(t)
         for i, seg in enumerate(self._pushes):
             if seg.block is not None and seg.start <= k < seg.end:
                 return i

@@ -16,9 +16,10 @@ seeing them behind schedule, re-plans them from where they are (:mod:`pushr.cont
 Given the blocks (:attr:`~pushr.control.base.Observation.blocks`), it also stops a command whose rollout brings
 the car's footprint (with its block while pushing) within ``block_margin_m`` of a block, the gap closing: a
 block nudged or lost into a car's path, or a delivered one another robot's re-timed plan passes.  Exempt is a
-block of this car's own plan in front of its bumper (its centre ahead of the bumper's plane now): the one riding
-on the bumper (at the observed ``lateral_offset``), or one yet to be met within ``meet_within_m`` of the bumper's
-centre.  Those are meant to be met, and pushed.
+block of this car's own plan in front of its bumper where the rollout meets it (its centre ahead of the bumper's
+plane): the one riding on the bumper (at the observed ``lateral_offset``), or one met within ``meet_within_m`` of
+the bumper's centre and face on (turned at most ``meet_yaw_rad`` from the bumper).  Those are meant to be met, and
+pushed.
 
 Given the arena, it also stops a command whose rollout over ``arena_horizon_s`` would take the car's footprint
 (with its block while pushing) out of the arena (``arena_margin_m``) while the gap to the edge narrows: a plan may
@@ -58,6 +59,7 @@ class GuardSettings:
     # the planner's (the tracking error is what this margin covers, not the plan's own closeness)
     meet_within_m: float = 0.1  # m: its own block, not on the bumper yet, is met only this close to the bumper's
     # centre (the supervisor's ``edge_m``)
+    meet_yaw_rad: float = 0.35  # rad: ... and only turned this little from the bumper (the plants' ``tilt_loss``)
     on_plan_m: float = 0.2  # m: a car this close to its plan's pose pushes its block when the plan does
     arena_margin_m: float = 0.0  # m kept from the arena's edge (a plan may touch it) ...
     standing_horizon_s: float = 0.1  # s looked ahead against a neighbour that stops now (the distance to stop in)
@@ -126,8 +128,7 @@ class CollisionGuard:
         plan = self.plan
         if not plan.phases:
             return False
-        k = int(np.searchsorted(plan.times, obs.t, side="right")) - 1
-        k = min(max(k, 0), len(plan.phases) - 1)
+        k = min(max(plan.step_at(obs.t), 0), len(plan.phases) - 1)
         if plan.phases[k] != "push":
             return False
         t = min(max(obs.t, float(plan.times[0])), float(plan.times[-1]))
@@ -181,18 +182,28 @@ class CollisionGuard:
         c, si = np.cos(blocks[:, 2]), np.sin(blocks[:, 2])
         shapes[:, CX], shapes[:, CY], shapes[:, COS], shapes[:, SIN] = blocks[:, 0], blocks[:, 1], c, si
         gaps = footprints_gap(placed[:, None], shapes[None, :, None])  # (K+1, m)
-        # Where it is now decides (the rollout does not push a block: it would drive through it).  Its own block
-        # ahead of the bumper's plane is met if it is the one riding on the bumper (the observed offset), or one
-        # it has yet to meet near the bumper's centre; met farther out, a block swings off the corner into the
-        # car's side (the supervisor re-approaches such a block instead).
-        x, y, yaw = obs.pose
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        dx, dy = blocks[:, 0] - x, blocks[:, 1] - y
-        along, lateral = cy * dx + sy * dy, -sy * dx + cy * dy
-        met = np.abs(lateral) <= self.settings.meet_within_m
-        if obs.lateral_offset is not None:
-            met |= (np.abs(lateral - obs.lateral_offset) < RIDING_TOL_M) & (np.abs(lateral) < self._block_reach)
-        exempt = self._own_mask & (along >= self.plan.car.front) & met
+        # Its own block ahead of the bumper's plane where the rollout first comes within the margin of it is met
+        # (from that step on the rollout, which does not push blocks, would drive through it): the one riding on the
+        # bumper now (at the observed offset), or one it has yet to meet near the bumper's centre.  Met farther out,
+        # a block swings off the corner into the car's side (the supervisor re-approaches such a block instead).
+        near = gaps < self.settings.block_margin_m  # (K+1, m)
+        first = np.where(near[1:].any(axis=0), np.argmax(near[1:], axis=0) + 1, 0)  # (m,) the step of meeting
+        meeting = own[first]  # (m, 3): the car where it meets each block
+        dx, dy = blocks[:, 0] - meeting[:, 0], blocks[:, 1] - meeting[:, 1]
+        c, si = np.cos(meeting[:, 2]), np.sin(meeting[:, 2])
+        along, lateral = c * dx + si * dy, -si * dx + c * dy
+        front = self.plan.car.front
+        # ... and face on: a cube turned farther from the bumper than ``meet_yaw_rad`` is met corner first and
+        # cannot be held (the plants lose it at once, and the bumper is then inside it)
+        turned = np.abs(_fold_quarter(blocks[:, 2] - meeting[:, 2])) > self.settings.meet_yaw_rad
+        exempt = (along >= front) & (np.abs(lateral) <= self.settings.meet_within_m) & ~turned
+        if obs.lateral_offset is not None:  # riding on the bumper now
+            x, y, yaw = obs.pose
+            dx, dy = blocks[:, 0] - x, blocks[:, 1] - y
+            along, lateral = math.cos(yaw) * dx + math.sin(yaw) * dy, -math.sin(yaw) * dx + math.cos(yaw) * dy
+            riding = np.abs(lateral - obs.lateral_offset) < RIDING_TOL_M
+            exempt |= riding & (along >= front) & (np.abs(lateral) < self._block_reach)
+        exempt &= self._own_mask
         return _entering(gaps[:, ~exempt], self.settings.block_margin_m)
 
     def _blocks_seen(self, ids: tuple[str, ...]) -> None:
@@ -205,6 +216,12 @@ class CollisionGuard:
         self._block_shapes = shapes
         self._block_reach = 0.5 * (self.plan.car.width + sides)
         self._own_mask = np.array([b in self._own_blocks for b in ids], dtype=bool).reshape(-1)
+
+
+def _fold_quarter(angle: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``angle`` (rad) folded into [-pi/4, pi/4): a cube's turn against a face, whichever face."""
+    quarter = 0.5 * math.pi
+    return np.asarray((angle + 0.5 * quarter) % quarter - 0.5 * quarter, dtype=np.float64)
 
 
 def _entering(gaps: NDArray[np.float64], margin: float) -> bool:

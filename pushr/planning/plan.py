@@ -259,6 +259,11 @@ class RobotPlan:
         """The side (m) of ``block``, from its distance: ``2 (axle_to_block - car.front)``."""
         return 2.0 * (self.axle_to_block_for(block) - self.car.front)
 
+    def step_at(self, t: float) -> int:
+        """The index of the step (into :attr:`phases`) whose motion the plan's clock is in at ``t`` (s): -1 before
+        the plan starts, ``len(phases)`` at and after its end."""
+        return int(np.searchsorted(self.times, t, side="right")) - 1
+
     @property
     def largest_block(self) -> float:
         """The side (m) of the largest block this robot's plan names (the default block's if it names none)."""
