@@ -18,8 +18,8 @@ the car's footprint (with its block while pushing) within ``block_margin_m`` of 
 block nudged or lost into a car's path, or a delivered one another robot's re-timed plan passes.  Exempt is a
 block of this car's own plan in front of its bumper where the rollout meets it (its centre ahead of the bumper's
 plane): the one riding on the bumper (at the observed ``lateral_offset``), or one met within ``meet_within_m`` of
-the bumper's centre and face on (turned at most ``meet_yaw_rad`` from the bumper).  Those are meant to be met, and
-pushed.
+the bumper's centre.  Those are meant to be met, and pushed (whatever the block's yaw: a re-approach pushes a
+block straight at its goal, and the bumper meeting a turned block turns it flush).
 
 Given the arena, it also stops a command whose rollout over ``arena_horizon_s`` would take the car's footprint
 (with its block while pushing) out of the arena (``arena_margin_m``) while the gap to the edge narrows: a plan may
@@ -59,7 +59,6 @@ class GuardSettings:
     # the planner's (the tracking error is what this margin covers, not the plan's own closeness)
     meet_within_m: float = 0.1  # m: its own block, not on the bumper yet, is met only this close to the bumper's
     # centre (the supervisor's ``edge_m``)
-    meet_yaw_rad: float = 0.35  # rad: ... and only turned this little from the bumper (the plants' ``tilt_loss``)
     on_plan_m: float = 0.2  # m: a car this close to its plan's pose pushes its block when the plan does
     arena_margin_m: float = 0.0  # m kept from the arena's edge (a plan may touch it) ...
     standing_horizon_s: float = 0.1  # s looked ahead against a neighbour that stops now (the distance to stop in)
@@ -143,11 +142,12 @@ class CollisionGuard:
         controls = np.tile([command.v, command.steer], (n, 1))
         own = rollout(obs.pose, controls, s.step_s, self.plan.car.wheelbase)  # (K+1, 3)
         # With the block on the bumper: one observed there (where it is along the bumper: a block nudged or slid
-        # to the bumper's end sweeps past the car's side), else the plan's while it pushes.
+        # to the bumper's end sweeps past the car's side); where blocks are not observed, the plan's while it
+        # pushes (where they are, a block the plan has on the bumper but the car has not reached is where it lies).
         footprint = self._bare
         if command.v > 0 and obs.lateral_offset is not None:
             footprint = Footprint.car_pushing(self.plan.car, self.plan.largest_block, obs.lateral_offset)
-        elif command.v > 0 and self._pushes(obs):
+        elif command.v > 0 and not len(obs.block_ids) and self._pushes(obs):
             footprint = self._pushing
         placed = footprint.place(own)  # (K+1, nb, 6)
         if self.arena is not None:
@@ -193,10 +193,7 @@ class CollisionGuard:
         c, si = np.cos(meeting[:, 2]), np.sin(meeting[:, 2])
         along, lateral = c * dx + si * dy, -si * dx + c * dy
         front = self.plan.car.front
-        # ... and face on: a cube turned farther from the bumper than ``meet_yaw_rad`` is met corner first and
-        # cannot be held (the plants lose it at once, and the bumper is then inside it)
-        turned = np.abs(_fold_quarter(blocks[:, 2] - meeting[:, 2])) > self.settings.meet_yaw_rad
-        exempt = (along >= front) & (np.abs(lateral) <= self.settings.meet_within_m) & ~turned
+        exempt = (along >= front) & (np.abs(lateral) <= self.settings.meet_within_m)
         if obs.lateral_offset is not None:  # riding on the bumper now
             x, y, yaw = obs.pose
             dx, dy = blocks[:, 0] - x, blocks[:, 1] - y
@@ -216,12 +213,6 @@ class CollisionGuard:
         self._block_shapes = shapes
         self._block_reach = 0.5 * (self.plan.car.width + sides)
         self._own_mask = np.array([b in self._own_blocks for b in ids], dtype=bool).reshape(-1)
-
-
-def _fold_quarter(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``angle`` (rad) folded into [-pi/4, pi/4): a cube's turn against a face, whichever face."""
-    quarter = 0.5 * math.pi
-    return np.asarray((angle + 0.5 * quarter) % quarter - 0.5 * quarter, dtype=np.float64)
 
 
 def _entering(gaps: NDArray[np.float64], margin: float) -> bool:
