@@ -220,6 +220,22 @@ def test_a_block_observed_near_the_bumpers_end_sweeps_where_a_centred_one_would_
     assert _guarded(CAR.v_max)(Observation(0.5, np.zeros(3), 0.0, *other)).v == CAR.v_max
 
 
+def test_a_block_seen_flush_on_the_bumper_is_carried_though_the_contact_state_has_let_go_of_it() -> None:
+    """As above, with no offset told (a stop-and-go pusher's contact lapses for a period) but its block seen flush
+    on the bumper 0.15 m left: it is carried (the car ahead stops it) and pushed (alone, the car drives on)."""
+    offset = 0.15
+    left = offset + 0.5 * BLOCK - 0.01 + 0.5 * CAR.width
+    x = CAR.front + BLOCK + TRAVEL + SETTINGS.margin_m + CAR.rear_overhang - 0.01
+    flush = (np.array([[CAR.front + 0.5 * BLOCK, offset, 0.0]]), ("b",))
+    alone = Observation(0.5, np.zeros(3), 0.0, blocks=flush[0], block_ids=flush[1])
+    assert _guarded(CAR.v_max, "push")(alone).v == CAR.v_max
+    ahead = replace(alone, others=np.array([[x, left, 0.0]]), others_velocity=np.zeros((1, 2)))
+    assert _guarded(CAR.v_max, "push")(ahead).v == 0.0
+    # 3 cm ahead of the bumper it is not on it yet: to be met 0.15 m off the bumper's centre, it is an obstacle
+    apart = replace(alone, blocks=np.array([[CAR.front + 0.5 * BLOCK + 0.03, offset, 0.0]]))
+    assert _guarded(CAR.v_max, "push")(apart).v == 0.0
+
+
 def test_where_blocks_are_observed_a_neighbour_is_drawn_without_a_block_allowance() -> None:
     # head-on as above, both covering TRAVEL; the other's block (if any) is among the observed ones
     reach = CAR.front + TRAVEL + SETTINGS.margin_m + CAR.front + TRAVEL

@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.control.base import Command, Controller, Diagnostics, Observation, warm_up
+from pushr.models.car import bumper_offset
 from pushr.models.footprint import COS, CX, CY, HX, HY, SIN, Footprint, arena_clearance, footprints_gap
 from pushr.models.kinematics import rollout
 from pushr.planning.plan import RobotPlan
@@ -95,6 +96,7 @@ class CollisionGuard:
         self._own_blocks = frozenset(b for b in plan.blocks if b is not None)
         self._block_ids: tuple[str, ...] = ()
         self._block_shapes = np.zeros((0, 6))  # placed at the origin: each block's square at its own size
+        self._block_sides = np.zeros(0)  # (m,) m: each block's side
         self._block_reach = np.zeros(0)  # (m,) m: half the car's and each block's widths (the bumper's reach)
         self._own_mask = np.zeros(0, dtype=bool)
         steps = max(1, int(round(self.settings.horizon_s / self.settings.step_s)))
@@ -145,8 +147,9 @@ class CollisionGuard:
         # to the bumper's end sweeps past the car's side); where blocks are not observed, the plan's while it
         # pushes (where they are, a block the plan has on the bumper but the car has not reached is where it lies).
         footprint = self._bare
-        if command.v > 0 and obs.lateral_offset is not None:
-            footprint = Footprint.car_pushing(self.plan.car, self.plan.largest_block, obs.lateral_offset)
+        carried = self._carried(obs)
+        if command.v > 0 and carried is not None:
+            footprint = Footprint.car_pushing(self.plan.car, self.plan.largest_block, carried)
         elif command.v > 0 and not len(obs.block_ids) and self._pushes(obs):
             footprint = self._pushing
         placed = footprint.place(own)  # (K+1, nb, 6)
@@ -155,7 +158,7 @@ class CollisionGuard:
             inside = arena_clearance(placed[:k], self.arena)  # (k,)
             if bool(((inside[1:] < s.arena_margin_m) & (inside[1:] < inside[0] - 1e-9)).any()):
                 return True
-        if len(obs.block_ids) and self._closing_on_block(obs, own, placed):
+        if len(obs.block_ids) and self._closing_on_block(obs, own, placed, carried):
             return True
         if len(obs.others) == 0:
             return False
@@ -172,7 +175,25 @@ class CollisionGuard:
         near = placed[: self._stop_steps + 1, None]
         return _entering(footprints_gap(near, neighbour.place(standing)), s.margin_m)
 
-    def _closing_on_block(self, obs: Observation, own: NDArray[np.float64], placed: NDArray[np.float64]) -> bool:
+    def _carried(self, obs: Observation) -> float | None:
+        """The lateral offset (m) of the block on the bumper: the observed one, else, where blocks are observed,
+        that of the block nearest the bumper's centre that touches it (:func:`pushr.models.car.bumper_offset`,
+        within ``RIDING_TOL_M`` of flush: a pushing car that the guard, or a stop-and-go tracker, held back
+        for a moment has let go of its block by the contact state, and drives it on as soon as it moves)."""
+        if obs.lateral_offset is not None or not len(obs.block_ids):
+            return obs.lateral_offset
+        if obs.block_ids != self._block_ids:
+            self._blocks_seen(obs.block_ids)
+        offsets = [
+            bumper_offset(self.plan.car, obs.pose, xy, side, ahead_m=RIDING_TOL_M)  # touching it
+            for xy, side in zip(np.asarray(obs.blocks)[:, :2], self._block_sides, strict=True)
+        ]
+        seen = [e for e in offsets if e is not None]
+        return min(seen, key=abs) if seen else None
+
+    def _closing_on_block(
+        self, obs: Observation, own: NDArray[np.float64], placed: NDArray[np.float64], carried: float | None
+    ) -> bool:
         """Whether the rollout ``own`` ``(K+1, 3)`` (footprint ``placed`` ``(K+1, nb, 6)``) comes within the
         block margin of a block, the gap closing -- but for a block of its own plan's in front of its bumper."""
         if obs.block_ids != self._block_ids:
@@ -194,11 +215,11 @@ class CollisionGuard:
         along, lateral = c * dx + si * dy, -si * dx + c * dy
         front = self.plan.car.front
         exempt = (along >= front) & (np.abs(lateral) <= self.settings.meet_within_m)
-        if obs.lateral_offset is not None:  # riding on the bumper now
+        if carried is not None:  # riding on the bumper now
             x, y, yaw = obs.pose
             dx, dy = blocks[:, 0] - x, blocks[:, 1] - y
             along, lateral = math.cos(yaw) * dx + math.sin(yaw) * dy, -math.sin(yaw) * dx + math.cos(yaw) * dy
-            riding = np.abs(lateral - obs.lateral_offset) < RIDING_TOL_M
+            riding = np.abs(lateral - carried) < RIDING_TOL_M
             exempt |= riding & (along >= front) & (np.abs(lateral) < self._block_reach)
         exempt &= self._own_mask
         return _entering(gaps[:, ~exempt], self.settings.block_margin_m)
@@ -211,6 +232,7 @@ class CollisionGuard:
         shapes[:, HX] = shapes[:, HY] = 0.5 * sides
         self._block_ids = ids
         self._block_shapes = shapes
+        self._block_sides = sides
         self._block_reach = 0.5 * (self.plan.car.width + sides)
         self._own_mask = np.array([b in self._own_blocks for b in ids], dtype=bool).reshape(-1)
 

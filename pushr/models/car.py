@@ -88,15 +88,16 @@ def bumper_offset(
     pose: Sequence[float] | NDArray[np.float64],
     xy: Sequence[float] | NDArray[np.float64],
     block_size: float,
+    ahead_m: float = BUMPER_AHEAD_M,
 ) -> float | None:
     """The lateral offset (m, car frame +y left) of the block whose centre is at ``xy`` (world, m) along the bumper
     of the car at rear-axle ``pose`` ``(x, y, yaw)``, or None when it is not on the bumper: its centre within
-    ``BUMPER_BEHIND_M`` behind and ``BUMPER_AHEAD_M`` ahead of flush (``axle_to_block``), and over the bumper (its
+    ``BUMPER_BEHIND_M`` behind and ``ahead_m`` ahead of flush (``axle_to_block``), and over the bumper (its
     centre within half the car's and the block's widths, less 1 cm, of the bumper's centre)."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
     dx, dy = xy[0] - pose[0], xy[1] - pose[1]
     along, lateral = float(c * dx + s * dy), float(-s * dx + c * dy)
     reach = car.axle_to_block(block_size)
     half = 0.5 * (car.width + block_size)
-    on = (reach - BUMPER_BEHIND_M <= along <= reach + BUMPER_AHEAD_M) and abs(lateral) < half - 0.01
+    on = (reach - BUMPER_BEHIND_M <= along <= reach + ahead_m) and abs(lateral) < half - 0.01
     return lateral if on else None
