@@ -144,6 +144,25 @@ def inflate(placed: ArrayLike, margin: float) -> NDArray[np.float64]:
 
 
 # ---- tests on placed boxes -----------------------------------------------------------
+def _separating_axes(a: ArrayLike, b: ArrayLike) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Per separating axis of placed boxes ``a`` and ``b`` (``(..., 6)``, broadcasting) -- the two edge normals of
+    each -- the centres' distance along it and the sum of the boxes' half-extents on it (see :func:`boxes_overlap`).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    dx, dy = b[..., CX] - a[..., CX], b[..., CY] - a[..., CY]
+    ca, sa, cb, sb = a[..., COS], a[..., SIN], b[..., COS], b[..., SIN]
+    cos_d = np.abs(ca * cb + sa * sb)
+    sin_d = np.abs(ca * sb - sa * cb)
+    hxa, hya, hxb, hyb = a[..., HX], a[..., HY], b[..., HX], b[..., HY]
+    return [
+        (np.abs(dx * ca + dy * sa), hxa + hxb * cos_d + hyb * sin_d),
+        (np.abs(-dx * sa + dy * ca), hya + hxb * sin_d + hyb * cos_d),
+        (np.abs(dx * cb + dy * sb), hxb + hxa * cos_d + hya * sin_d),
+        (np.abs(-dx * sb + dy * cb), hyb + hxa * sin_d + hya * cos_d),
+    ]
+
+
 def boxes_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
     """Whether placed boxes ``a`` and ``b`` (``(..., 6)``, broadcasting) interpenetrate by more than ``tol``.
 
@@ -153,17 +172,10 @@ def boxes_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArr
     ``hx_b|sin_d| + hy_b|cos_d|`` (and symmetrically), so each axis is one
     comparison.
     """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    dx, dy = b[..., CX] - a[..., CX], b[..., CY] - a[..., CY]
-    ca, sa, cb, sb = a[..., COS], a[..., SIN], b[..., COS], b[..., SIN]
-    cos_d = np.abs(ca * cb + sa * sb)
-    sin_d = np.abs(ca * sb - sa * cb)
-    hxa, hya, hxb, hyb = a[..., HX], a[..., HY], b[..., HX], b[..., HY]
-    ok = np.abs(dx * ca + dy * sa) < hxa + hxb * cos_d + hyb * sin_d - tol
-    ok &= np.abs(-dx * sa + dy * ca) < hya + hxb * sin_d + hyb * cos_d - tol
-    ok &= np.abs(dx * cb + dy * sb) < hxb + hxa * cos_d + hya * sin_d - tol
-    ok &= np.abs(-dx * sb + dy * cb) < hyb + hxa * sin_d + hya * cos_d - tol
+    axes = _separating_axes(a, b)
+    ok = axes[0][0] < axes[0][1] - tol
+    for distance, extent in axes[1:]:
+        ok &= distance < extent - tol
     return ok
 
 
@@ -175,17 +187,11 @@ def boxes_gap(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     parallel edges); negative: they interpenetrate, minus the depth along the axis of least penetration.  So
     ``boxes_overlap(a, b, tol)`` is ``boxes_gap(a, b) < -tol``: a gap that shrinks is a pair closing in.
     """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    dx, dy = b[..., CX] - a[..., CX], b[..., CY] - a[..., CY]
-    ca, sa, cb, sb = a[..., COS], a[..., SIN], b[..., COS], b[..., SIN]
-    cos_d = np.abs(ca * cb + sa * sb)
-    sin_d = np.abs(ca * sb - sa * cb)
-    hxa, hya, hxb, hyb = a[..., HX], a[..., HY], b[..., HX], b[..., HY]
-    gap = np.abs(dx * ca + dy * sa) - (hxa + hxb * cos_d + hyb * sin_d)
-    gap = np.maximum(gap, np.abs(-dx * sa + dy * ca) - (hya + hxb * sin_d + hyb * cos_d))
-    gap = np.maximum(gap, np.abs(dx * cb + dy * sb) - (hxb + hxa * cos_d + hya * sin_d))
-    return np.maximum(gap, np.abs(-dx * sb + dy * cb) - (hyb + hxa * sin_d + hya * cos_d))
+    axes = _separating_axes(a, b)
+    gap = axes[0][0] - axes[0][1]
+    for distance, extent in axes[1:]:
+        gap = np.maximum(gap, distance - extent)
+    return np.asarray(gap, dtype=np.float64)
 
 
 @njit(cache=True, nogil=True)
