@@ -61,14 +61,15 @@ class GuardSettings:
     meet_within_m: float = 0.1  # m: its own block, not on the bumper yet, is met only this close to the bumper's
     # centre (the supervisor's ``edge_m``)
     on_plan_m: float = 0.2  # m: a car this close to its plan's pose pushes its block when the plan does
-    arena_margin_m: float = 0.0  # m kept from the arena's edge (a plan may touch it) ...
     standing_horizon_s: float = 0.1  # s looked ahead against a neighbour that stops now (the distance to stop in)
+    arena_margin_m: float = 0.0  # m kept from the arena's edge (a plan may touch it) ...
     arena_horizon_s: float = 0.1  # ... over this much of the horizon: about the distance to stop in (a plan may
     # drive at the edge up to a cusp, and the command held for the whole horizon would run past it)
 
 
 class CollisionGuard:
-    """``controller``, but stopped when its command would close on another robot (module docstring).
+    """``controller``, but stopped when its command would close on another robot or a block, or leave the arena
+    (module docstring).
 
     ``plan``: the wrapped controller's plan (its phases say when a block rides on the bumper; its times are the
     controller's clock); ``arena``: ``[x_min, y_min, x_max, y_max]`` (m) to keep the car inside (None: not
@@ -91,7 +92,7 @@ class CollisionGuard:
         car = plan.car
         self._bare = Footprint.car(car)
         self._pushing = Footprint.car_pushing(car, plan.largest_block)
-        # A neighbour is drawn as if it pushed a block: whether it does is not observed.
+        # Where blocks are not observed, a neighbour is drawn as if it pushed one: whether it does is not known.
         self._neighbour = self._pushing
         self._own_blocks = frozenset(b for b in plan.blocks if b is not None)
         self._block_ids: tuple[str, ...] = ()
