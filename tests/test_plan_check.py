@@ -552,3 +552,37 @@ def test_four_robots_by_150_states_check_clean() -> None:
     ]
     plan = build_plan(*specs, n_states=150, bounds=(0.0, 0.0, 8.0, 30.0), arena=(-0.5, -0.5, 8.5, 30.5))
     assert check_plan(plan) == []
+
+
+def test_a_step_where_ompls_reeds_shepp_length_is_wrong_passes() -> None:
+    """OMPL's Reeds-Shepp distance for this straight 0.0969 m reverse step at turning radius 3 m is 0.234 m at
+    the exact poses (more than v_max * dt = 0.2 m); the checker's length, robust to that, is the true 0.0969 m."""
+    phases = copy.deepcopy(PHASES)
+    phases["backoff"]["steer_limit"] = 0.0964  # radius 0.29 / tan(0.0964) = 3.0 m, as CL-CBS's car
+    stepper = Spec("car2", (1.52, 5.121, 0.27989303000908095), (Seg("backoff", None, 1, -0.0969),))
+    plan = build_plan(pusher(), stepper)
+    plan["phases"] = phases
+    assert check_plan(plan) == []
+
+
+@given(
+    st.floats(0.0, 4.0),
+    st.floats(0.0, 6.0),
+    st.floats(-math.pi, math.pi),
+    st.floats(-0.2, 0.2),
+    st.floats(-0.2, 0.2),
+    st.floats(1.0, 5.0),
+)
+def test_the_checkers_path_length_is_the_closed_form_on_straights_and_arcs(
+    x: float, y: float, yaw: float, length: float, turn: float, radius: float
+) -> None:
+    """A straight move of ``length`` is ``|length|`` long; an arc of ``turn`` rad at ``radius`` is
+    ``radius * |turn|`` (no shorter path turns that much at that radius).  Tolerance 1e-6 m: OMPL's own round-off
+    on top of ``radius * JITTER``."""
+    from pushr.models.curves import robust_curve
+
+    start = (x, y, yaw)
+    straight = advance(start, length, 0.0)
+    assert robust_curve(start, straight, radius, True)[0] == pytest.approx(abs(length), abs=1e-6)
+    arc = advance(start, radius * turn, 1.0 / radius)
+    assert robust_curve(start, arc, radius, True)[0] == pytest.approx(radius * abs(turn), abs=1e-6)

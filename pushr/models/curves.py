@@ -58,6 +58,36 @@ def curve_length(start: Pose | ArrayLike, goal: Pose | ArrayLike, radius: float,
     return float(space.distance(a, b))
 
 
+JITTER = 1e-9  # rad: how far :func:`robust_curve` turns a pose to step off OMPL's degenerate cases
+
+
+def robust_curve(
+    start: ArrayLike, goal: ArrayLike, radius: float, reverse: bool
+) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
+    """The shortest path's length (m), robust to OMPL's degenerate cases, and the ``(start, goal)`` it holds for.
+
+    OMPL's Reeds-Shepp distance is wrong at some exact poses: a straight move of 0.1418 m comes out 0.342 m (a
+    path family's formula sits on the boundary of its domain there and is skipped).  Turning a pose in place by
+    ``JITTER`` changes the true length by at most ``radius * JITTER`` (an arc of that angle joins the two poses;
+    the triangle inequality), so the least of the lengths at the exact poses and with either pose turned by
+    ``+-JITTER`` (5 in all) is the length to within that wherever one of them is off the degenerate set.  (Not
+    moved along x or y: OMPL is imprecise for such tiny moves, 1e-9 m along the heading comes out 1.4e-6 m, and
+    a car needs about ``sqrt(radius * d)`` of path to shift sideways by ``d``.)  Returned with the poses it was
+    found at, for :func:`curve_poses` along the same path.  A plan checker's path: five times
+    :func:`curve_length`'s cost."""
+    a = np.asarray(start, dtype=float).reshape(3)
+    b = np.asarray(goal, dtype=float).reshape(3)
+    best = (curve_length(a, b, radius, reverse), a, b)
+    turn = np.array([0.0, 0.0, JITTER])
+    margin = 10.0 * radius * JITTER  # shorter than that is a wrong exact length; within it, a tie (Dubins'
+    # left and right loops back) keeps the exact poses' path
+    for pair in ((a + turn, b), (a - turn, b), (a, b + turn), (a, b - turn)):
+        length = curve_length(pair[0], pair[1], radius, reverse)
+        if length < best[0] - margin:
+            best = (length, pair[0], pair[1])
+    return best
+
+
 def curve_lengths(
     starts: NDArray[np.float64], goal: Pose | ArrayLike, radius: float, reverse: bool
 ) -> NDArray[np.float64]:

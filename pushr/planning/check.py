@@ -22,7 +22,9 @@ Checks, in order (the :class:`Violation` kinds):
 ``kinematics``
     every moving step k -> k+1 has a shortest path (Dubins when the phase of
     state k forbids reversing, else Reeds-Shepp) with turning radius
-    ``wheelbase / tan(steer_limit)`` no longer than ``v_max * dt``.
+    ``wheelbase / tan(steer_limit)`` no longer than ``v_max * dt``.  The length is
+    OMPL's made robust to its degenerate exact poses (:func:`pushr.models.curves.robust_curve`:
+    a straight 0.0969 m reverse step at radius 3 m is 0.234 m to OMPL at the exact poses).
 ``wait``
     a robot in phase ``wait`` does not move.
 ``collision_robot``, ``collision_block``
@@ -69,7 +71,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.car import CarParams
-from pushr.models.curves import curve_length, curve_poses
+from pushr.models.curves import curve_poses, robust_curve
 from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap
 from pushr.models.pose import wrap_scalar
 from pushr.planning.plan import PhaseLimits, Plan, PlanBlock, PlanFormatError, RobotPath
@@ -255,12 +257,13 @@ def _check_step(plan: _Plan, robot: RobotPath, k: int) -> tuple[list[Violation],
         return [], np.repeat(a[None], len(FRACTIONS), axis=0)
     phase, t = robot.phases[k], k * plan.dt
     radius, reverse = plan.radius[phase], plan.limits[phase].reverse
-    samples = curve_poses(a, b, radius, reverse, FRACTIONS)
+    length, start, end = robust_curve(a, b, radius, reverse)  # not OMPL's raw length: it is wrong at some poses
+    samples = curve_poses(start, end, radius, reverse, FRACTIONS)
     distance, turn = math.hypot(b[0] - a[0], b[1] - a[1]), wrap_scalar(b[2] - a[2])
     if phase == "wait":
         msg = f"step {k}->{k + 1} in phase wait moves {distance:.4g} m and turns {turn:.4g} rad (must stay still)"
         return [Violation("wait", robot.robot, t, msg)], samples
-    length, limit = curve_length(a, b, radius, reverse), plan.car.v_max * plan.dt
+    limit = plan.car.v_max * plan.dt
     if length <= limit + LENGTH_TOL:
         return [], samples
     curve = "Reeds-Shepp" if reverse else "Dubins"
