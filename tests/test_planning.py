@@ -344,3 +344,30 @@ def test_a_friction_beyond_the_cars_steering_plans_at_the_cars_limit(tmp_path: P
     out = tmp_path / "plan.json"
     assert main(["plan", "S2.a", "--mu", "0.6", "--out", str(out)]) == 0
     assert json.loads(out.read_text())["phases"]["push"]["steer_limit"] == car.steer_max
+
+
+class _LateClock:
+    """A stand-in for the low-level search's ``time`` module whose clock reads long past any deadline."""
+
+    @staticmethod
+    def monotonic() -> float:
+        return 1e18
+
+
+def test_a_low_level_search_past_the_deadline_stops_the_planner_as_out_of_time(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The time limit holds inside a low-level search (every 32 expansions), and running out there is reported as
+    the time limit, not as a robot that cannot finish its legs (the search must not prune the node for it)."""
+    import pushr.planning.hybrid_astar as hybrid_astar
+
+    scenario = load_scenario("S2.a")
+    assignment = {r: list(b) for r, b in (scenario.assignment or {}).items()}
+    monkeypatch.setattr(hybrid_astar, "time", _LateClock)
+    with pytest.raises(PlanningFailed) as info:
+        plan_scenario(scenario, assignment, PlannerConfig(), time_limit=60.0)
+    assert "time limit ran out in car1's search" in str(info.value)
+    assert "even without other robots" not in str(info.value)
+    # without the strict deadline the low-level searches keep to their expansion limits only, and it plans
+    result = plan_scenario(scenario, assignment, PlannerConfig(), time_limit=60.0, strict_deadline=False)
+    assert set(result.trajectories) == set(scenario.robot_ids)

@@ -245,14 +245,16 @@ def plan_scenario(
     time_limit: float = 60.0,
     specs: Sequence[AgentSpec] | None = None,
     fixed: Sequence[Constraint] = (),
-    strict_deadline: bool = False,
+    strict_deadline: bool = True,
 ) -> PlanResult:
     """Plan every robot's pushes for ``assignment`` (robot id -> block ids in order).
 
     ``specs``: the robots' work given directly instead of built from the assignment (a repair's legs from the
     current state, :mod:`pushr.planning.repair`); ``fixed``: constraints every robot keeps at every node of the
     search (the occupancy of robots that are not planned here and keep their plans); ``strict_deadline``: the
-    low-level searches stop at the time limit too, not only the high level between them (a repair's budget)."""
+    low-level searches stop at the time limit too, not only the high level between them, so the limit holds to
+    within one low-level check (32 expansions); False lets a low-level search started in time run to its
+    expansion limit (the behaviour before: a 60 s limit ran to 72.6 s on a 30-agent CL-CBS instance)."""
     if staging not in STAGINGS:
         raise ValueError(f"staging must be one of {STAGINGS}, got {staging!r}")
     config = config or PlannerConfig()

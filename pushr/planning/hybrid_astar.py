@@ -47,6 +47,7 @@ from pushr.planning.constraints import Constraint, ConstraintSet
 from pushr.planning.holonomic import HolonomicHeuristic
 from pushr.planning.model import AgentSpec, BlockGeometry, Leg, PlannerConfig, PoseTuple, block_box
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
+from pushr.search.ecbs import SearchLimit
 
 PER = SAMPLES_PER_STEP
 CUSP_SAMPLE = 0.02  # m: sampling of a Reeds-Shepp shot to find its cusps
@@ -165,7 +166,8 @@ class AgentPlanner:
         self.contexts = self._contexts(scenario_obstacles.reshape(-1, 6), tuple(f"obstacle '{i}'" for i in ids))
         self.unreachable = self._unreachable_leg()  # a leg whose fixed end is blocked, or None
         self.failure: LegFailure | None = None  # why the last call of plan() found nothing
-        self.deadline: float | None = None  # time.monotonic() after which plan() gives up (None: only its limits)
+        self.deadline: float | None = None  # time.monotonic() after which plan() raises SearchLimit (None: only its
+        # expansion limit)
 
     # ---- precomputation ---------------------------------------------------------------------
     def _primitives(self, radius: float, reverse: bool) -> NDArray[np.float64]:
@@ -547,9 +549,11 @@ class AgentPlanner:
                     f"the search gave up after {cfg.max_expansions} expansions under {len(constraints)} constraint(s)",
                 )
                 return None, stats.expanded
-            if self.deadline is not None and stats.expanded % 32 == 0 and time.monotonic() > self.deadline:
+            if self.deadline is not None and stats.expanded % 32 == 1 and time.monotonic() > self.deadline:
+                # Raised, not a None: out of time is not "no path", and the conflict-based search must not prune
+                # the node (or report the robot as unable to finish its legs) for it.
                 self.failure = self._leg_failure(furthest, f"the time limit ran out after {stats.expanded} expansions")
-                return None, stats.expanded
+                raise SearchLimit(f"the time limit ran out in {self.spec.robot}'s search ({stats.expanded} expansions)")
             if node.t >= t_limit:
                 continue
             if ctx.leg is not None:
