@@ -14,9 +14,11 @@ from shapely.geometry import Polygon, box
 from pushr.models.car import CarParams
 from pushr.models.footprint import (
     Footprint,
+    bounding_circles,
     box_corners,
     boxes_gap,
     boxes_overlap,
+    could_overlap,
     footprint_inside,
     footprints_gap,
     footprints_overlap,
@@ -180,3 +182,34 @@ def test_arena_clearance_is_the_least_corner_distance_to_an_edge() -> None:
     turned = square.place(np.array([[1.0, 1.8, np.pi / 4], [1.0, 1.0, np.pi / 4]]))
     assert arena_clearance(turned, rect) == pytest.approx([0.2 - 0.1 * np.sqrt(2), 1.0 - 0.1 * np.sqrt(2)])
     assert (footprint_inside(turned, rect) == (arena_clearance(turned, rect) >= 0.0)).all()
+
+
+PUSHING = Footprint.car_pushing(CarParams(), 0.1)  # two boxes: the car and a block on its bumper
+
+
+@given(
+    st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi)),
+    st.tuples(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-math.pi, math.pi)),
+    st.floats(-0.2, 0.01),
+)
+def test_the_bounding_circle_prefilter_never_drops_an_overlap(
+    p: tuple[float, float, float], q: tuple[float, float, float], tol: float
+) -> None:
+    """Where the separating-axis test says two footprints overlap at ``tol`` (negative: a clearance), their
+    bounding circles say they could: the pre-filter of the planner's conflict test changes no result."""
+    a, b = PUSHING.place(np.array(p)), PUSHING.place(np.array(q))
+    ca, cb = bounding_circles(a), bounding_circles(b)
+    corners = box_corners(a).reshape(-1, 2)  # every corner within its circle (tolerance: round-off)
+    assert (np.hypot(*(corners - ca[:2]).T) <= ca[2] + 1e-9).all()
+    if footprints_overlap(a, b, tol):
+        assert could_overlap(ca, cb, tol)
+
+
+def test_bounding_circles_leave_out_absent_boxes_and_filter_far_pairs() -> None:
+    car = Footprint.car(CarParams()).place(np.array([0.0, 0.0, 0.0]))  # (1, 6)
+    with_gap = np.concatenate([car, np.full((1, 6), np.nan)])  # a block slot, empty
+    assert bounding_circles(with_gap) == pytest.approx(bounding_circles(car))
+    far = Footprint.car(CarParams()).place(np.array([3.0, 0.0, 0.0]))
+    near = Footprint.car(CarParams()).place(np.array([0.3, 0.0, 0.0]))
+    assert not could_overlap(bounding_circles(car), bounding_circles(far), -0.05)
+    assert could_overlap(bounding_circles(car), bounding_circles(near), -0.05)

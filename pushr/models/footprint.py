@@ -28,6 +28,7 @@ validator, the planners, the plan checker and the simulators all use it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -245,6 +246,33 @@ def footprints_gap(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     return np.min(boxes_gap(a[..., :, None, :], b[..., None, :, :]), axis=(-2, -1))
+
+
+def bounding_circles(placed: ArrayLike) -> NDArray[np.float64]:
+    """A circle ``(x, y, radius)`` (m) holding each placed footprint ``(..., nb, 6)``: centred on its boxes' mean
+    centre, out to its farthest corner.  Boxes that are all NaN (a block not on the bumper) are left out."""
+    placed = np.asarray(placed, dtype=float)
+    real = ~np.isnan(placed[..., CX])
+    count = np.maximum(real.sum(axis=-1), 1)
+    cx = np.where(real, placed[..., CX], 0.0).sum(axis=-1) / count
+    cy = np.where(real, placed[..., CY], 0.0).sum(axis=-1) / count
+    reach = np.hypot(placed[..., CX] - cx[..., None], placed[..., CY] - cy[..., None])
+    reach = reach + np.hypot(placed[..., HX], placed[..., HY])
+    return np.stack([cx, cy, np.where(real, reach, 0.0).max(axis=-1)], axis=-1)
+
+
+def could_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
+    """Whether footprints in :func:`bounding_circles` ``a`` and ``b`` ``(..., 3)`` may overlap at ``tol`` in
+    :func:`footprints_overlap`'s sense; False only where they cannot, so a pre-filter on it changes no result.
+
+    The separating-axis gap is a lower bound on the distance, not the distance: along each of a box's two axes
+    the circles' gap is at least their centres' distance projected on it less both radii, and one of two
+    perpendicular axes takes at least ``1/sqrt(2)`` of any distance.  So the boxes' gap is at least
+    ``d / sqrt(2) - r_a - r_b``, and they cannot overlap (gap < -tol) where that is at least ``-tol``."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    d = np.hypot(b[..., 0] - a[..., 0], b[..., 1] - a[..., 1])
+    return d / math.sqrt(2.0) - a[..., 2] - b[..., 2] < -tol + 1e-9  # 1e-9: round-off on the safe side
 
 
 def pairwise_overlap(placed: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:

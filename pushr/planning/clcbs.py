@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.models.footprint import Footprint, footprints_overlap, inflate
+from pushr.models.footprint import Footprint, bounding_circles, could_overlap, footprints_overlap, inflate
 from pushr.models.scenario import Scenario
 from pushr.planning.constraints import FOREVER, Constraint, moving, static
 from pushr.planning.holonomic import HolonomicHeuristic
@@ -56,6 +56,7 @@ class PlanningFailed(PushrError):
 class _Occupancy:
     boxes: NDArray[np.float64]  # (Q, nb, 6)
     settled_from: int  # first sample at which the robot rests for good
+    circles: NDArray[np.float64]  # (Q, 3): a bounding circle of each sample's boxes (x, y, radius; m)
 
 
 class BodyConflictDomain:
@@ -107,7 +108,8 @@ class BodyConflictDomain:
             if len(self._cache) > 4096:
                 self._cache.clear()
             settled = SAMPLES_PER_STEP * (trajectory.length - 1)
-            cached = _Occupancy(trajectory.occupancy(n_samples, self.car, self.blocks), settled)
+            boxes = trajectory.occupancy(n_samples, self.car, self.blocks)
+            cached = _Occupancy(boxes, settled, bounding_circles(boxes))
             self._cache[key] = cached
         return cached
 
@@ -115,9 +117,16 @@ class BodyConflictDomain:
         n_samples = SAMPLES_PER_STEP * (max(p.length for p in paths) - 1) + 1
         occ = [self._occupancy(p, n_samples) for p in paths]
         out = []
+        tol = -self.config.clearance
         for i in range(len(paths)):
             for j in range(i + 1, len(paths)):
-                hits = footprints_overlap(occ[i].boxes, occ[j].boxes, -self.config.clearance)  # (Q,)
+                # Only the samples whose bounding circles could overlap go to the exact test: the same result,
+                # without the separating-axis test of every pair of cars far apart (most of them, at scale).
+                near = np.flatnonzero(could_overlap(occ[i].circles, occ[j].circles, tol))
+                if not len(near):
+                    continue
+                hits = np.zeros(n_samples, dtype=bool)  # (Q,)
+                hits[near] = footprints_overlap(occ[i].boxes[near], occ[j].boxes[near], tol)
                 if hits.any():
                     out.append((i, j, hits))
         return out

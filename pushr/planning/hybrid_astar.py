@@ -50,7 +50,8 @@ from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 from pushr.search.ecbs import SearchLimit
 
 PER = SAMPLES_PER_STEP
-CUSP_SAMPLE = 0.02  # m: sampling of a Reeds-Shepp shot to find its cusps
+CUSP_SAMPLES_PER_STEP = 10  # a Reeds-Shepp shot is sampled this many times per primitive's length to find its
+# cusps (OMPL's Python binding does not give the path's segments): 2 cm for MuSHR's 0.2 m steps
 INTERIOR = np.arange(1, PER) / PER  # fractions of a step at its interior samples
 
 Delivery = tuple[int, int, PoseTuple]  # (block, delivery state index, resting pose of the block)
@@ -372,9 +373,10 @@ class AgentPlanner:
         Each stretch between cusps is cut on its own into steps of at most one primitive's length, so a cusp is
         always a plan state: a step never drives forward and back within itself (which would hide a change of
         direction from the switch penalty and leave a tracker a manoeuvre of a few centimetres inside a step).
-        The cusps are found by sampling the curve every ``CUSP_SAMPLE`` m.
+        The cusps are found by sampling the curve ``CUSP_SAMPLES_PER_STEP`` times per step length (scaled to the
+        car: a stretch much shorter than a step is not worth a plan state of its own).
         """
-        m = max(8, math.ceil(length / CUSP_SAMPLE))
+        m = max(8, math.ceil(length / (self.step / CUSP_SAMPLES_PER_STEP)))
         f = np.linspace(0.0, 1.0, m + 1)
         poses = curve_poses(start, goal, radius, True, f)
         d = np.diff(poses[:, :2], axis=0)
