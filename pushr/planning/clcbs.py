@@ -263,7 +263,8 @@ def plan_scenario(
     search (the occupancy of robots that are not planned here and keep their plans); ``strict_deadline``: the
     low-level searches stop at the time limit too, not only the high level between them, so the limit holds to
     within one low-level check (32 expansions); False lets a low-level search started in time run to its
-    expansion limit (the behaviour before: a 60 s limit ran to 72.6 s on a 30-agent CL-CBS instance)."""
+    expansion limit (the behaviour before: a 30 s limit ran to 30.3 s on a generated 6-robot instance, and
+    further on larger ones)."""
     if staging not in STAGINGS:
         raise ValueError(f"staging must be one of {STAGINGS}, got {staging!r}")
     config = config or PlannerConfig()
