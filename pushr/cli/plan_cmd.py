@@ -43,8 +43,28 @@ def register(groups: Any) -> None:
         help="forbid reversing while approaching (upstream's profile; slower and longer plans)",
     )
     p.add_argument("--time-limit", type=finite_float, default=60.0, metavar="S", help="time limit (60 s)")
-    p.add_argument("--out", required=True, metavar="PLAN.json", help="the plan file to write (pushr-plan/1)")
+    p.add_argument(
+        "--out",
+        metavar="PLAN.json",
+        help="the plan file to write (pushr-plan/1); required but for a CL-CBS instance",
+    )
     p.add_argument("--schedule-yaml", metavar="OUT.yaml", help="also write the upstream CL-CBS schedule format")
+    p.add_argument(
+        "--clcbs-config",
+        metavar="CONFIG.yaml",
+        help="CL-CBS's car config, for a CL-CBS benchmark instance given as SCENARIO (navigation only: each agent "
+        "from its start to its goal); see docs/navigation.md",
+    )
+    p.add_argument(
+        "--mode",
+        choices=("batched", "joint"),
+        default="batched",
+        help="CL-CBS instances: plan in batches with the earlier ones as moving obstacles and a joint repair "
+        "where a batch fails (default), or every agent in one search",
+    )
+    p.add_argument(
+        "--batch-size", type=int, default=10, metavar="N", help="CL-CBS instances: agents per batch (default 10)"
+    )
     p.add_argument("--png", metavar="OUT.png", help="draw the plan")
     add_json_flag(p)
     p.set_defaults(handler=cmd_plan, flags={"method": "--assignment"})  # the assignment method is its --assignment
@@ -66,12 +86,19 @@ def rewrite_argv(argv: list[str]) -> list[str]:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from pushr.models.car import CarParams
+    from pushr.models.clcbs_io import sniff_clcbs_instance
     from pushr.models.scenario_io import load_scenario
 
-    scenario = load_scenario(args.scenario)
     if args.time_limit <= 0:
         raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
-    car = CarParams()
+    if sniff_clcbs_instance(args.scenario):
+        return cmd_plan_clcbs(args)
+    if args.clcbs_config is not None:
+        raise FieldError("--clcbs-config", f"'{args.scenario}' is not a CL-CBS instance (it has no 'map' and 'agents')")
+    if args.out is None:
+        raise FieldError("--out", "required: the plan file to write (pushr-plan/1)")
+    scenario = load_scenario(args.scenario)
+    car = scenario.car or CarParams()
     steer_push = args.steer_push
     if args.mu is not None:
         from pushr.models.push_steering import usable_push_steer
@@ -113,6 +140,74 @@ def cmd_plan(args: argparse.Namespace) -> int:
     for robot, blocks in assignment.items():
         print(f"  {robot:<8} -> {', '.join(blocks) if blocks else '(idle)'}")
     print("wrote " + ", ".join(outputs.values()))
+    return 0
+
+
+def cmd_plan_clcbs(args: argparse.Namespace) -> int:
+    """``pushr plan INSTANCE.yaml --clcbs-config CONFIG.yaml``: a CL-CBS benchmark instance, planned with CL-CBS's
+    semantics; CL-CBS's statistics (its units), exit 1 with a one-line reason when no plan is found."""
+    from pushr.models.clcbs_io import load_clcbs_instance, read_clcbs_config
+    from pushr.planning.clcbs import PlanningFailed
+    from pushr.planning.navigation import clcbs_statistics, plan_navigation, planner_config, schedule_yaml_text
+    from pushr.planning.plan_file import plan_from_result
+    from pushr.util.atomic import check_writable, write_text
+
+    if args.clcbs_config is None:
+        raise FieldError("--clcbs-config", f"required: '{args.scenario}' is a CL-CBS instance")
+    for flag, value in (("--mu", args.mu), ("--steer-push", args.steer_push), ("--png", args.png)):
+        if value is not None:
+            raise FieldError(flag, "does not apply to a CL-CBS instance (navigation only)")
+    if args.batch_size < 1:
+        raise FieldError("--batch-size", f"must be >= 1, got {args.batch_size}")
+    config = read_clcbs_config(args.clcbs_config)
+    scenario = load_clcbs_instance(args.scenario, config)
+    for flag, path in (("--out", args.out), ("--schedule-yaml", args.schedule_yaml)):
+        if path is not None:
+            check_writable(path, flag)  # before the search, not after it
+    try:
+        result, guarantee, mode = plan_navigation(
+            scenario, planner_config(config), args.time_limit, args.mode, args.batch_size
+        )
+    except PlanningFailed as exc:
+        summary = {"instance": args.scenario, "agents": len(scenario.robots), "success": False, "reason": str(exc)}
+        if args.json:
+            print_json(summary)
+        else:
+            print(f"{scenario.name}: no plan: {exc}")
+        return 1
+    stats = clcbs_statistics(result, config)
+    outputs = {}
+    if args.out is not None:
+        plan_from_result(result).save(args.out, field="--out")
+        outputs["plan"] = str(Path(args.out))
+    if args.schedule_yaml is not None:
+        text = schedule_yaml_text(result, {**stats, "runtime": result.runtime_s})
+        write_text(args.schedule_yaml, text, field="--schedule-yaml")
+        outputs["schedule_yaml"] = str(Path(args.schedule_yaml))
+    summary = {
+        "instance": args.scenario,
+        "agents": len(scenario.robots),
+        "success": True,
+        "runtime_s": result.runtime_s,
+        **stats,
+        "makespan_steps": result.makespan_steps,
+        "mode": mode,
+        "complete": guarantee.complete,
+        "suboptimality_bound": guarantee.suboptimality,
+        "high_level_expanded": result.high_level_expanded,
+        "low_level_expanded": result.low_level_expanded,
+        "outputs": outputs,
+    }
+    if args.json:
+        print_json(summary)
+    else:
+        print(
+            f"{scenario.name}: {len(scenario.robots)} agents, makespan {stats['makespan']:.2f}, flowtime "
+            f"{stats['flowtime']:.2f}, cost {stats['cost']:.2f} (CL-CBS's units, m); planned in "
+            f"{result.runtime_s:.3f} s ({mode})"
+        )
+        if outputs:
+            print("wrote " + ", ".join(outputs.values()))
     return 0
 
 

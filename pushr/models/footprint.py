@@ -275,6 +275,24 @@ def could_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> NDArr
     return d / math.sqrt(2.0) - a[..., 2] - b[..., 2] < -tol + 1e-9  # 1e-9: round-off on the safe side
 
 
+def footprints_hit_discs(placed: ArrayLike, discs: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
+    """Whether placed footprints ``(..., nb, 6)`` overlap discs ``(m, 3)`` (centre x, y and radius, m): ``(..., m)``.
+
+    A box and a disc overlap when the disc's centre is nearer the box than its radius less ``tol`` (the exact
+    test, in the box's frame: the centre clamped onto the box).  Boxes that are all NaN (a block not on the
+    bumper) overlap nothing.  Discs are CL-CBS's obstacles (points grown by ``obsRadius``).
+    """
+    p = np.asarray(placed, dtype=float)[..., :, None, :]  # (..., nb, 1, 6)
+    d = np.asarray(discs, dtype=float).reshape(-1, 3)
+    dx, dy = d[:, 0] - p[..., CX], d[:, 1] - p[..., CY]  # (..., nb, m)
+    u = np.abs(p[..., COS] * dx + p[..., SIN] * dy) - p[..., HX]
+    v = np.abs(-p[..., SIN] * dx + p[..., COS] * dy) - p[..., HY]
+    gap = np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0))
+    with np.errstate(invalid="ignore"):
+        hits = gap < d[:, 2] - tol
+    return np.any(hits, axis=-2)
+
+
 def pairwise_overlap(placed: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
     """Symmetric ``(n, n)`` matrix of overlaps among ``n`` placed footprints ``(n, nb, 6)``; False diagonal."""
     placed = np.asarray(placed, dtype=float)

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from pushr.models.car import CarParams
 from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap, pairwise_overlap
 from pushr.models.pose import Pose, wrap_scalar
-from pushr.models.workspace import Workspace
+from pushr.models.workspace import Obstacle, Workspace
 from pushr.util.errors import ScenarioError
 
 DEFAULT_BLOCK_SIZE = 0.1  # m, the paper's wooden cubes
@@ -30,10 +30,12 @@ RUN_IN = 0.5  # m: the straight drive from the pre-contact pose into contact (th
 
 @dataclass(frozen=True, slots=True)
 class Robot:
-    """A car-like robot: its id and its start pose (rear-axle centre)."""
+    """A car-like robot: its id, its start pose and (optionally) a goal pose it must end at (rear-axle centre,
+    CCW yaw).  A robot with a goal drives there after its blocks, if any (a navigation task, CL-CBS's)."""
 
     id: str
     start: Pose
+    goal: Pose | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -116,7 +118,9 @@ class Scenario:
 
     ``assignment`` (optional) maps robot ids to the ordered block ids each
     robot must deliver; ``cell_size`` (optional, m) is the task-assignment grid
-    the scenario was designed for; ``provenance`` records where it came from.
+    the scenario was designed for; ``car`` (optional) the car the scenario is
+    for, where it is not the MuSHR default (an imported CL-CBS instance's);
+    ``provenance`` records where it came from.
     """
 
     name: str
@@ -127,6 +131,7 @@ class Scenario:
     cell_size: float | None = None
     description: str = ""
     provenance: Mapping[str, Any] = field(default_factory=dict, compare=False)
+    car: CarParams | None = None
 
     @property
     def robot_ids(self) -> list[str]:
@@ -159,7 +164,7 @@ class Scenario:
     def with_robot_starts(self, starts: ArrayLike) -> Scenario:
         """A copy with the robots' start poses replaced (``(n_robots, 3)``), e.g. perturbed."""
         starts = np.asarray(starts, dtype=float).reshape(len(self.robots), 3)
-        robots = tuple(Robot(r.id, Pose.from_array(p)) for r, p in zip(self.robots, starts, strict=False))
+        robots = tuple(Robot(r.id, Pose.from_array(p), r.goal) for r, p in zip(self.robots, starts, strict=False))
         return replace(self, robots=robots)
 
     def to_dict(self) -> dict[str, Any]:
@@ -169,12 +174,9 @@ class Scenario:
             "description": self.description,
             "bounds": self.workspace.bounds.as_list(),
             "arena": self.workspace.arena.as_list(),
-            "obstacles": [
-                {"id": o.id, "center": list(o.center), "size": list(o.size), "yaw": o.yaw}
-                for o in self.workspace.obstacles
-            ],
+            "obstacles": [obstacle_dict(o) for o in self.workspace.obstacles],
             "cell_size": self.cell_size,
-            "robots": [{"id": r.id, "start": list(r.start.as_tuple())} for r in self.robots],
+            "robots": [robot_dict(r) for r in self.robots],
             "blocks": [
                 {
                     "id": b.id,
@@ -188,7 +190,31 @@ class Scenario:
             ],
             "assignment": None if self.assignment is None else {k: list(v) for k, v in self.assignment.items()},
             "provenance": dict(self.provenance),
+            **({"car": car_dict(self.car)} if self.car is not None else {}),
         }
+
+
+def obstacle_dict(o: Obstacle) -> dict[str, Any]:
+    """An obstacle as plain data: ``{id, center, radius}`` for a disc, ``{id, center, size, yaw}`` else."""
+    if o.radius is not None:
+        return {"id": o.id, "center": list(o.center), "radius": o.radius}
+    return {"id": o.id, "center": list(o.center), "size": list(o.size), "yaw": o.yaw}
+
+
+def robot_dict(r: Robot) -> dict[str, Any]:
+    """A robot as plain data: ``{id, start}`` and its ``goal`` where it has one."""
+    out: dict[str, Any] = {"id": r.id, "start": list(r.start.as_tuple())}
+    if r.goal is not None:
+        out["goal"] = list(r.goal.as_tuple())
+    return out
+
+
+CAR_KEYS = ("wheelbase", "bumper_offset", "width", "rear_overhang", "v_max", "steer_max", "steer_push")
+
+
+def car_dict(car: CarParams) -> dict[str, float]:
+    """A car as plain data (every :class:`CarParams` field)."""
+    return {k: getattr(car, k) for k in CAR_KEYS}
 
 
 # ---- validation ---------------------------------------------------------------------
@@ -209,12 +235,12 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
     run-in, and (with the block) at its delivery pose (:func:`_check_push_poses`);
     a fixed assignment that names known robots and assigns every block exactly once.
     """
-    car = car or CarParams()
+    car = car or scenario.car or CarParams()
     ws = scenario.workspace
     if not scenario.robots:
         raise ScenarioError("robots", "at least one robot is required")
-    if not scenario.blocks:
-        raise ScenarioError("blocks", "at least one block is required")
+    if not scenario.blocks and not any(r.goal is not None for r in scenario.robots):
+        raise ScenarioError("blocks", "at least one block (or a robot with a goal) is required")
     if not ws.arena.contains_rect(ws.bounds):
         raise ScenarioError(
             "workspace.arena", f"{ws.arena.as_list()} must contain workspace.bounds {ws.bounds.as_list()}"
@@ -224,14 +250,11 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
     _check_sizes(scenario)
     _check_block_widths(scenario, car)
 
-    obstacles = ws.placed_obstacles()
     bounds, arena = ws.bounds, ws.arena.as_array()
 
     def clear_of_obstacles(placed: NDArray[np.float64], where: str) -> None:
-        if len(obstacles):
-            hits = footprints_overlap(placed[None], obstacles)
-            if hits.any():
-                raise ScenarioError(where, f"overlaps obstacle '{ws.obstacles[int(np.argmax(hits))].id}'")
+        if (hit := _obstacle_hit(placed, ws)) is not None:
+            raise ScenarioError(where, f"overlaps obstacle '{hit}'")
 
     # Robots: footprint in the arena, clear of obstacles.  The start's reference point
     # may leave the bounds: upstream robots start on the boundary and trials perturb
@@ -243,11 +266,12 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
         if not footprint_inside(robot_boxes[i], arena):
             raise ScenarioError(where, f"car footprint leaves workspace.arena {ws.arena.as_list()}")
         clear_of_obstacles(robot_boxes[i], where)
+    _check_robot_goals(scenario, car_fp)
 
     # Blocks: start and goal in bounds, squares in the arena, clear of obstacles.
     blocks = scenario.blocks
-    start_boxes = np.stack([b.footprint.place([*b.start, 0.0]) for b in blocks])
-    goal_boxes = np.stack([b.footprint.place([*b.goal, 0.0]) for b in blocks])
+    start_boxes = np.array([b.footprint.place([*b.start, 0.0]) for b in blocks]).reshape(-1, 1, 6)
+    goal_boxes = np.array([b.footprint.place([*b.goal, 0.0]) for b in blocks]).reshape(-1, 1, 6)
     for i, b in enumerate(blocks):
         for key, xy, placed in (("start", b.start, start_boxes[i]), ("goal", b.goal, goal_boxes[i])):
             where = f"blocks[{b.id}].{key}"
@@ -288,11 +312,33 @@ def _fmt_pose(pose: Pose) -> str:
 
 
 def _obstacle_hit(placed: NDArray[np.float64], ws: Workspace) -> str | None:
-    """The id of the first obstacle the placed footprint ``(nb, 6)`` overlaps, or None."""
+    """The id of the first obstacle the placed footprint ``(nb, 6)`` overlaps (exactly, discs as discs), or None."""
     if not ws.obstacles:
         return None
-    hits = footprints_overlap(placed[None], ws.placed_obstacles())
+    hits = ws.obstacle_hits(placed)
     return ws.obstacles[int(np.argmax(hits))].id if hits.any() else None
+
+
+def _check_robot_goals(scenario: Scenario, car_fp: Footprint) -> None:
+    """Robot goals: the reference point in the bounds, the car in the arena and clear of obstacles, no two goals
+    overlapping.  (A start and a goal may overlap: one robot leaves before the other arrives.)"""
+    ws = scenario.workspace
+    with_goal = [r for r in scenario.robots if r.goal is not None]
+    boxes = car_fp.place(np.array([r.goal.as_tuple() for r in with_goal if r.goal is not None]).reshape(-1, 3))
+    for r, placed in zip(with_goal, boxes, strict=True):
+        assert r.goal is not None
+        where = f"robots[{r.id}].goal"
+        if not ws.bounds.contains_point(r.goal.x, r.goal.y):
+            raise ScenarioError(where, f"{_fmt_pose(r.goal)} is outside workspace.bounds {ws.bounds.as_list()}")
+        if not footprint_inside(placed, ws.arena.as_array()):
+            raise ScenarioError(where, f"car footprint leaves workspace.arena {ws.arena.as_list()}")
+        if (hit := _obstacle_hit(placed, ws)) is not None:
+            raise ScenarioError(where, f"car footprint at {_fmt_pose(r.goal)} overlaps obstacle '{hit}'")
+    if pair := _first_pair(pairwise_overlap(boxes)):
+        i, j = pair
+        raise ScenarioError(
+            f"robots[{with_goal[j].id}].goal", f"car footprint overlaps the goal of robot '{with_goal[i].id}'"
+        )
 
 
 def _check_push_poses(block: Block, car: CarParams, ws: Workspace) -> None:
@@ -351,6 +397,8 @@ def _check_sizes(scenario: Scenario) -> None:
         if not (0.0 < b.size <= 1.0):
             raise ScenarioError(f"blocks[{b.id}].size", f"must be in (0, 1] m, got {b.size:g}")
     for o in scenario.workspace.obstacles:
+        if o.radius is not None and not o.radius > 0.0:
+            raise ScenarioError(f"workspace.obstacles[{o.id}].radius", f"must be > 0, got {o.radius:g}")
         if not (o.size[0] > 0.0 and o.size[1] > 0.0):
             raise ScenarioError(f"workspace.obstacles[{o.id}].size", f"sizes must be > 0, got {list(o.size)}")
 

@@ -14,11 +14,14 @@ The project's format (``pushr-scenario/1``, documented in docs/scenarios.md)::
     workspace:
       bounds: [0, 0, 4, 6]          # xmin, ymin, xmax, ymax (m), for reference points
       arena: [-0.5, -0.5, 4.5, 6.5] # optional, default: bounds grown by 0.5 m
-      obstacles:                    # optional rectangles
+      obstacles:                    # optional rectangles and discs
         - {id: pillar, center: [2, 3], size: [0.2, 0.2], yaw: 0.0}
+        - {id: post, center: [1, 1], radius: 0.1}
     cell_size: 0.5                  # optional task-assignment grid (m)
+    car: {wheelbase: 0.29, ...}     # optional: the car, where not MuSHR's (CarParams' fields, m, m/s, rad)
     robots:
       - {id: car1, start: [4, 0, 1.5708]}       # rear axle x, y (m), CCW yaw (rad)
+      - {id: car2, start: [0, 0, 0], goal: [3, 5, 0]}  # optional goal pose: drive there (after any blocks)
     blocks:
       - {id: block1, start: [1.5, 3], goal: [4, 6], push_heading: 1.5708, goal_heading: 0, size: 0.1}
     assignment: {car1: [block1]}    # optional fixed assignment
@@ -37,16 +40,37 @@ from typing import Any
 
 from pushr.models.car import CarParams
 from pushr.models.pose import Pose
-from pushr.models.scenario import DEFAULT_BLOCK_SIZE, Block, Robot, Scenario, validate
+from pushr.models.scenario import (
+    CAR_KEYS,
+    DEFAULT_BLOCK_SIZE,
+    Block,
+    Robot,
+    Scenario,
+    car_dict,
+    obstacle_dict,
+    robot_dict,
+    validate,
+)
 from pushr.models.upstream_scenarios import looks_upstream, parse_upstream
 from pushr.models.workspace import Obstacle, Rect, Workspace
 from pushr.util import strict_yaml as sy
-from pushr.util.errors import ScenarioError
+from pushr.util.errors import InputError, ScenarioError
 
 FORMAT = "pushr-scenario/1"
 E = ScenarioError
 
-_TOP_KEYS = ("format", "name", "description", "workspace", "cell_size", "robots", "blocks", "assignment", "provenance")
+_TOP_KEYS = (
+    "format",
+    "name",
+    "description",
+    "workspace",
+    "cell_size",
+    "car",
+    "robots",
+    "blocks",
+    "assignment",
+    "provenance",
+)
 
 
 # ---- built-in scenarios ------------------------------------------------------------------
@@ -128,7 +152,7 @@ def _looks_native(data: Mapping[Any, Any]) -> bool:
 
 def parse_native(data: Mapping[Any, Any], default_name: str = "scenario") -> Scenario:
     """Build an (unvalidated) :class:`Scenario` from a parsed ``pushr-scenario/1`` document."""
-    sy.check_keys(data, "", required=("workspace", "robots", "blocks"), optional=_TOP_KEYS, error=E)
+    sy.check_keys(data, "", required=("workspace", "robots"), optional=_TOP_KEYS, error=E)
     if "format" in data and data["format"] != FORMAT:
         raise E("format", f"unsupported format {sy.describe(data['format'])} (expected '{FORMAT}')")
     name = sy.text(data["name"], "name", E) if "name" in data else default_name
@@ -147,7 +171,9 @@ def parse_native(data: Mapping[Any, Any], default_name: str = "scenario") -> Sce
 
     cell = sy.positive(data["cell_size"], "cell_size", E) if data.get("cell_size") is not None else None
     robots = tuple(_robot(r, f"robots[{i}]") for i, r in enumerate(sy.sequence(data["robots"], "robots", E)))
-    blocks = tuple(_block(b, f"blocks[{i}]") for i, b in enumerate(sy.sequence(data["blocks"], "blocks", E)))
+    raw_blocks = data.get("blocks") or []
+    blocks = tuple(_block(b, f"blocks[{i}]") for i, b in enumerate(sy.sequence(raw_blocks, "blocks", E)))
+    car = _car(data["car"]) if data.get("car") is not None else None
     assignment = _assignment(data["assignment"]) if data.get("assignment") is not None else None
     provenance = sy.plain_data(data.get("provenance") or {}, "provenance", E)
     if not isinstance(provenance, dict):
@@ -161,7 +187,18 @@ def parse_native(data: Mapping[Any, Any], default_name: str = "scenario") -> Sce
         cell_size=cell,
         description=description,
         provenance=provenance,
+        car=car,
     )
+
+
+def _car(value: Any) -> CarParams:
+    c = sy.mapping(value, "car", E)
+    sy.check_keys(c, "car", optional=CAR_KEYS, error=E)
+    fields = {k: sy.number(c[k], f"car.{k}", E) for k in CAR_KEYS if c.get(k) is not None}
+    try:
+        return CarParams(**fields)
+    except InputError as exc:
+        raise E("car", str(exc)) from None
 
 
 def _rect(value: Any, where: str) -> Rect:
@@ -173,6 +210,11 @@ def _rect(value: Any, where: str) -> Rect:
 
 def _obstacle(value: Any, where: str) -> Obstacle:
     o = sy.mapping(value, where, E)
+    if "radius" in o:
+        sy.check_keys(o, where, required=("id", "center", "radius"), error=E)
+        radius = sy.positive(o["radius"], f"{where}.radius", E)
+        cx, cy = sy.vector(o["center"], f"{where}.center", 2, "[x, y]", E)
+        return Obstacle.disc(sy.identifier(o["id"], f"{where}.id", E), (cx, cy), radius)
     sy.check_keys(o, where, required=("id", "center", "size"), optional=("yaw",), error=E)
     sx, sy_ = sy.vector(o["size"], f"{where}.size", 2, "[size x, size y]", E)
     if sx <= 0 or sy_ <= 0:
@@ -184,9 +226,12 @@ def _obstacle(value: Any, where: str) -> Obstacle:
 
 def _robot(value: Any, where: str) -> Robot:
     r = sy.mapping(value, where, E)
-    sy.check_keys(r, where, required=("id", "start"), error=E)
+    sy.check_keys(r, where, required=("id", "start"), optional=("goal",), error=E)
     x, y, yaw = sy.vector(r["start"], f"{where}.start", 3, "[x, y, yaw]", E)
-    return Robot(sy.identifier(r["id"], f"{where}.id", E), Pose(x, y, yaw))
+    goal = None
+    if r.get("goal") is not None:
+        goal = Pose(*sy.vector(r["goal"], f"{where}.goal", 3, "[x, y, yaw]", E))
+    return Robot(sy.identifier(r["id"], f"{where}.id", E), Pose(x, y, yaw), goal)
 
 
 def _block(value: Any, where: str) -> Block:
@@ -228,13 +273,13 @@ def scenario_to_native(scenario: Scenario) -> dict[str, Any]:
         doc["description"] = scenario.description
     workspace: dict[str, Any] = {"bounds": ws.bounds.as_list(), "arena": ws.arena.as_list()}
     if ws.obstacles:
-        workspace["obstacles"] = [
-            {"id": o.id, "center": list(o.center), "size": list(o.size), "yaw": o.yaw} for o in ws.obstacles
-        ]
+        workspace["obstacles"] = [obstacle_dict(o) for o in ws.obstacles]
     doc["workspace"] = workspace
     if scenario.cell_size is not None:
         doc["cell_size"] = scenario.cell_size
-    doc["robots"] = [{"id": r.id, "start": list(r.start.as_tuple())} for r in scenario.robots]
+    if scenario.car is not None:
+        doc["car"] = car_dict(scenario.car)
+    doc["robots"] = [robot_dict(r) for r in scenario.robots]
     blocks = []
     for b in scenario.blocks:
         entry: dict[str, Any] = {"id": b.id, "start": list(b.start), "goal": list(b.goal)}

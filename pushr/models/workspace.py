@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from pushr.models.footprint import Footprint
+from pushr.models.footprint import Footprint, footprints_hit_discs, footprints_overlap
 
 DEFAULT_ARENA_MARGIN = 0.5  # m, arena = bounds grown by this on every side
 
@@ -61,12 +61,23 @@ class Rect:
 
 @dataclass(frozen=True, slots=True)
 class Obstacle:
-    """A static rectangular obstacle: centre (m), size along its own axes (m), yaw (rad)."""
+    """A static obstacle: a rectangle (centre, m; size along its own axes, m; yaw, rad), or a disc of ``radius``
+    (m) about its centre (CL-CBS's obstacles; :meth:`disc`), whose ``size`` is then its bounding square's."""
 
     id: str
     center: tuple[float, float]
     size: tuple[float, float]
     yaw: float = 0.0
+    radius: float | None = None
+
+    @classmethod
+    def disc(cls, id: str, center: tuple[float, float], radius: float) -> Obstacle:
+        """A disc obstacle of ``radius`` (m) about ``center`` (m)."""
+        return cls(id, (float(center[0]), float(center[1])), (2.0 * radius, 2.0 * radius), 0.0, float(radius))
+
+    @property
+    def is_disc(self) -> bool:
+        return self.radius is not None
 
     @property
     def footprint(self) -> Footprint:
@@ -77,7 +88,8 @@ class Obstacle:
         return (self.center[0], self.center[1], self.yaw)
 
     def placed(self) -> NDArray[np.float64]:
-        """The obstacle as a placed footprint ``(1, 6)`` (see :mod:`pushr.models.footprint`)."""
+        """The obstacle as a placed footprint ``(1, 6)`` (see :mod:`pushr.models.footprint`); a disc's is its
+        bounding square (conservative, for tests that take boxes only)."""
         return self.footprint.place(self.pose)
 
 
@@ -95,7 +107,39 @@ class Workspace:
         return cls(bounds, arena if arena is not None else bounds.grown(DEFAULT_ARENA_MARGIN), tuple(obstacles))
 
     def placed_obstacles(self) -> NDArray[np.float64]:
-        """All obstacles as placed footprints ``(n_obstacles, 1, 6)`` (empty when none)."""
+        """All obstacles as placed footprints ``(n_obstacles, 1, 6)`` (empty when none); discs as their bounding
+        squares, so a test on these boxes alone is conservative (the simulators' collision test, the assignment
+        grid).  The exact test of both kinds is :meth:`obstacle_hits`."""
         if not self.obstacles:
             return np.zeros((0, 1, 6))
         return np.stack([o.placed() for o in self.obstacles])
+
+    @property
+    def rectangles(self) -> tuple[Obstacle, ...]:
+        return tuple(o for o in self.obstacles if not o.is_disc)
+
+    @property
+    def discs(self) -> tuple[Obstacle, ...]:
+        return tuple(o for o in self.obstacles if o.is_disc)
+
+    def placed_rectangles(self) -> NDArray[np.float64]:
+        """The rectangular obstacles as placed footprints ``(n, 1, 6)``."""
+        rects = self.rectangles
+        return np.stack([o.placed() for o in rects]) if rects else np.zeros((0, 1, 6))
+
+    def disc_array(self) -> NDArray[np.float64]:
+        """The disc obstacles as rows ``(x, y, radius)`` (m), ``(m, 3)``."""
+        return np.array([(*o.center, o.radius) for o in self.discs], dtype=float).reshape(-1, 3)
+
+    def obstacle_hits(self, placed: NDArray[np.float64], tol: float = 1e-9) -> NDArray[np.bool_]:
+        """Which obstacles each placed footprint ``(..., nb, 6)`` overlaps, exactly for both kinds: ``(...,
+        n_obstacles)`` in :attr:`obstacles`' order."""
+        placed = np.asarray(placed, dtype=float)
+        out = np.zeros((*placed.shape[:-2], len(self.obstacles)), dtype=bool)
+        is_disc = np.array([o.is_disc for o in self.obstacles], dtype=bool)
+        if (~is_disc).any():
+            rects = self.placed_rectangles()[:, 0]  # (n, 6)
+            out[..., ~is_disc] = footprints_overlap(placed[..., None, :, :], rects[:, None, :], tol)
+        if is_disc.any():
+            out[..., is_disc] = footprints_hit_discs(placed, self.disc_array(), tol)
+        return out

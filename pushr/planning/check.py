@@ -31,10 +31,13 @@ Checks, in order (the :class:`Violation` kinds):
     at every state and at 1/4, 1/2 and 3/4 of every step (poses along the same
     shortest path), the robots' footprints (car, plus the pushed block while
     pushing) must not interpenetrate each other, the resting blocks or the
-    scenario's static obstacles (reported as ``collision_block`` too).
-    Touching is allowed (:data:`pushr.models.footprint.DEFAULT_TOL`).
+    scenario's static obstacles (reported as ``collision_block`` too; a disc obstacle as a disc: a footprint's
+    distance to its centre below its radius).  Touching is allowed (:data:`pushr.models.footprint.DEFAULT_TOL`).
 ``arena``
     every footprint stays inside the scenario's arena.
+``goal``
+    a robot whose scenario entry has a ``goal`` pose (a navigation task) ends there: its last state within
+    1 mm and 1 mrad of it.
 ``contact``
     a push starts with the block centre (car front + half the block's size
     ahead of the rear axle) within 1 cm of where the block rests.
@@ -72,7 +75,7 @@ from numpy.typing import NDArray
 
 from pushr.models.car import CarParams
 from pushr.models.curves import curve_poses, robust_curve
-from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap
+from pushr.models.footprint import Footprint, footprint_inside, footprints_hit_discs, footprints_overlap
 from pushr.models.pose import wrap_scalar
 from pushr.planning.plan import PhaseLimits, Plan, PlanBlock, PlanFormatError, RobotPath
 
@@ -87,7 +90,9 @@ KINDS = (
     "contact",
     "delivery",
     "assignment",
+    "goal",
 )
+GOAL_TOL = 1e-3  # m and rad: a robot's last state vs. its goal pose
 
 TIME_TOL = 1e-6  # s, |t_k - k dt|
 LENGTH_TOL = 1e-6  # m, slack on v_max * dt
@@ -129,7 +134,9 @@ class _Plan:
     limits: dict[str, PhaseLimits]
     radius: dict[str, float]  # per phase: the rear axle's turning radius at its steering limit (m)
     arena: tuple[float, float, float, float]
-    obstacles: tuple[tuple[str, NDArray[np.float64]], ...]  # id, placed footprint (1, 6)
+    obstacles: tuple[tuple[str, NDArray[np.float64]], ...]  # id, placed footprint (1, 6): the rectangles
+    discs: tuple[tuple[str, NDArray[np.float64]], ...]  # id, (x, y, radius) (m): the disc obstacles
+    goals: Mapping[str, tuple[float, float, float]]  # robot id -> its goal pose, where it has one
     blocks: tuple[PlanBlock, ...]
     headings: Mapping[str, float]  # per block id: its resting yaw before a push (rad; the push heading)
     robots: tuple[RobotPath, ...]  # in the scenario's robot order
@@ -158,6 +165,10 @@ def _checked(plan: Plan) -> _Plan:
     obstacles = tuple(
         (o.id, Footprint.rectangle(o.size[0], o.size[1]).place([o.center[0], o.center[1], o.yaw]))
         for o in plan.obstacles
+        if o.radius is None
+    )
+    discs = tuple(
+        (o.id, np.array([o.center[0], o.center[1], o.radius])) for o in plan.obstacles if o.radius is not None
     )
     return _Plan(
         plan.dt,
@@ -166,6 +177,8 @@ def _checked(plan: Plan) -> _Plan:
         {name: car.wheelbase / math.tan(p.steer_limit) for name, p in plan.phases.items()},
         plan.arena,
         obstacles,
+        discs,
+        dict(plan.goals),
         plan.blocks,
         headings,
         tuple(plan.paths[r] for r in plan.robot_ids),
@@ -383,8 +396,11 @@ def _check_blocks(
     step = np.arange(samples.shape[1]) // SAMPLES_PER_STEP
     out = []
     resting = ~pushed[:, step]  # (B, S)
-    placed = np.stack([Footprint.square(b.size).place(rest[i, step]) for i, b in enumerate(plan.blocks)])
-    hits = footprints_overlap(boxes[:, None], placed[None]) & resting[None]  # (R, B, S)
+    placed = np.array([Footprint.square(b.size).place(rest[i, step]) for i, b in enumerate(plan.blocks)])
+    if len(plan.blocks):
+        hits = footprints_overlap(boxes[:, None], placed[None]) & resting[None]  # (R, B, S)
+    else:
+        hits = np.zeros((len(plan.robots), 0, samples.shape[1]), dtype=bool)
     for i, robot in enumerate(plan.robots):
         for j, block in enumerate(plan.blocks):
             for first, last in _runs(hits[i, j]):
@@ -400,6 +416,32 @@ def _check_blocks(
                     f"{ident} {_when(first, last, plan.dt)}"
                 )
                 out.append(Violation("collision_block", robot.robot, _step_time(first, plan.dt), msg))
+        for ident, disc in plan.discs:
+            for first, last in _runs(footprints_hit_discs(boxes[i], disc[None])[:, 0]):
+                msg = (
+                    f"{robot.robot}{_pushing(plan, i, first)} at {_xy(samples[i, first])} is within {disc[2]:g} m "
+                    f"of obstacle {ident} at {_xy(disc[:2])} {_when(first, last, plan.dt)}"
+                )
+                out.append(Violation("collision_block", robot.robot, _step_time(first, plan.dt), msg))
+    return out
+
+
+def _check_goals(plan: _Plan) -> list[Violation]:
+    """Robots with a goal pose end on it."""
+    out = []
+    for robot in plan.robots:
+        goal = plan.goals.get(robot.robot)
+        if goal is None:
+            continue
+        last = robot.poses[-1]
+        off = math.hypot(last[0] - goal[0], last[1] - goal[1])
+        turn = abs(wrap_scalar(float(last[2] - goal[2])))
+        if off > GOAL_TOL or turn > GOAL_TOL:
+            msg = (
+                f"{robot.robot} ends at {_xy(last)} yaw {last[2]:.4f}, {off:.4f} m and {turn:.4f} rad from its goal "
+                f"{_xy(goal)} yaw {goal[2]:.4f}"
+            )
+            out.append(Violation("goal", robot.robot, float(robot.times[-1]), msg))
     return out
 
 
@@ -527,6 +569,7 @@ def check_plan(plan: Any) -> list[Violation]:
         out += _check_contact(parsed, pushes, rest)
         out += _check_delivery(parsed, pushes)
         out += _check_assignment(parsed, pushes)
+        out += _check_goals(parsed)
     return _cap(out)
 
 

@@ -30,7 +30,7 @@ from pushr.models.footprint import Footprint, bounding_circles, could_overlap, f
 from pushr.models.scenario import Scenario
 from pushr.planning.constraints import FOREVER, Constraint, moving, static
 from pushr.planning.holonomic import HolonomicHeuristic
-from pushr.planning.hybrid_astar import AgentPlanner, LegFailure
+from pushr.planning.hybrid_astar import AgentPlanner, Discs, LegFailure
 from pushr.planning.model import AgentSpec, BlockGeometry, PlannerConfig, block_geometry, build_legs
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 from pushr.search.ecbs import LowLevelPlan, RootSpec, SearchLimit, conflict_based_search
@@ -206,7 +206,7 @@ def _specs(scenario: Scenario, assignment: dict[str, list[str]], config: Planner
             k,
             r.start.as_tuple(),
             0,
-            build_legs(scenario, assignment.get(r.id, []), config),
+            build_legs(scenario, assignment.get(r.id, []), config, goal=r.goal),
             tuple(index[b] for b in assignment.get(r.id, [])),
         )
         for k, r in enumerate(scenario.robots)
@@ -272,14 +272,16 @@ def plan_scenario(
     deadline = time.monotonic() + time_limit
     blocks = block_geometry(scenario, config.car)
     ws = scenario.workspace
-    obstacles = ws.placed_obstacles()
-    obstacle_ids = [o.id for o in ws.obstacles]
+    obstacles = ws.placed_rectangles()
+    obstacle_ids = [o.id for o in ws.rectangles]
+    discs = Discs(ws.disc_array(), tuple(o.id for o in ws.discs))
     arena = ws.arena.as_array()
     holonomic = HolonomicHeuristic(ws, config.xy_resolution) if ws.obstacles else None
     specs = list(specs) if specs is not None else _specs(scenario, assignment, config)
+    bounds = ws.bounds.as_array() if config.bound_reference_point else None
 
     def planner(spec: AgentSpec, prefix: Trajectory | None = None) -> AgentPlanner:
-        made = AgentPlanner(spec, config, blocks, obstacles, arena, holonomic, prefix, obstacle_ids)
+        made = AgentPlanner(spec, config, blocks, obstacles, arena, holonomic, prefix, obstacle_ids, discs, bounds)
         made.deadline = deadline if strict_deadline else None
         return made
 

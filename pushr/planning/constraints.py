@@ -22,6 +22,7 @@ many queries at once with one vectorized overlap test.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from typing import Any
 
@@ -31,6 +32,8 @@ from numpy.typing import NDArray
 from pushr.models.footprint import footprints_overlap
 
 FOREVER = 10**9  # a sample index meaning "from then on"
+_CELL_SPAN = 1 << 20  # cells per axis in a row's key (and the offset that keeps cell indices positive below)
+_CELL_OFFSET = 1 << 19
 
 Constraint = tuple[Any, ...]
 
@@ -70,15 +73,57 @@ class ConstraintSet:
         self.boxes = np.array([r[2] for r in rows], dtype=float).reshape(-1, 6)
         self.radii = _radius(self.boxes)
         self.last_q = int(self.q_to.max()) if len(rows) else -1
+        # Rows of one sample (the moving constraints' entries, most rows at scale) are bucketed by sample and by a
+        # square cell of their box's centre, and found by binary search on that key: a query looks only at its own
+        # sample's rows in the cells near it.  Rows with longer windows are few, and compared with every query.
+        single = self.q_from == self.q_to
+        self._cell = max(2.0 * float(self.radii.max()) if len(rows) else 1.0, 1e-3)  # m
+        keys = self._keys(self.q_from[single], self.boxes[single, :2], 0, 0)
+        order = np.argsort(keys, kind="stable")
+        self._single = np.flatnonzero(single)[order]
+        self._single_key = keys[order]
+        self._windows = np.flatnonzero(~single)
+
+    def _keys(self, q: NDArray[np.int64], xy: NDArray[np.float64], dx: int, dy: int) -> NDArray[np.int64]:
+        """The (sample, cell) key of points ``xy`` ``(n, 2)`` at samples ``q``, their cell moved by (dx, dy)."""
+        c = np.floor(np.asarray(xy, dtype=float) / self._cell).astype(np.int64) + _CELL_OFFSET
+        return (np.asarray(q, dtype=np.int64) * _CELL_SPAN + c[:, 0] + dx) * _CELL_SPAN + c[:, 1] + dy
 
     def __bool__(self) -> bool:
         return len(self.boxes) > 0
 
-    def _pairs(self, q: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """(query, row) index pairs whose sample falls in the row's window."""
-        inside = (q[:, None] >= self.q_from[None, :]) & (q[:, None] <= self.q_to[None, :])
-        e, r = np.nonzero(inside)
-        return e, r
+    def _pairs(
+        self, q: NDArray[np.int64], centres: NDArray[np.float64], reach: float
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(query, row) index pairs whose sample falls in the row's window and whose centres may be within
+        ``reach`` plus the row's radius (a superset of those: the cells around each query's)."""
+        m = int(math.ceil((reach + float(self.radii.max())) / self._cell))
+        e_parts, r_parts = [], []
+        if len(self._single):
+            shifts = np.arange(-m, m + 1, dtype=np.int64)
+            offsets = (shifts[:, None] * _CELL_SPAN + shifts[None, :]).ravel()  # the (2m+1)^2 cells around
+            keys = (self._keys(q, centres, 0, 0)[:, None] + offsets[None, :]).ravel()
+            lo = np.searchsorted(self._single_key, keys, side="left")
+            counts = np.searchsorted(self._single_key, keys, side="right") - lo
+            if counts.any():
+                e = np.repeat(np.repeat(np.arange(len(q)), len(offsets)), counts)
+                starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+                e_parts.append(e)
+                r_parts.append(self._single[starts + np.arange(len(e))])
+        w = self._windows
+        if len(w):  # only the window rows inside the queries' bounding box grown by the reach and the radii
+            grow = reach + float(self.radii.max())
+            lo_xy, hi_xy = centres.min(axis=0) - grow, centres.max(axis=0) + grow
+            xy = self.boxes[w, :2]
+            w = w[np.all((xy >= lo_xy) & (xy <= hi_xy), axis=1)]
+        if len(w):
+            inside = (q[:, None] >= self.q_from[w][None, :]) & (q[:, None] <= self.q_to[w][None, :])
+            e_window, k = np.nonzero(inside)
+            e_parts.append(e_window)
+            r_parts.append(w[k])
+        if not e_parts:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        return np.concatenate(e_parts), np.concatenate(r_parts)
 
     def violated(
         self,
@@ -96,12 +141,15 @@ class ConstraintSet:
         out = np.zeros(len(q), dtype=bool)
         if not len(self.boxes) or not len(q):
             return out
-        e, r = self._pairs(np.asarray(q, dtype=np.int64))
+        q = np.asarray(q, dtype=np.int64)
+        if delivered is not None and len(delivered):
+            # rows hit by the delivered blocks (wherever the robot is): every query in such a row's window
+            blocked = np.flatnonzero(footprints_overlap(delivered, self.boxes[:, None, :]))
+            if len(blocked):
+                out |= ((q[:, None] >= self.q_from[blocked]) & (q[:, None] <= self.q_to[blocked])).any(axis=1)
+        e, r = self._pairs(q, footprints[:, 0, :2], reach)
         if not len(e):
             return out
-        if delivered is not None and len(delivered):
-            blocked = footprints_overlap(delivered, self.boxes[:, None, :])  # rows hit by the delivered blocks
-            out[e[blocked[r]]] = True
         gap = np.hypot(*(footprints[e, 0, :2] - self.boxes[r, :2]).T)
         near = gap < reach + self.radii[r]
         e, r = e[near], r[near]

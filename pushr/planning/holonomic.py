@@ -1,7 +1,7 @@
 """The holonomic-with-obstacles heuristic: shortest 8-connected grid distances around the scenario's obstacles.
 
 A Dijkstra grid over the arena (``resolution`` m cells; a cell is blocked when
-its centre lies inside an obstacle, which the rear axle can never enter) from
+its centre lies inside an obstacle (a rectangle or a disc), which the rear axle can never enter) from
 each goal, computed once per goal with ``scipy.sparse.csgraph.dijkstra``.  The
 value is kept admissible: the grid distance exceeds the true shortest distance
 by at most the octile factor (8-connected moves; 1.0824) plus a cell on each
@@ -38,11 +38,13 @@ class HolonomicHeuristic:
         ys = a.ymin + resolution * np.arange(self.ny)
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
         free = np.ones((self.nx, self.ny), dtype=bool)
-        for box in workspace.placed_obstacles().reshape(-1, 6):
+        for box in workspace.placed_rectangles().reshape(-1, 6):
             c, s = box[2], box[3]
             dx, dy = gx - box[CX], gy - box[CY]
             u, v = c * dx + s * dy, -s * dx + c * dy
             free &= ~((np.abs(u) < box[4]) & (np.abs(v) < box[5]))
+        for x, y, radius in workspace.disc_array():
+            free &= np.hypot(gx - x, gy - y) >= radius
         self.free = free
         self.graph = self._graph(free)
         self._fields: dict[tuple[float, float], NDArray[np.float64]] = {}

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.curves import curve_length, curve_poses
-from pushr.models.footprint import Footprint, footprint_inside, footprints_overlap, inflate
+from pushr.models.footprint import Footprint, footprint_inside, footprints_hit_discs, footprints_overlap, inflate
 from pushr.models.kinematics import arc_step
 from pushr.models.pose import wrap_angle, wrap_scalar
 from pushr.planning.constraints import Constraint, ConstraintSet
@@ -62,8 +62,9 @@ class LegFailure:
     """Why a robot's low-level search found no trajectory: its robot, the leg it could not finish, the reason.
 
     ``leg`` is ``approach``, ``push``, ``backoff`` (an approach that starts by backing away from a delivered
-    block) or ``wait`` (every leg done, but the final pose stays blocked by constraints); ``block`` is the id of
-    the block the leg approaches or pushes (None for ``wait``).  ``before_search``: found by the checks of the
+    block), ``goto`` (the drive to the robot's own goal pose) or ``wait`` (every leg done, but the final pose
+    stays blocked by constraints); ``block`` is the id of the block the leg approaches or pushes (None for
+    ``goto`` and ``wait``).  ``before_search``: found by the checks of the
     legs' fixed ends, with no node expanded.
     """
 
@@ -74,7 +75,9 @@ class LegFailure:
     before_search: bool = False
 
     def __str__(self) -> str:
-        if self.block is None:
+        if self.leg == "goto":
+            where = "drive to its goal pose"
+        elif self.block is None:
             where = "after its last leg"
         elif self.leg == "push":
             where = f"push leg of block '{self.block}'"
@@ -128,6 +131,17 @@ class LegContext:
         self.motions = arc_step(np.zeros(3), self.primitives[:, :1] * fractions, self.primitives[:, 1:2])
 
 
+@dataclass(frozen=True)
+class Discs:
+    """Disc obstacles (CL-CBS's): rows ``(x, y, radius)`` (m) and their ids, for messages."""
+
+    rows: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    ids: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+
 @dataclass
 class SearchStats:
     expanded: int = 0
@@ -151,10 +165,20 @@ class AgentPlanner:
         holonomic: HolonomicHeuristic | None = None,
         prefix: Trajectory | None = None,
         obstacle_ids: Sequence[str] = (),
+        discs: Discs | None = None,
+        reference_bounds: NDArray[np.float64] | None = None,
     ) -> None:
         """``prefix``: what the robot did before ``spec.start_time`` (an earlier planning stage), kept as is;
-        ``obstacle_ids``: the scenario obstacles' ids, in the order of ``scenario_obstacles`` (for messages)."""
+        ``obstacle_ids``: the scenario obstacles' ids, in the order of ``scenario_obstacles`` (for messages);
+        ``discs``: disc obstacles, tested exactly (kept ``config.clearance`` away like the rectangles);
+        ``reference_bounds`` ``[xmin, ymin, xmax, ymax]`` (m): where given, the rear axle must stay inside it too
+        (CL-CBS bounds the reference point, not the footprint)."""
         self.spec = spec
+        discs = discs or Discs()
+        self.discs = np.array(discs.rows, dtype=float).reshape(-1, 3).copy()
+        self.discs[:, 2] += config.clearance
+        self.disc_labels = tuple(f"obstacle '{i}'" for i in discs.ids)
+        self.reference_bounds = reference_bounds
         self.config = config
         self.blocks = blocks
         self.arena = arena
@@ -205,7 +229,10 @@ class AgentPlanner:
             # obstacles are kept ``clearance`` away, for the trackers' errors -- not the delivered blocks, which the
             # robot backs off from flush.  The run-in to the block a leg approaches meets it flush (and only heads at
             # it): it is checked without that block.
-            pending = [b for b in mine[mine.index(leg.block) :] if not (leg.kind == "push" and b == leg.block)]
+            if leg.block < 0:  # a goto leg: every block of this robot not yet pushed is still resting
+                pending = list(mine)
+            else:
+                pending = [b for b in mine[mine.index(leg.block) :] if not (leg.kind == "push" and b == leg.block)]
             margin = self.config.clearance
             resting = [inflate(scenario_obstacles, margin)]
             resting += [inflate(self.blocks[b].start_box(), margin) for b in others + pending if b != leg.block]
@@ -286,7 +313,27 @@ class AgentPlanner:
         if edge.any():
             ok[edge] = footprint_inside(boxes[edge], self.arena)
         ok &= ~self._overlaps(boxes, obstacles, ctx.reach + _box_radius(obstacles))
+        if len(self.discs):
+            ok &= ~self._hits_discs(boxes, ctx.reach).any(axis=-1)
+        if self.reference_bounds is not None:
+            bx0, by0, bx1, by1 = self.reference_bounds
+            ok &= (poses[..., 0] >= bx0) & (poses[..., 0] <= bx1) & (poses[..., 1] >= by0) & (poses[..., 1] <= by1)
         return ok, boxes
+
+    def _hits_discs(self, boxes: NDArray[np.float64], reach: float) -> NDArray[np.bool_]:
+        """Which disc obstacles placed footprints ``(..., nb, 6)`` overlap, ``(..., m)``; discs farther from the
+        footprint's first box than ``reach`` plus their radius skip the exact test."""
+        d = self.discs
+        d2 = ((boxes[..., 0, None, :2] - d[:, :2]) ** 2).sum(axis=-1)  # (..., m)
+        near = d2 < (reach + d[:, 2]) ** 2
+        out = np.zeros(near.shape, dtype=bool)
+        if near.any():
+            idx = np.nonzero(near.any(axis=-1))
+            cols = near[idx].any(axis=0)
+            sub = np.zeros((len(idx[0]), d.shape[0]), dtype=bool)
+            sub[:, cols] = footprints_hit_discs(boxes[idx], d[cols])
+            out[idx] = sub & near[idx]
+        return out
 
     @staticmethod
     def _run_in_samples(start: NDArray[np.float64], run: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -306,6 +353,15 @@ class AgentPlanner:
         bad = boxes[~free]  # (k, nb, 6)
         if not footprint_inside(bad, self.arena).all():
             return f"leaves the arena {[float(v) for v in self.arena]}"
+        if self.reference_bounds is not None:
+            p = poses.reshape(-1, 3)
+            x0, y0, x1, y1 = self.reference_bounds
+            if ((p[:, 0] < x0) | (p[:, 0] > x1) | (p[:, 1] < y0) | (p[:, 1] > y1)).any():
+                return f"puts the rear axle outside the bounds {[float(v) for v in self.reference_bounds]}"
+        if len(self.discs):
+            disc_hits = footprints_hit_discs(bad, self.discs).any(axis=0)
+            if disc_hits.any():
+                return f"overlaps {self.disc_labels[int(np.argmax(disc_hits))]}"
         hits = footprints_overlap(bad[:, None], obstacles[None, :, None, :]).any(axis=0)  # (n,)
         k = int(np.argmax(hits))
         return f"overlaps {labels[k]}" if hits.any() and k < len(labels) else "overlaps a resting block or obstacle"
@@ -320,7 +376,7 @@ class AgentPlanner:
             leg = ctx.leg
             assert leg is not None
             goal = np.array(leg.goal, dtype=float)
-            name = "delivery pose" if leg.kind == "push" else "pre-contact pose"
+            name = {"push": "delivery pose", "goto": "goal pose"}.get(leg.kind, "pre-contact pose")
             what = self._blocked(ctx, goal[None], ctx.obstacles, ctx.labels)
             if what is not None:
                 pose = ", ".join(f"{v:.3f}" for v in goal)
@@ -340,7 +396,8 @@ class AgentPlanner:
             return LegFailure(self.spec.robot, "wait", None, reason, before_search)
         info = self.spec.legs[leg]
         name = "backoff" if info.kind == "approach" and info.profile.name == "backoff" else info.kind
-        return LegFailure(self.spec.robot, name, self.blocks[info.block].id, reason, before_search)
+        block = self.blocks[info.block].id if info.block >= 0 else None
+        return LegFailure(self.spec.robot, name, block, reason, before_search)
 
     # ---- heuristic -------------------------------------------------------------------------------
     def _h(self, ctx: LegContext, node: _Node) -> float:
@@ -448,6 +505,7 @@ class AgentPlanner:
         delivered, finish = node.delivered, node.finish
         if leg.kind == "push":
             delivered = delivered + ((leg.block, t_end, self._delivered_pose(leg)),)
+        if leg.kind in ("push", "goto"):  # a robot's work ends with its last delivery or its arrival
             finish = t_end
         final = np.array(ends[-1]) if len(ends) else node.pose.copy()
         return _Node(

@@ -84,6 +84,8 @@ class PlannerConfig:
     max_delay: int = 160  # steps an analytic expansion may wait before it starts
     max_expansions: int = 10_000
     max_steps: int = 800
+    bound_reference_point: bool = False  # also keep the rear axle inside the workspace's bounds (CL-CBS's map
+    # test); by default only the footprint is kept in the arena (docs/conventions.md)
 
     @property
     def step(self) -> float:
@@ -102,6 +104,8 @@ class PlannerConfig:
             # pushing is planned at its limit: that limit is the stable-pushing bound, not the car's
             "push": Profile("push", PhaseLimits(self.push_steer, False), True),
             "backoff": Profile("backoff", PhaseLimits(c.steer_max, True), False, turn),
+            # a robot's drive to its own goal pose (navigation), forward and reverse like CL-CBS's cars
+            "goto": Profile("goto", PhaseLimits(c.steer_max, True), False, turn),
         }
 
     def phase_limits(self) -> dict[str, PhaseLimits]:
@@ -115,8 +119,8 @@ class PlannerConfig:
 class Leg:
     """One leg: drive with ``profile`` to ``goal``, then follow the fixed ``connector`` poses (the run-in)."""
 
-    kind: str  # "approach" or "push"
-    block: int  # index of the block in the scenario
+    kind: str  # "approach", "push" or "goto" (to the robot's own goal pose)
+    block: int  # index of the block in the scenario (-1 for a goto leg)
     goal: PoseTuple
     profile: Profile
     connector: tuple[PoseTuple, ...] = ()
@@ -180,9 +184,14 @@ def block_box(pose: tuple[float, float, float], square: Footprint) -> NDArray[np
 
 
 def build_legs(
-    scenario: Scenario, blocks: list[str], config: PlannerConfig, after_delivery: bool = False
+    scenario: Scenario,
+    blocks: list[str],
+    config: PlannerConfig,
+    after_delivery: bool = False,
+    goal: Pose | None = None,
 ) -> tuple[Leg, ...]:
-    """The legs for pushing ``blocks`` in order (``after_delivery``: the robot starts at a delivered block)."""
+    """The legs for pushing ``blocks`` in order (``after_delivery``: the robot starts at a delivered block), then,
+    with a ``goal`` pose (the robot's own, :attr:`pushr.models.scenario.Robot.goal`), a goto leg to it."""
     car = config.car
     profiles = config.profiles()
     index = {b.id: i for i, b in enumerate(scenario.blocks)}
@@ -203,4 +212,6 @@ def build_legs(
             heading = math.atan2(task.goal[1] - task.start[1], task.goal[0] - task.start[0])
         delivery = Pose(task.goal[0], task.goal[1], heading).forward(-offset)
         legs.append(Leg("push", index[block_id], delivery.as_tuple(), profiles["push"]))
+    if goal is not None:
+        legs.append(Leg("goto", -1, goal.as_tuple(), profiles["goto"]))
     return tuple(legs)

@@ -35,7 +35,8 @@ from pushr.models.scenario import DEFAULT_BLOCK_SIZE
 from pushr.util.errors import FieldError, InputError
 
 FORMAT = "pushr-plan/1"
-PHASES = ("approach", "push", "backoff", "wait")
+PHASES = ("approach", "push", "backoff", "wait", "goto")  # goto: driving to a robot's own goal pose (navigation)
+REQUIRED_PHASES = PHASES[:4]  # a plan without navigation legs may leave "goto" out (files written before it)
 AXLE_TO_BLOCK_TOL = 1e-6  # m: a listed axle_to_block vs. car front + size / 2
 AXLE_TO_BLOCK_KEYS = ("axle_to_block", "block_offsets")  # the table's name, then its old one (read and written)
 
@@ -94,12 +95,14 @@ class PlanBlock:
 
 @dataclass(frozen=True)
 class PlanObstacle:
-    """A static obstacle: a rectangle of ``size`` (m) centred at ``center`` (m), turned by ``yaw`` (rad)."""
+    """A static obstacle: a rectangle of ``size`` (m) centred at ``center`` (m), turned by ``yaw`` (rad); or, with
+    a ``radius`` (m), a disc about ``center`` (``size`` its bounding square's, ``yaw`` 0)."""
 
     id: str
     center: tuple[float, float]
     size: tuple[float, float]
     yaw: float
+    radius: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +138,8 @@ class Plan:
     phases: Mapping[str, PhaseLimits]
     paths: Mapping[str, RobotPath]
     statistics: Mapping[str, Any] | None = None
+    goals: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)  # robot id -> goal pose, where
+    # the scenario gives one (a navigation task): rear axle (m), CCW yaw (rad)
 
     @classmethod
     def from_dict(cls, document: Any) -> Plan:
@@ -467,7 +472,7 @@ def _read_phases(plan: Mapping[str, Any], r: _Reader) -> dict[str, PhaseLimits]:
             found = False
         if limit is not None and found:
             out[name] = PhaseLimits(limit, reverse)
-    missing = [name for name in PHASES if name not in phases]
+    missing = [name for name in REQUIRED_PHASES if name not in phases]
     if missing:
         r.fail("phases", f"missing phase{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
     return out
@@ -496,6 +501,12 @@ def _read_obstacle(raw: Any, where: str, r: _Reader) -> PlanObstacle | None:
     if (obstacle := r.obj(raw, where)) is None:
         return None
     ident = r.field_string(obstacle, "id", where)
+    if "radius" in obstacle:
+        center = r.field_vector(obstacle, "center", where, 2)
+        radius = r.field_number(obstacle, "radius", where, 0.0, strict=True)
+        if ident is None or center is None or radius is None:
+            return None
+        return PlanObstacle(ident, (center[0], center[1]), (2.0 * radius, 2.0 * radius), 0.0, radius)
     center, size = (r.field_vector(obstacle, key, where, 2) for key in ("center", "size"))
     yaw = r.number(obstacle.get("yaw", 0.0), f"{where}.yaw")  # optional: an unturned rectangle
     if ident is None or center is None or size is None or yaw is None:
@@ -544,6 +555,7 @@ class _Scene:
     obstacles: tuple[PlanObstacle, ...]
     blocks: tuple[_BlockFields, ...]
     robot_ids: tuple[str, ...]
+    goals: dict[str, tuple[float, float, float]]
 
 
 def _unique(ids: Sequence[str], where: str, r: _Reader) -> None:
@@ -564,21 +576,28 @@ def _read_scene(plan: Mapping[str, Any], r: _Reader) -> _Scene | None:
             "scenario.arena", f"expected [xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin, got {list(arena)}"
         )
         arena = None
-    found, raw_blocks = r.key(scenario, "blocks", "scenario")
-    blocks: list[Any] = []
-    if found and (not isinstance(raw_blocks, list) or not raw_blocks):
-        r.fail("scenario.blocks", f"expected a non-empty list, got {_show(raw_blocks)}")
-    elif found:
-        blocks = [_read_block(b, f"scenario.blocks[{i}]", r) for i, b in enumerate(raw_blocks)]
-    found, raw_robots = r.key(scenario, "robots", "scenario")
+    found_robots, raw_robots = r.key(scenario, "robots", "scenario")
     robot_ids: list[str | None] = []
-    if found and (not isinstance(raw_robots, list) or not raw_robots):
+    goals: dict[str, tuple[float, float, float]] = {}
+    if found_robots and (not isinstance(raw_robots, list) or not raw_robots):
         r.fail("scenario.robots", f"expected a non-empty list, got {_show(raw_robots)}")
-    elif found:
+    elif found_robots:
         for i, robot in enumerate(raw_robots):
             entry = r.obj(robot, f"scenario.robots[{i}]")
             has_id, ident = r.key(entry, "id", f"scenario.robots[{i}]") if entry is not None else (False, None)
-            robot_ids.append(r.string(ident, f"scenario.robots[{i}].id") if has_id else None)
+            robot_id = r.string(ident, f"scenario.robots[{i}].id") if has_id else None
+            robot_ids.append(robot_id)
+            if entry is not None and entry.get("goal") is not None and robot_id is not None:
+                goal = r.field_vector(entry, "goal", f"scenario.robots[{i}]", 3)
+                if goal is not None:
+                    goals[robot_id] = (goal[0], goal[1], goal[2])
+    # A scenario needs blocks unless its robots have goals (navigation): the blocks' list may then be empty.
+    found, raw_blocks = r.key(scenario, "blocks", "scenario") if not goals or "blocks" in scenario else (True, [])
+    blocks: list[Any] = []
+    if found and (not isinstance(raw_blocks, list) or (not raw_blocks and not goals)):
+        r.fail("scenario.blocks", f"expected a non-empty list, got {_show(raw_blocks)}")
+    elif found:
+        blocks = [_read_block(b, f"scenario.blocks[{i}]", r) for i, b in enumerate(raw_blocks)]
     raw_obstacles = scenario.get("obstacles") or []
     obstacles: list[PlanObstacle | None] = []
     if not isinstance(raw_obstacles, list):
@@ -593,7 +612,7 @@ def _read_scene(plan: Mapping[str, Any], r: _Reader) -> _Scene | None:
         return None
     xmin, ymin, xmax, ymax = arena
     kept = tuple(o for o in obstacles if o is not None)
-    return _Scene((xmin, ymin, xmax, ymax), kept, good_blocks, good_robots)
+    return _Scene((xmin, ymin, xmax, ymax), kept, good_blocks, good_robots, goals)
 
 
 def _read_axle_to_block(plan: Mapping[str, Any], car: PlanCar, scene: _Scene, r: _Reader) -> dict[str, float]:
@@ -749,4 +768,5 @@ def _read_plan(plan: Any, r: _Reader) -> Plan | None:
         phases=phases,
         paths=paths,
         statistics=None if statistics is None else copy.deepcopy(dict(statistics)),
+        goals=dict(scene.goals),
     )

@@ -19,6 +19,8 @@ def plan_from_result(result: PlanResult) -> Plan:
     car = cfg.car
     scenario = result.scenario
     phases = cfg.phase_limits()
+    if not any("goto" in t.phases for t in result.trajectories.values()):
+        del phases["goto"]  # only navigation plans list it: the files of pushing plans stay as they were
     blocks = scenario.blocks
     xmin, ymin, xmax, ymax = scenario.workspace.arena.as_list()
     paths = {}

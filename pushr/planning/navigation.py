@@ -1,0 +1,236 @@
+"""Navigation-only planning (robots from start poses to goal poses, no blocks) with CL-CBS's semantics, and
+CL-CBS's output: its statistics in its own units and its ``schedule`` YAML (docs/navigation.md).
+
+:func:`planner_config` turns CL-CBS's car config into the planner's settings: the same car, primitive
+(``r * deltat`` m, one per time step of 1 s), search cells (``mapResolution``, ``2 pi / deltat`` yaw bins),
+constraint length (``constraintWaitTime`` steps), obstacles touched but not entered (no clearance), and the rear
+axle kept in the map.  CL-CBS multiplies a step's cost by its penalties; pushr's costs add (``1 + penalty - 1``
+per step), the same for a step with one penalty.
+
+:func:`clcbs_statistics` reports a plan as CL-CBS's output does, in metres of primitive length: per agent,
+until it reaches its goal, every step counts one primitive length ``r * deltat`` (a wait too) except a moving
+step shorter than a primitive, which counts its length; ``makespan`` is the largest agent's sum, ``flowtime``
+the sum over agents, ``cost`` the same steps with CL-CBS's multipliers (turning, reversing, change of
+direction).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from pushr.models.clcbs_io import ClcbsConfig
+from pushr.models.curves import robust_curve
+from pushr.models.footprint import Footprint, inflate
+from pushr.models.pose import wrap_angle
+from pushr.models.scenario import Scenario
+from pushr.planning.clcbs import PlanningFailed, PlanResult, plan_scenario
+from pushr.planning.constraints import FOREVER, Constraint, moving, static
+from pushr.planning.model import PlannerConfig
+from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
+from pushr.util.strict_yaml import dump_yaml
+
+MODES = ("joint", "batched")
+DEFAULT_BATCH = 10  # agents per batch (CL-CBS's default)
+STEP_TOL = 1e-6  # m: a step this much shorter than a primitive is a partial step
+
+
+@dataclass(frozen=True)
+class Guarantee:
+    """What a planning mode promises: ``complete`` (finds a plan whenever one exists in its search space, given
+    time) and ``bounded`` (its cost within ``w`` of the optimum in that space; None: no bound)."""
+
+    complete: bool
+    suboptimality: float | None
+
+
+def planner_config(config: ClcbsConfig, heuristic_weight: float = 1.5) -> PlannerConfig:
+    """The planner's settings for CL-CBS's car config (module docstring)."""
+    return PlannerConfig(
+        car=config.car(),
+        dt=1.0,
+        xy_resolution=config.mapResolution,
+        yaw_bins=max(4, round(2 * math.pi / config.deltat)),
+        heuristic_weight=heuristic_weight,
+        reverse_penalty=config.penaltyReversing - 1.0,
+        turn_penalty=config.penaltyTurning - 1.0,
+        switch_penalty=config.penaltyCOD - 1.0,
+        constraint_window=float(config.constraintWaitTime),
+        steer_margin=0.0,
+        clearance=0.0,
+        shot_every=4,
+        shot_distance=config.step,  # a shot from every node within a primitive of the goal (5 steps: 1.9x slower)
+        max_delay=160,
+        max_expansions=10_000,
+        max_steps=800,
+        bound_reference_point=True,
+    )
+
+
+def plan_navigation(
+    scenario: Scenario,
+    config: PlannerConfig,
+    time_limit: float = 60.0,
+    mode: str = "batched",
+    batch_size: int = DEFAULT_BATCH,
+) -> tuple[PlanResult, Guarantee, str]:
+    """Plan every robot of ``scenario`` to its goal pose: the result, what its mode guarantees, and the mode that
+    solved it.  :class:`~pushr.planning.clcbs.PlanningFailed` when there is no plan within ``time_limit`` s.
+
+    ``joint``: one conflict-based search over every robot (CL-CBS with every agent in one batch): complete
+    within its limits, its sum of costs within the heuristic weight of the optimum.  ``batched``
+    (:func:`plan_in_batches`): ``batch_size`` robots at a time with the earlier ones as moving obstacles,
+    batches merged and searched jointly where one fails -- complete as ``joint`` is (the last resort is every
+    robot in one search) but with no bound on the cost once batches are fixed.  The reported mode is
+    ``joint`` when the robots fit in one batch, ``batched`` when every batch planned alone, and
+    ``batched+joint-repair`` when some were merged."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if mode == "joint" or len(scenario.robots) <= batch_size:
+        result = plan_scenario(scenario, {}, config, "joint", time_limit)
+        return result, Guarantee(True, config.heuristic_weight), "joint"
+    result, merged = plan_in_batches(scenario, config, time_limit, batch_size)
+    return result, Guarantee(True, None), "batched+joint-repair" if merged else "batched"
+
+
+def occupancy_constraints(trajectory: Trajectory, config: PlannerConfig) -> list[Constraint]:
+    """A planned robot as constraints for the others: its car (grown by ``config.clearance``) at every planner
+    sample of its trajectory, and where it then stays, for good."""
+    car = Footprint.car(config.car)
+    settled = SAMPLES_PER_STEP * arrival(trajectory)
+    boxes = inflate(car.place(trajectory.sample_poses(settled + 1)), config.clearance)  # (settled + 1, 1, 6)
+    rest = static(settled, FOREVER, boxes[settled])
+    return [moving((q, boxes[q]) for q in range(settled)), rest] if settled else [rest]
+
+
+def waiting_constraints(scenario: Scenario, robots: list[int], config: PlannerConfig) -> list[Constraint]:
+    """The robots not planned yet, at their start poses for good: a batch must not drive through a robot that
+    has not moved yet (it moves later, around the batches planned before it)."""
+    car = Footprint.car(config.car)
+    return [
+        static(0, FOREVER, inflate(car.place(scenario.robots[i].start.as_tuple()), config.clearance)) for i in robots
+    ]
+
+
+def plan_in_batches(
+    scenario: Scenario, config: PlannerConfig, time_limit: float, batch_size: int = DEFAULT_BATCH
+) -> tuple[PlanResult, bool]:
+    """Prioritised planning in batches, with joint repair: the robots in scenario order, ``batch_size`` at a time,
+    each batch one conflict-based search keeping out of every robot planned before it (its whole trajectory and
+    its goal for good) and of every robot after it (at its start: :func:`waiting_constraints`).  Where a batch
+    has no plan, it is merged with the batch before it and the two are searched again as one, and so on back
+    to the first: at worst every robot in one search, so no instance CBS solves is lost to the batching (the
+    C++ planner fails there instead).  Returns the combined result and whether any batches were merged.
+
+    Collision-free by construction: pairs within a batch are CBS's; a later robot keeps out of an earlier one at
+    every sample of the earlier's trajectory (the same samples the conflict test uses), and an earlier robot out
+    of a later one until it moves."""
+    started = time.perf_counter()
+    deadline = time.monotonic() + time_limit
+    n = len(scenario.robots)
+    bounds = list(range(0, n, batch_size)) + [n]  # batch b: robots bounds[b] .. bounds[b + 1] - 1
+    planned: dict[int, PlanResult] = {}  # first robot of a batch group -> its result
+    groups: list[tuple[int, int]] = []  # (first, end) robot ranges planned, in order
+    merged = False
+    b = 0
+    high = low = 0
+    while b < len(bounds) - 1:
+        first, end = bounds[b], bounds[b + 1]
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise PlanningFailed(f"time limit reached after planning {first} of {n} robots in batches")
+            earlier = [t for g in groups for t in planned[g[0]].trajectories.values()]
+            fixed = [c for t in earlier for c in occupancy_constraints(t, config)]
+            fixed += waiting_constraints(scenario, list(range(end, n)), config)
+            part = replace(scenario, robots=scenario.robots[first:end])
+            try:
+                result = plan_scenario(part, {}, config, "joint", left, fixed=fixed)
+                break
+            except PlanningFailed:
+                if not groups or time.monotonic() >= deadline:
+                    raise
+                # merge with the group before and search the two as one
+                first = groups.pop()[0]
+                del planned[first]
+                merged = True
+        high += result.high_level_expanded
+        low += result.low_level_expanded
+        planned[first] = result
+        groups.append((first, end))
+        b = bounds.index(end)
+    trajectories = [t for g in groups for t in planned[g[0]].trajectories.values()]
+    length = max(t.length for t in trajectories)
+    return (
+        PlanResult(
+            scenario,
+            config,
+            {r.id: [] for r in scenario.robots},
+            {t.robot: t.padded(length) for t in trajectories},
+            time.perf_counter() - started,
+            sum(planned[g[0]].cost for g in groups),
+            high,
+            low,
+            "joint",
+        ),
+        merged,
+    )
+
+
+def arrival(trajectory: Trajectory) -> int:
+    """The step at which the robot reaches its goal for good (its last moving step's end)."""
+    poses = trajectory.poses
+    moved = np.flatnonzero(np.any(np.abs(np.diff(poses, axis=0)) > 1e-12, axis=1))
+    return int(moved[-1]) + 1 if len(moved) else 0
+
+
+def clcbs_statistics(result: PlanResult, config: ClcbsConfig) -> dict[str, float]:
+    """``cost``, ``makespan`` and ``flowtime`` in CL-CBS's units (module docstring)."""
+    step = config.step
+    per_agent = []
+    cost = 0.0
+    for traj in result.trajectories.values():
+        n = arrival(traj)
+        travel = 0.0
+        reversing = False
+        for k in range(n):
+            p, q = traj.poses[k], traj.poses[k + 1]
+            if np.all(np.abs(q - p) <= 1e-12):  # a wait: one primitive's time
+                travel += step
+                cost += step
+                continue
+            length = robust_curve(p, q, config.r, True)[0]
+            counted = length if length < step - STEP_TOL else step
+            forward = math.cos(p[2]) * (q[0] - p[0]) + math.sin(p[2]) * (q[1] - p[1])
+            rev = forward < -1e-12
+            turning = abs(wrap_angle(q[2] - p[2])) > 1e-6
+            g = counted
+            g *= config.penaltyTurning if turning else 1.0
+            g *= config.penaltyCOD if rev != reversing else 1.0
+            g *= config.penaltyReversing if rev else 1.0
+            reversing = rev
+            travel += counted
+            cost += g
+        per_agent.append(travel)
+    return {"cost": cost, "makespan": max(per_agent, default=0.0), "flowtime": float(sum(per_agent))}
+
+
+def schedule_document(result: PlanResult, statistics: dict[str, Any]) -> dict[str, Any]:
+    """CL-CBS's output: ``statistics`` and ``schedule: {agentK: [{x, y, yaw, t}]}`` (K: the agent's index in the
+    instance; its states until it arrives, yaw clockwise, t in steps)."""
+    schedule = {}
+    for i, traj in enumerate(result.trajectories.values()):
+        schedule[f"agent{i}"] = [
+            {"x": float(p[0]), "y": float(p[1]), "yaw": float(wrap_angle(-p[2])), "t": k}
+            for k, p in enumerate(traj.poses[: arrival(traj) + 1])
+        ]
+    return {"statistics": dict(statistics), "schedule": schedule}
+
+
+def schedule_yaml_text(result: PlanResult, statistics: dict[str, Any]) -> str:
+    header = "# agents in instance order: " + ", ".join(f"agent{i} = {r}" for i, r in enumerate(result.trajectories))
+    return header + "\n" + dump_yaml(schedule_document(result, statistics))
