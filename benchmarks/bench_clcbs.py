@@ -43,6 +43,9 @@ def run_pushr(instance: Path, config: Path, car: Any, time_limit: float) -> dict
         cmd = [sys.executable, "-m", "pushr", "plan", str(instance), "--clcbs-config", str(config)]
         cmd += ["--time-limit", str(time_limit), "--schedule-yaml", str(schedule), "--out", str(plan), "--json"]
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=time_limit + 120, check=False)
+        if done.returncode == 2 and "pushr: error: agents[" in done.stderr:
+            # refused up front: a start or goal that is not free (the instance's fault, not a planner's failure)
+            return {"solved": False, "refused": done.stderr.strip().removeprefix("pushr: error: ")}
         if done.returncode not in (0, 1):
             raise RuntimeError(f"pushr plan exited {done.returncode} on {instance.name}: {done.stderr.strip()}")
         summary = json.loads(done.stdout)
@@ -144,7 +147,7 @@ def main() -> int:
                     f.write(json.dumps(row) + "\n")
             cpp = row.get("cpp")
             ours = row["pushr"]
-            said = [f"pushr {_seconds(ours)}"]
+            said = [f"pushr {_seconds(ours)}" + (f" (refused: {ours['refused']})" if "refused" in ours else "")]
             if ours["solved"] and not (_clean(ours) and ours["plan_check_valid"]):
                 said.append(f"pushr violations {ours['violations']} {ours['plan_check_kinds']}")
             if cpp is not None:

@@ -85,6 +85,27 @@ def test_built_in_scenarios_and_configs_resolve_outside_the_checkout(installed: 
     assert not (tmp_path / "x.sqlite").exists()
 
 
+def test_a_clcbs_instance_plans_from_the_installed_package(installed: Path, tmp_path: Path) -> None:
+    """``pushr plan INSTANCE --clcbs-config CONFIG``: the navigation planner and CL-CBS's output from the wheel."""
+    instance = {
+        "map": {"dimensions": [30, 30], "obstacles": [[15, 15]]},
+        "agents": [
+            {"name": "agent0", "start": [3, 15, 0], "goal": [27, 15, 0]},
+            {"name": "agent1", "start": [27, 16, 3.14159], "goal": [3, 16, 3.14159]},
+        ],
+    }
+    config = {"r": 3, "deltat": 0.706, "penaltyTurning": 1.5, "penaltyReversing": 2.0, "penaltyCOD": 2.0}
+    config |= {"mapResolution": 2.0, "carWidth": 2.0, "LF": 2.0, "LB": 1.0, "obsRadius": 0.8}
+    (tmp_path / "i.yaml").write_text(json.dumps(instance))  # JSON is YAML
+    (tmp_path / "c.yaml").write_text(json.dumps(config))
+    done = _pushr(
+        installed, tmp_path, "plan", "i.yaml", "--clcbs-config", "c.yaml", "--schedule-yaml", "o.yaml", "--json"
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["success"] is True
+    assert "schedule:" in (tmp_path / "o.yaml").read_text()
+
+
 @pytest.mark.slow
 def test_the_readme_jobs_from_the_installed_package(installed: Path, tmp_path: Path) -> None:
     """The built-in quick ablation (one trial of two cells), its tables by built-in config name, and ``pushr demo``."""

@@ -268,3 +268,22 @@ def test_pushr_plan_failure_and_bad_input_exit_codes(tmp_path: Path) -> None:
     refused = _pushr(["plan", str(inst2), "--clcbs-config", str(cfg), "--json"], tmp_path)
     assert refused.returncode == 2 and "agents[agent0].goal" in refused.stderr and "Traceback" not in refused.stderr
     assert not (tmp_path / "out.yaml").exists()
+
+
+def test_scenario_import_of_an_instance_round_trips(tmp_path: Path) -> None:
+    """``pushr scenario import`` writes a pushr scenario (its car, goal poses, discs) that loads back equal and
+    plans with pushr's own settings into a plan ``pushr plan check`` accepts."""
+    from pushr.models.scenario_io import load_scenario
+
+    inst, cfg = _files(tmp_path, _swap_instance())
+    done = _pushr(["scenario", "import", str(inst), "--clcbs-config", str(cfg), "-o", "s.yaml", "--json"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    imported = load_scenario(tmp_path / "s.yaml")
+    direct = load_clcbs_instance(str(inst), parse_clcbs_config(cfg.read_text()))
+    assert imported.robots == direct.robots and imported.car == direct.car
+    assert imported.workspace == direct.workspace
+    no_config = _pushr(["scenario", "import", str(inst), "-o", "t.yaml"], tmp_path)
+    assert no_config.returncode == 2 and "--clcbs-config" in no_config.stderr and not (tmp_path / "t.yaml").exists()
+    planned = _pushr(["plan", "s.yaml", "--out", "p.json", "--json"], tmp_path)
+    assert planned.returncode == 0, planned.stderr
+    assert _pushr(["plan", "check", "p.json"], tmp_path).returncode == 0

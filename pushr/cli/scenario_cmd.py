@@ -35,8 +35,19 @@ def register(groups: Any) -> None:
     add_json_flag(p)
     p.set_defaults(handler=cmd_export)
 
-    p = commands.add_parser("import", help="convert an upstream PuSHR benchmark file to the project's format")
-    p.add_argument("upstream", metavar="UPSTREAM.yaml", help="an upstream benchmark file (any of the three layouts)")
+    p = commands.add_parser(
+        "import", help="convert an upstream PuSHR benchmark file or a CL-CBS instance to the project's format"
+    )
+    p.add_argument(
+        "upstream",
+        metavar="UPSTREAM.yaml",
+        help="an upstream benchmark file (any of the three layouts), or a CL-CBS instance (with --clcbs-config)",
+    )
+    p.add_argument(
+        "--clcbs-config",
+        metavar="CONFIG.yaml",
+        help="CL-CBS's car config, for a CL-CBS instance (its car goes into the scenario; docs/navigation.md)",
+    )
     p.add_argument("-o", "--output", required=True, metavar="OUT.yaml", help="file to write")
     p.add_argument("--name", help="scenario name to record (default: the upstream file name)")
     add_json_flag(p)
@@ -107,10 +118,24 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_import(args: argparse.Namespace) -> int:
-    from pushr.models.scenario_io import import_upstream
-    from pushr.util.atomic import write_text
+    from dataclasses import replace
 
-    scenario, text = import_upstream(args.upstream, name=args.name)
+    from pushr.models.clcbs_io import load_clcbs_instance, read_clcbs_config, sniff_clcbs_instance
+    from pushr.models.scenario_io import import_upstream, scenario_to_yaml
+    from pushr.util.atomic import write_text
+    from pushr.util.errors import FieldError
+
+    if sniff_clcbs_instance(args.upstream):
+        if args.clcbs_config is None:
+            raise FieldError("--clcbs-config", f"required: '{args.upstream}' is a CL-CBS instance")
+        scenario = load_clcbs_instance(args.upstream, read_clcbs_config(args.clcbs_config), field="UPSTREAM")
+        source = {"source": Path(args.upstream).name, **scenario.provenance}
+        scenario = replace(scenario, name=args.name or scenario.name, provenance=source)
+        text = scenario_to_yaml(scenario)
+    elif args.clcbs_config is not None:
+        raise FieldError("--clcbs-config", f"'{args.upstream}' is not a CL-CBS instance (it has no 'map' and 'agents')")
+    else:
+        scenario, text = import_upstream(args.upstream, name=args.name)
     write_text(args.output, text, field="--output")
     if args.json:
         print_json(

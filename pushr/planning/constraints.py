@@ -73,6 +73,8 @@ class ConstraintSet:
         self.boxes = np.array([r[2] for r in rows], dtype=float).reshape(-1, 6)
         self.radii = _radius(self.boxes)
         self.last_q = int(self.q_to.max()) if len(rows) else -1
+        ending = self.q_to[self.q_to < FOREVER]
+        self.last_change_q = int(ending.max()) if len(ending) else -1  # after this sample nothing goes away
         # Rows of one sample (the moving constraints' entries, most rows at scale) are bucketed by sample and by a
         # square cell of their box's centre, and found by binary search on that key: a query looks only at its own
         # sample's rows in the cells near it.  Rows with longer windows are few, and compared with every query.
@@ -83,6 +85,7 @@ class ConstraintSet:
         self._single = np.flatnonzero(single)[order]
         self._single_key = keys[order]
         self._windows = np.flatnonzero(~single)
+        self._forever = np.flatnonzero(self.q_to >= FOREVER)
 
     def _keys(self, q: NDArray[np.int64], xy: NDArray[np.float64], dx: int, dy: int) -> NDArray[np.int64]:
         """The (sample, cell) key of points ``xy`` ``(n, 2)`` at samples ``q``, their cell moved by (dx, dy)."""
@@ -157,6 +160,17 @@ class ConstraintSet:
             hit = footprints_overlap(footprints[e], self.boxes[r][:, None, :])
             out[e[hit]] = True
         return out
+
+    def blocks_for_good(self, footprints: NDArray[np.float64], q_now: int, reach: float) -> bool:
+        """Whether any of ``footprints`` ``(E, nb, 6)`` overlaps a row that holds from sample ``q_now`` on for good
+        (a robot resting for ever since then): such an overlap is violated whenever it is tried, so no wait
+        before a motion can clear it."""
+        rows = self._forever[self.q_from[self._forever] <= q_now]
+        if not len(rows) or not len(footprints):
+            return False
+        gap = np.hypot(*(footprints[:, None, 0, :2] - self.boxes[rows, :2][None]).transpose(2, 0, 1))
+        e, k = np.nonzero(gap < reach + self.radii[rows][None])
+        return bool(len(e)) and bool(footprints_overlap(footprints[e], self.boxes[rows[k]][:, None, :]).any())
 
     def settle_q(self, footprint: NDArray[np.float64], delivered: NDArray[np.float64] | None = None) -> int:
         """The last sample at which resting with ``footprint`` ``(nb, 6)`` for good violates a constraint (-1: none)."""

@@ -193,6 +193,7 @@ class AgentPlanner:
         self.failure: LegFailure | None = None  # why the last call of plan() found nothing
         self.deadline: float | None = None  # time.monotonic() after which plan() raises SearchLimit (None: only its
         # expansion limit)
+        self._rest_from = 0  # set by plan()
 
     # ---- precomputation ---------------------------------------------------------------------
     def _primitives(self, radius: float, reverse: bool) -> NDArray[np.float64]:
@@ -408,7 +409,9 @@ class AgentPlanner:
         if self.holonomic is not None:
             d = max(d, self.holonomic.distance(ctx.leg.goal, node.pose))
         # Every step covers at most one step length, so a whole number of steps is still a lower bound.
-        return math.ceil(d / self.step - 1e-9) + len(ctx.leg.connector) + ctx.rest
+        steps = math.ceil(d / self.step - 1e-9) + len(ctx.leg.connector) + ctx.rest
+        # ... and so is the time left until the robot may rest at its final pose for good (time pruning).
+        return max(steps, self._rest_from - node.t)
 
     def _key(self, pose: NDArray[np.float64], t: int, leg: int) -> tuple[int, int, int, int, int]:
         res = self.config.xy_resolution
@@ -482,7 +485,14 @@ class AgentPlanner:
             boxes = np.concatenate([boxes, run_boxes]) if n else run_boxes
         m = len(both)
         ends, subs = both[:, -1], both[:, :-1]
-        delay = self._delay(node, ctx, cons, boxes.reshape(PER * m, *boxes.shape[2:])) if cons and m else 0
+        earliest = 0
+        if cfg.time_pruning and cons and node.leg == len(self.spec.legs) - 1:
+            # The robot's last leg: it must arrive after the last sample at which resting at its final pose is
+            # forbidden, or it cannot stay there (the finished robot only waits) -- arriving earlier is a dead end.
+            done = self.contexts[-1]
+            settle = cons.settle_q(done.footprint.place(both[-1, -1] if m else node.pose), done.delivered_boxes)
+            earliest = max(0, settle // PER + 1 - node.t - m)
+        delay = self._delay(node, ctx, cons, boxes.reshape(PER * m, *boxes.shape[2:]), earliest) if cons and m else 0
         if delay is None:
             return None
         # Phases and costs: reversing away from a delivered block is "backoff"; other steps take the leg's kind.
@@ -523,20 +533,34 @@ class AgentPlanner:
             finish,
         )
 
-    def _delay(self, node: _Node, ctx: LegContext, cons: ConstraintSet, boxes: NDArray[np.float64]) -> int | None:
-        """The smallest wait before a shot (its sample boxes ``(PER * m, nb, 6)``) that clears every constraint."""
+    def _delay(
+        self, node: _Node, ctx: LegContext, cons: ConstraintSet, boxes: NDArray[np.float64], earliest: int = 0
+    ) -> int | None:
+        """The smallest wait, at least ``earliest`` steps, before a shot (its sample boxes ``(PER * m, nb, 6)``)
+        that clears every constraint."""
         cap = self.config.max_delay
         q0 = PER * node.t
+        if cons.blocks_for_good(boxes, q0 + 1, ctx.reach):
+            return None  # the motion crosses something there for good already: no delay clears it
         here = ctx.footprint.place(node.pose)
-        waits = q0 + np.arange(1, PER * cap + 1)
-        bad_wait = cons.violated(
-            np.broadcast_to(here, (len(waits), *here.shape)), waits, ctx.reach, ctx.delivered_boxes
-        )
-        if bad_wait.any():
-            cap = int(np.argmax(bad_wait)) // PER  # waiting d steps covers the first PER * d of these samples
         rel = np.arange(1, len(boxes) + 1)
-        for first in range(0, cap + 1, 8):  # delays in chunks: the answer is usually small
-            d = np.arange(first, min(first + 8, cap + 1))
+        checked = 0  # waiting here is checked for the first `checked` samples; ...
+        limit = cap  # ... and allowed for at most `limit` steps (where a constraint first forbids it)
+        blocked = False  # whether `limit` is where a constraint forbids waiting
+        for first in range(earliest, cap + 1, 8):  # delays in chunks: the answer is usually small
+            last = min(first + 7, cap)
+            if not blocked and PER * last > checked:  # waits are checked as far as the chunk needs, no further
+                waits = q0 + np.arange(checked + 1, PER * last + 1)
+                bad_wait = cons.violated(
+                    np.broadcast_to(here, (len(waits), *here.shape)), waits, ctx.reach, ctx.delivered_boxes
+                )
+                if bad_wait.any():
+                    limit = (checked + int(np.argmax(bad_wait))) // PER  # waiting d steps covers PER * d samples
+                    blocked = True
+                checked = PER * last
+            if first > limit:
+                break
+            d = np.arange(first, min(last, limit) + 1)
             qs = (q0 + PER * d[:, None] + rel[None, :]).ravel()
             fps = np.broadcast_to(boxes, (len(d), *boxes.shape)).reshape(-1, *boxes.shape[1:])
             bad = cons.violated(fps, qs, ctx.reach, ctx.delivered_boxes).reshape(len(d), len(rel)).any(axis=1)
@@ -558,6 +582,11 @@ class AgentPlanner:
             return None, 0
         constraints = list(constraints)
         cons = ConstraintSet(constraints)
+        self._rest_from = 0  # the first step at which the robot may rest at its final pose for good (a bound)
+        if cfg.time_pruning and cons and self.spec.legs:
+            done = self.contexts[-1]
+            final = np.array(self._leg_end(self.spec.legs[-1]), dtype=float)
+            self._rest_from = cons.settle_q(done.footprint.place(final), done.delivered_boxes) // PER + 1
         stats = SearchStats()
         counter = itertools.count()
         prefix = self.prefix
@@ -638,10 +667,14 @@ class AgentPlanner:
     def _children(self, node: _Node, ctx: LegContext, cons: ConstraintSet) -> list[_Node]:
         """The valid successors of ``node`` by the leg's motion primitives (and the wait)."""
         cfg = self.config
-        s, k = ctx.primitives[:, 0], ctx.primitives[:, 1]
+        primitives, rel = ctx.primitives, ctx.motions  # the precomputed body-frame motions, composed below
+        if cfg.time_pruning and ctx.leg is not None and PER * node.t >= cons.last_change_q:
+            # No constraint goes away after now, so the world is static from here on: a wait only costs, and
+            # every state it leads to is reached as cheaply without it.  (The last row is the wait.)
+            primitives, rel = primitives[:-1], rel[:-1]
+        s, k = primitives[:, 0], primitives[:, 1]
         x, y, yaw = node.pose
         c, sn = math.cos(yaw), math.sin(yaw)
-        rel = ctx.motions  # compose the precomputed body-frame motions with the node's pose
         both = np.empty_like(rel)
         both[..., 0] = x + c * rel[..., 0] - sn * rel[..., 1]
         both[..., 1] = y + sn * rel[..., 0] + c * rel[..., 1]

@@ -84,6 +84,9 @@ class PlannerConfig:
     max_delay: int = 160  # steps an analytic expansion may wait before it starts
     max_expansions: int = 10_000
     max_steps: int = 800
+    time_pruning: bool = False  # prune what cannot help in time: no wait once no constraint goes away any more
+    # (the world is static then: waiting only costs), and no shot onto the final pose before the robot may stay
+    # there (a dead end); off by default: it changes which of the plans the search finds
     bound_reference_point: bool = False  # also keep the rear axle inside the workspace's bounds (CL-CBS's map
     # test); by default only the footprint is kept in the arena (docs/conventions.md)
 

@@ -68,6 +68,7 @@ def planner_config(config: ClcbsConfig, heuristic_weight: float = 1.5) -> Planne
         max_expansions=10_000,
         max_steps=800,
         bound_reference_point=True,
+        time_pruning=True,
     )
 
 
