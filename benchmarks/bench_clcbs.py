@@ -8,8 +8,9 @@ Per instance, interleaved (so both planners see the same machine load): the C++ 
 default batches of 10, or ``--batch``) and then ``pushr plan INSTANCE --clcbs-config CONFIG --json`` as a user
 runs it (its own process; ``runtime_s`` is the planning time it reports, as the C++'s ``statistics.runtime``
 is).  Each plan is checked by benchmarks/clcbs_check.py (shapely and OMPL, sharing no code with either planner);
-pushr's is also checked by ``pushr plan check``.  A C++ plan counts as solved collision-free only without a
-violation other than the instance's own (a start or goal not free).
+pushr's is also checked by ``pushr plan check``.  A plan counts as collision-free only without any violation (a
+C++ plan from a start that is not free, which it does not test, is not); pushr refuses such an instance up
+front (exit 2, recorded as ``refused``).
 
 One JSON line per instance goes to ``--out`` as it finishes; a rerun skips the instances already there (Ctrl-C
 or SIGTERM keeps what finished).  The summary, per agent count: C++ solved / collision-free, pushr solved /
@@ -32,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from clcbs_check import INSTANCE_FAULTS, check, read_car  # benchmarks/clcbs_check.py
+from clcbs_check import check, read_car  # benchmarks/clcbs_check.py
 from clcbs_reference import _examples, instances, run_one  # benchmarks/clcbs_reference.py
 
 
@@ -46,7 +47,7 @@ def run_pushr(instance: Path, config: Path, car: Any, time_limit: float) -> dict
         if done.returncode == 2 and "pushr: error: agents[" in done.stderr:
             # refused up front: a start or goal that is not free (the instance's fault, not a planner's failure)
             return {"solved": False, "refused": done.stderr.strip().removeprefix("pushr: error: ")}
-        if done.returncode not in (0, 1):
+        if done.returncode not in (0, 1) or not done.stdout.strip():  # a crash: surface it, with its traceback
             raise RuntimeError(f"pushr plan exited {done.returncode} on {instance.name}: {done.stderr.strip()}")
         summary = json.loads(done.stdout)
         if not summary["success"]:
@@ -70,7 +71,8 @@ def run_pushr(instance: Path, config: Path, car: Any, time_limit: float) -> dict
 
 
 def _clean(side: dict[str, Any] | None) -> bool:
-    return bool(side and side["solved"] and set(side["violations"]) <= set(INSTANCE_FAULTS))
+    """Solved with no violation at all: a plan from a start (or to a goal) that is not free is not collision-free."""
+    return bool(side and side["solved"] and not side["violations"])
 
 
 def _seconds(side: dict[str, Any]) -> str:

@@ -287,3 +287,66 @@ def test_scenario_import_of_an_instance_round_trips(tmp_path: Path) -> None:
     planned = _pushr(["plan", "s.yaml", "--out", "p.json", "--json"], tmp_path)
     assert planned.returncode == 0, planned.stderr
     assert _pushr(["plan", "check", "p.json"], tmp_path).returncode == 0
+
+
+@settings(max_examples=120, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_delay_before_a_shot_is_the_first_that_clears_every_constraint(seed: int) -> None:
+    """:meth:`AgentPlanner._delay` (delays ruled out by the constraints' windows) returns what trying every delay
+    from ``earliest`` to ``max_delay`` in turn with :meth:`ConstraintSet.violated` returns: waiting d steps at the
+    node and then driving the shot's samples violates nothing."""
+    from types import SimpleNamespace
+
+    from pushr.planning.hybrid_astar import PER, AgentPlanner
+
+    rng = np.random.default_rng(seed)
+    car = Footprint.car()
+    cons = []
+    for _ in range(rng.integers(0, 8)):
+        if rng.random() < 0.6:
+            qs = rng.choice(120, rng.integers(1, 20), replace=False)
+            cons.append(moving((int(q), car.place(rng.uniform(0, 2, (1, 3)))[:, 0]) for q in qs))
+        else:
+            a = int(rng.integers(0, 100))
+            end = a + int(rng.integers(0, 40)) if rng.random() < 0.7 else 10**9
+            cons.append(static(a, end, car.place(rng.uniform(0, 2, (1, 3)))[:, 0]))
+    cset = ConstraintSet(cons)
+    max_delay = int(rng.integers(0, 30))
+    node = SimpleNamespace(t=int(rng.integers(0, 10)), pose=rng.uniform(0, 2, 3))
+    delivered = Footprint.square(0.1).place(rng.uniform(0, 2, (1, 3)))[:, 0] if rng.random() < 0.3 else np.zeros((0, 6))
+    ctx = SimpleNamespace(footprint=car, reach=car.bounding_radius, delivered_boxes=delivered)
+    boxes = car.place(rng.uniform(0, 2, (PER * int(rng.integers(1, 6)), 3)))
+    earliest = int(rng.integers(0, 5))
+    planner = SimpleNamespace(config=SimpleNamespace(max_delay=max_delay))
+    got = AgentPlanner._delay(planner, node, ctx, cset, boxes, earliest)  # type: ignore[arg-type]
+    q0 = PER * node.t
+    here = car.place(node.pose)
+    want = None
+    for d in range(earliest, max_delay + 1):
+        waits = q0 + np.arange(1, PER * d + 1)
+        waiting = cset.violated(np.broadcast_to(here, (len(waits), *here.shape)), waits, ctx.reach, delivered)
+        driving = cset.violated(boxes, q0 + PER * d + np.arange(1, len(boxes) + 1), ctx.reach, delivered)
+        if not waiting.any() and not driving.any():
+            want = d
+            break
+    assert got == want
+
+
+def test_the_grid_heuristic_blocks_only_cells_wholly_inside_an_obstacle() -> None:
+    """A 0.8 m disc in 2 m cells blocks no cell (a rear axle may be anywhere in a cell beside it), so a pose
+    whose nearest cell centre lies inside the disc keeps a finite, admissible distance; a 3 m disc blocks the
+    cells wholly inside it and the distance around it stays below the true one."""
+    from pushr.models.workspace import Obstacle, Rect, Workspace
+    from pushr.planning.holonomic import HolonomicHeuristic
+
+    bounds = Rect(0, 0, 30, 30)
+    small = Workspace(bounds, bounds, (Obstacle.disc("o", (10.0, 10.0), 0.8),))
+    grid = HolonomicHeuristic(small, 2.0)
+    assert grid.free.all()
+    pose = (10.0 + 0.85, 10.0, 0.0)  # free (0.85 m from the centre); its nearest cell centre (10, 10) is not
+    assert math.isfinite(grid.distance((25.0, 25.0, 0.0), pose))
+    big = Workspace(bounds, bounds, (Obstacle.disc("o", (15.0, 15.0), 3.0),))
+    grid = HolonomicHeuristic(big, 1.0)
+    assert not grid.free[15, 15] and grid.free[15, 18]  # the centre cell blocked; one 3 m out (on the rim) not
+    straight_around = math.pi * 3.0 + 2 * 5.0  # (10, 15) -> (20, 15): half way round the disc and the rest
+    assert grid.distance((20.0, 15.0, 0.0), (10.0, 15.0, 0.0)) <= straight_around

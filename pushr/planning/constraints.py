@@ -85,7 +85,10 @@ class ConstraintSet:
         self._single = np.flatnonzero(single)[order]
         self._single_key = keys[order]
         self._windows = np.flatnonzero(~single)
-        self._forever = np.flatnonzero(self.q_to >= FOREVER)
+        # Every row by its cell alone (whatever its time), for the questions of where, not when.
+        cell_keys = self._keys(np.zeros(len(rows), dtype=np.int64), self.boxes[:, :2], 0, 0)
+        self._by_cell = np.argsort(cell_keys, kind="stable")
+        self._cell_key = cell_keys[self._by_cell]
 
     def _keys(self, q: NDArray[np.int64], xy: NDArray[np.float64], dx: int, dy: int) -> NDArray[np.int64]:
         """The (sample, cell) key of points ``xy`` ``(n, 2)`` at samples ``q``, their cell moved by (dx, dy)."""
@@ -161,16 +164,48 @@ class ConstraintSet:
             out[e[hit]] = True
         return out
 
-    def blocks_for_good(self, footprints: NDArray[np.float64], q_now: int, reach: float) -> bool:
-        """Whether any of ``footprints`` ``(E, nb, 6)`` overlaps a row that holds from sample ``q_now`` on for good
-        (a robot resting for ever since then): such an overlap is violated whenever it is tried, so no wait
-        before a motion can clear it."""
-        rows = self._forever[self.q_from[self._forever] <= q_now]
-        if not len(rows) or not len(footprints):
-            return False
-        gap = np.hypot(*(footprints[:, None, 0, :2] - self.boxes[rows, :2][None]).transpose(2, 0, 1))
-        e, k = np.nonzero(gap < reach + self.radii[rows][None])
-        return bool(len(e)) and bool(footprints_overlap(footprints[e], self.boxes[rows[k]][:, None, :]).any())
+    def _near(
+        self, sorted_keys: NDArray[np.int64], order: NDArray[np.intp], base: NDArray[np.int64], reach: float
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(query, row) pairs of the rows in ``order`` (sorted by ``sorted_keys``) in the cells around each query's
+        key ``base`` (the cells within the reach plus the rows' largest radius)."""
+        m = int(math.ceil((reach + float(self.radii.max())) / self._cell))
+        shifts = np.arange(-m, m + 1, dtype=np.int64)
+        offsets = (shifts[:, None] * _CELL_SPAN + shifts[None, :]).ravel()  # the (2m+1)^2 cells around
+        keys = (base[:, None] + offsets[None, :]).ravel()
+        lo = np.searchsorted(sorted_keys, keys, side="left")
+        counts = np.searchsorted(sorted_keys, keys, side="right") - lo
+        if not counts.any():
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        e = np.repeat(np.repeat(np.arange(len(base)), len(offsets)), counts)
+        starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
+        return e, order[starts + np.arange(len(e))]
+
+    def overlapping_windows(
+        self, footprints: NDArray[np.float64], reach: float, delivered: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.int64]]:
+        """Where, whatever the time: ``(index, q_from, q_to)`` of every (footprint, row) pair that overlaps --
+        footprint ``index`` of ``footprints`` ``(E, nb, 6)`` is violated at any sample in ``[q_from, q_to]`` --
+        and, with ``delivered`` blocks ``(k, 6)`` (part of every query's occupancy), each row they overlap paired
+        with every footprint.  So :meth:`violated` of footprint i at sample q is whether some pair with index i
+        has q in its window."""
+        if not len(self.boxes) or not len(footprints):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        centres = footprints[:, 0, :2]
+        base = self._keys(np.zeros(len(footprints), dtype=np.int64), centres, 0, 0)
+        e, r = self._near(self._cell_key, self._by_cell, base, reach)
+        gap = np.hypot(*(centres[e] - self.boxes[r, :2]).T)
+        near = gap < reach + self.radii[r]
+        e, r = e[near], r[near]
+        if len(e):
+            hit = footprints_overlap(footprints[e], self.boxes[r][:, None, :])
+            e, r = e[hit], r[hit]
+        if delivered is not None and len(delivered):
+            blocked = np.flatnonzero(footprints_overlap(delivered, self.boxes[:, None, :]))
+            if len(blocked):
+                e = np.concatenate([e, np.repeat(np.arange(len(footprints)), len(blocked))])
+                r = np.concatenate([r, np.tile(blocked, len(footprints))])
+        return e, self.q_from[r], self.q_to[r]
 
     def settle_q(self, footprint: NDArray[np.float64], delivered: NDArray[np.float64] | None = None) -> int:
         """The last sample at which resting with ``footprint`` ``(nb, 6)`` for good violates a constraint (-1: none)."""

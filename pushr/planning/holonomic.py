@@ -1,7 +1,7 @@
 """The holonomic-with-obstacles heuristic: shortest 8-connected grid distances around the scenario's obstacles.
 
 A Dijkstra grid over the arena (``resolution`` m cells; a cell is blocked when
-its centre lies inside an obstacle (a rectangle or a disc), which the rear axle can never enter) from
+it lies wholly inside an obstacle (a rectangle or a disc), where the rear axle can never be) from
 each goal, computed once per goal with ``scipy.sparse.csgraph.dijkstra``.  The
 value is kept admissible: the grid distance exceeds the true shortest distance
 by at most the octile factor (8-connected moves; 1.0824) plus a cell on each
@@ -37,14 +37,24 @@ class HolonomicHeuristic:
         xs = a.xmin + resolution * np.arange(self.nx)
         ys = a.ymin + resolution * np.arange(self.ny)
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        # A cell is blocked only when the whole cell lies inside one obstacle (its four corners do: obstacles are
+        # convex), so no rear-axle position in a free cell's square is ever ruled out.
+        half = 0.5 * resolution
+        corners = [(gx + sx * half, gy + sy * half) for sx in (-1, 1) for sy in (-1, 1)]
         free = np.ones((self.nx, self.ny), dtype=bool)
         for box in workspace.placed_rectangles().reshape(-1, 6):
             c, s = box[2], box[3]
-            dx, dy = gx - box[CX], gy - box[CY]
-            u, v = c * dx + s * dy, -s * dx + c * dy
-            free &= ~((np.abs(u) < box[4]) & (np.abs(v) < box[5]))
+            inside = np.ones_like(free)
+            for cx, cy in corners:
+                dx, dy = cx - box[CX], cy - box[CY]
+                u, v = c * dx + s * dy, -s * dx + c * dy
+                inside &= (np.abs(u) < box[4]) & (np.abs(v) < box[5])
+            free &= ~inside
         for x, y, radius in workspace.disc_array():
-            free &= np.hypot(gx - x, gy - y) >= radius
+            inside = np.ones_like(free)
+            for cx, cy in corners:
+                inside &= np.hypot(cx - x, cy - y) < radius
+            free &= ~inside
         self.free = free
         self.graph = self._graph(free)
         self._fields: dict[tuple[float, float], NDArray[np.float64]] = {}

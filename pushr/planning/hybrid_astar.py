@@ -408,6 +408,8 @@ class AgentPlanner:
         d = node.to_goal = curve_length(node.pose, ctx.leg.goal, ctx.radius, ctx.reverse)
         if self.holonomic is not None:
             d = max(d, self.holonomic.distance(ctx.leg.goal, node.pose))
+        if not math.isfinite(d):
+            return math.inf  # walled off from the leg's goal (the grid heuristic is admissible): never expanded
         # Every step covers at most one step length, so a whole number of steps is still a lower bound.
         steps = math.ceil(d / self.step - 1e-9) + len(ctx.leg.connector) + ctx.rest
         # ... and so is the time left until the robot may rest at its final pose for good (time pruning).
@@ -536,37 +538,35 @@ class AgentPlanner:
     def _delay(
         self, node: _Node, ctx: LegContext, cons: ConstraintSet, boxes: NDArray[np.float64], earliest: int = 0
     ) -> int | None:
-        """The smallest wait, at least ``earliest`` steps, before a shot (its sample boxes ``(PER * m, nb, 6)``)
-        that clears every constraint."""
+        """The smallest wait d, ``earliest`` <= d <= ``max_delay`` steps, before a shot (its sample boxes
+        ``(PER * m, nb, 6)``) such that waiting d steps at the node and then driving the shot violates no
+        constraint; None if there is none.
+
+        Asked of where the constraints are, not of every delay: each (sample, row) pair that overlaps in space
+        (:meth:`ConstraintSet.overlapping_windows`) rules out the delays that put the sample inside the row's
+        time window, an interval of d; the first d no interval covers is the answer.  (The same answer as trying
+        the delays one by one, at a cost independent of ``max_delay``.)"""
         cap = self.config.max_delay
         q0 = PER * node.t
-        if cons.blocks_for_good(boxes, q0 + 1, ctx.reach):
-            return None  # the motion crosses something there for good already: no delay clears it
         here = ctx.footprint.place(node.pose)
-        rel = np.arange(1, len(boxes) + 1)
-        checked = 0  # waiting here is checked for the first `checked` samples; ...
-        limit = cap  # ... and allowed for at most `limit` steps (where a constraint first forbids it)
-        blocked = False  # whether `limit` is where a constraint forbids waiting
-        for first in range(earliest, cap + 1, 8):  # delays in chunks: the answer is usually small
-            last = min(first + 7, cap)
-            if not blocked and PER * last > checked:  # waits are checked as far as the chunk needs, no further
-                waits = q0 + np.arange(checked + 1, PER * last + 1)
-                bad_wait = cons.violated(
-                    np.broadcast_to(here, (len(waits), *here.shape)), waits, ctx.reach, ctx.delivered_boxes
-                )
-                if bad_wait.any():
-                    limit = (checked + int(np.argmax(bad_wait))) // PER  # waiting d steps covers PER * d samples
-                    blocked = True
-                checked = PER * last
-            if first > limit:
-                break
-            d = np.arange(first, min(last, limit) + 1)
-            qs = (q0 + PER * d[:, None] + rel[None, :]).ravel()
-            fps = np.broadcast_to(boxes, (len(d), *boxes.shape)).reshape(-1, *boxes.shape[1:])
-            bad = cons.violated(fps, qs, ctx.reach, ctx.delivered_boxes).reshape(len(d), len(rel)).any(axis=1)
-            if not bad.all():
-                return int(d[int(np.argmin(bad))])
-        return None
+        _, w_from, w_to = cons.overlapping_windows(here[None], ctx.reach, ctx.delivered_boxes)
+        future = w_to >= q0 + 1
+        if future.any():  # waiting d steps covers samples q0 + 1 .. q0 + PER * d
+            first_bad = max(q0 + 1, int(w_from[future].min()))
+            cap = min(cap, (first_bad - q0 - 1) // PER)
+        if cap < earliest:
+            return None
+        i, f, t = cons.overlapping_windows(boxes, ctx.reach, ctx.delivered_boxes)
+        rel = i + 1  # sample i of the shot is at q0 + PER * d + rel
+        lo = np.maximum(-((q0 + rel - f) // PER), earliest)  # ceil((f - q0 - rel) / PER)
+        hi = np.minimum((t - q0 - rel) // PER, cap)
+        keep = lo <= hi
+        marks = np.zeros(cap + 2, dtype=np.int64)  # a difference array over d = 0 .. cap
+        np.add.at(marks, lo[keep], 1)
+        np.add.at(marks, hi[keep] + 1, -1)
+        ruled_out = np.cumsum(marks)[: cap + 1] > 0
+        free = np.flatnonzero(~ruled_out[earliest:])
+        return int(free[0]) + earliest if len(free) else None
 
     # ---- the search -----------------------------------------------------------------------------------
     def plan(self, constraints: Iterable[Constraint]) -> tuple[Trajectory | None, int]:
@@ -606,7 +606,10 @@ class AgentPlanner:
         def push(child: _Node) -> None:
             if self._key(child.pose, child.t, child.leg) in closed:
                 return
-            f = child.g + cfg.heuristic_weight * self._h(self.contexts[child.leg], child)
+            h = self._h(self.contexts[child.leg], child)
+            if h == math.inf:
+                return
+            f = child.g + cfg.heuristic_weight * h
             heapq.heappush(heap, (f, -child.g, next(counter), child))
 
         first = self.contexts[0]

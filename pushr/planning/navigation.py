@@ -17,25 +17,21 @@ direction).
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from pushr.models.clcbs_io import ClcbsConfig
 from pushr.models.curves import robust_curve
-from pushr.models.footprint import Footprint, inflate
 from pushr.models.pose import wrap_angle
 from pushr.models.scenario import Scenario
-from pushr.planning.clcbs import PlanningFailed, PlanResult, plan_scenario
-from pushr.planning.constraints import FOREVER, Constraint, moving, static
+from pushr.planning.batches import DEFAULT_BATCH, arrival, plan_in_batches
+from pushr.planning.clcbs import PlanResult, plan_scenario
 from pushr.planning.model import PlannerConfig
-from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 from pushr.util.strict_yaml import dump_yaml
 
 MODES = ("joint", "batched")
-DEFAULT_BATCH = 10  # agents per batch (CL-CBS's default)
 STEP_TOL = 1e-6  # m: a step this much shorter than a primitive is a partial step
 
 
@@ -94,99 +90,8 @@ def plan_navigation(
     if mode == "joint" or len(scenario.robots) <= batch_size:
         result = plan_scenario(scenario, {}, config, "joint", time_limit)
         return result, Guarantee(True, config.heuristic_weight), "joint"
-    result, merged = plan_in_batches(scenario, config, time_limit, batch_size)
+    result, merged = plan_in_batches(scenario, {}, config, time_limit, batch_size)
     return result, Guarantee(True, None), "batched+joint-repair" if merged else "batched"
-
-
-def occupancy_constraints(trajectory: Trajectory, config: PlannerConfig) -> list[Constraint]:
-    """A planned robot as constraints for the others: its car (grown by ``config.clearance``) at every planner
-    sample of its trajectory, and where it then stays, for good."""
-    car = Footprint.car(config.car)
-    settled = SAMPLES_PER_STEP * arrival(trajectory)
-    boxes = inflate(car.place(trajectory.sample_poses(settled + 1)), config.clearance)  # (settled + 1, 1, 6)
-    rest = static(settled, FOREVER, boxes[settled])
-    return [moving((q, boxes[q]) for q in range(settled)), rest] if settled else [rest]
-
-
-def waiting_constraints(scenario: Scenario, robots: list[int], config: PlannerConfig) -> list[Constraint]:
-    """The robots not planned yet, at their start poses for good: a batch must not drive through a robot that
-    has not moved yet (it moves later, around the batches planned before it)."""
-    car = Footprint.car(config.car)
-    return [
-        static(0, FOREVER, inflate(car.place(scenario.robots[i].start.as_tuple()), config.clearance)) for i in robots
-    ]
-
-
-def plan_in_batches(
-    scenario: Scenario, config: PlannerConfig, time_limit: float, batch_size: int = DEFAULT_BATCH
-) -> tuple[PlanResult, bool]:
-    """Prioritised planning in batches, with joint repair: the robots in scenario order, ``batch_size`` at a time,
-    each batch one conflict-based search keeping out of every robot planned before it (its whole trajectory and
-    its goal for good) and of every robot after it (at its start: :func:`waiting_constraints`).  Where a batch
-    has no plan, it is merged with the batch before it and the two are searched again as one, and so on back
-    to the first: at worst every robot in one search, so no instance CBS solves is lost to the batching (the
-    C++ planner fails there instead).  Returns the combined result and whether any batches were merged.
-
-    Collision-free by construction: pairs within a batch are CBS's; a later robot keeps out of an earlier one at
-    every sample of the earlier's trajectory (the same samples the conflict test uses), and an earlier robot out
-    of a later one until it moves."""
-    started = time.perf_counter()
-    deadline = time.monotonic() + time_limit
-    n = len(scenario.robots)
-    bounds = list(range(0, n, batch_size)) + [n]  # batch b: robots bounds[b] .. bounds[b + 1] - 1
-    planned: dict[int, PlanResult] = {}  # first robot of a batch group -> its result
-    groups: list[tuple[int, int]] = []  # (first, end) robot ranges planned, in order
-    merged = False
-    b = 0
-    high = low = 0
-    while b < len(bounds) - 1:
-        first, end = bounds[b], bounds[b + 1]
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise PlanningFailed(f"time limit reached after planning {first} of {n} robots in batches")
-            earlier = [t for g in groups for t in planned[g[0]].trajectories.values()]
-            fixed = [c for t in earlier for c in occupancy_constraints(t, config)]
-            fixed += waiting_constraints(scenario, list(range(end, n)), config)
-            part = replace(scenario, robots=scenario.robots[first:end])
-            try:
-                result = plan_scenario(part, {}, config, "joint", left, fixed=fixed)
-                break
-            except PlanningFailed:
-                if not groups or time.monotonic() >= deadline:
-                    raise
-                # merge with the group before and search the two as one
-                first = groups.pop()[0]
-                del planned[first]
-                merged = True
-        high += result.high_level_expanded
-        low += result.low_level_expanded
-        planned[first] = result
-        groups.append((first, end))
-        b = bounds.index(end)
-    trajectories = [t for g in groups for t in planned[g[0]].trajectories.values()]
-    length = max(t.length for t in trajectories)
-    return (
-        PlanResult(
-            scenario,
-            config,
-            {r.id: [] for r in scenario.robots},
-            {t.robot: t.padded(length) for t in trajectories},
-            time.perf_counter() - started,
-            sum(planned[g[0]].cost for g in groups),
-            high,
-            low,
-            "joint",
-        ),
-        merged,
-    )
-
-
-def arrival(trajectory: Trajectory) -> int:
-    """The step at which the robot reaches its goal for good (its last moving step's end)."""
-    poses = trajectory.poses
-    moved = np.flatnonzero(np.any(np.abs(np.diff(poses, axis=0)) > 1e-12, axis=1))
-    return int(moved[-1]) + 1 if len(moved) else 0
 
 
 def clcbs_statistics(result: PlanResult, config: ClcbsConfig) -> dict[str, float]:
