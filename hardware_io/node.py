@@ -34,6 +34,9 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from hardware_io.messages import RobotBus
 from hardware_io.onboard import OnboardLoop
 from pushr.control.base import Controller, start_observation, warm_up
@@ -72,7 +75,7 @@ class RobotNode:
                 try:
                     whole = Plan.from_dict(m.body.get("plan"))  # validated here: a robot runs no unchecked plan
                     plan = whole.robot_plan(self.loop.robot)
-                    controller = _controller(m.body, plan, whole.arena)
+                    controller = _controller(m.body, plan, whole.arena, whole.obstacle_boxes())
                     others = [whole.start_pose(r) for r in whole.paths if r != plan.robot]
                 except (KeyError, TypeError, ValueError, FieldError) as exc:
                     self.bus.send_status({"trial": trial, "state": "stopped", "reason": f"bad plan: {exc}"})
@@ -105,7 +108,7 @@ class RobotNode:
             whole = Plan.from_dict(body.get("plan"))
             plan = whole.robot_plan(self.loop.robot)
             start = float(body["plan_start"])
-            controller = _controller(body, plan, whole.arena)
+            controller = _controller(body, plan, whole.arena, whole.obstacle_boxes())
         except (KeyError, TypeError, ValueError, FieldError) as exc:  # the car stops: the others' plans assume it
             self.refused = f"bad repaired plan: {exc}"
             self.loop.abort(self.refused)
@@ -190,7 +193,9 @@ def _block_sizes(plan: RobotPlan) -> dict[str, float]:
     return {b: plan.size_for(b) for b in ids}
 
 
-def _controller(body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float]) -> Controller:
+def _controller(
+    body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float], obstacles: NDArray[np.float64] | None = None
+) -> Controller:
     """The controller a ``plan`` message asks for, on ``plan``: its kind and options, guarded against the other
     robots and the ``arena``'s edge (the plan's; :class:`~pushr.control.guard.CollisionGuard`) where the message
     says so (a trial with recovery)."""
@@ -199,4 +204,4 @@ def _controller(body: Mapping[str, Any], plan: RobotPlan, arena: Sequence[float]
         return controller
     # the stack the simulator's trials with recovery run (pushr.trial.run): the block's path tracked (from the
     # offset on the bumper the loop observes by motion capture), guarded
-    return CollisionGuard(BlockPathTracking(controller, plan), plan, arena=arena)
+    return CollisionGuard(BlockPathTracking(controller, plan), plan, arena=arena, obstacles=obstacles)

@@ -244,3 +244,24 @@ def test_where_blocks_are_observed_a_neighbour_is_drawn_without_a_block_allowanc
         obs = Observation(0.5, np.zeros(3), 0.0, np.array([[x, 0.0, np.pi]]), np.array([[-CAR.v_max, 0.0]]))
         assert _guarded(CAR.v_max)(obs).v == 0.0  # blocks unobserved: the allowance stops it 0.1 m further out
         assert _guarded(CAR.v_max)(replace(obs, blocks=far_block[0], block_ids=far_block[1])).v == v
+
+
+# A shelf whose face is at x = 2 (a placed box 1 m deep, 4 m wide): heading at it, the car's front reaches
+# ``front + TRAVEL`` over the horizon, and the guard stops it where that comes within the obstacle margin.
+SHELF = np.array([[2.5, 0.0, 1.0, 0.0, 0.5, 2.0]])
+SHELF_REACH = CAR.front + TRAVEL + SETTINGS.obstacle_margin_m
+
+
+def _shelved(v: float, steer: float = 0.0) -> CollisionGuard:
+    return CollisionGuard(_Constant(Command(v, steer)), _plan("approach"), SETTINGS, obstacles=SHELF)
+
+
+def test_a_car_stops_where_its_horizon_would_bring_it_within_the_margin_of_an_obstacle() -> None:
+    x = 2.0 - SHELF_REACH
+    near, far = _shelved(CAR.v_max), _shelved(CAR.v_max)
+    assert near(_alone(x + 0.01)) == Command(0.0, 0.0) and near.stops == 1
+    assert far(_alone(x - 0.01)) == Command(CAR.v_max, 0.0) and far.stops == 0
+    # backing away from it, or driving along its face (the gap holds), is never stopped
+    assert _shelved(-CAR.v_max)(_alone(2.0 - CAR.front - 0.005)).v == -CAR.v_max
+    along = 2.0 - 0.5 * CAR.width - 0.005  # beside the face, heading +y: the gap to it does not narrow
+    assert _shelved(CAR.v_max)(_alone(along, np.pi / 2)).v == CAR.v_max

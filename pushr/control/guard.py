@@ -26,8 +26,13 @@ Given the arena, it also stops a command whose rollout over ``arena_horizon_s`` 
 run along a wall at no clearance, and a car tracked a few centimetres off it by a wall -- reversing at full
 steer, above all -- leaves the arena, which ends the trial.  Motion away from the edge is never stopped.
 
+Given the static obstacles (placed boxes; a disc as its bounding square), it also stops a command whose rollout
+brings the car's footprint (with its block while pushing) within ``obstacle_margin_m`` of one, the gap closing:
+a tracker cutting the corner a plan turns round a shelf's end.
+
 It sees only the :class:`~pushr.control.base.Observation` (own pose, the others' poses and velocities, the
-blocks' poses) and the arena it is given (the plan's), so it runs the same in simulation and on a robot.
+blocks' poses) and the arena and obstacles it is given (the plan's), so it runs the same in simulation and on a
+robot.
 Frames and units: world frame, metres, seconds, radians; poses rear-axle ``(x, y, yaw)``.
 """
 
@@ -65,6 +70,7 @@ class GuardSettings:
     arena_margin_m: float = 0.0  # m kept from the arena's edge (a plan may touch it) ...
     arena_horizon_s: float = 0.1  # ... over this much of the horizon: about the distance to stop in (a plan may
     # drive at the edge up to a cusp, and the command held for the whole horizon would run past it)
+    obstacle_margin_m: float = 0.01  # m kept from a static obstacle (the plan keeps its clearance, 0.05 m)
 
 
 class CollisionGuard:
@@ -73,7 +79,8 @@ class CollisionGuard:
 
     ``plan``: the wrapped controller's plan (its phases say when a block rides on the bumper; its times are the
     controller's clock); ``arena``: ``[x_min, y_min, x_max, y_max]`` (m) to keep the car inside (None: not
-    guarded).  ``stops`` counts the calls the guard stopped."""
+    guarded); ``obstacles``: static obstacles as placed boxes ``(n, 6)`` (None: none).  ``stops`` counts the calls
+    the guard stopped."""
 
     def __init__(
         self,
@@ -81,11 +88,14 @@ class CollisionGuard:
         plan: RobotPlan,
         settings: GuardSettings | None = None,
         arena: Sequence[float] | None = None,
+        obstacles: NDArray[np.float64] | None = None,
     ) -> None:
         self.controller = controller
         self.plan = plan
         self.settings = settings or GuardSettings()
         self.arena = None if arena is None else np.asarray(arena, dtype=np.float64).reshape(4)
+        boxes = np.zeros((0, 6)) if obstacles is None else obstacles
+        self.obstacles = np.asarray(boxes, dtype=np.float64).reshape(-1, 6)
         self.name = controller.name
         self.diagnostics: Diagnostics = controller.diagnostics
         self.stops = 0
@@ -111,7 +121,8 @@ class CollisionGuard:
     def __call__(self, obs: Observation) -> Command:
         command = self.controller(obs)
         self.diagnostics = self.controller.diagnostics  # a controller may make a new one per call
-        if command.v == 0.0 or (len(obs.others) == 0 and self.arena is None and len(obs.block_ids) == 0):
+        alone = len(obs.others) == 0 and self.arena is None and len(obs.block_ids) == 0 and not len(self.obstacles)
+        if command.v == 0.0 or alone:
             return command
         if self._closing(obs, command):
             self.stops += 1
@@ -159,6 +170,15 @@ class CollisionGuard:
             inside = arena_clearance(placed[:k], self.arena)  # (k,)
             if bool(((inside[1:] < s.arena_margin_m) & (inside[1:] < inside[0] - 1e-9)).any()):
                 return True
+        if len(self.obstacles):
+            # only the obstacles the rollout could reach: their half-diagonal, the footprint's reach and the rollout
+            sweep = footprint.bounding_radius + abs(command.v) * float(self._steps[-1]) + s.obstacle_margin_m
+            reach = np.hypot(self.obstacles[:, HX], self.obstacles[:, HY]) + sweep
+            near = np.hypot(self.obstacles[:, CX] - obs.pose[0], self.obstacles[:, CY] - obs.pose[1]) < reach
+            if near.any():
+                gaps = footprints_gap(placed[:, None], self.obstacles[near][None, :, None])  # (K+1, n)
+                if _entering(gaps, s.obstacle_margin_m):
+                    return True
         if len(obs.block_ids) and self._closing_on_block(obs, own, placed, carried):
             return True
         if len(obs.others) == 0:

@@ -181,6 +181,15 @@ class Plan:
         """Every robot's part, in the scenario's robot order."""
         return [self.robot_plan(r) for r in self.robot_ids]
 
+    def obstacle_boxes(self) -> NDArray[np.float64]:
+        """The static obstacles as placed boxes ``(n, 6)`` (:mod:`pushr.models.footprint`); a disc as its bounding
+        square."""
+        rows = [
+            (o.center[0], o.center[1], math.cos(o.yaw), math.sin(o.yaw), 0.5 * o.size[0], 0.5 * o.size[1])
+            for o in self.obstacles
+        ]
+        return np.array(rows, dtype=float).reshape(-1, 6)
+
     def start_pose(self, robot: str) -> NDArray[np.float64]:
         """``robot``'s first pose ``(3,)``."""
         return np.array(self.paths[robot].poses[0], dtype=float)

@@ -372,6 +372,7 @@ def run_trial(
     recovering = config.recovery and system.plans and tracks_time
 
     arena = scenario.workspace.arena.as_list()
+    obstacles = scenario.workspace.placed_obstacles().reshape(-1, 6)  # a disc as its bounding square
 
     def make(plan: RobotPlan) -> Any:
         controller = make_controller(system.controller, plan, config.weights, config.controller_options)
@@ -380,7 +381,7 @@ def run_trial(
         # closed on the blocks: the car tracks its block's path (a block that slid along the bumper is steered
         # back onto it); repairs re-time the robots: the guard keeps a car from driving into a re-timed one and
         # off the arena's edge, which a plan may touch
-        return CollisionGuard(BlockPathTracking(controller, plan), plan, arena=arena)
+        return CollisionGuard(BlockPathTracking(controller, plan), plan, arena=arena, obstacles=obstacles)
 
     controllers = [make(p) for p in plans]
     finish = [p.duration + FINISH_SETTLE_S if tracks_time else math.inf for p in plans]
