@@ -44,8 +44,10 @@ class Guarantee:
     suboptimality: float | None
 
 
-def planner_config(config: ClcbsConfig, heuristic_weight: float = 1.5) -> PlannerConfig:
-    """The planner's settings for CL-CBS's car config (module docstring)."""
+def planner_config(config: ClcbsConfig, heuristic_weight: float = 2.0) -> PlannerConfig:
+    """The planner's settings for CL-CBS's car config (module docstring).  The low level's heuristic weight is 2.0
+    (pushing plans use 1.5): on 39 instances of the benchmark that both planners solve, 1.5 planned 3.5x slower
+    than the C++, 2.0 0.9x, with makespans and flowtimes 8 % shorter than at 1.5 (docs/navigation.md)."""
     return PlannerConfig(
         car=config.car(),
         dt=1.0,
