@@ -272,6 +272,9 @@ class AgentPlanner:
             leg = spec.legs[i]
             start = spec.start if i == 0 else self._leg_end(spec.legs[i - 1])
             length = curve_length(start, leg.goal, contexts[i].radius, contexts[i].reverse)
+            if self.holonomic is not None:  # round the obstacles too: both are lower bounds, take the larger
+                around = self.holonomic.distance(leg.goal, start)
+                length = max(length, around) if math.isfinite(around) else length  # (inf: the search finds out)
             total += len(leg.connector) + math.ceil(length / self.step - 1e-9)
         return contexts
 
