@@ -45,7 +45,8 @@ from shapely.geometry import Point, Polygon
 
 POSE_TOL = 1e-3  # m and rad: a start or a goal
 INSTANCE_FAULTS = ("start_not_free", "goal_not_free")  # violations no plan can avoid
-LENGTH_TOL = 1e-3  # m: CL-CBS prints 6 significant digits (1e-4 m at 100 m), which moves a step's length by ~2e-4 m
+LENGTH_TOL = 1e-3  # m: CL-CBS prints 6 significant digits (1e-4 m at 100 m), which moves a step's length by ~2e-4 m;
+# at 100 m and beyond a coordinate's last digit is 1e-3 m or more, and the tolerance grows with it (length_tol)
 AREA_TOL = 1e-6  # m^2: overlap that counts as a collision (touching does not)
 FRACTIONS = (0.25, 0.5, 0.75)
 JITTER = 1e-9  # rad: OMPL's Reeds-Shepp length is wrong at some exact poses; the least over turned copies is not
@@ -119,9 +120,18 @@ class _ReedsShepp:
         return (self.out.getX(), self.out.getY(), -self.out.getYaw())
 
 
+def length_tol(instance: dict[str, Any]) -> float:
+    """The length tolerance (m) for an instance's map: 6 significant digits of its largest coordinate, three of
+    them (two coordinates' roundings and the yaw's, through a step), at least LENGTH_TOL: 1e-3 m for maps up to
+    100 m, 3e-3 m up to 1,000 m (a 300 m map's coordinates print to the millimetre)."""
+    size = max(float(v) for v in instance["map"]["dimensions"])
+    return max(LENGTH_TOL, 3.0 * 10.0 ** (math.ceil(math.log10(max(size, 1.0))) - 6))
+
+
 def instance_faults(instance: dict[str, Any], car: Car) -> list[dict[str, Any]]:
     """The instance's own faults, with no plan: an agent's start or goal whose car is within ``obsRadius`` of an
     obstacle point (``start_not_free`` / ``goal_not_free``)."""
+    tol = length_tol(instance)
     obstacles = [Point(float(o[0]), float(o[1])) for o in instance["map"].get("obstacles") or []]
     if not obstacles:
         return []
@@ -130,7 +140,7 @@ def instance_faults(instance: dict[str, Any], car: Car) -> list[dict[str, Any]]:
     for n, agent in enumerate(instance["agents"]):
         for key in ("start", "goal"):
             body = rectangle(car, *(float(v) for v in agent[key]))
-            for k in tree.query(body, predicate="dwithin", distance=car.obs_radius - LENGTH_TOL):
+            for k in tree.query(body, predicate="dwithin", distance=car.obs_radius - tol):
                 o = obstacles[int(k)]
                 message = f"its {key} is within {body.distance(o):.3f} m of obstacle ({o.x:g}, {o.y:g})"
                 out.append({"kind": f"{key}_not_free", "agents": [f"agent{n}"], "t": None, "message": message})
@@ -141,6 +151,7 @@ def check(instance: dict[str, Any], car: Car, output: dict[str, Any]) -> list[di
     """Every violation of the plan ``output`` for ``instance`` (kind, agent(s), time, message)."""
     out: list[dict[str, Any]] = []
     width, height = (float(v) for v in instance["map"]["dimensions"])
+    tol = length_tol(instance)
     obstacles = [Point(float(o[0]), float(o[1])) for o in instance["map"].get("obstacles") or []]
     tree = STRtree(obstacles) if obstacles else None
     agents = instance["agents"]
@@ -171,7 +182,7 @@ def check(instance: dict[str, Any], car: Car, output: dict[str, Any]) -> list[di
                 out.append({"kind": "map", "agents": [name], "t": t, "message": f"({x:.3f}, {y:.3f}) outside the map"})
             if tree is not None:
                 body = rectangle(car, x, y, yaw)
-                for k in tree.query(body, predicate="dwithin", distance=car.obs_radius - LENGTH_TOL):
+                for k in tree.query(body, predicate="dwithin", distance=car.obs_radius - tol):
                     o = obstacles[int(k)]
                     kind = "start_not_free" if t == 0 else "goal_not_free" if t == len(poses) - 1 else "obstacle"
                     out.append(
@@ -184,7 +195,7 @@ def check(instance: dict[str, Any], car: Car, output: dict[str, Any]) -> list[di
                     )
         for t in range(len(poses) - 1):
             d, _, _ = rs.length(poses[t], poses[t + 1])
-            if d > car.primitive + LENGTH_TOL:
+            if d > car.primitive + tol:
                 out.append(
                     {
                         "kind": "kinematics",

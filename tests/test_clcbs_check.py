@@ -125,3 +125,15 @@ def test_an_instance_whose_goal_is_not_free_is_found_without_a_plan() -> None:
     instance = _instance(paths, [[5.0 + 3 * STEP + 2.5, 10.0]])  # 0.5 m ahead of the front of the car at its goal
     car = checker.Car(3.0, 0.706, 2.0, 2.0, 1.0, 0.8)
     assert [(v["kind"], v["agents"]) for v in checker.instance_faults(instance, car)] == [("goal_not_free", ["agent0"])]
+
+
+def test_the_length_tolerance_follows_the_maps_print_precision(tmp_path: Path) -> None:
+    """CL-CBS prints 6 significant digits: on a 300 m map a coordinate's last digit is a millimetre, so a step
+    2 mm longer than a primitive is print rounding (passes) there, not on a 50 m map; 5 mm is too long on both."""
+    for size, extra, passes in ((300, 0.002, True), (300, 0.005, False), (50, 0.002, False)):
+        paths = [[{"x": 150.0 if size == 300 else 5.0, "y": 20.0, "yaw": 0.0, "t": 0}]]
+        paths[0].append({**paths[0][0], "x": paths[0][0]["x"] + STEP + extra, "t": 1})
+        instance = _instance(paths)
+        instance["map"]["dimensions"] = [size, size]
+        code, found = _check(tmp_path, instance, paths)
+        assert (code == 0) == passes, (size, extra, found)
