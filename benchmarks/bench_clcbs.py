@@ -34,7 +34,7 @@ from typing import Any
 
 import yaml
 from clcbs_check import check, read_car  # benchmarks/clcbs_check.py
-from clcbs_reference import _examples, instances, run_one  # benchmarks/clcbs_reference.py
+from clcbs_reference import instance_arguments, missing_input, run_one, selected  # benchmarks/clcbs_reference.py
 
 
 def run_pushr(instance: Path, config: Path, car: Any, time_limit: float) -> dict[str, Any]:
@@ -108,29 +108,15 @@ def summary_table(rows: list[dict[str, Any]], agents: list[int]) -> list[str]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
-    parser.add_argument("--maps", type=Path, required=True, help="the benchmark's root folder")
     parser.add_argument("--config", type=Path, required=True, help="CL-CBS's car config (the binary's too)")
     parser.add_argument("--cpp", type=Path, default=None, help="the C++ CL-CBS binary, run interleaved")
-    parser.add_argument("--size", type=int, default=100)
-    parser.add_argument("--agents", default="10,20,30,40,50")
-    parser.add_argument("--kinds", default="empty,obstacle")
-    parser.add_argument("--examples", default="0-9", help="examples ex0-ex9 as a range (default 0-9)")
-    parser.add_argument("--batch", default=None, help="the C++'s batch size, or 'all' (default: its own, 10)")
-    parser.add_argument("--time-limit", type=float, default=60.0, help="per planner and instance (s)")
-    parser.add_argument("--out", type=Path, default=None, help="JSON lines, one per instance (resumes)")
-    parser.add_argument("--json", action="store_true")
+    instance_arguments(parser)
     args = parser.parse_args()
-    for flag, path in (("--cpp", args.cpp), ("--config", args.config), ("--maps", args.maps)):
-        if path is not None and not path.exists():
-            print(f"bench_clcbs: {flag}: {path} does not exist", file=sys.stderr)
-            return 2
+    if missing_input("bench_clcbs", args):
+        return 2
     signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM stops like Ctrl-C: finished rows kept
     car = read_car(args.config)
-    agents = [int(n) for n in args.agents.split(",")]
-    todo = instances(args.maps, args.size, agents, args.kinds.split(","), _examples(args.examples))
-    done: dict[str, dict[str, Any]] = {}
-    if args.out is not None and args.out.exists():
-        done = {r["instance"]: r for r in map(json.loads, args.out.read_text().splitlines()) if r}
+    agents, todo, done = selected(args)
     rows = []
     try:
         for k, path in enumerate(todo, 1):

@@ -83,30 +83,48 @@ def run_one(cpp: Path, instance: Path, car: Any, batch: str | None, time_limit: 
     }
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
-    parser.add_argument("--cpp", type=Path, required=True, help="the CL-CBS binary")
-    parser.add_argument("--config", type=Path, required=True, help="the car config the binary was built with")
+def instance_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags that pick the benchmark's instances and where the results go (this script's and bench_clcbs's)."""
     parser.add_argument("--maps", type=Path, required=True, help="the benchmark's root folder")
     parser.add_argument("--size", type=int, default=100)
     parser.add_argument("--agents", default="10,20,30,40,50")
     parser.add_argument("--kinds", default="empty,obstacle")
     parser.add_argument("--examples", default="0-9", help="examples ex0-ex9 as a range (default 0-9)")
     parser.add_argument("--batch", default=None, help="CL-CBS's batch size, or 'all' (default: its own, 10)")
-    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--time-limit", type=float, default=60.0, help="per planner and instance (s)")
     parser.add_argument("--out", type=Path, default=None, help="JSON lines, one per instance (resumes)")
     parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
+
+
+def missing_input(script: str, args: argparse.Namespace) -> bool:
+    """Whether one of the input paths given (``--cpp``, ``--config``, ``--maps``) does not exist (said on stderr)."""
     for flag, path in (("--cpp", args.cpp), ("--config", args.config), ("--maps", args.maps)):
-        if not path.exists():
-            print(f"clcbs_reference: {flag}: {path} does not exist", file=sys.stderr)
-            return 2
-    car = read_car(args.config)
+        if path is not None and not path.exists():
+            print(f"{script}: {flag}: {path} does not exist", file=sys.stderr)
+            return True
+    return False
+
+
+def selected(args: argparse.Namespace) -> tuple[list[int], list[Path], dict[str, dict[str, Any]]]:
+    """The agent counts, the instance files picked by the flags, and the rows already in ``--out`` (resuming)."""
     agents = [int(n) for n in args.agents.split(",")]
     todo = instances(args.maps, args.size, agents, args.kinds.split(","), _examples(args.examples))
     done: dict[str, dict[str, Any]] = {}
     if args.out is not None and args.out.exists():
         done = {r["instance"]: r for r in map(json.loads, args.out.read_text().splitlines()) if r}
+    return agents, todo, done
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
+    parser.add_argument("--cpp", type=Path, required=True, help="the CL-CBS binary")
+    parser.add_argument("--config", type=Path, required=True, help="the car config the binary was built with")
+    instance_arguments(parser)
+    args = parser.parse_args()
+    if missing_input("clcbs_reference", args):
+        return 2
+    car = read_car(args.config)
+    agents, todo, done = selected(args)
     rows = []
     for k, path in enumerate(todo, 1):
         if path.name in done:

@@ -145,6 +145,23 @@ def test_bad_config_names_the_key(change: Any, message: str) -> None:
 
 
 # ---- the constraint index -----------------------------------------------------------------------------------
+def _random_constraints(
+    rng: np.random.Generator, car: Footprint, count: int, span: int, spread: float, per_sample: int, forever: float
+) -> list[Any]:
+    """Up to ``count`` constraints of cars placed in a ``spread`` m square: moving ones (up to 20 samples below
+    ``span``, ``per_sample`` boxes each) and static ones (a window, or for good with probability ``forever``)."""
+    cons: list[Any] = []
+    for _ in range(rng.integers(0, count)):
+        if rng.random() < 0.6:
+            qs = rng.choice(span, rng.integers(1, min(20, span)), replace=False)
+            cons.append(moving((int(q), car.place(rng.uniform(0, spread, (per_sample, 3)))[:, 0]) for q in qs))
+        else:
+            a = int(rng.integers(0, span - 10))
+            end = a + int(rng.integers(0, 40)) if rng.random() >= forever else 10**9
+            cons.append(static(a, end, car.place(rng.uniform(0, spread, (1, 3)))[:, 0]))
+    return cons
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_constraint_index_answers_as_the_brute_force(seed: int) -> None:
@@ -152,14 +169,7 @@ def test_constraint_index_answers_as_the_brute_force(seed: int) -> None:
     every row flags: in the row's window and overlapping it, or with a delivered block overlapping it."""
     rng = np.random.default_rng(seed)
     car = Footprint.car()
-    cons = []
-    for _ in range(rng.integers(0, 6)):
-        if rng.random() < 0.6:
-            qs = rng.choice(50, rng.integers(1, 8), replace=False)
-            cons.append(moving((int(q), car.place(rng.uniform(0, 3, (2, 3)))[:, 0]) for q in qs))
-        else:
-            a = int(rng.integers(0, 40))
-            cons.append(static(a, a + int(rng.integers(0, 20)), car.place(rng.uniform(0, 3, (1, 3)))[:, 0]))
+    cons = _random_constraints(rng, car, count=6, span=50, spread=3.0, per_sample=2, forever=0.0)
     rows = []
     for c in cons:
         rows += [(c[1], c[2], b) for b in c[3]] if c[0] == "static" else [(q, q, b) for q, bs in c[1] for b in bs]
@@ -301,15 +311,7 @@ def test_the_delay_before_a_shot_is_the_first_that_clears_every_constraint(seed:
 
     rng = np.random.default_rng(seed)
     car = Footprint.car()
-    cons = []
-    for _ in range(rng.integers(0, 8)):
-        if rng.random() < 0.6:
-            qs = rng.choice(120, rng.integers(1, 20), replace=False)
-            cons.append(moving((int(q), car.place(rng.uniform(0, 2, (1, 3)))[:, 0]) for q in qs))
-        else:
-            a = int(rng.integers(0, 100))
-            end = a + int(rng.integers(0, 40)) if rng.random() < 0.7 else 10**9
-            cons.append(static(a, end, car.place(rng.uniform(0, 2, (1, 3)))[:, 0]))
+    cons = _random_constraints(rng, car, count=8, span=120, spread=2.0, per_sample=1, forever=0.3)
     cset = ConstraintSet(cons)
     max_delay = int(rng.integers(0, 30))
     node = SimpleNamespace(t=int(rng.integers(0, 10)), pose=rng.uniform(0, 2, 3))
