@@ -270,6 +270,7 @@ def test_pushr_plan_failure_and_bad_input_exit_codes(tmp_path: Path) -> None:
     assert done.returncode == 1, done.stderr
     summary = json.loads(done.stdout)
     assert summary["success"] is False and "time limit" in summary["reason"] and "\n" not in summary["reason"]
+    assert summary["runtime_s"] >= 0.0 and summary["mode"] == "batched"
     missing = _pushr(["plan", str(inst), "--json"], tmp_path)
     assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "--clcbs-config" in missing.stderr
     blocked = _swap_instance()

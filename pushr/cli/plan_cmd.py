@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 from typing import Any
 
@@ -164,12 +165,20 @@ def cmd_plan_clcbs(args: argparse.Namespace) -> int:
     for flag, path in (("--out", args.out), ("--schedule-yaml", args.schedule_yaml)):
         if path is not None:
             check_writable(path, flag)  # before the search, not after it
+    started = time.perf_counter()
     try:
         result, guarantee, mode = plan_navigation(
             scenario, planner_config(config), args.time_limit, args.mode, args.batch_size
         )
     except PlanningFailed as exc:
-        summary = {"instance": args.scenario, "agents": len(scenario.robots), "success": False, "reason": str(exc)}
+        summary = {
+            "instance": args.scenario,
+            "agents": len(scenario.robots),
+            "success": False,
+            "reason": str(exc),
+            "runtime_s": time.perf_counter() - started,  # the time limit holds: this is within 1 s of it
+            "mode": args.mode,
+        }
         if args.json:
             print_json(summary)
         else:
