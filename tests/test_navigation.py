@@ -353,3 +353,21 @@ def test_the_grid_heuristic_blocks_only_cells_wholly_inside_an_obstacle() -> Non
     assert not grid.free[15, 15] and grid.free[15, 18]  # the centre cell blocked; one 3 m out (on the rim) not
     straight_around = math.pi * 3.0 + 2 * 5.0  # (10, 15) -> (20, 15): half way round the disc and the rest
     assert grid.distance((20.0, 15.0, 0.0), (10.0, 15.0, 0.0)) <= straight_around
+
+
+def test_a_generated_warehouse_runs_with_its_fixed_assignment(tmp_path: Path) -> None:
+    """``pushr scenario generate warehouse`` writes an instance that ``pushr plan`` and ``pushr run --assignment
+    fixed`` take (its ECBS-TA is what does not scale); ``--assignment fixed`` on a scenario without one is refused
+    (exit 2).  (Whether a trial succeeds is the benchmark's business: BENCHMARKS.md.)"""
+    args = ["scenario", "generate", "warehouse", "--robots", "2", "--blocks", "2", "--seed", "1", "-o", "w.yaml"]
+    assert _pushr(args, tmp_path).returncode == 0
+    planned = _pushr(["plan", "w.yaml", "--assignment", "fixed", "--out", "p.json", "--json"], tmp_path)
+    assert planned.returncode == 0, planned.stderr
+    assert _pushr(["plan", "check", "p.json"], tmp_path).returncode == 0
+    run = _pushr(["run", "w.yaml", "--assignment", "fixed", "--json"], tmp_path)
+    assert run.returncode == 0, run.stderr  # 0 whether the trial succeeded or not: success is a metric
+    assert json.loads(run.stdout)["system"] == "pushr-fixed"
+    args = ["scenario", "generate", "open", "--robots", "2", "--blocks", "2", "-o", "o.yaml"]
+    assert _pushr(args, tmp_path).returncode == 0
+    refused = _pushr(["run", "o.yaml", "--assignment", "fixed"], tmp_path)
+    assert refused.returncode == 2 and "--assignment: scenario" in refused.stderr and refused.stderr.count("\n") == 1

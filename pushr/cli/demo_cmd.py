@@ -1,4 +1,4 @@
-"""``pushr demo``: the README's main job: the full system on the built-in scenario S4.a.
+"""``pushr demo``: the README's main job: the full system on the built-in scenario S4.a (or ``--scenario``).
 
 Runs system ``pushr`` (ECBS-TA, CL-CBS, the sampling MPC) on S4.a in the kinematic plant with seed 0 -- the
 same trial as ``pushr run S4.a --png ... --gif ...`` -- prints its metrics, and writes into ``--out``: the
@@ -21,11 +21,23 @@ DEMO_SEED = 0
 def register(groups: Any) -> None:
     p = groups.add_parser(
         "demo",
-        help=f"run the system on the built-in scenario {DEMO_SCENARIO} and write pictures",
-        description=f"Run system '{DEMO_SYSTEM}' on {DEMO_SCENARIO} in the kinematic plant (seed {DEMO_SEED}), "
-        "print the trial's metrics and write the scenario, the trial's picture and its animation into DIR.",
+        help=f"run the system on the built-in scenario {DEMO_SCENARIO} (or --scenario) and write pictures",
+        description=f"Run system '{DEMO_SYSTEM}' on {DEMO_SCENARIO} (or --scenario) in the kinematic plant (seed "
+        f"{DEMO_SEED}), print the trial's metrics and write the scenario, the trial's picture and its animation "
+        "into DIR.",
     )
     p.add_argument("--out", default="pushr-demo", metavar="DIR", help="folder for the outputs (default: ./pushr-demo)")
+    p.add_argument(
+        "--scenario",
+        default=DEMO_SCENARIO,
+        metavar="SCENARIO",
+        help=f"the scenario: a built-in name or a scenario file (default {DEMO_SCENARIO})",
+    )
+    p.add_argument(
+        "--assignment",
+        choices=("ecbs-ta", "manual", "fixed"),
+        help="replace the system's task assignment (fixed: the scenario's own, for large instances)",
+    )
     p.add_argument(
         "--no-recovery",
         action="store_true",
@@ -36,14 +48,15 @@ def register(groups: Any) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from pushr.cli.run_cmd import metrics_table, write_outputs
+    from pushr.cli.run_cmd import metrics_table, with_assignment, write_outputs
     from pushr.models.scenario_io import load_scenario
     from pushr.trial.run import TrialConfig, run_trial
     from pushr.trial.systems import get_system
     from pushr.util.atomic import check_writable
     from pushr.viz.scene import save_figure, scenario_figure
 
-    scenario = load_scenario(DEMO_SCENARIO)
+    scenario = load_scenario(args.scenario)
+    system = with_assignment(get_system(DEMO_SYSTEM), args.assignment, scenario)
     out = Path(args.out)
     files = {
         "scenario_png": out / f"{scenario.name}-scenario.png",
@@ -52,9 +65,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     }
     for path in files.values():
         check_writable(path, "--out")
-    result = run_trial(
-        scenario, get_system(DEMO_SYSTEM), TrialConfig(sim="kinematic", seed=DEMO_SEED, recovery=not args.no_recovery)
-    )
+    result = run_trial(scenario, system, TrialConfig(sim="kinematic", seed=DEMO_SEED, recovery=not args.no_recovery))
     save_figure(scenario_figure(scenario), files["scenario_png"], field="--out")
     written = write_outputs(result, png=str(files["trial_png"]), gif=str(files["trial_gif"]))
     outputs = {

@@ -34,6 +34,12 @@ def register(groups: Any) -> None:
     )
     add_scenario_argument(p)
     p.add_argument("--system", default="pushr", help=f"the system: {SYSTEM_NAMES} (default pushr)")
+    p.add_argument(
+        "--assignment",
+        choices=("ecbs-ta", "manual", "fixed"),
+        help="replace the system's task assignment: ECBS-TA, the manual median, or the scenario's fixed one (for "
+        "large instances, e.g. a generated warehouse, whose ECBS-TA does not finish)",
+    )
     p.add_argument("--sim", default="kinematic", help="the simulator: kinematic (default) or pybullet")
     p.add_argument("--seed", type=int, default=0, help="start perturbation and plant noise seed (default 0)")
     p.add_argument(
@@ -139,12 +145,24 @@ def _check_sim(args: argparse.Namespace) -> None:
                 raise FieldError(field, "only with --sim pybullet")
 
 
+def with_assignment(system: Any, assignment: str | None, scenario: Any) -> Any:
+    """``system`` with its task assignment replaced by ``assignment`` (None: its own); ``fixed`` needs the
+    scenario's fixed assignment (a :class:`FieldError` on ``--assignment`` otherwise)."""
+    if assignment is None:
+        return system
+    if assignment == "fixed" and scenario.assignment is None:
+        raise FieldError("--assignment", f"scenario '{scenario.name}' has no fixed assignment")
+    from dataclasses import replace
+
+    return replace(system, name=f"{system.name}-{assignment}", assignment=assignment)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from pushr.models.scenario_io import load_scenario
     from pushr.trial.systems import get_system
 
     scenario = load_scenario(args.scenario)
-    system = get_system(args.system, args.controller)
+    system = with_assignment(get_system(args.system, args.controller), args.assignment, scenario)
     options = parse_options(args.option)
     from pushr.control.factory import check_options
 

@@ -36,6 +36,18 @@ def register(groups: Any) -> None:
     p.set_defaults(handler=cmd_export)
 
     p = commands.add_parser(
+        "generate", help="write a generated instance: a warehouse (shelf rows) or an open square, for scaling studies"
+    )
+    p.add_argument("kind", choices=("warehouse", "open"), help="warehouse: shelf rows and aisles; open: no obstacles")
+    p.add_argument("--robots", type=int, default=16, metavar="N", help="robots (default 16)")
+    p.add_argument("--blocks", type=int, default=16, metavar="N", help="blocks (default 16)")
+    p.add_argument("--size", type=float, default=16.0, metavar="M", help="side of the square (m, default 16)")
+    p.add_argument("--seed", type=int, default=0, help="the generator's seed (default 0)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.yaml", help="file to write")
+    add_json_flag(p)
+    p.set_defaults(handler=cmd_generate)
+
+    p = commands.add_parser(
         "import", help="convert an upstream PuSHR benchmark file or a CL-CBS instance to the project's format"
     )
     p.add_argument(
@@ -109,6 +121,31 @@ def cmd_export(args: argparse.Namespace) -> int:
     from pushr.util.atomic import write_text
 
     scenario = load_scenario(args.scenario)
+    write_text(args.output, scenario_to_yaml(scenario), field="--output")
+    if args.json:
+        print_json({"scenario": scenario.name, "output": str(Path(args.output))})
+    else:
+        print(f"wrote {args.output} ({_summary(scenario)})")
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    """A generated instance (experiments.generated) in the project's format: the warehouse comes with its fixed
+    assignment (``pushr run OUT.yaml --assignment fixed``: ECBS-TA does not finish 16 x 16 within 60 s)."""
+    from experiments.generated import generated_scenario, warehouse_scenario
+    from pushr.models.scenario_io import scenario_to_yaml
+    from pushr.util.atomic import write_text
+    from pushr.util.errors import FieldError
+
+    for flag, value in (("--robots", args.robots), ("--blocks", args.blocks)):
+        if value < 1:
+            raise FieldError(flag, f"must be >= 1, got {value}")
+    if not args.size > 0:
+        raise FieldError("--size", f"must be > 0 m, got {args.size:g}")
+    if args.kind == "warehouse":
+        scenario = warehouse_scenario(args.robots, args.blocks, size=args.size, seed=args.seed)
+    else:
+        scenario = generated_scenario(args.robots, args.blocks, size=args.size, seed=args.seed)
     write_text(args.output, scenario_to_yaml(scenario), field="--output")
     if args.json:
         print_json({"scenario": scenario.name, "output": str(Path(args.output))})
