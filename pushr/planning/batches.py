@@ -7,6 +7,11 @@ and out of the robots after them, parked at their starts for good (they have not
 no plan is merged with the batch before it and the two are searched again as one, and so on back to the first:
 at worst every robot in one search, so the batching loses no instance the joint search solves.
 
+The code takes pushing instances as well (a robot's occupancy then includes its pushed and delivered blocks), but
+parking the robots not planned yet at their starts for good is too strict where a scenario's robots start in each
+other's way: S4.a in batches of two finds no plan (car1's push passes a later robot's start).  So only navigation
+plans in batches (``pushr plan INSTANCE --clcbs-config``); pushing plans jointly.
+
 Collision-free by construction: pairs within a batch are CBS's; a later robot keeps out of an earlier one at
 every sample of the earlier's occupancy (the samples the conflict test uses, the same footprints), and an
 earlier robot out of a later one until that one moves.  Blocks of other robots are resting obstacles at their

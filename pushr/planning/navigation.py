@@ -46,8 +46,8 @@ class Guarantee:
 
 def planner_config(config: ClcbsConfig, heuristic_weight: float = 2.0) -> PlannerConfig:
     """The planner's settings for CL-CBS's car config (module docstring).  The low level's heuristic weight is 2.0
-    (pushing plans use 1.5): on 39 instances of the benchmark that both planners solve, 1.5 planned 3.5x slower
-    than the C++, 2.0 0.9x, with makespans and flowtimes 8 % shorter than at 1.5 (docs/navigation.md)."""
+    (pushing plans use 1.5): on the 75 instances of the benchmark both planners solve, 1.5 planned 3.5x slower
+    than the C++ (median), 2.0 1.2x, with makespans and flowtimes 4-6 % shorter than at 1.5 (BENCHMARKS.md)."""
     return PlannerConfig(
         car=config.car(),
         dt=1.0,
