@@ -240,7 +240,7 @@ def validate(scenario: Scenario, car: CarParams | None = None) -> Scenario:
     if not scenario.robots:
         raise ScenarioError("robots", "at least one robot is required")
     if not scenario.blocks and not any(r.goal is not None for r in scenario.robots):
-        raise ScenarioError("blocks", "at least one block (or a robot with a goal) is required")
+        raise ScenarioError("blocks", "at least one block is required (or a robot with a goal: navigation)")
     if not ws.arena.contains_rect(ws.bounds):
         raise ScenarioError(
             "workspace.arena", f"{ws.arena.as_list()} must contain workspace.bounds {ws.bounds.as_list()}"
