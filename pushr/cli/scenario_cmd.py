@@ -117,10 +117,16 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from pushr.models.scenario_io import load_scenario, scenario_to_yaml
+    from pushr.models.scenario_io import load_scenario
+
+    return _write(load_scenario(args.scenario), args)
+
+
+def _write(scenario: Any, args: argparse.Namespace) -> int:
+    """Write ``scenario`` in the project's format to ``--output`` and say so (``--json``: its name and the file)."""
+    from pushr.models.scenario_io import scenario_to_yaml
     from pushr.util.atomic import write_text
 
-    scenario = load_scenario(args.scenario)
     write_text(args.output, scenario_to_yaml(scenario), field="--output")
     if args.json:
         print_json({"scenario": scenario.name, "output": str(Path(args.output))})
@@ -133,8 +139,6 @@ def cmd_generate(args: argparse.Namespace) -> int:
     """A generated instance (experiments.generated) in the project's format: the warehouse comes with its fixed
     assignment (``pushr run OUT.yaml --assignment fixed``: ECBS-TA does not finish 16 x 16 within 60 s)."""
     from experiments.generated import generated_scenario, warehouse_scenario
-    from pushr.models.scenario_io import scenario_to_yaml
-    from pushr.util.atomic import write_text
     from pushr.util.errors import FieldError
 
     for flag, value in (("--robots", args.robots), ("--blocks", args.blocks)):
@@ -146,12 +150,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
         scenario = warehouse_scenario(args.robots, args.blocks, size=args.size, seed=args.seed)
     else:
         scenario = generated_scenario(args.robots, args.blocks, size=args.size, seed=args.seed)
-    write_text(args.output, scenario_to_yaml(scenario), field="--output")
-    if args.json:
-        print_json({"scenario": scenario.name, "output": str(Path(args.output))})
-    else:
-        print(f"wrote {args.output} ({_summary(scenario)})")
-    return 0
+    return _write(scenario, args)
 
 
 def cmd_import(args: argparse.Namespace) -> int:
