@@ -226,3 +226,22 @@ def test_the_recovery_figure_draws_a_trial_with_its_repairs(tmp_path: Path) -> N
     nudged = data["faults"][0]["block"]
     assert any(r["ok"] and r["blocks"] == [nudged] for r in data["repairs"])  # the nudged block, recovered
     assert [f["kind"] for f in data["faults"]] == ["nudge"]
+
+
+def test_a_legend_of_sixteen_robots_leaves_the_axes_their_room() -> None:
+    """The robot legend wraps into rows of at most LEGEND_COLUMNS: sixteen entries in one row were wider than the
+    figure, and the layout engine shrank the axes to nothing (a 16-robot warehouse plan drew as a stamp)."""
+    import matplotlib.pyplot as plt
+
+    from pushr.viz.scene import LEGEND_COLUMNS, robot_legend
+
+    fig, ax = plt.subplots(figsize=(6.0, 6.0), layout="constrained")
+    names = [f"car{i + 1}" for i in range(16)]
+    for k, name in enumerate(names):
+        ax.plot([0, 1], [k, k], label=name)
+    robot_legend(ax, names)
+    fig.canvas.draw()
+    legend = ax.get_legend()
+    assert legend is not None and legend._ncols == LEGEND_COLUMNS  # two rows
+    assert ax.get_position().width > 0.5  # the axes keep most of the figure's width
+    plt.close(fig)

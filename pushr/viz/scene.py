@@ -109,8 +109,13 @@ def scenario_figure(scenario: Scenario, car: CarParams | None = None, height: fl
     return fig
 
 
+LEGEND_COLUMNS = 8  # robots per legend row: a team of 16 in one row is wider than the figure, and the layout
+# engine then shrinks the axes to nothing
+
+
 def robot_legend(ax: Axes, names: Iterable[str]) -> None:
-    """A one-row legend below the axes with the entries labelled by these robot ids (the rest left out)."""
+    """A legend below the axes with the entries labelled by these robot ids (the rest left out), in rows of at most
+    ``LEGEND_COLUMNS``."""
     wanted = set(names)
     handles, labels = ax.get_legend_handles_labels()
     keep = [(h, label) for h, label in zip(handles, labels, strict=True) if label in wanted]
@@ -119,7 +124,7 @@ def robot_legend(ax: Axes, names: Iterable[str]) -> None:
             *zip(*keep, strict=True),
             fontsize=6,
             loc="upper center",
-            ncol=len(keep),
+            ncol=min(len(keep), LEGEND_COLUMNS),
             frameon=False,
             bbox_to_anchor=(0.5, -0.06),
         )
