@@ -30,10 +30,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.footprint import footprints_overlap
+from pushr.planning.constraint_kernel import CELL_OFFSET, CELL_SPAN, overlapping_rows, violated_rows
 
 FOREVER = 10**9  # a sample index meaning "from then on"
-_CELL_SPAN = 1 << 20  # cells per axis in a row's key (and the offset that keeps cell indices positive below)
-_CELL_OFFSET = 1 << 19
+_NO_ROWS = np.zeros(0, dtype=np.int64)
 
 Constraint = tuple[Any, ...]
 
@@ -82,54 +82,37 @@ class ConstraintSet:
         self._cell = max(2.0 * float(self.radii.max()) if len(rows) else 1.0, 1e-3)  # m
         keys = self._keys(self.q_from[single], self.boxes[single, :2], 0, 0)
         order = np.argsort(keys, kind="stable")
-        self._single = np.flatnonzero(single)[order]
+        self._single = np.flatnonzero(single)[order].astype(np.int64)
         self._single_key = keys[order]
-        self._windows = np.flatnonzero(~single)
+        self._windows = np.flatnonzero(~single).astype(np.int64)
         # Every row by its cell alone (whatever its time), for the questions of where, not when.
         cell_keys = self._keys(np.zeros(len(rows), dtype=np.int64), self.boxes[:, :2], 0, 0)
-        self._by_cell = np.argsort(cell_keys, kind="stable")
+        self._by_cell = np.argsort(cell_keys, kind="stable").astype(np.int64)
+        self._delivered: dict[bytes, NDArray[np.int64]] = {}
         self._cell_key = cell_keys[self._by_cell]
 
     def _keys(self, q: NDArray[np.int64], xy: NDArray[np.float64], dx: int, dy: int) -> NDArray[np.int64]:
         """The (sample, cell) key of points ``xy`` ``(n, 2)`` at samples ``q``, their cell moved by (dx, dy)."""
-        c = np.floor(np.asarray(xy, dtype=float) / self._cell).astype(np.int64) + _CELL_OFFSET
-        return (np.asarray(q, dtype=np.int64) * _CELL_SPAN + c[:, 0] + dx) * _CELL_SPAN + c[:, 1] + dy
+        c = np.floor(np.asarray(xy, dtype=float) / self._cell).astype(np.int64) + CELL_OFFSET
+        return (np.asarray(q, dtype=np.int64) * CELL_SPAN + c[:, 0] + dx) * CELL_SPAN + c[:, 1] + dy
 
     def __bool__(self) -> bool:
         return len(self.boxes) > 0
 
-    def _pairs(
-        self, q: NDArray[np.int64], centres: NDArray[np.float64], reach: float
-    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """(query, row) index pairs whose sample falls in the row's window and whose centres may be within
-        ``reach`` plus the row's radius (a superset of those: the cells around each query's)."""
-        m = int(math.ceil((reach + float(self.radii.max())) / self._cell))
-        e_parts, r_parts = [], []
-        if len(self._single):
-            shifts = np.arange(-m, m + 1, dtype=np.int64)
-            offsets = (shifts[:, None] * _CELL_SPAN + shifts[None, :]).ravel()  # the (2m+1)^2 cells around
-            keys = (self._keys(q, centres, 0, 0)[:, None] + offsets[None, :]).ravel()
-            lo = np.searchsorted(self._single_key, keys, side="left")
-            counts = np.searchsorted(self._single_key, keys, side="right") - lo
-            if counts.any():
-                e = np.repeat(np.repeat(np.arange(len(q)), len(offsets)), counts)
-                starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
-                e_parts.append(e)
-                r_parts.append(self._single[starts + np.arange(len(e))])
-        w = self._windows
-        if len(w):  # only the window rows inside the queries' bounding box grown by the reach and the radii
-            grow = reach + float(self.radii.max())
-            lo_xy, hi_xy = centres.min(axis=0) - grow, centres.max(axis=0) + grow
-            xy = self.boxes[w, :2]
-            w = w[np.all((xy >= lo_xy) & (xy <= hi_xy), axis=1)]
-        if len(w):
-            inside = (q[:, None] >= self.q_from[w][None, :]) & (q[:, None] <= self.q_to[w][None, :])
-            e_window, k = np.nonzero(inside)
-            e_parts.append(e_window)
-            r_parts.append(w[k])
-        if not e_parts:
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        return np.concatenate(e_parts), np.concatenate(r_parts)
+    def _reach_cells(self, reach: float) -> int:
+        """How many cells around a footprint's own may hold a row it overlaps (footprint ``reach`` m)."""
+        return int(math.ceil((reach + float(self.radii.max())) / self._cell))
+
+    def _delivered_rows(self, delivered: NDArray[np.float64] | None) -> NDArray[np.int64]:
+        """The rows that a robot's delivered blocks ``(k, 6)`` overlap (remembered per set of blocks: a search asks
+        with the same few sets at every expansion)."""
+        if delivered is None or not len(delivered):
+            return _NO_ROWS
+        key = delivered.tobytes()
+        rows = self._delivered.get(key)
+        if rows is None:
+            rows = self._delivered[key] = np.flatnonzero(footprints_overlap(delivered, self.boxes[:, None, :]))
+        return rows
 
     def violated(
         self,
@@ -147,64 +130,45 @@ class ConstraintSet:
         out = np.zeros(len(q), dtype=bool)
         if not len(self.boxes) or not len(q):
             return out
-        q = np.asarray(q, dtype=np.int64)
-        if delivered is not None and len(delivered):
-            # rows hit by the delivered blocks (wherever the robot is): every query in such a row's window
-            blocked = np.flatnonzero(footprints_overlap(delivered, self.boxes[:, None, :]))
-            if len(blocked):
-                out |= ((q[:, None] >= self.q_from[blocked]) & (q[:, None] <= self.q_to[blocked])).any(axis=1)
-        e, r = self._pairs(q, footprints[:, 0, :2], reach)
-        if not len(e):
-            return out
-        gap = np.hypot(*(footprints[e, 0, :2] - self.boxes[r, :2]).T)
-        near = gap < reach + self.radii[r]
-        e, r = e[near], r[near]
-        if len(e):
-            hit = footprints_overlap(footprints[e], self.boxes[r][:, None, :])
-            out[e[hit]] = True
+        violated_rows(
+            np.ascontiguousarray(footprints, dtype=np.float64),
+            np.ascontiguousarray(q, dtype=np.int64),
+            float(reach),
+            self.boxes,
+            self.radii,
+            self.q_from,
+            self.q_to,
+            self._single_key,
+            self._single,
+            self._windows,
+            self._delivered_rows(delivered),
+            self._cell,
+            self._reach_cells(reach),
+            out,
+        )
         return out
-
-    def _near(
-        self, sorted_keys: NDArray[np.int64], order: NDArray[np.intp], base: NDArray[np.int64], reach: float
-    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """(query, row) pairs of the rows in ``order`` (sorted by ``sorted_keys``) in the cells around each query's
-        key ``base`` (the cells within the reach plus the rows' largest radius)."""
-        m = int(math.ceil((reach + float(self.radii.max())) / self._cell))
-        shifts = np.arange(-m, m + 1, dtype=np.int64)
-        offsets = (shifts[:, None] * _CELL_SPAN + shifts[None, :]).ravel()  # the (2m+1)^2 cells around
-        keys = (base[:, None] + offsets[None, :]).ravel()
-        lo = np.searchsorted(sorted_keys, keys, side="left")
-        counts = np.searchsorted(sorted_keys, keys, side="right") - lo
-        if not counts.any():
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        e = np.repeat(np.repeat(np.arange(len(base)), len(offsets)), counts)
-        starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
-        return e, order[starts + np.arange(len(e))]
 
     def overlapping_windows(
         self, footprints: NDArray[np.float64], reach: float, delivered: NDArray[np.float64] | None = None
-    ) -> tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.int64]]:
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
         """Where, whatever the time: ``(index, q_from, q_to)`` of every (footprint, row) pair that overlaps --
         footprint ``index`` of ``footprints`` ``(E, nb, 6)`` is violated at any sample in ``[q_from, q_to]`` --
         and, with ``delivered`` blocks ``(k, 6)`` (part of every query's occupancy), each row they overlap paired
         with every footprint.  So :meth:`violated` of footprint i at sample q is whether some pair with index i
         has q in its window."""
         if not len(self.boxes) or not len(footprints):
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        centres = footprints[:, 0, :2]
-        base = self._keys(np.zeros(len(footprints), dtype=np.int64), centres, 0, 0)
-        e, r = self._near(self._cell_key, self._by_cell, base, reach)
-        gap = np.hypot(*(centres[e] - self.boxes[r, :2]).T)
-        near = gap < reach + self.radii[r]
-        e, r = e[near], r[near]
-        if len(e):
-            hit = footprints_overlap(footprints[e], self.boxes[r][:, None, :])
-            e, r = e[hit], r[hit]
-        if delivered is not None and len(delivered):
-            blocked = np.flatnonzero(footprints_overlap(delivered, self.boxes[:, None, :]))
-            if len(blocked):
-                e = np.concatenate([e, np.repeat(np.arange(len(footprints)), len(blocked))])
-                r = np.concatenate([r, np.tile(blocked, len(footprints))])
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        e, r = overlapping_rows(
+            np.ascontiguousarray(footprints, dtype=np.float64),
+            float(reach),
+            self.boxes,
+            self.radii,
+            self._cell_key,
+            self._by_cell,
+            self._delivered_rows(delivered),
+            self._cell,
+            self._reach_cells(reach),
+        )
         return e, self.q_from[r], self.q_to[r]
 
     def settle_q(self, footprint: NDArray[np.float64], delivered: NDArray[np.float64] | None = None) -> int:

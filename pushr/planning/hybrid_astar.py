@@ -35,6 +35,7 @@ import math
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,8 +53,11 @@ from pushr.search.ecbs import SearchLimit
 PER = SAMPLES_PER_STEP
 CUSP_SAMPLES_PER_STEP = 10  # a Reeds-Shepp shot is sampled this many times per primitive's length to find its
 # cusps (OMPL's Python binding does not give the path's segments): 2 cm for MuSHR's 0.2 m steps
+CACHE_BYTES = 16 << 20  # per planner: the pose caches are emptied when their arrays pass this (100 planners of a
+# CL-CBS benchmark instance stay under 2 GB; the repeats they serve are within one CBS, a few thousand poses)
 INTERIOR = np.arange(1, PER) / PER  # fractions of a step at its interior samples
 
+_Motions = tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]  # :meth:`AgentPlanner._motions`
 Delivery = tuple[int, int, PoseTuple]  # (block, delivery state index, resting pose of the block)
 
 
@@ -142,6 +146,16 @@ class Discs:
         return len(self.rows)
 
 
+@dataclass(frozen=True)
+class _ShotGeometry:
+    """A shot's time-independent part (:meth:`AgentPlanner._shot_geometry`)."""
+
+    both: NDArray[np.float64]  # (m, PER, 3) each step's interior sample poses and its end (curve, then run-in)
+    boxes: NDArray[np.float64]  # (m, PER, nb, 6) the footprint placed at each of them
+    forward: NDArray[np.float64]  # (m,) signed distance (m) each step moves along the heading it starts with
+    moving: NDArray[np.bool_]  # (m,) whether the step moves at all
+
+
 @dataclass
 class SearchStats:
     expanded: int = 0
@@ -194,6 +208,14 @@ class AgentPlanner:
         self.deadline: float | None = None  # time.monotonic() after which plan() raises SearchLimit (None: only its
         # expansion limit)
         self._rest_from = 0  # set by plan()
+        # What does not depend on time or constraints, by (leg, pose bytes): a CBS replans the same robot from the
+        # same start many times and its searches expand mostly the same poses again (a generated 8-robot instance:
+        # 13,326 expansions of 1,300 distinct poses), so each pose's motions, shot and curve distance are worked out
+        # once per planner.  The values are exactly what would be recomputed.
+        self._motion_cache: dict[tuple[int, bytes], _Motions] = {}
+        self._shot_cache: dict[tuple[int, bytes], _ShotGeometry | None] = {}
+        self._cache_bytes = 0  # the arrays held by the two caches above; emptied past CACHE_BYTES
+        self._distance_cache: dict[tuple[int, bytes], tuple[float, float]] = {}  # (curve, lower bound)
 
     # ---- precomputation ---------------------------------------------------------------------
     def _primitives(self, radius: float, reverse: bool) -> NDArray[np.float64]:
@@ -408,9 +430,15 @@ class AgentPlanner:
         """Lower bound (steps) from ``node`` to the end of its last leg; records the curve distance on the node."""
         if ctx.leg is None:
             return 0.0
-        d = node.to_goal = curve_length(node.pose, ctx.leg.goal, ctx.radius, ctx.reverse)
-        if self.holonomic is not None:
-            d = max(d, self.holonomic.distance(ctx.leg.goal, node.pose))
+        key = (node.leg, node.pose.tobytes())
+        known = self._distance_cache.get(key)
+        if known is None:
+            curve = curve_length(node.pose, ctx.leg.goal, ctx.radius, ctx.reverse)
+            around = self.holonomic.distance(ctx.leg.goal, node.pose) if self.holonomic is not None else curve
+            if len(self._distance_cache) > 1_000_000:  # two floats an entry: about 200 MB, then start again
+                self._distance_cache.clear()
+            known = self._distance_cache[key] = (curve, max(curve, around))
+        node.to_goal, d = known
         if not math.isfinite(d):
             return math.inf  # walled off from the leg's goal (the grid heuristic is admissible): never expanded
         # Every step covers at most one step length, so a whole number of steps is still a lower bound.
@@ -456,6 +484,43 @@ class AgentPlanner:
         out[-1, -1] = 1.0
         return out
 
+    def _shot_geometry(self, pose: NDArray[np.float64], ctx: LegContext) -> _ShotGeometry | None:
+        """The time-independent part of a shot from ``pose``: the shortest curve to the leg's goal cut into steps,
+        then the run-in, with every sample's boxes; None where a sample is not free (arena, resting blocks,
+        obstacles), whatever the time."""
+        leg = ctx.leg
+        assert leg is not None
+        length = curve_length(pose, leg.goal, ctx.radius, ctx.reverse)
+        n = math.ceil(length / self.step - 1e-9) if length > 1e-9 else 0
+        if n:
+            if ctx.reverse:
+                fractions = self._step_fractions(pose, leg.goal, ctx.radius, length)
+                n = len(fractions)
+            else:
+                fractions = (np.arange(n)[:, None] + np.arange(1, PER + 1) / PER) / n  # (n, PER): interior..., end
+            both = curve_poses(pose, leg.goal, ctx.radius, ctx.reverse, fractions.ravel()).reshape(n, PER, 3)
+            both[-1, -1] = leg.goal  # exact
+        else:
+            both = np.zeros((0, PER, 3))
+        run = np.array(leg.connector).reshape(-1, 3)
+        free, boxes = self._free(ctx, both)  # (n, PER)
+        if n and not free.all():
+            return None
+        if len(run):
+            straight = self._run_in_samples(both[-1, -1] if n else pose, run)
+            free, run_boxes = self._free(ctx, straight, ctx.run_in_obstacles)
+            if not free.all():
+                return None
+            both = np.concatenate([both, straight])  # the run-in is straight: interpolate linearly
+            boxes = np.concatenate([boxes, run_boxes]) if n else run_boxes
+        ends = both[:, -1]
+        prev = np.vstack([pose[None], ends[:-1]]) if len(both) else np.zeros((0, 3))
+        forward = np.cos(prev[:, 2]) * (ends[:, 0] - prev[:, 0]) + np.sin(prev[:, 2]) * (ends[:, 1] - prev[:, 1])
+        moving = np.hypot(ends[:, 0] - prev[:, 0], ends[:, 1] - prev[:, 1]) > 1e-12
+        for a in (both, boxes, forward, moving):
+            a.flags.writeable = False  # shared by every search that shoots from this pose
+        return _ShotGeometry(both, boxes, forward, moving)
+
     def _shot(self, node: _Node, ctx: LegContext, cons: ConstraintSet, stats: SearchStats) -> _Node | None:
         """Finish the leg from ``node``: wait d steps, the shortest curve to the leg's goal, then its run-in.
 
@@ -465,29 +530,15 @@ class AgentPlanner:
         assert leg is not None
         stats.shots += 1
         cfg = self.config
-        length = curve_length(node.pose, leg.goal, ctx.radius, ctx.reverse)
-        n = math.ceil(length / self.step - 1e-9) if length > 1e-9 else 0
-        if n:
-            if ctx.reverse:
-                fractions = self._step_fractions(node.pose, leg.goal, ctx.radius, length)
-                n = len(fractions)
-            else:
-                fractions = (np.arange(n)[:, None] + np.arange(1, PER + 1) / PER) / n  # (n, PER): interior..., end
-            both = curve_poses(node.pose, leg.goal, ctx.radius, ctx.reverse, fractions.ravel()).reshape(n, PER, 3)
-            both[-1, -1] = leg.goal  # exact
+        key = (node.leg, node.pose.tobytes())
+        if key in self._shot_cache:
+            geometry = self._shot_cache[key]
         else:
-            both = np.zeros((0, PER, 3))
-        run = np.array(leg.connector).reshape(-1, 3)
-        free, boxes = self._free(ctx, both)  # (n, PER)
-        if n and not free.all():
+            geometry = self._shot_geometry(node.pose, ctx)
+            self._remember(self._shot_cache, key, geometry, geometry.boxes.nbytes if geometry is not None else 0)
+        if geometry is None:
             return None
-        if len(run):
-            straight = self._run_in_samples(both[-1, -1] if n else node.pose, run)
-            free, run_boxes = self._free(ctx, straight, ctx.run_in_obstacles)
-            if not free.all():
-                return None
-            both = np.concatenate([both, straight])  # the run-in is straight: interpolate linearly
-            boxes = np.concatenate([boxes, run_boxes]) if n else run_boxes
+        both, boxes, forward, moving = geometry.both, geometry.boxes, geometry.forward, geometry.moving
         m = len(both)
         ends, subs = both[:, -1], both[:, :-1]
         earliest = 0
@@ -501,9 +552,6 @@ class AgentPlanner:
         if delay is None:
             return None
         # Phases and costs: reversing away from a delivered block is "backoff"; other steps take the leg's kind.
-        prev = np.vstack([node.pose[None], ends[:-1]]) if m else np.zeros((0, 3))
-        forward = np.cos(prev[:, 2]) * (ends[:, 0] - prev[:, 0]) + np.sin(prev[:, 2]) * (ends[:, 1] - prev[:, 1])
-        moving = np.hypot(ends[:, 0] - prev[:, 0], ends[:, 1] - prev[:, 1]) > 1e-12
         backing = leg.profile.name == "backoff"
         phases = [leg.kind] * delay + ["backoff" if backing and f < -1e-12 else leg.kind for f in forward]
         reversing = node.reversing
@@ -670,28 +718,57 @@ class AgentPlanner:
         )
         return None, stats.expanded
 
-    def _children(self, node: _Node, ctx: LegContext, cons: ConstraintSet) -> list[_Node]:
-        """The valid successors of ``node`` by the leg's motion primitives (and the wait)."""
-        cfg = self.config
-        primitives, rel = ctx.primitives, ctx.motions  # the precomputed body-frame motions, composed below
-        if cfg.time_pruning and ctx.leg is not None and PER * node.t >= cons.last_change_q:
-            # No constraint goes away after now, so the world is static from here on: a wait only costs, and
-            # every state it leads to is reached as cheaply without it.  (The last row is the wait.)
-            primitives, rel = primitives[:-1], rel[:-1]
-        s, k = primitives[:, 0], primitives[:, 1]
-        x, y, yaw = node.pose
+    def _remember(self, cache: dict[Any, Any], key: tuple[int, bytes], value: Any, nbytes: int) -> None:
+        """Keep ``value`` in ``cache``; past :data:`CACHE_BYTES` both pose caches start again empty."""
+        self._cache_bytes += nbytes + 200  # and the key and the entry
+        if self._cache_bytes > CACHE_BYTES:
+            self._motion_cache.clear()
+            self._shot_cache.clear()
+            self._cache_bytes = nbytes + 200
+        cache[key] = value
+
+    def _motions(self, pose: NDArray[np.float64], ctx: LegContext) -> _Motions:
+        """Every primitive of the leg from ``pose``: its samples' poses ``(P, PER, 3)``, whether each is free of the
+        arena's edges, resting blocks and obstacles ``(P, PER)``, and the placed footprints; time-independent."""
+        rel = ctx.motions  # the precomputed body-frame motions, composed here
+        x, y, yaw = pose
         c, sn = math.cos(yaw), math.sin(yaw)
         both = np.empty_like(rel)
         both[..., 0] = x + c * rel[..., 0] - sn * rel[..., 1]
         both[..., 1] = y + sn * rel[..., 0] + c * rel[..., 1]
         both[..., 2] = yaw + rel[..., 2]
+        free, boxes = self._free(ctx, both)
+        for a in (both, free, boxes):
+            a.flags.writeable = False  # shared by every search that expands this pose
+        return both, free, boxes
+
+    def _children(self, node: _Node, ctx: LegContext, cons: ConstraintSet) -> list[_Node]:
+        """The valid successors of ``node`` by the leg's motion primitives (and the wait)."""
+        cfg = self.config
+        primitives = ctx.primitives
+        if cfg.time_pruning and ctx.leg is not None and PER * node.t >= cons.last_change_q:
+            # No constraint goes away after now, so the world is static from here on: a wait only costs, and
+            # every state it leads to is reached as cheaply without it.  (The last row is the wait.)
+            primitives = primitives[:-1]
+        s, k = primitives[:, 0], primitives[:, 1]
+        key = (node.leg, node.pose.tobytes())
+        cached = self._motion_cache.get(key)
+        if cached is None:
+            cached = self._motions(node.pose, ctx)
+            self._remember(self._motion_cache, key, cached, sum(a.nbytes for a in cached))
+        both, free, boxes = cached
+        n_prims = len(primitives)  # all of them, or all but the wait
+        both, free, boxes = both[:n_prims], free[:n_prims], boxes[:n_prims]
         ends, subs = both[:, -1], both[:, :-1]
-        free, boxes = self._free(ctx, both)  # (P, PER)
         if cons:
-            n_prims = len(both)
-            qs = np.tile(PER * node.t + np.arange(1, PER + 1), n_prims)
-            flat = boxes.reshape(n_prims * PER, *boxes.shape[2:])
-            free = free & ~cons.violated(flat, qs, ctx.reach, ctx.delivered_boxes).reshape(n_prims, PER)
+            # Only the motions free of the static world can be ruled out by a constraint: test those.
+            static_ok = np.flatnonzero(free.all(axis=1))
+            free = free.copy()
+            if len(static_ok):
+                qs = np.tile(PER * node.t + np.arange(1, PER + 1), len(static_ok))
+                flat = boxes[static_ok].reshape(len(static_ok) * PER, *boxes.shape[2:])
+                hit = cons.violated(flat, qs, ctx.reach, ctx.delivered_boxes).reshape(len(static_ok), PER)
+                free[static_ok] &= ~hit
         ok = np.asarray(free).all(axis=1)
         phase = "wait" if ctx.leg is None else ctx.leg.kind
         reverse_phase = "backoff" if ctx.leg is not None and ctx.leg.profile.name == "backoff" else phase
