@@ -230,7 +230,9 @@ def _search(
     if left <= 0:
         raise PlanningFailed("time limit reached")
     try:
-        result = conflict_based_search(domain, [RootSpec(0.0, (None,) * len(planners))], 1.0, time_limit=left)
+        result = conflict_based_search(
+            domain, [RootSpec(0.0, (None,) * len(planners))], config.high_level_weight, time_limit=left
+        )
     except SearchLimit as exc:
         last = domain.last_failure
         raise PlanningFailed(f"{exc}" + (f"; last low-level failure: {last}" if last else ""), last) from None

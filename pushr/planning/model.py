@@ -71,6 +71,9 @@ class PlannerConfig:
     xy_resolution: float = 0.1
     yaw_bins: int = 72
     heuristic_weight: float = 1.5
+    high_level_weight: float = 1.1  # the conflict tree's focal bound: expand the fewest-conflicts node of those
+    # within this factor of the cheapest (ECBS); 1.0 is CBS's cost order.  1.1 keeps the eight scenarios'
+    # makespans and solves generated 8-robot instances with 3-10x fewer high-level nodes (docs/planning.md)
     reverse_penalty: float = 0.5
     turn_penalty: float = 0.02
     switch_penalty: float = 2.0  # 1.0 made three-point turns with 15 cm legs that trackers cannot follow
@@ -79,6 +82,8 @@ class PlannerConfig:
     clearance: float = 0.05  # m: robots (with their blocks) closer than this conflict; room for tracking errors
     clearance_expansions: int = 3000  # a low-level search with the clearance gives up after this many expansions
     fallback_heuristic_weight: float = 2.0  # the plan without clearance (a second attempt) is searched greedier
+    clearance_time_share: float = 0.5  # of the time limit, what the attempt with the clearance may take before
+    # the plan without it is tried (all of it: a hard instance never reached the attempt that solves it)
     shot_every: int = 4  # try an analytic expansion every this many expansions ...
     shot_distance: float = 1.0  # ... or whenever the leg goal is closer than this (m)
     max_delay: int = 160  # steps an analytic expansion may wait before it starts

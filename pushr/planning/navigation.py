@@ -54,6 +54,7 @@ def planner_config(config: ClcbsConfig, heuristic_weight: float = 2.0) -> Planne
         xy_resolution=config.mapResolution,
         yaw_bins=max(4, round(2 * math.pi / config.deltat)),
         heuristic_weight=heuristic_weight,
+        high_level_weight=1.0,  # CL-CBS's: the benchmark's makespans and flowtimes (BENCHMARKS.md) were measured so
         reverse_penalty=config.penaltyReversing - 1.0,
         turn_penalty=config.penaltyTurning - 1.0,
         switch_penalty=config.penaltyCOD - 1.0,
@@ -91,7 +92,7 @@ def plan_navigation(
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     if mode == "joint" or len(scenario.robots) <= batch_size:
         result = plan_scenario(scenario, {}, config, "joint", time_limit)
-        return result, Guarantee(True, config.heuristic_weight), "joint"
+        return result, Guarantee(True, config.heuristic_weight * config.high_level_weight), "joint"
     result, merged = plan_in_batches(scenario, {}, config, time_limit, batch_size)
     return result, Guarantee(True, None), "batched+joint-repair" if merged else "batched"
 

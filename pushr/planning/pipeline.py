@@ -72,7 +72,11 @@ def plan_with_clearance(
     of 10,000): where the clearance cannot be kept they would otherwise spend seconds proving it (S4.b: 2.9 s
     to fail with 10,000, 0.9 s with 3,000), and every scenario that can keep it does within 3,000.  The second
     attempt is searched with ``config.fallback_heuristic_weight`` (2.0, upstream's): at 1.5 S4.b with the manual
-    assignment took 20 s (22 high-level iterations), at 2.0 1.1 s with the same 25.5 s makespan."""
+    assignment took 20 s (22 high-level iterations), at 2.0 1.1 s with the same 25.5 s makespan.
+
+    The attempt with the clearance may take ``config.clearance_time_share`` of ``time_limit`` (half); the
+    second has what is left.  Given all of it, a crowded instance spent the whole limit on the first attempt
+    (a generated 8-robot instance: 60 s) when the second plans in 5 s."""
     from pushr.planning.clcbs import PlanningFailed, plan_scenario
 
     if config.clearance <= 0.0:
@@ -80,7 +84,7 @@ def plan_with_clearance(
     started = time.perf_counter()
     attempt = replace(config, max_expansions=min(config.max_expansions, config.clearance_expansions))
     try:
-        result = plan_scenario(scenario, assignment, attempt, staging, time_limit)
+        result = plan_scenario(scenario, assignment, attempt, staging, time_limit * config.clearance_time_share)
         return replace(result, config=config)
     except PlanningFailed:
         if config.clearance <= 0.0:
