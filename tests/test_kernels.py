@@ -22,7 +22,15 @@ from pushr.control.projection_kernel import project_points
 from pushr.control.reference import Reference
 from pushr.control.sampling_kernel import sequence_costs
 from pushr.models.car import CarParams
-from pushr.models.footprint import Footprint, boxes_overlap, overlap_matrix
+from pushr.models.footprint import (
+    Footprint,
+    boxes_overlap,
+    footprint_inside,
+    footprints_hit_discs,
+    footprints_overlap,
+    overlap_matrix,
+)
+from pushr.planning.collision_kernel import static_free
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
 TOL = 1e-9  # m, s: agreement to rounding
@@ -216,3 +224,41 @@ def test_sequence_costs_collision_term_only_with_its_weight(a_col: float, expect
     )
     assert out[3, 0] == pytest.approx(expected, abs=1e-12)
     assert out[1, 0] == pytest.approx(0.0, abs=1e-12) and out[2, 0] == pytest.approx(0.0, abs=1e-12)
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=SEEDS)
+def test_static_free_matches_the_numpy_footprint_tests(seed: int) -> None:
+    """The planner's compiled static check against :mod:`pushr.models.footprint`'s numpy tests: inside the arena
+    (corners up to 1e-9 m out allowed), clear of every obstacle box and disc, the rear axle inside the bounds."""
+    rng = np.random.default_rng(seed)
+    car = CarParams()
+    footprint = Footprint.car(car) if rng.random() < 0.5 else Footprint.car_pushing(car, 0.1)
+    n = int(rng.integers(1, 60))
+    poses = np.column_stack([rng.uniform(-0.3, 2.3, n), rng.uniform(-0.3, 2.3, n), rng.uniform(-4.0, 4.0, n)])
+    boxes = footprint.place(poses)
+    arena = np.array([0.0, 0.0, 2.0, 2.0])
+    obstacles = Footprint.rectangle(0.4, 0.2).place(rng.uniform(0.0, 2.0, (int(rng.integers(0, 6)), 3)))[:, 0]
+    discs = np.zeros((0, 3))
+    if rng.random() < 0.7:
+        m = int(rng.integers(1, 5))
+        discs = np.column_stack([rng.uniform(0, 2, (m, 2)), rng.uniform(0.05, 0.3, m)])
+    bounds = np.array([0.2, 0.2, 1.8, 1.8]) if rng.random() < 0.5 else np.zeros(0)
+    at_origin = footprint.place(np.zeros(3))  # the reach is about the car box's centre, as the planner's
+    offset = np.abs(at_origin[:, :2] - at_origin[0, :2])
+    reach = float(np.hypot(offset[:, 0] + at_origin[:, 4], offset[:, 1] + at_origin[:, 5]).max())
+    got = np.empty(n, dtype=bool)
+    radii = np.hypot(obstacles[:, 4], obstacles[:, 5])
+    static_free(boxes, poses, reach, arena, obstacles, radii, discs.reshape(-1, 3), bounds, got)
+    want = footprint_inside(boxes, arena)
+    if len(obstacles):
+        want &= ~footprints_overlap(boxes[:, None], obstacles[None, :, None, :]).any(axis=1)
+    if len(discs):
+        want &= ~footprints_hits_discs_any(boxes, discs)
+    if len(bounds):
+        want &= (poses[:, 0] >= 0.2) & (poses[:, 0] <= 1.8) & (poses[:, 1] >= 0.2) & (poses[:, 1] <= 1.8)
+    assert (got == want).all()
+
+
+def footprints_hits_discs_any(boxes: NDArray[np.float64], discs: NDArray[np.float64]) -> NDArray[np.bool_]:
+    return np.asarray(footprints_hit_discs(boxes, discs).any(axis=-1))

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.footprint import footprints_overlap
-from pushr.planning.constraint_kernel import CELL_OFFSET, CELL_SPAN, overlapping_rows, violated_rows
+from pushr.planning.collision_kernel import CELL_OFFSET, CELL_SPAN, overlapping_rows, violated_rows
 
 FOREVER = 10**9  # a sample index meaning "from then on"
 _NO_ROWS = np.zeros(0, dtype=np.int64)

@@ -44,6 +44,7 @@ from pushr.models.curves import curve_length, curve_poses
 from pushr.models.footprint import Footprint, footprint_inside, footprints_hit_discs, footprints_overlap, inflate
 from pushr.models.kinematics import arc_step
 from pushr.models.pose import wrap_angle, wrap_scalar
+from pushr.planning.collision_kernel import static_free
 from pushr.planning.constraints import Constraint, ConstraintSet
 from pushr.planning.holonomic import HolonomicHeuristic
 from pushr.planning.model import AgentSpec, BlockGeometry, Leg, PlannerConfig, PoseTuple, block_box
@@ -125,8 +126,21 @@ class LegContext:
     run_in_labels: tuple[str, ...] = ()  # the same for ``run_in_obstacles``
     reach: float = field(init=False)  # bounding radius of the footprint about its car box's centre
     motions: NDArray[np.float64] = field(init=False)  # (P, PER, 3) body-frame poses of each primitive's samples
+    _radii: NDArray[np.float64] = field(init=False, repr=False)  # half-diagonals (m) of ``obstacles``' boxes
+    _run_in_radii: NDArray[np.float64] = field(init=False, repr=False)  # the same of ``run_in_obstacles``
+
+    def obstacle_radii(self, obstacles: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The half-diagonals (m) of ``obstacles`` ``(n, 6)``: this leg's two sets precomputed, others worked out."""
+        if obstacles is self.obstacles:
+            return self._radii
+        if obstacles is self.run_in_obstacles:
+            return self._run_in_radii
+        return np.hypot(obstacles[:, 4], obstacles[:, 5])
 
     def __post_init__(self) -> None:
+        self._radii = np.hypot(self.obstacles[:, 4], self.obstacles[:, 5])
+        run_in = self.run_in_obstacles if self.run_in_obstacles is not None else np.zeros((0, 6))
+        self._run_in_radii = np.hypot(run_in[:, 4], run_in[:, 5])
         boxes = self.footprint.place(np.zeros(3))
         offset = np.abs(boxes[:, :2] - boxes[0, :2])
         self.reach = float(np.hypot(offset[:, 0] + boxes[:, 4], offset[:, 1] + boxes[:, 5]).max())
@@ -162,10 +176,6 @@ class SearchStats:
     shots: int = 0
 
 
-def _box_radius(boxes: NDArray[np.float64]) -> float:
-    return float(np.hypot(boxes[:, 4], boxes[:, 5]).max()) if len(boxes) else 0.0
-
-
 class AgentPlanner:
     """Plans one robot (its :class:`AgentSpec`) under CBS constraints; build once per robot, call :meth:`plan`."""
 
@@ -193,9 +203,10 @@ class AgentPlanner:
         self.discs[:, 2] += config.clearance
         self.disc_labels = tuple(f"obstacle '{i}'" for i in discs.ids)
         self.reference_bounds = reference_bounds
+        self._bounds = np.zeros(0) if reference_bounds is None else np.asarray(reference_bounds, dtype=np.float64)
         self.config = config
         self.blocks = blocks
-        self.arena = arena
+        self.arena = np.ascontiguousarray(arena, dtype=np.float64)
         self.holonomic = holonomic
         self.prefix = prefix
         self.car = Footprint.car(config.car)
@@ -301,65 +312,29 @@ class AgentPlanner:
         return contexts
 
     # ---- collision tests ------------------------------------------------------------------------
-    @staticmethod
-    def _overlaps(boxes: NDArray[np.float64], others: NDArray[np.float64], reach: float) -> NDArray[np.bool_]:
-        """Whether placed footprints ``boxes`` (``(..., nb, 6)``) overlap any of ``others`` (``(n, 6)``).
-
-        Pairs farther apart than ``reach`` (the sum of the bounding radii) cannot overlap and skip the
-        separating-axis test -- most of them.
-        """
-        if boxes.ndim == 2:
-            return AgentPlanner._overlaps(boxes[None], others, reach)[0]
-        out = np.zeros(boxes.shape[:-2], dtype=bool)
-        if not len(others):
-            return out
-        d2 = ((boxes[..., 0, None, :2] - others[:, :2]) ** 2).sum(axis=-1)  # (..., n)
-        near = d2 < reach * reach
-        if not near.any():
-            return out
-        idx = np.nonzero(near.any(axis=-1))
-        close = others[near[idx].any(axis=0)]
-        out[idx] = footprints_overlap(boxes[idx][:, None, :, :], close[:, None, :]).any(axis=-1)
-        return out
-
     def _free(
         self, ctx: LegContext, poses: NDArray[np.float64], obstacles: NDArray[np.float64] | None = None
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         """Time-independent validity of ``poses`` (``(..., 3)``): in the arena, clear of resting blocks (the leg's,
-        or ``obstacles``); and the placed boxes."""
+        or ``obstacles``) and disc obstacles, the rear axle in the reference bounds where they are kept; and the
+        placed boxes.  (One compiled loop, :func:`pushr.planning.collision_kernel.static_free`.)"""
         obstacles = ctx.obstacles if obstacles is None else obstacles
         boxes = ctx.footprint.place(poses)
-        centre = boxes[..., 0, :2]
-        x0, y0, x1, y1 = self.arena
-        margin = np.minimum(
-            np.minimum(centre[..., 0] - x0, x1 - centre[..., 0]), np.minimum(centre[..., 1] - y0, y1 - centre[..., 1])
+        lead = boxes.shape[:-2]
+        flat = boxes.reshape(-1, *boxes.shape[-2:])
+        ok = np.empty(len(flat), dtype=bool)
+        static_free(
+            flat,
+            np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3),
+            ctx.reach,
+            self.arena,
+            obstacles,
+            ctx.obstacle_radii(obstacles),
+            self.discs,
+            self._bounds,
+            ok,
         )
-        ok = margin > ctx.reach  # far from the arena's edges: inside for sure
-        edge = ~ok
-        if edge.any():
-            ok[edge] = footprint_inside(boxes[edge], self.arena)
-        ok &= ~self._overlaps(boxes, obstacles, ctx.reach + _box_radius(obstacles))
-        if len(self.discs):
-            ok &= ~self._hits_discs(boxes, ctx.reach).any(axis=-1)
-        if self.reference_bounds is not None:
-            bx0, by0, bx1, by1 = self.reference_bounds
-            ok &= (poses[..., 0] >= bx0) & (poses[..., 0] <= bx1) & (poses[..., 1] >= by0) & (poses[..., 1] <= by1)
-        return ok, boxes
-
-    def _hits_discs(self, boxes: NDArray[np.float64], reach: float) -> NDArray[np.bool_]:
-        """Which disc obstacles placed footprints ``(..., nb, 6)`` overlap, ``(..., m)``; discs farther from the
-        footprint's first box than ``reach`` plus their radius skip the exact test."""
-        d = self.discs
-        d2 = ((boxes[..., 0, None, :2] - d[:, :2]) ** 2).sum(axis=-1)  # (..., m)
-        near = d2 < (reach + d[:, 2]) ** 2
-        out = np.zeros(near.shape, dtype=bool)
-        if near.any():
-            idx = np.nonzero(near.any(axis=-1))
-            cols = near[idx].any(axis=0)
-            sub = np.zeros((len(idx[0]), d.shape[0]), dtype=bool)
-            sub[:, cols] = footprints_hit_discs(boxes[idx], d[cols])
-            out[idx] = sub & near[idx]
-        return out
+        return ok.reshape(lead), boxes
 
     @staticmethod
     def _run_in_samples(start: NDArray[np.float64], run: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -1,12 +1,16 @@
-"""The compiled queries of :class:`pushr.planning.constraints.ConstraintSet`: which footprints violate a constraint.
+"""The low-level search's collision queries in compiled loops: the static world, and the CBS constraints.
 
-The low-level search asks them at every expansion (a few dozen footprints against the robot's constraint rows).
-With numpy each query was a dozen small array operations -- cell keys, binary searches, gathers, the
-separating-axis test -- and their per-call overhead was most of the cost (a generated 8-robot pushing instance:
-4.5 s of 13 s).  These loops do the same tests one footprint at a time (numba, cached on disk): the rows of the
-footprint's own sample in the cells around it, found by binary search on the (sample, cell) keys; the rows with
-longer windows; the rows the robot's delivered blocks overlap.  The results are the same as the numpy version's
-(tests/test_navigation.py compares both with brute force).
+The search asks them at every expansion: are these few dozen footprints inside the arena and clear of the
+resting blocks and obstacles (:meth:`pushr.planning.hybrid_astar.AgentPlanner._free`), and which of them violate
+one of the robot's constraint rows (:class:`pushr.planning.constraints.ConstraintSet`).  With numpy each query
+was a dozen small array operations -- cell keys, binary searches, gathers, the separating-axis test -- and their
+per-call overhead was most of the cost (a generated 8-robot pushing instance: 4.5 s of 13 s in the constraint
+queries).  These loops do the same tests one footprint at a time (numba, cached on disk), with the same
+arithmetic and the same conservative bounding-circle filters, so they give the same answers (tests compare them
+with the numpy tests of :mod:`pushr.models.footprint` and with brute force).
+
+Constraint rows: those of the footprint's own sample in the cells around it, found by binary search on the
+(sample, cell) keys; the rows with longer windows; the rows the robot's delivered blocks overlap.
 
 Boxes are placed boxes ``(cx, cy, cos, sin, hx, hy)`` (m, world frame); samples are quarter-step indices.
 """
@@ -152,3 +156,67 @@ def overlapping_rows(
             r_out[count] = r
             count += 1
     return e_out[:count], r_out[:count]
+
+
+@njit(cache=True, nogil=True)
+def static_free(
+    footprints: NDArray[np.float64],
+    poses: NDArray[np.float64],
+    reach: float,
+    arena: NDArray[np.float64],
+    obstacles: NDArray[np.float64],
+    obstacle_radii: NDArray[np.float64],
+    discs: NDArray[np.float64],
+    bounds: NDArray[np.float64],
+    out: NDArray[np.bool_],
+) -> None:
+    """Fill ``out`` ``(K,)``: whether footprint ``k`` ``(K, nb, 6)`` (the first box the car's, ``reach`` its
+    bounding radius about that box's centre) lies inside ``arena`` ``[xmin, ymin, xmax, ymax]`` (corners up to
+    1e-9 m outside count as inside), overlaps none of ``obstacles`` ``(n, 6)`` (``obstacle_radii`` their
+    half-diagonals) and none of ``discs`` ``(m, 3)`` (x, y, radius), and, where ``bounds`` has 4 values, has its
+    pose ``poses[k]`` (the rear axle) inside them too."""
+    x0, y0, x1, y1 = arena[0], arena[1], arena[2], arena[3]
+    n_boxes = footprints.shape[1]
+    for k in range(footprints.shape[0]):
+        cx, cy = footprints[k, 0, 0], footprints[k, 0, 1]
+        ok = True
+        if min(min(cx - x0, x1 - cx), min(cy - y0, y1 - cy)) <= reach:  # near an edge: the exact test
+            for b in range(n_boxes):
+                bx, by = footprints[k, b, 0], footprints[k, b, 1]
+                ac, as_ = abs(footprints[k, b, 2]), abs(footprints[k, b, 3])
+                ex = ac * footprints[k, b, 4] + as_ * footprints[k, b, 5]
+                ey = as_ * footprints[k, b, 4] + ac * footprints[k, b, 5]
+                if not (
+                    bx - ex >= x0 - OVERLAP_TOL
+                    and bx + ex <= x1 + OVERLAP_TOL
+                    and by - ey >= y0 - OVERLAP_TOL
+                    and by + ey <= y1 + OVERLAP_TOL
+                ):
+                    ok = False
+                    break
+        if ok:
+            for r in range(obstacles.shape[0]):
+                if _footprint_hits_row(footprints, k, obstacles, r, reach, obstacle_radii[r]):
+                    ok = False
+                    break
+        if ok:
+            for d in range(discs.shape[0]):
+                px, py, radius = discs[d, 0], discs[d, 1], discs[d, 2]
+                if (cx - px) ** 2 + (cy - py) ** 2 >= (reach + radius) ** 2:
+                    continue
+                for b in range(n_boxes):
+                    if math.isnan(footprints[k, b, 0]):
+                        continue  # a block not on the bumper overlaps nothing
+                    dx, dy = px - footprints[k, b, 0], py - footprints[k, b, 1]
+                    c, s = footprints[k, b, 2], footprints[k, b, 3]
+                    u = max(abs(c * dx + s * dy) - footprints[k, b, 4], 0.0)
+                    v = max(abs(-s * dx + c * dy) - footprints[k, b, 5], 0.0)
+                    if math.hypot(u, v) < radius - OVERLAP_TOL:
+                        ok = False
+                        break
+                if not ok:
+                    break
+        if ok and len(bounds) == 4:
+            px, py = poses[k, 0], poses[k, 1]
+            ok = bounds[0] <= px <= bounds[2] and bounds[1] <= py <= bounds[3]
+        out[k] = ok
