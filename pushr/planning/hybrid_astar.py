@@ -44,6 +44,7 @@ from pushr.models.curves import curve_length, curve_poses
 from pushr.models.footprint import Footprint, footprint_inside, footprints_hit_discs, footprints_overlap, inflate
 from pushr.models.kinematics import arc_step
 from pushr.models.pose import wrap_angle, wrap_scalar
+from pushr.models.reeds_shepp import cusp_fractions, path_between, path_poses
 from pushr.planning.collision_kernel import static_free
 from pushr.planning.constraints import Constraint, ConstraintSet
 from pushr.planning.holonomic import HolonomicHeuristic
@@ -52,8 +53,6 @@ from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 from pushr.search.ecbs import SearchLimit
 
 PER = SAMPLES_PER_STEP
-CUSP_SAMPLES_PER_STEP = 10  # a Reeds-Shepp shot is sampled this many times per primitive's length to find its
-# cusps (OMPL's Python binding does not give the path's segments): 2 cm for MuSHR's 0.2 m steps
 CACHE_BYTES = 16 << 20  # per planner: the pose caches are emptied when their arrays pass this (100 planners of a
 # CL-CBS benchmark instance stay under 2 GB; the repeats they serve are within one CBS, a few thousand poses)
 INTERIOR = np.arange(1, PER) / PER  # fractions of a step at its interior samples
@@ -433,23 +432,16 @@ class AgentPlanner:
         )
 
     # ---- analytic expansion ------------------------------------------------------------------------
-    def _step_fractions(
-        self, start: NDArray[np.float64], goal: PoseTuple, radius: float, length: float
-    ) -> NDArray[np.float64]:
-        """Where a Reeds-Shepp shot is cut into steps: ``(n, PER)`` fractions of its length (interior..., end).
+    def _step_fractions(self, path: NDArray[np.float64], length: float) -> NDArray[np.float64]:
+        """Where a Reeds-Shepp shot (``path``, :func:`pushr.models.reeds_shepp.path_between`, ``length`` m) is cut
+        into steps: ``(n, PER)`` fractions of its length (interior..., end).
 
         Each stretch between cusps is cut on its own into steps of at most one primitive's length, so a cusp is
         always a plan state: a step never drives forward and back within itself (which would hide a change of
         direction from the switch penalty and leave a tracker a manoeuvre of a few centimetres inside a step).
-        The cusps are found by sampling the curve ``CUSP_SAMPLES_PER_STEP`` times per step length (scaled to the
-        car: a stretch much shorter than a step is not worth a plan state of its own).
+        The cusps are where the path's segments change sign, exactly.
         """
-        m = max(8, math.ceil(length / (self.step / CUSP_SAMPLES_PER_STEP)))
-        f = np.linspace(0.0, 1.0, m + 1)
-        poses = curve_poses(start, goal, radius, True, f)
-        d = np.diff(poses[:, :2], axis=0)
-        sign = np.sign(np.cos(poses[:-1, 2]) * d[:, 0] + np.sin(poses[:-1, 2]) * d[:, 1])
-        cuts = [0.0, *(float(f[i]) for i in range(1, m) if sign[i] * sign[i - 1] < 0), 1.0]
+        cuts = [0.0, *(float(c) for c in cusp_fractions(path)), 1.0]
         rows = []
         sub = np.arange(1, PER + 1) / PER
         for a, b in zip(cuts[:-1], cuts[1:], strict=True):
@@ -465,15 +457,20 @@ class AgentPlanner:
         obstacles), whatever the time."""
         leg = ctx.leg
         assert leg is not None
-        length = curve_length(pose, leg.goal, ctx.radius, ctx.reverse)
+        if ctx.reverse:  # Reeds-Shepp: computed once, its cusps from its segments, its poses in one loop
+            path = path_between(pose, np.asarray(leg.goal, dtype=np.float64), ctx.radius)
+            length = float(path[6]) * ctx.radius
+        else:
+            length = curve_length(pose, leg.goal, ctx.radius, ctx.reverse)
         n = math.ceil(length / self.step - 1e-9) if length > 1e-9 else 0
         if n:
             if ctx.reverse:
-                fractions = self._step_fractions(pose, leg.goal, ctx.radius, length)
+                fractions = self._step_fractions(path, length)
                 n = len(fractions)
+                both = path_poses(pose, path, ctx.radius, fractions.ravel()).reshape(n, PER, 3)
             else:
                 fractions = (np.arange(n)[:, None] + np.arange(1, PER + 1) / PER) / n  # (n, PER): interior..., end
-            both = curve_poses(pose, leg.goal, ctx.radius, ctx.reverse, fractions.ravel()).reshape(n, PER, 3)
+                both = curve_poses(pose, leg.goal, ctx.radius, False, fractions.ravel()).reshape(n, PER, 3)
             both[-1, -1] = leg.goal  # exact
         else:
             both = np.zeros((0, PER, 3))
