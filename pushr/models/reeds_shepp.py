@@ -212,12 +212,8 @@ def unit_path(x: float, y: float, phi: float, best: NDArray[np.float64]) -> None
     yb = x * math.sin(phi) - y * math.cos(phi)
     for backwards in (False, True):
         bx, by = (xb, yb) if backwards else (x, y)
-        for sx, sy, flip, kind in (
-            (1.0, 1.0, 1.0, 0),
-            (-1.0, 1.0, -1.0, 0),
-            (1.0, -1.0, 1.0, 1),
-            (-1.0, -1.0, -1.0, 1),
-        ):
+        for sx, sy in SYMMETRIES:
+            flip, kind = sx, int(sy < 0)
             ok, t, u, v = _lp_rm_l(sx * bx, sy * by, phi * sx * sy)
             if ok:
                 length = abs(t) + abs(u) + abs(v)
@@ -230,12 +226,8 @@ def unit_path(x: float, y: float, phi: float, best: NDArray[np.float64]) -> None
     # CCCC
     lmin = best[6]
     for word in (0, 1):
-        for sx, sy, flip, kind in (
-            (1.0, 1.0, 1.0, 2),
-            (-1.0, 1.0, -1.0, 2),
-            (1.0, -1.0, 1.0, 3),
-            (-1.0, -1.0, -1.0, 3),
-        ):
+        for sx, sy in SYMMETRIES:
+            flip, kind = sx, 2 + (sy < 0)
             p = phi * sx * sy
             ok, t, u, v = _lp_rup_lum_rm(sx * x, sy * y, p) if word == 0 else _lp_rum_lum_rp(sx * x, sy * y, p)
             if ok:
@@ -249,12 +241,8 @@ def unit_path(x: float, y: float, phi: float, best: NDArray[np.float64]) -> None
     for backwards in (False, True):
         bx, by = (xb, yb) if backwards else (x, y)
         for word in (0, 1):
-            for sx, sy, flip, k in (
-                (1.0, 1.0, 1.0, 0),
-                (-1.0, 1.0, -1.0, 0),
-                (1.0, -1.0, 1.0, 1),
-                (-1.0, -1.0, -1.0, 1),
-            ):
+            for sx, sy in SYMMETRIES:
+                flip, k = sx, int(sy < 0)
                 p = phi * sx * sy
                 ok, t, u, v = _lp_rm_sm_lm(sx * bx, sy * by, p) if word == 0 else _lp_rm_sm_rm(sx * bx, sy * by, p)
                 if ok:
@@ -269,12 +257,8 @@ def unit_path(x: float, y: float, phi: float, best: NDArray[np.float64]) -> None
                         lmin = length
     # CCSCC
     lmin = best[6] - math.pi
-    for sx, sy, flip, kind in (
-        (1.0, 1.0, 1.0, 16),
-        (-1.0, 1.0, -1.0, 16),
-        (1.0, -1.0, 1.0, 17),
-        (-1.0, -1.0, -1.0, 17),
-    ):
+    for sx, sy in SYMMETRIES:
+        flip, kind = sx, 16 + (sy < 0)
         ok, t, u, v = _lp_rm_s_lm_rp(sx * x, sy * y, phi * sx * sy)
         if ok:
             length = abs(t) + abs(u) + abs(v)
