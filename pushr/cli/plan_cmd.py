@@ -111,8 +111,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from pushr.planning.plan_file import plan_from_result, schedule_yaml
 
     config = PlannerConfig(car=car, steer_push=steer_push, approach_reverse=not args.no_approach_reverse)
+    from pushr.planning.kernels import load_kernels
     from pushr.planning.pipeline import assignment_for, plan_with_clearance, with_assignment_time
 
+    kernel_load_s = load_kernels()  # the program starting, not planning: reported on its own
     assignment, ta_seconds = assignment_for(scenario, args.assignment, car, steer_push)
     result = plan_with_clearance(scenario, assignment, config, args.staging, args.time_limit)
     # task assignment included in the runtime
@@ -131,7 +133,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
         outputs["png"] = str(Path(args.png))
     stats = dict(plan.statistics or {})
     if args.json:
-        print_json({"scenario": scenario.name, "assignment": assignment, **stats, "outputs": outputs})
+        print_json(
+            {
+                "scenario": scenario.name,
+                "assignment": assignment,
+                **stats,
+                "kernel_load_s": kernel_load_s,
+                "outputs": outputs,
+            }
+        )
         return 0
     print(
         f"{scenario.name}: makespan {stats['makespan_s']:.1f} s, planned in {stats['runtime_s']:.3f} s "
@@ -165,6 +175,9 @@ def cmd_plan_clcbs(args: argparse.Namespace) -> int:
     for flag, path in (("--out", args.out), ("--schedule-yaml", args.schedule_yaml)):
         if path is not None:
             check_writable(path, flag)  # before the search, not after it
+    from pushr.planning.kernels import load_kernels
+
+    kernel_load_s = load_kernels()  # the program starting, not planning (module docstring of kernels)
     started = time.perf_counter()
     try:
         result, guarantee, mode = plan_navigation(
@@ -178,6 +191,7 @@ def cmd_plan_clcbs(args: argparse.Namespace) -> int:
             "reason": str(exc),
             "runtime_s": time.perf_counter() - started,  # the time limit holds: this is within 1 s of it
             "mode": args.mode,
+            "kernel_load_s": kernel_load_s,
         }
         if args.json:
             print_json(summary)
@@ -205,6 +219,7 @@ def cmd_plan_clcbs(args: argparse.Namespace) -> int:
         "suboptimality_bound": guarantee.suboptimality,
         "high_level_expanded": result.high_level_expanded,
         "low_level_expanded": result.low_level_expanded,
+        "kernel_load_s": kernel_load_s,
         "outputs": outputs,
     }
     if args.json:
