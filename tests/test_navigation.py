@@ -256,6 +256,7 @@ def test_pushr_plan_on_an_instance_from_outside_the_checkout(tmp_path: Path) -> 
     assert summary["success"] is True and summary["mode"] == "joint" and summary["agents"] == 4
     for key in ("runtime_s", "makespan", "flowtime", "cost"):
         assert summary[key] > 0
+    assert summary["kernel_load_s"] >= 0.0  # reported on its own, outside runtime_s
     schedule = yaml.safe_load((tmp_path / "out.yaml").read_text())
     assert set(schedule["schedule"]) == {"agent0", "agent1", "agent2", "agent3"}
     assert schedule["statistics"]["makespan"] == pytest.approx(summary["makespan"])
