@@ -177,6 +177,19 @@ def test_a_joint_repair_can_assign_the_remaining_blocks_anew() -> None:
     assert kept.work("a").blocks == ("near_b",) and kept.work("b").blocks == ("near_a",)
 
 
+def test_a_lone_robot_with_a_block_at_its_rear_drives_forward_away_from_it_first() -> None:
+    """A car that lost its block past its rear (the warehouse aisles: it overran it) moves away from it forwards:
+    backing straight away, as from a block at its front, would drive into it (the guard then stops it for good)."""
+    block = Block("b", (2.0, 2.0), (3.0, 2.0))
+    scenario = _scenario((block,), (Robot("r", Pose(0.8, 2.0, 0.0)),))
+    here = (2.15, 2.0, 0.0)  # the block's near face 0.02 m behind the rear bumper (at 2.07 m)
+    state = WorkState((RobotWork("r", here, ("b",), leaving=True),), {"b": (2.0, 2.0, 0.0)})
+    plan = repair(scenario, state, CONFIG, ["r"], time_limit=10.0).plans["r"]
+    assert plan.phases[:2] == ("approach", "approach")
+    np.testing.assert_allclose(plan.poses[:3], [here, (2.3, 2.0, 0.0), (2.45, 2.0, 0.0)], atol=1e-12)
+    assert "push" in plan.phases
+
+
 def test_a_lone_robot_flush_against_a_block_backs_straight_away_before_its_re_approach() -> None:
     block = Block("b", (2.0, 2.0), (3.0, 2.0))
     scenario = _scenario((block,), (Robot("r", Pose(0.8, 2.0, 0.0)),))

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.models.curves import curve_length
-from pushr.models.footprint import Footprint, inflate
+from pushr.models.footprint import Footprint, box_corners, footprints_overlap, inflate
 from pushr.models.pose import Pose
 from pushr.models.scenario import Block, Robot, Scenario
 from pushr.planning.clcbs import PlanningFailed, plan_scenario
@@ -336,9 +336,11 @@ def repair(
 
 
 def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[RobotPlan, ...] | None:
-    """A lone robot to re-approach a block from flush against one (``leaving``) first backs ``CLEAR_BACK_M``
-    straight away, over ``CLEAR_STEPS`` planner steps, where its arena leaves room: a turn from there swings the
-    car's front into the block.  That back-off as a plan (one element), or None."""
+    """A lone robot to re-approach a block from flush against one (``leaving``) first moves ``CLEAR_BACK_M``
+    straight away from the block nearest its body, over ``CLEAR_STEPS`` planner steps, where the arena leaves room
+    and the car ends clear of every block: a turn from there swings the car into the block.  Away is backwards
+    for a block at the car's front half, forwards for one at its rear half (a car that lost its block past its
+    rear in an aisle: backing would drive into it).  That move as a plan (one element), or None."""
     if len(state.robots) != 1:
         return None
     work = state.robots[0]
@@ -346,21 +348,29 @@ def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[R
         return None
     x, y, yaw = work.pose
     c, s = math.cos(yaw), math.sin(yaw)
+    car = config.car
+    sizes = {b.id: b.size for b in now.blocks}
+    known = [b for b in state.block_poses if b in sizes]
+    if not known:
+        return None
+    # Each block's centre in the car frame; the nearest to the car's body (its rectangle) sets the way out.
+    along = {b: c * (state.block_poses[b][0] - x) + s * (state.block_poses[b][1] - y) for b in known}
+    lateral = {b: -s * (state.block_poses[b][0] - x) + c * (state.block_poses[b][1] - y) for b in known}
+
+    def gap(b: str) -> float:
+        dx = max(-car.rear_overhang - along[b], along[b] - car.front, 0.0)
+        dy = max(abs(lateral[b]) - 0.5 * car.width, 0.0)
+        return math.hypot(dx, dy)
+
+    nearest = min(known, key=gap)
+    way = -1.0 if along[nearest] >= 0.5 * (car.front - car.rear_overhang) else 1.0  # -1: backwards
     fractions = np.arange(CLEAR_STEPS + 1) / CLEAR_STEPS
     poses = np.column_stack(
-        [x - CLEAR_BACK_M * fractions * c, y - CLEAR_BACK_M * fractions * s, np.full(len(fractions), yaw)]
+        [x + way * CLEAR_BACK_M * fractions * c, y + way * CLEAR_BACK_M * fractions * s, np.full(len(fractions), yaw)]
     ).astype(np.float64)
-    car = config.car
-    corners = np.array(
-        [
-            [car.front, 0.5 * car.width],
-            [car.front, -0.5 * car.width],
-            [-car.rear_overhang, 0.5 * car.width],
-            [-car.rear_overhang, -0.5 * car.width],
-        ]
-    )
     end = poses[-1]
-    world = end[:2] + corners @ np.array([[c, s], [-s, c]])
+    body = Footprint.car(car).place(end)
+    world = box_corners(body).reshape(-1, 2)
     arena = now.workspace.arena
     if not (
         (world[:, 0] > arena.xmin).all()
@@ -369,12 +379,16 @@ def _clearing(state: WorkState, now: Scenario, config: PlannerConfig) -> tuple[R
         and (world[:, 1] < arena.ymax).all()
     ):
         return None
+    blocks = np.concatenate([Footprint.square(sizes[b]).place(np.array(state.block_poses[b])) for b in known])
+    if footprints_overlap(body, blocks[:, None, :]).any():
+        return None  # the way out is blocked too: the planner finds another
     times = np.arange(CLEAR_STEPS + 1, dtype=np.float64) * config.dt
+    phase = "backoff" if way < 0 else "approach"
     plan = RobotPlan(
         work.robot,
         times,
         poses,
-        ("backoff",) * CLEAR_STEPS + ("wait",),
+        (phase,) * CLEAR_STEPS + ("wait",),
         (None,) * (CLEAR_STEPS + 1),
         config.phase_limits(),
         car,
