@@ -328,19 +328,22 @@ def _wrap(angle: float) -> float:
 
 
 @njit(cache=True, nogil=True)
-def cusp_fractions(path: NDArray[np.float64]) -> NDArray[np.float64]:
+def cusp_fractions(path: NDArray[np.float64], min_length: float = 0.0) -> NDArray[np.float64]:
     """Where ``path`` changes direction: the fractions of its length (in (0, 1)) at which a segment's sign
-    differs from the last moving segment's before it."""
+    differs from the last moving segment's before it.  Segments shorter than ``min_length`` (units of the radius)
+    set no direction: the words' tolerances leave segments of 1e-15 of either sign, and a stretch of a few
+    millimetres is not a manoeuvre."""
     out = np.empty(4)
     count = 0
     done = 0.0
     sign = 0.0
     for j in range(5):
         length = path[1 + j]
-        if length == 0.0:
+        if abs(length) <= min_length or length == 0.0:
+            done += abs(length)
             continue
         s = 1.0 if length > 0.0 else -1.0
-        if sign != 0.0 and s != sign and done > 0.0:
+        if sign != 0.0 and s != sign:
             out[count] = done / path[6]
             count += 1
         sign = s

@@ -53,6 +53,7 @@ from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 from pushr.search.ecbs import SearchLimit
 
 PER = SAMPLES_PER_STEP
+CUSP_MIN_STEPS = 0.1  # the grid (fraction of a step) a shot's cusps are placed on; shorter segments set no direction
 CACHE_BYTES = 16 << 20  # per planner: the pose caches are emptied when their arrays pass this (100 planners of a
 # CL-CBS benchmark instance stay under 2 GB; the repeats they serve are within one CBS, a few thousand poses)
 INTERIOR = np.arange(1, PER) / PER  # fractions of a step at its interior samples
@@ -439,9 +440,18 @@ class AgentPlanner:
         Each stretch between cusps is cut on its own into steps of at most one primitive's length, so a cusp is
         always a plan state: a step never drives forward and back within itself (which would hide a change of
         direction from the switch penalty and leave a tracker a manoeuvre of a few centimetres inside a step).
-        The cusps are where the path's segments change sign, exactly.
+        The cusps are where the path's segments change sign, rounded to a grid of ``CUSP_MIN_STEPS`` of a step
+        along the path (below).
         """
-        cuts = [0.0, *(float(c) for c in cusp_fractions(path)), 1.0]
+        # Each cusp is taken at the nearest point of a grid of a tenth of a step along the path, where sampling the
+        # curve there put it before the exact cusps: an exact cusp can need one step more for the same stretch (S4.a
+        # with its file's assignment: 27.5 s -> 29.0 s makespan), a step may carry up to half a grid cell (1 cm) of
+        # the other direction.  A segment shorter than a grid cell sets no direction (the words leave segments of
+        # 1e-15 of either sign).
+        radius = length / float(path[6]) if path[6] > 0 else 1.0
+        m = max(8, math.ceil(length / (CUSP_MIN_STEPS * self.step)))
+        exact = cusp_fractions(path, CUSP_MIN_STEPS * self.step / radius)
+        cuts = [0.0, *sorted({round(float(c) * m) / m for c in exact} - {0.0, 1.0}), 1.0]
         rows = []
         sub = np.arange(1, PER + 1) / PER
         for a, b in zip(cuts[:-1], cuts[1:], strict=True):
