@@ -23,6 +23,7 @@ from shapely.geometry import Point, Polygon
 
 from pushr.models.clcbs_io import load_clcbs_instance, parse_clcbs_config
 from pushr.models.footprint import Footprint, box_corners, footprints_hit_discs, footprints_overlap
+from pushr.planning.batches import plan_in_batches
 from pushr.planning.check import check_plan
 from pushr.planning.constraints import ConstraintSet, moving, static
 from pushr.planning.navigation import clcbs_statistics, plan_navigation, planner_config, schedule_document
@@ -220,6 +221,32 @@ def test_a_batch_that_cannot_plan_alone_is_merged_and_searched_jointly(tmp_path:
     settings_ = replace(planner_config(config), max_expansions=300)  # agent1's hopeless search gives up sooner
     result, guarantee, mode = plan_navigation(scenario, settings_, 60.0, "batched", 1)
     assert mode == "batched+joint-repair" and guarantee.complete and guarantee.suboptimality is None
+    assert check_plan(plan_from_result(result).to_dict()) == []
+    stats = clcbs_statistics(result, config)
+    assert _independent_check(tmp_path, inst, cfg, schedule_document(result, stats)) == "passes"
+
+
+def test_the_last_arrival_is_brought_forward_once_every_robot_is_planned(tmp_path: Path) -> None:
+    """A wall with two gaps: agent1 starts in the near one.  Planned first, agent0 keeps out of agent1 parked at its
+    start and goes round through the far gap; agent1 then leaves at once.  The refinement plans agent0 again out
+    of agent1's trajectory: through the near gap, arriving 3 steps earlier (19 -> 16), and still collision-free."""
+    wall = [[20, y] for y in [*range(0, 8), *range(13, 16)]]
+    instance = {
+        "map": {"dimensions": [40, 22], "obstacles": wall},
+        "agents": [
+            {"name": "agent0", "start": [3, 10, 0], "goal": [36, 10, 0]},
+            {"name": "agent1", "start": [20, 10, 0], "goal": [30, 3, 0]},
+        ],
+    }
+    inst, cfg = _files(tmp_path, instance)
+    config = parse_clcbs_config(cfg.read_text())
+    scenario = load_clcbs_instance(str(inst), config)
+    settings_ = planner_config(config)
+    batched, _ = plan_in_batches(scenario, {}, settings_, 60.0, 1)
+    assert batched.trajectories["agent0"].finish == 19 and batched.makespan_steps == 19
+    result, _, mode = plan_navigation(scenario, settings_, 60.0, "batched", 1)
+    assert mode == "batched" and result.refined == 1 and result.makespan_steps == 16
+    assert result.trajectories["agent1"].finish == batched.trajectories["agent1"].finish
     assert check_plan(plan_from_result(result).to_dict()) == []
     stats = clcbs_statistics(result, config)
     assert _independent_check(tmp_path, inst, cfg, schedule_document(result, stats)) == "passes"

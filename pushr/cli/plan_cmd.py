@@ -219,6 +219,7 @@ def cmd_plan_clcbs(args: argparse.Namespace) -> int:
         "suboptimality_bound": guarantee.suboptimality,
         "high_level_expanded": result.high_level_expanded,
         "low_level_expanded": result.low_level_expanded,
+        "refined": result.refined,
         "kernel_load_s": kernel_load_s,
         "outputs": outputs,
     }

@@ -12,6 +12,12 @@ parking the robots not planned yet at their starts for good is too strict where 
 other's way: S4.a in batches of two finds no plan (car1's push passes a later robot's start).  So only navigation
 plans in batches (``pushr plan INSTANCE --clcbs-config``); pushing plans jointly.
 
+:func:`refine_last_arrivals` then brings the last arrival forward where it can (anytime, within a time budget):
+a robot planned in an early batch kept out of the later robots' starts for good, and one planned late waited for
+robots that have long arrived by the time it leaves; with every robot planned, the latest-arriving one is planned
+again alone, keeping out of all the others' final trajectories, and its new trajectory is kept when it arrives
+earlier -- then the next latest, and so on.
+
 Collision-free by construction: pairs within a batch are CBS's; a later robot keeps out of an earlier one at
 every sample of the earlier's occupancy (the samples the conflict test uses, the same footprints), and an
 earlier robot out of a later one until that one moves.  Blocks of other robots are resting obstacles at their
@@ -35,6 +41,9 @@ from pushr.planning.model import BlockGeometry, PlannerConfig, block_geometry
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 
 DEFAULT_BATCH = 10  # robots per batch (CL-CBS's default)
+REFINE_WEIGHT = 1.0  # the refinement's low-level heuristic weight: the batches' 2.0 finds long paths fast, and a
+# robot's long path is what makes it the last to arrive (30-agent instances: 10-18 % shorter makespans with 1.0,
+# none shorter at the batches' own weight)
 
 
 def arrival(trajectory: Trajectory) -> int:
@@ -128,3 +137,57 @@ def plan_in_batches(
         "joint",
     )
     return combined, merged
+
+
+def refine_last_arrivals(result: PlanResult, config: PlannerConfig, budget_s: float, deadline: float) -> PlanResult:
+    """``result`` (every robot planned, each trajectory its own work) with its last arrival brought forward where
+    replanning the latest-arriving robot alone, out of every other robot's trajectory, finds an earlier arrival;
+    again for the new latest one, until one cannot be brought forward or ``budget_s`` s (or the monotonic
+    ``deadline``) have passed.  The result's ``refined`` counts the robots brought forward, its runtime includes
+    this.  Collision-free as the batches are: the replanned robot keeps out of every other robot's whole occupancy
+    and rests only where none of them comes later; the others kept out of its old trajectory, which it leaves
+    for one that avoids theirs."""
+    started = time.perf_counter()
+    stop = min(deadline, time.monotonic() + budget_s)
+    scenario = result.scenario
+    blocks = block_geometry(scenario, config.car)
+    trajectories = dict(result.trajectories)
+    high, low, refined = result.high_level_expanded, result.low_level_expanded, 0
+    kept: set[str] = set()  # robots replanned without an earlier arrival
+    refine_config = replace(config, heuristic_weight=REFINE_WEIGHT)
+    while time.monotonic() < stop:
+        latest = max(trajectories.values(), key=lambda t: t.finish)
+        if latest.robot in kept or latest.finish == 0:
+            break
+        fixed = [
+            c for r, t in trajectories.items() if r != latest.robot for c in occupancy_constraints(t, config, blocks)
+        ]
+        robot = next(r for r in scenario.robots if r.id == latest.robot)
+        alone = replace(scenario, robots=(robot,))
+        try:
+            again = plan_scenario(
+                alone, {robot.id: list(result.assignment.get(robot.id, ()))}, refine_config, "joint",
+                stop - time.monotonic(), fixed=fixed,
+            )  # fmt: skip
+        except PlanningFailed:  # out of the budget, or no plan alone: the plan stands as it is
+            break
+        high += again.high_level_expanded
+        low += again.low_level_expanded
+        candidate = again.trajectories[robot.id]
+        if candidate.finish < latest.finish:
+            trajectories[robot.id] = candidate
+            refined += 1
+        else:
+            kept.add(robot.id)
+    if not refined:
+        return replace(result, runtime_s=result.runtime_s + time.perf_counter() - started)
+    length = max(t.length for t in trajectories.values())
+    return replace(
+        result,
+        trajectories={r: t.padded(length) for r, t in trajectories.items()},
+        runtime_s=result.runtime_s + time.perf_counter() - started,
+        cost=float(sum(t.cost for t in trajectories.values())),
+        high_level_expanded=high,
+        low_level_expanded=low,
+        refined=refined,
+    )

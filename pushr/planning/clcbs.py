@@ -188,6 +188,7 @@ class PlanResult:
     high_level_expanded: int
     low_level_expanded: int
     staging: str
+    refined: int = 0  # robots whose arrival a makespan refinement brought forward (pushr.planning.batches)
 
     @property
     def makespan_steps(self) -> int:

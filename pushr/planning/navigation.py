@@ -17,6 +17,7 @@ direction).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,12 +27,13 @@ from pushr.models.clcbs_io import ClcbsConfig
 from pushr.models.curves import robust_curve
 from pushr.models.pose import wrap_angle
 from pushr.models.scenario import Scenario
-from pushr.planning.batches import DEFAULT_BATCH, arrival, plan_in_batches
+from pushr.planning.batches import DEFAULT_BATCH, arrival, plan_in_batches, refine_last_arrivals
 from pushr.planning.clcbs import PlanResult, plan_scenario
 from pushr.planning.model import PlannerConfig
 from pushr.util.strict_yaml import dump_yaml
 
 MODES = ("joint", "batched")
+REFINE_SHARE = 1.0  # the makespan refinement of a batched plan may take this times the batches' planning time
 STEP_TOL = 1e-6  # m: a step this much shorter than a primitive is a partial step
 
 
@@ -85,15 +87,21 @@ def plan_navigation(
     within its limits, its sum of costs within the heuristic weight of the optimum.  ``batched``
     (:func:`plan_in_batches`): ``batch_size`` robots at a time with the earlier ones as moving obstacles,
     batches merged and searched jointly where one fails -- complete as ``joint`` is (the last resort is every
-    robot in one search) but with no bound on the cost once batches are fixed.  The reported mode is
+    robot in one search) but with no bound on the cost once batches are fixed; its last arrivals are then
+    brought forward where they can be (:func:`~pushr.planning.batches.refine_last_arrivals`, the result's
+    ``refined``), for at most ``REFINE_SHARE`` times the batches' planning time.  The reported mode is
     ``joint`` when the robots fit in one batch, ``batched`` when every batch planned alone, and
     ``batched+joint-repair`` when some were merged."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    deadline = time.monotonic() + time_limit
     if mode == "joint" or len(scenario.robots) <= batch_size:
         result = plan_scenario(scenario, {}, config, "joint", time_limit)
         return result, Guarantee(True, config.heuristic_weight * config.high_level_weight), "joint"
     result, merged = plan_in_batches(scenario, {}, config, time_limit, batch_size)
+    # The last arrival brought forward, for at most as long again as the batches took (anytime: what it finds
+    # by then is kept).
+    result = refine_last_arrivals(result, config, REFINE_SHARE * result.runtime_s, deadline)
     return result, Guarantee(True, None), "batched+joint-repair" if merged else "batched"
 
 
