@@ -64,6 +64,7 @@ def run_pushr(instance: Path, config: Path, car: Any, time_limit: float) -> dict
         "solved": True,
         **{k: summary[k] for k in ("runtime_s", "makespan", "flowtime", "cost", "mode")},
         "kernel_load_s": summary.get("kernel_load_s"),  # before the planning clock: reported, not in runtime_s
+        "refined": summary.get("refined"),  # robots the makespan refinement brought forward
         "violations": dict(Counter(v["kind"] for v in found)),
         "first_violation": found[0]["message"] if found else "",
         "plan_check_valid": verdict["valid"],
