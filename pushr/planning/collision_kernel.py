@@ -54,6 +54,39 @@ def _footprint_hits_row(
     return False
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _cell(coordinate: float, cell: float) -> int:
+    """The (offset, non-negative) index of the cell of side ``cell`` (m) holding ``coordinate`` (m)."""
+    return int(math.floor(coordinate / cell)) + CELL_OFFSET
+
+
+@njit(cache=True, nogil=True)
+def _hits_a_sample_row(
+    footprints: NDArray[np.float64],
+    e: int,
+    qe: int,
+    reach: float,
+    boxes: NDArray[np.float64],
+    radii: NDArray[np.float64],
+    single_key: NDArray[np.int64],
+    single_rows: NDArray[np.int64],
+    cell: float,
+    reach_cells: int,
+) -> bool:
+    """Whether footprint ``e`` overlaps a one-sample row of its own sample ``qe`` in the cells around its own."""
+    cx, cy = _cell(footprints[e, 0, 0], cell), _cell(footprints[e, 0, 1], cell)
+    for dx in range(-reach_cells, reach_cells + 1):
+        for dy in range(-reach_cells, reach_cells + 1):
+            key = (qe * CELL_SPAN + cx + dx) * CELL_SPAN + cy + dy
+            k = np.searchsorted(single_key, key)
+            while k < len(single_key) and single_key[k] == key:
+                r = single_rows[k]
+                if _footprint_hits_row(footprints, e, boxes, r, reach, radii[r]):
+                    return True
+                k += 1
+    return False
+
+
 @njit(cache=True, nogil=True)
 def violated_rows(
     footprints: NDArray[np.float64],
@@ -76,7 +109,6 @@ def violated_rows(
     ``single_key``/``single_rows``: the one-sample rows sorted by their (sample, cell) key; ``window_rows``: the
     others; ``delivered_rows``: rows a delivered block overlaps (violated by any footprint inside their window);
     ``reach_cells``: how many cells around a footprint's own may hold a row it overlaps."""
-    n_single = len(single_key)
     for e in range(footprints.shape[0]):
         qe = q[e]
         hit = False
@@ -84,23 +116,8 @@ def violated_rows(
             if q_from[r] <= qe <= q_to[r]:
                 hit = True
                 break
-        if not hit and n_single:
-            cx = np.int64(math.floor(footprints[e, 0, 0] / cell)) + CELL_OFFSET
-            cy = np.int64(math.floor(footprints[e, 0, 1] / cell)) + CELL_OFFSET
-            for dx in range(-reach_cells, reach_cells + 1):
-                for dy in range(-reach_cells, reach_cells + 1):
-                    key = (qe * CELL_SPAN + cx + dx) * CELL_SPAN + cy + dy
-                    k = np.searchsorted(single_key, key)
-                    while k < n_single and single_key[k] == key:
-                        r = single_rows[k]
-                        if _footprint_hits_row(footprints, e, boxes, r, reach, radii[r]):
-                            hit = True
-                            break
-                        k += 1
-                    if hit:
-                        break
-                if hit:
-                    break
+        if not hit and len(single_key):
+            hit = _hits_a_sample_row(footprints, e, qe, reach, boxes, radii, single_key, single_rows, cell, reach_cells)
         if not hit:
             for r in window_rows:
                 if q_from[r] <= qe <= q_to[r] and _footprint_hits_row(footprints, e, boxes, r, reach, radii[r]):
@@ -124,38 +141,34 @@ def overlapping_rows(
     """Every (footprint, row) pair that overlaps whatever the time -- rows found by cell alone (``cell_key``,
     every row's time-free key, sorted; ``by_cell`` the rows in that order) -- and every footprint paired with each
     of ``delivered_rows``: ``(footprint indices, row indices)``."""
-    n = len(cell_key)
-    size = 64
-    e_out = np.empty(size, dtype=np.int64)
-    r_out = np.empty(size, dtype=np.int64)
+    pairs = np.empty((64, 2), dtype=np.int64)
     count = 0
     for e in range(footprints.shape[0]):
-        cx = np.int64(math.floor(footprints[e, 0, 0] / cell)) + CELL_OFFSET
-        cy = np.int64(math.floor(footprints[e, 0, 1] / cell)) + CELL_OFFSET
+        cx, cy = _cell(footprints[e, 0, 0], cell), _cell(footprints[e, 0, 1], cell)
         for dx in range(-reach_cells, reach_cells + 1):
             for dy in range(-reach_cells, reach_cells + 1):
                 key = (cx + dx) * CELL_SPAN + cy + dy
                 k = np.searchsorted(cell_key, key)
-                while k < n and cell_key[k] == key:
+                while k < len(cell_key) and cell_key[k] == key:
                     r = by_cell[k]
                     if _footprint_hits_row(footprints, e, boxes, r, reach, radii[r]):
-                        if count == size:
-                            size *= 2
-                            e_out = np.concatenate((e_out, np.empty(size - count, dtype=np.int64)))
-                            r_out = np.concatenate((r_out, np.empty(size - count, dtype=np.int64)))
-                        e_out[count] = e
-                        r_out[count] = r
-                        count += 1
+                        pairs, count = _append(pairs, count, e, r)
                     k += 1
         for r in delivered_rows:
-            if count == size:
-                size *= 2
-                e_out = np.concatenate((e_out, np.empty(size - count, dtype=np.int64)))
-                r_out = np.concatenate((r_out, np.empty(size - count, dtype=np.int64)))
-            e_out[count] = e
-            r_out[count] = r
-            count += 1
-    return e_out[:count], r_out[:count]
+            pairs, count = _append(pairs, count, e, r)
+    return pairs[:count, 0].copy(), pairs[:count, 1].copy()
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _append(pairs: NDArray[np.int64], count: int, e: int, r: int) -> tuple[NDArray[np.int64], int]:
+    """``pairs`` ``(capacity, 2)`` with (e, r) in row ``count`` (doubled when full), and the new count."""
+    if count == len(pairs):
+        grown = np.empty((2 * len(pairs), 2), dtype=np.int64)
+        grown[:count] = pairs
+        pairs = grown
+    pairs[count, 0] = e
+    pairs[count, 1] = r
+    return pairs, count + 1
 
 
 @njit(cache=True, nogil=True)
