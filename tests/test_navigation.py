@@ -23,7 +23,7 @@ from shapely.geometry import Point, Polygon
 
 from pushr.models.clcbs_io import load_clcbs_instance, parse_clcbs_config
 from pushr.models.footprint import Footprint, box_corners, footprints_hit_discs, footprints_overlap
-from pushr.planning.batches import plan_in_batches
+from pushr.planning.batches import plan_in_batches, refine_last_arrivals
 from pushr.planning.check import check_plan
 from pushr.planning.constraints import ConstraintSet, moving, static
 from pushr.planning.navigation import clcbs_statistics, plan_navigation, planner_config, schedule_document
@@ -250,6 +250,33 @@ def test_the_last_arrival_is_brought_forward_once_every_robot_is_planned(tmp_pat
     assert check_plan(plan_from_result(result).to_dict()) == []
     stats = clcbs_statistics(result, config)
     assert _independent_check(tmp_path, inst, cfg, schedule_document(result, stats)) == "passes"
+
+
+def test_a_refinement_that_keeps_the_cost_takes_no_dearer_arrival(tmp_path: Path) -> None:
+    """The joint mode's refinement (``keep_cost``) on the wall with two gaps: agent0's way through the near gap is
+    both earlier and cheaper than its way round, so it is taken; against a trajectory that claims to cost nothing,
+    the same earlier arrival is dearer and refused (the sum of costs, which the joint bound is on, never rises)."""
+    wall = [[20, y] for y in [*range(0, 8), *range(13, 16)]]
+    instance = {
+        "map": {"dimensions": [40, 22], "obstacles": wall},
+        "agents": [
+            {"name": "agent0", "start": [3, 10, 0], "goal": [36, 10, 0]},
+            {"name": "agent1", "start": [20, 10, 0], "goal": [30, 3, 0]},
+        ],
+    }
+    inst, cfg = _files(tmp_path, instance)
+    config = parse_clcbs_config(cfg.read_text())
+    scenario = load_clcbs_instance(str(inst), config)
+    settings_ = planner_config(config)
+    batched, _ = plan_in_batches(scenario, {}, settings_, 60.0, 1)
+    deadline = math.inf
+    kept = refine_last_arrivals(batched, settings_, 60.0, deadline, keep_cost=True)
+    assert kept.refined == 1 and kept.makespan_steps == 16 and kept.cost < batched.cost
+    old = batched.trajectories["agent0"]
+    free = replace(batched, trajectories={**batched.trajectories, "agent0": replace(old, cost=0.0)})
+    refused = refine_last_arrivals(free, settings_, 60.0, deadline, keep_cost=True)
+    assert refused.refined == 0 and refused.trajectories["agent0"].finish == 19
+    assert refine_last_arrivals(free, settings_, 60.0, deadline).refined == 1  # without it: taken
 
 
 def test_plan_check_catches_a_missed_goal_and_a_disc_crossed(tmp_path: Path) -> None:

@@ -41,9 +41,10 @@ from pushr.planning.model import BlockGeometry, PlannerConfig, block_geometry
 from pushr.planning.trajectory import SAMPLES_PER_STEP, Trajectory
 
 DEFAULT_BATCH = 10  # robots per batch (CL-CBS's default)
-REFINE_WEIGHT = 1.0  # the refinement's low-level heuristic weight: the batches' 2.0 finds long paths fast, and a
-# robot's long path is what makes it the last to arrive (30-agent instances: 10-18 % shorter makespans with 1.0,
-# none shorter at the batches' own weight)
+REFINE_WEIGHT = 1.2  # the refinement's low-level heuristic weight: the batches' 2.0 finds long paths fast, and a
+# robot's long path is what makes it the last to arrive (30-agent instances: none shorter at the batches' own
+# weight; 1.2 against 1.0 on the 17 solved 100 m instances: makespans over C++'s by 5 % 0 against 1, the
+# runtime 15.3 s against 18.5 s in all -- 1.0's searches are slower and run out of the budget sooner)
 
 
 def arrival(trajectory: Trajectory) -> int:
@@ -139,21 +140,25 @@ def plan_in_batches(
     return combined, merged
 
 
-def refine_last_arrivals(result: PlanResult, config: PlannerConfig, budget_s: float, deadline: float) -> PlanResult:
+def refine_last_arrivals(
+    result: PlanResult, config: PlannerConfig, budget_s: float, deadline: float, keep_cost: bool = False
+) -> PlanResult:
     """``result`` (every robot planned, each trajectory its own work) with its last arrival brought forward where
     replanning the latest-arriving robot alone, out of every other robot's trajectory, finds an earlier arrival;
     again for the new latest one, until one cannot be brought forward or ``budget_s`` s (or the monotonic
-    ``deadline``) have passed.  The result's ``refined`` counts the robots brought forward, its runtime includes
-    this.  Collision-free as the batches are: the replanned robot keeps out of every other robot's whole occupancy
-    and rests only where none of them comes later; the others kept out of its old trajectory, which it leaves
-    for one that avoids theirs."""
+    ``deadline``) have passed.  A robot brought forward is not tried again until another one has moved (its
+    search would find the same).  ``keep_cost``: an earlier arrival is taken only where it costs no more than the
+    trajectory it replaces, so the sum of costs (and a joint search's bound on it) holds.  The result's
+    ``refined`` counts the robots brought forward, its runtime includes this.  Collision-free as the batches are:
+    the replanned robot keeps out of every other robot's whole occupancy and rests only where none of them comes
+    later; the others kept out of its old trajectory, which it leaves for one that avoids theirs."""
     started = time.perf_counter()
     stop = min(deadline, time.monotonic() + budget_s)
     scenario = result.scenario
     blocks = block_geometry(scenario, config.car)
     trajectories = dict(result.trajectories)
     high, low, refined = result.high_level_expanded, result.low_level_expanded, 0
-    kept: set[str] = set()  # robots replanned without an earlier arrival
+    kept: set[str] = set()  # robots that cannot come forward while the others stay as they are
     refine_config = replace(config, heuristic_weight=REFINE_WEIGHT)
     while time.monotonic() < stop:
         latest = max(trajectories.values(), key=lambda t: t.finish)
@@ -166,7 +171,8 @@ def refine_last_arrivals(result: PlanResult, config: PlannerConfig, budget_s: fl
         alone = replace(scenario, robots=(robot,))
         try:
             again = plan_scenario(
-                alone, {robot.id: list(result.assignment.get(robot.id, ()))}, refine_config, "joint",
+                alone, {robot.id: list(result.assignment.get(robot.id, ()))},
+                replace(refine_config, max_steps=latest.finish - 1), "joint",
                 stop - time.monotonic(), fixed=fixed,
             )  # fmt: skip
         except PlanningFailed:  # out of the budget, or no plan alone: the plan stands as it is
@@ -174,9 +180,12 @@ def refine_last_arrivals(result: PlanResult, config: PlannerConfig, budget_s: fl
         high += again.high_level_expanded
         low += again.low_level_expanded
         candidate = again.trajectories[robot.id]
-        if candidate.finish < latest.finish:
+        if candidate.finish < latest.finish and (not keep_cost or candidate.cost <= latest.cost):
             trajectories[robot.id] = candidate
             refined += 1
+            # Its search was against the others as they are now, so it stays as it is until one of them moves;
+            # the others may now come forward where it was in their way.
+            kept = {robot.id}
         else:
             kept.add(robot.id)
     if not refined:

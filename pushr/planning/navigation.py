@@ -33,7 +33,7 @@ from pushr.planning.model import PlannerConfig
 from pushr.util.strict_yaml import dump_yaml
 
 MODES = ("joint", "batched")
-REFINE_SHARE = 1.0  # the makespan refinement of a batched plan may take this times the batches' planning time
+REFINE_SHARE = 1.0  # the makespan refinement of a plan may take this times its planning time
 STEP_TOL = 1e-6  # m: a step this much shorter than a primitive is a partial step
 
 
@@ -89,7 +89,8 @@ def plan_navigation(
     batches merged and searched jointly where one fails -- complete as ``joint`` is (the last resort is every
     robot in one search) but with no bound on the cost once batches are fixed; its last arrivals are then
     brought forward where they can be (:func:`~pushr.planning.batches.refine_last_arrivals`, the result's
-    ``refined``), for at most ``REFINE_SHARE`` times the batches' planning time.  The reported mode is
+    ``refined``), for at most ``REFINE_SHARE`` times the batches' planning time; ``joint`` plans are refined the
+    same way but only with arrivals that cost no more, which keeps their bound.  The reported mode is
     ``joint`` when the robots fit in one batch, ``batched`` when every batch planned alone, and
     ``batched+joint-repair`` when some were merged."""
     if mode not in MODES:
@@ -97,6 +98,8 @@ def plan_navigation(
     deadline = time.monotonic() + time_limit
     if mode == "joint" or len(scenario.robots) <= batch_size:
         result = plan_scenario(scenario, {}, config, "joint", time_limit)
+        # the bound is on the sum of costs: an earlier arrival is taken only where it costs no more
+        result = refine_last_arrivals(result, config, REFINE_SHARE * result.runtime_s, deadline, keep_cost=True)
         return result, Guarantee(True, config.heuristic_weight * config.high_level_weight), "joint"
     result, merged = plan_in_batches(scenario, {}, config, time_limit, batch_size)
     # The last arrival brought forward, for at most as long again as the batches took (anytime: what it finds
