@@ -12,7 +12,7 @@ from pushr.control.factory import CONTROLLERS, make_controller, parse_controller
 from pushr.control.reference import Reference
 from pushr.planning.plan import RobotPlan
 from pushr.util.errors import FieldError
-from tests.control_helpers import CAR, closed_loop, plan_from_arcs
+from tests.control_helpers import CAR, LIMITS, closed_loop, plan_from_arcs
 
 NAMES = list(CONTROLLERS)
 
@@ -96,3 +96,33 @@ def test_options_are_read_from_each_controllers_params_dataclass() -> None:
     check_options("sampling", {"push_steer": 2.0})  # the car's bound needs the plan: checked when built
     with pytest.raises(FieldError, match="^--option: 'mu' is not an option of controller 'sampling'"):
         check_options("sampling", {"mu": 0.3}, "--option")
+
+
+def _reverse_first(back: float) -> RobotPlan:
+    """Back straight ``back`` m from the origin, then forward 0.4 m, then wait: a plan's cusp ``back`` m in."""
+    x = [0.0, -back, 0.2 - back, 0.4 - back, 0.4 - back]
+    return RobotPlan(
+        "car1",
+        np.arange(5) * 0.5,
+        np.array([[xi, 0.0, 0.0] for xi in x]),
+        ("approach", "approach", "approach", "wait", "wait"),
+        (None,) * 5,
+        LIMITS,
+        CAR,
+    )
+
+
+@pytest.mark.parametrize(("back", "stretch", "direction"), [(0.03, 1, 1), (0.049, 1, 1), (0.1, 0, -1)])
+def test_a_stretch_shorter_than_5_cm_is_not_driven(back: float, stretch: int, direction: int) -> None:
+    """A 3 cm (and a 4.9 cm) reverse before the cusp counts as reached from its start: the stretch after it is the
+    reference and the sampling MPC drives forward at once, with a robot 0.45 m behind it (inside its 0.6 m
+    collision distance).  A 10 cm one is driven, backwards."""
+    plan = _reverse_first(back)
+    reference = Reference(plan)
+    assert reference.stretch_of(0.0) == stretch
+    s, _ = reference.project(np.array([0.0, 0.0]), 0.0, back=0.5, ahead=1.0)
+    assert reference.direction_at_s(float(s)) == direction
+    controller = make_controller("sampling", plan, None, None)
+    behind = np.array([[-0.45, 0.0, 0.0]])
+    command = controller(Observation(0.0, np.zeros(3), 0.0, behind, np.zeros((1, 2))))
+    assert np.sign(command.v) == direction

@@ -36,6 +36,9 @@ EXTEND_POINTS = 10  # points per extension
 LIMIT_LOOKAHEAD = 0.1  # m: see Reference.steer_limit
 CUSP_TOL = 0.05  # m: a projection hint this close before a cusp counts as having reached it ...
 CUSP_TOL_FRACTION = 0.2  # ... or this fraction of its stretch, if less: short manoeuvres are driven to their end
+SHORT_STRETCH_M = 0.05  # m: a stretch shorter than this is not driven at all (counts as reached from its start):
+# its cusp is within the trackers' error, and driving a few centimetres back towards a robot standing behind is
+# what the sampling MPC's collision term refuses (two cars back to back in an aisle stood for good; docs/mpc.md)
 
 
 @dataclass(frozen=True)
@@ -209,7 +212,8 @@ class Reference:
         that crosses itself is not confused), and only the cusp-free stretch ``s_hint`` is on: a reversing
         manoeuvre retraces its own path, so points near a cusp would otherwise project onto the stretch after
         it (the robot would seem far ahead, or behind) and a tracker would stall there.  A hint within
-        ``CUSP_TOL`` before a cusp (or on it) counts as past it: the robot has arrived there, and from then on
+        ``CUSP_TOL`` before a cusp (or on it; within a fifth of a short stretch, anywhere on a stretch shorter than
+        ``SHORT_STRETCH_M``) counts as past it: the robot has arrived there, and from then on
         the stretch after the cusp is the reference.  The nearest dense point of the window is found, then the
         point is projected onto the segments before and after it and the nearer projection wins
         (:func:`pushr.control.projection_kernel.project_points`, compiled: this runs for every rollout point
@@ -247,7 +251,9 @@ class Reference:
         c = int(np.searchsorted(self.cusp_s, s, side="right"))
         if c < len(self.cusp_s):
             begin = self.cusp_s[c - 1] if c > 0 else 0.0
-            if self.cusp_s[c] - s < min(CUSP_TOL, CUSP_TOL_FRACTION * (self.cusp_s[c] - begin)):
+            length = self.cusp_s[c] - begin
+            tol = length + 1e-9 if length < SHORT_STRETCH_M else min(CUSP_TOL, CUSP_TOL_FRACTION * length)
+            if self.cusp_s[c] - s < tol:
                 c += 1
         return c
 
