@@ -226,10 +226,9 @@ def test_a_batch_that_cannot_plan_alone_is_merged_and_searched_jointly(tmp_path:
     assert _independent_check(tmp_path, inst, cfg, schedule_document(result, stats)) == "passes"
 
 
-def test_the_last_arrival_is_brought_forward_once_every_robot_is_planned(tmp_path: Path) -> None:
-    """A wall with two gaps: agent1 starts in the near one.  Planned first, agent0 keeps out of agent1 parked at its
-    start and goes round through the far gap; agent1 then leaves at once.  The refinement plans agent0 again out
-    of agent1's trajectory: through the near gap, arriving 3 steps earlier (19 -> 16), and still collision-free."""
+def _two_gaps(tmp_path: Path) -> tuple[Path, Path, Any, Any, Any]:
+    """A wall with two gaps, agent1 starting in the near one: (instance file, config file, CL-CBS config,
+    scenario, planner settings)."""
     wall = [[20, y] for y in [*range(0, 8), *range(13, 16)]]
     instance = {
         "map": {"dimensions": [40, 22], "obstacles": wall},
@@ -242,6 +241,14 @@ def test_the_last_arrival_is_brought_forward_once_every_robot_is_planned(tmp_pat
     config = parse_clcbs_config(cfg.read_text())
     scenario = load_clcbs_instance(str(inst), config)
     settings_ = planner_config(config)
+    return inst, cfg, config, scenario, settings_
+
+
+def test_the_last_arrival_is_brought_forward_once_every_robot_is_planned(tmp_path: Path) -> None:
+    """A wall with two gaps: agent1 starts in the near one.  Planned first, agent0 keeps out of agent1 parked at its
+    start and goes round through the far gap; agent1 then leaves at once.  The refinement plans agent0 again out
+    of agent1's trajectory: through the near gap, arriving 3 steps earlier (19 -> 16), and still collision-free."""
+    inst, cfg, config, scenario, settings_ = _two_gaps(tmp_path)
     batched, _ = plan_in_batches(scenario, {}, settings_, 60.0, 1)
     assert batched.trajectories["agent0"].finish == 19 and batched.makespan_steps == 19
     result, _, mode = plan_navigation(scenario, settings_, 60.0, "batched", 1)
@@ -256,18 +263,7 @@ def test_a_refinement_that_keeps_the_cost_takes_no_dearer_arrival(tmp_path: Path
     """The joint mode's refinement (``keep_cost``) on the wall with two gaps: agent0's way through the near gap is
     both earlier and cheaper than its way round, so it is taken; against a trajectory that claims to cost nothing,
     the same earlier arrival is dearer and refused (the sum of costs, which the joint bound is on, never rises)."""
-    wall = [[20, y] for y in [*range(0, 8), *range(13, 16)]]
-    instance = {
-        "map": {"dimensions": [40, 22], "obstacles": wall},
-        "agents": [
-            {"name": "agent0", "start": [3, 10, 0], "goal": [36, 10, 0]},
-            {"name": "agent1", "start": [20, 10, 0], "goal": [30, 3, 0]},
-        ],
-    }
-    inst, cfg = _files(tmp_path, instance)
-    config = parse_clcbs_config(cfg.read_text())
-    scenario = load_clcbs_instance(str(inst), config)
-    settings_ = planner_config(config)
+    _, _, _, scenario, settings_ = _two_gaps(tmp_path)
     batched, _ = plan_in_batches(scenario, {}, settings_, 60.0, 1)
     deadline = math.inf
     kept = refine_last_arrivals(batched, settings_, 60.0, deadline, keep_cost=True)
