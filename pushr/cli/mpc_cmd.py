@@ -153,6 +153,12 @@ def register(groups: Any) -> None:
     )
     b.add_argument("--controllers", default=DEFAULT_BENCH, metavar="LIST", help=f"(default {DEFAULT_BENCH})")
     b.add_argument("--duration", type=finite_float, default=4.0, metavar="S", help="seconds of calls at 50 Hz (4)")
+    b.add_argument(
+        "--solvers",
+        metavar="LIST",
+        help="comma-separated NLP solvers for the NMPCs (ipopt, sqp, sqp-rti): one row each, with the command's "
+        "difference from IPOPT's on the same calls (default: each controller's own solver, IPOPT)",
+    )
     add_json_flag(b)
     b.set_defaults(handler=cmd_bench)
 
@@ -434,18 +440,33 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from experiments.studies.bench import bench_controllers
     from pushr.control.factory import parse_controller_list
 
+    from pushr.control.nmpc import SOLVERS
+
     names = parse_controller_list(args.controllers)
     if args.duration <= 0:
         raise FieldError("--duration", f"must be > 0 s, got {args.duration:g}")
-    rows = bench_controllers(names, args.duration)
+    solvers = [x.strip() for x in args.solvers.split(",")] if args.solvers else []
+    for solver in solvers:
+        if solver not in SOLVERS:
+            raise FieldError("--solvers", f"unknown solver {solver!r}; choose from {', '.join(SOLVERS)}")
+    rows = bench_controllers(names, args.duration, solvers=solvers)
     if args.json:
         print_json(rows)
         return 0
     print(f"solve time per call, 4 robots with 3 neighbours each, {args.duration:g} s at 50 Hz")
-    print(f"{'controller':<10} {'median':>9} {'p95':>9} {'max':>9} {'warm-up':>9}")
+    extra = f" {'dv med':>8} {'dv p95':>8} {'dsteer med':>10} {'p95':>8}" if solvers else ""
+    print(f"{'controller':<22} {'median':>9} {'p95':>9} {'max':>9} {'warm-up':>9}{extra}")
     for r in rows:
+        label = r["controller"] + (f" ({r['solver']})" if "solver" in r else "")
+        accuracy = ""
+        if "solver" in r:
+            accuracy = (
+                f" {r['dv_median']:8.4f} {r['dv_p95']:8.4f} {r['dsteer_median']:10.4f} {r['dsteer_p95']:8.4f}"
+            )
         print(
-            f"{r['controller']:<10} {r['solve_ms_median']:7.3f}ms {r['solve_ms_p95']:7.3f}ms {r['solve_ms_max']:7.2f}ms"
-            f" {r['warmup_ms']:7.0f}ms"
+            f"{label:<22} {r['solve_ms_median']:7.3f}ms {r['solve_ms_p95']:7.3f}ms {r['solve_ms_max']:7.2f}ms"
+            f" {r['warmup_ms']:7.0f}ms{accuracy}"
         )
+    if solvers:
+        print("dv (m/s), dsteer (rad): |command - IPOPT's command| on the same observation, per call")
     return 0

@@ -21,8 +21,12 @@ Formulation (built once per controller, only parameters and bounds change per ca
   ``||c_k - q_jk||^2 >= d_safe^2 - S_jk`` between body centres (unused slots switched off by a 0/1 parameter,
   so the problem structure never changes).
 
-The NLP is an SX graph handed to ``nlpsol("ipopt")`` (no MX / Opti overhead per call), warm-started from the
-previous solution re-sampled at the new time (primal and both multipliers).  The returned command is the first
+The NLP is an SX graph handed to an ``nlpsol`` (no MX / Opti overhead per call), warm-started from the previous
+solution re-sampled at the new time (primal and both multipliers).  ``solver``: ``"ipopt"`` (interior point, the
+reference), ``"sqp"`` (CasADi's ``sqpmethod``, exact Hessian, each QP by its active-set ``qrqp``, iterated to
+convergence: from a warm start it needs 1-3 QPs, 4x faster than IPOPT's barrier on this problem) or
+``"sqp-rti"`` (the same, one QP per call: real-time iteration).  A cold start (the first call, after a failure)
+is always IPOPT's: it is the robust one from a poor guess.  The returned command is the first
 control, clipped to the current limits as a last guard; if IPOPT fails the previous solution's control for
 the current time is used (or a stop), and the failure is reported in :attr:`NonlinearMPC.diagnostics` as a
 ``"fallback: <IPOPT status>"`` (the shell's rule: :mod:`pushr.control.horizon_mpc`; a bug in the problem set-up
@@ -49,6 +53,8 @@ from pushr.planning.plan import RobotPlan
 if TYPE_CHECKING:
     from typing_extensions import Unpack
 
+SOLVERS = ("ipopt", "sqp", "sqp-rti")  # the NLP solvers a formal NMPC offers (module docstring)
+ACTIVE_TOL = 1e-6  # a multiplier smaller than this warm-starts an active-set QP as an inactive constraint
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
 
 
@@ -100,9 +106,10 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
 
     ``plan``: this robot's plan; ``weights``: cost weights (:class:`NMPCWeights`); ``collision``: add the soft
     collision constraints with the other robots (``d_safe`` m between body centres, up to ``max_neighbours``
-    nearest ones); ``integrator``: ``"arc"`` (exact) or ``"rk4"``; ``max_iter``: IPOPT iteration cap per call (an
-    unconverged but feasible iterate is still used, real-time-iteration style); ``ipopt_options``: overrides of
-    the IPOPT options set in ``_build`` (e.g. ``{"tol": 1e-8}``).
+    nearest ones); ``integrator``: ``"arc"`` (exact) or ``"rk4"``; ``solver``: ``"ipopt"``, ``"sqp"`` or
+    ``"sqp-rti"`` (module docstring); ``max_iter``: iteration cap per call (IPOPT's, or the SQP's; an unconverged
+    but feasible iterate is still used); ``ipopt_options``: overrides of the IPOPT options set in ``_build`` (e.g.
+    ``{"tol": 1e-8}``).
     """
 
     name = "nmpc"
@@ -115,11 +122,15 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         *,
         max_iter: int = 40,
         integrator: Literal["arc", "rk4"] = "arc",
+        solver: Literal["ipopt", "sqp", "sqp-rti"] = "ipopt",
         ipopt_options: Mapping[str, Any] | None = None,
         **shell: Unpack[HorizonSettings],
     ) -> None:
         super().__init__(plan, **shell)
+        if solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         self.integrator = integrator
+        self.solver = solver
         self.max_iter = int(max_iter)
         self._build(dict(ipopt_options or {}))
         self.reset()
@@ -207,7 +218,21 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
             "mu_init": 1e-3,
         }
         nlp = {"x": wvec, "p": P, "f": track + input_ + rate + slack, "g": gvec}
-        self._solver = ca.nlpsol("nmpc", "ipopt", nlp, common | {"ipopt": ipopt_warm | ipopt_options})
+        if self.solver == "ipopt":
+            self._solver = ca.nlpsol("nmpc", "ipopt", nlp, common | {"ipopt": ipopt_warm | ipopt_options})
+        else:
+            # Warm-started SQP: from the previous solution (primal and multipliers, re-sampled) the active set
+            # barely changes between calls, which an active-set QP exploits and a barrier method cannot.
+            qp_quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+            sqp = {
+                "qpsol": "qrqp",
+                "qpsol_options": qp_quiet,
+                "max_iter": 1 if self.solver == "sqp-rti" else self.max_iter,
+                "print_header": False,
+                "print_iteration": False,
+                "print_status": False,
+            }
+            self._solver = ca.nlpsol("nmpc_sqp", "sqpmethod", nlp, common | sqp)
         # Without multipliers (first call, after a failure) a warm-start configuration would start from zero
         # duals and a tiny barrier, which IPOPT handles badly: a second instance with the default start is used.
         self._solver_cold = ca.nlpsol("nmpc_cold", "ipopt", nlp, common | {"ipopt": ipopt_common | ipopt_options})
@@ -346,6 +371,12 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         w0 = np.clip(w0, lbx, ubx)
         args: dict[str, Any] = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
         warm = lam_x0 is not None and lam_g0 is not None
+        if warm and self.solver != "ipopt":
+            # An active-set QP reads its first working set off the multipliers' signs: an interior point's tiny
+            # multipliers of inactive bounds (after IPOPT's cold start) would make every bound active (measured:
+            # seconds per call instead of a millisecond).
+            lam_x0 = np.where(np.abs(lam_x0) < ACTIVE_TOL, 0.0, lam_x0)
+            lam_g0 = np.where(np.abs(lam_g0) < ACTIVE_TOL, 0.0, lam_g0)
         if warm:
             args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
         solver = self._solver if warm else self._solver_cold
@@ -354,7 +385,7 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         solve_start = Stopwatch()
         try:
             res = solver(**args)
-        except RuntimeError as exc:  # IPOPT's own failure inside the solve (failed solves are statuses otherwise)
+        except RuntimeError as exc:  # the solver's own failure inside the solve (failed solves are statuses otherwise)
             diag.extra.update(solver_ms=solve_start.ms(), s=s_now, warm_start=warm)
             return None, f"{type(exc).__name__}: {exc}"
         solver_ms = solve_start.ms()
@@ -372,6 +403,7 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
             steer_limit=float(steer_lim[0]),
             neighbours=int(mask.sum()),
             warm_start=warm,
+            nlp_solver=self.solver if warm else "ipopt",
         )
         if not accepted:
             return None, status

@@ -197,11 +197,13 @@ class SamplingOptions:
 @dataclass(frozen=True)
 class NMPCOptions:
     """:class:`~pushr.control.nmpc.NonlinearMPC`'s options: ``collision`` (keep ``d_safe`` m between body
-    centres from the neighbours) and its cost ``weights``."""
+    centres from the neighbours), its cost ``weights`` and the NLP ``solver`` (``ipopt``, the reference; ``sqp``,
+    warm-started SQP with an active-set QP, to convergence; ``sqp-rti``, one QP per call; docs/mpc.md)."""
 
     collision: bool = True
     d_safe: float = option(0.6, gt=0.0, unit="m")
     weights: NMPCWeights = field(default_factory=NMPCWeights)
+    solver: Literal["ipopt", "sqp", "sqp-rti"] = "ipopt"
 
 
 @dataclass(frozen=True)
