@@ -11,8 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.control.base import Observation
+from pushr.control.horizon_kernel import predict_centres, reference_along
 from pushr.control.reference import Reference
-from pushr.models.pose import wrap_angle
 from pushr.planning.plan import RobotPlan
 
 FloatArray = NDArray[np.float64]
@@ -36,16 +36,22 @@ def horizon_reference(
         end = forward_stretch_end(ref, s_now)
         if end is not None and s_now < end:
             s = np.minimum(s, end)
-    poses = ref.pose_at_s(s)
-    ds = np.diff(s)
-    # Driving direction of the path around each interval's midpoint (vectorized Reference.direction_at_s).
-    idx = np.minimum(np.searchsorted(ref.s, 0.5 * (s[:-1] + s[1:]), side="right"), len(ref.directions) - 1)
-    direction = ref.directions[idx].astype(float)
-    v_ref = direction * ds / dt
-    dyaw = wrap_angle(np.diff(poses[:, 2]))
-    moving = ds > 1e-6
-    kappa = np.where(moving, dyaw / np.where(moving, direction * ds, 1.0), 0.0)
-    return poses, v_ref, np.arctan(ref.plan.car.wheelbase * kappa)
+    poses = np.empty((horizon + 1, 3))
+    v_ref, steer_ff = np.empty(horizon), np.empty(horizon)
+    reference_along(
+        s,
+        ref.s,
+        ref.points,
+        ref.headings,
+        ref.directions,
+        ref.length,
+        dt,
+        ref.plan.car.wheelbase,
+        poses,
+        v_ref,
+        steer_ff,
+    )
+    return poses, v_ref, steer_ff
 
 
 def forward_stretch_end(ref: Reference, s_now: float) -> float | None:
@@ -114,11 +120,6 @@ def predict_neighbours(
     if vel.shape[0] != others.shape[0]:
         vel = np.zeros((others.shape[0], 2))
     vel = np.where(np.isfinite(vel), vel, 0.0)
-    centres = others[:, :2] + centre_offset * np.stack([np.cos(others[:, 2]), np.sin(others[:, 2])], -1)
-    dist = np.hypot(*(centres - np.asarray(obs.pose, dtype=float)[:2]).T)  # nearest to the own rear axle
-    valid = np.flatnonzero(np.isfinite(dist))
-    chosen = valid[np.argsort(dist[valid])][:m]
-    steps = dt * np.arange(1, n + 1)
-    pred[:, : len(chosen)] = centres[chosen][None] + steps[:, None, None] * vel[chosen][None]
-    mask[: len(chosen)] = 1.0
+    own = np.asarray(obs.pose, dtype=float)[:2]  # the nearest to the own rear axle
+    predict_centres(np.ascontiguousarray(others), np.ascontiguousarray(vel), own, dt, centre_offset, pred, mask)
     return pred, mask

@@ -44,7 +44,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.control.base import CopyWarmUp, Diagnostics, Observation, Stopwatch
+from pushr.control.casadi_buffer import BufferedFunction
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
+from pushr.control.horizon_kernel import resample_states, resample_steps
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSettings, HorizonSolution
 from pushr.control.params import NMPCWeights
 from pushr.models.pose import wrap_angle, wrap_scalar
@@ -54,7 +56,7 @@ if TYPE_CHECKING:
     from typing_extensions import Unpack
 
 SOLVERS = ("ipopt", "sqp", "sqp-rti")  # the NLP solvers a formal NMPC offers (module docstring)
-ACTIVE_TOL = 1e-6  # a multiplier smaller than this warm-starts an active-set QP as an inactive constraint
+RTI_MAX_VIOLATION = 0.05  # m (rad): the largest constraint violation a real-time iteration's iterate may keep
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
 
 
@@ -96,6 +98,19 @@ def _rk4_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -
         k4 = f(x + h * k3)
         x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
+
+
+def _sqp_options(max_iter: int) -> dict[str, Any]:
+    """``sqpmethod``'s options: exact Hessian, each QP by CasADi's active-set ``qrqp``, quiet, ``max_iter`` QPs."""
+    quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+    return {
+        "qpsol": "qrqp",
+        "qpsol_options": quiet,
+        "max_iter": max_iter,
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+    }
 
 
 # ---- the controller ------------------------------------------------------------------------------------------
@@ -165,36 +180,57 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
 
         g = [X[:, 0] - p_x0]  # equality rows first (x0, then the dynamics per step), then the collision rows
         g_col = []
-        track = input_ = rate = slack = ca.SX(0)
+        # The cost is a sum of squared residuals per term (tracking, input, rate, slack) plus the slacks' linear
+        # penalty: written so, the SQP modes get a Gauss-Newton Hessian (always positive semidefinite).
+        residuals: dict[str, list[ca.SX]] = {"tracking": [], "input": [], "rate": [], "slack": []}
+        slack_linear = ca.SX(0)
         u_last = p_u
         for k in range(n):
             g.append(X[:, k + 1] - self.model(X[:, k], U[:, k]))
             xk = X[:, k + 1]
-            scale = w.terminal if k == n - 1 else 1.0
-            dx, dy = xk[0] - p_ref[0, k], xk[1] - p_ref[1, k]
-            track += scale * (w.position * (dx * dx + dy * dy) + w.heading * 2.0 * (1.0 - ca.cos(xk[2] - p_ref[2, k])))
-            track += w.speed * (U[0, k] - p_ref[3, k]) ** 2
-            input_ += w.steer * (U[1, k] - p_ref[4, k]) ** 2
-            rate += w.rate_v * (U[0, k] - u_last[0]) ** 2 + w.rate_steer * (U[1, k] - u_last[1]) ** 2
+            root = math.sqrt(w.terminal if k == n - 1 else 1.0)
+            # heading: 2 (1 - cos d) = (2 sin(d / 2))^2
+            residuals["tracking"] += [
+                root * math.sqrt(w.position) * (xk[0] - p_ref[0, k]),
+                root * math.sqrt(w.position) * (xk[1] - p_ref[1, k]),
+                root * math.sqrt(w.heading) * 2.0 * ca.sin(0.5 * (xk[2] - p_ref[2, k])),
+                math.sqrt(w.speed) * (U[0, k] - p_ref[3, k]),
+            ]
+            residuals["input"].append(math.sqrt(w.steer) * (U[1, k] - p_ref[4, k]))
+            residuals["rate"] += [
+                math.sqrt(w.rate_v) * (U[0, k] - u_last[0]),
+                math.sqrt(w.rate_steer) * (U[1, k] - u_last[1]),
+            ]
             u_last = U[:, k]
             if m:
                 cx = xk[0] + self.centre_offset * ca.cos(xk[2])
                 cy = xk[1] + self.centre_offset * ca.sin(xk[2])
                 for j in range(m):
                     d2 = (cx - p_obs[2 * j, k]) ** 2 + (cy - p_obs[2 * j + 1, k]) ** 2
-                    g_col.append(p_mask[j] * (d2 - self.d_safe**2) + S[j, k])
-                    slack += w.slack_linear * S[j, k] + w.slack_quadratic * S[j, k] ** 2
-            rows, extra_cost = self._extra_terms(k, xk, U[:, k], p_ref[:, k], p_extra)
+                    # An unused slot's row is 1 + S >= 0, never active: a row 0 + S >= 0 would duplicate the
+                    # bound S >= 0, and an active-set QP stalls on such linearly dependent active rows.
+                    g_col.append(p_mask[j] * (d2 - self.d_safe**2) + (1.0 - p_mask[j]) + S[j, k])
+                    slack_linear += w.slack_linear * S[j, k]
+                    residuals["slack"].append(math.sqrt(w.slack_quadratic) * S[j, k])
+            rows, extra_residuals = self._extra_terms(k, xk, U[:, k], p_ref[:, k], p_extra)
             g_col.extend(rows)  # after step k's collision rows: the rows stay step-major (see _initial_guess)
-            track += extra_cost
+            residuals["tracking"] += extra_residuals
         wvec = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(S))
         gvec = ca.vertcat(*g, *g_col)
         self._nw = int(wvec.shape[0])
         self._nx, self._nu, self._ns = 3 * (n + 1), 2 * n, m * n
         self._n_eq = 3 * (n + 1)
+        # Bounds: states free, speeds up to v_max (the lower speed and the steering bounds are set per call),
+        # slacks >= 0.
+        self._lbx = np.concatenate([np.full(self._nx, -np.inf), np.zeros(self._nu), np.zeros(self._ns)])
+        self._ubx = np.concatenate([np.full(self._nx, np.inf), np.zeros(self._nu), np.full(self._ns, np.inf)])
+        self._ubx[self._nx : self._nx + self._nu : 2] = car.v_max
         self._lbg = np.concatenate([np.zeros(self._n_eq), np.zeros(len(g_col))])
         self._ubg = np.concatenate([np.zeros(self._n_eq), np.full(len(g_col), np.inf)])
-        self._terms = ca.Function("terms", [wvec, P], [track, input_, rate, slack])
+        r = ca.vertcat(*(r for group in residuals.values() for r in group))
+        terms = [ca.sumsqr(ca.vertcat(*group)) if group else ca.SX(0) for group in residuals.values()]
+        terms[3] += slack_linear
+        self._terms = BufferedFunction(ca.Function("terms", [wvec, P], [ca.vertcat(*terms)]))
         common: dict[str, Any] = {"print_time": False, "error_on_fail": False}
         ipopt_common: dict[str, Any] = {
             "print_level": 0,
@@ -217,35 +253,41 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
             "warm_start_mult_bound_push": 1e-6,
             "mu_init": 1e-3,
         }
-        nlp = {"x": wvec, "p": P, "f": track + input_ + rate + slack, "g": gvec}
+        nlp = {"x": wvec, "p": P, "f": ca.sumsqr(r) + slack_linear, "g": gvec}
         if self.solver == "ipopt":
-            self._solver = ca.nlpsol("nmpc", "ipopt", nlp, common | {"ipopt": ipopt_warm | ipopt_options})
+            warm = ca.nlpsol("nmpc", "ipopt", nlp, common | {"ipopt": ipopt_warm | ipopt_options})
+            # Without multipliers (first call, after a failure) a warm-start configuration would start from zero
+            # duals and a tiny barrier, which IPOPT handles badly: a second instance with the default start.
+            cold = ca.nlpsol("nmpc_cold", "ipopt", nlp, common | {"ipopt": ipopt_common | ipopt_options})
         else:
             # Warm-started SQP: from the previous solution (primal and multipliers, re-sampled) the active set
-            # barely changes between calls, which an active-set QP exploits and a barrier method cannot.
-            qp_quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
-            sqp = {
-                "qpsol": "qrqp",
-                "qpsol_options": qp_quiet,
-                "max_iter": 1 if self.solver == "sqp-rti" else self.max_iter,
-                "print_header": False,
-                "print_iteration": False,
-                "print_status": False,
-            }
-            self._solver = ca.nlpsol("nmpc_sqp", "sqpmethod", nlp, common | sqp)
-        # Without multipliers (first call, after a failure) a warm-start configuration would start from zero
-        # duals and a tiny barrier, which IPOPT handles badly: a second instance with the default start is used.
-        self._solver_cold = ca.nlpsol("nmpc_cold", "ipopt", nlp, common | {"ipopt": ipopt_common | ipopt_options})
+            # barely changes between calls, which an active-set QP exploits and a barrier method cannot.  Its
+            # cold start is an SQP too: an interior point's multipliers (tiny but non-zero on inactive bounds,
+            # and from a differently regularized problem) made the next warm-started QPs cycle for seconds.
+            # The Hessian is Gauss-Newton's, 2 J_r' J_r of the residuals (the constraints' curvature left out): the
+            # exact one is indefinite where the motion cone binds (pushing_nmpc), and the QP then stalls.
+            lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", gvec.shape[0])
+            j_r = ca.jacobian(r, wvec)
+            hess = ca.Function("nlp_hess_l", [wvec, P, lam_f, lam_g], [2.0 * lam_f * (j_r.T @ j_r)])
+            warm_iter = 1 if self.solver == "sqp-rti" else self.max_iter
+            warm = ca.nlpsol("nmpc_sqp", "sqpmethod", nlp, common | _sqp_options(warm_iter) | {"hess_lag": hess})
+            cold = ca.nlpsol(
+                "nmpc_sqp_cold", "sqpmethod", nlp, common | _sqp_options(self.max_iter) | {"hess_lag": hess}
+            )
+        self._solver, self._solver_cold = BufferedFunction(warm), BufferedFunction(cold)
 
     # ---- extension points (pushr.control.pushing_nmpc) ------------------------------------------------------------
     def _extra_parameters(self) -> ca.SX:
         """Extra NLP parameters (a column; none here)."""
         return ca.SX(0, 1)
 
-    def _extra_terms(self, k: int, x_next: ca.SX, u: ca.SX, ref: ca.SX, params: ca.SX) -> tuple[list[ca.SX], ca.SX]:
-        """Extra rows ``>= 0`` and cost of step ``k`` (state after the step, its control, its reference column
-        (x, y, yaw, v_ref, steer_ff)); every step must return the same number of rows.  None here."""
-        return [], ca.SX(0)
+    def _extra_terms(
+        self, k: int, x_next: ca.SX, u: ca.SX, ref: ca.SX, params: ca.SX
+    ) -> tuple[list[ca.SX], list[ca.SX]]:
+        """Extra rows ``>= 0`` and cost residuals (the cost is their sum of squares, added to the tracking term)
+        of step ``k`` (state after the step, its control, its reference column (x, y, yaw, v_ref, steer_ff));
+        every step must return the same number of rows.  None here."""
+        return [], []
 
     def _extra_parameter_values(self, obs: Observation, t: float, s_now: float | None = None) -> NDArray[np.float64]:
         """Values of :meth:`_extra_parameters` for the call at time ``t`` (s), the robot ``s_now`` (m) along its
@@ -297,24 +339,26 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         wrong; states are interpolated linearly at the new times, controls, slacks and multipliers are taken
         from the interval that contains each new time.
         """
-        n = self.horizon
+        n, m, nx, nu = self.horizon, self.max_neighbours, self._nx, self._nu
         if self._prev_w is not None and self._prev_t is not None and 0.0 <= t - self._prev_t < n * self.dt:
-            xs, us, ss = self._split(self._prev_w)
-            tau = (t - self._prev_t) / self.dt + np.arange(n + 1)  # new grid in units of old steps
-            grid = np.arange(n + 1)
-            x_new = np.stack([np.interp(tau, grid, xs[:, i]) for i in range(3)], -1)
-            k_old = np.minimum(np.floor(tau[:n] + 1e-9).astype(int), n - 1)
-            w0 = np.concatenate([x_new.ravel(), us[k_old].ravel(), ss[k_old].ravel()])
+            shift = (t - self._prev_t) / self.dt  # the new grid starts this many old steps later
+            prev, w0 = self._prev_w, np.empty(self._nw)
+            resample_states(shift, prev[:nx].reshape(n + 1, 3), w0[:nx].reshape(n + 1, 3))
+            resample_steps(shift, prev[nx : nx + nu].reshape(n, 2), w0[nx : nx + nu].reshape(n, 2))
+            resample_steps(shift, prev[nx + nu :].reshape(n, m), w0[nx + nu :].reshape(n, m))
             lam_x, lam_g = self._prev_lam_x, self._prev_lam_g
-            if lam_x is not None and lam_g is not None:
-                lx = self._split(lam_x)
-                lam_x = np.concatenate([lx[0].ravel(), lx[1][k_old].ravel(), lx[2][k_old].ravel()])
-                # Rows: x0 (3), then per step 3 dynamics rows; collision rows (m per step) follow.
-                eq = lam_g[: self._n_eq].reshape(n + 1, 3)
-                eq_new = np.vstack([eq[:1], eq[1:][k_old]])
-                col = lam_g[self._n_eq :].reshape(n, -1)[k_old]
-                lam_g = np.concatenate([eq_new.ravel(), col.ravel()])
-            return w0, lam_x, lam_g
+            if lam_x is None or lam_g is None:
+                return w0, None, None
+            # The states' bound multipliers stay (they are zero: the states are unbounded); per step the rest.
+            lx = lam_x.copy()
+            resample_steps(shift, lam_x[nx : nx + nu].reshape(n, 2), lx[nx : nx + nu].reshape(n, 2))
+            resample_steps(shift, lam_x[nx + nu :].reshape(n, m), lx[nx + nu :].reshape(n, m))
+            # Rows: x0 (3), then per step 3 dynamics rows; the per-step inequality rows follow.
+            lg = lam_g.copy()
+            eq = self._n_eq
+            resample_steps(shift, lam_g[3:eq].reshape(n, 3), lg[3:eq].reshape(n, 3))
+            resample_steps(shift, lam_g[eq:].reshape(n, -1), lg[eq:].reshape(n, -1))
+            return w0, lx, lg
         xs = ref_poses.copy()
         xs[0] = pose
         xs[:, 2] = pose[2] + np.concatenate([[0.0], np.cumsum(wrap_angle(np.diff(xs[:, 2])))])
@@ -325,7 +369,7 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
     def _shared_in_warm_up(self) -> tuple[object, ...]:
         # The IPOPT solvers: the warm-up's calls run (and so load and set up) these very functions; every call is
         # given its initial guess and multipliers explicitly, so nothing of the warm-up carries over.
-        return (self._solver, self._solver_cold)
+        return (self._solver, self._solver_cold, self._terms)
 
     def _on_failure(self) -> None:
         self._prev_lam_x = self._prev_lam_g = None  # a failed warm start is not repeated: multipliers cold
@@ -359,24 +403,14 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
             [pose, u_prev, ref_par.T.ravel(), obs_pred.ravel(), mask, self._extra_parameter_values(obs, t, s_now)]
         )
 
-        n, m = self.horizon, self.max_neighbours
-        lbx = np.concatenate([np.full(self._nx, -np.inf), np.stack([v_min, -steer_lim], -1).ravel(), np.zeros(n * m)])
-        ubx = np.concatenate(
-            [
-                np.full(self._nx, np.inf),
-                np.stack([np.full(n, self.car.v_max), steer_lim], -1).ravel(),
-                np.full(n * m, np.inf),
-            ]
-        )
+        nx, nu = self._nx, self._nu
+        lbx, ubx = self._lbx, self._ubx  # the constant bounds set in _build; the controls' are this call's
+        lbx[nx : nx + nu : 2] = v_min
+        lbx[nx + 1 : nx + nu : 2] = -steer_lim
+        ubx[nx + 1 : nx + nu : 2] = steer_lim
         w0 = np.clip(w0, lbx, ubx)
         args: dict[str, Any] = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
         warm = lam_x0 is not None and lam_g0 is not None
-        if warm and self.solver != "ipopt":
-            # An active-set QP reads its first working set off the multipliers' signs: an interior point's tiny
-            # multipliers of inactive bounds (after IPOPT's cold start) would make every bound active (measured:
-            # seconds per call instead of a millisecond).
-            lam_x0 = np.where(np.abs(lam_x0) < ACTIVE_TOL, 0.0, lam_x0)
-            lam_g0 = np.where(np.abs(lam_g0) < ACTIVE_TOL, 0.0, lam_g0)
         if warm:
             args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
         solver = self._solver if warm else self._solver_cold
@@ -391,10 +425,13 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         solver_ms = solve_start.ms()
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
-        wv = np.asarray(res["x"]).ravel()
-        gv = np.asarray(res["g"]).ravel()
+        wv, gv = res["x"].copy(), res["g"]
         violation = float(max(np.max(self._lbg - gv, initial=0.0), np.max(gv - self._ubg, initial=0.0)))
-        accepted = bool(np.all(np.isfinite(wv))) and (bool(stats.get("success", False)) or violation < 1e-4)
+        converged = bool(stats.get("success", False)) or violation < 1e-4
+        # A real-time iteration is one QP step by design: its iterate is used, the next call continues from it
+        # (a violation up to RTI_MAX_VIOLATION, the linearization's second-order error; beyond it, diverged).
+        rti_step = self.solver == "sqp-rti" and warm and status == "Maximum_Iterations_Exceeded"
+        accepted = bool(np.all(np.isfinite(wv))) and (converged or (rti_step and violation < RTI_MAX_VIOLATION))
         diag.extra.update(
             iterations=int(stats.get("iter_count", -1)),
             solver_ms=solver_ms,
@@ -403,14 +440,14 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
             steer_limit=float(steer_lim[0]),
             neighbours=int(mask.sum()),
             warm_start=warm,
-            nlp_solver=self.solver if warm else "ipopt",
+            nlp_solver=self.solver,
         )
         if not accepted:
             return None, status
-        terms = [float(v) for v in self._terms(wv, p)]
+        terms = [float(v) for v in self._terms(i0=wv, i1=p)["o0"]]
         xs, us, ss = self._split(wv)
         self._prev_w = wv
-        self._prev_lam_x = np.asarray(res["lam_x"]).ravel()
-        self._prev_lam_g = np.asarray(res["lam_g"]).ravel()
+        self._prev_lam_x = res["lam_x"].copy()
+        self._prev_lam_g = res["lam_g"].copy()
         costs = dict(zip(("tracking", "input", "rate", "slack"), terms, strict=True))
         return HorizonSolution(xs, us, ss, status, costs), status

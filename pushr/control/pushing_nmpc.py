@@ -78,6 +78,9 @@ class PushingNMPC(NonlinearMPC):
         self.half_side, self.c, self.block_distance = self.geometry[None]  # a block the plan does not list
         self.offset_mode = offset
         self.block_weight = float(block_weight)
+        self._step_push = np.array([phase == "push" for phase in plan.phases], dtype=bool)  # per plan step
+        self._push_cache: tuple[tuple[float, float | None], NDArray[np.bool_], tuple[float, float, float]] | None
+        self._push_cache = None  # the latest push_horizon's arguments and result
         super().__init__(plan, **kwargs)
 
     # ---- the NLP's extra parts ----
@@ -91,18 +94,23 @@ class PushingNMPC(NonlinearMPC):
         omega = v * ca.tan(steer) / self.car.wheelbase
         return (v - omega * e, omega * (self.block_distance if d is None else d), omega)
 
-    def _extra_terms(self, k: int, x_next: ca.SX, u: ca.SX, ref: ca.SX, params: ca.SX) -> tuple[list[ca.SX], ca.SX]:
+    def _extra_terms(
+        self, k: int, x_next: ca.SX, u: ca.SX, ref: ca.SX, params: ca.SX
+    ) -> tuple[list[ca.SX], list[ca.SX]]:
         h = self.horizon
         pushing, e, mu = params[k], params[h], params[h + 1]
         a, c, d = params[h + 2], params[h + 3], params[h + 4]
         half_width = 0.5 * self.car.width
         y_lo, y_hi = ca.fmax(-a, -half_width - e), ca.fmin(a, half_width - e)  # the contact segment on the face
         margins = motion_cone_expressions(self.twist(u[0], u[1], e, d), mu, a, c, y_lo, y_hi)
-        rows = [pushing * margins[key] for key in sorted(margins)]
+        # A step that does not push has rows 1 >= 0, never active: rows 0 >= 0 (zero gradient, at their bound)
+        # would make an active-set QP's working set singular.
+        rows = [pushing * margins[key] + (1.0 - pushing) for key in sorted(margins)]
         bx = x_next[0] + d * ca.cos(x_next[2]) - e * ca.sin(x_next[2])
         by = x_next[1] + d * ca.sin(x_next[2]) + e * ca.cos(x_next[2])
         rx, ry = ref[0] + d * ca.cos(ref[2]), ref[1] + d * ca.sin(ref[2])
-        return rows, pushing * self.block_weight * ((bx - rx) ** 2 + (by - ry) ** 2)
+        root = pushing * math.sqrt(self.block_weight)  # pushing is 0 or 1: the cost pushing w |b - b_ref|^2
+        return rows, [root * (bx - rx), root * (by - ry)]
 
     def push_horizon(
         self, t: float, s_now: float | None = None
@@ -110,13 +118,18 @@ class PushingNMPC(NonlinearMPC):
         """Per step of the horizon at time ``t`` (s): whether it pushes (the plan's phase then, and for step 0 also
         where the robot is, ``s_now`` m along its path); and the geometry (a, c, D in m) of the block pushed in this
         horizon (the first push step's; an unlisted block's when none is)."""
+        key = (t, s_now)
+        if self._push_cache is not None and self._push_cache[0] == key:  # _limits and the parameters ask alike
+            return self._push_cache[1].copy(), self._push_cache[2]
         plan = self.plan
         times = t + self.dt * np.arange(self.horizon)
         steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
-        mask = np.array([plan.phases[i] == "push" for i in steps])
+        mask = self._step_push[steps]  # a new array (fancy indexing)
         mask[0] |= self.reference.pushing(t, s_now)
         block = plan.blocks[int(steps[np.argmax(mask)])] if mask.any() else None
-        return mask, self.geometry.get(block, self.geometry[None])
+        geometry = self.geometry.get(block, self.geometry[None])
+        self._push_cache = (key, mask, geometry)
+        return mask.copy(), geometry
 
     def _limits(self, t: float, s_now: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         steer, v_min = super()._limits(t, s_now)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pushr.control.path_kernel import interpolate_poses
 from pushr.control.projection_kernel import project_points
 from pushr.models.curves import curve_poses
 from pushr.models.pose import Pose, wrap_angle
@@ -144,15 +145,10 @@ class Reference:
 
     def pose_at_s(self, s: ArrayLike) -> NDArray[np.float64]:
         """Poses ``(..., 3)`` on the path at along-track positions ``s`` (linear between dense points)."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
-        i = self._index(s)
-        j = np.minimum(i + 1, len(self.s) - 1)
-        span = self.s[j] - self.s[i]
-        f = np.where(span > 1e-12, (s - self.s[i]) / np.where(span > 1e-12, span, 1.0), 0.0)
-        xy = self.points[i] + f[..., None] * (self.points[j] - self.points[i])
-        dyaw = wrap_angle(self.headings[j] - self.headings[i])
-        yaw = wrap_angle(self.headings[i] + f * dyaw)
-        return np.concatenate([xy, yaw[..., None]], axis=-1)
+        query = np.asarray(s, dtype=float)
+        out = np.empty((query.size, 3))
+        interpolate_poses(np.ascontiguousarray(query.ravel()), self.s, self.points, self.headings, self.length, out)
+        return out.reshape(*query.shape, 3)
 
     def pose_at(self, t: ArrayLike) -> NDArray[np.float64]:
         """The planned pose(s) at time(s) ``t``; the exact plan state at state times."""
