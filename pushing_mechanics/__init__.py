@@ -5,11 +5,12 @@ Friction cones, the composite wrench cone, the ellipsoidal limit surface
 turning-radius limit while pushing, the quasistatic sliding model and a
 pybullet check.  Independent of :mod:`pushr` (it must not import it).
 
-The entry point for planners and simulators::
+The entry points for planners and simulators::
 
-    from pushing_mechanics import PusherGeometry, steering_limit
+    from pushing_mechanics import PusherGeometry, speed_aware_limit, steering_limit
     limit = steering_limit(0.25, PusherGeometry(), model="ellipsoid")
     limit.r_min_m, limit.steer_max_rad       # 1.64 m, 0.175 rad for MuSHR
+    fast = speed_aware_limit(0.25, 0.4)      # at 0.4 m/s (block-floor friction 0.3): 1.875 m, 0.153 rad
 
 Names are imported lazily so that importing the package stays cheap.
 """
@@ -28,6 +29,10 @@ _EXPORTS = {
     "limit_warnings": "limits",
     "LimitWarning": "limits",
     "stable_crossover_mu": "limits",
+    "SpeedAwareLimit": "limits",
+    "speed_aware_limit": "limits",
+    "speed_aware_limits": "limits",
+    "speed_corrected_estimate": "limits",
     "quasistatic_contact": "sliding",
     "car_pusher_twist": "sliding",
     "ContactResult": "sliding",

@@ -25,10 +25,20 @@ block's footprint (the no-slip condition of STABLE; its tip-line and bisector
 conditions, which only exclude rotation centres close to the block, are not
 modelled).
 
+Step 8 puts the speed in (docs/pushing.md, "The speed-aware stable set"): steps 1-7 are
+quasistatic, the bumper only balances floor friction.  At speed v the block also needs its
+centripetal force m omega^2 rho, and the bumper must supply it too.  With the ellipsoidal limit
+surface scaled to the floor friction (f_max = mu_g m g) the contact wrench the bumper must supply
+is that of an *effective twist* V_eff = V + (|V|_c / (mu_g g)) omega (-V_y, V_x, 0)
+(:func:`effective_twist`), and the push sticks iff V_eff is in the motion cone of step 5
+(:func:`speed_aware_expressions`).  The mass cancels; V_eff -> V as v -> 0.  The bound on R is no
+longer linear, so :func:`speed_aware_radii` finds it by bisection on the same expressions.
+
 Every step is an SX expression; the ``*_function()`` builders turn them into
 :class:`casadi.Function` objects once (cached), and :func:`evaluate` maps them
-over numpy parameter arrays.  :func:`motion_cone_expressions` returns the same
-expressions for symbolic use, e.g. as constraints of an MPC.
+over numpy parameter arrays.  :func:`motion_cone_expressions` and
+:func:`speed_aware_expressions` return the same expressions for symbolic use, e.g. as
+constraints of an MPC.
 """
 
 from __future__ import annotations
@@ -41,6 +51,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pushing_mechanics.contact import FACETS, Wrench, contact_wrench_edges
+
+FACETS_ORDER = tuple(FACETS)
 
 FRICTION_FACETS = ("friction+", "friction-")
 ROTATION_FACETS = ("rotation1", "rotation2")
@@ -124,11 +136,11 @@ def motion_cone_function() -> ca.Function:
 
 
 # ---- steps 6-7: the car's rotation centres and the radius limit -------------------------
-def car_block_twist(radius: Any, axle_to_block: Any, lateral_offset: Any, turn: int) -> Wrench:
+def car_block_twist(radius: Any, axle_to_block: Any, lateral_offset: Any, turn: Any) -> Wrench:
     """Block twist (block frame, unit |omega|) when the car turns about its rear-axle line.
 
     The rotation centre is at q = (-D, turn * R - e) in the block frame (R > 0 the
-    rear-axle radius, turn = +1 left / -1 right, e the block's lateral offset);
+    rear-axle radius, turn = +1 left / -1 right (a number or a symbol), e the block's lateral offset);
     the block centre's velocity is omega z x (0 - q) with omega = turn.
     """
     qx, qy = -axle_to_block, turn * radius - lateral_offset
@@ -194,10 +206,103 @@ def stable_function() -> ca.Function:
     return ca.Function("stable_radius_limits", [mu, a, d, e], radii, ["mu", "a", "D", "e"], ["R_left", "R_right"])
 
 
+# ---- step 8: the speed (the block's inertia) -------------------------------------------------
+GRAVITY_M_S2 = 9.81
+"""Standard gravity (m/s^2), the default of every ``gravity`` parameter (as in the pybullet check)."""
+
+SPEED_SMOOTHING_M_S = 1e-6
+"""Default ``smoothing`` (m/s) of :func:`effective_twist`: keeps |V|_c differentiable at V = 0 (a push step
+of an MPC may stand still); it changes V_eff by a relative 1e-12 at 1 mm/s and less at any real speed."""
+
+
+def block_acceleration(twist: Any) -> tuple[Any, Any]:
+    """Acceleration (m/s^2, block frame) of the block centre moving rigidly with a constant ``twist``.
+
+    ``twist`` = (V_x, V_y, omega): the centre's velocity (m/s) and the angular velocity (rad/s) in the block
+    frame.  Constant in the rotating block frame (constant speed and steering), the centre's world velocity
+    turns at omega, so its acceleration is omega z x (V_x, V_y) = omega (-V_y, V_x): the centripetal
+    acceleration omega^2 rho towards the rotation centre, rho the centre's distance from it.
+    """
+    return (-twist[2] * twist[1], twist[2] * twist[0])
+
+
+def effective_twist(
+    twist: Any, c: Any, floor_mu: Any, gravity: Any = GRAVITY_M_S2, smoothing: Any = SPEED_SMOOTHING_M_S
+) -> Wrench:
+    """The quasistatic twist whose floor-friction wrench equals the contact wrench needed at ``twist`` (block frame).
+
+    Newton for the block (mass m, centre = centre of mass, steady motion: no angular acceleration) under the
+    bumper's contact wrench W and the floor's friction -F_floor: W = F_floor + m (a_x, a_y, 0), with ``a`` the
+    centripetal acceleration of :func:`block_acceleration`.  The floor friction is the ellipsoidal limit
+    surface with f_max = mu_g m g: F_floor = f_max (V_x, V_y, c^2 omega) / |V|_c, |V|_c = sqrt(V_x^2 + V_y^2 +
+    (c omega)^2).  The limit surface's map F -> (f_x, f_y, m / c^2) is linear, so W / f_max * |V|_c is the
+    wrench of the twist V + (|V|_c / (mu_g g)) (a_x, a_y, 0): W is in the wrench cone iff this twist is in the
+    motion cone.  The mass cancels.  Units: ``twist`` m/s, m/s, rad/s; ``c`` m; ``floor_mu`` (block-floor
+    friction, > 0) none; ``gravity`` m/s^2; ``smoothing`` (m/s) is added in quadrature to |V|_c
+    (:data:`SPEED_SMOOTHING_M_S`; 0 for the exact value).  Arguments may be SX, MX or numbers.
+    """
+    norm = ca.sqrt(twist[0] ** 2 + twist[1] ** 2 + (c * twist[2]) ** 2 + smoothing**2)
+    lag = norm / (floor_mu * gravity)  # (s): the acceleration over the floor's friction deceleration, times |V|_c
+    ax, ay = block_acceleration(twist)
+    return (twist[0] + lag * ax, twist[1] + lag * ay, twist[2])
+
+
+def speed_aware_expressions(
+    twist: Any,
+    mu: Any,
+    a: Any,
+    c: Any,
+    floor_mu: Any,
+    gravity: Any = GRAVITY_M_S2,
+    y_lo: Any = None,
+    y_hi: Any = None,
+    smoothing: Any = SPEED_SMOOTHING_M_S,
+) -> dict[str, Any]:
+    """Signed margins of ``twist`` (m/s, m/s, rad/s; block frame) to the speed-aware stable set's facets.
+
+    The margins of :func:`motion_cone_expressions` for :func:`effective_twist`: the contact sticks, and also
+    supplies the block's centripetal force, iff every margin is >= 0.  As the speed goes to 0 they become the
+    motion cone's (scaled by the speed).  Arguments may be SX, MX or numbers.
+    """
+    return motion_cone_expressions(effective_twist(twist, c, floor_mu, gravity, smoothing), mu, a, c, y_lo, y_hi)
+
+
+SPEED_AWARE_INPUTS = ("R", "turn", "v", "mu", "a", "D", "e", "c", "floor_mu", "g")
+
+
+@lru_cache(maxsize=1)
+def speed_aware_function() -> ca.Function:
+    """R, turn, v, mu, a, D, e, c, floor_mu, g -> the four margins (FACETS order) of the car's push at radius R.
+
+    The car turns about its rear-axle line at radius R (m; ``turn`` +1 left, -1 right) with rear-axle speed v
+    (m/s), so omega = turn v / R and the block twist is (v / R) :func:`car_block_twist`; the margins are
+    :func:`speed_aware_expressions` without smoothing (v > 0 here).
+    """
+    syms = {n: ca.SX.sym(n) for n in SPEED_AWARE_INPUTS}
+    r, v = syms["R"], syms["v"]
+    unit = car_block_twist(r, syms["D"], syms["e"], syms["turn"])
+    twist = tuple(v / r * x for x in unit)
+    margins = speed_aware_expressions(
+        twist, syms["mu"], syms["a"], syms["c"], syms["floor_mu"], syms["g"], smoothing=0.0
+    )
+    return ca.Function(
+        "speed_aware_margins",
+        list(syms.values()),
+        [ca.vertcat(*[margins[k] for k in FACETS])],
+        list(SPEED_AWARE_INPUTS),
+        ["margins"],
+    )
+
+
 # ---- numerical evaluation over arrays ------------------------------------------------------
 @lru_cache(maxsize=64)
 def _mapped(name: str, n: int) -> ca.Function:
-    base = {"ellipsoid": ellipsoid_function, "stable": stable_function, "motion_cone": motion_cone_function}[name]()
+    base = {
+        "ellipsoid": ellipsoid_function,
+        "stable": stable_function,
+        "motion_cone": motion_cone_function,
+        "speed_aware": speed_aware_function,
+    }[name]()
     return base if n == 1 else base.map(n)
 
 
@@ -226,3 +331,84 @@ def motion_cone_margins(
     hi = a if y_hi is None else y_hi
     out = _mapped("motion_cone", n)(flat.T, mu, a, c, lo, hi)
     return np.asarray(out, dtype=float).T.reshape(v.shape[:-1] + (4,))
+
+
+ROOT_REL_TOL = 1e-13
+"""The relative bracket width (hi / lo - 1) at which :func:`speed_aware_radii` stops."""
+
+
+def speed_aware_radii(
+    mu: ArrayLike,
+    a: ArrayLike,
+    d: ArrayLike,
+    e: ArrayLike,
+    c: ArrayLike,
+    speed: ArrayLike,
+    floor_mu: ArrayLike,
+    gravity: ArrayLike = GRAVITY_M_S2,
+) -> list[NDArray[np.float64]]:
+    """The speed-aware :func:`ellipsoid_function`: least rear-axle radii (m) at rear-axle speed ``speed`` (m/s).
+
+    Returns (R_left, R_right, R_left_friction, R_left_rotation, R_right_friction, R_right_rotation) on the
+    broadcast shape of the inputs (as :func:`evaluate`); ``floor_mu`` (> 0) is the block-floor friction,
+    ``gravity`` in m/s^2.  Per side and facet group (friction, rotation) the radius is the least R at which
+    the group's margins of :func:`speed_aware_function` are >= 0.  It is bracketed from below by the
+    quasistatic bound (the speed strictly tightens the binding facets: the centripetal term adds
+    omega^2 (-D, R - e) to the effective twist, which raises |V_y| and lowers V_x) and from above by doubling
+    (a long radius is a nearly straight, slowly turning push, which sticks), then found by regula falsi with
+    the Illinois step (a bracket kept throughout) to a relative width of :data:`ROOT_REL_TOL`; the upper,
+    sticking end is returned.  It takes each group's margin to change sign once in R (the conditions are sums
+    of terms monotone in R; the tests check the margins on a grid above the radius).  At speed 0 the result
+    is the quasistatic one, exactly.
+    """
+    arrays = np.broadcast_arrays(*[np.asarray(x, dtype=float) for x in (mu, a, d, e, c, speed, floor_mu, gravity)])
+    shape = arrays[0].shape
+    mu_, a_, d_, e_, c_, v_, mg_, g_ = (x.reshape(-1) for x in arrays)
+    n = mu_.size
+    quasi = np.concatenate(evaluate("ellipsoid", mu_, a_, d_, e_, c_)[2:]).astype(float)
+    # The four roots per point, stacked: (left, friction), (left, rotation), (right, friction), (right, rotation).
+    turn = np.repeat([1.0, 1.0, -1.0, -1.0], n)
+    group = np.repeat([0, 1, 0, 1], n)  # 0: friction facets, 1: rotation facets
+    params = [np.tile(x, 4) for x in (v_, mu_, a_, d_, e_, c_, mg_, g_)]
+    moving = params[0] > 0.0
+    friction_rows = [FACETS_ORDER.index(k) for k in FRICTION_FACETS]
+    rotation_rows = [FACETS_ORDER.index(k) for k in ROTATION_FACETS]
+
+    def margin(radius: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The group's least margin at ``radius`` (>= 0: sticks)."""
+        values = np.asarray(_mapped("speed_aware", radius.size)(radius, turn, *params), dtype=float).reshape(4, -1)
+        return np.where(group == 0, values[friction_rows].min(axis=0), values[rotation_rows].min(axis=0))
+
+    lo = np.maximum(quasi, 1e-9 * params[3])  # a positive start for the doubling (the bounds are > 0 anyway)
+    hi = lo.copy()
+    m_lo = m_hi = margin(hi)
+    for _ in range(200):  # doubling: a factor 2^200 covers any radius that sticks at all
+        short = moving & (m_hi < 0.0)
+        if not short.any():
+            break
+        lo, m_lo = np.where(short, hi, lo), np.where(short, m_hi, m_lo)
+        hi = np.where(short, 2.0 * hi, hi)
+        m_hi = np.where(short, margin(hi), m_hi)
+    side = np.zeros(lo.size)  # which end moved last (+1 hi, -1 lo): the Illinois step halves the other's value
+    for _ in range(200):
+        open_ = moving & (m_lo < 0.0) & (hi / lo - 1.0 >= ROOT_REL_TOL)
+        if not open_.any():
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mid = hi - m_hi * (hi - lo) / (m_hi - m_lo)
+        mid = np.where(np.isfinite(mid), mid, 0.5 * (lo + hi))
+        # Kept a little inside the bracket, so that an end already at the root is closed in on from the other side.
+        step = 0.4 * ROOT_REL_TOL * hi
+        mid = np.where(open_, np.clip(mid, lo + step, hi - step), hi)
+        m_mid = margin(mid)
+        up = open_ & (m_mid >= 0.0)  # mid sticks: the new upper end
+        down = open_ & ~up
+        m_lo = np.where(up & (side > 0), 0.5 * m_lo, m_lo)
+        m_hi = np.where(down & (side < 0), 0.5 * m_hi, m_hi)
+        hi, m_hi = np.where(up, mid, hi), np.where(up, m_mid, m_hi)
+        lo, m_lo = np.where(down, mid, lo), np.where(down, m_mid, m_lo)
+        side = np.where(up, 1.0, np.where(down, -1.0, side))
+    bounds = np.where(moving, hi, quasi)
+    fl, rl, fr, rr = (bounds[i * n : (i + 1) * n] for i in range(4))
+    left, right = np.maximum(np.maximum(fl, rl), 0.0), np.maximum(np.maximum(fr, rr), 0.0)
+    return [x.reshape(shape) for x in (left, right, fl, rl, fr, rr)]

@@ -22,15 +22,22 @@ from matplotlib.patches import Polygon, Rectangle
 from numpy.typing import NDArray
 
 from pushing_mechanics.contact import FACETS, contact_points, contact_wrench_edges, friction_cone_edges
-from pushing_mechanics.derivation import car_block_twist, motion_cone_margins
+from pushing_mechanics.derivation import GRAVITY_M_S2, car_block_twist, motion_cone_margins
 from pushing_mechanics.geometry import PusherGeometry
 from pushing_mechanics.limit_surface import twist_of_wrench
-from pushing_mechanics.limits import steering_limit, steering_limits
+from pushing_mechanics.limits import (
+    FLOOR_MU,
+    speed_aware_limits,
+    speed_corrected_estimate,
+    steering_limit,
+    steering_limits,
+)
 
 CONE = "#5c2686"
 TWIST = "#36cdc4"
 STABLE = "#ff1672"
 GREY = "0.6"
+FAST = "#e07a00"
 
 # Paper and upstream reference points (docs/pushing.md), for the MuSHR car and a centred 0.1 m cube.
 PAPER_POINT = {"mu": 0.6, "r_min_m": 1.6, "steer_rad": 0.17}
@@ -188,7 +195,12 @@ def is_reference_geometry(geometry: PusherGeometry) -> bool:
 
 
 def sweep_figure(
-    mu: NDArray[np.float64], geometry: PusherGeometry | None = None, steer_push: float | None = 0.17
+    mu: NDArray[np.float64],
+    geometry: PusherGeometry | None = None,
+    steer_push: float | None = 0.17,
+    speed: float | None = None,
+    floor_mu: float = FLOOR_MU,
+    gravity: float = GRAVITY_M_S2,
 ) -> Figure:
     """R_min and phi_push against mu for both models, with the car's steering limit phi_max.
 
@@ -196,16 +208,21 @@ def sweep_figure(
     the car cannot turn whatever the friction, and the planner's default push steering
     ``steer_push`` (rad; None: not drawn).  Every dashed line has a legend entry.  The paper's
     and the upstream script's points are marked only for their geometry
-    (:func:`is_reference_geometry`) and only inside the plotted range of mu.
+    (:func:`is_reference_geometry`) and only inside the plotted range of mu.  With a ``speed``
+    (m/s), also the speed-aware ellipsoid limit there (block-floor ``floor_mu``, ``gravity`` m/s^2).
     """
     g = geometry or PusherGeometry()
     ell = steering_limits(mu, g, "ellipsoid")
     stb = steering_limits(mu, g, "stable")
     fig = Figure(figsize=(10, 4), layout="constrained")
     ax_r, ax_p = fig.subplots(1, 2)
-    for data, label, color in ((ell, "ellipsoid limit surface", STABLE), (stb, "Lynch-Mason STABLE", "#2a6f97")):
-        ax_r.plot(mu, data["r_min_m"], color=color, label=label)
-        ax_p.plot(mu, data["steer_max_rad"], color=color, label=label)
+    curves = [(ell, "ellipsoid limit surface", STABLE, "-"), (stb, "Lynch-Mason STABLE", "#2a6f97", "-")]
+    if speed is not None:
+        fast = speed_aware_limits(mu, speed, g, floor_mu, gravity)
+        curves.append((fast, f"ellipsoid at {speed:g} m/s (speed-aware)", FAST, "-."))
+    for data, label, color, style in curves:
+        ax_r.plot(mu, data["r_min_m"], color=color, ls=style, label=label)
+        ax_p.plot(mu, data["steer_max_rad"], color=color, ls=style, label=label)
     r_car = g.wheelbase / math.tan(g.steer_max)
     ax_p.axhline(
         g.steer_max, color="#b23a48", ls="--", lw=1.0, label=f"car's steering limit phi_max {g.steer_max:.3g} rad"
@@ -230,6 +247,47 @@ def sweep_figure(
     fig.suptitle(
         f"Steering limit while pushing (L {g.wheelbase:g} m, D {g.axle_to_block:g} m, block {g.block_size:g} m, "
         f"pressure {g.pressure})",
+        fontsize=10,
+    )
+    return fig
+
+
+def speed_sweep_figure(
+    mu: NDArray[np.float64],
+    speed: NDArray[np.float64],
+    geometry: PusherGeometry | None = None,
+    floor_mu: float = FLOOR_MU,
+    gravity: float = GRAVITY_M_S2,
+) -> Figure:
+    """The speed-aware ellipsoid R_min and phi_push against the push speed (m/s), one curve per mu.
+
+    Beside each curve, dotted, the first-order estimate (D + v^2 / (mu_g g)) / mu; the value at speed 0
+    is the quasistatic limit.  Dashed: the car's phi_max and its radius L / tan(phi_max).
+    """
+    g = geometry or PusherGeometry()
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax_r, ax_p = fig.subplots(1, 2)
+    colors = [f"C{i % 10}" for i in range(len(mu))]
+    for m, color in zip(np.asarray(mu, dtype=float), colors, strict=True):
+        fast = speed_aware_limits(m, speed, g, floor_mu, gravity)
+        estimate = speed_corrected_estimate(m, speed, g, floor_mu, gravity)
+        ax_r.plot(speed, fast["r_min_m"], color=color, label=f"mu {m:g}")
+        ax_r.plot(speed, estimate, color=color, ls=":", lw=1.0)
+        ax_p.plot(speed, fast["steer_max_rad"], color=color, label=f"mu {m:g}")
+        ax_p.plot(speed, np.arctan(g.wheelbase / estimate), color=color, ls=":", lw=1.0)
+    ax_r.plot([], [], color="k", ls=":", lw=1.0, label="estimate (D + v^2/(mu_g g))/mu")
+    r_car = g.wheelbase / math.tan(g.steer_max)
+    ax_p.axhline(g.steer_max, color="#b23a48", ls="--", lw=1.0, label=f"car's phi_max {g.steer_max:.3g} rad")
+    ax_r.axhline(r_car, color="#b23a48", ls="--", lw=1.0, label=f"car's least radius {r_car:.3f} m")
+    for ax in (ax_r, ax_p):
+        ax.set_xlabel("push speed v (m/s), rear axle", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    ax_r.set_ylabel("speed-aware R_min (m), rear axle", fontsize=9)
+    ax_p.set_ylabel("phi_push = atan(L / R_min) (rad)", fontsize=9)
+    fig.suptitle(
+        f"Steering limit while pushing at speed (ellipsoid, floor mu {floor_mu:g}, g {gravity:g} m/s^2; "
+        f"L {g.wheelbase:g} m, D {g.axle_to_block:g} m, block {g.block_size:g} m)",
         fontsize=10,
     )
     return fig

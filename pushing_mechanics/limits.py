@@ -11,6 +11,11 @@ phi_max (``PusherGeometry.steer_max``) is applied.
 :func:`limit_warnings` says in words when an answer needs care: the car's
 limit binds, or the STABLE bound is no longer conservative (mu above 1, see
 :func:`stable_crossover_mu`).
+
+``speed_aware_limit(mu, speed, geometry, floor_mu, gravity)`` is the same answer at a push speed:
+the bumper must also supply the block's centripetal force (:func:`derivation.effective_twist`), so
+the radius grows with the speed; :func:`speed_corrected_estimate` is its first-order estimate
+(D + v^2 / (mu_g g)) / mu.
 """
 
 from __future__ import annotations
@@ -22,11 +27,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pushing_mechanics.derivation import evaluate
+from pushing_mechanics.derivation import GRAVITY_M_S2, evaluate, speed_aware_radii
 from pushing_mechanics.errors import MechanicsInputError
 from pushing_mechanics.geometry import PusherGeometry
 
 MODELS = ("ellipsoid", "stable")
+FLOOR_MU = 0.3
+"""The default block-floor friction of the speed-aware limit (as in the pybullet check)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +106,12 @@ def steering_limits(
         left, right = evaluate("stable", mu_arr, g.half_side, g.axle_to_block, g.lateral_offset)
     out["r_min_left_m"] = left
     out["r_min_right_m"] = right
+    return _with_usable(out, g)
+
+
+def _with_usable(out: dict[str, NDArray[Any]], g: PusherGeometry) -> dict[str, NDArray[Any]]:
+    """Add the overall radius, the steering angles and the usable limit to per-side radii ``r_min_{left,right}_m``."""
+    left, right = out["r_min_left_m"], out["r_min_right_m"]
     out["r_min_m"] = np.maximum(left, right)
     out["steer_max_rad"] = steer_from_radius(g.wheelbase, out["r_min_m"])
     out["steer_left_rad"] = steer_from_radius(g.wheelbase, left)
@@ -109,16 +122,14 @@ def steering_limits(
     return out
 
 
-def steering_limit(mu: float, geometry: PusherGeometry | None = None, model: str = "ellipsoid") -> SteeringLimit:
-    """R_min and phi_push for friction ``mu`` (bumper-block) and a car/block ``geometry``.
-
-    >>> round(steering_limit(0.214).r_min_m, 3), round(steering_limit(0.214).steer_max_rad, 3)
-    (1.916, 0.15)
-    """
+def _scalar_mu(mu: Any) -> float:
     if isinstance(mu, bool) or not isinstance(mu, (int, float)):
         raise MechanicsInputError("mu", f"expected a number, got {mu!r}")
-    g = geometry or PusherGeometry()
-    values = {k: float(v) for k, v in steering_limits(float(mu), g, model).items()}
+    return float(mu)
+
+
+def _limit_fields(values: dict[str, float], model: str, mu: float, g: PusherGeometry) -> dict[str, Any]:
+    """The fields of :class:`SteeringLimit` from one point of :func:`steering_limits`-like arrays."""
 
     def side(name: str) -> str:
         if model == "stable":
@@ -126,7 +137,7 @@ def steering_limit(mu: float, geometry: PusherGeometry | None = None, model: str
         return "friction" if values[f"r_{name}_friction_m"] >= values[f"r_{name}_rotation_m"] else "rotation"
 
     left, right = values["r_min_left_m"], values["r_min_right_m"]
-    return SteeringLimit(
+    return dict(
         model=model,
         mu=float(mu),
         r_min_m=values["r_min_m"],
@@ -142,6 +153,121 @@ def steering_limit(mu: float, geometry: PusherGeometry | None = None, model: str
         usable_steer_rad=values["usable_steer_rad"],
         usable_r_min_m=values["usable_r_min_m"],
         car_limit_binds=bool(values["car_limit_binds"]),
+    )
+
+
+def steering_limit(mu: float, geometry: PusherGeometry | None = None, model: str = "ellipsoid") -> SteeringLimit:
+    """R_min and phi_push for friction ``mu`` (bumper-block) and a car/block ``geometry``.
+
+    >>> round(steering_limit(0.214).r_min_m, 3), round(steering_limit(0.214).steer_max_rad, 3)
+    (1.916, 0.15)
+    """
+    mu = _scalar_mu(mu)
+    g = geometry or PusherGeometry()
+    values = {k: float(v) for k, v in steering_limits(mu, g, model).items()}
+    return SteeringLimit(**_limit_fields(values, model, mu, g))
+
+
+# ---- at a push speed ------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class SpeedAwareLimit(SteeringLimit):
+    """The result of :func:`speed_aware_limit`: the fields of :class:`SteeringLimit` (``model`` "ellipsoid")
+    at the rear-axle push speed ``speed_m_s`` (m/s), block-floor friction ``floor_mu`` and gravity
+    ``gravity_m_s2`` (m/s^2), and ``speed_corrected_estimate_m``, the first-order estimate
+    (D + v^2 / (mu_g g)) / mu (m) of :func:`speed_corrected_estimate`."""
+
+    speed_m_s: float
+    floor_mu: float
+    gravity_m_s2: float
+    speed_corrected_estimate_m: float
+
+
+def _check_speed_inputs(speed: NDArray[np.float64], floor_mu: float, gravity: float) -> None:
+    bad = ~(np.isfinite(speed) & (speed >= 0))
+    if bad.any():
+        raise MechanicsInputError("speed", f"must be a finite number >= 0 m/s, got {float(speed[bad][0]):g}")
+    for name, value, unit in (("floor_mu", floor_mu, ""), ("gravity", gravity, " m/s^2")):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+            raise MechanicsInputError(name, f"must be a finite number > 0{unit}, got {value!r}")
+
+
+def speed_corrected_estimate(
+    mu: ArrayLike,
+    speed: ArrayLike,
+    geometry: PusherGeometry | None = None,
+    floor_mu: float = FLOOR_MU,
+    gravity: float = GRAVITY_M_S2,
+) -> NDArray[np.float64]:
+    """R ~ (D + v^2 / (mu_g g)) / mu (m): the friction bound of :func:`speed_aware_limits` to first order.
+
+    For a centred block the speed-aware friction condition is mu R >= D + k (rho / R) (1 + mu D / R) with
+    k = v^2 / (mu_g g) and rho = sqrt(R^2 + D^2 + c^2) (docs/pushing.md, "The speed-aware stable set"); for
+    R >> D, c the bracket is 1, which leaves this.  It ignores the offset e and the rotation bound, and lies
+    below the speed-aware radius.
+    """
+    g = geometry or PusherGeometry()
+    mu_arr, v = np.asarray(mu, dtype=float), np.asarray(speed, dtype=float)
+    _check_mu(np.atleast_1d(mu_arr))
+    _check_speed_inputs(np.atleast_1d(v), floor_mu, gravity)
+    return np.asarray((g.axle_to_block + v**2 / (floor_mu * gravity)) / mu_arr, dtype=float)
+
+
+def speed_aware_limits(
+    mu: ArrayLike,
+    speed: ArrayLike,
+    geometry: PusherGeometry | None = None,
+    floor_mu: float = FLOOR_MU,
+    gravity: float = GRAVITY_M_S2,
+) -> dict[str, NDArray[Any]]:
+    """Vectorized :func:`speed_aware_limit` over broadcast arrays of friction ``mu`` and speed (m/s).
+
+    The keys of :func:`steering_limits` for the ellipsoid model (radii in m, angles in rad, the usable
+    limit with the car's phi_max applied), and ``speed_corrected_estimate_m``.
+    """
+    g = geometry or PusherGeometry()
+    mu_arr, v = np.asarray(mu, dtype=float), np.asarray(speed, dtype=float)
+    _check_mu(np.atleast_1d(mu_arr))
+    _check_speed_inputs(np.atleast_1d(v), floor_mu, gravity)
+    left, right, fl, rl, fr, rr = speed_aware_radii(
+        mu_arr, g.half_side, g.axle_to_block, g.lateral_offset, g.c, v, floor_mu, gravity
+    )
+    out: dict[str, NDArray[Any]] = dict(
+        r_left_friction_m=fl, r_left_rotation_m=rl, r_right_friction_m=fr, r_right_rotation_m=rr
+    )
+    out["r_min_left_m"], out["r_min_right_m"] = left, right
+    _with_usable(out, g)
+    out["speed_corrected_estimate_m"] = speed_corrected_estimate(mu_arr, v, g, floor_mu, gravity)
+    return out
+
+
+def speed_aware_limit(
+    mu: float,
+    speed: float,
+    geometry: PusherGeometry | None = None,
+    floor_mu: float = FLOOR_MU,
+    gravity: float = GRAVITY_M_S2,
+) -> SpeedAwareLimit:
+    """R_min and phi_push (ellipsoid model) for friction ``mu`` at rear-axle push speed ``speed`` (m/s, >= 0).
+
+    Steady turning at constant speed: the bumper supplies the floor friction's load *and* the block's
+    centripetal force (:func:`pushing_mechanics.derivation.effective_twist`); ``floor_mu`` is the block-floor
+    friction (> 0; it sets the scale of the floor friction against the inertia), ``gravity`` in m/s^2.  At
+    speed 0 this is :func:`steering_limit`; the radius grows with the speed.
+
+    >>> round(speed_aware_limit(0.3, 0.4).r_min_m, 3), round(steering_limit(0.3).r_min_m, 3)
+    (1.569, 1.367)
+    """
+    mu = _scalar_mu(mu)
+    if isinstance(speed, bool) or not isinstance(speed, (int, float)):
+        raise MechanicsInputError("speed", f"expected a number, got {speed!r}")
+    g = geometry or PusherGeometry()
+    values = {k: float(v) for k, v in speed_aware_limits(mu, float(speed), g, floor_mu, gravity).items()}
+    return SpeedAwareLimit(
+        **_limit_fields(values, "ellipsoid", mu, g),
+        speed_m_s=float(speed),
+        floor_mu=float(floor_mu),
+        gravity_m_s2=float(gravity),
+        speed_corrected_estimate_m=values["speed_corrected_estimate_m"],
     )
 
 
@@ -237,11 +363,16 @@ def limit_warnings(
 
 
 __all__ = [
+    "FLOOR_MU",
     "MODELS",
     "STABLE_CONSERVATIVE_MU",
     "LimitWarning",
+    "SpeedAwareLimit",
     "SteeringLimit",
     "limit_warnings",
+    "speed_aware_limit",
+    "speed_aware_limits",
+    "speed_corrected_estimate",
     "stable_crossover_mu",
     "steer_from_radius",
     "steering_limit",

@@ -4,7 +4,8 @@ A car-like pusher with a flat front bumper drives a constant-curvature arc at co
 flush on the bumper.  We measure how far the cube slips along the bumper and how much it turns relative to the
 bumper over a fixed travelled distance, and find by bisection the smallest turning radius at which the push stays
 stable.  The result is compared (by the caller) with the ellipsoidal-limit-surface prediction
-``R_min = max(D/mu, D + c**2/a)`` and its speed-corrected form ``R_min ~ (D + v**2/(floor_mu*g))/mu``.
+``R_min = max(D/mu, D + c**2/a)``, its speed-aware form (``limits.speed_aware_limit``: the bumper also supplies the
+cube's centripetal force) and that form's first-order estimate ``R_min ~ (D + v**2/(floor_mu*g))/mu``.
 
 Units are SI throughout (m, s, kg, rad, N).  Frames:
 

@@ -115,6 +115,10 @@ def test_validate_cli(cli) -> None:
     assert 1.0 < row["ratio_to_ellipsoid"] < 1.25
     assert row["slip_at_1.5x_m"] < 0.01 and row["slip_at_0.5x_m"] > 0.05
     assert 0 <= row["rotation_at_1.5x_rad"] < 0.01
+    # at the default 0.4 m/s: the speed-aware prediction 1.569 m, the engine within 3 % of it (docs/pushing.md)
+    assert row["speed_m_s"] == 0.4 and row["speed_aware_r_min_m"] == pytest.approx(1.5687, abs=1e-4)
+    assert row["ratio_to_speed_aware"] == pytest.approx(row["empirical_r_min_m"] / row["speed_aware_r_min_m"])
+    assert 0.97 < row["ratio_to_speed_aware"] < 1.03
 
 
 def test_validate_bad_physics_flag(cli) -> None:
@@ -252,3 +256,136 @@ def test_stable_warns_above_mu_one(cli) -> None:
     assert any(
         w.startswith("--mu: the STABLE bound is not conservative for mu > 1 (5 of 11") for w in sweep["warnings"]
     )
+
+
+# ---- the speed-aware limit (issue 21) ----------------------------------------------------------------
+SPEED_KEYS = {  # derive --json, the ellipsoid row, with --speed only
+    "speed_m_s",
+    "floor_mu",
+    "gravity_m_s2",
+    "r_min_speed_aware_m",
+    "steer_max_speed_aware_rad",
+    "r_min_left_speed_aware_m",
+    "r_min_right_speed_aware_m",
+    "steer_left_speed_aware_rad",
+    "steer_right_speed_aware_rad",
+    "binding_speed_aware",
+    "binding_left_speed_aware",
+    "binding_right_speed_aware",
+    "usable_steer_speed_aware_rad",
+    "usable_r_min_speed_aware_m",
+    "car_limit_binds_speed_aware",
+    "speed_corrected_estimate_m",
+}
+
+
+def test_derive_with_speed_adds_the_speed_aware_limit(cli) -> None:
+    plain = cli("mechanics", "derive", "--mu", "0.3")
+    fast = cli("mechanics", "derive", "--mu", "0.3", "--speed", "0.4")
+    assert fast.code == 0, fast.err
+    old_lines = plain.out.splitlines()
+    assert fast.out.splitlines()[: len(old_lines)] == old_lines  # every quasistatic line as without --speed
+    (extra,) = fast.out.splitlines()[len(old_lines) :]
+    assert "at 0.4 m/s (speed-aware, ellipsoid; floor mu 0.3, g 9.81 m/s^2): R_min 1.569 m  phi_push 0.183 rad" in extra
+    assert "first-order estimate (D + v^2/(mu_g g))/mu 1.548 m" in extra
+
+    plain_rows = json.loads(cli("mechanics", "derive", "--mu", "0.3", "--json").out)
+    ellipsoid, stable = json.loads(cli("mechanics", "derive", "--mu", "0.3", "--speed", "0.4", "--json").out)
+    assert not SPEED_KEYS & set(plain_rows[0]) and set(ellipsoid) == set(plain_rows[0]) | SPEED_KEYS
+    assert stable == plain_rows[1] and {k: ellipsoid[k] for k in plain_rows[0]} == plain_rows[0]
+    # mu R = D + k (rho / R)(1 + mu D / R), k = 0.4^2 / (0.3 * 9.81): 1.569 m (test_mechanics checks the closed form)
+    assert ellipsoid["r_min_speed_aware_m"] == pytest.approx(1.56872, abs=1e-5)
+    assert ellipsoid["steer_max_speed_aware_rad"] == pytest.approx(math.atan(0.29 / ellipsoid["r_min_speed_aware_m"]))
+    assert ellipsoid["speed_corrected_estimate_m"] == pytest.approx((0.41 + 0.16 / (0.3 * 9.81)) / 0.3)
+    assert ellipsoid["binding_speed_aware"] == "friction" and ellipsoid["car_limit_binds_speed_aware"] is False
+    assert (ellipsoid["speed_m_s"], ellipsoid["floor_mu"], ellipsoid["gravity_m_s2"]) == (0.4, 0.3, 9.81)
+    # a slippery floor: the inertia weighs more against the floor friction the push balances
+    (icy,) = json.loads(
+        cli(
+            "mechanics",
+            "derive",
+            "--mu",
+            "0.3",
+            "--speed",
+            "0.4",
+            "--floor-mu",
+            "0.1",
+            "--model",
+            "ellipsoid",
+            "--json",
+        ).out
+    )
+    assert icy["r_min_speed_aware_m"] > 1.9 > ellipsoid["r_min_speed_aware_m"]
+    (still,) = json.loads(
+        cli("mechanics", "derive", "--mu", "0.3", "--speed", "0", "--model", "ellipsoid", "--json").out
+    )
+    assert still["r_min_speed_aware_m"] == still["r_min_m"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--speed", "-0.1"], "--speed: push speed must be a finite number >= 0 m/s, got -0.1"),
+        (["--speed", "nan"], "--speed: push speed must be a finite number >= 0 m/s, got nan"),
+        (["--speed", "fast"], "--speed: expected a number, a list a,b,c or a range start:stop:step, got 'fast'"),
+        (["--speed", "0.1,0.4"], "--speed: expected one value, got 2"),
+        (["--speed", "0.4", "--model", "stable"], "--speed: the speed-aware limit is derived for the ellipsoid model"),
+        (["--floor-mu", "0.5"], "--floor-mu: is used only with --speed"),
+        (["--gravity", "9.8"], "--gravity: is used only with --speed"),
+        (["--speed", "0.4", "--floor-mu", "0"], "--floor-mu: must be > 0, got 0"),
+        (["--speed", "0.4", "--gravity", "-9.81"], "--gravity: must be > 0, got -9.81"),
+    ],
+)
+def test_bad_speed(cli, args: list[str], message: str) -> None:
+    result = cli("mechanics", "derive", "--mu", "0.3", *args)
+    assert result.code == 2 and result.out == ""
+    assert len(result.err.strip().splitlines()) == 1 and result.err.startswith(f"pushr: error: {message}"), result.err
+
+
+def test_sweep_over_speed(cli, tmp_path: Path) -> None:
+    out = tmp_path / "v.csv"
+    result = cli("mechanics", "sweep", "--mu", "0.3", "--speed", "0:0.5:0.05", "--csv", str(out), "--json")
+    assert result.code == 0, result.err
+    data = json.loads(result.out)
+    assert data["points"] == 11 and (data["speed_min"], data["speed_max"]) == (0.0, pytest.approx(0.5))
+    assert (data["floor_mu"], data["gravity_m_s2"]) == (0.3, 9.81)
+    radius = np.array(data["ellipsoid_r_min_speed_aware_m"])
+    assert radius[0] == pytest.approx(0.41 / 0.3, rel=1e-12)  # at rest: the quasistatic D / mu
+    assert (np.diff(radius) > 0).all() and radius[8] == pytest.approx(1.56872, abs=1e-5)  # 0.4 m/s
+    assert data["ellipsoid_r_min_m"] == [pytest.approx(0.41 / 0.3)] * 11  # the quasistatic columns stay
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 11 and float(rows[8]["speed_m_s"]) == pytest.approx(0.4)
+    assert float(rows[8]["ellipsoid_r_min_speed_aware_m"]) == pytest.approx(1.568718, abs=1e-6)
+    assert float(rows[8]["speed_corrected_estimate_m"]) == pytest.approx(1.547888, abs=1e-6)
+
+
+def test_sweep_mu_at_one_speed_keeps_the_old_columns(cli) -> None:
+    plain = json.loads(cli("mechanics", "sweep", "--mu", "0.2:0.8:0.1", "--json").out)
+    fast = json.loads(cli("mechanics", "sweep", "--mu", "0.2:0.8:0.1", "--speed", "0.25", "--json").out)
+    assert {k: fast[k] for k in plain} == plain
+    assert fast["speed_m_s"] == [0.25] * 7 and len(fast["ellipsoid_steer_speed_aware_rad"]) == 7
+    assert (np.array(fast["ellipsoid_steer_speed_aware_rad"]) < np.array(plain["ellipsoid_steer_rad"])).all()
+    grid = json.loads(cli("mechanics", "sweep", "--mu", "0.2,0.4", "--speed", "0.1,0.4", "--json").out)
+    assert grid["mu"] == [0.2, 0.2, 0.4, 0.4] and grid["speed_m_s"] == [0.1, 0.4, 0.1, 0.4]  # mu outer
+
+
+def test_sweep_plots_against_speed(cli, tmp_path: Path) -> None:
+    out = tmp_path / "v.png"
+    result = cli("mechanics", "sweep", "--mu", "0.2,0.4", "--speed", "0:0.5:0.1", "--png", str(out), "--dpi", "40")
+    assert result.code == 0 and out.read_bytes().startswith(PNG_MAGIC)
+    many = cli("mechanics", "sweep", "--mu", "0.1:0.9:0.05", "--speed", "0:0.5:0.1", "--png", str(tmp_path / "x.png"))
+    assert many.code == 2 and "--png: a plot against speed draws one curve per mu" in many.err
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--speed", "0"], "--speed: push speed must be a finite number > 0 m/s, got 0"),
+        (["--speed", "0.1,-0.4"], "--speed: push speed must be a finite number > 0 m/s, got -0.4"),
+        (["--floor-mu", "0"], "--floor-mu: must be > 0 for the models' predictions, got 0"),
+    ],
+)
+def test_validate_bad_speed(cli, args: list[str], message: str) -> None:
+    result = cli("mechanics", "validate", "--mu", "0.3", *args)
+    assert result.code == 2 and result.err.strip() == f"pushr: error: {message}"

@@ -14,12 +14,23 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from scipy.optimize import nnls
 
-from pushing_mechanics.contact import contact_wrench_edges
-from pushing_mechanics.derivation import motion_cone_margins, twist_of_wrench_function
+from pushing_mechanics.contact import FACETS, contact_wrench_edges
+from pushing_mechanics.derivation import (
+    motion_cone_margins,
+    speed_aware_expressions,
+    speed_aware_function,
+    twist_of_wrench_function,
+)
 from pushing_mechanics.errors import MechanicsInputError
 from pushing_mechanics.geometry import PusherGeometry, pressure_c
 from pushing_mechanics.limit_surface import twist_of_wrench
-from pushing_mechanics.limits import steering_limit, steering_limits
+from pushing_mechanics.limits import (
+    speed_aware_limit,
+    speed_aware_limits,
+    speed_corrected_estimate,
+    steering_limit,
+    steering_limits,
+)
 from pushing_mechanics.sliding import all_consistent_modes, car_pusher_twist, quasistatic_contact
 
 MUSHR = PusherGeometry()
@@ -388,3 +399,156 @@ def test_reference_markers_only_for_their_geometry(
         assert len(_reference_markers(fig)) == expected
     finally:
         plt.close(fig)
+
+
+# ---- the speed-aware stable set (docs/pushing.md, "The speed-aware stable set") --------------
+FLOOR_MU, G = 0.3, 9.81
+
+
+def oracle_wrench_margin(radius: float, v: float, mu: float, geometry: PusherGeometry, turn: int) -> float:
+    """Least margin of the contact wrench the bumper must supply to the wrench cone, written in wrench space.
+
+    Independent of ``effective_twist``: a 0.6 kg block at constant speed v on a circle about the rear-axle
+    line; the floor friction is the ellipsoidal limit surface with f_max = mu_g m g along the block's twist,
+    and Newton adds m times the centripetal acceleration omega^2 (q - 0) towards the rotation centre q.  The
+    wrench cone in closed form: f_x >= 0, |f_y| <= mu f_x, |m + a f_y| <= a f_x (full face).
+    """
+    mass = 0.6
+    a, c, d, e = geometry.half_side, geometry.c, geometry.axle_to_block, geometry.lateral_offset
+    q = np.array([-d, turn * radius - e])  # rotation centre, block frame
+    omega = turn * v / radius
+    twist = np.array([omega * q[1], -omega * q[0], omega])  # omega z x (0 - q)
+    f_max = FLOOR_MU * mass * G
+    floor = f_max * np.array([twist[0], twist[1], c**2 * twist[2]]) / math.hypot(twist[0], twist[1], c * twist[2])
+    wrench = floor + mass * omega**2 * np.array([q[0], q[1], 0.0])
+    fx, fy, m = wrench
+    return min(mu * fx - fy, mu * fx + fy, a * fx - m - a * fy, a * fx + m + a * fy) / f_max
+
+
+def oracle_speed_aware(v: float, mu: float, geometry: PusherGeometry, turn: int = 1) -> float:
+    """The least radius where the oracle's margin is >= 0, by Brent's method above the quasistatic radius."""
+    from scipy.optimize import brentq
+
+    quasistatic = max(oracle_ellipsoid(mu, geometry)[0 if turn == 1 else 1], 1e-6)
+    return float(brentq(oracle_wrench_margin, quasistatic, 20 * quasistatic, (v, mu, geometry, turn), xtol=1e-14))
+
+
+def friction_closed_form(v: float, mu: float, c: float = MUSHR.c) -> float:
+    """A centred block, friction bound: mu R = D + k (rho / R) (1 + mu D / R), k = v^2 / (mu_g g),
+    rho = sqrt(R^2 + D^2 + c^2) (docs/pushing.md), solved with Brent's method."""
+    from scipy.optimize import brentq
+
+    k = v**2 / (FLOOR_MU * G)
+
+    def gap(r: float) -> float:
+        return mu * r - D - k * math.sqrt(r**2 + D**2 + c**2) / r * (1 + mu * D / r)
+
+    return float(brentq(gap, D / mu, 10 * (D + k) / mu, xtol=1e-14))
+
+
+SPEED_GEOMETRIES = [
+    MUSHR,
+    PusherGeometry(lateral_offset=0.03),
+    PusherGeometry(0.4, 0.1, 0.2, -0.04, "corners", bumper_width=0.4),
+    PusherGeometry(0.2, 0.0, 0.05, 0.01, "disc"),
+]
+
+
+def test_speed_aware_radius_at_speed_zero_is_the_quasistatic_closed_form() -> None:
+    for g in SPEED_GEOMETRIES:
+        for mu in (0.2, 0.6, 1.5):
+            left, right = oracle_ellipsoid(mu, g)
+            still = speed_aware_limit(mu, 0.0, g)
+            assert (still.r_min_left_m, still.r_min_right_m) == pytest.approx((left, right), rel=1e-12)
+            assert still.binding == steering_limit(mu, g).binding
+            slow = speed_aware_limit(mu, 1e-4, g)  # continuous at 0: the correction is O(v^2)
+            assert slow.r_min_left_m == pytest.approx(left, rel=1e-6) and slow.r_min_left_m >= left
+
+
+def test_speed_aware_radius_matches_the_wrench_space_oracle() -> None:
+    speeds, mus = np.array([0.1, 0.25, 0.4, 1.0]), np.array([0.15, 0.3, 0.6, 1.2])
+    for g in SPEED_GEOMETRIES:
+        fast = speed_aware_limits(mus[:, None], speeds[None, :], g)
+        for i, mu in enumerate(mus):
+            for j, v in enumerate(speeds):
+                assert fast["r_min_left_m"][i, j] == pytest.approx(oracle_speed_aware(v, mu, g, 1), rel=1e-10)
+                assert fast["r_min_right_m"][i, j] == pytest.approx(oracle_speed_aware(v, mu, g, -1), rel=1e-10)
+
+
+def test_speed_aware_friction_bound_closed_form_and_the_first_order_estimate() -> None:
+    mus = np.array([0.1, 0.2, 0.3, 0.4])
+    speeds = np.array([0.1, 0.25, 0.4])
+    fast = speed_aware_limits(mus[:, None], speeds[None, :])
+    estimate = speed_corrected_estimate(mus[:, None], speeds[None, :])
+    for i, mu in enumerate(mus):
+        for j, v in enumerate(speeds):
+            assert fast["r_min_m"][i, j] == pytest.approx(friction_closed_form(v, mu), rel=1e-10)
+    np.testing.assert_allclose(estimate, (D + speeds**2 / (FLOOR_MU * G)) / mus[:, None], rtol=1e-15)
+    # The estimate drops (rho / R)(1 + mu D / R) - 1 > 0, so it lies below; for mu <= 0.4 and v <= 0.4 m/s by
+    # at most 2.5 % (2.4 % at mu 0.4, 0.4 m/s: 1.189 m against 1.161 m), by at most 0.2 % at mu 0.1.
+    ratio = fast["r_min_m"] / estimate
+    assert (ratio > 1.0).all() and ratio.max() < 1.025 and ratio[0].max() < 1.002
+    assert fast["r_min_m"][3, 2] == pytest.approx(1.1887, abs=1e-4) and estimate[3, 2] == pytest.approx(1.1609, 1e-4)
+
+
+def test_speed_aware_radius_grows_with_the_speed() -> None:
+    speeds = np.linspace(0.0, 1.5, 31)
+    for g in SPEED_GEOMETRIES:
+        for mu in (0.25, 0.9):
+            fast = speed_aware_limits(mu, speeds, g)
+            for key in ("r_min_left_m", "r_min_right_m", "r_min_m"):
+                assert (np.diff(fast[key]) > 0).all(), (g, mu, key)
+            assert (np.diff(fast["steer_max_rad"]) < 0).all()
+    # MuSHR at mu 0.25 (the simulators' default), 0.4 m/s: 1.875 m / 0.153 rad against 1.64 m / 0.175 rad
+    limit = speed_aware_limit(0.25, 0.4)
+    assert limit.r_min_m == pytest.approx(1.8748, abs=1e-4) and limit.steer_max_rad == pytest.approx(0.1535, abs=1e-4)
+
+
+def test_the_speed_aware_radius_is_where_every_margin_turns_non_negative() -> None:
+    """Above the radius every facet's margin is >= 0 (out to 50 R); just below it one is negative."""
+    for g in SPEED_GEOMETRIES:
+        for mu, v in ((0.3, 0.4), (1.2, 0.4), (0.2, 2.0)):
+            limit = speed_aware_limit(mu, v, g)
+            for turn, radius in ((1, limit.r_min_left_m), (-1, limit.r_min_right_m)):
+                grid = radius * np.geomspace(1.0, 50.0, 200)
+                margins = _speed_margins(grid, turn, v, mu, g)
+                assert margins.min() >= -1e-12 * v, (g, mu, v, turn)
+                assert _speed_margins(np.array([radius * (1 - 1e-9)]), turn, v, mu, g).min() < 0
+
+
+def _speed_margins(radii: np.ndarray, turn: int, v: float, mu: float, g: PusherGeometry) -> np.ndarray:
+    f = speed_aware_function().map(radii.size)
+    args = (turn, v, mu, g.half_side, g.axle_to_block, g.lateral_offset, g.c, FLOOR_MU, G)
+    return np.asarray(f(radii[None, :], *args), dtype=float).T
+
+
+def test_effective_twist_reduces_to_the_motion_cone_when_slow() -> None:
+    rng = np.random.default_rng(3)
+    a, c = 0.05, MUSHR.c
+    for twist in rng.normal(size=(20, 3)) * np.array([1.0, 1.0, 10.0]):
+        slow = 1e-6 * twist
+        quasi = motion_cone_margins(slow, 0.4, a, c)
+        fast = speed_aware_expressions(slow, 0.4, a, c, FLOOR_MU, G, smoothing=0.0)
+        assert [float(fast[k]) for k in FACETS] == pytest.approx(list(quasi), rel=1e-5, abs=1e-15)
+    # at V = 0 (a push step standing still) the smoothed expressions are 0 with finite derivatives
+    u = ca.SX.sym("u", 3)
+    margins = ca.vertcat(*speed_aware_expressions(u, 0.4, a, c, FLOOR_MU, G).values())
+    hessian = ca.Function("h", [u], [ca.hessian(margins[0], u)[0]])(ca.DM.zeros(3))
+    assert np.isfinite(np.asarray(hessian)).all()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"speed": -0.1}, "speed"),
+        ({"speed": math.nan}, "speed"),
+        ({"speed": math.inf}, "speed"),
+        ({"floor_mu": 0.0}, "floor_mu"),
+        ({"gravity": -9.81}, "gravity"),
+    ],
+)
+def test_bad_speed_inputs(kwargs: dict[str, float], field: str) -> None:
+    args = {"speed": 0.4} | kwargs
+    with pytest.raises(MechanicsInputError) as info:
+        speed_aware_limit(0.3, args.pop("speed"), **args)  # type: ignore[arg-type]
+    assert info.value.field == field and "\n" not in str(info.value)

@@ -19,12 +19,14 @@ from pushr.models.car import CarParams
 from pushr.util.errors import FieldError
 
 CAR = CarParams()  # the MuSHR car: the defaults of the geometry flags
+FLOOR_MU = 0.3  # pushing_mechanics.limits.FLOOR_MU (not imported: fast --help)
+GRAVITY = 9.81  # pushing_mechanics.derivation.GRAVITY_M_S2
 
 MODEL_CHOICES = ("ellipsoid", "stable", "both")
 
 
-def parse_mu_values(text: str) -> list[float]:
-    """``0.3`` or ``0.2,0.3,0.6`` or ``start:stop:step`` (stop included) -> a list of mu values."""
+def parse_values(text: str, flag: str) -> list[float]:
+    """``0.3`` or ``0.2,0.3,0.6`` or ``start:stop:step`` (stop included) -> a list of numbers; errors name ``flag``."""
     text = text.strip()
     try:
         if ":" in text:
@@ -33,18 +35,34 @@ def parse_mu_values(text: str) -> list[float]:
                 raise ValueError
             start, stop, step = parts
             if not (step > 0 and stop >= start):
-                raise FieldError("--mu", f"range {text!r} needs start <= stop and step > 0")
+                raise FieldError(flag, f"range {text!r} needs start <= stop and step > 0")
             count = int(math.floor((stop - start) / step + 1e-9)) + 1
             if count > 1_000_000:
-                raise FieldError("--mu", f"range {text!r} has {count} values (at most 1000000)")
+                raise FieldError(flag, f"range {text!r} has {count} values (at most 1000000)")
             values = [start + i * step for i in range(count)]
         else:
             values = [float(p) for p in text.split(",")]
     except ValueError:
-        raise FieldError("--mu", f"expected a number, a list a,b,c or a range start:stop:step, got {text!r}") from None
+        raise FieldError(flag, f"expected a number, a list a,b,c or a range start:stop:step, got {text!r}") from None
+    return values
+
+
+def parse_mu_values(text: str) -> list[float]:
+    """``0.3`` or ``0.2,0.3,0.6`` or ``start:stop:step`` (stop included) -> a list of mu values."""
+    values = parse_values(text, "--mu")
     for v in values:
         if not (math.isfinite(v) and v > 0):
             raise FieldError("--mu", f"friction coefficient must be a finite number > 0, got {v:g}")
+    return values
+
+
+def parse_speed_values(text: str, moving: bool = False) -> list[float]:
+    """``--speed`` as :func:`parse_mu_values`: push speeds in m/s, each >= 0 (> 0 if ``moving``)."""
+    values = parse_values(text, "--speed")
+    for v in values:
+        if not (math.isfinite(v) and (v > 0 if moving else v >= 0)):
+            bound = "> 0" if moving else ">= 0"
+            raise FieldError("--speed", f"push speed must be a finite number {bound} m/s, got {v:g}")
     return values
 
 
@@ -89,6 +107,51 @@ FLAGS = {
     "bumper_width": "--bumper-width",
     "steer_max": "--steer-max",
     "mu": "--mu",
+    "speed": "--speed",
+    "floor_mu": "--floor-mu",
+    "gravity": "--gravity",
+}
+
+
+def _add_speed(p: argparse.ArgumentParser, what: str) -> None:
+    """--speed and the parameters of the speed-aware limit (given only with --speed)."""
+    p.add_argument("--speed", metavar="M/S", help=what)
+    p.add_argument(
+        "--floor-mu",
+        type=finite_float,
+        metavar="MU",
+        help=f"with --speed: block-floor friction (default {FLOOR_MU:g}, as in validate)",
+    )
+    p.add_argument(
+        "--gravity", type=finite_float, metavar="M/S2", help=f"with --speed: gravity (default {GRAVITY:g} m/s^2)"
+    )
+
+
+def _speed_parameters(args: argparse.Namespace) -> tuple[float, float]:
+    """(floor_mu, gravity) for the speed-aware limit; either given without --speed is refused (it would be ignored)."""
+    for flag, value in (("--floor-mu", args.floor_mu), ("--gravity", args.gravity)):
+        if value is not None and args.speed is None:
+            raise FieldError(flag, "is used only with --speed (the speed-aware limit)")
+        if value is not None and not value > 0:
+            raise FieldError(flag, f"must be > 0, got {value:g}")
+    floor_mu = FLOOR_MU if args.floor_mu is None else args.floor_mu
+    return floor_mu, GRAVITY if args.gravity is None else args.gravity
+
+
+# The speed-aware limit's keys in ``derive --json``: the quasistatic key's name with ``_speed_aware`` before the unit.
+SPEED_AWARE_KEYS = {
+    "r_min_m": "r_min_speed_aware_m",
+    "steer_max_rad": "steer_max_speed_aware_rad",
+    "r_min_left_m": "r_min_left_speed_aware_m",
+    "r_min_right_m": "r_min_right_speed_aware_m",
+    "steer_left_rad": "steer_left_speed_aware_rad",
+    "steer_right_rad": "steer_right_speed_aware_rad",
+    "binding": "binding_speed_aware",
+    "binding_left": "binding_left_speed_aware",
+    "binding_right": "binding_right_speed_aware",
+    "usable_steer_rad": "usable_steer_speed_aware_rad",
+    "usable_r_min_m": "usable_r_min_speed_aware_m",
+    "car_limit_binds": "car_limit_binds_speed_aware",
 }
 
 
@@ -133,6 +196,7 @@ def register(groups: Any) -> None:
     p.add_argument("--mu", required=True, help="bumper-block friction coefficient")
     _add_geometry(p)
     p.add_argument("--model", choices=MODEL_CHOICES, default="both", help="which model (default: both)")
+    _add_speed(p, "push speed: also the speed-aware limit (ellipsoid model), beside the quasistatic one")
     add_json_flag(p)
     p.set_defaults(handler=cmd_derive)
 
@@ -142,6 +206,7 @@ def register(groups: Any) -> None:
     p.add_argument("--csv", metavar="OUT.csv", help="write the table")
     p.add_argument("--png", metavar="OUT.png", help="write the plot")
     p.add_argument("--dpi", type=int, default=150, help="picture resolution (default 150)")
+    _add_speed(p, "push speeds (one, a list or a range, as --mu): add the speed-aware limit; rows are mu x speed")
     add_json_flag(p)
     p.set_defaults(handler=cmd_sweep)
 
@@ -156,7 +221,9 @@ def register(groups: Any) -> None:
     p = commands.add_parser("validate", help="pybullet: the empirical minimum stable radius beside both models")
     p.add_argument("--mu", required=True, help="bumper-block friction: one value or a list a,b,c (a table)")
     _add_geometry(p)
-    p.add_argument("--speed", type=finite_float, default=0.4, metavar="M/S", help="push speed (default 0.4)")
+    p.add_argument(
+        "--speed", default="0.4", metavar="M/S", help="push speed: one value or a list a,b,c (a table; default 0.4)"
+    )
     p.add_argument(
         "--floor-mu", type=finite_float, default=0.3, metavar="MU", help="block-floor friction (default 0.3)"
     )
@@ -196,10 +263,42 @@ def _models(model: str) -> tuple[str, ...]:
     return ("ellipsoid", "stable") if model == "both" else (model,)
 
 
+def _speed_aware(mu: float, speed: float, geometry: Any, floor_mu: float, gravity: float) -> dict[str, Any]:
+    """The speed-aware limit's keys of the ellipsoid row of ``derive --json``."""
+    from pushing_mechanics.errors import MechanicsInputError
+    from pushing_mechanics.limits import speed_aware_limit
+
+    try:
+        limit = speed_aware_limit(mu, speed, geometry, floor_mu, gravity).to_dict()
+    except MechanicsInputError as exc:
+        raise FieldError(FLAGS.get(exc.field, exc.field), exc.problem) from None
+    extra = {"speed_m_s": speed, "floor_mu": floor_mu, "gravity_m_s2": gravity}
+    extra.update({new: limit[old] for old, new in SPEED_AWARE_KEYS.items()})
+    extra["speed_corrected_estimate_m"] = limit["speed_corrected_estimate_m"]
+    return extra
+
+
+def _single_speed(args: argparse.Namespace) -> float | None:
+    """derive's one --speed (m/s), or None; the speed-aware limit is the ellipsoid model's."""
+    if args.speed is None:
+        return None
+    values = parse_speed_values(args.speed)
+    if len(values) != 1:
+        raise FieldError("--speed", f"expected one value, got {len(values)} (sweep takes a list or a range)")
+    if args.model == "stable":
+        raise FieldError("--speed", "the speed-aware limit is derived for the ellipsoid model (use --model ellipsoid)")
+    return values[0]
+
+
 def cmd_derive(args: argparse.Namespace) -> int:
     (mu,) = _single_mu(args.mu)
+    speed = _single_speed(args)
+    floor_mu, gravity = _speed_parameters(args)
     geometry = _geometry(args)
     rows = _limits(mu, geometry, args.model)
+    if speed is not None:
+        ellipsoid = next(r for r in rows if r["model"] == "ellipsoid")
+        ellipsoid.update(_speed_aware(mu, speed, geometry, floor_mu, gravity))
     _print_warnings([w for r in rows for w in r["warnings"]])
     if args.json:
         print_json(rows)
@@ -217,6 +316,17 @@ def cmd_derive(args: argparse.Namespace) -> int:
             f"usable {r['usable_steer_rad']:.3f} rad / {r['usable_r_min_m']:.3f} m{binds}  "
             f"(left {r['r_min_left_m']:.3f} m, right {r['r_min_right_m']:.3f} m; binding: {r['binding']})"
         )
+    for r in rows:
+        if "speed_m_s" in r:
+            binds = " (the car's limit binds)" if r["car_limit_binds_speed_aware"] else ""
+            print(
+                f"  at {r['speed_m_s']:g} m/s (speed-aware, ellipsoid; floor mu {r['floor_mu']:g}, g "
+                f"{r['gravity_m_s2']:g} m/s^2): R_min {r['r_min_speed_aware_m']:.3f} m  phi_push "
+                f"{r['steer_max_speed_aware_rad']:.3f} rad  usable {r['usable_steer_speed_aware_rad']:.3f} rad / "
+                f"{r['usable_r_min_speed_aware_m']:.3f} m{binds}  (left {r['r_min_left_speed_aware_m']:.3f} m, right "
+                f"{r['r_min_right_speed_aware_m']:.3f} m; binding: {r['binding_speed_aware']}; first-order estimate "
+                f"(D + v^2/(mu_g g))/mu {r['speed_corrected_estimate_m']:.3f} m)"
+            )
     return 0
 
 
@@ -248,6 +358,52 @@ SWEEP_COLUMNS = (
 )
 
 
+# With --speed: the speed-aware limit (ellipsoid model) at each row's speed; the names of derive's keys as the
+# quasistatic columns are (SWEEP_COLUMNS), with ``_speed_aware`` before the unit.
+SPEED_COLUMNS = (
+    "speed_m_s",
+    "ellipsoid_r_min_speed_aware_m",
+    "ellipsoid_steer_speed_aware_rad",
+    "ellipsoid_binding_speed_aware",
+    "ellipsoid_usable_steer_speed_aware_rad",
+    "ellipsoid_car_limit_binds_speed_aware",
+    "speed_corrected_estimate_m",
+)
+SPEED_FIGURE_MAX_MU = 12  # a plot against speed draws one curve per mu
+
+
+def _binding(limits: dict[str, Any]) -> Any:
+    """Per point, the facet group (``friction`` / ``rotation``) that sets the larger side's radius."""
+    import numpy as np
+
+    return np.where(
+        np.maximum(limits["r_left_friction_m"], limits["r_right_friction_m"])
+        >= np.maximum(limits["r_left_rotation_m"], limits["r_right_rotation_m"]),
+        "friction",
+        "rotation",
+    )
+
+
+def _speed_columns(mu: Any, speed: Any, geometry: Any, floor_mu: float, gravity: float) -> dict[str, list[Any]]:
+    """The columns of SPEED_COLUMNS for rows (mu, speed), arrays of one length."""
+    from pushing_mechanics.errors import MechanicsInputError
+    from pushing_mechanics.limits import speed_aware_limits
+
+    try:
+        fast = speed_aware_limits(mu, speed, geometry, floor_mu, gravity)
+    except MechanicsInputError as exc:
+        raise FieldError(FLAGS.get(exc.field, exc.field), exc.problem) from None
+    return {
+        "speed_m_s": speed.tolist(),
+        "ellipsoid_r_min_speed_aware_m": fast["r_min_m"].tolist(),
+        "ellipsoid_steer_speed_aware_rad": fast["steer_max_rad"].tolist(),
+        "ellipsoid_binding_speed_aware": _binding(fast).tolist(),
+        "ellipsoid_usable_steer_speed_aware_rad": fast["usable_steer_rad"].tolist(),
+        "ellipsoid_car_limit_binds_speed_aware": fast["car_limit_binds"].tolist(),
+        "speed_corrected_estimate_m": fast["speed_corrected_estimate_m"].tolist(),
+    }
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     import io
 
@@ -255,16 +411,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     from pushing_mechanics.limits import steering_limits
 
-    mu = np.array(parse_mu_values(args.mu))
+    mu_values = np.array(parse_mu_values(args.mu))
+    speeds = None if args.speed is None else np.array(parse_speed_values(args.speed))
+    floor_mu, gravity = _speed_parameters(args)
     geometry = _geometry(args)
+    if speeds is not None and len(speeds) > 1 and args.png and len(mu_values) > SPEED_FIGURE_MAX_MU:
+        raise FieldError(
+            "--png",
+            f"a plot against speed draws one curve per mu: give at most {SPEED_FIGURE_MAX_MU} values of --mu, "
+            f"got {len(mu_values)}",
+        )
+    # Rows: mu x speed, mu outer (without --speed, or with one speed: one row per mu, as before).
+    mu = mu_values if speeds is None else np.repeat(mu_values, len(speeds))
     ell = steering_limits(mu, geometry, "ellipsoid")
     stb = steering_limits(mu, geometry, "stable")
-    binding = np.where(
-        np.maximum(ell["r_left_friction_m"], ell["r_right_friction_m"])
-        >= np.maximum(ell["r_left_rotation_m"], ell["r_right_rotation_m"]),
-        "friction",
-        "rotation",
-    )
+    binding = _binding(ell)
     columns: dict[str, list[Any]] = {
         "mu": mu.tolist(),
         "ellipsoid_r_min_m": ell["r_min_m"].tolist(),
@@ -277,30 +438,50 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         "stable_usable_steer_rad": stb["usable_steer_rad"].tolist(),
         "stable_car_limit_binds": stb["car_limit_binds"].tolist(),
     }
-    rows = [(f"{m:.6g}", *(_cell(columns[c][i]) for c in SWEEP_COLUMNS[1:])) for i, m in enumerate(mu)]
-    warnings = _warnings(mu, geometry, ("ellipsoid", "stable"))
+    names: tuple[str, ...] = SWEEP_COLUMNS
+    if speeds is not None:
+        columns.update(_speed_columns(mu, np.tile(speeds, len(mu_values)), geometry, floor_mu, gravity))
+        names = SWEEP_COLUMNS + SPEED_COLUMNS
+    rows = [(f"{m:.6g}", *(_cell(columns[c][i]) for c in names[1:])) for i, m in enumerate(mu)]
+    warnings = _warnings(mu_values, geometry, ("ellipsoid", "stable"))
     _print_warnings(warnings)
     outputs: dict[str, str] = {}
     if args.csv:
         from pushr.util.atomic import write_text
 
         buffer = io.StringIO()
-        buffer.write(",".join(SWEEP_COLUMNS) + "\n")
+        buffer.write(",".join(names) + "\n")
         buffer.writelines(",".join(r) + "\n" for r in rows)
         write_text(args.csv, buffer.getvalue(), field="--csv")
         outputs["csv"] = str(Path(args.csv))
     if args.png:
-        from pushing_mechanics.figures import sweep_figure
+        from pushing_mechanics.figures import speed_sweep_figure, sweep_figure
         from pushr.viz.scene import save_figure
 
-        save_figure(sweep_figure(mu, geometry, steer_push=CAR.steer_push), args.png, dpi=_dpi(args.dpi))
+        if speeds is not None and len(speeds) > 1:
+            figure = speed_sweep_figure(mu_values, speeds, geometry, floor_mu, gravity)
+        else:
+            speed = None if speeds is None else float(speeds[0])
+            figure = sweep_figure(
+                mu, geometry, steer_push=CAR.steer_push, speed=speed, floor_mu=floor_mu, gravity=gravity
+            )
+        save_figure(figure, args.png, dpi=_dpi(args.dpi))
         outputs["png"] = str(Path(args.png))
     if args.json:
+        speed_range = {}
+        if speeds is not None:
+            speed_range = {
+                "speed_min": float(speeds.min()),
+                "speed_max": float(speeds.max()),
+                "floor_mu": floor_mu,
+                "gravity_m_s2": gravity,
+            }
         print_json(
             {
                 "points": len(rows),
                 "mu_min": float(mu.min()),
                 "mu_max": float(mu.max()),
+                **speed_range,
                 **outputs,
                 "car_steer_max_rad": geometry.steer_max,
                 "warnings": warnings,
@@ -308,10 +489,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             }
         )
     elif outputs:
-        print(f"{len(rows)} values of mu from {mu.min():g} to {mu.max():g}; wrote " + ", ".join(outputs.values()))
+        what = f"{len(rows)} values of mu from {mu.min():g} to {mu.max():g}"
+        if speeds is not None and len(speeds) == 1:
+            what += f" at {speeds[0]:g} m/s"
+        elif speeds is not None:
+            what = (
+                f"{len(rows)} points: {len(mu_values)} values of mu from {mu.min():g} to {mu.max():g} x "
+                f"{len(speeds)} speeds from {speeds.min():g} to {speeds.max():g} m/s"
+            )
+        print(f"{what}; wrote " + ", ".join(outputs.values()))
     else:
-        widths = [max(len(c), 9) for c in SWEEP_COLUMNS]
-        print("  ".join(f"{c:>{w}}" for c, w in zip(SWEEP_COLUMNS, widths, strict=True)))
+        widths = [max(len(c), 9) for c in names]
+        print("  ".join(f"{c:>{w}}" for c, w in zip(names, widths, strict=True)))
         for r in rows:
             print("  ".join(f"{v:>{w}}" for v, w in zip(r, widths, strict=True)))
     return 0
@@ -347,8 +536,8 @@ def cmd_figure(args: argparse.Namespace) -> int:
 def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
     """One mu: bisection for the empirical R_min, plus the 1.5x / 0.5x checks (runs in a worker process)."""
     from pushing_mechanics.geometry import PusherGeometry
-    from pushing_mechanics.limits import steering_limit
-    from pushing_mechanics.pybullet_validation import PushSetup, empirical_min_radius, push_arc
+    from pushing_mechanics.limits import speed_aware_limit, steering_limit
+    from pushing_mechanics.pybullet_validation import GRAVITY_M_S2, PushSetup, empirical_min_radius, push_arc
 
     mu, params, turn = job
     geometry = PusherGeometry(
@@ -363,6 +552,8 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
     ellipsoid = steering_limit(mu, geometry)
     stable = steering_limit(mu, geometry, "stable")
     predicted = ellipsoid.r_min_left_m if turn == 1 else ellipsoid.r_min_right_m
+    fast = speed_aware_limit(mu, params["speed"], geometry, params["floor_mu"], GRAVITY_M_S2)
+    speed_aware = fast.r_min_left_m if turn == 1 else fast.r_min_right_m
     setup = PushSetup(
         mu=mu,
         block_size=params["block_size"],
@@ -378,7 +569,6 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
     )
     found = empirical_min_radius(setup, guess=predicted, turn=turn)
     wide, tight = push_arc(setup, 1.5 * predicted, turn), push_arc(setup, 0.5 * predicted, turn)
-    dynamic = (geometry.axle_to_block + params["speed"] ** 2 / (params["floor_mu"] * 9.81)) / mu
     return {
         "mu": mu,
         "turn": "left" if turn == 1 else "right",
@@ -386,8 +576,11 @@ def _validate_one(job: tuple[float, dict[str, Any], int]) -> dict[str, Any]:
         "bracket_m": list(found.bracket),
         "ellipsoid_r_min_m": predicted,
         "stable_r_min_m": stable.r_min_left_m if turn == 1 else stable.r_min_right_m,
-        "speed_corrected_estimate_m": dynamic,
+        "speed_corrected_estimate_m": fast.speed_corrected_estimate_m,
         "ratio_to_ellipsoid": found.r_min_m / predicted,
+        "speed_m_s": params["speed"],
+        "speed_aware_r_min_m": speed_aware,
+        "ratio_to_speed_aware": found.r_min_m / speed_aware,
         "slip_at_1.5x_m": wide.max_slip_m,
         "slip_at_0.5x_m": tight.max_slip_m,
         "rotation_at_1.5x_rad": wide.max_rotation_rad,
@@ -402,6 +595,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
     import os
 
     mus = parse_mu_values(args.mu)
+    speeds = parse_speed_values(args.speed, moving=True)
+    if not args.floor_mu > 0:  # the models' predictions need floor friction (quasistatically it balances the push)
+        raise FieldError("--floor-mu", f"must be > 0 for the models' predictions, got {args.floor_mu:g}")
     geometry = _geometry(args)  # validates the shared geometry flags up front
     params = {
         "wheelbase": geometry.wheelbase,
@@ -413,7 +609,6 @@ def cmd_validate(args: argparse.Namespace) -> int:
         "steer_max": geometry.steer_max,
         "block_mass": args.block_mass,
         "floor_mu": args.floor_mu,
-        "speed": args.speed,
         "distance": args.distance,
         "floor_friction": args.floor_friction,
     }
@@ -426,7 +621,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
             car_width=geometry.bumper_width,
             block_mass=args.block_mass,
             floor_mu=args.floor_mu,
-            speed=args.speed,
+            speed=speeds[0],
             distance=args.distance,
             floor_friction=args.floor_friction,
         )
@@ -434,14 +629,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
         field, _, problem = str(exc).partition(": ")
         raise FieldError("--" + field.replace("_", "-"), problem) from None
     turn = 1 if args.turn == "left" else -1
-    jobs = [(mu, params, turn) for mu in mus]
+    jobs = [(mu, params | {"speed": v}, turn) for mu in mus for v in speeds]  # mu outer, as sweep's rows
     workers = args.workers if args.workers > 0 else min(len(jobs), os.cpu_count() or 1)
     from pushr.util.pool import worker_pool
     from pushr.util.progress import Progress
 
     results: list[dict[str, Any]] = []
     # Progress lines also off a terminal; the pool's workers stop with this process however it ends.
-    with Progress(len(jobs), "mu value", "mechanics validate", enabled=len(jobs) > 1) as progress:
+    with Progress(len(jobs), "run", "mechanics validate", enabled=len(jobs) > 1) as progress:
         if workers <= 1 or len(jobs) == 1:
             for job in jobs:
                 results.append(_validate_one(job))
@@ -455,17 +650,18 @@ def cmd_validate(args: argparse.Namespace) -> int:
         print_json(results if len(results) > 1 else results[0])
         return 0
     print(
-        f"pybullet, {args.speed:g} m/s, floor mu {args.floor_mu:g} ({args.floor_friction}), "
+        f"pybullet, {', '.join(f'{v:g}' for v in speeds)} m/s, floor mu {args.floor_mu:g} ({args.floor_friction}), "
         f"{args.distance:g} m per run, {args.turn} turns; stable = slip < 1 cm over the run"
     )
     print(
-        f"{'mu':>5} {'empirical':>10} {'ellipsoid':>10} {'ratio':>6} {'STABLE':>8} {'speed-corr.':>11} "
-        f"{'slip@1.5x':>10} {'slip@0.5x':>10} {'runs':>5} {'s':>6}"
+        f"{'mu':>5} {'m/s':>5} {'empirical':>10} {'ellipsoid':>10} {'ratio':>6} {'STABLE':>8} {'speed-corr.':>11} "
+        f"{'speed-aware':>11} {'ratio':>6} {'slip@1.5x':>10} {'slip@0.5x':>10} {'runs':>5} {'s':>6}"
     )
     for r in results:
         print(
-            f"{r['mu']:>5g} {r['empirical_r_min_m']:>9.3f}m {r['ellipsoid_r_min_m']:>9.3f}m "
+            f"{r['mu']:>5g} {r['speed_m_s']:>5g} {r['empirical_r_min_m']:>9.3f}m {r['ellipsoid_r_min_m']:>9.3f}m "
             f"{r['ratio_to_ellipsoid']:>6.2f} {r['stable_r_min_m']:>7.3f}m {r['speed_corrected_estimate_m']:>10.3f}m "
+            f"{r['speed_aware_r_min_m']:>10.3f}m {r['ratio_to_speed_aware']:>6.2f} "
             f"{100 * r['slip_at_1.5x_m']:>8.2f}cm {100 * r['slip_at_0.5x_m']:>8.2f}cm "
             f"{r['runs']:>5} {r['wall_s']:>6.1f}"
         )
