@@ -144,12 +144,16 @@ def test_summary_pools_seeds() -> None:
 def test_controller_options_are_checked() -> None:
     plan, _, _ = tight_push()
     assert make_controller("pushing-nmpc", plan, None, {"mu": 0.4}).mu == 0.4  # type: ignore[arg-type, attr-defined]
+    fast = make_controller("pushing-nmpc", plan, None, {"stable_set": "speed-aware", "floor_mu": 0.5})  # type: ignore[arg-type]
+    assert (fast.stable_set, fast.floor_mu) == ("speed-aware", 0.5)  # type: ignore[attr-defined]
     sampling = make_controller("sampling", plan, {"a_cte": 100.0}, {"push_steer": 0.1})  # type: ignore[arg-type]
     assert sampling.params.push_steer == 0.1 and sampling.params.a_cte == 100.0  # type: ignore[attr-defined]
     for name, options, field in [
         ("nmpc", {"mu": 0.3}, "options.mu"),
         ("pushing-nmpc", {"mu": -1.0}, "options.mu"),
         ("pushing-nmpc", {"offset": "left"}, "options.offset"),
+        ("pushing-nmpc", {"stable_set": "fast"}, "options.stable_set"),
+        ("pushing-nmpc", {"floor_mu": 0.0}, "options.floor_mu"),
         ("sampling", {"push_steer": 2.0}, "options.push_steer"),
         ("sampling", {"push_steer": "x"}, "options.push_steer"),
         ("nmpc", {"d_safe": 0.0}, "options.d_safe"),

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from experiments.studies.synthetic import plan_from_arcs
+from pushing_mechanics.geometry import PusherGeometry
+from pushing_mechanics.limits import speed_aware_limit, speed_aware_limits
 from pushr.control.pushing_nmpc import PushingNMPC
 from pushr.models.car import CarParams
 
@@ -28,27 +30,32 @@ def push_plan(radius: float = 1.7) -> object:
     return plan_from_arcs((0.0, 0.0, 0.0), [(0.4, 0.0, "push"), (1.2, 1.0 / radius, "push")], car=car)
 
 
-def feasible(
-    controller: PushingNMPC, v: float, steer: float, e: float, geometry: tuple[float, float, float] | None = None
-) -> bool:
-    """Whether the controller's push constraints hold for one control (its own CasADi rows, evaluated), for the
-    pushed block's ``geometry`` (a, c, D in m; default: a block the plan does not list)."""
+def push_rows(controller: PushingNMPC, e: float, geometry: tuple[float, float, float] | None = None) -> ca.Function:
+    """The controller's push constraints (its own CasADi rows) as a function of one control u = (v, steer), for
+    the offset ``e`` and the pushed block's ``geometry`` (a, c, D in m; default: a block the plan does not list)."""
     u = ca.SX.sym("u", 2)
     if geometry is None:
         geometry = (controller.half_side, controller.c, controller.block_distance)
     params = ca.vertcat(ca.DM.ones(controller.horizon), e, controller.mu, *geometry)
     rows, _ = controller._extra_terms(0, ca.SX.zeros(3), u, ca.SX.zeros(5), params)
-    values = np.asarray(ca.Function("rows", [u], [ca.vertcat(*rows)])([v, steer])).ravel()
-    return bool(np.all(values >= -1e-12))
+    return ca.Function("rows", [u], [ca.vertcat(*rows)])
+
+
+def feasible(
+    controller: PushingNMPC, v: float, steer: float, e: float, geometry: tuple[float, float, float] | None = None
+) -> bool:
+    """Whether the controller's push constraints hold for one control (see :func:`push_rows`)."""
+    return bool(np.all(np.asarray(push_rows(controller, e, geometry)([v, steer])) >= -1e-12))
 
 
 def max_steer(
-    controller: PushingNMPC, e: float, side: int, geometry: tuple[float, float, float] | None = None
+    controller: PushingNMPC, e: float, side: int, geometry: tuple[float, float, float] | None = None, v: float = 0.3
 ) -> float:
+    rows = push_rows(controller, e, geometry)
     lo, hi = 0.0, controller.car.steer_max
-    for _ in range(50):  # bisection on the feasible steering magnitude
+    for _ in range(50):  # bisection on the feasible steering magnitude at speed v (m/s)
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if feasible(controller, 0.3, side * mid, e, geometry) else (lo, mid)
+        lo, hi = (mid, hi) if np.all(np.asarray(rows([v, side * mid])) >= -1e-12) else (lo, mid)
     return lo
 
 
@@ -144,3 +151,58 @@ def test_the_offset_is_observed_or_assumed_centred() -> None:
     assert centred._extra_parameter_values(seen, 0.0)[n : n + 2] == pytest.approx([0.0, MU])
     with pytest.raises(ValueError, match="offset"):
         PushingNMPC(push_plan(), offset="left")  # type: ignore[arg-type]
+
+
+# ---- the speed-aware stable set (stable_set="speed-aware") -------------------------------------------------------
+def test_speed_aware_constraints_allow_exactly_the_speed_aware_turns() -> None:
+    """At each speed the rows admit the steering of the derivation's speed-aware radius, R = L / tan(steer)."""
+    controller = PushingNMPC(push_plan(), mu=MU, stable_set="speed-aware")  # type: ignore[arg-type]
+    e = 0.03
+    for v in (0.4, 0.1):
+        limit = speed_aware_limit(MU, v, PusherGeometry(lateral_offset=e))
+        assert max_steer(controller, e, +1, v=v) == pytest.approx(limit.steer_left_rad, abs=1e-6)
+        assert max_steer(controller, e, -1, v=v) == pytest.approx(limit.steer_right_rad, abs=1e-6)
+    # 0.4 m/s, centred: R >= 1.875 m, 0.1535 rad, tighter than the quasistatic 1.64 m / 0.175 rad
+    assert max_steer(controller, 0.0, +1, v=0.4) == pytest.approx(0.15347, abs=1e-5)
+    assert feasible(controller, 0.0, 0.3, 0.0)  # standing still pushes nothing: every margin is 0
+
+
+def _push_commands(stable_set: str) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+    """Closed loop on push_plan(1.7) (a left arc tighter than the speed-aware limit at 0.4 m/s, 1.875 m): the
+    (v, steer) commanded while pushing, and those the horizons predicted for their push steps."""
+    controller = PushingNMPC(push_plan(radius=1.7), mu=MU, stable_set=stable_set)  # type: ignore[arg-type]
+    commanded: list[tuple[float, float]] = []
+    predicted: list[tuple[float, float]] = []
+
+    class Recorder:
+        name = controller.name
+
+        def __call__(self, obs: object) -> object:
+            cmd = controller(obs)  # type: ignore[arg-type]
+            mask, _ = controller.push_horizon(obs.t)  # type: ignore[attr-defined]
+            if mask[0]:
+                commanded.append((cmd.v, cmd.steer))  # type: ignore[attr-defined]
+            predicted.extend(
+                (float(v), float(s)) for (v, s), m in zip(controller.predicted_controls, mask, strict=True) if m
+            )
+            self.diagnostics = controller.diagnostics
+            return cmd
+
+    closed_loop(Recorder(), (0.0, 0.0, 0.0), 2.5)  # type: ignore[arg-type]
+    return commanded, predicted
+
+
+def test_speed_aware_nmpc_steers_within_the_speed_aware_limit_and_quasistatic_beyond_it() -> None:
+    fast = speed_aware_limit(MU, 0.4).steer_max_rad  # 0.1535 rad at 0.4 m/s
+    commanded, predicted = _push_commands("speed-aware")
+    assert len(commanded) > 60 and min(v for v, _ in commanded) > 0.35  # it pushes at about the plan's 0.4 m/s
+    # every push step, commanded or predicted, within the speed-aware limit at its own speed (IPOPT's tol 1e-6)
+    v, steer = np.array([u for u in commanded + predicted if u[0] > 0.05]).T
+    excess = np.abs(steer) - speed_aware_limits(MU, v)["steer_max_rad"]
+    assert v.size > 1000 and excess.max() <= 1e-6, (v[excess.argmax()], steer[excess.argmax()])
+    steepest = max(abs(s) for _, s in commanded)
+    assert fast - 1e-3 < steepest <= fast + 1e-6  # and it does turn that tightly on the arc
+    quasistatic, _ = _push_commands("quasistatic")
+    steepest = max(abs(s) for _, s in quasistatic)
+    assert steepest > fast + 0.01  # 0.170 rad: inside the motion cone, beyond the speed-aware limit
+    assert steepest <= math.atan(L / (D / MU)) + 1e-4

@@ -209,12 +209,16 @@ class PushingNMPCOptions(NMPCOptions):
     """:class:`~pushr.control.pushing_nmpc.PushingNMPC`'s options: the NMPC's and ``mu`` (the assumed
     bumper-block friction), ``offset`` (the block's lateral offset as observed, or assumed centred),
     ``block_weight`` (the block position cost, 1/m^2), ``pressure`` (a pressure distribution name or the moment
-    arm c in m)."""
+    arm c in m), ``stable_set`` (the push constraints: the quasistatic motion cone, or the speed-aware stable set,
+    where the bumper also supplies the block's centripetal force at each step's speed) and ``floor_mu`` (the
+    block-floor friction the speed-aware set assumes)."""
 
     mu: float = option(0.25, gt=0.0)
     offset: Literal["observed", "centred"] = "observed"
     block_weight: float = option(20.0, ge=0.0)
     pressure: str | float = "uniform-square"
+    stable_set: Literal["quasistatic", "speed-aware"] = "quasistatic"
+    floor_mu: float = option(0.3, gt=0.0)
 
 
 @dataclass(frozen=True)

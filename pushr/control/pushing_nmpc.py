@@ -20,6 +20,15 @@ So the controller may turn exactly as tightly as the configured ``mu`` and the c
 centred block at ``mu`` = 0.25: R_min = D / mu = 1.64 m, 0.175 rad, against the clip's 0.17 rad; with an offset
 ``e`` the two sides differ: R_left = D / mu + e, R_right = D / mu - e, where the friction condition binds).
 
+That is the quasistatic stable set (``stable_set="quasistatic"``, the default).  With
+``stable_set="speed-aware"`` the four rows are instead the margins of the *speed-aware* stable set
+(:func:`pushing_mechanics.derivation.speed_aware_expressions`: the bumper also supplies the block's centripetal
+force, against block-floor friction ``floor_mu``): the motion cone's margins of the effective twist
+``V + |V|_c / (floor_mu g) omega (-V_y, V_x, 0)`` with ``V`` as above.  The speed is the decision variable ``v``
+of each step, so the constraint couples speed and steering: at 0.4 m/s and ``mu`` 0.25 a centred block allows
+R >= 1.875 m (0.153 rad), at 0.1 m/s 1.655 m (0.173 rad); it is smooth (|V|_c is smoothed at V = 0, where a
+push step may stand still and every margin is 0).
+
 The offset ``e`` (m) is a parameter of each call: ``offset="observed"`` (the default) takes the observation's
 ``lateral_offset`` where the executor provides it (the simulators, from their contact state; the lab's onboard
 loop, from motion capture of the plan's blocks) and else 0 (no block on the bumper); ``offset="centred"`` always
@@ -38,17 +47,21 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from pushing_mechanics.derivation import motion_cone_expressions
+from pushing_mechanics.derivation import GRAVITY_M_S2, motion_cone_expressions, speed_aware_expressions
 from pushing_mechanics.geometry import pressure_c
 from pushr.control.base import Observation
 from pushr.control.nmpc import NonlinearMPC
 from pushr.planning.plan import RobotPlan
 
+STABLE_SETS = ("quasistatic", "speed-aware")
+
 
 class PushingNMPC(NonlinearMPC):
     """See the module docstring; ``mu``: the bumper-block friction assumed; ``pressure``: the block's support
     pressure distribution (``pushing_mechanics.geometry.pressure_c``); ``block_weight``: the block position
-    cost (per m^2); other arguments as :class:`NonlinearMPC`."""
+    cost (per m^2); ``stable_set``: the push constraints' stable set, ``quasistatic`` (the motion cone) or
+    ``speed-aware`` (the motion cone of the effective twist, with the block-floor friction ``floor_mu``); other
+    arguments as :class:`NonlinearMPC`."""
 
     name = "pushing-nmpc"
 
@@ -59,13 +72,21 @@ class PushingNMPC(NonlinearMPC):
         pressure: str | float = "uniform-square",
         offset: Literal["centred", "observed"] = "observed",
         block_weight: float = 20.0,
+        stable_set: Literal["quasistatic", "speed-aware"] = "quasistatic",
+        floor_mu: float = 0.3,
         **kwargs: Any,
     ) -> None:
         if not (math.isfinite(mu) and mu > 0.0):
             raise ValueError(f"mu must be > 0, got {mu!r}")
         if offset not in ("centred", "observed"):
             raise ValueError(f"offset must be 'centred' or 'observed', got {offset!r}")
+        if stable_set not in STABLE_SETS:
+            raise ValueError(f"stable_set must be 'quasistatic' or 'speed-aware', got {stable_set!r}")
+        if not (math.isfinite(floor_mu) and floor_mu > 0.0):
+            raise ValueError(f"floor_mu must be > 0, got {floor_mu!r}")
         self.mu = float(mu)
+        self.stable_set = stable_set
+        self.floor_mu = float(floor_mu)
         # Per block id (None: a block the plan does not list): (a half side m, c m, D rear axle to centre m).
         self.geometry: dict[str | None, tuple[float, float, float]] = {}
         for block in (None, *plan.axle_to_block):
@@ -97,7 +118,11 @@ class PushingNMPC(NonlinearMPC):
         a, c, d = params[h + 2], params[h + 3], params[h + 4]
         half_width = 0.5 * self.car.width
         y_lo, y_hi = ca.fmax(-a, -half_width - e), ca.fmin(a, half_width - e)  # the contact segment on the face
-        margins = motion_cone_expressions(self.twist(u[0], u[1], e, d), mu, a, c, y_lo, y_hi)
+        twist = self.twist(u[0], u[1], e, d)
+        if self.stable_set == "speed-aware":
+            margins = speed_aware_expressions(twist, mu, a, c, self.floor_mu, GRAVITY_M_S2, y_lo, y_hi)
+        else:
+            margins = motion_cone_expressions(twist, mu, a, c, y_lo, y_hi)
         rows = [pushing * margins[key] for key in sorted(margins)]
         bx = x_next[0] + d * ca.cos(x_next[2]) - e * ca.sin(x_next[2])
         by = x_next[1] + d * ca.sin(x_next[2]) + e * ca.cos(x_next[2])
