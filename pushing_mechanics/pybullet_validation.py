@@ -39,7 +39,8 @@ contact solve the bumper has no vertical velocity (-g*dt) that friction would pa
 
 Measured with the defaults (0.4 m/s, coulomb-grid, floor_mu 0.3): the empirical R_min is 1.11-1.23x the ellipsoid
 value for mu = 0.2-0.8 and 0.98-1.09x the speed-corrected estimate; at 0.1 m/s it is 1.00-1.01x the ellipsoid
-value (mu = 0.25, 0.3).  One 2 m run takes about 0.1 s at 0.4 m/s (0.3-0.5 s at 0.1 m/s).
+value (mu = 0.25, 0.3).  Against the speed-aware prediction it is 0.97-1.02x for mu = 0.2-0.8 at 0.1, 0.25 and
+0.4 m/s.  One 2 m run takes about 0.1 s at 0.4 m/s (0.3-0.5 s at 0.1 m/s).
 """
 
 from __future__ import annotations

@@ -636,7 +636,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     results: list[dict[str, Any]] = []
     # Progress lines also off a terminal; the pool's workers stop with this process however it ends.
-    with Progress(len(jobs), "run", "mechanics validate", enabled=len(jobs) > 1) as progress:
+    with Progress(len(jobs), "point", "mechanics validate", enabled=len(jobs) > 1) as progress:
         if workers <= 1 or len(jobs) == 1:
             for job in jobs:
                 results.append(_validate_one(job))
