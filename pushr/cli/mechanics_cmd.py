@@ -1,9 +1,9 @@
 """``pushr mechanics``: the stable-pushing steering limit for any friction, block or car.
 
-derive    R_min and phi_push for one friction value, both models
-sweep     the same over a range of mu, to CSV and a plot
+derive    R_min and phi_push for one friction value, both models (--speed: also the speed-aware limit)
+sweep     the same over a range of mu (and of --speed), to CSV and a plot
 figure    the paper's five-panel pushing figure
-validate  pybullet check: the empirical minimum stable radius beside the models
+validate  pybullet check: the empirical minimum stable radius beside the models, at one or several speeds
 """
 
 from __future__ import annotations
