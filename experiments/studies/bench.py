@@ -107,7 +107,7 @@ def bench_controllers(
     rows = []
     for name in names:
         has_solver = "solver" in option_names(controller_spec(name).params)
-        for solver in (solvers if has_solver and solvers else (None,)):
+        for solver in solvers if has_solver and solvers else (None,):
             if progress is not None:
                 progress(name if solver is None else f"{name} ({solver})")
             options = None if solver is None else {"solver": solver}

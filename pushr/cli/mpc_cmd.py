@@ -439,7 +439,6 @@ def _m(value: float | None) -> str:
 def cmd_bench(args: argparse.Namespace) -> int:
     from experiments.studies.bench import bench_controllers
     from pushr.control.factory import parse_controller_list
-
     from pushr.control.nmpc import SOLVERS
 
     names = parse_controller_list(args.controllers)
@@ -460,9 +459,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         label = r["controller"] + (f" ({r['solver']})" if "solver" in r else "")
         accuracy = ""
         if "solver" in r:
-            accuracy = (
-                f" {r['dv_median']:8.4f} {r['dv_p95']:8.4f} {r['dsteer_median']:10.4f} {r['dsteer_p95']:8.4f}"
-            )
+            accuracy = f" {r['dv_median']:8.4f} {r['dv_p95']:8.4f} {r['dsteer_median']:10.4f} {r['dsteer_p95']:8.4f}"
         print(
             f"{label:<22} {r['solve_ms_median']:7.3f}ms {r['solve_ms_p95']:7.3f}ms {r['solve_ms_max']:7.2f}ms"
             f" {r['warmup_ms']:7.0f}ms{accuracy}"
