@@ -41,9 +41,9 @@ class BufferedFunction:
     def _bind(self) -> None:
         self._buffer, self._evaluate = self.function.buffer()
         for i, array in enumerate(self.inputs.values()):
-            self._buffer.set_arg(i, memoryview(array))
+            self._buffer.set_arg(i, memoryview(array))  # type: ignore[call-arg, arg-type]  # the size is the buffer's
         for i, array in enumerate(self.outputs.values()):
-            self._buffer.set_res(i, memoryview(array))
+            self._buffer.set_res(i, memoryview(array))  # type: ignore[call-arg, arg-type]  # the size is the buffer's
 
     def __call__(self, **values: ArrayLike) -> dict[str, NDArray[np.float64]]:
         unknown = values.keys() - self.inputs.keys()

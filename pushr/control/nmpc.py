@@ -1,4 +1,4 @@
-"""A nonlinear MPC (CasADi + IPOPT) tracking the robot's time-indexed planned trajectory.
+"""A nonlinear MPC (CasADi: IPOPT, or SQP with an active-set QP) tracking the robot's time-indexed planned trajectory.
 
 Formulation (built once per controller, only parameters and bounds change per call):
 
@@ -21,16 +21,24 @@ Formulation (built once per controller, only parameters and bounds change per ca
   ``||c_k - q_jk||^2 >= d_safe^2 - S_jk`` between body centres (unused slots switched off by a 0/1 parameter,
   so the problem structure never changes).
 
-The NLP is an SX graph handed to an ``nlpsol`` (no MX / Opti overhead per call), warm-started from the previous
-solution re-sampled at the new time (primal and both multipliers).  ``solver``: ``"ipopt"`` (interior point, the
-reference), ``"sqp"`` (CasADi's ``sqpmethod``, exact Hessian, each QP by its active-set ``qrqp``, iterated to
-convergence: from a warm start it needs 1-3 QPs, 4x faster than IPOPT's barrier on this problem) or
-``"sqp-rti"`` (the same, one QP per call: real-time iteration).  A cold start (the first call, after a failure)
-is always IPOPT's: it is the robust one from a poor guess.  The returned command is the first
-control, clipped to the current limits as a last guard; if IPOPT fails the previous solution's control for
-the current time is used (or a stop), and the failure is reported in :attr:`NonlinearMPC.diagnostics` as a
-``"fallback: <IPOPT status>"`` (the shell's rule: :mod:`pushr.control.horizon_mpc`; a bug in the problem set-up
-is not a solver failure and propagates).
+The NLP is an SX graph handed to an ``nlpsol`` (no MX / Opti overhead per call) and called on numpy memory
+(:class:`~pushr.control.casadi_buffer.BufferedFunction`), warm-started from the previous solution re-sampled at
+the new time (primal and both multipliers).  The cost is written as a sum of squared residuals plus the slacks'
+linear penalty.  ``solver`` (docs/mpc.md has the measurements):
+
+- ``"ipopt"``: interior point with the exact Hessian, the reference (cold starts by a second IPOPT instance);
+- ``"sqp"``: CasADi's ``sqpmethod`` with the Gauss-Newton Hessian of the residuals (positive semidefinite; the
+  exact one is indefinite where the motion cone binds) and CasADi's active-set QP solver ``qrqp``, iterated to
+  convergence (at most ``SQP_WARM_MAX_ITER`` QPs from a warm start): the active set barely changes between
+  calls, which an active-set QP exploits and a barrier method cannot;
+- ``"sqp-rti"``: the same, one QP per call (real-time iteration): its iterate is used (a violation up to
+  ``RTI_MAX_VIOLATION``) and the next call continues from it.
+
+A cold start (the first call, after a failure) runs the solver's own method to convergence.  The returned
+command is the first control, clipped to the current limits as a last guard; if the solver fails the previous
+solution's control for the current time is used (or a stop), and the failure is reported in
+:attr:`NonlinearMPC.diagnostics` as a ``"fallback: <solver status>"`` (the shell's rule:
+:mod:`pushr.control.horizon_mpc`; a bug in the problem set-up is not a solver failure and propagates).
 """
 
 from __future__ import annotations
@@ -56,6 +64,9 @@ if TYPE_CHECKING:
     from typing_extensions import Unpack
 
 SOLVERS = ("ipopt", "sqp", "sqp-rti")  # the NLP solvers a formal NMPC offers (module docstring)
+# QPs per warm-started SQP call: the Gauss-Newton iteration converges linearly in the multipliers where the
+# motion cone binds (20-30 QPs at a push's end, the primal converged after 3); the iterate is used if feasible.
+SQP_WARM_MAX_ITER = 10
 RTI_MAX_VIOLATION = 0.05  # m (rad): the largest constraint violation a real-time iteration's iterate may keep
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
 
@@ -269,7 +280,7 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
             lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", gvec.shape[0])
             j_r = ca.jacobian(r, wvec)
             hess = ca.Function("nlp_hess_l", [wvec, P, lam_f, lam_g], [2.0 * lam_f * (j_r.T @ j_r)])
-            warm_iter = 1 if self.solver == "sqp-rti" else self.max_iter
+            warm_iter = 1 if self.solver == "sqp-rti" else min(self.max_iter, SQP_WARM_MAX_ITER)
             warm = ca.nlpsol("nmpc_sqp", "sqpmethod", nlp, common | _sqp_options(warm_iter) | {"hess_lag": hess})
             cold = ca.nlpsol(
                 "nmpc_sqp_cold", "sqpmethod", nlp, common | _sqp_options(self.max_iter) | {"hess_lag": hess}
