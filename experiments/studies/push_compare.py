@@ -59,13 +59,21 @@ def check_controllers(names: Sequence[str]) -> None:
 
 
 def controller_options(
-    controller: str, assumed_mu: float, clip: float | None, avoidance: bool = True, d_safe: float | None = None
+    controller: str,
+    assumed_mu: float,
+    clip: float | None,
+    avoidance: bool = True,
+    d_safe: float | None = None,
+    solver: str | None = None,
 ) -> dict[str, Any]:
     """What each controller is told, as far as its options go: the block's friction (``mu``: the pushing NMPC),
-    the pushing clip (``push_steer``: the sampling MPCs), and whether it keeps its collision constraints and at
-    what distance (``collision``, ``d_safe``: the formal MPCs)."""
+    the pushing clip (``push_steer``: the sampling MPCs), whether it keeps its collision constraints and at
+    what distance (``collision``, ``d_safe``: the formal MPCs), and its NLP ``solver`` (the NMPCs; None: their
+    default)."""
     takes = _options_of(controller)
     out: dict[str, Any] = {}
+    if "solver" in takes and solver is not None:
+        out["solver"] = solver
     if "mu" in takes:
         out["mu"] = assumed_mu
     if "push_steer" in takes and clip is not None:
@@ -106,10 +114,11 @@ def cells(
     plan_steer: float | None = None,
     avoidance: bool = True,
     d_safe: float | None = None,
+    solver: str | None = None,
 ) -> list[Cell]:
     """The comparison's cells, friction-major (the order of its summary rows)."""
     return [
-        Cell(name, mu, controller_options(name, assumed_mu, clip, avoidance, d_safe), plan_steer)
+        Cell(name, mu, controller_options(name, assumed_mu, clip, avoidance, d_safe, solver), plan_steer)
         for mu in sim_mus
         for name in controllers
     ]
@@ -257,6 +266,7 @@ def compare_push(
     workers: int = 1,
     backend: str = "local",
     ray_address: str | None = None,
+    solver: str | None = None,
 ) -> tuple[list[dict[str, Any]], list[PushTrialRecord]]:
     """Run every (seed, sim_mu, controller) trial of ``scenario`` (a built-in name or a scenario file) not yet in
     the store at ``db``; returns (one summary row per cell, friction-major; every run, seed-major).
@@ -265,12 +275,12 @@ def compare_push(
     ``runs_path``: also append each trial run now to this JSON-lines file (:class:`PushTrialRecord` records).
     ``avoidance=False``: the NMPCs without their collision constraints (they trust the plan's separation, as the
     sampling MPC with the paper's weights in effect does); ``d_safe``: their distance between body centres
-    instead of 0.6 m."""
+    instead of 0.6 m; ``solver``: the NMPCs' NLP solver (None: their default)."""
     from pushr.models.scenario_io import load_scenario
 
     loaded = load_scenario(scenario)
     block_ids = [b.id for b in loaded.blocks]
-    todo = cells(controllers, sim_mus, assumed_mu, clip, plan_steer, avoidance, d_safe)
+    todo = cells(controllers, sim_mus, assumed_mu, clip, plan_steer, avoidance, d_safe, solver)
     configs = [c.config(scenario, sim, seeds) for c in todo]
     record = lambda row: run_record(row, loaded.name, block_ids, assumed_mu, clip)  # noqa: E731
     out = _open_runs(runs_path) if runs_path is not None else None

@@ -26,6 +26,7 @@ from experiments.config import TRACKING, ExperimentConfig, Overrides
 from experiments.runner import run_experiments
 from experiments.store import ResultsStore
 from experiments.studies.tracking_trial import RUN_KEYS, RunResult, from_row, plan_sha
+from pushr.control.factory import controller_spec, option_names
 from pushr.metrics.trial import finite_or_none
 
 SUMMARY_KEYS = (
@@ -75,13 +76,16 @@ def config(
     noise_scale: float = 1.0,
     delay_steps: int = 1,
     hold: Mapping[str, float] | None = None,
+    options: Mapping[str, Any] | None = None,
 ) -> ExperimentConfig:
     """The tracking config of one controller on ``plan`` (``given``: a plan the user gave, told apart by its
-    hash; else the scenario's nominal plan, which the config's trials would make themselves)."""
+    hash; else the scenario's nominal plan, which the config's trials would make themselves), with its
+    ``options`` (:func:`pushr.control.factory.make_controller`; none: its defaults)."""
     overrides = Overrides(
         noise_scale=noise_scale,
         delay_steps=delay_steps,
         controller=controller,
+        controller_options=dict(options or {}),
         settle_s=settle_s,
         hold=dict(hold or {}),
         plan_sha=plan_sha(plan) if given else None,
@@ -106,10 +110,12 @@ def compare_controllers(
     workers: int = 1,
     backend: str = "local",
     ray_address: str | None = None,
+    solver: str | None = None,
 ) -> tuple[list[dict[str, Any]], list[RunResult]]:
     """(summary rows, every run) for ``controllers`` x seeds ``0 .. seeds-1`` on ``plan``, the runs not yet in
     the store at ``db`` run there, controller after controller; ``on_run(run, reused)`` for each run (the
-    stored ones first, per controller)."""
+    stored ones first, per controller).  ``solver``: the NLP solver of the controllers that have one (the NMPCs;
+    their rows then carry ``solver``); None: each controller's default."""
     runs: list[RunResult] = []
     rows = []
 
@@ -118,15 +124,23 @@ def compare_controllers(
             on_run(from_row(row), reused)
 
     for name in controllers:
-        cfg = config(scenario, name, seeds, plan, given, settle_s, noise_scale, delay_steps, hold)
+        options = solver_options(name, solver)
+        cfg = config(scenario, name, seeds, plan, given, settle_s, noise_scale, delay_steps, hold, options)
         run_experiments(
             [cfg], db, None, workers, backend, ray_address, False, on_row=stored, on_done=lambda r: stored(r, True)
         )
         with ResultsStore(db) as store:
             mine = [from_row(r) for r in store.rows(cfg.config_hash) if r["scenario"] == scenario and r["seed"] < seeds]
         runs += mine
-        rows.append(summarize(mine))
+        rows.append(summarize(mine) | options)
     return rows, runs
+
+
+def solver_options(controller: str, solver: str | None) -> dict[str, Any]:
+    """``{"solver": solver}`` for a controller with an NLP solver option (the NMPCs), else nothing."""
+    if solver is None or "solver" not in option_names(controller_spec(controller).params):
+        return {}
+    return {"solver": solver}
 
 
 __all__ = ["RUN_KEYS", "SUMMARY_KEYS", "compare_controllers", "config", "summarize"]

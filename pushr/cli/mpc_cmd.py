@@ -12,6 +12,7 @@ import sys
 from typing import Any
 
 from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.control.params import NLP_SOLVERS
 from pushr.util import interrupt
 from pushr.util.errors import FieldError
 from pushr.util.progress import Progress
@@ -80,6 +81,7 @@ def register(groups: Any) -> None:
         metavar="ROBOT:S",
         help="hold ROBOT stopped for S seconds at the start, unknown to its controller (repeatable): it runs late",
     )
+    _add_solver_flag(p)
     _add_run_flags(p)
     p.set_defaults(handler=cmd_compare)
 
@@ -139,6 +141,7 @@ def register(groups: Any) -> None:
         help=f"the NMPCs' distance kept between body centres (default {DEFAULT_D_SAFE:g} m, which the plans' "
         "side-by-side passes leave; the controllers' own 0.6 m makes pushing-nmpc swerve off S4.b's plan: 1/10)",
     )
+    _add_solver_flag(c)
     c.add_argument(
         "--runs",
         metavar="RUNS.jsonl",
@@ -212,10 +215,25 @@ def _write_csv(path: str, rows: list[dict[str, Any]], keys: tuple[str, ...]) -> 
     write_text(path, buffer.getvalue(), field="--csv")
 
 
+def _add_solver_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--solver",
+        metavar="NAME",
+        help=f"the NLP solver of the NMPCs (nmpc, pushing-nmpc): {', '.join(NLP_SOLVERS)} (docs/mpc.md); "
+        "default: theirs",
+    )
+
+
+def _check_solver(name: str | None, flag: str = "--solver") -> None:
+    if name is not None and name not in NLP_SOLVERS:
+        raise FieldError(flag, f"unknown solver {name!r}; choose from {', '.join(NLP_SOLVERS)}")
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from pushr.control.factory import parse_controller_list
 
     names = parse_controller_list(args.controllers)
+    _check_solver(args.solver)
     if args.seeds < 1:
         raise FieldError("--seeds", f"must be >= 1, got {args.seeds}")
     if args.settle < 0:
@@ -261,6 +279,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 workers=args.workers,
                 backend=args.backend,
                 ray_address=args.ray_address,
+                solver=args.solver,
             )
     except KeyboardInterrupt as exc:
         # keep what finished: the rows of the controllers whose every seed ran, and every finished run's CSV row
@@ -337,6 +356,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
 
     names = parse_controller_list(args.controllers)
     push_compare.check_controllers(names)
+    _check_solver(args.solver)
     sim_mus = _mu_list(args.sim_mu)
     if not (math.isfinite(args.assumed_mu) and args.assumed_mu > 0.0):
         raise FieldError("--assumed-mu", f"must be > 0, got {args.assumed_mu:g}")
@@ -386,6 +406,7 @@ def cmd_compare_push(args: argparse.Namespace) -> int:
                 workers=args.workers,
                 backend=args.backend,
                 ray_address=args.ray_address,
+                solver=args.solver,
             )
     except KeyboardInterrupt as exc:
         also = f" (and their records in {runs_path})" if runs_path is not None else ""
@@ -439,15 +460,13 @@ def _m(value: float | None) -> str:
 def cmd_bench(args: argparse.Namespace) -> int:
     from experiments.studies.bench import bench_controllers
     from pushr.control.factory import parse_controller_list
-    from pushr.control.nmpc import SOLVERS
 
     names = parse_controller_list(args.controllers)
     if args.duration <= 0:
         raise FieldError("--duration", f"must be > 0 s, got {args.duration:g}")
     solvers = [x.strip() for x in args.solvers.split(",")] if args.solvers else []
     for solver in solvers:
-        if solver not in SOLVERS:
-            raise FieldError("--solvers", f"unknown solver {solver!r}; choose from {', '.join(SOLVERS)}")
+        _check_solver(solver, "--solvers")
     rows = bench_controllers(names, args.duration, solvers=solvers)
     if args.json:
         print_json(rows)

@@ -56,14 +56,14 @@ from pushr.control.casadi_buffer import BufferedFunction
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
 from pushr.control.horizon_kernel import resample_states, resample_steps
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSettings, HorizonSolution
-from pushr.control.params import NMPCWeights
+from pushr.control.params import NLP_SOLVERS, NLPSolver, NMPCWeights
 from pushr.models.pose import wrap_angle, wrap_scalar
 from pushr.planning.plan import RobotPlan
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
 
-SOLVERS = ("ipopt", "sqp", "sqp-rti")  # the NLP solvers a formal NMPC offers (module docstring)
+SOLVERS = NLP_SOLVERS  # the NLP solvers a formal NMPC offers (module docstring)
 # QPs per warm-started SQP call: the Gauss-Newton iteration converges linearly in the multipliers where the
 # motion cone binds (20-30 QPs at a push's end, the primal converged after 3); the iterate is used if feasible.
 SQP_WARM_MAX_ITER = 10
@@ -148,7 +148,7 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         *,
         max_iter: int = 40,
         integrator: Literal["arc", "rk4"] = "arc",
-        solver: Literal["ipopt", "sqp", "sqp-rti"] = "ipopt",
+        solver: NLPSolver = "ipopt",
         ipopt_options: Mapping[str, Any] | None = None,
         **shell: Unpack[HorizonSettings],
     ) -> None:

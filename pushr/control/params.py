@@ -194,6 +194,10 @@ class SamplingOptions:
     push_steer: float | None = option(None, gt=0.0, le="steer_max", unit="rad")
 
 
+NLPSolver = Literal["ipopt", "sqp", "sqp-rti"]  # the NLP solvers a formal NMPC offers (pushr.control.nmpc)
+NLP_SOLVERS: tuple[NLPSolver, ...] = ("ipopt", "sqp", "sqp-rti")
+
+
 @dataclass(frozen=True)
 class NMPCOptions:
     """:class:`~pushr.control.nmpc.NonlinearMPC`'s options: ``collision`` (keep ``d_safe`` m between body
@@ -203,7 +207,7 @@ class NMPCOptions:
     collision: bool = True
     d_safe: float = option(0.6, gt=0.0, unit="m")
     weights: NMPCWeights = field(default_factory=NMPCWeights)
-    solver: Literal["ipopt", "sqp", "sqp-rti"] = "ipopt"
+    solver: NLPSolver = "ipopt"
 
 
 @dataclass(frozen=True)
