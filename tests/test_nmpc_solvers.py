@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from pushr.control.base import Command, Observation
+from pushr.control.base import Command, Diagnostics, Observation
 from pushr.control.nmpc import RTI_MAX_VIOLATION, SOLVERS, NonlinearMPC
 from pushr.control.params import NLPSolver
 from pushr.control.pushing_nmpc import PushingNMPC
@@ -113,3 +113,29 @@ def test_rti_takes_one_qp_per_warm_call_and_accepts_its_iterate() -> None:
 def test_an_unknown_solver_is_refused() -> None:
     with pytest.raises(ValueError, match="solver must be one of ipopt, sqp, sqp-rti"):
         NonlinearMPC(arc_plan(), solver="fatrop")  # type: ignore[arg-type]
+
+
+def test_a_tracking_trial_builds_its_controller_with_the_configs_options(monkeypatch: pytest.MonkeyPatch) -> None:
+    """`pushr mpc compare --solver` reaches the controllers (a tracking trial once built them with defaults)."""
+    from experiments.config import Overrides, TrialSpec
+    from experiments.studies import tracking_trial
+
+    built: list[tuple[object, object]] = []
+
+    class Standing:
+        name = "standing"
+        diagnostics = Diagnostics()
+
+        def __call__(self, obs: Observation) -> Command:
+            return Command(0.0, 0.0)
+
+    def recording(name: str, plan: object, weights: object = None, options: object = None) -> Standing:
+        built.append((weights, options))
+        return Standing()
+
+    monkeypatch.setattr(tracking_trial, "make_controller", recording)
+    options = {"solver": "sqp"}
+    overrides = Overrides(controller="nmpc", controller_options=options, settle_s=0.0, recovery=False)
+    spec = TrialSpec("hash", "S2.a", "tracking", "kinematic", 0, overrides, study="tracking")
+    row = tracking_trial.run_spec(spec, {}, "host")
+    assert built and all(o == options for _, o in built) and row["success"]

@@ -120,13 +120,17 @@ def run_controller(
     rate_hz: float = 50.0,
     progress: Callable[[int], None] | None = None,
     hold: Mapping[str, float] | None = None,
+    weights: Mapping[str, float] | None = None,
+    options: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Run ``controller`` on every robot of ``plan`` (a ``pushr-plan/1`` document) with plant seed ``seed``.
 
-    ``hold`` maps robot ids to seconds their motors are held stopped at the start (see :func:`execute`).
+    ``hold`` maps robot ids to seconds their motors are held stopped at the start (see :func:`execute`);
+    ``weights`` and ``options``: the controller's (:func:`pushr.control.factory.make_controller`; none: its
+    defaults).
     """
     plans = robot_plans(plan)
-    controllers = [make_controller(controller, p) for p in plans]
+    controllers = [make_controller(controller, p, weights or None, options or None) for p in plans]
     starts = np.array([p.poses[0] for p in plans])
     plant = KinematicPlant(starts, plans[0].car, 1.0 / rate_hz, delay_steps, noise, seed)
     duration = max(p.duration for p in plans) + settle_s
@@ -167,6 +171,8 @@ def run_spec(spec: TrialSpec, versions: Mapping[str, str], host: str) -> dict[st
         None if o.noise_scale == 1.0 else PlantNoise.scaled(o.noise_scale),
         o.delay_steps,
         hold=o.hold,
+        weights=o.weights,
+        options=o.controller_options,
     )
     log = result.log
     assert log is not None  # it ran here
