@@ -1,4 +1,4 @@
-"""The formal MPCs' NLP solvers against IPOPT and the sampling MPC, on the fixed 4-robot situation of ``pushr mpc bench``.
+"""The formal MPCs' NLP solvers against IPOPT and the sampling MPC on the fixed 4-robot situation of `mpc bench`.
 
     python benchmarks/bench_solvers.py [--repeat 3] [--duration 4] [--json] [--out ROWS.json]
 

@@ -90,7 +90,7 @@ def test_a_solver_failure_is_a_counted_fallback() -> None:
     assert sum(fallbacks.values()) == int(log.fallbacks[0]) == 5
     assert np.allclose(log.commands, 0.0)  # nothing usable yet: a stop
     good = execute(["car1"], [NonlinearMPC(plan)], KinematicPlant(np.zeros((1, 3)), plan.car, 0.02), 0.1)
-    assert int(good.fallbacks[0]) == 0 and set(good.statuses[0]) <= {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+    assert int(good.fallbacks[0]) == 0 and not any(s.startswith("fallback") for s in good.statuses[0])
 
 
 @pytest.mark.slow

@@ -56,7 +56,7 @@ from pushr.control.casadi_buffer import BufferedFunction
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
 from pushr.control.horizon_kernel import resample_states, resample_steps
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSettings, HorizonSolution
-from pushr.control.params import NLP_SOLVERS, NLPSolver, NMPCWeights
+from pushr.control.params import DEFAULT_NLP_SOLVER, NLP_SOLVERS, NLPSolver, NMPCWeights
 from pushr.models.pose import wrap_angle, wrap_scalar
 from pushr.planning.plan import RobotPlan
 
@@ -67,6 +67,7 @@ SOLVERS = NLP_SOLVERS  # the NLP solvers a formal NMPC offers (module docstring)
 # QPs per warm-started SQP call: the Gauss-Newton iteration converges linearly in the multipliers where the
 # motion cone binds (20-30 QPs at a push's end, the primal converged after 3); the iterate is used if feasible.
 SQP_WARM_MAX_ITER = 10
+QP_MAX_ITER = 50  # active-set iterations per QP (qrqp's default 1000 let a degenerate QP cycle for seconds)
 RTI_MAX_VIOLATION = 0.05  # m (rad): the largest constraint violation a real-time iteration's iterate may keep
 _SINC_HALF_TURN_MAX = 0.5  # rad: largest half-turn per (sub-)arc for the truncated sinc series (error < 3e-8)
 
@@ -113,7 +114,10 @@ def _rk4_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -
 
 def _sqp_options(max_iter: int) -> dict[str, Any]:
     """``sqpmethod``'s options: exact Hessian, each QP by CasADi's active-set ``qrqp``, quiet, ``max_iter`` QPs."""
+    # A QP capped at QP_MAX_ITER active-set changes still gives the SQP a usable step (measured: a call of 3 SQP
+    # iterations took 109 ms with qrqp's default 1000 and 3.6 ms with 50, to the same solution).
     quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+    quiet["max_iter"] = QP_MAX_ITER
     return {
         "qpsol": "qrqp",
         "qpsol_options": quiet,
@@ -148,7 +152,7 @@ class NonlinearMPC(CopyWarmUp, HorizonMPC):
         *,
         max_iter: int = 40,
         integrator: Literal["arc", "rk4"] = "arc",
-        solver: NLPSolver = "ipopt",
+        solver: NLPSolver = DEFAULT_NLP_SOLVER,
         ipopt_options: Mapping[str, Any] | None = None,
         **shell: Unpack[HorizonSettings],
     ) -> None:

@@ -196,6 +196,9 @@ class SamplingOptions:
 
 NLPSolver = Literal["ipopt", "sqp", "sqp-rti"]  # the NLP solvers a formal NMPC offers (pushr.control.nmpc)
 NLP_SOLVERS: tuple[NLPSolver, ...] = ("ipopt", "sqp", "sqp-rti")
+# The formal NMPCs' default: the converged SQP commands what IPOPT does (docs/mpc.md, "NLP solvers") at a third
+# of the time; IPOPT stays the reference.
+DEFAULT_NLP_SOLVER: NLPSolver = "sqp"
 
 
 @dataclass(frozen=True)
@@ -207,7 +210,7 @@ class NMPCOptions:
     collision: bool = True
     d_safe: float = option(0.6, gt=0.0, unit="m")
     weights: NMPCWeights = field(default_factory=NMPCWeights)
-    solver: NLPSolver = "ipopt"
+    solver: NLPSolver = DEFAULT_NLP_SOLVER
 
 
 @dataclass(frozen=True)

@@ -56,12 +56,6 @@ from pushr.planning.plan import RobotPlan
 STABLE_SETS = ("quasistatic", "speed-aware")
 
 
-# m/s: how far each motion-cone margin may go below zero.  Every margin is linear in the twist, so at rest (a push
-# that waits) all four are 0 at once, a degenerate vertex at which an active-set QP cycles; this keeps rest
-# strictly inside, and costs a steering tolerance of CONE_APEX_MARGIN / v (2.5e-6 rad at 0.4 m/s).
-CONE_APEX_MARGIN = 1e-6
-
-
 class PushingNMPC(NonlinearMPC):
     """See the module docstring; ``mu``: the bumper-block friction assumed; ``pressure``: the block's support
     pressure distribution (``pushing_mechanics.geometry.pressure_c``); ``block_weight``: the block position
@@ -136,7 +130,7 @@ class PushingNMPC(NonlinearMPC):
             margins = motion_cone_expressions(twist, mu, a, c, y_lo, y_hi)
         # A step that does not push has rows 1 >= 0, never active: rows 0 >= 0 (zero gradient, at their bound)
         # would make an active-set QP's working set singular.
-        rows = [pushing * (margins[key] + CONE_APEX_MARGIN) + (1.0 - pushing) for key in sorted(margins)]
+        rows = [pushing * margins[key] + (1.0 - pushing) for key in sorted(margins)]
         bx = x_next[0] + d * ca.cos(x_next[2]) - e * ca.sin(x_next[2])
         by = x_next[1] + d * ca.sin(x_next[2]) + e * ca.cos(x_next[2])
         rx, ry = ref[0] + d * ca.cos(ref[2]), ref[1] + d * ca.sin(ref[2])
