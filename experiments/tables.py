@@ -15,7 +15,8 @@ are never pooled (:mod:`experiments.settings`) -- over the stored trials:
 Standard deviations are the sample standard deviation (ddof = 1; 0 for a single trial); every cell gives its n
 (trials for the success rate, successful trials for the means).  The paper's values (its success rates for every
 system, its makespans and minimum distances for PuSHR) are shown only beside cells of the paper's settings (the
-built-in ``ablation`` config's config hash) and the paper's scenarios.  A scenario file's column is the
+built-in ``ablation`` config's config hash) and the paper's scenarios; ``pushr-nmpc`` is not in the paper: its
+cells have no paper value, even there.  A scenario file's column is the
 scenario's name, not the file's path.
 """
 
@@ -36,8 +37,15 @@ from pushr.models.scenario_io import builtin_names, load_scenario
 from pushr.util.errors import FieldError
 
 SCENARIOS = ("S2.a", "S2.b", "S3.a", "S3.b", "S3.c", "S4.a", "S4.b", "S4.c")
-SYSTEMS = ("lc", "ta-lc", "gp", "gp-ca", "pushr")
-SYSTEM_NAMES = {"lc": "LC", "ta-lc": "TA-LC", "gp": "GP", "gp-ca": "GP-CA", "pushr": "PuSHR"}
+SYSTEMS = ("lc", "ta-lc", "gp", "gp-ca", "pushr", "pushr-nmpc")  # the paper's five, then ours (no paper values)
+SYSTEM_NAMES = {
+    "lc": "LC",
+    "ta-lc": "TA-LC",
+    "gp": "GP",
+    "gp-ca": "GP-CA",
+    "pushr": "PuSHR",
+    "pushr-nmpc": "PuSHR-NMPC",
+}
 FORMATS = ("markdown", "latex", "csv")
 
 PAPER_SUCCESS: dict[str, tuple[float, ...]] = {

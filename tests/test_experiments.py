@@ -52,7 +52,7 @@ def stable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def test_built_in_configs() -> None:
     full, quick = load_config("ablation"), load_config("ablation-quick")
-    assert len(full.trial_specs()) == 5 * 8 * 100 and len(quick.trial_specs()) == 5 * 8 * 5
+    assert len(full.trial_specs()) == 6 * 8 * 100 and len(quick.trial_specs()) == 6 * 8 * 5  # 5 + pushr-nmpc
     assert full.config_hash == quick.config_hash  # the quick trials are the first five of the full ones
     assert {s.key for s in quick.trial_specs()} <= {s.key for s in full.trial_specs()}
     assert full.trial_specs()[0].seed == 0 and full.trial_specs()[-1].seed == 99

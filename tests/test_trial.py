@@ -1,4 +1,4 @@
-"""Execution with blocks: the quasistatic block plant, failure detection, trials of the five systems."""
+"""Execution with blocks: the quasistatic block plant, failure detection, trials of the systems."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from pushr.sim.blocks import FREE, BlockEvent, BlockPhysics
 from pushr.sim.collisions import CollisionChecker
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant, PlantNoise
-from pushr.trial.run import TrialConfig, run_trial
+from pushr.trial.run import TrialConfig, plan_key, prepare_trial, run_trial
 from pushr.trial.systems import SYSTEMS, get_system
 
 CAR = CarParams()
@@ -155,7 +155,7 @@ def test_the_starts_are_perturbed_within_the_disc() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(SYSTEMS))
+@pytest.mark.parametrize("name", sorted(set(SYSTEMS) - {"pushr-nmpc"}))  # a whole pushr-nmpc trial: 12 s of solves
 def test_every_system_runs_a_trial(name: str) -> None:
     result = run_trial(load_scenario("S2.b"), get_system(name), TrialConfig(seed=0))
     simulated = set(FAILURE_REASONS) - {"fault", "controller_error"}  # the lab's, and a controller's bug
@@ -164,6 +164,26 @@ def test_every_system_runs_a_trial(name: str) -> None:
     for key in ("scenario", "system", "sim", "seed", "success", "failure_reason", "makespan_s", "min_distance_m"):
         assert key in summary
     assert summary["system"] == name
+
+
+def test_pushr_nmpc_runs_pushrs_plan_with_the_pushing_nmpc() -> None:
+    """The sixth system: PuSHR's assignment and plan (one plan serves both), each robot's commands from the pushing
+    NMPC (IPOPT's statuses, one per 50 Hz period of a 1 s trial), assuming mu 0.25."""
+    from pushr.control.params import PushingNMPCOptions
+
+    nmpc, pushr = get_system("pushr-nmpc"), get_system("pushr")
+    assert (nmpc.assignment, nmpc.plans, nmpc.controller) == ("ecbs-ta", True, "pushing-nmpc")
+    assert plan_key(nmpc) == plan_key(pushr) and PushingNMPCOptions().mu == 0.25
+    scenario, config = load_scenario("S2.b"), TrialConfig(seed=0, time_limit=1.0)
+    prepared = prepare_trial(scenario, pushr, config)
+    result = run_trial(scenario, nmpc, config, prepared=prepared)
+    assert result.system == "pushr-nmpc" and result.plan is prepared.plan and result.failure_reason == "timeout"
+    statuses = result.controller_statuses
+    assert sorted(statuses) == ["car1", "car2"] and all(sum(s.values()) == 50 for s in statuses.values())
+    assert all(
+        s.get("Solve_Succeeded", 0) >= 45 and not any(k.startswith("fallback") for k in s) for s in statuses.values()
+    )
+    assert result.summary()["system"] == "pushr-nmpc"
 
 
 def test_plant_noise_and_delay_are_what_the_docs_say() -> None:

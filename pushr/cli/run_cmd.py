@@ -11,7 +11,7 @@ from typing import Any
 from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, parse_options, print_json
 from pushr.util.errors import FieldError
 
-SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr"  # pushr.trial.systems.SYSTEMS (not imported here: --help stays fast)
+SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr, pushr-nmpc"  # pushr.trial.systems.SYSTEMS (not imported: fast --help)
 CONTROLLER_NAMES = "sampling, gp, nmpc, pushing-nmpc, ltv, ltv-cvxpy, nhttc"  # pushr.control.factory.CONTROLLERS
 PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
 

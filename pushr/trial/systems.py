@@ -1,17 +1,21 @@
-"""The five systems of the ablation (docs/conventions.md), as named configurations of the pipeline's three layers.
+"""The systems of the ablation (docs/conventions.md), as named configurations of the pipeline's three layers: the
+paper's five and a sixth, PuSHR with the pushing-aware NMPC.
 
-=========  ===============  ===========  ==============================================
-name       task assignment  global plan  controller (``pushr.control.factory`` name)
-=========  ===============  ===========  ==============================================
-``lc``     manual           none         ``nhttc``: the NH-TTC local controller
-``ta-lc``  ECBS-TA          none         ``nhttc``
-``gp``     manual           CL-CBS       ``gp``: the sampling MPC with a_col = 0
-``gp-ca``  manual           CL-CBS       ``sampling``: the sampling MPC with a_col = 15
-``pushr``  ECBS-TA          CL-CBS       ``sampling``
-=========  ===============  ===========  ==============================================
+==============  ===============  ===========  ==================================================================
+name            task assignment  global plan  controller (``pushr.control.factory`` name)
+==============  ===============  ===========  ==================================================================
+``lc``          manual           none         ``nhttc``: the NH-TTC local controller
+``ta-lc``       ECBS-TA          none         ``nhttc``
+``gp``          manual           CL-CBS       ``gp``: the sampling MPC with a_col = 0
+``gp-ca``       manual           CL-CBS       ``sampling``: the sampling MPC with a_col = 15
+``pushr``       ECBS-TA          CL-CBS       ``sampling``
+``pushr-nmpc``  ECBS-TA          CL-CBS       ``pushing-nmpc``: the NMPC with the block's motion cone (mu 0.25)
+==============  ===============  ===========  ==================================================================
 
-"Manual" is the assignment ranked at the median of all assignments by the ECBS-TA cost. A system's controller
-can be swapped (:meth:`System.with_controller`), e.g. PuSHR with the nonlinear MPC.
+"Manual" is the assignment ranked at the median of all assignments by the ECBS-TA cost. ``pushr-nmpc`` is not
+in the paper (it has no paper values); it plans exactly as ``pushr`` (the same :func:`pushr.trial.run.plan_key`,
+so a trial of each for one scenario and seed shares one plan). A system's controller can be swapped
+(:meth:`System.with_controller`), e.g. PuSHR with the nonlinear MPC.
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ SYSTEMS: dict[str, System] = {
         System("gp", "manual", True, "gp", "manual assignment, CL-CBS, sampling MPC without collision cost"),
         System("gp-ca", "manual", True, "sampling", "manual assignment, CL-CBS, sampling MPC with collision cost"),
         System("pushr", "ecbs-ta", True, "sampling", "ECBS-TA, CL-CBS, sampling MPC with collision cost"),
+        System("pushr-nmpc", "ecbs-ta", True, "pushing-nmpc", "ECBS-TA, CL-CBS, pushing-aware NMPC (motion cones)"),
     )
 }
 
