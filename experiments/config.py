@@ -28,7 +28,10 @@
       recovery: true          # the supervisor repairs the plan when pushing goes wrong (default true)
     cases:                    # optional: the config runs once per case, its overrides patched over overrides
       - {name: stop, overrides: {faults: ["stop"]}}
-      - {name: stop-no-recovery, overrides: {faults: ["stop"], recovery: false}}
+      - {name: stop-no-recovery, plant: pybullet, overrides: {faults: ["stop"], recovery: false}}
+    grid:                     # optional: a case per combination of these values (times each of cases, if any)
+      plant: [kinematic, pybullet]
+      sim_mu: [0.15, 0.25, 0.6]
 
 ``study`` (optional): ``trial`` (default: whole trials of the pipeline), ``push`` (the same trials, storing the
 pushing figures of ``pushr mpc compare-push`` as well) or ``tracking`` (``pushr mpc compare``: one controller
@@ -49,12 +52,20 @@ config's ``overrides`` (key by key: a key the patch sets replaces the config's),
 its own (:meth:`ExperimentConfig.expand`): its own config hash, so its own trials in the store, and its name on
 its trial specs (``TrialSpec.case``) and on the tables of ``pushr experiment tables --config`` (by config hash:
 the store's rows are keyed by it).  Case names are unique; two cases of the same settings are an error.  A
-config without ``cases`` is one config, as before.
+case may set its own ``plant`` (the config's ``plant`` is then its default, and may be left out when every
+case sets one).  A config without ``cases`` is one config, as before.
+
+``grid`` (optional): a mapping of ``plant`` or override keys to lists of values, each value checked on its own
+(``grid.sim_mu[2]: must be > 0``); its cases are every combination, the first key varying slowest, each named by
+its values (``plant=kinematic,sim_mu=0.15``), its patch the combination.  With ``cases`` too, every case runs at
+every combination (named ``CASE,plant=...``; a key both set is an error).  A grid is only a shorter way to write
+cases: each is the config its settings patch to, with that config's hash.
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 from collections.abc import Sequence
@@ -144,10 +155,12 @@ class TrialSpec:
 
 @dataclass(frozen=True)
 class Case:
-    """One case of a config (module docstring): its name and its overrides (the patch merged over the config's)."""
+    """One case of a config (module docstring): its name, its overrides (the patch merged over the config's) and
+    its plant (None: the config's)."""
 
     name: str
     overrides: Overrides
+    plant: str | None = None
 
 
 @dataclass(frozen=True)
@@ -164,14 +177,23 @@ class ExperimentConfig:
     plan: Any = field(default=None, compare=False, repr=False)  # a tracking study's given plan (TrialSpec.plan)
     cases: tuple[Case, ...] = ()  # none: one config; else one config per case (expand)
     case: str = ""  # the case this config is (expand), "" for a config without cases
+    grid: tuple[str, ...] = ()  # the keys of its grid, in order (none: no grid): the fields a study sweeps
 
     def expand(self) -> list[ExperimentConfig]:
         """The configs this one runs as: itself without cases, else one per case (its name ``NAME/CASE``, its
-        overrides the case's, ``case`` its name)."""
+        overrides and plant the case's, ``case`` its name)."""
         if not self.cases:
             return [self]
         return [
-            replace(self, name=f"{self.name}/{c.name}", overrides=c.overrides, cases=(), case=c.name)
+            replace(
+                self,
+                name=f"{self.name}/{c.name}",
+                overrides=c.overrides,
+                plant=c.plant or self.plant,
+                cases=(),
+                grid=(),
+                case=c.name,
+            )
             for c in self.cases
         ]
 
@@ -218,7 +240,7 @@ class ExperimentConfig:
         n = self.trials if trials is None else trials
         cases = [(c.config_hash, c) for c in self.expand()]
         return [
-            TrialSpec(h, scenario, system, self.plant, seed, c.overrides, self.study, self.plan, c.case)
+            TrialSpec(h, scenario, system, c.plant, seed, c.overrides, self.study, self.plan, c.case)
             for seed in range(self.first_seed, self.first_seed + n)
             for h, c in cases
             for scenario in self.scenarios
@@ -226,28 +248,30 @@ class ExperimentConfig:
         ]
 
 
+OVERRIDE_KEYS = (  # the keys a config's overrides may set (plan_sha: set by the tracking study, not by a file)
+    "sim_mu",
+    "planner_mu",
+    "start_noise",
+    "noise_scale",
+    "delay_steps",
+    "time_limit",
+    "planning_time_limit",
+    "weights",
+    "controller",
+    "controller_options",
+    "plan_steer",
+    "settle_s",
+    "hold",
+    "faults",
+    "recovery",
+)
+
+
 def _overrides(data: Any, where: str) -> Overrides:
     if data is None:
         return Overrides()
     m = mapping(data, where, ConfigError)
-    fields = (
-        "sim_mu",
-        "planner_mu",
-        "start_noise",
-        "noise_scale",
-        "delay_steps",
-        "time_limit",
-        "planning_time_limit",
-        "weights",
-        "controller",
-        "controller_options",
-        "plan_steer",
-        "settle_s",
-        "hold",
-        "faults",
-        "recovery",
-    )
-    check_keys(m, where, optional=fields, error=ConfigError)
+    check_keys(m, where, optional=OVERRIDE_KEYS, error=ConfigError)
     out: dict[str, Any] = {}
     for name in ("sim_mu", "planner_mu", "time_limit", "plan_steer"):
         if m.get(name) is not None:
@@ -318,32 +342,100 @@ def _overrides(data: Any, where: str) -> Overrides:
     return Overrides(**out)
 
 
-def _cases(data: Any, base: Any) -> tuple[Case, ...]:
-    """The ``cases`` list: each case's overrides are its patch merged over the config's (``base``)."""
-    if data is None:
+def _plant(value: Any, where: str) -> str:
+    plant = text(value, where, ConfigError)
+    if plant not in PLANTS:
+        raise ConfigError(where, f"unknown plant {plant!r}; choose from {', '.join(PLANTS)}")
+    return plant
+
+
+def _grid(data: Any) -> list[tuple[str, dict[str, Any]]]:
+    """The ``grid``'s points: (name, patch) for every combination of its values, the first key varying slowest;
+    each value checked on its own (a one-line error naming ``grid.KEY[i]``)."""
+    m = mapping(data, "grid", ConfigError)
+    if not m:
+        raise ConfigError("grid", "must not be empty (leave it out for no grid)")
+    check_keys(m, "grid", optional=("plant", *OVERRIDE_KEYS), error=ConfigError)
+    axes: list[list[tuple[str, Any]]] = []
+    for key, values in m.items():
+        items = sequence(values, f"grid.{key}", ConfigError)
+        if not items:
+            raise ConfigError(f"grid.{key}", "must list at least one value")
+        labels: list[str] = []
+        for i, value in enumerate(items):
+            where = f"grid.{key}[{i}]"
+            if key == "plant":
+                _plant(value, where)
+            else:
+                try:
+                    _overrides({key: value}, "grid")
+                except ConfigError as exc:  # named at the value: grid.KEY[i], and below it (grid.weights[0].a_x)
+                    raise ConfigError(where + exc.field.removeprefix(f"grid.{key}"), exc.problem) from None
+            label = _label(value)
+            if label in labels:
+                raise ConfigError(where, f"{label} is listed twice")
+            labels.append(label)
+        axes.append([(f"{key}={label}", value) for label, value in zip(labels, items, strict=True)])
+    keys = list(m)
+    return [
+        (",".join(name for name, _ in point), {k: v for k, (_, v) in zip(keys, point, strict=True)})
+        for point in itertools.product(*axes)
+    ]
+
+
+def _label(value: Any) -> str:
+    """A grid value as it appears in a case's name: a number as ``%g``, text as it is, else compact JSON."""
+    if isinstance(value, float | int) and not isinstance(value, bool):
+        return f"{value:g}"
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, separators=(",", ":"), sort_keys=True)
+
+
+def _cases(data: Any, base: Any, grid: Any = None, plant: str | None = None) -> tuple[Case, ...]:
+    """The ``cases`` list, times the ``grid``'s points: each case's overrides are its patch (and the grid point's)
+    merged over the config's (``base``); its plant the grid point's, the case's, or the config's (``plant``)."""
+    if data is None and grid is None:
         return ()
-    items = sequence(data, "cases", ConfigError)
-    if not items:
-        raise ConfigError("cases", "must not be empty (leave it out for one case)")
+    listed: list[tuple[str, str | None, dict[str, Any], str]] = []  # (name, plant, patch, where)
+    if data is None:
+        listed.append(("", None, {}, "grid"))
+    else:
+        items = sequence(data, "cases", ConfigError)
+        if not items:
+            raise ConfigError("cases", "must not be empty (leave it out for one case)")
+        for i, item in enumerate(items):
+            where = f"cases[{i}]"
+            m = mapping(item, where, ConfigError)
+            check_keys(m, where, required=("name",), optional=("plant", "overrides"), error=ConfigError)
+            name = text(m["name"], f"{where}.name", ConfigError)
+            if not name or "/" in name or name != name.strip():
+                raise ConfigError(f"{where}.name", f"expected a name without '/' or surrounding spaces, got {name!r}")
+            if any(n == name for n, *_ in listed):
+                raise ConfigError(f"{where}.name", f"{name!r} is the name of another case")
+            own = None if m.get("plant") is None else _plant(m["plant"], f"{where}.plant")
+            raw = m.get("overrides")
+            patch = {} if raw is None else dict(mapping(raw, f"{where}.overrides", ConfigError))
+            listed.append((name, own, patch, f"{where}.overrides"))
+    points = [("", {})] if grid is None else _grid(grid)
     base_map = {} if base is None else dict(mapping(base, "overrides", ConfigError))
     cases: list[Case] = []
     seen: dict[str, str] = {}
-    for i, item in enumerate(items):
-        where = f"cases[{i}]"
-        m = mapping(item, where, ConfigError)
-        check_keys(m, where, required=("name",), optional=("overrides",), error=ConfigError)
-        name = text(m["name"], f"{where}.name", ConfigError)
-        if not name or "/" in name or name != name.strip():
-            raise ConfigError(f"{where}.name", f"expected a name without '/' or surrounding spaces, got {name!r}")
-        if any(c.name == name for c in cases):
-            raise ConfigError(f"{where}.name", f"{name!r} is the name of another case")
-        patch = {} if m.get("overrides") is None else dict(mapping(m["overrides"], f"{where}.overrides", ConfigError))
-        overrides = _overrides(base_map | patch, f"{where}.overrides")
-        key = json.dumps(overrides.as_dict(), sort_keys=True)  # what the config hash covers
-        if key in seen:
-            raise ConfigError(f"{where}.overrides", f"the same settings as case {seen[key]!r}")
-        seen[key] = name
-        cases.append(Case(name, overrides))
+    for case_name, case_plant, patch, where in listed:
+        for point_name, point in points:
+            for key in point:
+                if key in patch or (key == "plant" and case_plant is not None):
+                    raise ConfigError(f"grid.{key}", f"is set by case {case_name!r} too: set it in one place")
+            name = ",".join(n for n in (case_name, point_name) if n)
+            if "/" in name:
+                raise ConfigError("grid", f"a case's name may not contain '/', got {name!r}")
+            where_plant = point.get("plant", case_plant or plant)
+            overrides = _overrides(base_map | patch | {k: v for k, v in point.items() if k != "plant"}, where)
+            key = json.dumps({"plant": where_plant, "overrides": overrides.as_dict()}, sort_keys=True)  # hashed
+            if key in seen:
+                raise ConfigError(where, f"the same settings as case {seen[key]!r}")
+            seen[key] = name
+            cases.append(Case(name, overrides, where_plant))
     return tuple(cases)
 
 
@@ -356,8 +448,8 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
     check_keys(
         m,
         where,
-        required=("format", "name", "systems", "scenarios", "plant", "trials"),
-        optional=("description", "first_seed", "overrides", "study", "cases"),
+        required=("format", "name", "systems", "scenarios", "trials"),
+        optional=("description", "first_seed", "plant", "overrides", "study", "cases", "grid"),
         error=ConfigError,
     )
     if m["format"] != FORMAT:
@@ -383,19 +475,21 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
             raise ConfigError(label, "must not be empty")
         if len(set(items)) != len(items):
             raise ConfigError(label, "has duplicates")
-    plant = text(m["plant"], "plant", ConfigError)
-    if plant not in PLANTS:
-        raise ConfigError("plant", f"unknown plant {plant!r}; choose from {', '.join(PLANTS)}")
+    given_plant = None if "plant" not in m else _plant(m["plant"], "plant")
     trials = integer(m["trials"], "trials", ConfigError, minimum=1)
     first_seed = integer(m.get("first_seed", 0), "first_seed", ConfigError, minimum=0)
     description = text(m.get("description", ""), "description", ConfigError, single_line=False)
     overrides = _overrides(m.get("overrides"), "overrides")
-    cases = _cases(m.get("cases"), m.get("overrides"))
+    cases = _cases(m.get("cases"), m.get("overrides"), m.get("grid"), given_plant)
+    plant = given_plant or (cases[0].plant if cases else None)  # optional only where every case sets its own
+    if plant is None or (given_plant is None and any(c.plant is None for c in cases)):
+        raise ConfigError("plant", "missing required key (it may be left out only when every case sets its plant)")
     for label, o in [("overrides", overrides)] + [(f"cases[{i}].overrides", c.overrides) for i, c in enumerate(cases)]:
         if study == TRACKING and o.controller is None:
             raise ConfigError(f"{label}.controller", "a tracking study needs the controller that tracks the plan")
+    grid = tuple(str(k) for k in m["grid"]) if m.get("grid") is not None else ()
     return ExperimentConfig(
-        name, systems, scenarios, plant, trials, first_seed, overrides, description, study, cases=cases
+        name, systems, scenarios, plant, trials, first_seed, overrides, description, study, cases=cases, grid=grid
     )
 
 
@@ -420,6 +514,7 @@ __all__ = [
     "FORMAT",
     "Case",
     "LATER_DEFAULTS",
+    "OVERRIDE_KEYS",
     "STUDIES",
     "TRACKING",
     "ConfigError",

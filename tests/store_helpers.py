@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -59,3 +60,35 @@ def store_cells(
                     "min_distance_m": distance,
                 }
             )
+
+
+# (system, scenario, plant, delay steps, simulated mu, seed) -> (success, block errors {block: m})
+Outcome = Callable[[str, str, str, int, float, int], tuple[bool, dict[str, float]]]
+
+
+def store_study(db: Path, config: ExperimentConfig, outcome: Outcome) -> int:
+    """A row for every trial of ``config`` (each case's, under its config hash, as the runner stores them) with
+    the success and block errors ``outcome`` gives; a failed one fails by block_lost.  Returns the rows stored."""
+    with ResultsStore(db) as store:
+        for spec in config.trial_specs():
+            o = spec.overrides
+            ok, errors = outcome(
+                spec.system, spec.scenario, spec.plant, o.delay_steps, float(o.sim_mu or 0.0), spec.seed
+            )
+            store.add(
+                BASE_ROW
+                | {
+                    "config_hash": spec.config_hash,
+                    "overrides": o.as_dict(),
+                    "plant": spec.plant,
+                    "scenario": spec.scenario,
+                    "system": spec.system,
+                    "seed": spec.seed,
+                    "success": ok,
+                    "failure_reason": None if ok else "block_lost",
+                    "makespan_s": 20.0 if ok else None,
+                    "min_distance_m": 0.5,
+                    "block_errors_m": errors,
+                }
+            )
+    return len(config.trial_specs())
