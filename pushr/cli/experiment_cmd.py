@@ -52,6 +52,16 @@ def register(groups: Any) -> None:
     t.add_argument("--db", default=DEFAULT_DB, metavar="RESULTS.sqlite", help=f"results store (default {DEFAULT_DB})")
     t.add_argument("--format", default="markdown", choices=("markdown", "latex", "csv"), help="(default markdown)")
     t.add_argument("--config", metavar="CONFIG", help="only this config's trials (systems, scenarios, seeds)")
+    t.add_argument(
+        "--sweep",
+        nargs="?",
+        const="",
+        metavar="FIELD,...",
+        help="instead of the per-setting tables, one table of a study's cells: a row per (swept fields' values, "
+        "scenario, system) with n, the success rate and its Wilson 95%% interval, the mean block error (m) and its "
+        "standard error. The swept fields: these first (e.g. plant,delay_steps,sim_mu; default: --config's grid "
+        "keys), then every other field the trials' settings differ in",
+    )
     add_selection_flags(t)
     add_json_flag(t)
     t.set_defaults(handler=cmd_tables)
@@ -104,6 +114,7 @@ def cmd_tables(args: argparse.Namespace) -> int:
     if not Path(args.db).is_file():
         raise FieldError("--db", f"no such database {args.db!r} (pushr experiment run writes one)")
     cases: dict[str, str] = {}  # config hash -> case name (a config with cases)
+    grid: tuple[str, ...] = ()  # the config's grid keys: the default swept fields
     with ResultsStore(args.db) as store:
         if args.config:  # exactly the config's trials (its systems, scenarios and seeds; each case's)
             from experiments.config import load_config
@@ -111,10 +122,22 @@ def cmd_tables(args: argparse.Namespace) -> int:
             config = load_config(args.config)
             wanted = {spec.key for spec in config.trial_specs()}
             cases = {c.config_hash: c.case for c in config.expand() if c.case}
+            grid = config.grid
             rows = [r for h in config.config_hashes for r in store.rows(h) if tuple(r[k] for k in KEY) in wanted]
         else:
             rows = store.rows()
-    records = summarize(selection.apply(rows, args.db), cases)
+    rows = selection.apply(rows, args.db)
+    if args.sweep is not None:
+        from experiments.sweep import render_sweep, sweep
+
+        given = _names(args.sweep) or list(grid)
+        swept = sweep(rows, given, cases)
+        if args.json:
+            print_json(swept)
+        else:
+            sys.stdout.write(render_sweep(swept, args.format))
+        return 0
+    records = summarize(rows, cases)
     if args.json:
         keys = (
             "system",
