@@ -1,8 +1,11 @@
 """Build the paper's figures into a directory: each as PNG and PDF (the tables as Markdown and LaTeX).
 
-:func:`build` is what ``pushr figures`` runs.  A figure that needs a database that was not given is skipped
-with the reason (``tables`` and ``ablation`` need ``db``; ``lab`` needs ``lab_db``); naming it in ``only``
-makes the missing database an error instead.  Every file is written atomically (a temporary file, then a
+:func:`build` is what ``pushr figures`` runs.  A figure that needs an input that was not given is skipped
+with the reason (``tables``, ``ablation`` and ``robustness`` need ``db``; ``lab`` needs ``lab_db``;
+``solvers`` a bench file, ``bench``); naming it in ``only`` makes the missing input an error instead.
+``robustness`` draws the trials of a study config (``config``, default the built-in ``robustness``;
+:mod:`paper_figures.robustness`): one figure per (plant, delay), and is skipped (an error when named) where
+``db`` holds none of them.  Every file is written atomically (a temporary file, then a
 rename), so an interrupted build leaves no half-written figure.
 """
 
@@ -22,6 +25,7 @@ from pushr.util.errors import FieldError
 from pushr.util.progress import Progress
 
 if TYPE_CHECKING:
+    from experiments.config import ExperimentConfig
     from experiments.settings import Selection
 
 FIGURES = (
@@ -34,9 +38,17 @@ FIGURES = (
     "lab",
     "ablation",
     "recovery",
+    "robustness",
+    "solvers",
 )
-NEEDS = {"tables": "db", "ablation": "db", "lab": "lab_db"}
-OPTION = {"db": "--db", "lab_db": "--lab-db"}
+NEEDS = {"tables": "db", "ablation": "db", "lab": "lab_db", "robustness": "db", "solvers": "bench"}
+OPTION = {"db": "--db", "lab_db": "--lab-db", "bench": "--bench"}
+SKIPPED = {  # why a figure is skipped without its input
+    "db": "no --db given (a results store from pushr experiment run)",
+    "lab_db": "no --lab-db given (the lab's results store, written by hardware_io)",
+    "bench": "no --bench given (the rows of pushr mpc bench --json)",
+}
+ROBUSTNESS_CONFIG = "robustness"  # the study config the robustness figure draws by default
 TA_SCENARIO = "S4.b"  # the paper's assignment-quality scenario (4! = 24 assignments)
 # The recovery figure's trial: a block nudged off a bumper mid-push, recovered (docs/recovery.md).
 RECOVERY_SCENARIO, RECOVERY_SEED, RECOVERY_FAULT = "S2.b", 0, "nudge:distance=0.15"
@@ -81,17 +93,40 @@ def _rows(path: str | os.PathLike[str], option: str) -> list[dict[str, Any]]:
     return rows
 
 
-def _records(path: str | os.PathLike[str], option: str, selection: Selection | None = None) -> list[dict[str, Any]]:
+def _config_rows(rows: list[dict[str, Any]], config: ExperimentConfig) -> list[dict[str, Any]]:
+    """The rows of ``config``'s trials (each case's: its config hashes, systems, scenarios and seeds)."""
+    from experiments.store import KEY
+
+    wanted = {spec.key for spec in config.trial_specs()}
+    return [r for r in rows if tuple(r[k] for k in KEY) in wanted]
+
+
+def _records(
+    rows: list[dict[str, Any]], path: str | os.PathLike[str], option: str, selection: Selection | None = None
+) -> list[dict[str, Any]]:
     """The table records of one setting's trials (``selection``: an ``experiments.settings.Selection``); a
     database of several settings is an error naming how they differ and how to choose one."""
     from experiments.settings import require_one_setting
     from experiments.tables import summarize
 
-    rows = _rows(path, option)
     if selection is not None:
         rows = selection.apply(rows, os.fspath(path))
     require_one_setting(rows, option, os.fspath(path))
     return summarize(rows)
+
+
+def _study(
+    rows: list[dict[str, Any]], path: str | os.PathLike[str], config: ExperimentConfig, selection: Selection | None
+) -> list[dict[str, Any]]:
+    """The sweep records (:func:`experiments.sweep.sweep`) of ``config``'s trials in ``rows``, swept over the
+    config's grid keys; empty when the database holds none of them."""
+    from experiments.sweep import sweep
+
+    chosen = _config_rows(rows, config)
+    if selection is not None and chosen:
+        chosen = selection.apply(chosen, os.fspath(path))
+    cases = {c.config_hash: c.case for c in config.expand() if c.case}
+    return sweep(chosen, list(config.grid), cases) if chosen else []
 
 
 def _save(fig: Any, out: Path, name: str, dpi: int) -> list[str]:
@@ -122,6 +157,8 @@ def build(
     explicit: bool = False,
     on_figure: Callable[[FigureOutput], None] | None = None,
     selection: Selection | None = None,
+    bench: str | os.PathLike[str] | None = None,
+    config: ExperimentConfig | None = None,
 ) -> list[FigureOutput]:
     """Write the figures ``names`` into ``out_dir`` (created); see the module docstring.
 
@@ -129,20 +166,33 @@ def build(
     assignments of ``ta_quality`` / ``ta_simplify``; ``explicit``: the names were asked for (a missing
     database is then an error); ``on_figure`` is called as each figure is done; ``selection`` (an
     ``experiments.settings.Selection``) chooses the trials of ``db`` for ``tables`` and ``ablation``, which must
-    be of one setting."""
-    given = {"db": db, "lab_db": lab_db}
+    be of one setting, and for ``robustness``; ``config`` (an ``experiments.config.ExperimentConfig``) keeps only
+    its trials of ``db`` (and is the study ``robustness`` draws; default the built-in ``robustness``); ``bench``:
+    the JSON rows of ``pushr mpc bench --json`` that ``solvers`` draws."""
+    given = {"db": db, "lab_db": lab_db, "bench": bench}
     for name in names:
         need = NEEDS.get(name)
         if explicit and need is not None and given[need] is None:
-            raise FieldError(OPTION[need], f"figure {name!r} needs a results database ({OPTION[need]} FILE)")
-    records = _records(db, "--db", selection) if db is not None and {"tables", "ablation"} & set(names) else None
+            what = "a bench file" if need == "bench" else "a results database"
+            raise FieldError(OPTION[need], f"figure {name!r} needs {what} ({OPTION[need]} FILE)")
+    # every input read and checked before anything is written
+    records: list[dict[str, Any]] | None = None
+    study: list[dict[str, Any]] | None = None
+    study_name = (config.name if config is not None else ROBUSTNESS_CONFIG) if "robustness" in names else ""
+    if db is not None and {"tables", "ablation", "robustness"} & set(names):
+        records, study = _db_inputs(db, names, selection, config, explicit)
+    bench_rows = None
+    if bench is not None and "solvers" in names:
+        from paper_figures.solvers import load_bench
+
+        bench_rows = load_bench(bench)
     lab_rows = _rows(lab_db, "--lab-db") if lab_db is not None and "lab" in names else None
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise FieldError("--out", f"cannot create directory {os.fspath(out_dir)!r}: {exc.strerror}") from None
-    study = None
+    assignments = None
     outputs = []
     bar = Progress(len(names), "figure", "figures", progress)
     for name in bar.wrap(names):
@@ -150,11 +200,7 @@ def build(
         result = FigureOutput(name)
         need = NEEDS.get(name)
         if need is not None and given[need] is None:
-            result.skipped = (
-                "no --lab-db given (the lab's results store, written by hardware_io)"
-                if need == "lab_db"
-                else "no --db given (a results store from pushr experiment run)"
-            )
+            result.skipped = SKIPPED[need]
         elif name == "architecture":
             from paper_figures.architecture import architecture_figure
 
@@ -172,14 +218,14 @@ def build(
             from paper_figures.assignment_quality import assignment_study, ta_quality_figure, ta_simplify_figure
             from pushr.models.scenario_io import load_scenario
 
-            if study is None:
-                study = assignment_study(load_scenario(TA_SCENARIO), workers=workers, progress=progress)
+            if assignments is None:
+                assignments = assignment_study(load_scenario(TA_SCENARIO), workers=workers, progress=progress)
             if name == "ta_quality":
-                result.files = _save(ta_quality_figure(study), out, name, dpi)
-                result.files.append(_write_text(out / "ta_quality.csv", _ta_csv(study.points)))
-                result.data = [p.__dict__ for p in study.points]
+                result.files = _save(ta_quality_figure(assignments), out, name, dpi)
+                result.files.append(_write_text(out / "ta_quality.csv", _ta_csv(assignments.points)))
+                result.data = [p.__dict__ for p in assignments.points]
             else:
-                result.files = _save(ta_simplify_figure(study), out, name, dpi)
+                result.files = _save(ta_simplify_figure(assignments), out, name, dpi)
         elif name == "tables":
             from paper_figures.results import tables_latex, tables_markdown
 
@@ -195,6 +241,17 @@ def build(
             result.files = _save(ablation_figure(records), out, name, dpi)
         elif name == "recovery":
             result.files, result.data = _recovery(out, dpi)
+        elif name == "robustness":
+            if not study:
+                result.skipped = f"--db holds no trials of config {study_name!r}"
+            else:
+                result.files, result.data = _robustness(out, study, dpi)
+        elif name == "solvers":
+            from paper_figures.solvers import solvers_figure
+
+            assert bench_rows is not None
+            result.files = _save(solvers_figure(bench_rows), out, name, dpi)
+            result.data = bench_rows
         elif name == "lab":
             from experiments.tables import summarize
             from paper_figures.results import lab_figure
@@ -206,6 +263,48 @@ def build(
         if on_figure is not None:
             on_figure(result)
     return outputs
+
+
+def _db_inputs(
+    db: str | os.PathLike[str],
+    names: Sequence[str],
+    selection: Selection | None,
+    config: ExperimentConfig | None,
+    explicit: bool,
+) -> tuple[list[dict[str, Any]] | None, list[dict[str, Any]] | None]:
+    """What the figures of ``db`` draw: the table records (``tables``, ``ablation``: one setting) and the
+    robustness study's sweep records, each None where not wanted; bad input is an error before anything is
+    written (trials the robustness figure cannot draw too)."""
+    path = os.fspath(db)
+    rows = _rows(db, "--db")
+    if config is not None:
+        rows = _config_rows(rows, config)
+        if not rows:
+            raise FieldError("--config", f"{path!r} holds no trials of config {config.name!r}")
+    records = _records(rows, db, "--db", selection) if {"tables", "ablation"} & set(names) else None
+    study = None
+    if "robustness" in names:
+        from experiments.config import load_config
+        from paper_figures.robustness import groups
+
+        study_config = config or load_config(ROBUSTNESS_CONFIG)
+        study = _study(rows, db, study_config, selection)
+        if study:
+            groups(study, "--config")
+        elif explicit:
+            raise FieldError("--config", f"{path!r} holds no trials of config {study_config.name!r}")
+    return records, study
+
+
+def _robustness(out: Path, records: list[dict[str, Any]], dpi: int) -> tuple[list[str], list[dict[str, Any]]]:
+    """One figure per (plant, delay) of the study's records, and their numbers as ``robustness.csv``."""
+    from paper_figures.robustness import file_stem, groups, robustness_csv, robustness_figure
+
+    files: list[str] = []
+    for (plant, delay), cells in groups(records).items():
+        files += _save(robustness_figure(cells, plant, delay), out, file_stem(plant, delay), dpi)
+    files.append(_write_text(out / "robustness.csv", robustness_csv(records)))
+    return files, records
 
 
 def _recovery(out: Path, dpi: int) -> tuple[list[str], dict[str, Any]]:

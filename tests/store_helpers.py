@@ -1,4 +1,5 @@
-"""Synthetic rows for the results store (experiments.store): tables and figures tested on hand-made trials."""
+"""Synthetic rows for the results store (experiments.store) and of ``pushr mpc bench --json``: tables and figures
+tested on hand-made trials."""
 
 from __future__ import annotations
 
@@ -92,3 +93,14 @@ def store_study(db: Path, config: ExperimentConfig, outcome: Outcome) -> int:
                 }
             )
     return len(config.trial_specs())
+
+
+# Rows of pushr mpc bench --json (with --solvers): the solvers figure's input (paper_figures.solvers).
+BENCH = [
+    {"controller": "nmpc", "solver": "ipopt", "solve_ms_median": 9.5, "solve_ms_p95": 15.0, "dv_median": 0.0,
+     "dv_p95": 0.0, "dsteer_median": 0.0, "dsteer_p95": 0.0, "calls": 800},
+    {"controller": "nmpc", "solver": "sqp-rti", "solve_ms_median": 0.9, "solve_ms_p95": 1.4, "dv_median": 0.01,
+     "dv_p95": 0.04, "dsteer_median": 0.006, "dsteer_p95": 0.02},
+    {"controller": "pushing-nmpc", "solver": "sqp", "solve_ms_median": 3.0, "solve_ms_p95": 5.0, "dv_median": 0.002,
+     "dv_p95": 0.01, "dsteer_median": 0.001, "dsteer_p95": 0.004},
+]  # fmt: skip

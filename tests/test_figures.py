@@ -14,7 +14,7 @@ from paper_figures.build import FIGURES, build
 from paper_figures.results import best_cells, tables_latex, tables_markdown
 from pushr.cli.main import main
 
-from .store_helpers import Cell, store_cells
+from .store_helpers import BENCH, Cell, store_cells
 
 
 def _store(db: Path, plant: str, cells: list[Cell]) -> None:
@@ -43,12 +43,15 @@ def _is_pdf(path: Path) -> bool:
 
 @pytest.mark.slow
 def test_every_figure_is_written_and_ta_quality_has_all_24_assignments(tmp_path: Path) -> None:
-    db, lab = tmp_path / "results.sqlite", tmp_path / "lab.sqlite"
+    db, lab, bench = tmp_path / "results.sqlite", tmp_path / "lab.sqlite", tmp_path / "bench.json"
     _store(db, "kinematic", ABLATION)
     _store(lab, "lab", LAB)
+    bench.write_text(json.dumps(BENCH))
     out = tmp_path / "figs"
-    outputs = {o.name: o for o in build(out, FIGURES, db=db, lab_db=lab, dpi=60, workers=2)}
+    outputs = {o.name: o for o in build(out, FIGURES, db=db, lab_db=lab, dpi=60, workers=2, bench=bench)}
     assert list(outputs) == list(FIGURES)
+    # the ablation's trials are not the robustness study's: that one is skipped (tests/test_figures_study.py)
+    assert outputs.pop("robustness").skipped == "--db holds no trials of config 'robustness'"
     for name, output in outputs.items():
         assert output.skipped is None, name
         files = [Path(f) for f in output.files]
