@@ -115,16 +115,14 @@ def _records(
     return summarize(rows)
 
 
-def _study(
-    rows: list[dict[str, Any]], path: str | os.PathLike[str], config: ExperimentConfig, selection: Selection | None
-) -> list[dict[str, Any]]:
-    """The sweep records (:func:`experiments.sweep.sweep`) of ``config``'s trials in ``rows``, swept over the
-    config's grid keys; empty when the database holds none of them."""
+def _study(rows: list[dict[str, Any]], config: ExperimentConfig, selection: Selection | None) -> list[dict[str, Any]]:
+    """The sweep records (:func:`experiments.sweep.sweep`) of ``config``'s trials in ``rows`` that ``selection``
+    keeps, swept over the config's grid keys; empty when there are none."""
     from experiments.sweep import sweep
 
     chosen = _config_rows(rows, config)
-    if selection is not None and chosen:
-        chosen = selection.apply(chosen, os.fspath(path))
+    if selection is not None:  # none kept: as if the database held none (skipped, or an error when named)
+        chosen = [r for r in chosen if selection.keeps(r)]
     cases = {c.config_hash: c.case for c in config.expand() if c.case}
     return sweep(chosen, list(config.grid), cases) if chosen else []
 
@@ -288,11 +286,12 @@ def _db_inputs(
         from paper_figures.robustness import groups
 
         study_config = config or load_config(ROBUSTNESS_CONFIG)
-        study = _study(rows, db, study_config, selection)
+        study = _study(rows, study_config, selection)
         if study:
             groups(study, "--config")
         elif explicit:
-            raise FieldError("--config", f"{path!r} holds no trials of config {study_config.name!r}")
+            chosen = f" that {selection.describe()} chooses" if selection else ""
+            raise FieldError("--config", f"{path!r} holds no trials of config {study_config.name!r}{chosen}")
     return records, study
 
 

@@ -99,6 +99,14 @@ def test_robustness_is_skipped_or_refused_without_a_studys_trials(
     assert main(["figures", "--db", str(db), "--only", "robustness", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--config:" in err and "no trials of config 'robustness'" in err
+    # --config chooses the trials of every --db figure: the ablation's trial is one of its own, not the study's
+    assert main(["figures", "--db", str(db), "--config", "ablation", "--only", "tables", "--out", str(out)]) == 0
+    assert "| PuSHR | **1.00** n=1 |" in (out / "tables.md").read_text()
+    capsys.readouterr()
+    assert (
+        main(["figures", "--db", str(db), "--config", "robustness-quick", "--only", "tables", "--out", str(out)]) == 2
+    )
+    assert "holds no trials of config 'robustness-quick'" in capsys.readouterr().err
     # trials that differ in more than plant, delay and mu cannot be drawn: an error naming the field, nothing written
     path, study_db = study(tmp_path)
     noisy = STUDY | {"name": "noisy", "plant": "kinematic", "grid": {"sim_mu": [0.15, 0.6], "noise_scale": [0.0, 1.0]}}
@@ -109,6 +117,8 @@ def test_robustness_is_skipped_or_refused_without_a_studys_trials(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "differ in noise_scale too" in err and "--where noise_scale=VALUE" in err
     assert not (tmp_path / "none").exists()
+    assert main([*args, "--config", str(path), "--where", "sim_mu=0.3"]) == 2  # --where keeps none of its trials
+    assert "holds no trials of config 'study' that sim_mu=0.3 chooses" in capsys.readouterr().err
     with ResultsStore(study_db) as store:  # the study's own config: only its trials, drawable
         chosen = [r for r in store.rows() if r["config_hash"] in load_config(str(path)).config_hashes]
     assert sorted(groups(sweep(chosen))) == [("kinematic", 1), ("pybullet", 1)]
