@@ -3,11 +3,12 @@
 Trials already in the store (same config hash, scenario, system, plant, seed) are skipped, so an interrupted
 run resumes where it stopped, and each finished trial is stored at once in its own transaction (the parent
 process is the only writer).  Work is sent out in *groups*: the trials of one (scenario, seed) whose systems
-share assignment and planning (``gp`` and ``gp-ca``: :func:`pushr.trial.run.plan_key`) plan once and execute
-twice -- exact, since the plan depends on nothing else.  Plans are not shared across seeds: each seed
-perturbs the starts differently.  :func:`run_experiments` runs several configs as one (a study's cells, e.g.
-``pushr mpc compare-push``'s controllers and frictions): their trials of one (scenario, seed) share the plan
-too when nothing the planner reads differs (:func:`plan_group`).
+share assignment and planning (``gp`` and ``gp-ca``; ``pushr`` and ``pushr-nmpc``: :func:`pushr.trial.run.plan_key`)
+plan once and execute twice -- exact, since the plan depends on nothing else.  Plans are not shared across
+seeds: each seed perturbs the starts differently.  :func:`run_experiments` runs several configs as one (a
+study's cells, e.g. ``pushr mpc compare-push``'s controllers and frictions; a config's cases): their trials of
+one (scenario, seed) share the plan too when nothing the planner reads differs (:func:`plan_group`), in chunks
+of at most :data:`MAX_GROUP` trials.
 
 What a trial runs and records is its config's *study* (:mod:`experiments.studies`): ``trial`` and ``push``
 run the pipeline (``push`` also stores the pushing figures), ``tracking`` a controller on a given plan.
@@ -214,12 +215,19 @@ def plan_group(spec: TrialSpec) -> tuple[Any, ...]:
     return (spec.scenario, spec.seed, plan_key(_system(spec)), planner)
 
 
+MAX_GROUP = 8  # trials: a larger group is sent out in chunks of this many, each planning once
+
+
 def groups_of(specs: Sequence[TrialSpec]) -> list[list[TrialSpec]]:
-    """Specs grouped by what can share a plan (:func:`plan_group`), in the order of their first member."""
+    """Specs grouped by what can share a plan (:func:`plan_group`), in the order of their first member; a group
+    of more than :data:`MAX_GROUP` trials (a study whose cases the planner does not see: the robustness grid's
+    48 trials of pushr and pushr-nmpc per scenario and seed) split into chunks of at most that many, in order:
+    each chunk replans (under a second for the paper's scenarios, against seconds to minutes per trial), and in
+    return a pool or Ray has that many more tasks to spread, and an interrupt loses at most a chunk per worker."""
     out: dict[Any, list[TrialSpec]] = {}
     for spec in specs:
         out.setdefault(plan_group(spec), []).append(spec)
-    return list(out.values())
+    return [g[i : i + MAX_GROUP] for g in out.values() for i in range(0, len(g), MAX_GROUP)]
 
 
 def _local(groups: list[list[TrialSpec]], workers: int) -> Generator[list[dict[str, Any]], None, None]:
@@ -372,6 +380,7 @@ def run_experiments(
 
 __all__ = [
     "BACKENDS",
+    "MAX_GROUP",
     "RunSummary",
     "groups_of",
     "plan_group",

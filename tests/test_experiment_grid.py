@@ -183,3 +183,18 @@ def test_a_bad_grid_on_the_command_line_writes_nothing(tmp_path: Path, capsys: p
     assert main(["experiment", "run", str(path), "--db", str(db)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "grid.delay_steps[1]:" in err and not db.exists()
+
+
+def test_the_robustness_grid_shares_plans_in_chunks_of_at_most_max_group() -> None:
+    """No swept field reaches the planner: a (scenario, seed)'s pushr and pushr-nmpc trials of all 24 cases share a
+    plan (48 trials), sent out as 6 chunks of 8; gp's 24 as 3."""
+    from experiments.runner import MAX_GROUP, groups_of, plan_group
+
+    specs = load_config("robustness").trial_specs(1)
+    groups = groups_of(specs)
+    assert MAX_GROUP == 8 and [len(g) for g in groups] == [8] * (3 * (6 + 3))  # per scenario: 48 + 24 trials
+    assert sorted(s.key for g in groups for s in g) == sorted(s.key for s in specs)
+    assert [{s.system for s in g} == {"gp"} for g in groups[:9]] == [False] * 6 + [True] * 3
+    assert all(len({plan_group(s) for s in g}) == 1 for g in groups)
+    first = {s.system for g in groups[:6] for s in g}
+    assert first == {"pushr", "pushr-nmpc"} and len({plan_group(s) for g in groups[:6] for s in g}) == 1
