@@ -9,7 +9,7 @@ column             type     meaning
 =================  =======  =================================================================================
 config_hash        TEXT     :attr:`experiments.config.ExperimentConfig.config_hash` (plant + overrides)
 scenario           TEXT     scenario name (S2.a ...)
-system             TEXT     lc, ta-lc, gp, gp-ca, pushr
+system             TEXT     lc, ta-lc, gp, gp-ca, pushr, pushr-nmpc
 plant              TEXT     kinematic or pybullet
 seed               INTEGER  the trial's seed (start perturbation and plant noise)
 success            INTEGER  1 or 0

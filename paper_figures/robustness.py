@@ -17,6 +17,7 @@ same, else beside each point.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -132,8 +133,8 @@ def robustness_figure(records: Sequence[Mapping[str, Any]], plant: str, delay: i
             mismatch = top.secondary_xaxis("top", functions=(lambda x, a=a: x - a, lambda x, a=a: x + a))
             mismatch.set_xlabel("simulated − assumed μ", fontsize=8)
             mismatch.tick_params(labelsize=7)
-    axes[0, 0].set_ylabel("success rate (Wilson 95 %)")
-    axes[1, 0].set_ylabel("block error (m), mean ± 1.96 s.e.")
+    axes[0, 0].set_ylabel("success rate")
+    axes[1, 0].set_ylabel("block error (m)")
     legend: dict[str, Any] = {}  # label -> handle, over every panel (a system may miss a scenario)
     for ax in axes[0]:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -141,14 +142,18 @@ def robustness_figure(records: Sequence[Mapping[str, Any]], plant: str, delay: i
     fig.legend(
         list(legend.values()), list(legend), loc="outside lower center", ncol=len(legend), fontsize=8, frameon=False
     )
-    n_text = f"n = {next(iter(counts))} trials per point" if len(counts) == 1 else "n trials beside each point"
+    n = next(iter(counts))
+    n_text = f"n = {n} trial{'s' if n != 1 else ''} per point" if len(counts) == 1 else "n trials beside each point"
     assumed_text = f"assumed μ {assumed:g} (dashed)" if assumed is not None else "no assumed μ (the paper's clip)"
-    fig.suptitle(
+    lines = [
         f"Friction mismatch — {plant} plant, actuation delay {delay} period{'s' if delay != 1 else ''} "
-        f"({delay * PERIOD_MS:g} ms); {assumed_text}; {n_text}; success within {GOAL_TOLERANCE:g} m (dotted)\n"
-        f"{fixed(records)}",
-        fontsize=8,
-    )
+        f"({delay * PERIOD_MS:g} ms); {assumed_text}",
+        f"{n_text}; bars: Wilson 95 % (success rate), mean ± 1.96 standard errors (block error); success: every "
+        f"block within {GOAL_TOLERANCE:g} m of its goal (dotted)",
+        fixed(records),
+    ]
+    width = int(14 * fig.get_figwidth())  # characters that fit the figure at 8 pt
+    fig.suptitle("\n".join(part for line in lines for part in textwrap.wrap(line, width)), fontsize=8)
     return fig
 
 
