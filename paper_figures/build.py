@@ -279,7 +279,6 @@ def _db_inputs(
         rows = _config_rows(rows, config)
         if not rows:
             raise FieldError("--config", f"{path!r} holds no trials of config {config.name!r}")
-    records = _records(rows, db, "--db", selection) if {"tables", "ablation"} & set(names) else None
     study = None
     if "robustness" in names:
         from experiments.config import load_config
@@ -292,6 +291,16 @@ def _db_inputs(
         elif explicit:
             chosen = f" that {selection.describe()} chooses" if selection else ""
             raise FieldError("--config", f"{path!r} holds no trials of config {study_config.name!r}{chosen}")
+    records = None
+    if {"tables", "ablation"} & set(names):
+        try:
+            records = _records(rows, db, "--db", selection)
+        except FieldError as exc:
+            if not study:
+                raise
+            # a study's store holds one setting per case: say how to draw what it is for
+            hint = "for the robustness study's figures: --only robustness"
+            raise FieldError(exc.field, f"{exc.problem}; {hint}") from None
     return records, study
 
 

@@ -119,6 +119,10 @@ def test_robustness_is_skipped_or_refused_without_a_studys_trials(
     assert not (tmp_path / "none").exists()
     assert main([*args, "--config", str(path), "--where", "sim_mu=0.3"]) == 2  # --where keeps none of its trials
     assert "holds no trials of config 'study' that sim_mu=0.3 chooses" in capsys.readouterr().err
+    everything = ["figures", "--db", str(study_db), "--config", str(path), "--out", str(tmp_path / "none")]
+    assert main(everything) == 2  # tables and ablation refuse a study's settings, and say what to draw instead
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds trials of 6 settings" in err and err.endswith("--only robustness\n")
     with ResultsStore(study_db) as store:  # the study's own config: only its trials, drawable
         chosen = [r for r in store.rows() if r["config_hash"] in load_config(str(path)).config_hashes]
     assert sorted(groups(sweep(chosen))) == [("kinematic", 1), ("pybullet", 1)]
