@@ -5,7 +5,7 @@
     format: pushr-experiment/1
     name: ablation
     description: the paper's ablation
-    systems: [lc, ta-lc, gp, gp-ca, pushr]
+    systems: [lc, ta-lc, gp, gp-ca, pushr, pushr-nmpc]
     scenarios: [S2.a, S2.b, S3.a, S3.b, S3.c, S4.a, S4.b, S4.c]
     plant: kinematic          # or pybullet
     trials: 100               # per (system, scenario): seeds first_seed .. first_seed + trials - 1
