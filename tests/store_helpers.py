@@ -1,7 +1,9 @@
-"""Synthetic rows for the results store (experiments.store): tables and figures tested on hand-made trials."""
+"""Synthetic rows for the results store (experiments.store) and of ``pushr mpc bench --json``: tables and figures
+tested on hand-made trials."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -59,3 +61,46 @@ def store_cells(
                     "min_distance_m": distance,
                 }
             )
+
+
+# (system, scenario, plant, delay steps, simulated mu, seed) -> (success, block errors {block: m})
+Outcome = Callable[[str, str, str, int, float, int], tuple[bool, dict[str, float]]]
+
+
+def store_study(db: Path, config: ExperimentConfig, outcome: Outcome) -> int:
+    """A row for every trial of ``config`` (each case's, under its config hash, as the runner stores them) with
+    the success and block errors ``outcome`` gives; a failed one fails by block_lost.  Returns the rows stored."""
+    with ResultsStore(db) as store:
+        for spec in config.trial_specs():
+            o = spec.overrides
+            ok, errors = outcome(
+                spec.system, spec.scenario, spec.plant, o.delay_steps, float(o.sim_mu or 0.0), spec.seed
+            )
+            store.add(
+                BASE_ROW
+                | {
+                    "config_hash": spec.config_hash,
+                    "overrides": o.as_dict(),
+                    "plant": spec.plant,
+                    "scenario": spec.scenario,
+                    "system": spec.system,
+                    "seed": spec.seed,
+                    "success": ok,
+                    "failure_reason": None if ok else "block_lost",
+                    "makespan_s": 20.0 if ok else None,
+                    "min_distance_m": 0.5,
+                    "block_errors_m": errors,
+                }
+            )
+    return len(config.trial_specs())
+
+
+# Rows of pushr mpc bench --json (with --solvers): the solvers figure's input (paper_figures.solvers).
+BENCH = [
+    {"controller": "nmpc", "solver": "ipopt", "solve_ms_median": 9.5, "solve_ms_p95": 15.0, "dv_median": 0.0,
+     "dv_p95": 0.0, "dsteer_median": 0.0, "dsteer_p95": 0.0, "calls": 800},
+    {"controller": "nmpc", "solver": "sqp-rti", "solve_ms_median": 0.9, "solve_ms_p95": 1.4, "dv_median": 0.01,
+     "dv_p95": 0.04, "dsteer_median": 0.006, "dsteer_p95": 0.02},
+    {"controller": "pushing-nmpc", "solver": "sqp", "solve_ms_median": 3.0, "solve_ms_p95": 5.0, "dv_median": 0.002,
+     "dv_p95": 0.01, "dsteer_median": 0.001, "dsteer_p95": 0.004},
+]  # fmt: skip
