@@ -113,10 +113,11 @@ def _rk4_model(x: ca.SX, u: ca.SX, dt: float, wheelbase: float, substeps: int) -
 
 
 def _sqp_options(max_iter: int) -> dict[str, Any]:
-    """``sqpmethod``'s options: exact Hessian, each QP by CasADi's active-set ``qrqp``, quiet, ``max_iter`` QPs."""
+    """``sqpmethod``'s options (its Hessian is given apart, ``hess_lag``): each QP by CasADi's active-set ``qrqp``,
+    quiet, ``max_iter`` QPs."""
     # A QP capped at QP_MAX_ITER active-set changes still gives the SQP a usable step (measured: a call of 3 SQP
     # iterations took 109 ms with qrqp's default 1000 and 3.6 ms with 50, to the same solution).
-    quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+    quiet: dict[str, Any] = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
     quiet["max_iter"] = QP_MAX_ITER
     return {
         "qpsol": "qrqp",
