@@ -494,7 +494,7 @@ def parse_config(data: Any, where: str = "") -> ExperimentConfig:
 
 
 def load_config(path_or_name: str) -> ExperimentConfig:
-    """A config file, or the name of one under ``experiments/configs`` (``ablation``, ``ablation-quick``)."""
+    """A config file, or the name of one under ``experiments/configs`` (``ablation``, ``robustness``, ...)."""
     path = Path(path_or_name)
     if not path.is_file():
         candidate = CONFIG_DIR / f"{path_or_name}.yaml"

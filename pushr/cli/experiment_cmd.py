@@ -14,6 +14,15 @@ from pushr.util.errors import FieldError
 DEFAULT_DB = "results.sqlite"
 
 
+def _built_in_configs() -> str:
+    import experiments  # the package only: its configs folder (the wheel carries it)
+
+    return ", ".join(sorted(p.stem for p in (Path(experiments.__file__).parent / "configs").glob("*.yaml")))
+
+
+_BUILT_IN = _built_in_configs()
+
+
 def register(groups: Any) -> None:
     group = groups.add_parser("experiment", help="run experiments (many trials) into a results store; print tables")
     commands = group.add_subparsers(title="commands", metavar="COMMAND", parser_class=type(group))
@@ -22,14 +31,14 @@ def register(groups: Any) -> None:
     p = commands.add_parser(
         "run",
         help="run every trial of an experiment config not yet in the database (resumable)",
-        description="Run the trials of CONFIG (a file, or a built-in config: ablation, ablation-quick) on a "
+        description=f"Run the trials of CONFIG (a file, or a built-in config: {_BUILT_IN}) on a "
         "process pool or a Ray cluster, storing each as it finishes. Re-running the same command resumes and "
         "never stores a trial twice; Ctrl-C, SIGTERM or a kill loses only the trials in flight (the workers stop with "
         "the run). Progress goes to stderr: a bar on a terminal, else a line every 10 s (PUSHR_PROGRESS_SECONDS).",
         epilog="Exit status: 0 when the trials ran (failed trials are results), 2 for bad input, 130 after Ctrl-C, "
         "143 after SIGTERM.",
     )
-    p.add_argument("config", metavar="CONFIG", help="experiment config YAML, or: ablation, ablation-quick")
+    p.add_argument("config", metavar="CONFIG", help=f"experiment config YAML, or: {_BUILT_IN}")
     p.add_argument("--trials", type=int, metavar="N", help="trials per (system, scenario) instead of the config's")
     p.add_argument("--systems", metavar="A,B", help="only these of the config's systems (same trials, same store)")
     p.add_argument("--scenarios", metavar="A,B", help="only these of the config's scenarios (same trials, same store)")
