@@ -77,12 +77,11 @@ import osqp
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from pushr.control import ltv_kernel as kernel
 from pushr.control.base import Diagnostics, Observation, Stopwatch
 from pushr.control.horizon import horizon_limits, horizon_reference, predict_neighbours
 from pushr.control.horizon_mpc import HorizonMPC, HorizonSettings, HorizonSolution
 from pushr.control.params import LTVWeights
-from pushr.models.kinematics import rollout
-from pushr.models.pose import wrap_angle
 from pushr.planning.plan import RobotPlan
 
 if TYPE_CHECKING:
@@ -104,18 +103,13 @@ OSQP_SETTINGS: dict[str, Any] = {
 }
 
 
-def _sinc_and_derivative(h: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """sin(h)/h and its derivative (h cos h - sin h)/h^2, both exact near h = 0 (series below |h| < 1e-3)."""
-    sinc = np.sinc(h / math.pi)
-    small = np.abs(h) < 1e-3
-    hs = np.where(small, 1.0, h)
-    dsinc = np.where(small, -h / 3.0 + h**3 / 30.0, (hs * np.cos(hs) - np.sin(hs)) / (hs * hs))
-    return sinc, dsinc
-
-
 def arc_rollout(x0: FloatArray, controls: FloatArray, dt: float, wheelbase: float) -> FloatArray:
-    """States ``(N+1, 3)`` from ``x0`` under ``controls`` ``(N, 2)`` (exact arcs, yaw *unwrapped*)."""
-    return rollout(np.asarray(x0, dtype=float), controls, dt, wheelbase, wrap_yaw=False)
+    """States ``(N+1, 3)`` from ``x0`` under ``controls`` ``(N, 2)`` (exact arcs, yaw *unwrapped*;
+    :func:`pushr.models.kinematics.rollout`'s arithmetic, compiled: :func:`pushr.control.ltv_kernel.rollout_into`)."""
+    u = np.ascontiguousarray(controls, dtype=np.float64)
+    out = np.empty((u.shape[0] + 1, 3))
+    kernel.rollout_into(np.ascontiguousarray(x0, dtype=np.float64), u, float(dt), float(wheelbase), out)
+    return out
 
 
 def arc_jacobians(
@@ -125,30 +119,16 @@ def arc_jacobians(
 
     ``states`` ``(N, 3)``, ``controls`` ``(N, 2)``; returns ``f`` ``(N, 3)``, ``a02, a12`` ``(N,)`` -- the only
     non-identity entries of ``A = df/dx``, ``d x_next / d yaw`` and ``d y_next / d yaw`` -- and ``B = df/du``
-    ``(N, 3, 2)`` (columns ``v`` in m/s and ``steer`` in rad).
+    ``(N, 3, 2)`` (columns ``v`` in m/s and ``steer`` in rad); compiled:
+    :func:`pushr.control.ltv_kernel.jacobians_into`.
     """
-    v, steer = controls[:, 0], controls[:, 1]
-    tn = np.tan(steer)
-    kappa = tn / wheelbase
-    d = v * dt
-    h = 0.5 * d * kappa  # half the heading change, rad
-    sinc, dsinc = _sinc_and_derivative(h)
-    chord = d * sinc
-    dh_dv = 0.5 * dt * kappa
-    dh_ds = 0.5 * d * (1.0 + tn * tn) / wheelbase
-    dchord_dv = dt * sinc + d * dsinc * dh_dv
-    dchord_ds = d * dsinc * dh_ds
-    th = states[:, 2] + h
-    c, s = np.cos(th), np.sin(th)
-    f = np.stack([states[:, 0] + chord * c, states[:, 1] + chord * s, states[:, 2] + 2.0 * h], -1)
-    B = np.empty((len(v), 3, 2))
-    B[:, 0, 0] = dchord_dv * c - chord * s * dh_dv
-    B[:, 1, 0] = dchord_dv * s + chord * c * dh_dv
-    B[:, 2, 0] = 2.0 * dh_dv
-    B[:, 0, 1] = dchord_ds * c - chord * s * dh_ds
-    B[:, 1, 1] = dchord_ds * s + chord * c * dh_ds
-    B[:, 2, 1] = 2.0 * dh_ds
-    return f, -chord * s, chord * c, B
+    u = np.ascontiguousarray(controls, dtype=np.float64)
+    n = u.shape[0]
+    f, a02, a12, B = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty((n, 3, 2))
+    kernel.jacobians_into(
+        np.ascontiguousarray(states, dtype=np.float64), u, float(dt), float(wheelbase), f, a02, a12, B
+    )
+    return f, a02, a12, B
 
 
 @dataclass
@@ -217,6 +197,15 @@ class _LTVBase(HorizonMPC):
         scale = np.ones(self.horizon)
         scale[-1] = self.weights.terminal
         self._scale = scale  # per step k = 1..N: multiplier of the pose tracking terms
+        w = self.weights
+        #: The weights as the kernels take them (:func:`pushr.control.ltv_kernel.cost_terms`, ``assemble``).
+        self._cost_weights = np.array(
+            [w.position, w.heading, w.speed, w.steer, w.rate_v, w.rate_steer, w.slack_linear, w.slack_quadratic],
+            dtype=np.float64,
+        )
+        # Stand-ins for "no previous solution" (the kernels take arrays only).
+        self._no_controls = np.zeros((self.horizon, 2))
+        self._no_shift = np.zeros(self.horizon, dtype=np.int64)
         self.reset()
         watch = Stopwatch()
         self._build()
@@ -237,82 +226,55 @@ class _LTVBase(HorizonMPC):
         n = self.horizon
         if self._prev_u is None or self._prev_t is None or not 0.0 <= t - self._prev_t < n * self.dt:
             return None
-        tau = (t - self._prev_t) / self.dt + np.arange(n)
-        return np.minimum(np.floor(tau + 1e-9).astype(int), n - 1)
+        shift = np.empty(n, dtype=np.int64)
+        kernel.shift_index((t - self._prev_t) / self.dt, shift)
+        return shift
 
     def _problem(self, obs: Observation, pose: FloatArray, s_now: float) -> QPData:
+        """One call's QP data (:class:`QPData`): the reference, the bounds, the nominal, the linearized dynamics
+        and the collision half-planes (compiled: :func:`pushr.control.ltv_kernel.linearize`, ``half_planes``)."""
         n, m, car, t = self.horizon, self.max_neighbours, self.car, float(obs.t)
         ref_poses, v_ref, steer_ff = horizon_reference(self.reference, t, n, self.dt, s_now)
         steer_lim, v_min = horizon_limits(self.reference, self._step_steer, self._step_reverse, t, s_now, n, self.dt)
-        steer_ff = np.clip(steer_ff, -steer_lim, steer_lim)
-        ref_yaw = pose[2] + np.cumsum(wrap_angle(np.diff(np.concatenate([[pose[2]], ref_poses[1:, 2]]))))
-        ref = np.column_stack([ref_poses[1:, :2], ref_yaw])
-        u_prev = (
-            np.array([self._prev_cmd.v, self._prev_cmd.steer]) if self._prev_cmd is not None else np.array([0.0, 0.0])
-        )
-        if self._prev_cmd is None:
-            u_prev[0] = float(obs.speed) if math.isfinite(obs.speed) else 0.0
-
+        if self._prev_cmd is not None:
+            u_prev = np.array([self._prev_cmd.v, self._prev_cmd.steer])
+        else:
+            u_prev = np.array([float(obs.speed) if math.isfinite(obs.speed) else 0.0, 0.0])
         k_old = self._shift_index(t)
-        shifted = (
-            self._prev_u[k_old]
-            if self.linearize == "previous" and k_old is not None and self._prev_u is not None
-            else None
+        use_previous = self.linearize == "previous" and k_old is not None and self._prev_u is not None
+        previous = self._prev_u if use_previous and self._prev_u is not None else self._no_controls
+        ref, u_nom, x_nom = np.empty((n, 3)), np.empty((n, 2)), np.empty((n + 1, 3))
+        a02, a12, B, c = np.empty(n), np.empty(n), np.empty((n, 3, 2)), np.empty((n, 3))
+        kernel.linearize(
+            pose,
+            ref_poses,
+            v_ref,
+            steer_ff,
+            steer_lim,
+            v_min,
+            car.v_max,
+            previous,
+            k_old if k_old is not None else self._no_shift,
+            use_previous,
+            self.linearize == "reference",
+            self.dt,
+            car.wheelbase,
+            ref,
+            u_nom,
+            x_nom,
+            a02,
+            a12,
+            B,
+            c,
         )
-        u_nom = shifted if shifted is not None else np.column_stack([v_ref, steer_ff])
-        u_nom = np.column_stack([np.clip(u_nom[:, 0], v_min, car.v_max), np.clip(u_nom[:, 1], -steer_lim, steer_lim)])
-        if self.linearize == "reference":
-            x_nom = np.vstack([pose, ref])
-        else:  # dynamically consistent: the nominal controls rolled out exactly from the measured pose
-            x_nom = arc_rollout(pose, u_nom, self.dt, car.wheelbase)
-        f, a02, a12, B = arc_jacobians(x_nom[:-1], u_nom, self.dt, car.wheelbase)
-        xb = x_nom[:-1]
-        c = f - xb - np.einsum("kij,kj->ki", B, u_nom)
-        c[:, 0] -= a02 * xb[:, 2]
-        c[:, 1] -= a12 * xb[:, 2]
-
-        # Collision half-planes about the nominal centres at steps 1..N.
-        col = np.zeros((n, m, 3))
-        col_rhs = np.zeros((n, m))
-        active = np.zeros((n, m), dtype=bool)
+        # Collision half-planes about the nominal centres at steps 1..N (unused slots: zero rows, inactive).
+        col, col_rhs, active = np.empty((n, m, 3)), np.empty((n, m)), np.empty((n, m), dtype=np.bool_)
         count = 0
         if m:
             pred, mask = predict_neighbours(obs, n, self.dt, m, self.centre_offset)
-            count = int(mask.sum())
-            if count:
-                a = self.centre_offset
-                jm = np.arange(m)
-                xs = x_nom[1:]
-                sy, cy = np.sin(xs[:, 2]), np.cos(xs[:, 2])
-                cbar = xs[:, :2] + a * np.column_stack([cy, sy])  # (N, 2)
-                diff = cbar[:, None, :] - pred  # (N, m, 2)
-                dist = np.hypot(diff[..., 0], diff[..., 1])
-                normal = diff / np.maximum(dist, 1e-9)[..., None]
-                if self._hold_normals:
-                    # Once the nominal enters a neighbour's disc it may pass *through* it, and normals taken beyond
-                    # that point face the far side (a constraint that pulls the robot through the neighbour).  So
-                    # from the first step inside the disc on, keep the last normal from outside it; if the nominal
-                    # starts inside, use the current relative direction (own centre now - neighbour's centre).
-                    own_c = pose[:2] + a * np.array([math.cos(pose[2]), math.sin(pose[2])])
-                    away = own_c - pred[0]  # (m, 2)
-                    away_n = np.hypot(away[:, 0], away[:, 1])
-                    now = np.where(away_n[:, None] > 1e-9, away / np.maximum(away_n, 1e-9)[:, None], [1.0, 0.0])
-                    inside = dist < self.d_safe
-                    after = np.cumsum(inside, axis=0) > 0  # at or after the first step inside
-                    first = np.argmax(inside, axis=0)  # (m,), 0 where never inside (then unused)
-                    held = np.where((first > 0)[:, None], normal[np.maximum(first - 1, 0), jm], now)
-                    normal = np.where(after[..., None], held[None], normal)
-                else:  # plain tangent linearization; degenerate (nominal centre on the neighbour): +x
-                    normal = np.where(dist[..., None] > 1e-9, normal, [1.0, 0.0])
-                # n^T (cbar + J (X - xbar) - q) >= d_safe - S   with J = [[1, 0, -a sin], [0, 1, a cos]].
-                col[..., 0] = normal[..., 0]
-                col[..., 1] = normal[..., 1]
-                col[..., 2] = a * (-normal[..., 0] * sy[:, None] + normal[..., 1] * cy[:, None])
-                lin = np.einsum("kjd,kd->kj", col, xs)
-                col_rhs = self.d_safe - np.einsum("kjd,kjd->kj", normal, diff) + lin
-                active = np.broadcast_to(mask[None, :] > 0.5, (n, m)).copy()
-                col[~active] = 0.0
-                col_rhs[~active] = 0.0
+            count = kernel.half_planes(
+                x_nom, pose, pred, mask, self.centre_offset, self.d_safe, self._hold_normals, col, col_rhs, active
+            )
         return QPData(
             pose,
             ref,
@@ -335,14 +297,9 @@ class _LTVBase(HorizonMPC):
         )
 
     def _cost_terms(self, d: QPData, xs: FloatArray, us: FloatArray, ss: FloatArray) -> dict[str, float]:
-        w = self.weights
-        e = xs[1:] - d.ref
-        track = float(np.sum(self._scale * (w.position * (e[:, 0] ** 2 + e[:, 1] ** 2) + w.heading * e[:, 2] ** 2)))
-        track += w.speed * float(np.sum((us[:, 0] - d.v_ref) ** 2))
-        input_ = w.steer * float(np.sum((us[:, 1] - d.steer_ff) ** 2))
-        du = np.diff(np.vstack([d.u_prev, us]), axis=0)
-        rate = float(w.rate_v * np.sum(du[:, 0] ** 2) + w.rate_steer * np.sum(du[:, 1] ** 2))
-        slack = float(w.slack_linear * np.sum(ss) + w.slack_quadratic * np.sum(ss**2))
+        track, input_, rate, slack = kernel.cost_terms(
+            xs, us, ss, d.ref, d.v_ref, d.steer_ff, d.u_prev, self._cost_weights, self._scale
+        )
         return {"tracking": track, "input": input_, "rate": rate, "slack": slack}
 
     # ---- the solve (per subclass) --------------------------------------------------------------------------------
@@ -352,17 +309,28 @@ class _LTVBase(HorizonMPC):
 
     # ---- the control call -------------------------------------------------------------------------------------
     def warm_up(self, obs: Observation) -> None:
-        """The first call's compile/load: the path projection's numba kernel (OSQP is set up in the constructor).
-        Nothing of the controller's state changes (the projection is a pure function of the plan)."""
-        self.reference.project(np.asarray(obs.pose[:2], dtype=np.float64), 0.0)
+        """The first call's compile/load of the numba kernels: the path projection's and the LTV MPC's
+        (:mod:`pushr.control.ltv_kernel`, run on ``obs`` as a cold call would, into scratch arrays).  OSQP is set
+        up in the constructor; nothing of the controller's state changes (the kernels' results are dropped)."""
+        pose = np.asarray(obs.pose, dtype=np.float64).copy()
+        s_now = float(self.reference.project(pose[:2], float(self.reference.s_at(float(obs.t))))[0])
+        d = self._problem(obs, pose, s_now)
+        kernel.shift_index(0.0, np.empty(self.horizon, dtype=np.int64))
+        xs, us, ss = self._project(d, d.x_nom, d.u_nom, np.zeros((self.horizon, self.max_neighbours)))
+        self._cost_terms(d, xs, us, ss)
+        self._warm_up_qp(d)
+
+    def _warm_up_qp(self, d: QPData) -> None:  # noqa: B027 -- an optional hook: the OSQP class compiles its own
+        """Hook: compile/load the subclass's own kernels on ``d`` without changing its state."""
 
     def _project(
         self, d: QPData, xs: FloatArray, us: FloatArray, ss: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """OSQP meets the bounds only to its tolerance (~1e-4): project the controls onto their box and the
         slacks onto ``S >= 0`` (no-ops up to that tolerance), so every predicted control is within the limits."""
-        us = np.column_stack([np.clip(us[:, 0], d.v_min, self.car.v_max), np.clip(us[:, 1], -d.steer_lim, d.steer_lim)])
-        return xs, us, np.maximum(ss, 0.0)
+        us_out, ss_out = np.empty(us.shape), np.empty(ss.shape)
+        kernel.project_controls(us, ss, d.v_min, d.steer_lim, self.car.v_max, us_out, ss_out)
+        return xs, us_out, ss_out
 
     def _solve(
         self, obs: Observation, t: float, pose: FloatArray, s_now: float, diag: Diagnostics
@@ -459,11 +427,11 @@ class LTVMPC(_LTVBase):
         ]
         rows = np.concatenate([b[1] for b in blocks]).astype(np.int64)
         cols = np.concatenate([b[2] for b in blocks]).astype(np.int64)
-        self._a_vals = np.concatenate([np.full(len(b[1]), b[3]) for b in blocks])
-        self._a_slices: dict[str, slice] = {}
+        coo_vals = np.concatenate([np.full(len(b[1]), b[3]) for b in blocks])
+        spans: dict[str, slice] = {}
         start = 0
         for name, r, _, _ in blocks:
-            self._a_slices[name] = slice(start, start + len(r))
+            spans[name] = slice(start, start + len(r))
             start += len(r)
         nnz = len(rows)
         # CSC of the pattern; its data holds "1 + COO index" so the map from COO entries to CSC data is exact.
@@ -471,10 +439,21 @@ class LTVMPC(_LTVBase):
         A.sort_indices()
         if A.nnz != nnz:
             raise AssertionError("duplicate entries in the constraint pattern")
-        self._a_perm = A.data.astype(np.int64) - 1
+        perm = A.data.astype(np.int64) - 1  # CSC position -> COO index
+        csc_of = np.empty(nnz, dtype=np.int64)
+        csc_of[perm] = np.arange(nnz)  # COO index -> CSC position
+        # Where the kernel writes the changing values (:func:`pushr.control.ltv_kernel.assemble`).
+        self._pos_a02 = csc_of[spans["a02"]]
+        self._pos_a12 = csc_of[spans["a12"]]
+        self._pos_B = csc_of[spans["B"]].reshape(n, 3, 2)
+        self._pos_col = csc_of[spans["col"]].reshape(n, m, 3)
+        self._row_starts = np.array([r_dyn, r_u, r_s, r_c], dtype=np.int64)
         # entries not yet computed get 1.0 for OSQP's setup: any nonzero keeps them in the sparsity pattern
-        self._a_vals[np.isnan(self._a_vals)] = 1.0
-        A.data = self._a_vals[self._a_perm]
+        coo_vals[np.isnan(coo_vals)] = 1.0
+        self._ax = coo_vals[perm]  # A's values in CSC order, updated in place per call
+        A.data = self._ax.copy()
+        self._z0 = np.empty(nz)  # the warm start, written per call
+        self._y0 = np.empty(n_rows)
 
         # ---- P (constant, upper triangle): pose tracking, speed, steering, rates, slack.
         diag = np.zeros(nz)
@@ -518,35 +497,10 @@ class LTVMPC(_LTVBase):
 
     def _solve_qp(self, d: QPData, diag: Diagnostics) -> tuple[tuple[FloatArray, FloatArray, FloatArray] | None, str]:
         watch = Stopwatch()
-        n, m, w = self.horizon, self.max_neighbours, self.weights
+        n, m = self.horizon, self.max_neighbours
         nx, nu = self._nx, self._nu
-        r_dyn, r_u, r_s, r_c, _ = self._rows
-        sl = self._a_slices
-        vals = self._a_vals
-        vals[sl["a02"]] = -d.a02
-        vals[sl["a12"]] = -d.a12
-        vals[sl["B"]] = -d.B.ravel()
-        vals[sl["col"]] = d.col.ravel()
-        ax = vals[self._a_perm]
-
-        q = self._q
-        scale = self._scale
-        q[3:nx:3] = -2.0 * w.position * scale * d.ref[:, 0]
-        q[4:nx:3] = -2.0 * w.position * scale * d.ref[:, 1]
-        q[5:nx:3] = -2.0 * w.heading * scale * d.ref[:, 2]
-        q[nx : nx + nu : 2] = -2.0 * w.speed * d.v_ref
-        q[nx + 1 : nx + nu : 2] = -2.0 * w.steer * d.steer_ff
-        q[nx] -= 2.0 * w.rate_v * d.u_prev[0]
-        q[nx + 1] -= 2.0 * w.rate_steer * d.u_prev[1]
-
-        lo, up = self._l, self._u
-        lo[:3] = up[:3] = d.x0
-        lo[r_dyn:r_u] = up[r_dyn:r_u] = d.c.ravel()
-        lo[r_u:r_s:2] = d.v_min
-        lo[r_u + 1 : r_s : 2] = -d.steer_lim
-        up[r_u + 1 : r_s : 2] = d.steer_lim
-        if m:
-            lo[r_c:] = np.where(d.active, d.col_rhs, -np.inf).ravel()
+        q, lo, up, ax = self._q, self._l, self._u, self._ax
+        self._assemble(d, q, lo, up, ax)
         solver = self._solver
         solver.update(q=q, l=lo, u=up, Ax=ax)
         if self._last_xy is not None and d.shift is not None:
@@ -588,34 +542,70 @@ class LTVMPC(_LTVBase):
     def _cold_start(self) -> None:
         self._solver.warm_start(x=np.zeros(self._P.shape[0]), y=np.zeros(len(self._l)))
 
+    def _assemble(self, d: QPData, q: FloatArray, lo: FloatArray, up: FloatArray, ax: FloatArray) -> None:
+        """Write ``d`` into OSQP's ``q``, ``l``, ``u`` and ``A``'s CSC values ``ax`` (the changing entries only)."""
+        kernel.assemble(
+            d.x0,
+            d.ref,
+            d.v_ref,
+            d.steer_ff,
+            d.u_prev,
+            d.v_min,
+            d.steer_lim,
+            d.a02,
+            d.a12,
+            d.B,
+            d.c,
+            d.col,
+            d.col_rhs,
+            d.active,
+            self._cost_weights,
+            self._scale,
+            self._row_starts,
+            self._pos_a02,
+            self._pos_a12,
+            self._pos_B,
+            self._pos_col,
+            q,
+            lo,
+            up,
+            ax,
+        )
+
+    def _warm_up_qp(self, d: QPData) -> None:
+        """Compile/load :func:`~pushr.control.ltv_kernel.assemble` and ``shifted_warm_start`` on scratch copies."""
+        self._assemble(d, self._q.copy(), self._l.copy(), self._u.copy(), self._ax.copy())
+        shift = np.zeros(self.horizon, dtype=np.int64)
+        x, y = np.zeros_like(self._z0), np.zeros_like(self._y0)
+        kernel.shifted_warm_start(
+            x, y, shift, self.max_neighbours, d.x0, d.x_nom, False, self.dt, self.car.wheelbase, x.copy(), y.copy()
+        )
+
     def _shifted_warm_start(self, d: QPData) -> tuple[FloatArray, FloatArray]:
         """Primal and dual start: the previous solution re-sampled at the new times ``t + k dt``.
 
         Primal: the nominal states (the shifted controls rolled out from the measured pose, i.e. on the
         measured heading's yaw branch), the shifted controls and slacks; dual: every time-indexed row's
-        multiplier taken from the previous interval containing the new time.
+        multiplier taken from the previous interval containing the new time (compiled:
+        :func:`pushr.control.ltv_kernel.shifted_warm_start`; the arrays returned are this object's, rewritten
+        by the next call).
         """
         assert self._last_xy is not None and d.shift is not None
         x, y = self._last_xy
-        n, m, k = self.horizon, self.max_neighbours, d.shift
-        nx, nu = self._nx, self._nu
-        r_dyn, r_u, r_s, r_c, _ = self._rows
-        us = x[nx : nx + nu].reshape(n, 2)[k]
-        if self.linearize == "reference":
-            xs = arc_rollout(d.x0, us, self.dt, self.car.wheelbase).ravel()
-        else:
-            xs = d.x_nom.ravel()
-        z = np.concatenate([xs, us.ravel(), x[nx + nu :].reshape(n, m)[k].ravel()])
-        y_new = np.concatenate(
-            [
-                y[:r_dyn],
-                y[r_dyn:r_u].reshape(n, 3)[k].ravel(),
-                y[r_u:r_s].reshape(n, 2)[k].ravel(),
-                y[r_s:r_c].reshape(n, m)[k].ravel(),
-                y[r_c:].reshape(n, m)[k].ravel(),
-            ]
+        kernel.shifted_warm_start(
+            x,
+            y,
+            d.shift,
+            self.max_neighbours,
+            d.x0,
+            d.x_nom,
+            self.linearize == "reference",
+            self.dt,
+            self.car.wheelbase,
+            self._z0,
+            self._y0,
         )
-        return z, y_new
+        return self._z0, self._y0
 
     def _on_failure(self) -> None:
         # A failed iterate is not a good warm start: restart OSQP from zero.
