@@ -11,8 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pushr.control.base import Observation
-from pushr.control.horizon_kernel import predict_centres, reference_along
-from pushr.control.reference import Reference
+from pushr.control.horizon_kernel import predict_centres, reference_along, step_bounds
+from pushr.control.reference import LIMIT_LOOKAHEAD, Reference
 from pushr.planning.plan import RobotPlan
 
 FloatArray = NDArray[np.float64]
@@ -92,14 +92,25 @@ def horizon_limits(
     (at that step, now, or where the robot is along the path), else ``-v_max``.
     """
     plan, car = ref.plan, ref.plan.car
-    times = t + dt * np.arange(horizon)
-    steps = np.clip(np.floor(times / plan.dt + 1e-9).astype(int), 0, len(plan.phases) - 1)
-    now = min(ref.steer_limit(t, s_now), ref.steer_limit(t), car.steer_max)  # where it is and should be
-    steer = np.minimum(step_steer[steps], now)
-    phase_s = plan.limits.get(ref.phase_at_s(s_now))
-    reverse_now = bool(step_reverse[steps[0]]) and (phase_s is None or phase_s.reverse)
-    reverse = step_reverse[steps] & reverse_now
-    return steer, np.where(reverse, -car.v_max, 0.0)
+    point_steer, point_reverse = ref.point_limits()
+    steer, v_min = np.empty(horizon), np.empty(horizon)
+    step_bounds(
+        t,
+        s_now,
+        dt,
+        plan.dt,
+        step_steer,
+        step_reverse,
+        ref.s,
+        point_steer,
+        point_reverse,
+        car.steer_max,
+        car.v_max,
+        LIMIT_LOOKAHEAD,
+        steer,
+        v_min,
+    )
+    return steer, v_min
 
 
 def predict_neighbours(

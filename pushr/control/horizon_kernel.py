@@ -1,9 +1,9 @@
 """The compiled cores of :mod:`pushr.control.horizon`: what a formal MPC needs per call over its horizon.
 
-The reference's speeds and feed-forward steering and the neighbours' predicted centres are a few small array
-operations each; with numpy the per-call overhead of those operations (about 50 microseconds per function)
-was as large as a warm-started SQP solve.  These loops do the same arithmetic (numba, cached on disk after
-the first compilation).
+The reference's speeds and feed-forward steering, the per-step bounds and the neighbours' predicted centres
+are a few small array operations each; with numpy the per-call overhead of those operations (about 50
+microseconds per function; the bounds' 40) was as large as a warm-started SQP solve.  These loops do the same
+arithmetic (numba, cached on disk after the first compilation).
 
 World frame, metres, seconds, radians; step k of a horizon of N steps of ``dt`` seconds spans
 ``[t + k dt, t + (k+1) dt]``.
@@ -47,6 +47,45 @@ def reference_along(
         v_ref[k] = direction * ds / dt
         kappa = wrap(poses[k + 1, 2] - poses[k, 2]) / (direction * ds) if ds > 1e-6 else 0.0
         steer_ff[k] = math.atan(wheelbase * kappa)
+
+
+@njit(cache=True, nogil=True)
+def step_bounds(
+    t: float,
+    s_now: float,
+    dt: float,
+    plan_dt: float,
+    step_steer: NDArray[np.float64],
+    step_reverse: NDArray[np.bool_],
+    s_path: NDArray[np.float64],
+    point_steer: NDArray[np.float64],
+    point_reverse: NDArray[np.bool_],
+    steer_max: float,
+    v_max: float,
+    lookahead: float,
+    steer: NDArray[np.float64],
+    v_min: NDArray[np.float64],
+) -> None:
+    """Per interval k of a horizon (at ``t + k dt``, s): the steering limit ``steer[k]`` (rad) and the lowest
+    speed ``v_min[k]`` (m/s) of :func:`pushr.control.horizon.horizon_limits`.
+
+    ``step_steer``, ``step_reverse``: per plan step (of ``plan_dt`` s) its phase's limit and whether it may
+    reverse; ``point_steer``, ``point_reverse``: the same per dense path point at ``s_path``
+    (:meth:`pushr.control.reference.Reference.point_limits`); ``s_now`` (m) the robot's along-track position.
+    The limit now is the least of the phase's where the robot is, ``lookahead`` m ahead, at time ``t``, and
+    ``steer_max``; reversing needs the plan step, the step at ``t`` and the phase where the robot is to allow it.
+    """
+    last_step = step_steer.size - 1
+    last_point = s_path.size - 1
+    here = min(int(np.searchsorted(s_path, s_now, side="right")), last_point)
+    ahead = min(int(np.searchsorted(s_path, s_now + lookahead, side="right")), last_point)
+    first = min(max(int(math.floor(t / plan_dt + 1e-9)), 0), last_step)
+    now = min(point_steer[here], point_steer[ahead], step_steer[first], steer_max)
+    reverse_now = step_reverse[first] and point_reverse[here]
+    for k in range(steer.size):
+        step = min(max(int(math.floor((t + dt * k) / plan_dt + 1e-9)), 0), last_step)
+        steer[k] = min(step_steer[step], now)
+        v_min[k] = -v_max if step_reverse[step] and reverse_now else 0.0
 
 
 @njit(cache=True, nogil=True)

@@ -127,6 +127,7 @@ class Reference:
         self.cusp_s = self.s[flips]
         self._ext: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._proj: _ProjectionArrays | None = None
+        self._point_limits: tuple[_F, NDArray[np.bool_]] | None = None
 
     # ---- time ------------------------------------------------------------------------------
     def s_at(self, t: ArrayLike) -> NDArray[np.float64]:
@@ -172,6 +173,16 @@ class Reference:
         names = [self.phase_at_time(t)] if s is None else [self.phase_at_s(s), self.phase_at_s(s + LIMIT_LOOKAHEAD)]
         limits = [self.plan.limits[n].steer_limit for n in names if n in self.plan.limits]
         return min(limits) if limits else self.plan.car.steer_max
+
+    def point_limits(self) -> tuple[_F, NDArray[np.bool_]]:
+        """Per dense point (``phase_at_s``'s): its phase's steering limit (rad; ``steer_max`` for a phase without
+        limits) and whether it may reverse (True without limits); for compiled callers, built once."""
+        if self._point_limits is None:
+            lims = [self.plan.limits.get(p) for p in self.point_phases]
+            steer = np.array([self.plan.car.steer_max if lim is None else lim.steer_limit for lim in lims])
+            reverse = np.array([True if lim is None else lim.reverse for lim in lims], dtype=np.bool_)
+            self._point_limits = (steer, reverse)
+        return self._point_limits
 
     def pushing(self, t: float, s: float | None = None) -> bool:
         """Whether the block is (or should be) on the bumper: the phase at time ``t`` or at ``s`` is push."""
