@@ -86,10 +86,11 @@ def _split(n: int) -> int:
 
 @njit(cache=True, nogil=True)
 def numpy_sum(a: NDArray[np.float64]) -> float:
-    """``np.sum`` of a contiguous array in numpy's order: blocks of at most 128 terms
-    (:func:`_pairwise_block`), longer runs split in two and the halves' sums added.  The split is walked with
-    an explicit stack: numba cannot load a recursive function from its on-disk cache."""
-    flat = a.ravel()
+    """``np.sum`` of a contiguous 1-D array (a C-ordered array's entries, as numpy reads them) in numpy's order:
+    blocks of at most 128 terms (:func:`_pairwise_block`), longer runs split in two and the halves' sums added.
+    The split is walked with an explicit stack: numba cannot load a recursive function from its on-disk cache
+    (it crashed)."""
+    flat = a
     n = flat.size
     if n <= 128:
         return _pairwise_block(flat, 0, n)
@@ -253,8 +254,10 @@ def linearize(
         u_nom[k, 0] = clip(v, v_min[k], v_max)
         u_nom[k, 1] = clip(steer, -steer_lim[k], steer_lim[k])
     if about_reference:
-        x_nom[0] = pose
-        x_nom[1:] = ref
+        for i in range(3):
+            x_nom[0, i] = pose[i]
+            for k in range(n):
+                x_nom[k + 1, i] = ref[k, i]
     else:  # dynamically consistent: the nominal controls rolled out exactly from the measured pose
         rollout_into(pose, u_nom, dt, wheelbase, x_nom)
     jacobians_into(x_nom, u_nom, dt, wheelbase, c, a02, a12, B)  # c holds f for now
@@ -452,11 +455,23 @@ def shifted_warm_start(
             y_new[r_dyn + 3 * k + i] = y[r_dyn + 3 * o + i]
     for i in range(3):
         y_new[i] = y[i]
-    states = z[:nx].reshape((n + 1, 3))
     if roll_out:
-        rollout_into(x0, z[nx : nx + nu].reshape((n, 2)), dt, wheelbase, states)
+        controls = np.empty((n, 2))
+        for k in range(n):
+            controls[k, 0], controls[k, 1] = z[nx + 2 * k], z[nx + 2 * k + 1]
+        rolled = np.empty((n + 1, 3))
+        rollout_into(x0, controls, dt, wheelbase, rolled)
+        _copy_rows(rolled, z)
     else:
-        states[:] = x_nom
+        _copy_rows(x_nom, z)
+
+
+@njit(cache=True, nogil=True)
+def _copy_rows(states: NDArray[np.float64], z: NDArray[np.float64]) -> None:
+    """``states`` (N+1, 3) into the first ``3 (N+1)`` entries of ``z``, row by row."""
+    for k in range(states.shape[0]):
+        for i in range(3):
+            z[3 * k + i] = states[k, i]
 
 
 # ---- after the solve ---------------------------------------------------------------------------------------------
@@ -509,8 +524,13 @@ def cost_terms(
         weights[6],
         weights[7],
     )
+    m = ss.shape[1]
     pose_t, speed_t, steer_t, dv, ds = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    flat, squares = np.empty(n * m), np.empty(n * m)  # the slacks in C order, as np.sum reads them
     for k in range(n):
+        for j in range(m):
+            flat[m * k + j] = ss[k, j]
+            squares[m * k + j] = ss[k, j] * ss[k, j]
         e0, e1, e2 = xs[k + 1, 0] - ref[k, 0], xs[k + 1, 1] - ref[k, 1], xs[k + 1, 2] - ref[k, 2]
         pose_t[k] = scale[k] * (w_pos * (e0 * e0 + e1 * e1) + w_head * (e2 * e2))
         e = us[k, 0] - v_ref[k]
@@ -521,8 +541,6 @@ def cost_terms(
         dv[k] = e * e
         e = us[k, 1] - (us[k - 1, 1] if k else u_prev[1])
         ds[k] = e * e
-    flat = ss.ravel()
-    squares = flat * flat
     track = numpy_sum(pose_t) + w_speed * numpy_sum(speed_t)
     input_ = w_steer * numpy_sum(steer_t)
     rate = w_rate_v * numpy_sum(dv) + w_rate_steer * numpy_sum(ds)
