@@ -121,14 +121,16 @@ def test_after_warm_up_a_trial_compiles_nothing_more() -> None:
     script = """
 import json
 import numpy as np
-from pushr.control import nhttc_kernel, projection_kernel, sampling_kernel
+from pushr.control import horizon_kernel, ltv_kernel, nhttc_kernel, projection_kernel, sampling_kernel
 from pushr.control.base import start_observation, warm_up
 from pushr.control.factory import make_controller
 from pushr.sim.executor import execute
 from pushr.sim.plant import KinematicPlant
 from tests.test_warm_up import two_robot_plans
 
-kernels = [sampling_kernel.sequence_costs, projection_kernel.project_points, nhttc_kernel.evaluate_candidates]
+kernels = [sampling_kernel.sequence_costs, projection_kernel.project_points, nhttc_kernel.evaluate_candidates,
+           horizon_kernel.step_bounds, ltv_kernel.linearize, ltv_kernel.half_planes, ltv_kernel.assemble,
+           ltv_kernel.shifted_warm_start, ltv_kernel.project_controls, ltv_kernel.cost_terms]
 out = {}
 for name in ("ltv", "sampling", "nhttc"):
     plans = two_robot_plans()
@@ -147,5 +149,5 @@ print(json.dumps(out))
     out = json.loads(done.stdout)
     for name, (warmed, after_run) in out.items():
         assert warmed == after_run, name
-    # each compiled its kernels in the warm-up (the LTV MPC its path projection's)
-    assert out["sampling"][0][0] >= 1 and out["nhttc"][0][2] >= 1 and out["ltv"][0][1] >= 1
+    # each compiled its kernels in the warm-up (the LTV MPC its path projection's and its own)
+    assert out["sampling"][0][0] >= 1 and out["nhttc"][0][2] >= 1 and min(out["ltv"][0][1:2] + out["ltv"][0][3:]) >= 1

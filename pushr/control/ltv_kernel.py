@@ -494,7 +494,7 @@ def project_controls(
         us_out[k, 1] = clip(us[k, 1], -steer_lim[k], steer_lim[k])
         for j in range(ss.shape[1]):
             s = ss[k, j]
-            ss_out[k, j] = s if (s >= 0.0 or s != s) else 0.0
+            ss_out[k, j] = s if (s > 0.0 or s != s) else 0.0  # np.maximum(s, 0.0): +0.0 for -0.0, NaN kept
 
 
 @njit(cache=True, nogil=True)

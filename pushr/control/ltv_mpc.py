@@ -42,10 +42,13 @@ Formulation (the QP's structure is built once per controller; each call only cha
 
 :class:`LTVMPC` writes the QP directly in OSQP's form ``min 1/2 z^T P z + q^T z  s.t.  l <= A z <= u``: ``P`` is
 constant (the weights), ``A`` has a fixed sparsity pattern (structural entries are kept even when their value
-is zero), and each call only updates ``q, l, u`` and the changing values of ``A`` (vectorized, through an
-index map from the pattern's blocks to the CSC data array built once) and solves, warm-started from the
-previous primal and dual solution re-sampled at the new times.  :class:`CvxpyLTVMPC` is the same QP written
-readably in cvxpy (DPP, compiled once), several times slower per call.
+is zero), and each call only updates ``q, l, u`` and the changing values of ``A`` (written in place at their
+CSC positions, found once) and solves, warm-started from the previous primal and dual solution re-sampled at
+the new times.  The per-call work around the solve -- linearization, half-planes, the QP data, the warm start,
+the projection and the cost terms -- is compiled (:mod:`pushr.control.ltv_kernel`, the numpy formulas' results
+bit for bit): as a hundred small numpy operations it cost five times OSQP's update and solve.
+:class:`CvxpyLTVMPC` is the same QP written readably in cvxpy (DPP, compiled once), several times slower per
+call.
 
 The returned command is the first control (the QP's controls are projected onto their bounds, which OSQP meets
 only to its tolerance), clipped to the current limits as a last guard; if OSQP fails (and its iterate is not
@@ -452,6 +455,7 @@ class LTVMPC(_LTVBase):
         coo_vals[np.isnan(coo_vals)] = 1.0
         self._ax = coo_vals[perm]  # A's values in CSC order, updated in place per call
         A.data = self._ax.copy()
+        self._A = A  # the pattern OSQP was set up with (its values: the setup's)
         self._z0 = np.empty(nz)  # the warm start, written per call
         self._y0 = np.empty(n_rows)
 
