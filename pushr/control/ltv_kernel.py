@@ -5,8 +5,10 @@ collision half-planes, the QP vectors and the constraint matrix's values, the sh
 terms); their per-call overhead (about 0.7 ms on the bench machine, 2-core VM) was five times OSQP's own
 update and solve.  These loops do the same arithmetic, operation for operation and in the same order
 (numba, cached on disk after the first compilation), so their results are the numpy formulas' bit for bit:
-``sin``/``cos``/``tan``/``pow``/``hypot`` are the C library's in both, ``np.sinc`` and ``np.clip`` are
-written out as numpy computes them and sums use numpy's pairwise order (:func:`numpy_sum`).
+``np.sinc``, ``np.clip`` and ``np.einsum``'s three-term order are written out as numpy computes them, sums use
+numpy's pairwise order (:func:`numpy_sum`), and ``sin``/``cos``/``tan``/``pow``/``hypot`` are the C library's
+in numba as in numpy on the bench machine (numpy may use SIMD versions of its own on other CPUs: then they
+differ by rounding; tests/test_ltv_kernel.py).
 
 Frames and units: world frame; states ``(x, y, yaw)`` of the rear axle (m, m, rad, yaw unwrapped), controls
 ``(v, steer)`` (m/s, rad) held for ``dt`` seconds; ``N`` steps, ``m`` neighbour slots.
