@@ -16,6 +16,7 @@ from paper_figures.build import build
 from paper_figures.robustness import groups, robustness_figure
 from paper_figures.solvers import load_bench, solvers_figure
 from pushr.cli.main import main
+from pushr.util.errors import FieldError
 
 from .store_helpers import BENCH, store_study
 
@@ -147,6 +148,25 @@ def test_solvers_draws_each_controller_and_solver_at_its_medians_with_whiskers_t
     assert whiskers[1].get_segments()[0][:, 1] == pytest.approx([0.006, 0.02])
     (skipped,) = build(tmp_path / "figs", ["solvers"], dpi=40)  # written from a file: tests/test_figures.py
     assert skipped.skipped == "no --bench given (the rows of pushr mpc bench --json)"
+
+
+def test_a_row_without_a_solver_is_a_reference_drawn_at_its_median_time(tmp_path: Path) -> None:
+    """benchmarks/bench_solvers.py measures the sampling MPC and the LTV-MPC beside the NMPCs' solvers."""
+    bench = tmp_path / "bench.json"
+    reference = {"controller": "sampling", "solve_ms_median": 0.13, "solve_ms_p95": 0.15, "calls": 800}
+    bench.write_text(json.dumps([*BENCH, reference]))
+    rows = load_bench(bench)
+    assert rows[-1]["controller"] == "sampling" and rows[-1]["solver"] is None
+    fig = solvers_figure(rows)
+    for ax in fig.axes[:2]:
+        (line,) = [ln for ln in ax.lines if ln.get_linestyle() == ":"]
+        assert list(line.get_xdata()) == [0.13, 0.13]  # a vertical line at its median
+        assert ax.get_yscale() == "linear"  # errors 0.001 .. 0.04: within two decades
+    close = [dict(BENCH[0]), dict(BENCH[1]) | {"dv_median": 1e-5, "dv_p95": 0.04}]  # a converged solver's 1e-5
+    assert solvers_figure(close).axes[0].get_yscale() == "symlog"  # zero, 1e-5 and 0.04 all visible
+    with pytest.raises(FieldError, match="row 3: missing key 'solve_ms_p95'"):
+        bench.write_text(json.dumps([*BENCH, {"controller": "ltv", "solve_ms_median": 0.3}]))
+        load_bench(bench)
 
 
 def _broken(change: dict[str, Any] | None = None, drop: str | None = None) -> list[dict[str, Any]]:
