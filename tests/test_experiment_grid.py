@@ -149,6 +149,18 @@ def test_the_robustness_configs() -> None:
     assert trial.controller_options is None and trial.delay_steps == 1 and not trial.recovery
 
 
+def test_the_speed_aware_study_pairs_with_the_robustness_studys_pybullet_nmpc_trials() -> None:
+    speed_aware, full = load_config("robustness-speed-aware"), load_config("robustness")
+    mine = speed_aware.trial_specs()
+    theirs = [s for s in full.trial_specs() if s.system == "pushr-nmpc" and s.plant == "pybullet"]
+    assert len(mine) == len(theirs) == 3 * 2 * 6 * 20
+    pair = {(s.scenario, s.seed, s.overrides.delay_steps, s.overrides.sim_mu) for s in theirs}
+    assert {(s.scenario, s.seed, s.overrides.delay_steps, s.overrides.sim_mu) for s in mine} == pair
+    assert not set(speed_aware.config_hashes) & set(full.config_hashes)  # its own trials, in the same store
+    trial = trial_config(mine[0])
+    assert trial.controller_options == {"stable_set": "speed-aware"} and not trial.recovery
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
