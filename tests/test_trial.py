@@ -186,6 +186,37 @@ def test_pushr_nmpc_runs_pushrs_plan_with_the_pushing_nmpc() -> None:
     assert result.summary()["system"] == "pushr-nmpc"
 
 
+def test_a_systems_controller_options_reach_its_controllers_under_the_configs(monkeypatch: pytest.MonkeyPatch) -> None:
+    """pushr-nmpc keeps 0.4 m between body centres (its controller's own 0.6 m swerves off S4.b's plan); a config's
+    controller_options apply over the system's, and another controller starts from its own defaults."""
+    import pushr.trial.run as trial_run
+    from pushr.control.base import Command, Diagnostics
+
+    seen: list[dict[str, object]] = []
+
+    class Standing:
+        name = "standing"
+        diagnostics = Diagnostics()
+
+        def __call__(self, obs: object) -> Command:
+            return Command(0.0, 0.0)
+
+    def recording(name: str, plan: object, weights: object = None, options: object = None) -> Standing:
+        seen.append(dict(options or {}))  # type: ignore[call-overload]
+        return Standing()
+
+    monkeypatch.setattr(trial_run, "make_controller", recording)
+    scenario = load_scenario("S2.b")
+    for config, want in (
+        (TrialConfig(seed=0, time_limit=0.1, recovery=False), {"d_safe": 0.4}),
+        (TrialConfig(seed=0, time_limit=0.1, recovery=False, controller_options={"d_safe": 0.5}), {"d_safe": 0.5}),
+    ):
+        seen.clear()
+        run_trial(scenario, get_system("pushr-nmpc"), config)
+        assert seen and all(o == want for o in seen), seen
+    assert get_system("pushr-nmpc", "nmpc").controller_options == ()
+
+
 def test_plant_noise_and_delay_are_what_the_docs_say() -> None:
     """One period of delay: the first command acts from the second period on; noise is seeded."""
     plant = KinematicPlant([[0.0, 0.0, 0.0]], noise=PlantNoise.none())

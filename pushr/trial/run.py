@@ -374,8 +374,10 @@ def run_trial(
     arena = scenario.workspace.arena.as_list()
     obstacles = scenario.workspace.placed_obstacles().reshape(-1, 6)  # a disc as its bounding square
 
+    options = dict(system.controller_options) | dict(config.controller_options or {})
+
     def make(plan: RobotPlan) -> Any:
-        controller = make_controller(system.controller, plan, config.weights, config.controller_options)
+        controller = make_controller(system.controller, plan, config.weights, options or None)
         if not recovering:
             return controller
         # closed on the blocks: the car tracks its block's path (a block that slid along the bumper is steered

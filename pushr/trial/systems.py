@@ -21,6 +21,7 @@ so a trial of each for one scenario and seed shares one plan). A system's contro
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Any
 
 from pushr.control.factory import CONTROLLERS, controller_spec
 from pushr.util.errors import FieldError
@@ -28,14 +29,16 @@ from pushr.util.errors import FieldError
 
 @dataclass(frozen=True)
 class System:
-    """One configuration: ``assignment`` (``manual`` or ``ecbs-ta``), whether CL-CBS plans (``plans``), and the
-    per-robot ``controller``."""
+    """One configuration: ``assignment`` (``manual`` or ``ecbs-ta``), whether CL-CBS plans (``plans``), the
+    per-robot ``controller`` and its ``controller_options`` ((key, value) pairs; a config's
+    ``controller_options`` are applied over them)."""
 
     name: str
     assignment: str
     plans: bool
     controller: str
     description: str
+    controller_options: tuple[tuple[str, Any], ...] = ()
 
     def with_controller(self, controller: str | None) -> System:
         """The same system with another controller (``None``: unchanged)."""
@@ -47,7 +50,8 @@ class System:
             raise FieldError(
                 "controller", f"system {self.name!r} has no global plan to track; only {goal_seekers} works"
             )
-        return replace(self, name=f"{self.name}+{controller}", controller=controller)
+        # the system's options are its own controller's: another controller starts from its defaults
+        return replace(self, name=f"{self.name}+{controller}", controller=controller, controller_options=())
 
 
 SYSTEMS: dict[str, System] = {
@@ -58,7 +62,16 @@ SYSTEMS: dict[str, System] = {
         System("gp", "manual", True, "gp", "manual assignment, CL-CBS, sampling MPC without collision cost"),
         System("gp-ca", "manual", True, "sampling", "manual assignment, CL-CBS, sampling MPC with collision cost"),
         System("pushr", "ecbs-ta", True, "sampling", "ECBS-TA, CL-CBS, sampling MPC with collision cost"),
-        System("pushr-nmpc", "ecbs-ta", True, "pushing-nmpc", "ECBS-TA, CL-CBS, pushing-aware NMPC (motion cones)"),
+        # d_safe 0.4 m: the plans' side-by-side passes leave it; the controller's own 0.6 m swerves off S4.b's plan
+        # (docs/mpc.md: 1/10 against 10/10)
+        System(
+            "pushr-nmpc",
+            "ecbs-ta",
+            True,
+            "pushing-nmpc",
+            "ECBS-TA, CL-CBS, pushing-aware NMPC (motion cones), d_safe 0.4 m",
+            (("d_safe", 0.4),),
+        ),
     )
 }
 
