@@ -356,3 +356,50 @@ def test_a_trial_counts_each_robots_controller_statuses() -> None:
     assert all(sum(c.values()) == periods and set(c) <= {"ok", "stop"} for c in result.controller_statuses.values())
     assert all(c["ok"] > 0.5 * periods for c in result.controller_statuses.values())
     assert result.summary()["controller_statuses"] == result.controller_statuses
+
+
+class _PushThenPark:
+    """Pushes at 0.2 m/s until ``stop_s``, then stands (at ``creep`` m/s: 0 parks it against its block)."""
+
+    name = "push-then-park"
+
+    def __init__(self, stop_s: float, creep: float = 0.0) -> None:
+        from pushr.control.base import Diagnostics
+
+        self.stop_s, self.creep, self.diagnostics = stop_s, creep, Diagnostics()
+
+    def __call__(self, obs):  # type: ignore[no-untyped-def]
+        from pushr.control.base import Command
+
+        return Command(0.2 if obs.t < self.stop_s else self.creep, 0.0)
+
+
+class _StickyContact(KinematicPlant):
+    """The kinematic plant, but its block stays on the bumper once met (PyBullet's, whose contact points persist
+    while a car stands flush against its block; the kinematic plant releases a block when the car stops)."""
+
+    @property
+    def block_contact(self):  # type: ignore[no-untyped-def]
+        contact = super().block_contact
+        self._met = getattr(self, "_met", False) or bool((contact >= 0).all())
+        return np.zeros_like(contact) if self._met else contact
+
+
+@pytest.mark.parametrize(("creep", "end_reason"), [(0.0, "finished"), (0.01, "time limit")])
+def test_a_run_whose_cars_are_parked_against_their_blocks_ends_once_nothing_moves(
+    creep: float, end_reason: str
+) -> None:
+    from pushr.trial.run import PARKED_S, _Monitor
+
+    plant = _StickyContact([[0.0, 0.0, 0.0]], noise=PlantNoise.none(), blocks=[[D, 0.0, 0.0]])
+    checker = CollisionChecker(("car",), ("block",), CAR, 0.1, arena=np.array([-10.0, -10.0, 10.0, 10.0]))
+    controller = _PushThenPark(stop_s=2.0, creep=creep)
+    # the plan is over at 1 s: the robot is finished from then, with the block on its bumper throughout
+    log = execute(["car"], [controller], plant, 20.0, monitor=_Monitor(checker, [1.0], [controller]))
+    assert (log.block_contact[5:] >= 0).all()  # on the bumper from the first push (0.04 s) on
+    assert log.end_reason == end_reason
+    if end_reason == "finished":  # the car stopped at 2 s (+ a period's delay): parked for PARKED_S after that
+        assert log.end_time == pytest.approx(2.0 + 0.02 + PARKED_S, abs=0.03)
+        assert plant.block_contact[0] == 0  # still on the bumper: the end does not wait for a release
+    else:  # creeping at 1 cm/s moves the block 5 mm in half a second: never parked, so on to the limit
+        assert log.end_time == pytest.approx(20.0, abs=0.03)

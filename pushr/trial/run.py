@@ -11,7 +11,8 @@
    ``wall_s``, never in the solve times), and :func:`pushr.sim.executor.execute` at 50 Hz from the plan's
    publication at t = 0 until
    a collision or arena failure, until every robot is finished (a tracker 2 s after its plan ends, NH-TTC when
-   it has no goal left) and no block is on a bumper, or until the time limit (default 2x the makespan + 20 s;
+   it has no goal left) and no block is on a bumper (or one is, but nothing has moved for 1 s: a car parked
+   against its delivered block), or until the time limit (default 2x the makespan + 20 s;
    without a plan, 2x an estimate from the straight-line distances + 20 s; :mod:`pushr.planning.timing`).
 4. Metrics: :func:`pushr.metrics.evaluate.evaluate`, as in the lab (definitions: :mod:`pushr.metrics.trial`).
 
@@ -60,6 +61,7 @@ SIMS = ("kinematic", "pybullet")
 # (measured); at 0.3 it is 1.55 m, inside the paper's turns.
 SIM_DEFAULT_MU = {"kinematic": 0.25, "pybullet": 0.3}
 STALL_S = 10.0  # s with nothing moving (and no tracker with plan left) after which a run ends as a timeout
+PARKED_S = 1.0  # s with nothing moving, every robot finished, after which a block left on a bumper ends the run
 BACKOFF_M = 0.3  # m: the goal plan's backoff after a delivery
 
 
@@ -258,6 +260,7 @@ class _Monitor:
         self.controllers = controllers
         self.failure: Any = None
         self._still: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None  # since when, where
+        self._parked: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None  # the same, finished
 
     def __call__(self, t: float, plant: Plant) -> str | None:
         poses, blocks, contact = plant.true_poses, plant.block_poses, plant.block_contact
@@ -265,16 +268,30 @@ class _Monitor:
         if failure is not None:
             self.failure = failure
             return failure.kind
-        if (contact >= 0).any():
-            self._still = None
-            return None
         self.finish = np.array(self.finish_times())
         finished = all(
             t >= f or c.diagnostics.status == "done" for f, c in zip(self.finish, self.controllers, strict=True)
         )
+        if (contact >= 0).any():
+            # A block on a bumper may still be moving -- unless every robot is finished and nothing has moved for
+            # PARKED_S: a car that stopped flush against its delivered block (a formal MPC stops exactly there)
+            # keeps touching it, and running on to the time limit would change nothing but the cost.
+            self._still = None
+            if not finished:
+                self._parked = None
+                return None
+            return "finished" if self._parked_for(t, poses, blocks) else None
+        self._parked = None
         if finished:
             return "finished"
         return "stalled" if self._stalled(t, poses, blocks) else None
+
+    def _parked_for(self, t: float, poses: NDArray[np.float64], blocks: NDArray[np.float64]) -> bool:
+        """Nothing has moved (robots 1 cm, blocks 5 mm) for PARKED_S, counted while every robot is finished."""
+        if self._parked is None or _moved(self._parked[1], self._parked[2], poses, blocks):
+            self._parked = (t, poses, blocks)
+            return False
+        return t - self._parked[0] >= PARKED_S
 
     def _stalled(self, t: float, poses: NDArray[np.float64], blocks: NDArray[np.float64]) -> bool:
         """Nothing has moved (robots 1 cm, blocks 5 mm) for STALL_S while no tracker has plan left: the state
@@ -285,12 +302,18 @@ class _Monitor:
             self._still = (t, poses, blocks)
             return False
         since, p0, b0 = self._still
-        moved = np.hypot(*(poses[:, :2] - p0[:, :2]).T).max(initial=0.0) > 0.01
-        moved |= len(blocks) > 0 and np.hypot(*(blocks[:, :2] - b0[:, :2]).T).max(initial=0.0) > 0.005
-        if moved:
+        if _moved(p0, b0, poses, blocks):
             self._still = (t, poses, blocks)
             return False
         return t - since >= STALL_S
+
+
+def _moved(
+    poses0: NDArray[np.float64], blocks0: NDArray[np.float64], poses: NDArray[np.float64], blocks: NDArray[np.float64]
+) -> bool:
+    """Whether a robot has moved more than 1 cm, or a block more than 5 mm, from ``poses0``, ``blocks0``."""
+    moved = bool(np.hypot(*(poses[:, :2] - poses0[:, :2]).T).max(initial=0.0) > 0.01)
+    return moved or (len(blocks) > 0 and bool(np.hypot(*(blocks[:, :2] - blocks0[:, :2]).T).max(initial=0.0) > 0.005))
 
 
 @dataclass
