@@ -305,7 +305,11 @@ def test_same_config_and_seeds_give_identical_metrics_in_process_and_in_a_pool(t
 @pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray is not installed")
 def test_ray_gives_the_same_rows_as_the_local_backend(tmp_path: Path) -> None:
-    config = load_config(str(tiny(tmp_path, trials=2, systems="[gp-ca, pushr]")))
+    # open loop: a repair's search has a wall-clock budget (1.5 s, as on a robot), which a loaded machine can run
+    # out of; the backends are compared on what the clock does not decide
+    path = tiny(tmp_path, trials=2, systems="[gp-ca, pushr]")
+    path.write_text(path.read_text() + "overrides: {recovery: false}\n")
+    config = load_config(str(path))
     run_experiment(config, str(tmp_path / "local.sqlite"), workers=1, progress=False)
     summary = run_experiment(config, str(tmp_path / "ray.sqlite"), workers=2, backend="ray", progress=False)
     assert summary.ran == 4

@@ -9,6 +9,7 @@ import pytest
 import shapely
 from hypothesis import assume, given
 from hypothesis import strategies as st
+from numpy.typing import NDArray
 from shapely.geometry import Polygon, box
 
 from pushr.models.car import CarParams
@@ -213,3 +214,28 @@ def test_bounding_circles_leave_out_absent_boxes_and_filter_far_pairs() -> None:
     near = Footprint.car(CarParams()).place(np.array([0.3, 0.0, 0.0]))
     assert not could_overlap(bounding_circles(car), bounding_circles(far), -0.05)
     assert could_overlap(bounding_circles(car), bounding_circles(near), -0.05)
+
+
+poses = st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-math.pi, math.pi, allow_subnormal=False)).map(
+    np.array
+)
+
+
+@given(st.lists(poses, min_size=1, max_size=5), st.lists(poses, min_size=1, max_size=4), st.booleans())
+def test_the_compiled_footprint_gap_is_the_numpy_expression_bit_for_bit(
+    steps: list[NDArray[np.float64]], others: list[NDArray[np.float64]], per_step: bool
+) -> None:
+    """A car pushing a block (two boxes) rolled out over steps against others (a car each, one box) -- fixed, or
+    each at every step, the guard's two shapes -- and a NaN box (no block on the bumper) poisoning its pairs."""
+    car = CarParams()
+    own = Footprint.car_pushing(car, 0.1).place(np.array(steps))  # (K, 2, 6)
+    other = Footprint.car(car).place(np.array(others))  # (m, 1, 6)
+    b = np.repeat(other[None], len(steps), axis=0) if per_step else other[None]  # (K or 1, m, 1, 6)
+    a = own[:, None]  # (K, 1, 2, 6)
+    reference = np.min(boxes_gap(a[..., :, None, :], b[..., None, :, :]), axis=(-2, -1))
+    assert np.array_equal(footprints_gap(a, b), reference)
+    a_nan = a.copy()
+    a_nan[0, 0, 1] = np.nan
+    reference = np.min(boxes_gap(a_nan[..., :, None, :], b[..., None, :, :]), axis=(-2, -1))
+    assert np.array_equal(footprints_gap(a_nan, b), reference, equal_nan=True)
+    assert np.isnan(reference[0]).all() and not np.isnan(reference[1:]).any()

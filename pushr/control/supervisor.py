@@ -48,6 +48,7 @@ from pushr.control.reference import PushSegment, push_runs
 from pushr.models.car import bumper_offset
 from pushr.models.scenario import Scenario
 from pushr.planning.clcbs import PlanningFailed
+from pushr.planning.kernels import load_kernels
 from pushr.planning.model import PlannerConfig
 from pushr.planning.plan import RobotPlan
 from pushr.planning.repair import KeptPlan, RobotWork, WorkState, reassigned, repair
@@ -197,6 +198,9 @@ class Supervisor:
         limit: float,
         settings: RecoverySettings | None = None,
     ) -> None:
+        # The planner's compiled kernels are loaded now, not on the first repair's clock: a process that has not
+        # planned yet (a worker given a shared plan) would spend a second of the repair's budget loading them.
+        load_kernels()
         self.scenario = scenario
         self.config = config
         self.settings = settings or RecoverySettings()

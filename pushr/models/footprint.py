@@ -240,12 +240,56 @@ def footprints_overlap(a: ArrayLike, b: ArrayLike, tol: float = DEFAULT_TOL) -> 
     return np.any(pairs, axis=(-2, -1))
 
 
+@njit(inline="always")
+def _max_or_nan(x: float, y: float) -> float:
+    return x if x > y or x != x else y  # np.maximum's: a NaN wins
+
+
+@njit(inline="always")
+def _min_or_nan(x: float, y: float) -> float:
+    return x if x < y or x != x else y  # np.minimum's: a NaN wins
+
+
+@njit(cache=True, nogil=True)
+def _footprints_gap(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """``out[k]``: :func:`boxes_gap`'s arithmetic, in its order, minimised over the pairs of ``a[k]`` ``(na, 6)``
+    and ``b[k]`` ``(nb, 6)`` (so equal to the numpy expression bit for bit)."""
+    for k in range(a.shape[0]):
+        best = np.inf
+        for i in range(a.shape[1]):
+            cxa, cya, ca, sa, hxa, hya = a[k, i, 0], a[k, i, 1], a[k, i, 2], a[k, i, 3], a[k, i, 4], a[k, i, 5]
+            for j in range(b.shape[1]):
+                dx, dy = b[k, j, 0] - cxa, b[k, j, 1] - cya
+                cb, sb, hxb, hyb = b[k, j, 2], b[k, j, 3], b[k, j, 4], b[k, j, 5]
+                cos_d = abs(ca * cb + sa * sb)
+                sin_d = abs(ca * sb - sa * cb)
+                gap = abs(dx * ca + dy * sa) - (hxa + hxb * cos_d + hyb * sin_d)
+                gap = _max_or_nan(gap, abs(-dx * sa + dy * ca) - (hya + hxb * sin_d + hyb * cos_d))
+                gap = _max_or_nan(gap, abs(dx * cb + dy * sb) - (hxb + hxa * cos_d + hya * sin_d))
+                gap = _max_or_nan(gap, abs(-dx * sb + dy * cb) - (hyb + hxa * sin_d + hya * cos_d))
+                best = _min_or_nan(best, gap)
+        out[k] = best
+
+
 def footprints_gap(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     """The separating-axis gap (m, :func:`boxes_gap`) between placed footprints: the smallest over their boxes'
-    pairs.  ``a`` ``(..., na, 6)``, ``b`` ``(..., nb, 6)``; returns the broadcast leading shape."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    return np.min(boxes_gap(a[..., :, None, :], b[..., None, :, :]), axis=(-2, -1))
+    pairs.  ``a`` ``(..., na, 6)``, ``b`` ``(..., nb, 6)``; returns the broadcast leading shape.
+
+    Equal bit for bit to ``np.min(boxes_gap(a[..., :, None, :], b[..., None, :, :]), axis=(-2, -1))``, in a
+    compiled loop (numba): the collision guard asks it four times per car and control period for a handful of
+    boxes, where numpy's per-operation overhead was a fifth of a trial's time."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.shape[-2] == 0 or b.shape[-2] == 0:
+        raise ValueError("footprints_gap: a footprint without boxes has no gap")
+    lead = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
+    # fresh C-contiguous, writeable copies: one signature for the kernel (a read-only view would compile another)
+    flat_a, flat_b = np.empty(lead + a.shape[-2:]), np.empty(lead + b.shape[-2:])
+    flat_a[...], flat_b[...] = a, b
+    flat_a, flat_b = flat_a.reshape(-1, a.shape[-2], 6), flat_b.reshape(-1, b.shape[-2], 6)
+    out = np.empty(len(flat_a))
+    _footprints_gap(flat_a, flat_b, out)
+    return out.reshape(lead)
 
 
 def bounding_circles(placed: ArrayLike) -> NDArray[np.float64]:
