@@ -284,11 +284,10 @@ def footprints_gap(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
         raise ValueError("footprints_gap: a footprint without boxes has no gap")
     lead = np.broadcast_shapes(a.shape[:-2], b.shape[:-2])
     # fresh C-contiguous, writeable copies: one signature for the kernel (a read-only view would compile another)
-    flat_a, flat_b = np.empty(lead + a.shape[-2:]), np.empty(lead + b.shape[-2:])
-    flat_a[...], flat_b[...] = a, b
-    flat_a, flat_b = flat_a.reshape(-1, a.shape[-2], 6), flat_b.reshape(-1, b.shape[-2], 6)
-    out = np.empty(len(flat_a))
-    _footprints_gap(flat_a, flat_b, out)
+    full_a, full_b = np.empty(lead + a.shape[-2:]), np.empty(lead + b.shape[-2:])
+    full_a[...], full_b[...] = a, b
+    out = np.empty(int(np.prod(lead, dtype=np.int64)))
+    _footprints_gap(full_a.reshape(-1, a.shape[-2], 6), full_b.reshape(-1, b.shape[-2], 6), out)
     return out.reshape(lead)
 
 
