@@ -83,6 +83,12 @@ def register(groups: Any) -> None:
         "delay[:steps=3]; unset values are drawn from the seed",
     )
     p.add_argument("--log", metavar="OUT.parquet|OUT.csv", help="write the trial log, one row per time and entity")
+    p.add_argument(
+        "--mcap",
+        metavar="OUT.mcap",
+        help="write the trial as MCAP with Foxglove's schemas: the scene, plans, poses, commands, solve times, "
+        "repairs (opens in Foxglove as it is; docs/foxglove.md)",
+    )
     p.add_argument("--png", metavar="OUT.png", help="draw the trial: planned and executed paths, block traces")
     p.add_argument("--gif", metavar="OUT.gif", help="write the trial as an animation (real time, 10 frames/s)")
     p.add_argument(
@@ -110,6 +116,10 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
     if args.log:
         log_format(args.log, "--log")
+    if args.mcap:
+        from pushr.metrics.mcap_log import check_mcap_path
+
+        check_mcap_path(args.mcap, "--mcap")
     if args.png:
         _suffix(args.png, PICTURE_SUFFIXES, "--png")
     if args.gif:
@@ -122,7 +132,8 @@ def _check_outputs(args: argparse.Namespace) -> None:
         args.gif_size = parse_gif_size(args.gif_size)
     if args.video:
         _suffix(args.video, (".mp4",), "--video")
-    for field, path in (("--log", args.log), ("--png", args.png), ("--gif", args.gif), ("--video", args.video)):
+    outputs = (("--log", args.log), ("--mcap", args.mcap), ("--png", args.png), ("--gif", args.gif))
+    for field, path in (*outputs, ("--video", args.video)):
         if path:
             check_writable(path, field)
 
@@ -199,7 +210,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     outputs: dict[str, str] = {}
     if args.video and Path(args.video).is_file():  # not when planning failed: the plant never ran
         outputs["video"] = args.video
-    outputs.update(write_outputs(result, log=args.log, png=args.png, gif=args.gif, gif_size=args.gif_size))
+    outputs.update(
+        write_outputs(result, log=args.log, png=args.png, gif=args.gif, gif_size=args.gif_size, mcap=args.mcap)
+    )
     if args.json:
         print_json({**result.summary(), "outputs": outputs})
         return 0
@@ -215,15 +228,23 @@ def write_outputs(
     png: str | None = None,
     gif: str | None = None,
     gif_size: tuple[int, int] | None = None,
+    mcap: str | None = None,
 ) -> dict[str, str]:
-    """Write a trial's log (``.parquet``/``.csv``), picture and animation (``gif_size``: (width, height) px, default
-    :data:`pushr.viz.trial.DEFAULT_GIF_HEIGHT` tall) where asked; ``{kind: path}``."""
+    """Write a trial's log (``.parquet``/``.csv``), MCAP file (``.mcap``, for Foxglove), picture and animation
+    (``gif_size``: (width, height) px, default :data:`pushr.viz.trial.DEFAULT_GIF_HEIGHT` tall) where asked;
+    ``{kind: path}``."""
     outputs: dict[str, str] = {}
     if log:
         from pushr.metrics.trial_log import write_trial_log
 
         write_trial_log(result.log, result.perturbed.block_ids, log, field="--log")
         outputs["log"] = str(log)
+    if mcap:
+        from pushr.metrics.mcap_log import write_trial_mcap
+        from pushr.trial.recording import trial_recording
+
+        write_trial_mcap(trial_recording(result), mcap, field="--mcap")
+        outputs["mcap"] = str(mcap)
     if png:
         from pushr.viz.scene import save_figure
         from pushr.viz.trial import trial_figure
