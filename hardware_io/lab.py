@@ -61,6 +61,7 @@ from pushr.control.base import Command, Diagnostics, Observation
 from pushr.control.factory import controller_spec
 from pushr.control.supervisor import RecoverySettings, Repair, Supervisor
 from pushr.metrics.evaluate import TrialEvaluation, evaluate, never_ran
+from pushr.metrics.mcap_log import TrialRecording
 from pushr.metrics.row import trial_row
 from pushr.models.car import CarParams
 from pushr.models.scenario import Scenario
@@ -86,12 +87,16 @@ class LabError(PushrError):
 
 @dataclass
 class LabTrial:
-    """One lab trial's row for the results store (see :mod:`experiments.store`) and its recorded poses."""
+    """One lab trial's row for the results store (see :mod:`experiments.store`) and its recorded poses; its
+    ``recording`` is what ``pushr lab run --mcap`` writes (:func:`pushr.metrics.mcap_log.write_trial_mcap`): the
+    poses from motion capture, the plans (the repaired ones too), the repairs, the outcome; no commands or solve
+    times (the controllers run on the cars)."""
 
     row: dict[str, Any]
     times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
     block_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    recording: TrialRecording | None = None
 
 
 def _contact(car_poses: np.ndarray, blocks: np.ndarray, car: CarParams, sizes: np.ndarray) -> np.ndarray:
@@ -215,7 +220,9 @@ class LabCoordinator:
         }
         if prepared.failure is not None:
             failed = never_ran(self.scenario.blocks, "planning_failed", prepared.failure)
-            return LabTrial(self._row(base | {"warmup_ms": {}}, started, failed, {}, []))
+            none = (np.zeros(0), np.zeros((0, len(self.robots), 3)), np.zeros((0, len(self.blocks), 3)))
+            recording = self._recording(base, none, [], [], failed, "", CarParams())
+            return LabTrial(self._row(base | {"warmup_ms": {}}, started, failed, {}, []), recording=recording)
         plans = prepared.plans
         document = prepared.plan.to_dict() if prepared.plan is not None else None  # what each robot's loader reads
         # 3. plans until every robot has loaded its own and is warm, then the start
@@ -336,7 +343,40 @@ class LabCoordinator:
         )
         repairs = [r.as_dict() for r in supervisor.repairs] if supervisor is not None else []
         row = self._row(base, started, evaluation, statuses, repairs)
-        return LabTrial(row, times_a, poses_a, blocks_a)
+        history = supervisor.plan_history() if supervisor is not None else [(0.0, p.robot, p) for p in plans]
+        given = list(supervisor.repairs) if supervisor is not None else []
+        recording = self._recording(base, (times_a, poses_a, blocks_a), history, given, evaluation, end_reason, car)
+        return LabTrial(row, times_a, poses_a, blocks_a, recording)
+
+    def _recording(
+        self,
+        base: Mapping[str, Any],
+        samples: tuple[np.ndarray, np.ndarray, np.ndarray],
+        plans: list[tuple[float, str, RobotPlan]],
+        repairs: list[Repair],
+        evaluation: TrialEvaluation,
+        end_reason: str,
+        car: CarParams,
+    ) -> TrialRecording:
+        """The trial as ``--mcap`` writes it (:class:`LabTrial`): ``samples`` the monitor's times ``(T,)`` (s on the
+        trial clock) and the robots' ``(T, n, 3)`` and blocks' ``(T, m, 3)`` poses from motion capture then."""
+        times, poses, block_poses = samples
+        info = {key: str(base[key]) for key in ("scenario", "system", "plant", "seed")}
+        trial = base.get("versions", {}).get("trial")
+        if trial:
+            info["trial"] = str(trial)
+        return TrialRecording(
+            scenario=self.scenario,
+            car=car,
+            times=times,
+            poses=poses,
+            block_poses=block_poses,
+            plans=plans,
+            repairs=repairs,
+            evaluation=evaluation,
+            end_reason=end_reason,
+            info=info,
+        )
 
     def _follow(
         self,

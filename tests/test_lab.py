@@ -52,11 +52,24 @@ def test_fake_lab_trial_end_to_end(
     scenario: str, robots: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     db = tmp_path / "lab.sqlite"
-    assert main(["lab", "run", scenario, "--robots", robots, "--fake", "--db", str(db), "--json"]) == 0
+    mcap = str(tmp_path / "lab-{seed}.mcap")
+    assert main(["lab", "run", scenario, "--robots", robots, "--fake", "--db", str(db), "--mcap", mcap, "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["ran"] == 1 and report["plant"] == "fake-lab"
     trial = report["trials"][0]
     assert trial["success"], trial
+    # the trial as MCAP (tests/test_mcap.py checks the values): the poses from motion capture, no commands
+    assert report["mcap"] == [str(tmp_path / "lab-0.mcap")]
+    from .test_mcap import Mcap
+
+    counts = Mcap(tmp_path / "lab-0.mcap").counts()
+    poses = {counts.pop(f"/robots/{r}/pose") for r in robots.split(",")}
+    blocks = {k: counts.pop(k) for k in list(counts) if k.startswith("/blocks/")}
+    assert len(poses) == 1 and set(blocks.values()) == poses  # one sample of everything per monitor period
+    samples = poses.pop()
+    assert samples > 500 and counts["/scene/bodies"] == counts["/tf"] == samples  # a 20 s trial at 50 Hz
+    assert counts["/log"] == 2 + len(trial["repairs"]) and counts["/scene/plans"] >= 1
+    assert set(counts) == {"/scene/world", "/scene/plans", "/scene/bodies", "/tf", "/log"}
     # The same plan tracked in simulation takes about the same time (REPRODUCTION.md: S2.a 22.3 s, S4.a 21.3 s).
     assert trial["makespan_s"] == pytest.approx({"S2.a": 22.3, "S4.a": 21.3}[scenario], abs=1.5)
     with ResultsStore(db) as store:
@@ -144,6 +157,8 @@ def test_lab_and_robot_commands_reject_bad_input(
         ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--assumed-mu", "0.3", "--db", db],  # not the NMPC
         ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--controller", "pushing", "--db", db],
         ["lab", "run", "S2.a", "--robots", "car1,car2", "--fake", "--controller", "pushing-nmpc", "--assumed-mu", "0"],
+        ["lab", "run", "S2.a", "--fake", "--mcap", str(tmp_path / "lab.bag"), "--db", db],  # not .mcap
+        ["lab", "run", "S2.a", "--fake", "--trials", "2", "--mcap", str(tmp_path / "a.mcap"), "--db", db],  # no {seed}
     ):
         assert main(argv) == 2, argv
         err = capsys.readouterr().err

@@ -273,3 +273,94 @@ def test_a_recording_refuses_arrays_that_do_not_match_its_scenario() -> None:
     with pytest.raises(FieldError, match="--mcap: expected a .mcap file"):
         check_mcap_path("x.bag")
     assert check_mcap_path("X.MCAP") == Path("X.MCAP")
+
+
+def test_a_lab_trial_with_repairs_reads_back_with_its_poses_plans_and_repairs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The lab coordinator's recording (hardware_io.lab) on a virtual clock, robots that never move: the supervisor
+    repairs both robots' plans (behind schedule), car1 reports its new plan, car2 never does (the trial ends as
+    a fault). The file: motion capture's poses at the monitor's samples, no commands (they are the cars'),
+    a plans message at t = 0 and at each repair with every robot's current plan, each repair in the log."""
+    from types import SimpleNamespace
+
+    from hardware_io import lab as lab_module
+    from hardware_io.lab import LabCoordinator
+    from hardware_io.mocap.sources import SimulatedSource
+    from pushr.control.supervisor import Supervisor
+    from pushr.metrics.mcap_log import repair_text
+    from pushr.trial.run import TrialConfig, prepare_trial
+    from pushr.trial.systems import get_system
+
+    from .test_lab import _virtual_clock
+
+    clock = _virtual_clock(monkeypatch, lab_module)
+    scenario = load_scenario("S2.a")
+    prepared = prepare_trial(scenario, get_system("pushr"), TrialConfig(start_noise=0.0))
+    assert prepared.plan is not None
+    poses = {r: (s[0], s[1], s[2]) for r, s in zip(scenario.robot_ids, scenario.robot_starts(), strict=True)}
+    poses |= {b.id: (b.start[0], b.start[1], 0.0) for b in scenario.blocks}
+    status = {r: {"trial": "t", "state": "driving", "finished": False, "revision": 0} for r in scenario.robot_ids}
+
+    def send(kind: str, body: dict[str, Any]) -> None:
+        if kind == "plan" and body["robot"] == "car1":  # car1 loads its repaired plan; car2's node never answers
+            status["car1"] = dict(status["car1"], revision=body["revision"])
+
+    bus = SimpleNamespace(receive=lambda timeout=0.0: [], send=send)
+    source = SimulatedSource(lambda: poses, clock=lambda: clock.t)
+    coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
+    coordinator.status = status
+    coordinator.inline_supervisor = True  # on the virtual clock planning takes no time
+    supervisor = Supervisor(scenario, prepared.plans, TrialConfig().planner, lambda p: lab_module.OnRobot("x"), 60.0)
+    base = {"config_hash": "h", "scenario": "S2.a", "system": "pushr", "plant": "fake-lab", "seed": 3}
+    base |= {"assignment": {}, "planning_s": 0.0, "overrides": {}, "versions": {"trial": "abc"}, "host": ""}
+    trial = coordinator._monitor(
+        base | {"warmup_ms": {}}, clock.t, prepared.plans, "t", clock.t, supervisor, prepared.plan
+    )
+    assert trial.recording is not None and trial.row["failure_reason"] == "fault"
+    repairs = supervisor.repairs
+    assert len(repairs) >= 2 and all(r.ok for r in repairs)
+
+    file = Mcap(write_trial_mcap(trial.recording, tmp_path / "lab.mcap"))
+    t = len(trial.times)
+    assert t > 50  # the monitor's samples until the fault, at 50 Hz
+    assert file.schemas() == _expected_schemas(scenario.robot_ids, scenario.block_ids, commands=False)
+    changes = sorted({r.time for r in repairs if r.plans})
+    want = {"/scene/world": 1, "/scene/plans": 1 + len(changes), "/scene/bodies": t, "/tf": t, "/log": 2 + len(repairs)}
+    want |= {f"/robots/{r}/pose": t for r in scenario.robot_ids} | {f"/blocks/{b}/pose": t for b in scenario.block_ids}
+    assert file.counts() == want
+    for i, robot in enumerate(scenario.robot_ids):
+        got = file.messages[f"/robots/{robot}/pose"]
+        assert [ns for ns, _, _ in got] == [EPOCH_NS + round(s * 1e9) for s in trial.times]
+        xy = np.array([(m.pose.position.x, m.pose.position.y) for _, _, m in got])
+        np.testing.assert_allclose(xy, trial.poses[:, i, :2], atol=1e-12)
+    # /tf: world -> every robot and block, at the same poses
+    _, _, tf = file.messages["/tf"][-1]
+    frames = {f.child_frame_id: f for f in tf.transforms}
+    assert set(frames) == {*scenario.robot_ids, *scenario.block_ids} and {f.parent_frame_id for f in tf.transforms} == {
+        "world"
+    }
+    assert (frames["car2"].translation.x, frames["car2"].translation.y) == pytest.approx(tuple(trial.poses[-1, 1, :2]))
+
+    # plans: at t = 0 the first plans, then at each repair every robot's plan in force (the repaired ones from then)
+    plan_messages = file.messages["/scene/plans"]
+    assert [ns for ns, _, _ in plan_messages] == [EPOCH_NS] + [EPOCH_NS + round(c * 1e9) for c in changes]
+    history = supervisor.plan_history()
+    for (_, _, update), at in zip(plan_messages, [0.0, *changes], strict=True):
+        current = {robot: plan for start, robot, plan in sorted(history, key=lambda h: h[0]) if start <= at}
+        lines = {e.id: e for e in update.entities}
+        assert set(lines) == {f"plan/{r}" for r in scenario.robot_ids}
+        for robot, plan in current.items():
+            points = np.array([(p.x, p.y) for p in lines[f"plan/{robot}"].lines[0].points])
+            np.testing.assert_allclose(points, plan.poses[:, :2], atol=1e-12)
+    # the log: start, each repair at its time in words, the end with the fault
+    log = file.messages["/log"]
+    assert log[0][2].message == "S2.a: trial starts (system pushr, plant fake-lab, seed 3)"
+    middle = [(ns, m.name, m.message) for ns, _, m in log[1:-1]]
+    assert middle == [
+        (EPOCH_NS + round(r.time * 1e9), "supervisor", repair_text(i, r)) for i, r in enumerate(repairs, 1)
+    ]
+    assert "behind_schedule" in middle[0][2] and "re-planned" in middle[0][2]
+    _, _, end = log[-1]
+    assert end.level == 4 and end.message.endswith("FAILED, fault: " + trial.row["failure_detail"])
+    assert file.metadata["pushr"]["trial"] == "abc" and file.metadata["pushr"]["plant"] == "fake-lab"

@@ -14,6 +14,7 @@ from pushr.util.errors import FieldError
 
 DEFAULT_DB = "lab.sqlite"
 DEFAULT_PORTS = (5601, 5602)
+SEED_FIELD = "{seed}"  # in --mcap: each trial's seed
 
 
 def register(groups: Any) -> None:
@@ -50,6 +51,12 @@ def register(groups: Any) -> None:
     p.add_argument("--db", default=DEFAULT_DB, metavar="LAB.sqlite", help=f"lab results store (default {DEFAULT_DB})")
     p.add_argument("--trials", type=int, default=1, help="trials to have in the database (default 1)")
     p.add_argument("--fake", action="store_true", help="run the fake lab on this machine")
+    p.add_argument(
+        "--mcap",
+        metavar="OUT.mcap",
+        help="write each trial as MCAP for Foxglove (poses from motion capture, plans, repairs; docs/foxglove.md); "
+        f"with --trials above 1 the path must hold {SEED_FIELD}, replaced by each trial's seed (lab-{SEED_FIELD}.mcap)",
+    )
     p.add_argument("--bind", default="tcp://127.0.0.1", help="interface for the robots (default loopback)")
     p.add_argument(
         "--no-recovery",
@@ -111,6 +118,8 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
         raise FieldError("--trials", f"must be >= 1, got {args.trials}")
     if not args.fake and not args.mocap:
         raise FieldError("--mocap", "required without --fake")
+    if args.mcap:
+        check_mcap_pattern(args.mcap, args.trials)
     calibration = load_mocap_calibration(args.mocap_calibration) if args.mocap_calibration else None
     plant = "fake-lab" if args.fake else "lab"
     recovery = args.recovery and controller_spec(system.controller).tracks_time
@@ -118,6 +127,7 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     secret = lab_secret(generate=args.fake)
     bus = CoordinatorBus(secret, args.bind, None if args.fake else DEFAULT_PORTS)
     rows = []
+    written: list[str] = []
     try:
         with ResultsStore(args.db) as store:
             done = {k[4] for k in store.done_keys(config_hash) if k[1] == scenario.name and k[2] == system.name}
@@ -145,13 +155,42 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
                     trial = coordinator.run_trial(seed, config_hash)
                 store.add(trial.row)
                 rows.append(trial.row)
+                if args.mcap and trial.recording is not None:
+                    from pushr.metrics.mcap_log import write_trial_mcap
+
+                    written.append(str(write_trial_mcap(trial.recording, mcap_path(args.mcap, seed), "--mcap")))
                 if not args.json:
                     print(trial_line(scenario.name, seed, trial.row), flush=True)
+                    if args.mcap:
+                        print(f"wrote {written[-1]}", flush=True)
     finally:
         bus.close()
     if args.json:
-        print_json({"db": args.db, "plant": plant, "ran": len(rows), "trials": rows})
+        report: dict[str, Any] = {"db": args.db, "plant": plant, "ran": len(rows), "trials": rows}
+        if args.mcap:
+            report["mcap"] = written  # the files written, one per trial run, in the order of ``trials``
+        print_json(report)
     return 0
+
+
+def mcap_path(pattern: str, seed: int) -> str:
+    """The ``--mcap`` file of the trial with ``seed``: ``pattern`` with :data:`SEED_FIELD` replaced by it."""
+    return pattern.replace(SEED_FIELD, str(seed))
+
+
+def check_mcap_pattern(pattern: str, trials: int) -> None:
+    """``--mcap``: an ``.mcap`` file, writable, with :data:`SEED_FIELD` when more than one trial may run (else
+    each trial would replace the last); a :class:`FieldError` otherwise, before any trial runs."""
+    from pushr.metrics.mcap_log import check_mcap_path
+    from pushr.util.atomic import check_writable
+
+    if trials > 1 and SEED_FIELD not in pattern:
+        raise FieldError(
+            "--mcap", f"with --trials {trials} the path must hold {SEED_FIELD}, e.g. lab-{SEED_FIELD}.mcap"
+        )
+    path = mcap_path(pattern, 0)
+    check_mcap_path(path, "--mcap")
+    check_writable(path, "--mcap")
 
 
 def lab_config_hash(plant: str, system: str, options: dict[str, Any], recovery: bool) -> str:
