@@ -364,3 +364,46 @@ def test_a_lab_trial_with_repairs_reads_back_with_its_poses_plans_and_repairs(
     _, _, end = log[-1]
     assert end.level == 4 and end.message.endswith("FAILED, fault: " + trial.row["failure_detail"])
     assert file.metadata["pushr"]["trial"] == "abc" and file.metadata["pushr"]["plant"] == "fake-lab"
+
+
+def test_the_layout_plots_and_shows_channels_the_files_have(tmp_path: Path) -> None:
+    """docs/foxglove-layout.json names topics and fields of an S4.a file (its robots car1..car4): every plotted
+    path is a JSON channel's field in its schema, the 3D panel's topics are scene channels, the log panel's is
+    the log's."""
+    from pushr.metrics.mcap_log import COMMAND_SCHEMA, SOLVE_SCHEMA
+    from pushr.planning.model import PlannerConfig
+    from pushr.trial.run import goal_plans
+
+    scenario = load_scenario("S4.a")
+    plans = [(0.0, plan.robot, plan) for plan in goal_plans(scenario, {}, PlannerConfig())]  # (no planning)
+    n, m = len(scenario.robots), len(scenario.blocks)
+    rec = TrialRecording(
+        scenario=scenario,
+        car=CarParams(),
+        times=np.array([0.0, 0.02]),
+        poses=np.repeat(scenario.robot_starts()[None], 2, axis=0),
+        block_poses=np.zeros((2, m, 3)),
+        commands=np.full((1, n, 2), 0.1),
+        solve_ms=np.full((1, n), 2.0),
+        plans=plans,
+    )
+    file = Mcap(write_trial_mcap(rec, tmp_path / "s4.mcap"))
+    layout = json.loads((Path(__file__).resolve().parents[1] / "docs" / "foxglove-layout.json").read_text())
+    panels = layout["configById"]
+    fields = {"pushr.Command": set(COMMAND_SCHEMA["properties"]), "pushr.SolveTime": set(SOLVE_SCHEMA["properties"])}
+    schemas = file.schemas()
+    plotted = [p["value"] for key, panel in panels.items() if key.startswith("Plot!") for p in panel["paths"]]
+    assert len(plotted) == 3 * n
+    for path in plotted:
+        topic, _, field = path.partition(".")
+        assert field in fields[schemas[topic]], path
+    (scene,) = [panel for key, panel in panels.items() if key.startswith("3D!")]
+    assert set(scene["topics"]) == {t for t, s in schemas.items() if s == "foxglove.SceneUpdate"}
+    assert scene["followTf"] == "world"
+    (log,) = [panel for key, panel in panels.items() if key.startswith("RosOut!")]
+    assert schemas[log["topicToRender"]] == "foxglove.Log"
+
+    def leaves(node: Any) -> list[str]:
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)  # every panel placed, none missing
