@@ -49,9 +49,9 @@ from typing import Any
 
 import numpy as np
 
-from hardware_io.messages import CoordinatorBus, Message, RobotBus
+from hardware_io.messages import CommandBus, CoordinatorBus, Message, RobotBus
 from hardware_io.mocap.calibration import MocapCalibration
-from hardware_io.mocap.sources import MocapSource, SimulatedSource
+from hardware_io.mocap.sources import MocapSource, Replay, SimulatedSource
 from hardware_io.mocap.tracker import PoseTracker, PoseUnavailable
 from hardware_io.node import RobotNode
 from hardware_io.onboard import OnboardLoop
@@ -121,7 +121,7 @@ class LabCoordinator:
         system: System,
         robots: list[str],
         source: MocapSource,
-        bus: CoordinatorBus,
+        bus: CommandBus,
         plant_name: str = "lab",
         calibration: MocapCalibration | None = None,
         start_tolerance: tuple[float, float] = (0.3, 0.5),
@@ -548,10 +548,14 @@ class FakeLab:
         bus: CoordinatorBus,
         seed: int = 0,
         nudge: tuple[str, float, float] | None = None,
+        replay: Replay | None = None,
     ) -> None:
         """``nudge``: ``(block id, after_s, distance_m)``, a disturbance of the simulated world: once that block has
         been on a bumper for ``after_s`` s, it is moved ``distance_m`` sideways (to the pushing car's left; negative:
-        its right) and off the bumper (:meth:`advance_to`), once per fake lab."""
+        its right) and off the bumper (:meth:`advance_to`), once per fake lab.  ``replay``: a recorded session's
+        motion capture instead of the simulated world (``pushr lab run --replay``): the nodes see its poses (each
+        read every body's newest, :meth:`Replay.source` ``fresh``), their VESCs' commands move nothing, and the
+        plant is not stepped."""
         from pushr.sim.blocks import BlockPhysics, initial_block_poses
         from pushr.sim.plant import KinematicPlant
         from pushr.trial.run import SIM_DEFAULT_MU
@@ -577,6 +581,7 @@ class FakeLab:
         self.nudge = nudge
         self._pushed_since: float | None = None  # world time (s) the nudged block's current contact began
         self.nudged_at: float | None = None  # world time (s) of the nudge, once done
+        self.replay = replay
         self._dir = tempfile.TemporaryDirectory(prefix="pushr-fake-lab-")
         self.vescs = {r: FakeVesc(link_path=os.path.join(self._dir.name, f"vesc-{r}")) for r in scenario.robot_ids}
         self.nodes: list[RobotNode] = []
@@ -585,7 +590,9 @@ class FakeLab:
             loop = OnboardLoop(r, driver, self.mocap(), PoseTracker(list(scenario.robot_ids)))
             self.nodes.append(RobotNode(loop, RobotBus(secret, r, *bus.endpoints)))
         self.final_commands: dict[str, tuple[float, float]] = {}  # each VESC's last command, after the exit
-        self._threads = [threading.Thread(target=self._world, name="fake-world", daemon=True)]
+        self._threads = (
+            [] if replay is not None else [threading.Thread(target=self._world, name="fake-world", daemon=True)]
+        )
         self._threads += [
             threading.Thread(target=n.run, args=(self._stop,), name=f"node-{n.loop.robot}", daemon=True)
             for n in self.nodes
@@ -601,8 +608,9 @@ class FakeLab:
         )
         return out
 
-    def mocap(self) -> SimulatedSource:
-        return SimulatedSource(self.poses)
+    def mocap(self) -> MocapSource:
+        """A motion-capture source of this lab's world (the replay's, with ``replay``), one per consumer."""
+        return SimulatedSource(self.poses) if self.replay is None else self.replay.source(fresh=True)
 
     def _world(self) -> None:
         started = time.monotonic()

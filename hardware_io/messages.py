@@ -27,7 +27,7 @@ import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from pushr.util.errors import FieldError
 
@@ -178,6 +178,39 @@ class CoordinatorBus:
     def close(self) -> None:
         self._pub.close()
         self._pull.close()
+
+
+class CommandBus(Protocol):
+    """What the coordinator talks to the robots through: :class:`CoordinatorBus`, or a :class:`TappedBus`."""
+
+    def send(self, kind: str, body: dict[str, Any]) -> None: ...
+
+    def receive(self, timeout: float = 0.0) -> list[Message]: ...
+
+
+class TappedBus:
+    """A bus whose traffic is also handed to listeners: ``sent(kind, body)`` for each message sent and
+    ``received(messages)`` for each batch received (e.g. a session recorder, :mod:`hardware_io.bag.write`, or a
+    replay aligned on the start, ``pushr lab run --replay``).  Listeners only watch: the messages go on unchanged."""
+
+    def __init__(
+        self,
+        bus: CommandBus,
+        sent: Callable[[str, dict[str, Any]], None] | None = None,
+        received: Callable[[list[Message]], None] | None = None,
+    ) -> None:
+        self.bus, self._sent, self._received = bus, sent, received
+
+    def send(self, kind: str, body: dict[str, Any]) -> None:
+        self.bus.send(kind, body)
+        if self._sent is not None:
+            self._sent(kind, body)
+
+    def receive(self, timeout: float = 0.0) -> list[Message]:
+        messages = self.bus.receive(timeout)
+        if self._received is not None and messages:
+            self._received(messages)
+        return messages
 
 
 class RobotBus:

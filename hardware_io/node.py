@@ -23,7 +23,9 @@ after a plan, a start or a repair):
 the reason, and ``failure``: ``"fault"`` for a stop while driving, e.g. a stale pose, or ``"controller_error"``
 when the controller raised, the reason then ``"<ExcType>: <message>"``), ``finished`` once the plan's time is
 over (its current plan's start + duration + 2 s, as in simulation) or the controller has no goal left;
-``statuses`` counts the controller's status per period it drove ({status: periods}).  A controller that raises
+``statuses`` counts the controller's status per period it drove ({status: periods}); the periodic status adds
+``commands``, the commands sent to the VESC since the previous one (``[t s since the start, v m/s, steer
+rad]`` each, from the start on).  A controller that raises
 ends the node (the onboard loop stops the car and re-raises) after that last status.
 """
 
@@ -161,7 +163,8 @@ class RobotNode:
         self.loop.step()
         now = self.loop.clock()
         if now - self._last_status >= STATUS_PERIOD:
-            self.bus.send_status(self.status())
+            # with the commands sent to the VESC since the last status (a session recording's, hardware_io.bag)
+            self.bus.send_status(self.status() | {"commands": self.loop.drain_sent()})
             self._last_status = now
 
     def run(self, stop: threading.Event | None = None) -> None:

@@ -27,6 +27,7 @@ Commands are always clamped to the car's limits before the VESC calibration's ow
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
@@ -39,6 +40,7 @@ from pushr.control.base import Command, Controller, Observation
 from pushr.models.car import CarParams, bumper_offset
 
 RATE_HZ = 50.0
+SENT_KEPT = 500  # commands kept for the node's status (10 s at 50 Hz; a node reports them five times a second)
 Pose = tuple[float, float, float]  # (x, y, yaw): world frame, m, rad
 
 
@@ -91,6 +93,8 @@ class OnboardLoop:
         self._plan_reason = "no plan"
         self.block_sizes: dict[str, float] = {}  # the tracked blocks' sizes (m), by id
         self._blocks: PoseTracker | None = None
+        # the commands sent since the start (t, v, steer), until a node reports them (:meth:`drain_sent`)
+        self.sent: deque[tuple[float, float, float]] = deque(maxlen=SENT_KEPT)
 
     def track_blocks(self, sizes: Mapping[str, float]) -> None:
         """Track these blocks (id -> size, m) from motion capture, with the robots' calibration, to tell the
@@ -167,6 +171,13 @@ class OnboardLoop:
         if not self.events or self.events[-1].reason != "vesc link down":
             self.events.append(LoopEvent(now, "fault", "vesc link down"))
 
+    def drain_sent(self) -> list[tuple[float, float, float]]:
+        """The commands sent since the start signal and the previous call: (t s since the start, v m/s, steer
+        rad) each, oldest first (at most the last ``SENT_KEPT``)."""
+        sent = list(self.sent)
+        self.sent.clear()
+        return sent
+
     def step(self) -> Command:
         """One control period: read motion capture, decide, command the VESC; the command sent."""
         self.periods += 1
@@ -174,6 +185,13 @@ class OnboardLoop:
         # so a loop that is itself delayed (preempted on a loaded computer) between reading motion capture and
         # deciding does not take the newest pose for a stale one and stop the car.
         now = self.clock()
+        command = self._period(now)
+        if self.start_at is not None and now >= self.start_at:
+            self.sent.append((now - self.start_at, command.v, command.steer))
+        return command
+
+    def _period(self, now: float) -> Command:
+        """:meth:`step`'s work at ``now`` (the period's start, the loop's clock)."""
         frame = self.source.next_frame(0.0)
         if frame is not None:
             self.tracker.update(frame)

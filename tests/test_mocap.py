@@ -115,9 +115,15 @@ def test_replay_log_round_trip_and_errors(tmp_path: Path) -> None:
     log = tmp_path / "mocap.csv"
     record(frames, log)
     assert read_log(log) == frames
+    # played on this machine's clock from its opening, at the recorded pace, then over
     source = open_source(f"replay:{log}")
-    assert source.next_frame(0.0) == frames[0] and source.next_frame(0.0) == frames[1]
+    first, second = source.next_frame(0.0), source.next_frame(5.0)
+    assert first is not None and second is not None
+    assert [first.bodies, second.bodies] == [frames[0].bodies, frames[1].bodies]
+    assert second.stamp - first.stamp == pytest.approx(0.01, abs=1e-9)
     assert source.next_frame(0.0) is None
+    with pytest.raises(MocapError, match="--mocap: no bag or replay log at"):
+        open_source(f"replay:{tmp_path / 'missing.csv'}")
     log.write_text("stamp,body,x,y,z,qw,qx,qy,qz\n0.0,a,1,2,3,1,0,0\n")
     with pytest.raises(MocapError, match="line 2"):
         read_log(log)

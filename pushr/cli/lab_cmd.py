@@ -9,6 +9,7 @@ import json
 import sys
 from typing import Any
 
+from pushr.cli import lab_bag
 from pushr.cli.common import add_json_flag, finite_float, print_json
 from pushr.util.errors import FieldError
 
@@ -58,6 +59,7 @@ def register(groups: Any) -> None:
         help="do not repair the plan when pushing goes wrong (default: the supervisor repairs it from motion "
         "capture and sends the robots their new plans; docs/lab.md, Recovery)",
     )
+    lab_bag.add_flags(p)
     add_json_flag(p)
     p.set_defaults(handler=cmd_lab_run)
 
@@ -92,7 +94,7 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     from hardware_io.lab import FakeLab, LabCoordinator
     from hardware_io.messages import CoordinatorBus, lab_secret
     from hardware_io.mocap.calibration import load_mocap_calibration
-    from hardware_io.mocap.sources import MocapSource, open_source
+    from hardware_io.mocap.sources import MocapSource, Replay, open_source
     from pushr.control.factory import controller_spec
     from pushr.models.scenario_io import load_scenario
     from pushr.trial.systems import get_system
@@ -109,55 +111,105 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
     robots = _robots(args.robots) if args.robots is not None else list(scenario.robot_ids)
     if args.trials < 1:
         raise FieldError("--trials", f"must be >= 1, got {args.trials}")
-    if not args.fake and not args.mocap:
-        raise FieldError("--mocap", "required without --fake")
+    flags = lab_bag.check_flags(args, scenario.name)
+    replay = flags.recording
+    if not args.fake and not args.mocap and replay is None:
+        raise FieldError("--mocap", "required without --fake or --replay")
     calibration = load_mocap_calibration(args.mocap_calibration) if args.mocap_calibration else None
-    plant = "fake-lab" if args.fake else "lab"
+    plant = "replay" if replay is not None else "fake-lab" if args.fake else "lab"
     recovery = args.recovery and controller_spec(system.controller).tracks_time
-    config_hash = lab_config_hash(plant, system.name, options, recovery)
-    secret = lab_secret(generate=args.fake)
-    bus = CoordinatorBus(secret, args.bind, None if args.fake else DEFAULT_PORTS)
+    config_hash = lab_config_hash(plant, system.name, options, recovery, replay.digest if replay else None)
+    local = args.fake or replay is not None  # the robots' nodes on this machine
+    secret = lab_secret(generate=local)
+    bus = CoordinatorBus(secret, args.bind, None if local else DEFAULT_PORTS)
     rows = []
     try:
         with ResultsStore(args.db) as store:
             done = {k[4] for k in store.done_keys(config_hash) if k[1] == scenario.name and k[2] == system.name}
-            seeds = [s for s in range(args.trials) if s not in done]
+            wanted = [flags.replay_seed] if replay is not None else range(args.trials)
+            seeds = [s for s in wanted if s not in done]
+            bags = (
+                {s: lab_bag.bag_path(flags.bag_dir, scenario.name, system.name, plant, s) for s in seeds}
+                if (flags.bag_dir is not None)
+                else {}
+            )
+            taken = [str(path) for path in bags.values() if path.exists()]
+            if taken:  # refused before any trial runs
+                raise FieldError("--bag", f"{', '.join(taken)} exists already; a bag is never overwritten")
             for seed in seeds:
                 with contextlib.ExitStack() as stack:
                     source: MocapSource
-                    if args.fake:  # the whole lab on this machine: its simulated motion capture
-                        source = stack.enter_context(FakeLab(scenario, secret, bus, seed)).mocap()
+                    timeline = Replay(replay, hold=True) if replay is not None else None
+                    if args.fake or timeline is not None:  # the robots' nodes on this machine (and the fake world)
+                        lab = stack.enter_context(FakeLab(scenario, secret, bus, seed, replay=timeline))
+                        source = timeline.source() if timeline is not None else lab.mocap()
                     else:
                         source = open_source(args.mocap)
                         stack.callback(source.close)
+                    recorder = None
+                    if seed in bags:
+                        extra = {"options": options, "recovery": recovery, "config_hash": config_hash}
+                        if replay is not None:
+                            extra["replay_of"] = {"bag": str(flags.replay), "digest": replay.digest}
+                        up = calibration.up_axis if calibration is not None else "z"
+                        recorder = lab_bag.recorder(scenario, system, robots, plant, seed, extra, up)
+                    taps = lab_bag.TrialTaps(recorder, timeline)
+                    source, coordinator_bus, log = taps.wrap(source, bus)
                     coordinator = LabCoordinator(
                         scenario,
                         system,
                         robots,
                         source,
-                        bus,
+                        coordinator_bus,
                         plant,
                         calibration,
+                        log=log,
                         controller_options=options,
                         versions=versions(),
                         recovery=recovery,
                     )
                     trial = coordinator.run_trial(seed, config_hash)
+                if recorder is not None:  # the bag first: a trial is stored only once its bag is whole
+                    recorder.outcome(trial.row)
+                    recorder.write(bags[seed])
                 store.add(trial.row)
                 rows.append(trial.row)
                 if not args.json:
                     print(trial_line(scenario.name, seed, trial.row), flush=True)
+                    if replay is not None:
+                        print(replay_line(flags.replay or "", replay.outcome, trial.row), flush=True)
     finally:
         bus.close()
     if args.json:
-        print_json({"db": args.db, "plant": plant, "ran": len(rows), "trials": rows})
+        report: dict[str, Any] = {"db": args.db, "plant": plant, "ran": len(rows), "trials": rows}
+        if replay is not None:
+            recorded = replay.outcome
+            report["replay"] = {
+                "bag": flags.replay,
+                "recorded": recorded,
+                "differences": None if recorded is None or not rows else lab_bag.outcome_differences(recorded, rows[0]),
+            }
+        print_json(report)
     return 0
 
 
-def lab_config_hash(plant: str, system: str, options: dict[str, Any], recovery: bool) -> str:
-    """The lab trials' config hash (16 hex digits) from what sets them apart: the plant (``lab``, ``fake-lab``),
-    the system, its controller options and whether the supervisor repairs the plan."""
+def replay_line(bag: str, recorded: dict[str, Any] | None, row: dict[str, Any]) -> str:
+    """A replay's outcome against the recorded one, in words."""
+    if recorded is None:
+        return f"replay of {bag}: the bag holds no recorded outcome to compare with"
+    differences = lab_bag.outcome_differences(recorded, row)
+    if not differences:
+        return f"replay of {bag}: the recorded outcome (success, failure reason, block errors) reproduced"
+    return f"replay of {bag}: differs from the recorded outcome: " + "; ".join(differences)
+
+
+def lab_config_hash(plant: str, system: str, options: dict[str, Any], recovery: bool, replay: str | None = None) -> str:
+    """The lab trials' config hash (16 hex digits) from what sets them apart: the plant (``lab``, ``fake-lab``,
+    ``replay``), the system, its controller options, whether the supervisor repairs the plan and, for a replay,
+    the recording's digest (each recording's replay is a trial of its own)."""
     identity: dict[str, Any] = {"plant": plant, "system": system}
+    if replay is not None:
+        identity["replay"] = replay
     if options:
         identity["options"] = options  # (kept out when empty: the hashes of earlier lab databases stay valid)
     if recovery:  # (kept out when off: earlier lab databases' trials ran without it, and keep their hash)

@@ -43,6 +43,7 @@ Handler = Callable[[argparse.Namespace], int]
 OPTIONAL_MODULES = {
     "ray": "the 'ray' extra: pip install '.[ray]' (in the pushr checkout)",
     "motioncapture": "the 'lab' extra: pip install '.[lab]' (in the pushr checkout)",
+    "rosbags": "the 'lab' extra: pip install '.[lab]' (in the pushr checkout)",
 }
 
 
