@@ -29,6 +29,9 @@ The fake lab (:class:`FakeLab`): the kinematic plant with quasistatic blocks ste
 from the real byte stream (one pseudo-terminal per robot), a simulated
 motion capture of that plant, one real :class:`~.node.RobotNode` per robot (threads) and the real coordinator;
 optionally a block nudged off its bumper mid-push (``nudge``), a disturbance for the supervisor to repair.
+With a ``replay`` (``pushr lab run --replay``) the fake lab has no world: its nodes see a recorded session's
+motion capture (:class:`~hardware_io.mocap.sources.Replay`), which the coordinator monitors, and their commands
+move nothing.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ import contextlib
 import io
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -244,6 +245,21 @@ def _count(db: Path) -> int:
 
     with ResultsStore(db) as store:
         return len(store.rows())
+
+
+def test_bag_without_rosbags_says_which_extra_has_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario = tmp_path / "t1.yaml"
+    scenario.write_text(SCENARIO)
+    monkeypatch.setitem(sys.modules, "rosbags", None)  # as if not installed
+    code, _, err = _run(
+        ["lab", "run", str(scenario), "--fake", "--bag", str(tmp_path / "bags"), "--db", str(tmp_path / "x.sqlite")]
+    )
+    assert (
+        code == 2
+        and err
+        == "pushr: error: this command needs rosbags, which is not installed: the 'lab' extra: pip install '.[lab]' (in the pushr checkout)\n"
+    )
+    assert not (tmp_path / "bags").exists() and not (tmp_path / "x.sqlite").exists()  # before anything ran
 
 
 def test_recorded_frames_read_back_exactly_and_unchanged_frames_are_left_out(tmp_path: Path) -> None:

@@ -5,6 +5,7 @@ bag".  The flags' checks and the wiring around one trial, kept beside :mod:`push
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -67,6 +68,8 @@ def check_flags(args: argparse.Namespace, scenario_name: str) -> BagFlags:
     bag_dir = Path(args.bag) if args.bag is not None else None
     if bag_dir is not None and bag_dir.exists() and not bag_dir.is_dir():
         raise FieldError("--bag", f"'{bag_dir}' is a file, expected a directory for the bags")
+    if bag_dir is not None:  # missing, said before any trial runs (the CLI names the extra that has it)
+        importlib.import_module("rosbags")
     if args.replay is None:
         return BagFlags(bag_dir, None, None)
     if args.fake or args.mocap:

@@ -45,7 +45,9 @@ def register(groups: Any) -> None:
         "estimate the block's offset on the bumper, the controller assumes it centred",
     )
     p.add_argument(
-        "--mocap", metavar="URL", help="optitrack://HOST, vicon://HOST, qualisys://HOST, vrpn://HOST, replay:PATH"
+        "--mocap",
+        metavar="URL",
+        help="optitrack://HOST, vicon://HOST, qualisys://HOST, vrpn://HOST, replay:PATH (a ROS bag or a replay log)",
     )
     p.add_argument("--mocap-calibration", metavar="FILE", help="pushr-mocap-calibration/1 file")
     p.add_argument("--db", default=DEFAULT_DB, metavar="LAB.sqlite", help=f"lab results store (default {DEFAULT_DB})")
