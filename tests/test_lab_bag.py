@@ -217,8 +217,15 @@ def test_bad_replay_and_bag_input_is_one_line_and_exit_2(session: dict[str, Any]
     with Writer(strings, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connection = writer.add_connection("/chatter", bt.STRING, typestore=bt.typestore())
         writer.write(connection, 1, bt.typestore().serialize_cdr(bt.string_message("hello"), bt.STRING))
+    silent = tmp_path / "silent"  # a pose topic without a message
+    with Writer(silent, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        writer.add_connection("/vrpn_client_node/car1/pose", bt.POSE_STAMPED, typestore=bt.typestore())
     cases = [
         (["--replay", str(tmp_path / "missing.bag")], "--replay: no bag at"),
+        (
+            ["--replay", str(silent)],
+            f"--replay: '{silent}': its topics matching /vrpn_client_node/{{body}}/pose hold no message",
+        ),
         (["--replay", str(tmp_path / "missing")], "--replay: no bag or replay log at"),
         (["--replay", str(strings)], "--replay: '" + str(strings) + "' has no geometry_msgs/msg/PoseStamped topic"),
         (

@@ -52,6 +52,8 @@ def read_bag(path: str | Path, topics: str | None = None, field: str = "--replay
     except (AnyReaderError, OSError) as exc:  # (rosbags' reader errors are AnyReaderError; a bad file, OSError)
         raise MocapError(field, f"cannot read the bag '{path}': {exc}") from None
     ordered = [MocapFrame(stamp / 1e9, bodies) for stamp, bodies in sorted(frames.items())]
+    if not ordered:
+        raise MocapError(field, f"'{path}': its topics matching {pattern} hold no message")
     start = next((float(r["start_at"]) for r in records if r.get("kind") == "start"), None)
     session = next((r for r in records if r.get("kind") == "session"), None)
     outcome = next((r["row"] for r in records if r.get("kind") == "outcome"), None)

@@ -130,11 +130,9 @@ def cmd_lab_run(args: argparse.Namespace) -> int:
             done = {k[4] for k in store.done_keys(config_hash) if k[1] == scenario.name and k[2] == system.name}
             wanted = [flags.replay_seed] if replay is not None else range(args.trials)
             seeds = [s for s in wanted if s not in done]
-            bags = (
-                {s: lab_bag.bag_path(flags.bag_dir, scenario.name, system.name, plant, s) for s in seeds}
-                if (flags.bag_dir is not None)
-                else {}
-            )
+            bags = {}  # seed -> its bag (with --bag)
+            if flags.bag_dir is not None:
+                bags = {s: lab_bag.bag_path(flags.bag_dir, scenario.name, system.name, plant, s) for s in seeds}
             taken = [str(path) for path in bags.values() if path.exists()]
             if taken:  # refused before any trial runs
                 raise FieldError("--bag", f"{', '.join(taken)} exists already; a bag is never overwritten")
