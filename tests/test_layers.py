@@ -34,10 +34,14 @@ LAYERS: tuple[tuple[int, str, tuple[str, ...]], ...] = (
     (7, "trial and metrics", ("pushr.trial", "pushr.metrics", "hardware_io.lab")),
     (8, "experiments", ("experiments",)),
     (9, "pictures", ("pushr.viz", "paper_figures")),
-    (10, "command line", ("pushr.cli", "pushr.__main__")),
+    (10, "public API", ("pushr.api",)),
+    (11, "command line", ("pushr.cli", "pushr.__main__")),
 )
 # Narrower than the layers: the simulator knows controllers only by their interface.
 ONLY = {"pushr.sim": ("pushr.control.base",)}
+# The package ``pushr`` itself is two things: its version, which any layer may read (importing ``pushr`` is
+# plumbing), and the lazy re-export of the public API (its own imports are the API's: ``pushr.api`` and below).
+CHECKED_AS = {"pushr": "pushr.api"}
 
 
 def _module_name(path: Path) -> tuple[str, bool]:
@@ -106,7 +110,8 @@ def _violations() -> list[str]:
     out = []
     for package in PACKAGES:
         for path in sorted((REPO / package).rglob("*.py")):
-            out += _file_violations(path, *_module_name(path), str(path.relative_to(REPO)))
+            module, is_package = _module_name(path)
+            out += _file_violations(path, CHECKED_AS.get(module, module), is_package, str(path.relative_to(REPO)))
     return out
 
 
@@ -134,6 +139,15 @@ def test_the_walker_catches_upward_and_sideways_imports_even_inside_functions(tm
         "probe.py:7: pushr.sim.probe (simulation) imports pushr.control.factory (control)"
         " (only pushr.control.base of that layer)",
     ]
+
+
+def test_the_package_may_import_the_api_and_nothing_above_it(tmp_path: Path) -> None:
+    """``pushr/__init__.py`` re-exports the API (checked as the API's imports); the CLI is still above it."""
+    probe = tmp_path / "probe.py"
+    probe.write_text("from pushr.api import run_trial\nfrom pushr.cli.main import main\n")
+    found = _file_violations(probe, CHECKED_AS["pushr"], True, "probe.py")
+    assert found == ["probe.py:2: pushr.api (public API) imports pushr.cli.main (command line)"]
+    assert _group("pushr") == (0, "plumbing")  # what others import of it: its version
 
 
 def test_pushing_mechanics_imports_nothing_of_pushr() -> None:
