@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, print_json
-from pushr.util.errors import FieldError
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, flags_for, print_json
 
 
 def register(groups: Any) -> None:
@@ -46,20 +45,11 @@ def register(groups: Any) -> None:
 
 
 def cmd_assign(args: argparse.Namespace) -> int:
-    from pushr.assignment.solve import assign
-    from pushr.models.car import CarParams
-    from pushr.models.scenario_io import load_scenario
+    from pushr.api import assign, load_scenario
 
     scenario = load_scenario(args.scenario)
-    car = CarParams()
-    steer_push = None
-    if args.mu is not None:
-        from pushr.models.push_steering import usable_push_steer
-
-        steer_push = usable_push_steer(args.mu, car)
-    if args.time_limit <= 0:
-        raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
-    result = assign(scenario, args.method, args.cost, args.w, args.cell, car, steer_push, args.time_limit)
+    with flags_for({"time_limit": "--time-limit"}):
+        result = assign(scenario, args.method, args.cost, args.w, args.cell, args.mu, args.time_limit)
     if args.json:
         print_json({"scenario": scenario.name, **result.to_dict()})
         return 0

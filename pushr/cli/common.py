@@ -1,4 +1,4 @@
-"""Helpers shared by the command modules: JSON output and common arguments."""
+"""Helpers shared by the command modules: JSON output, common arguments, the API's errors on the flags."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 
@@ -77,3 +79,19 @@ def parse_options(items: list[str], field: str = "--option") -> dict[str, Any]:
                 value = text
         out[key] = value
     return out
+
+
+@contextmanager
+def flags_for(names: Mapping[str, str], skip: tuple[type[Exception], ...] = ()) -> Iterator[None]:
+    """Errors the API (:mod:`pushr.api`) raises on its keyword arguments (``time_limit``) re-raised on the
+    command's flags that set them (``names``: keyword -> flag, e.g. ``--time-limit``).  ``skip``: error classes
+    left as they are (a config file's own fields, ``ConfigError``, may share a keyword's name)."""
+    from pushr.util.errors import FieldError
+
+    try:
+        yield
+    except FieldError as exc:
+        flag = names.get(exc.field)
+        if flag is None or isinstance(exc, skip):
+            raise
+        raise exc.with_field(flag) from None

@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pushr.cli.common import add_json_flag, print_json
+from pushr.cli.common import add_json_flag, flags_for, print_json
 
 DEMO_SCENARIO = "S4.a"
 DEMO_SYSTEM = "pushr"
@@ -48,15 +48,19 @@ def register(groups: Any) -> None:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from pushr.cli.run_cmd import metrics_table, with_assignment, write_outputs
-    from pushr.models.scenario_io import load_scenario
-    from pushr.trial.run import TrialConfig, run_trial
-    from pushr.trial.systems import get_system
+    from pushr.api import draw_scenario, load_scenario, trial_setup
+    from pushr.cli.run_cmd import metrics_table, write_outputs
     from pushr.util.atomic import check_writable
-    from pushr.viz.scene import save_figure, scenario_figure
 
     scenario = load_scenario(args.scenario)
-    system = with_assignment(get_system(DEMO_SYSTEM), args.assignment, scenario)
+    setup = trial_setup(
+        scenario,
+        DEMO_SYSTEM,
+        sim="kinematic",
+        seed=DEMO_SEED,
+        assignment=args.assignment,
+        recovery=not args.no_recovery,
+    )
     out = Path(args.out)
     files = {
         "scenario_png": out / f"{scenario.name}-scenario.png",
@@ -65,18 +69,19 @@ def cmd_demo(args: argparse.Namespace) -> int:
     }
     for path in files.values():
         check_writable(path, "--out")
-    result = run_trial(scenario, system, TrialConfig(sim="kinematic", seed=DEMO_SEED, recovery=not args.no_recovery))
-    save_figure(scenario_figure(scenario), files["scenario_png"], field="--out")
-    written = write_outputs(result, png=str(files["trial_png"]), gif=str(files["trial_gif"]))
+    run = setup.run()
+    with flags_for({"path": "--out"}):
+        draw_scenario(scenario, files["scenario_png"])
+    written = write_outputs(run, png=str(files["trial_png"]), gif=str(files["trial_gif"]))
     outputs = {
         "scenario_png": str(files["scenario_png"]),
         "trial_png": written["png"],
         "trial_gif": written["gif"],
     }
     if args.json:
-        print_json({**result.summary(), "outputs": outputs})
+        print_json({**run.metrics, "outputs": outputs})
         return 0
-    print(metrics_table(result.summary()))
+    print(metrics_table(run.metrics))
     print(f"outputs in {out}/:")
     notes = {
         "scenario_png": "the scenario: cars at their starts, blocks as squares, goals as circles",

@@ -7,9 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pushr.cli.common import add_json_flag, add_selection_flags, print_json
+from pushr.cli.common import add_json_flag, add_selection_flags, flags_for, print_json
 from pushr.util import interrupt
-from pushr.util.errors import FieldError
 
 DEFAULT_DB = "results.sqlite"
 
@@ -81,23 +80,37 @@ def _names(text: str | None) -> list[str] | None:
     return None if text is None else [n.strip() for n in text.split(",") if n.strip()]
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from experiments.config import load_config
-    from experiments.runner import run_experiment
+# What pushr.api.run_experiment names by its keywords, as this command's flags.
+RUN_FLAGS = {
+    "systems": "--systems",
+    "scenarios": "--scenarios",
+    "workers": "--workers",
+    "backend": "--backend",
+    "trials": "--trials",
+    "ray_address": "--ray-address",
+    "db": "--db",
+}
+# ... and pushr.api.experiment_tables (a config's own fields, ConfigError, are left as they are).
+TABLES_FLAGS = {"db": "--db", "where": "--where", "config_hash": "--config-hash", "sweep": "--sweep"}
 
-    config = load_config(args.config).subset(_names(args.systems), _names(args.scenarios))
-    if args.workers is not None and args.workers < 1:
-        raise FieldError("--workers", f"must be >= 1, got {args.workers}")
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from pushr.api import load_config, run_experiment
+
+    config = load_config(args.config)  # before the flags: its own fields are named as in the file
     try:
-        summary = run_experiment(
-            config,
-            args.db,
-            trials=args.trials,
-            workers=args.workers,
-            backend=args.backend,
-            ray_address=args.ray_address,
-            progress=not args.no_progress,
-        )
+        with flags_for(RUN_FLAGS):
+            summary = run_experiment(
+                config,
+                args.db,
+                trials=args.trials,
+                systems=_names(args.systems),
+                scenarios=_names(args.scenarios),
+                workers=args.workers,
+                backend=args.backend,
+                ray_address=args.ray_address,
+                progress=not args.no_progress,
+            )
     except KeyboardInterrupt as exc:
         print(
             f"pushr: interrupted; the finished trials are in {args.db}: run the same command to resume", file=sys.stderr
@@ -115,51 +128,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_tables(args: argparse.Namespace) -> int:
-    from experiments.settings import Selection
-    from experiments.store import KEY, ResultsStore
-    from experiments.tables import render, summarize
+    from experiments.config import ConfigError
+    from pushr.api import experiment_tables
 
-    selection = Selection.from_flags(args.config_hash, args.where)
-    if not Path(args.db).is_file():
-        raise FieldError("--db", f"no such database {args.db!r} (pushr experiment run writes one)")
-    cases: dict[str, str] = {}  # config hash -> case name (a config with cases)
-    grid: tuple[str, ...] = ()  # the config's grid keys: the default swept fields
-    with ResultsStore(args.db) as store:
-        if args.config:  # exactly the config's trials (its systems, scenarios and seeds; each case's)
-            from experiments.config import load_config
-
-            config = load_config(args.config)
-            wanted = {spec.key for spec in config.trial_specs()}
-            cases = {c.config_hash: c.case for c in config.expand() if c.case}
-            grid = config.grid
-            rows = [r for h in config.config_hashes for r in store.rows(h) if tuple(r[k] for k in KEY) in wanted]
-        else:
-            rows = store.rows()
-    rows = selection.apply(rows, args.db)
-    if args.sweep is not None:
-        from experiments.sweep import render_sweep, sweep
-
-        given = _names(args.sweep) or list(grid)
-        swept = sweep(rows, given, cases)
-        if args.json:
-            print_json(swept)
-        else:
-            sys.stdout.write(render_sweep(swept, args.format))
-        return 0
-    records = summarize(rows, cases)
-    if args.json:
-        keys = (
-            "system",
-            "scenario",
-            "trials",
-            "success_rate",
-            "makespan_mean_s",
-            "makespan_std_s",
-            "min_distance_mean_m",
-            "min_distance_std_m",
-            "paper_success_rate",
+    sweep: bool | list[str] = False if args.sweep is None else (_names(args.sweep) or True)
+    with flags_for(TABLES_FLAGS, skip=(ConfigError,)):
+        tables = experiment_tables(
+            args.db, config=args.config or None, config_hash=args.config_hash, where=args.where, sweep=sweep
         )
-        print_json([{k: r[k] for k in keys} | {k: v for k, v in r.items() if k not in keys} for r in records])
+    if args.json:
+        print_json(tables.records)
         return 0
-    sys.stdout.write(render(records, args.format))
+    sys.stdout.write(tables.render(args.format))
     return 0

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pushr.cli.common import add_json_flag, add_selection_flags, print_json
+from pushr.cli.common import add_json_flag, add_selection_flags, flags_for, print_json
 from pushr.util import interrupt
-from pushr.util.errors import FieldError
+
+if TYPE_CHECKING:
+    from paper_figures.build import FigureOutput
 
 DEFAULT_OUT = "figures"
 NAMES = (
@@ -52,30 +53,29 @@ def register(groups: Any) -> None:
     p.set_defaults(handler=cmd_figures)
 
 
+# What pushr.api.figures names by its keywords, as this command's flags (a config's own fields, ConfigError, are
+# left as they are).
+FIGURES_FLAGS = {
+    "only": "--only",
+    "where": "--where",
+    "config_hash": "--config-hash",
+    "config": "--config",
+    "mu": "--mu",
+    "dpi": "--dpi",
+    "workers": "--workers",
+    "db": "--db",
+    "lab_db": "--lab-db",
+    "bench": "--bench",
+    "out": "--out",
+}
+
+
 def cmd_figures(args: argparse.Namespace) -> int:
-    import os
+    from experiments.config import ConfigError
+    from pushr.api import FIGURE_NAMES, figures
 
-    from experiments.settings import Selection
-    from paper_figures.build import FigureOutput, build, parse_only
-
-    names = parse_only(args.only)
-    selection = Selection.from_flags(args.config_hash, args.where)
-    if selection and args.db is None:
-        raise FieldError("--where" if args.where else "--config-hash", "chooses trials of --db: give --db FILE")
-    config = None
-    if args.config is not None:
-        from experiments.config import load_config
-
-        if args.db is None:
-            raise FieldError("--config", "chooses trials of --db: give --db FILE")
-        config = load_config(args.config)
-    if not (math.isfinite(args.mu) and args.mu > 0.0):
-        raise FieldError("--mu", f"must be a number > 0, got {args.mu}")
-    if not 10 <= args.dpi <= 1200:
-        raise FieldError("--dpi", f"must be within 10..1200, got {args.dpi}")
-    if args.workers is not None and args.workers < 1:
-        raise FieldError("--workers", f"must be >= 1, got {args.workers}")
-
+    only = None if args.only is None else [n.strip() for n in args.only.split(",") if n.strip()]
+    names = [n for n in FIGURE_NAMES if only is None or n in only]
     finished: list[str] = []
 
     def report(output: FigureOutput) -> None:
@@ -88,21 +88,22 @@ def cmd_figures(args: argparse.Namespace) -> int:
             print(f"{output.name}: {', '.join(output.files)}", flush=True)
 
     try:
-        outputs = build(
-            args.out,
-            names,
-            db=args.db,
-            lab_db=args.lab_db,
-            mu=args.mu,
-            dpi=args.dpi,
-            workers=args.workers or os.cpu_count() or 1,
-            progress=not args.no_progress,
-            explicit=args.only is not None,
-            on_figure=report,
-            selection=selection,
-            bench=args.bench,
-            config=config,
-        )
+        with flags_for(FIGURES_FLAGS, skip=(ConfigError,)):
+            outputs = figures(
+                args.out,
+                only,
+                db=args.db,
+                lab_db=args.lab_db,
+                bench=args.bench,
+                config=args.config,
+                config_hash=args.config_hash,
+                where=args.where,
+                mu=args.mu,
+                dpi=args.dpi,
+                workers=args.workers,
+                progress=not args.no_progress,
+                on_figure=report,
+            )
     except KeyboardInterrupt as exc:
         # every file is written atomically: the figures finished so far are complete, the rest not begun
         rest = [n for n in names if n not in finished]

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pushr.cli.common import add_json_flag, finite_float, print_json
+from pushr.cli.common import add_json_flag, finite_float, flags_for, print_json
 from pushr.models.car import CarParams
 from pushr.util.errors import FieldError
 
@@ -127,51 +127,30 @@ def _add_speed(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def _speed_parameters(args: argparse.Namespace) -> tuple[float, float]:
-    """(floor_mu, gravity) for the speed-aware limit; either given without --speed is refused (it would be ignored)."""
-    for flag, value in (("--floor-mu", args.floor_mu), ("--gravity", args.gravity)):
-        if value is not None and args.speed is None:
-            raise FieldError(flag, "is used only with --speed (the speed-aware limit)")
-        if value is not None and not value > 0:
-            raise FieldError(flag, f"must be > 0, got {value:g}")
-    floor_mu = FLOOR_MU if args.floor_mu is None else args.floor_mu
-    return floor_mu, GRAVITY if args.gravity is None else args.gravity
+def _geometry_arguments(args: argparse.Namespace) -> dict[str, Any]:
+    """The geometry flags as the keyword arguments of :func:`pushr.api.derive_limit` and ``sweep_limits``."""
+    return {
+        "block_size": args.block_size,
+        "wheelbase": args.wheelbase,
+        "bumper_offset": args.bumper_offset,
+        "bumper_width": args.bumper_width,
+        "steer_max": args.steer_max,
+        "offset": args.offset,
+        "pressure": args.pressure,
+    }
 
 
-# The speed-aware limit's keys in ``derive --json``: the quasistatic key's name with ``_speed_aware`` before the unit.
-SPEED_AWARE_KEYS = {
-    "r_min_m": "r_min_speed_aware_m",
-    "steer_max_rad": "steer_max_speed_aware_rad",
-    "r_min_left_m": "r_min_left_speed_aware_m",
-    "r_min_right_m": "r_min_right_speed_aware_m",
-    "steer_left_rad": "steer_left_speed_aware_rad",
-    "steer_right_rad": "steer_right_speed_aware_rad",
-    "binding": "binding_speed_aware",
-    "binding_left": "binding_left_speed_aware",
-    "binding_right": "binding_right_speed_aware",
-    "usable_steer_rad": "usable_steer_speed_aware_rad",
-    "usable_r_min_m": "usable_r_min_speed_aware_m",
-    "car_limit_binds": "car_limit_binds_speed_aware",
-}
+def _flag_lines(warnings: Any) -> list[str]:
+    """Cautions (:class:`pushing_mechanics.limits.LimitWarning`) as ``--flag: problem`` lines."""
+    return [f"{FLAGS.get(w.field, w.field)}: {w.problem}" for w in warnings]
 
 
 def _geometry(args: argparse.Namespace) -> Any:
     """The pusher geometry from the flags; errors name the flag."""
-    from pushing_mechanics.errors import MechanicsInputError
-    from pushing_mechanics.geometry import PusherGeometry
+    from pushr.api import pusher_geometry
 
-    try:
-        return PusherGeometry(
-            args.wheelbase,
-            args.bumper_offset,
-            args.block_size,
-            args.offset,
-            args.pressure,
-            bumper_width=args.bumper_width,
-            steer_max=args.steer_max,
-        )
-    except MechanicsInputError as exc:
-        raise FieldError(FLAGS.get(exc.field, exc.field), exc.problem) from None
+    with flags_for(FLAGS):
+        return pusher_geometry(**_geometry_arguments(args))
 
 
 def _warnings(mu: Any, geometry: Any, models: tuple[str, ...]) -> list[str]:
@@ -244,61 +223,34 @@ def register(groups: Any) -> None:
 
 
 # ---- derive ----------------------------------------------------------------------------------
-def _limits(mu: float, geometry: Any, model: str) -> list[dict[str, Any]]:
-    from pushing_mechanics.limits import steering_limit
-
-    rows = []
-    for name in _models(model):
-        row = steering_limit(mu, geometry, name).to_dict()
-        row["c_m"] = geometry.c
-        row["axle_to_block_m"] = geometry.axle_to_block
-        row["block_offset_m"] = geometry.axle_to_block  # the old key, kept for one release
-        row["bumper_width_m"] = geometry.bumper_width
-        row["warnings"] = _warnings(mu, geometry, (name,))
-        rows.append(row)
-    return rows
-
-
-def _models(model: str) -> tuple[str, ...]:
-    return ("ellipsoid", "stable") if model == "both" else (model,)
-
-
-def _speed_aware(mu: float, speed: float, geometry: Any, floor_mu: float, gravity: float) -> dict[str, Any]:
-    """The speed-aware limit's keys of the ellipsoid row of ``derive --json``."""
-    from pushing_mechanics.errors import MechanicsInputError
-    from pushing_mechanics.limits import speed_aware_limit
-
-    try:
-        limit = speed_aware_limit(mu, speed, geometry, floor_mu, gravity).to_dict()
-    except MechanicsInputError as exc:
-        raise FieldError(FLAGS.get(exc.field, exc.field), exc.problem) from None
-    extra = {"speed_m_s": speed, "floor_mu": floor_mu, "gravity_m_s2": gravity}
-    extra.update({new: limit[old] for old, new in SPEED_AWARE_KEYS.items()})
-    extra["speed_corrected_estimate_m"] = limit["speed_corrected_estimate_m"]
-    return extra
-
-
 def _single_speed(args: argparse.Namespace) -> float | None:
-    """derive's one --speed (m/s), or None; the speed-aware limit is the ellipsoid model's."""
+    """derive's one --speed (m/s), or None."""
     if args.speed is None:
         return None
     values = parse_speed_values(args.speed)
     if len(values) != 1:
         raise FieldError("--speed", f"expected one value, got {len(values)} (sweep takes a list or a range)")
-    if args.model == "stable":
-        raise FieldError("--speed", "the speed-aware limit is derived for the ellipsoid model (use --model ellipsoid)")
     return values[0]
 
 
 def cmd_derive(args: argparse.Namespace) -> int:
+    from pushr.api import derive_limit
+
     (mu,) = _single_mu(args.mu)
     speed = _single_speed(args)
-    floor_mu, gravity = _speed_parameters(args)
-    geometry = _geometry(args)
-    rows = _limits(mu, geometry, args.model)
-    if speed is not None:
-        ellipsoid = next(r for r in rows if r["model"] == "ellipsoid")
-        ellipsoid.update(_speed_aware(mu, speed, geometry, floor_mu, gravity))
+    with flags_for(FLAGS):
+        derived = derive_limit(
+            mu,
+            model=args.model,
+            speed=speed,
+            floor_mu=args.floor_mu,
+            gravity=args.gravity,
+            **_geometry_arguments(args),
+        )
+    geometry = derived.geometry
+    rows = derived.rows()
+    for r in rows:
+        r["warnings"] = _flag_lines(derived.warnings[r["model"]])
     _print_warnings([w for r in rows for w in r["warnings"]])
     if args.json:
         print_json(rows)
@@ -344,128 +296,42 @@ def _single_mu(text: str) -> list[float]:
 
 
 # ---- sweep -------------------------------------------------------------------------------------
-SWEEP_COLUMNS = (
-    "mu",
-    "ellipsoid_r_min_m",
-    "ellipsoid_steer_rad",
-    "ellipsoid_binding",
-    "stable_r_min_m",
-    "stable_steer_rad",
-    "ellipsoid_usable_steer_rad",
-    "ellipsoid_car_limit_binds",
-    "stable_usable_steer_rad",
-    "stable_car_limit_binds",
-)
-
-
-# With --speed: the speed-aware limit (ellipsoid model) at each row's speed; the names of derive's keys as the
-# quasistatic columns are (SWEEP_COLUMNS), with ``_speed_aware`` before the unit.
-SPEED_COLUMNS = (
-    "speed_m_s",
-    "ellipsoid_r_min_speed_aware_m",
-    "ellipsoid_steer_speed_aware_rad",
-    "ellipsoid_binding_speed_aware",
-    "ellipsoid_usable_steer_speed_aware_rad",
-    "ellipsoid_car_limit_binds_speed_aware",
-    "speed_corrected_estimate_m",
-)
 SPEED_FIGURE_MAX_MU = 12  # a plot against speed draws one curve per mu
 
 
-def _binding(limits: dict[str, Any]) -> Any:
-    """Per point, the facet group (``friction`` / ``rotation``) that sets the larger side's radius."""
-    import numpy as np
-
-    return np.where(
-        np.maximum(limits["r_left_friction_m"], limits["r_right_friction_m"])
-        >= np.maximum(limits["r_left_rotation_m"], limits["r_right_rotation_m"]),
-        "friction",
-        "rotation",
-    )
-
-
-def _speed_columns(mu: Any, speed: Any, geometry: Any, floor_mu: float, gravity: float) -> dict[str, list[Any]]:
-    """The columns of SPEED_COLUMNS for rows (mu, speed), arrays of one length."""
-    from pushing_mechanics.errors import MechanicsInputError
-    from pushing_mechanics.limits import speed_aware_limits
-
-    try:
-        fast = speed_aware_limits(mu, speed, geometry, floor_mu, gravity)
-    except MechanicsInputError as exc:
-        raise FieldError(FLAGS.get(exc.field, exc.field), exc.problem) from None
-    return {
-        "speed_m_s": speed.tolist(),
-        "ellipsoid_r_min_speed_aware_m": fast["r_min_m"].tolist(),
-        "ellipsoid_steer_speed_aware_rad": fast["steer_max_rad"].tolist(),
-        "ellipsoid_binding_speed_aware": _binding(fast).tolist(),
-        "ellipsoid_usable_steer_speed_aware_rad": fast["usable_steer_rad"].tolist(),
-        "ellipsoid_car_limit_binds_speed_aware": fast["car_limit_binds"].tolist(),
-        "speed_corrected_estimate_m": fast["speed_corrected_estimate_m"].tolist(),
-    }
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
-    import io
-
     import numpy as np
 
-    from pushing_mechanics.limits import steering_limits
+    from pushr.api import sweep_limits
 
     mu_values = np.array(parse_mu_values(args.mu))
     speeds = None if args.speed is None else np.array(parse_speed_values(args.speed))
-    floor_mu, gravity = _speed_parameters(args)
-    geometry = _geometry(args)
+    with flags_for(FLAGS):
+        swept = sweep_limits(
+            mu_values, speed=speeds, floor_mu=args.floor_mu, gravity=args.gravity, **_geometry_arguments(args)
+        )
+    geometry = swept.geometry
     if speeds is not None and len(speeds) > 1 and args.png and len(mu_values) > SPEED_FIGURE_MAX_MU:
         raise FieldError(
             "--png",
             f"a plot against speed draws one curve per mu: give at most {SPEED_FIGURE_MAX_MU} values of --mu, "
             f"got {len(mu_values)}",
         )
-    # Rows: mu x speed, mu outer (without --speed, or with one speed: one row per mu, as before).
-    mu = mu_values if speeds is None else np.repeat(mu_values, len(speeds))
-    ell = steering_limits(mu, geometry, "ellipsoid")
-    stb = steering_limits(mu, geometry, "stable")
-    binding = _binding(ell)
-    columns: dict[str, list[Any]] = {
-        "mu": mu.tolist(),
-        "ellipsoid_r_min_m": ell["r_min_m"].tolist(),
-        "ellipsoid_steer_rad": ell["steer_max_rad"].tolist(),
-        "ellipsoid_binding": binding.tolist(),
-        "stable_r_min_m": stb["r_min_m"].tolist(),
-        "stable_steer_rad": stb["steer_max_rad"].tolist(),
-        "ellipsoid_usable_steer_rad": ell["usable_steer_rad"].tolist(),
-        "ellipsoid_car_limit_binds": ell["car_limit_binds"].tolist(),
-        "stable_usable_steer_rad": stb["usable_steer_rad"].tolist(),
-        "stable_car_limit_binds": stb["car_limit_binds"].tolist(),
-    }
-    names: tuple[str, ...] = SWEEP_COLUMNS
-    if speeds is not None:
-        columns.update(_speed_columns(mu, np.tile(speeds, len(mu_values)), geometry, floor_mu, gravity))
-        names = SWEEP_COLUMNS + SPEED_COLUMNS
-    rows = [(f"{m:.6g}", *(_cell(columns[c][i]) for c in names[1:])) for i, m in enumerate(mu)]
-    warnings = _warnings(mu_values, geometry, ("ellipsoid", "stable"))
+    mu = np.asarray(swept.columns["mu"])  # rows: mu x speed, mu outer
+    columns = swept.columns
+    names = swept.names
+    rows = swept.cells()
+    warnings = _flag_lines(swept.warnings)
     _print_warnings(warnings)
     outputs: dict[str, str] = {}
     if args.csv:
-        from pushr.util.atomic import write_text
-
-        buffer = io.StringIO()
-        buffer.write(",".join(names) + "\n")
-        buffer.writelines(",".join(r) + "\n" for r in rows)
-        write_text(args.csv, buffer.getvalue(), field="--csv")
+        with flags_for({"path": "--csv"}):
+            swept.write_csv(args.csv)
         outputs["csv"] = str(Path(args.csv))
     if args.png:
-        from pushing_mechanics.figures import speed_sweep_figure, sweep_figure
         from pushr.viz.scene import save_figure
 
-        if speeds is not None and len(speeds) > 1:
-            figure = speed_sweep_figure(mu_values, speeds, geometry, floor_mu, gravity)
-        else:
-            speed = None if speeds is None else float(speeds[0])
-            figure = sweep_figure(
-                mu, geometry, steer_push=CAR.steer_push, speed=speed, floor_mu=floor_mu, gravity=gravity
-            )
-        save_figure(figure, args.png, dpi=_dpi(args.dpi))
+        save_figure(swept.figure(steer_push=CAR.steer_push), args.png, dpi=_dpi(args.dpi))
         outputs["png"] = str(Path(args.png))
     if args.json:
         speed_range = {}
@@ -473,8 +339,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             speed_range = {
                 "speed_min": float(speeds.min()),
                 "speed_max": float(speeds.max()),
-                "floor_mu": floor_mu,
-                "gravity_m_s2": gravity,
+                "floor_mu": swept.floor_mu,
+                "gravity_m_s2": swept.gravity,
             }
         print_json(
             {
@@ -504,15 +370,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         for r in rows:
             print("  ".join(f"{v:>{w}}" for v, w in zip(r, widths, strict=True)))
     return 0
-
-
-def _cell(value: Any) -> str:
-    """A CSV / table cell: numbers to 6 decimals, booleans as true / false."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return f"{value:.6f}"
-    return str(value)
 
 
 # ---- figure ------------------------------------------------------------------------------------

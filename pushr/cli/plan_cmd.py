@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, flags_for, print_json
 from pushr.util.errors import FieldError
 
 
@@ -86,9 +86,7 @@ def rewrite_argv(argv: list[str]) -> list[str]:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from pushr.models.car import CarParams
     from pushr.models.clcbs_io import sniff_clcbs_instance
-    from pushr.models.scenario_io import load_scenario
 
     if args.time_limit <= 0:
         raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
@@ -98,50 +96,36 @@ def cmd_plan(args: argparse.Namespace) -> int:
         raise FieldError("--clcbs-config", f"'{args.scenario}' is not a CL-CBS instance (it has no 'map' and 'agents')")
     if args.out is None:
         raise FieldError("--out", "required: the plan file to write (pushr-plan/1)")
+    from pushr.api import load_scenario, plan
+
     scenario = load_scenario(args.scenario)
-    car = scenario.car or CarParams()
-    steer_push = args.steer_push
-    if args.mu is not None:
-        from pushr.models.push_steering import usable_push_steer
-
-        steer_push = usable_push_steer(args.mu, car)
-    if steer_push is not None and not (0 < steer_push < 1.5):
-        raise FieldError("--steer-push", f"must be in (0, 1.5) rad, got {steer_push:g}")
-    from pushr.planning.model import PlannerConfig
-    from pushr.planning.plan_file import plan_from_result, schedule_yaml
-
-    config = PlannerConfig(car=car, steer_push=steer_push, approach_reverse=not args.no_approach_reverse)
-    from pushr.planning.kernels import load_kernels
-    from pushr.planning.pipeline import assignment_for, plan_with_clearance, with_assignment_time
-
-    kernel_load_s = load_kernels()  # the program starting, not planning: reported on its own
-    assignment, ta_seconds = assignment_for(scenario, args.assignment, car, steer_push)
-    result = plan_with_clearance(scenario, assignment, config, args.staging, args.time_limit)
-    # task assignment included in the runtime
-    plan = with_assignment_time(plan_from_result(result), result.runtime_s + ta_seconds, args.assignment)
-    plan.save(args.out, field="--out")
+    with flags_for({"steer_push": "--steer-push"}):
+        result = plan(
+            scenario,
+            args.assignment,
+            mu=args.mu,
+            steer_push=args.steer_push,
+            staging=args.staging,
+            approach_reverse=not args.no_approach_reverse,
+            time_limit=args.time_limit,
+        )
+    with flags_for({"path": "--out"}):
+        result.save(args.out)
     outputs = {"plan": str(Path(args.out))}
     if args.schedule_yaml:
         from pushr.util.atomic import write_text
 
-        write_text(args.schedule_yaml, schedule_yaml(result), field="--schedule-yaml")
+        write_text(args.schedule_yaml, result.schedule_yaml(), field="--schedule-yaml")
         outputs["schedule_yaml"] = str(Path(args.schedule_yaml))
     if args.png:
-        from pushr.viz.scene import plan_figure, save_figure
+        from pushr.viz.scene import save_figure
 
-        save_figure(plan_figure(scenario, result.trajectories, car), args.png)
+        save_figure(result.figure(), args.png)
         outputs["png"] = str(Path(args.png))
-    stats = dict(plan.statistics or {})
+    stats = result.statistics
+    assignment = result.assignment
     if args.json:
-        print_json(
-            {
-                "scenario": scenario.name,
-                "assignment": assignment,
-                **stats,
-                "kernel_load_s": kernel_load_s,
-                "outputs": outputs,
-            }
-        )
+        print_json({**result.to_dict(), "outputs": outputs})
         return 0
     print(
         f"{scenario.name}: makespan {stats['makespan_s']:.1f} s, planned in {stats['runtime_s']:.3f} s "
@@ -237,23 +221,15 @@ def cmd_plan_clcbs(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from pushr.planning.check import check_plan, summarize
-    from pushr.planning.plan import read_document
+    from pushr.api import check_plan
 
-    plan = read_document(args.plan)  # the checker loads it (and reports a broken format as violations)
-    violations = check_plan(plan)
+    checked = check_plan(args.plan)  # a broken format is reported as violations
     if args.json:
-        print_json(
-            {
-                "plan": args.plan,
-                "valid": not violations,
-                "violations": [{"kind": v.kind, "robot": v.robot, "t": v.t, "message": v.message} for v in violations],
-            }
-        )
-    elif violations:
-        print(f"{args.plan}: INVALID, {len(violations)} violation(s)")
-        print(summarize(violations))
+        print_json({"plan": args.plan, **checked.to_dict()})
+    elif not checked.valid:
+        print(f"{args.plan}: INVALID, {len(checked.violations)} violation(s)")
+        print(checked.summary())
     else:
-        robots = plan.get("robots", {})
+        robots = checked.document.get("robots", {})
         print(f"{args.plan}: valid ({len(robots)} robots, {len(next(iter(robots.values()))['states'])} states)")
-    return 0 if not violations else 1
+    return 0 if checked.valid else 1

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import shutil
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, parse_options, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, finite_float, flags_for, parse_options, print_json
 from pushr.util.errors import FieldError
+
+if TYPE_CHECKING:
+    from pushr.api import TrialRun
 
 SYSTEM_NAMES = "lc, ta-lc, gp, gp-ca, pushr, pushr-nmpc"  # pushr.trial.systems.SYSTEMS (not imported: fast --help)
 CONTROLLER_NAMES = "sampling, gp, nmpc, pushing-nmpc, ltv, ltv-cvxpy, nhttc"  # pushr.control.factory.CONTROLLERS
@@ -127,90 +129,55 @@ def _check_outputs(args: argparse.Namespace) -> None:
             check_writable(path, field)
 
 
-def _check_sim(args: argparse.Namespace) -> None:
-    from pushr.trial.run import SIMS
-
-    if args.sim not in SIMS:
-        raise FieldError("--sim", f"unknown simulator {args.sim!r}; choose from {', '.join(SIMS)}")
-    if args.sim == "pybullet":
-        try:
-            import pushr.sim.pybullet_plant  # noqa: F401
-        except ImportError as exc:
-            raise FieldError("--sim", f"the pybullet simulator is not available: {exc}") from None
-        if args.video and shutil.which("ffmpeg") is None:
-            raise FieldError("--video", "ffmpeg is not installed (apt-get install ffmpeg), so no video can be made")
-    else:
-        for field, given in (("--gui", args.gui), ("--video", args.video)):
-            if given:
-                raise FieldError(field, "only with --sim pybullet")
-
-
-def with_assignment(system: Any, assignment: str | None, scenario: Any) -> Any:
-    """``system`` with its task assignment replaced by ``assignment`` (None: its own); ``fixed`` needs the
-    scenario's fixed assignment (a :class:`FieldError` on ``--assignment`` otherwise)."""
-    if assignment is None:
-        return system
-    if assignment == "fixed" and scenario.assignment is None:
-        raise FieldError("--assignment", f"scenario '{scenario.name}' has no fixed assignment")
-    from dataclasses import replace
-
-    return replace(system, name=f"{system.name}-{assignment}", assignment=assignment)
+# What pushr.api.trial_setup names by its keywords, as this command's flags (sim, video, ... : main.FLAGS).
+RUN_FLAGS = {
+    "seed": "--seed",
+    "time_limit": "--time-limit",
+    "mu": "--mu",
+    "options": "--option",
+    "faults": "--fault",
+    "gui": "--gui",
+}
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from pushr.models.scenario_io import load_scenario
-    from pushr.trial.systems import get_system
+    from pushr.api import load_scenario, trial_setup
 
     scenario = load_scenario(args.scenario)
-    system = with_assignment(get_system(args.system, args.controller), args.assignment, scenario)
     options = parse_options(args.option)
-    from pushr.control.factory import check_options
-
-    check_options(system.controller, options, "--option")  # before planning (bounds from the car: when built)
-    _check_sim(args)
-    if args.seed < 0:
-        raise FieldError("--seed", f"must be >= 0, got {args.seed}")
-    if args.time_limit is not None and args.time_limit <= 0:
-        raise FieldError("--time-limit", f"must be > 0 s, got {args.time_limit:g}")
-    if args.mu is not None and args.mu <= 0:
-        raise FieldError("--mu", f"must be > 0, got {args.mu:g}")
-    from pushr.sim.faults import check_faults, parse_fault
-
-    faults = tuple(parse_fault(text, "--fault") for text in args.fault)
-    check_faults(faults, scenario.robot_ids, scenario.block_ids, "--fault")
+    with flags_for(RUN_FLAGS):  # every argument checked, nothing run
+        setup = trial_setup(
+            scenario,
+            args.system,
+            sim=args.sim,
+            seed=args.seed,
+            controller=args.controller,
+            options=options,
+            assignment=args.assignment,
+            time_limit=args.time_limit,
+            mu=args.mu,
+            faults=args.fault,
+            recovery=not args.no_recovery,
+            gui=args.gui,
+            video=args.video,  # the pybullet plant writes it atomically
+        )
     _check_outputs(args)
-
-    from pushr.sim.blocks import BlockPhysics
-    from pushr.trial.run import TrialConfig, run_trial
-
-    physics = None if args.mu is None else BlockPhysics(mu=args.mu)  # None: the simulator's default
-    config = TrialConfig(
-        sim=args.sim,
-        seed=args.seed,
-        time_limit=args.time_limit,
-        block_physics=physics,
-        controller_options=options or None,
-        gui=args.gui,
-        video=args.video,  # the pybullet plant writes it atomically
-        recovery=not args.no_recovery,
-        faults=faults,
-    )
-    result = run_trial(scenario, system, config)
+    run = setup.run()
     outputs: dict[str, str] = {}
     if args.video and Path(args.video).is_file():  # not when planning failed: the plant never ran
         outputs["video"] = args.video
-    outputs.update(write_outputs(result, log=args.log, png=args.png, gif=args.gif, gif_size=args.gif_size))
+    outputs.update(write_outputs(run, log=args.log, png=args.png, gif=args.gif, gif_size=args.gif_size))
     if args.json:
-        print_json({**result.summary(), "outputs": outputs})
+        print_json({**run.metrics, "outputs": outputs})
         return 0
-    print(metrics_table(result.summary()))
+    print(metrics_table(run.metrics))
     if outputs:
         print("wrote " + ", ".join(outputs.values()))
     return 0
 
 
 def write_outputs(
-    result: Any,
+    run: TrialRun,
     log: str | None = None,
     png: str | None = None,
     gif: str | None = None,
@@ -219,22 +186,15 @@ def write_outputs(
     """Write a trial's log (``.parquet``/``.csv``), picture and animation (``gif_size``: (width, height) px, default
     :data:`pushr.viz.trial.DEFAULT_GIF_HEIGHT` tall) where asked; ``{kind: path}``."""
     outputs: dict[str, str] = {}
-    if log:
-        from pushr.metrics.trial_log import write_trial_log
-
-        write_trial_log(result.log, result.perturbed.block_ids, log, field="--log")
-        outputs["log"] = str(log)
-    if png:
-        from pushr.viz.scene import save_figure
-        from pushr.viz.trial import trial_figure
-
-        save_figure(trial_figure(result), png, field="--png")
-        outputs["png"] = str(png)
-    if gif:
-        from pushr.viz.trial import trial_animation
-
-        trial_animation(result, gif, size=gif_size, field="--gif")
-        outputs["gif"] = str(gif)
+    for kind, path, write, flag in (
+        ("log", log, run.write_log, "--log"),
+        ("png", png, run.write_picture, "--png"),
+        ("gif", gif, lambda p: run.write_animation(p, size=gif_size), "--gif"),
+    ):
+        if path:
+            with flags_for({"path": flag}):
+                write(path)
+            outputs[kind] = str(path)
     return outputs
 
 

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pushr.cli.common import add_json_flag, add_scenario_argument, print_json
+from pushr.cli.common import add_json_flag, add_scenario_argument, flags_for, print_json
 
 
 def register(groups: Any) -> None:
@@ -67,21 +67,15 @@ def register(groups: Any) -> None:
 
 
 def _summary(scenario: Any) -> str:
-    b = scenario.workspace.bounds
-    assigned = "fixed assignment" if scenario.assignment is not None else "no fixed assignment"
-    return (
-        f"{scenario.name}: {len(scenario.robots)} robots, {len(scenario.blocks)} blocks, "
-        f"bounds {b.width:g} m x {b.height:g} m, {len(scenario.workspace.obstacles)} obstacles, {assigned}"
-    )
+    from pushr.api.scenarios import summary
+
+    return summary(scenario)
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from pushr.models.scenario_io import builtin_names, load_scenario
+    from pushr.api import list_scenarios
 
-    rows = []
-    for name in builtin_names():
-        s = load_scenario(name)
-        rows.append({"name": s.name, "robots": len(s.robots), "blocks": len(s.blocks), "description": s.description})
+    rows = [info.to_dict() for info in list_scenarios()]
     if args.json:
         print_json(rows)
     else:
@@ -92,23 +86,22 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from pushr.models.scenario_io import load_scenario
+    from pushr.api import validate_scenario
 
-    scenario = load_scenario(args.scenario)
+    checked = validate_scenario(args.scenario)
     if args.json:
-        print_json(scenario.to_dict())
+        print_json(checked.to_dict())
     else:
-        print(f"valid: {_summary(scenario)}")
+        print(f"valid: {checked.summary}")
     return 0
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from pushr.models.scenario_io import load_scenario
+    from pushr.api import draw_scenario, load_scenario
 
     scenario = load_scenario(args.scenario)
-    from pushr.viz.scene import save_figure, scenario_figure  # matplotlib only once the input is known to be good
-
-    save_figure(scenario_figure(scenario), args.png)
+    with flags_for({"path": "--png"}):
+        draw_scenario(scenario, args.png)
     if args.json:
         print_json({"scenario": scenario.name, "png": str(Path(args.png))})
     else:
