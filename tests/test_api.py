@@ -181,6 +181,8 @@ def test_a_trial_s_log_metrics_and_json(tmp_path: Path, cli, monkeypatch: pytest
         assert str(bad.value).startswith(message) and "\n" not in str(bad.value), (kwargs, str(bad.value))
     with pytest.raises(FieldError, match="^system: unknown system 'nope'"):
         pushr.trial_setup("S2.b", "nope")
+    alone = pushr.trial_setup("S2.b", faults="stop:robot=car1,at=2").config.faults  # one fault, not its letters
+    assert [(f.kind, f.get("robot"), f.get("at")) for f in alone] == [("stop", "car1", 2.0)]
 
 
 def test_a_trial_that_never_ran_has_an_empty_log() -> None:
@@ -210,7 +212,7 @@ def test_an_experiment_into_a_store_read_back_and_tabled(tmp_path: Path, cli) ->
     rows: list[dict[str, Any]] = []
     summary = pushr.run_experiment(TINY, db, workers=1, on_row=rows.append)
     assert (summary.total, summary.ran, summary.already_done) == (1, 1, 0) and len(rows) == 1
-    again = pushr.run_experiment(TINY, db, workers=1)
+    again = pushr.run_experiment(TINY, db, workers=1, systems="pushr")  # a name alone: a list of one
     assert (again.ran, again.already_done) == (0, 1)  # resumed: nothing run twice
     frame = pushr.read_results(db)
     assert list(frame.columns) == list(COLUMNS) and len(frame) == 1

@@ -34,7 +34,7 @@ trial is a result, not an error.
 from pushr.api.mechanics import DerivedLimits, LimitSweep, derive_limit, pusher_geometry, sweep_limits
 from pushr.api.pictures import FIGURE_NAMES, figures
 from pushr.api.planning import PlanCheck, ScenarioPlan, assign, check_plan, load_plan, plan
-from pushr.api.results import ExperimentTables, experiment_tables, load_config, read_results, run_experiment, selection
+from pushr.api.results import ExperimentTables, experiment_tables, load_config, read_results, run_experiment
 from pushr.api.scenarios import (
     ScenarioInfo,
     ValidatedScenario,
@@ -75,7 +75,6 @@ __all__ = [
     "read_results",
     "run_experiment",
     "run_trial",
-    "selection",
     "sweep_limits",
     "trial_setup",
     "validate_scenario",

@@ -47,8 +47,8 @@ def run_experiment(
     db: str | os.PathLike[str] = "results.sqlite",
     *,
     trials: int | None = None,
-    systems: Sequence[str] | None = None,
-    scenarios: Sequence[str] | None = None,
+    systems: str | Sequence[str] | None = None,
+    scenarios: str | Sequence[str] | None = None,
     workers: int | None = None,
     backend: str = "local",
     ray_address: str | None = None,
@@ -70,9 +70,7 @@ def run_experiment(
 
     loaded = load_config(config)
     with keyword_fields():
-        loaded = loaded.subset(
-            None if systems is None else list(systems), None if scenarios is None else list(scenarios)
-        )
+        loaded = loaded.subset(_names(systems), _names(scenarios))
     if workers is not None and workers < 1:
         raise FieldError("workers", f"must be >= 1, got {workers}")
     if backend not in BACKENDS:
@@ -92,6 +90,13 @@ def run_experiment(
             progress=progress,
             on_row=on_row,
         )
+
+
+def _names(names: str | Sequence[str] | None) -> list[str] | None:
+    """A list of names (a single name given alone: a list of one; None: None)."""
+    if names is None:
+        return None
+    return [names] if isinstance(names, str) else list(names)
 
 
 def _where_items(where: Mapping[str, Any] | Sequence[str] | None) -> list[str]:
@@ -228,7 +233,7 @@ def experiment_tables(
     config: str | os.PathLike[str] | Mapping[str, Any] | ExperimentConfig | None = None,
     config_hash: str | None = None,
     where: Mapping[str, Any] | Sequence[str] | None = None,
-    sweep: bool | Sequence[str] = False,
+    sweep: bool | str | Sequence[str] = False,
 ) -> ExperimentTables:
     """The tables of the trials in ``db`` (``pushr experiment tables``): per cell the success rate, makespan and
     minimum distance (mean and standard deviation, s and m), n, and the paper's values beside cells run with the
@@ -245,7 +250,7 @@ def experiment_tables(
         from experiments.sweep import sweep as _sweep
 
         grid = list(loaded.grid) if loaded is not None else []
-        given = grid if sweep is True else (list(sweep) or grid)
+        given = grid if sweep is True else (_names(sweep) or grid)
         with keyword_fields():
             return ExperimentTables(_sweep(rows, given, cases), sweep=True)
     records = summarize(rows, cases)

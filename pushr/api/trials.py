@@ -89,7 +89,7 @@ def trial_setup(
     assignment: str | None = None,
     time_limit: float | None = None,
     mu: float | None = None,
-    faults: Sequence[str | Fault] = (),
+    faults: str | Sequence[str | Fault] = (),
     recovery: bool = True,
     gui: bool = False,
     video: str | os.PathLike[str] | None = None,
@@ -116,7 +116,8 @@ def trial_setup(
         raise FieldError("time_limit", f"must be > 0 s, got {time_limit:g}")
     if mu is not None and not mu > 0:
         raise FieldError("mu", f"must be > 0, got {mu:g}")
-    parsed = tuple(f if isinstance(f, _Fault) else parse_fault(f, "faults") for f in faults)
+    given_faults = [faults] if isinstance(faults, str) else list(faults)  # one fault given alone
+    parsed = tuple(f if isinstance(f, _Fault) else parse_fault(f, "faults") for f in given_faults)
     check_faults(parsed, loaded.robot_ids, loaded.block_ids, "faults")
     if video is not None:
         from pushr.util.atomic import check_writable
@@ -149,7 +150,7 @@ def run_trial(
     assignment: str | None = None,
     time_limit: float | None = None,
     mu: float | None = None,
-    faults: Sequence[str | Fault] = (),
+    faults: str | Sequence[str | Fault] = (),
     recovery: bool = True,
     gui: bool = False,
     video: str | os.PathLike[str] | None = None,
