@@ -65,21 +65,14 @@ def run_experiment(
     the config (``total``), found in the store (``already_done``), run now (``ran``) and failed of those
     (``failures``); ``as_dict()`` is the ``--json`` record.  Ctrl-C raises ``KeyboardInterrupt`` with the
     finished trials stored."""
-    from experiments.runner import BACKENDS
     from experiments.runner import run_experiment as _run
 
     loaded = load_config(config)
     with keyword_fields():
         loaded = loaded.subset(_names(systems), _names(scenarios))
-    if workers is not None and workers < 1:
+    if workers is not None and workers < 1:  # (the runner reads 0 as "all")
         raise FieldError("workers", f"must be >= 1, got {workers}")
-    if backend not in BACKENDS:
-        raise FieldError("backend", f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
-    if trials is not None and trials < 1:
-        raise FieldError("trials", f"must be >= 1, got {trials}")
-    if ray_address and backend != "ray":
-        raise FieldError("ray_address", "goes with --backend ray")
-    with keyword_fields():
+    with keyword_fields():  # the runner checks the rest, on the flags' names: renamed to the keywords
         return _run(
             loaded,
             os.fspath(db),
