@@ -14,10 +14,11 @@ draw a scenario             :func:`draw_scenario`                   ``pushr scen
 task assignment             :func:`assign`                          ``pushr assign``
 plan                        :func:`plan`                            ``pushr plan``
 check a plan                :func:`check_plan` (:func:`load_plan`)  ``pushr plan check``
-one trial                   :func:`run_trial` (:func:`trial_setup`)  ``pushr run``
+one trial                   :func:`run_trial`                       ``pushr run``
+                            (:func:`trial_setup`: checked, not run)
 an experiment into a store  :func:`run_experiment`                  ``pushr experiment run``
                             (:func:`load_config`)
-read a store                :func:`read_results` (a DataFrame)      (``pushr experiment tables --format csv``)
+read a store                :func:`read_results` (a DataFrame)      (none: the store's rows, a trial each)
 the tables of a store       :func:`experiment_tables`               ``pushr experiment tables``
 the steering limit          :func:`derive_limit`                    ``pushr mechanics derive``
 the limit over mu (, speed) :func:`sweep_limits`                    ``pushr mechanics sweep``
