@@ -108,11 +108,11 @@ def trials(monkeypatch: pytest.MonkeyPatch) -> list[TrialResult]:
     return seen
 
 
-def test_pushr_run_mcap_reads_back_with_every_channel_and_the_logs_values(
+def test_pushr_run_s4a_mcap_reads_back_with_every_channel_and_the_logs_values(
     cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, trials: list[TrialResult]
 ) -> None:
     monkeypatch.chdir(tmp_path)  # relative paths, as a user types them
-    result = cli("run", "S2.a", "--mcap", "out/trial.mcap", "--log", "out/trial.parquet", "--json")
+    result = cli("run", "S4.a", "--mcap", "out/trial.mcap", "--log", "out/trial.parquet", "--json")
     assert result.code == 0, result.err
     summary = json.loads(result.out)
     assert summary["outputs"] == {"log": "out/trial.parquet", "mcap": "out/trial.mcap"}
@@ -218,13 +218,13 @@ def test_pushr_run_mcap_reads_back_with_every_channel_and_the_logs_values(
 
     # the log: the start, then the end with the outcome; the file's metadata names the trial
     texts = [(ns, m.name, m.message, m.level) for ns, _, m in file.messages["/log"]]
-    assert texts[0][:2] == (EPOCH_NS, "trial") and texts[0][2].startswith("S2.a: trial starts")
+    assert texts[0][:2] == (EPOCH_NS, "trial") and texts[0][2].startswith("S4.a: trial starts")
     end_ns, name, message, level = texts[-1]
     assert end_ns == EPOCH_NS + round(trial.log.end_time * 1e9) and name == "trial"
     assert (f"makespan {summary['makespan_s']:.2f} s" in message) == summary["success"]
     assert level == (2 if summary["success"] else 4)  # foxglove.Log INFO / ERROR
     meta = file.metadata["pushr"]
-    assert (meta["scenario"], meta["system"], meta["plant"], meta["seed"]) == ("S2.a", "pushr", "kinematic", "0")
+    assert (meta["scenario"], meta["system"], meta["plant"], meta["seed"]) == ("S4.a", "pushr", "kinematic", "0")
     assert meta["success"] == str(summary["success"]).lower() and meta["robots"] == ",".join(robots)
 
 
