@@ -5,9 +5,15 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pytest
 from hypothesis import HealthCheck, settings
+
+import pushr.trial.run
+
+if TYPE_CHECKING:
+    from pushr.trial.run import TrialResult
 
 settings.register_profile("default", deadline=None)
 # CI: reproducible examples, so a red build can be re-run and debugged.
@@ -44,3 +50,18 @@ def cli(capsys: pytest.CaptureFixture[str]):
         return CliResult(code, captured.out, captured.err)
 
     return run
+
+
+@pytest.fixture
+def trials(monkeypatch: pytest.MonkeyPatch) -> list[TrialResult]:
+    """The results of the trials the CLI runs in this test (a spy on :func:`pushr.trial.run.run_trial`)."""
+    seen: list[TrialResult] = []
+    real = pushr.trial.run.run_trial
+
+    def spy(*args: Any, **kwargs: Any) -> TrialResult:
+        result = real(*args, **kwargs)
+        seen.append(result)
+        return result
+
+    monkeypatch.setattr(pushr.trial.run, "run_trial", spy)
+    return seen

@@ -32,21 +32,6 @@ REQUIRED = {
 }
 
 
-@pytest.fixture
-def trials(monkeypatch: pytest.MonkeyPatch) -> list[TrialResult]:
-    """The results of the trials the CLI runs in this test."""
-    seen: list[TrialResult] = []
-    real = pushr.trial.run.run_trial
-
-    def spy(*args: Any, **kwargs: Any) -> TrialResult:
-        result = real(*args, **kwargs)
-        seen.append(result)
-        return result
-
-    monkeypatch.setattr(pushr.trial.run, "run_trial", spy)
-    return seen
-
-
 def test_run_json_log_and_pictures(cli, tmp_path: Path, trials: list[TrialResult]) -> None:
     log, png, gif = tmp_path / "out" / "log.csv", tmp_path / "out" / "t.png", tmp_path / "out" / "t.gif"
     result = cli("run", "S2.b", "--json", "--log", str(log), "--png", str(png), "--gif", str(gif))

@@ -93,21 +93,6 @@ def _expected_schemas(robots: list[str], blocks: list[str], commands: bool) -> d
     return topics
 
 
-@pytest.fixture
-def trials(monkeypatch: pytest.MonkeyPatch) -> list[TrialResult]:
-    """The results of the trials the CLI runs in this test."""
-    seen: list[TrialResult] = []
-    real = pushr.trial.run.run_trial
-
-    def spy(*args: Any, **kwargs: Any) -> TrialResult:
-        result = real(*args, **kwargs)
-        seen.append(result)
-        return result
-
-    monkeypatch.setattr(pushr.trial.run, "run_trial", spy)
-    return seen
-
-
 def test_pushr_run_s4a_mcap_reads_back_with_every_channel_and_the_logs_values(
     cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, trials: list[TrialResult]
 ) -> None:
