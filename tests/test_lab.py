@@ -81,7 +81,10 @@ def test_fake_lab_trial_end_to_end(
     # drove (a 20 s plan at 50 Hz: about a thousand; the last report is up to 0.2 s old)
     assert set(trial) == ROW_KEYS and set(rows[0]) == set(COLUMNS)
     statuses = rows[0]["controller_statuses"]
-    assert set(statuses) == set(robots.split(",")) and all(set(c) <= {"ok", "stop"} for c in statuses.values())
+    # "guard": the collision guard braked the car for a period. On a loaded machine the lab's clocks slip, the
+    # supervisor re-times a late car, and a neighbour's guard may brake it for a moment (a CI run saw it once).
+    assert set(statuses) == set(robots.split(",")), statuses
+    assert all(set(c) <= {"ok", "stop", "guard"} for c in statuses.values()), statuses
     assert all(sum(c.values()) > 500 for c in statuses.values()), statuses
     # The git commit the results store records (docs/experiments.md), and each robot's warm-up, apart.
     assert trial["versions"]["commit"] == versions()["commit"] and trial["versions"]["numpy"] == versions()["numpy"]
