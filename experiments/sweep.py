@@ -38,7 +38,9 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # The interval holds p; at p = 0 (p = 1) its end is 0 (1) exactly, which rounding misses (centre - half was
+    # 1.4e-17 at 0 of 14), and a figure's error bar below the point would be negative.
+    return min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
 
 
 def block_error_m(row: Mapping[str, Any]) -> float | None:

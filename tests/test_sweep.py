@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from experiments.config import load_config
 from experiments.store import ResultsStore
@@ -50,6 +52,16 @@ def test_the_wilson_interval_is_the_score_equations_roots() -> None:
     assert wilson(4, 4)[1] == 1.0 and wilson(0, 4)[0] == 0.0
     assert block_error_m({"block_errors_m": {"a": 0.1, "b": 0.3}}) == pytest.approx(0.2)
     assert block_error_m({"block_errors_m": {}}) is None
+
+
+@given(n=st.integers(1, 500), data=st.data())
+def test_the_wilson_interval_holds_the_rate_and_ends_at_0_and_1_exactly(n: int, data: st.DataObject) -> None:
+    # A figure draws rate - low and high - rate as error bars: neither may be negative, not even by rounding (the
+    # robustness figure failed on 0 of 14, whose low end came out 1.4e-17).
+    k = data.draw(st.integers(0, n))
+    low, high = wilson(k, n)
+    assert 0.0 <= low <= k / n <= high <= 1.0
+    assert (low == 0.0) == (k == 0) and (high == 1.0) == (k == n)
 
 
 def test_sweep_records_give_each_cell_its_n_rate_interval_and_block_error(tmp_path: Path) -> None:
