@@ -510,6 +510,8 @@ def test_a_signal_to_the_runner_stops_it_and_its_workers_keeping_what_finished(
     finally:
         run.kill_session()
     assert "interrupted" in run.stderr and "run the same command to resume" in run.stderr
+    # The pool's queues are closed on the way out: the resource tracker used to warn of leaked semaphores.
+    assert "leaked" not in run.stderr and "Warning" not in run.stderr, run.stderr
     stored = _count(db)
     assert 1 <= stored < 4  # what finished is kept; the trials in flight were abandoned
     again = PushrProcess([*args, "--json", "--no-progress"], tmp_path)

@@ -23,6 +23,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
@@ -43,10 +44,21 @@ def _watch_coordinator(lifeline: Connection) -> None:
     threading.Thread(target=watch, name="pushr-coordinator-watch", daemon=True).start()
 
 
+TERMINATE_WAIT_S = 2.0  # s a worker is given to die of SIGTERM before it is killed
+
+
 def terminate_workers(pool: ProcessPoolExecutor) -> None:
-    """Stop every worker process of ``pool`` now (SIGTERM), abandoning their tasks."""
-    for process in list((getattr(pool, "_processes", None) or {}).values()):  # no public API before Python 3.14
+    """Stop every worker process of ``pool`` now (SIGTERM; SIGKILL for one still alive after
+    ``TERMINATE_WAIT_S``), abandoning their tasks."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # no public API before Python 3.14
+    for process in processes:
         process.terminate()
+    deadline = time.monotonic() + TERMINATE_WAIT_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 @contextmanager
@@ -64,7 +76,10 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
         yield pool
     except BaseException:
         terminate_workers(pool)
-        pool.shutdown(wait=False, cancel_futures=True)
+        # Waiting is quick once the workers are gone (the executor sees them die and stops its manager thread),
+        # and it closes the executor's queues: without it their semaphores outlive the run, and the resource
+        # tracker warns of "leaked semaphore objects" at exit.
+        pool.shutdown(wait=True, cancel_futures=True)
         interrupt.check()
         raise
     else:
