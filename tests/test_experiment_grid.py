@@ -161,6 +161,28 @@ def test_the_speed_aware_study_pairs_with_the_robustness_studys_pybullet_nmpc_tr
     assert trial.controller_options == {"stable_set": "speed-aware"} and not trial.recovery
 
 
+def test_the_speed_aware_plans_study_gives_both_stable_sets_the_same_plans_made_for_the_speed_aware_one() -> None:
+    from pushing_mechanics import speed_aware_limit
+
+    study = load_config("robustness-speed-aware-plans")
+    specs = study.trial_specs()
+    assert len(specs) == 2 * 3 * 3 * 5 and {s.system for s in specs} == {"pushr-nmpc"}
+    by_set: dict[str, set[tuple[str, int, float]]] = {}
+    for s in specs:
+        assert s.plant == "pybullet" and not s.overrides.recovery and s.overrides.delay_steps == 1
+        assert s.overrides.controller_options is not None
+        by_set.setdefault(s.overrides.controller_options["stable_set"], set()).add(
+            (s.scenario, s.seed, s.overrides.sim_mu)
+        )
+    assert set(by_set) == {"quasistatic", "speed-aware"} and by_set["quasistatic"] == by_set["speed-aware"]
+    # The plans' push turns: the speed-aware limit of the assumed mu at the paper's 0.4 m/s (to the 3 decimals
+    # the config gives), tighter than the quasistatic one the robustness study plans with.
+    trial = trial_config(specs[0])
+    assert trial.planner.steer_push == 0.153
+    assert speed_aware_limit(0.25, 0.4).steer_max_rad == pytest.approx(0.153, abs=5e-4)
+    assert trial.planner.steer_push < usable_push_steer(0.25, trial.planner.car)
+
+
 @pytest.mark.parametrize(
     ("change", "message"),
     [
