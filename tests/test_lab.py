@@ -581,16 +581,16 @@ def test_a_node_switches_to_a_repaired_plan_without_stopping(monkeypatch: pytest
     assert status["reason"] == "bad repaired plan: plan: expected a JSON object, got None"
 
 
-def test_the_coordinator_sends_each_repaired_plan_until_its_robot_reports_it(monkeypatch: pytest.MonkeyPatch) -> None:
-    """In virtual time, robots that never move: the supervisor finds them behind schedule and repairs their
-    plans; each new plan goes to its robot as a ``plan`` of the trial (revision, start on the trial clock, the
-    repaired plan itself in the document), sent again until the robot reports it: car1 does, car2 never does,
-    and the trial ends as a fault naming it."""
+def stalled_lab_trial(monkeypatch: pytest.MonkeyPatch, base: dict[str, Any]) -> Any:
+    """S2.a's lab trial in virtual time with robots that never move (the poses stay at the starts): the
+    supervisor finds them behind schedule and repairs their plans; car1's node reports each plan sent to it,
+    car2's never answers, and the trial ends as a fault.  ``base``: the row's fields the monitor is given.  A
+    namespace of ``scenario``, ``trial`` (the monitor's result), ``supervisor``, ``sent`` ((virtual time, body)
+    of every ``plan`` message) and ``clock``."""
     from types import SimpleNamespace
 
     from hardware_io import lab as lab_module
     from pushr.control.supervisor import Supervisor
-    from pushr.planning.plan import Plan
     from pushr.trial.run import TrialConfig, prepare_trial
 
     clock = _virtual_clock(monkeypatch, lab_module)
@@ -615,9 +615,21 @@ def test_the_coordinator_sends_each_repaired_plan_until_its_robot_reports_it(mon
     coordinator.inline_supervisor = True  # on the virtual clock planning takes no time
     plans = prepared.plans
     supervisor = Supervisor(scenario, plans, TrialConfig().planner, lambda p: lab_module.OnRobot("sampling"), 60.0)
+    trial = coordinator._monitor(base, clock.t, plans, "t", clock.t, supervisor, prepared.plan)
+    return SimpleNamespace(scenario=scenario, trial=trial, supervisor=supervisor, sent=sent, clock=clock)
+
+
+def test_the_coordinator_sends_each_repaired_plan_until_its_robot_reports_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    """In virtual time, robots that never move: the supervisor finds them behind schedule and repairs their
+    plans; each new plan goes to its robot as a ``plan`` of the trial (revision, start on the trial clock, the
+    repaired plan itself in the document), sent again until the robot reports it: car1 does, car2 never does,
+    and the trial ends as a fault naming it."""
+    from pushr.planning.plan import Plan
+
     base = {"config_hash": "h", "scenario": "S2.a", "system": "pushr", "plant": "x", "seed": 0, "assignment": {}}
     base |= {"planning_s": 0.0, "overrides": {}, "versions": {}, "host": "", "warmup_ms": {}}
-    row = coordinator._monitor(base, clock.t, plans, "t", clock.t, supervisor, prepared.plan).row
+    stalled = stalled_lab_trial(monkeypatch, base)
+    row, supervisor, sent = stalled.trial.row, stalled.supervisor, stalled.sent
     repairs = {r.robots[0]: r for r in supervisor.repairs if r.ok}
     assert [r["cause"] for r in row["repairs"]] == ["behind_schedule", "behind_schedule"]
     assert row["repairs"] == [r.as_dict() for r in supervisor.repairs] and set(repairs) == {"car1", "car2"}

@@ -267,41 +267,14 @@ def test_a_lab_trial_with_repairs_reads_back_with_its_poses_plans_and_repairs(
     repairs both robots' plans (behind schedule), car1 reports its new plan, car2 never does (the trial ends as
     a fault). The file: motion capture's poses at the monitor's samples, no commands (they are the cars'),
     a plans message at t = 0 and at each repair with every robot's current plan, each repair in the log."""
-    from types import SimpleNamespace
-
-    from hardware_io import lab as lab_module
-    from hardware_io.lab import LabCoordinator
-    from hardware_io.mocap.sources import SimulatedSource
-    from pushr.control.supervisor import Supervisor
     from pushr.metrics.mcap_log import repair_text
-    from pushr.trial.run import TrialConfig, prepare_trial
-    from pushr.trial.systems import get_system
 
-    from .test_lab import _virtual_clock
+    from .test_lab import stalled_lab_trial
 
-    clock = _virtual_clock(monkeypatch, lab_module)
-    scenario = load_scenario("S2.a")
-    prepared = prepare_trial(scenario, get_system("pushr"), TrialConfig(start_noise=0.0))
-    assert prepared.plan is not None
-    poses = {r: (s[0], s[1], s[2]) for r, s in zip(scenario.robot_ids, scenario.robot_starts(), strict=True)}
-    poses |= {b.id: (b.start[0], b.start[1], 0.0) for b in scenario.blocks}
-    status = {r: {"trial": "t", "state": "driving", "finished": False, "revision": 0} for r in scenario.robot_ids}
-
-    def send(kind: str, body: dict[str, Any]) -> None:
-        if kind == "plan" and body["robot"] == "car1":  # car1 loads its repaired plan; car2's node never answers
-            status["car1"] = dict(status["car1"], revision=body["revision"])
-
-    bus = SimpleNamespace(receive=lambda timeout=0.0: [], send=send)
-    source = SimulatedSource(lambda: poses, clock=lambda: clock.t)
-    coordinator = LabCoordinator(scenario, get_system("pushr"), ["car1", "car2"], source, bus, "x")  # type: ignore[arg-type]
-    coordinator.status = status
-    coordinator.inline_supervisor = True  # on the virtual clock planning takes no time
-    supervisor = Supervisor(scenario, prepared.plans, TrialConfig().planner, lambda p: lab_module.OnRobot("x"), 60.0)
     base = {"config_hash": "h", "scenario": "S2.a", "system": "pushr", "plant": "fake-lab", "seed": 3}
     base |= {"assignment": {}, "planning_s": 0.0, "overrides": {}, "versions": {"trial": "abc"}, "host": ""}
-    trial = coordinator._monitor(
-        base | {"warmup_ms": {}}, clock.t, prepared.plans, "t", clock.t, supervisor, prepared.plan
-    )
+    stalled = stalled_lab_trial(monkeypatch, base | {"warmup_ms": {}})
+    scenario, trial, supervisor = stalled.scenario, stalled.trial, stalled.supervisor
     assert trial.recording is not None and trial.row["failure_reason"] == "fault"
     repairs = supervisor.repairs
     assert len(repairs) >= 2 and all(r.ok for r in repairs)
